@@ -1,0 +1,221 @@
+//! A controller instance: the synchronization subsystem, the TDE history and one law,
+//! stepped once per control period.
+
+use crate::laws::{Law, LawInput};
+use crate::params::{
+    ControllerConfig, FieldError, LawKind, ValidationErrors, VelocitySource, coupling_for,
+    to_vector,
+};
+use crate::tde::TimeDelayEstimator;
+use crate::{Matrix, Vector};
+
+/// What the plant's sensors gave for one tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointMeasurement<const N: usize> {
+    /// Joint positions q, m.
+    pub q: Vector<N>,
+    /// Joint velocities q̇, m/s, where the plant measures them.
+    pub q_dot: Option<Vector<N>>,
+}
+
+/// The desired joint motion at one tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointReference<const N: usize> {
+    /// q_d, m.
+    pub q: Vector<N>,
+    /// q̇_d, m/s.
+    pub q_dot: Vector<N>,
+    /// q̈_d, m/s².
+    pub q_ddot: Vector<N>,
+}
+
+/// Everything the controller computed in one tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControlOutput<const N: usize> {
+    /// The commanded force τ, N (before any saturation by the caller).
+    pub force: Vector<N>,
+    /// e = q_d − q (9), m.
+    pub e: Vector<N>,
+    /// ė, m/s.
+    pub e_dot: Vector<N>,
+    /// e_s = C e (13), m.
+    pub e_s: Vector<N>,
+    /// e_c = (I + αC) e (14), m (α = 0, so e_c = e, for laws without synchronization).
+    pub e_c: Vector<N>,
+    /// The sliding variable s, for the sliding-mode laws.
+    pub s: Option<Vector<N>>,
+    /// The time-delay estimate Ĥ (18), N, for the TDE laws.
+    pub h_hat: Option<Vector<N>>,
+}
+
+/// One controller: built from a validated [`ControllerConfig`], stepped once per period.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Controller<const N: usize> {
+    config: ControllerConfig,
+    kind: LawKind,
+    law: Law<N>,
+    mbar: Vector<N>,
+    sync: Matrix<N>,
+    coupling: Matrix<N>,
+    velocity: VelocitySource,
+    inv_period: f64,
+    tde: TimeDelayEstimator<N>,
+}
+
+impl<const N: usize> Controller<N> {
+    /// Validates `config` for `N` joints and precomputes everything a tick needs.
+    pub fn new(config: &ControllerConfig) -> Result<Self, ValidationErrors> {
+        let built = Built::<N>::from_config(config)?;
+        let preload = config
+            .preload_n
+            .as_deref()
+            .map(to_vector::<N>)
+            .unwrap_or_else(Vector::<N>::zeros);
+        Ok(Controller {
+            config: config.clone(),
+            kind: config.law.kind(),
+            law: built.law,
+            mbar: built.mbar,
+            sync: built.sync,
+            coupling: built.coupling,
+            velocity: config.velocity,
+            inv_period: 1.0 / config.period_s,
+            tde: TimeDelayEstimator::new(built.mbar, config.period_s, preload),
+        })
+    }
+
+    /// The configuration this controller runs.
+    pub fn config(&self) -> &ControllerConfig {
+        &self.config
+    }
+
+    /// The law.
+    pub fn kind(&self) -> LawKind {
+        self.kind
+    }
+
+    /// The control period L, s.
+    pub fn period_s(&self) -> f64 {
+        self.config.period_s
+    }
+
+    /// The diagonal of M̄, kg.
+    pub fn mbar(&self) -> &Vector<N> {
+        &self.mbar
+    }
+
+    /// The cross-coupling matrix I + αC in use.
+    pub fn coupling(&self) -> &Matrix<N> {
+        &self.coupling
+    }
+
+    /// Replaces the law and its gains, all at once, keeping the TDE history so that the
+    /// next tick continues smoothly. The period, which sets the TDE delay, cannot change.
+    /// A rejected configuration changes nothing.
+    pub fn reconfigure(&mut self, config: &ControllerConfig) -> Result<(), ValidationErrors> {
+        let mut built = Built::<N>::from_config(config);
+        if config.period_s != self.config.period_s {
+            let error = FieldError {
+                field: "period_s".into(),
+                rule: format!(
+                    "cannot change on a running controller (is {}, asked {})",
+                    self.config.period_s, config.period_s
+                ),
+            };
+            match &mut built {
+                Ok(_) => built = Err(ValidationErrors(vec![error])),
+                Err(errors) => errors.0.push(error),
+            }
+        }
+        let built = built?;
+        self.kind = config.law.kind();
+        self.law = built.law;
+        self.mbar = built.mbar;
+        self.sync = built.sync;
+        self.coupling = built.coupling;
+        self.velocity = config.velocity;
+        self.tde.set_mbar(built.mbar);
+        self.config = config.clone();
+        Ok(())
+    }
+
+    /// Forgets the TDE history, for a new run.
+    pub fn reset(&mut self) {
+        self.tde.reset();
+    }
+
+    /// One control period: errors (9), (13), (14), the law, and τ (A1)-(A4) or (21).
+    ///
+    /// The force returned is also remembered as τ(t−L) for the next tick; a caller that
+    /// saturates it must report what it applied with [`Controller::record_applied`].
+    #[inline]
+    pub fn step(
+        &mut self,
+        measurement: &JointMeasurement<N>,
+        reference: &JointReference<N>,
+    ) -> ControlOutput<N> {
+        let q = &measurement.q;
+        self.tde.prime(q);
+        let q_dot = match (self.velocity, measurement.q_dot) {
+            (VelocitySource::Measured, Some(v)) => v,
+            _ => (q - self.tde.previous_position()) * self.inv_period,
+        };
+        let e = reference.q - q;
+        let e_dot = reference.q_dot - q_dot;
+        let e_s = self.sync * e;
+        let e_c = self.coupling * e;
+        let e_c_dot = self.coupling * e_dot;
+        let (u, s) = self.law.command(&LawInput {
+            qdd_d: &reference.q_ddot,
+            e: &e,
+            e_dot: &e_dot,
+            e_c: &e_c,
+            e_c_dot: &e_c_dot,
+        });
+        let h_hat = self.kind.uses_tde().then(|| self.tde.estimate(q));
+        let force = h_hat.unwrap_or_else(Vector::<N>::zeros) + self.mbar.component_mul(&u);
+        self.tde.advance(q, &force);
+        ControlOutput {
+            force,
+            e,
+            e_dot,
+            e_s,
+            e_c,
+            s,
+            h_hat,
+        }
+    }
+
+    /// Tells the TDE which force was really applied this tick (after saturation).
+    #[inline]
+    pub fn record_applied(&mut self, applied_force: &Vector<N>) {
+        self.tde.set_applied_force(applied_force);
+    }
+}
+
+/// The fixed-size pieces a configuration builds into.
+struct Built<const N: usize> {
+    law: Law<N>,
+    mbar: Vector<N>,
+    sync: Matrix<N>,
+    coupling: Matrix<N>,
+}
+
+impl<const N: usize> Built<N> {
+    fn from_config(config: &ControllerConfig) -> Result<Self, ValidationErrors> {
+        config.validate(N)?;
+        let (sync, coupling) = coupling_for::<N>(config.law.alpha(), config.sync);
+        let law = Law::build(&config.law, &coupling).ok_or_else(|| {
+            ValidationErrors(vec![FieldError {
+                field: "k2".into(),
+                rule: "K2 (I + αC) must be invertible".into(),
+            }])
+        })?;
+        Ok(Built {
+            law,
+            mbar: to_vector(config.law.mbar()),
+            sync,
+            coupling,
+        })
+    }
+}

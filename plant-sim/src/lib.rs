@@ -1,0 +1,28 @@
+//! Plant models of ckcm: the 2-DOF planar CKCM of the paper (kinematics (1)-(4), repaired
+//! dynamics (46)-(51)), a fixed-step RK4 simulation with disturbances and a sensor model,
+//! and the desired trajectories with their analytic joint-space derivatives.
+//!
+//! Nothing here reads a clock: simulated time advances only by the steps passed in.
+
+pub mod disturbance;
+pub mod dynamics;
+pub mod integrator;
+pub mod kinematics;
+pub mod plant;
+pub mod rng;
+pub mod sensor;
+pub mod sim;
+pub mod trajectory;
+
+pub use disturbance::DisturbanceSpec;
+pub use dynamics::ModelParams;
+pub use kinematics::{CartesianState, JointState, Kinematics, LegLimits, WorkspaceRule};
+pub use plant::{Measurement, Plant, PlantError};
+pub use sensor::SensorSpec;
+pub use sim::{SimConfig, SimulatedCkcm};
+pub use trajectory::{Trajectory, TrajectoryError, TrajectorySpec, WorkspaceViolation};
+
+/// A planar point or vector (x, y), m (or m/s, m/s²).
+pub type Vec2 = nalgebra::Vector2<f64>;
+/// A 2 × 2 matrix.
+pub type Mat2 = nalgebra::Matrix2<f64>;

@@ -1,0 +1,75 @@
+//! The `Plant` trait that the closed-loop engine drives, for simulated and real rigs alike.
+
+use nalgebra::SVector;
+
+/// What the sensors report at one instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Measurement<const N: usize> {
+    /// Joint positions q, m.
+    pub q: SVector<f64, N>,
+    /// Joint velocities q̇, m/s, where the plant measures them.
+    pub q_dot: Option<SVector<f64, N>>,
+}
+
+/// Why a plant could not do what it was asked. `Copy`, so the tick path never allocates.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum PlantError {
+    /// The time step was not finite and > 0.
+    #[error("time step must be finite and > 0, got {dt_s} s")]
+    InvalidStep {
+        /// The step asked for.
+        dt_s: f64,
+    },
+    /// A force, position or velocity stopped being finite.
+    #[error("plant state is not finite at t = {time_s} s")]
+    NonFinite {
+        /// Simulated time, s.
+        time_s: f64,
+    },
+    /// The mechanism left the region where its model holds (the legs no longer close a
+    /// triangle below the base, or a leg left its travel).
+    #[error("plant left its workspace at t = {time_s} s: q = ({q1}, {q2}) m")]
+    LeftWorkspace {
+        /// Simulated time, s.
+        time_s: f64,
+        /// Leg 1 length, m.
+        q1: f64,
+        /// Leg 2 length, m.
+        q2: f64,
+    },
+    /// The plant cannot be placed at the requested rest state.
+    #[error("plant cannot start at rest there: {reason}")]
+    CannotStart {
+        /// Why.
+        reason: &'static str,
+    },
+}
+
+/// A plant the engine can drive: force in, time step, measurement out.
+///
+/// The force applied by [`Plant::apply_force`] is held constant over the next
+/// [`Plant::advance`] (zero-order hold). Time only ever moves by the steps passed in.
+pub trait Plant<const N: usize> {
+    /// Places the plant at rest at joint positions `q` with zero force, at time 0.
+    fn start_at_rest(&mut self, q: &SVector<f64, N>) -> Result<(), PlantError>;
+
+    /// Sets the actuator forces, N, held until the next call.
+    fn apply_force(&mut self, force: &SVector<f64, N>);
+
+    /// Advances the plant by `dt_s` seconds under the held force.
+    fn advance(&mut self, dt_s: f64) -> Result<(), PlantError>;
+
+    /// Reads the sensors.
+    fn measure(&mut self) -> Measurement<N>;
+
+    /// Whether [`Plant::measure`] reports velocities.
+    fn measures_velocity(&self) -> bool;
+
+    /// The lumped dynamics H(q, q̇, q̈) of (7) for a constant diagonal `mbar`, at the current
+    /// state, with q̈ the true acceleration under the force last applied. `None` where the
+    /// plant does not know its own model (a real rig).
+    fn lumped_dynamics(&self, mbar: &SVector<f64, N>) -> Option<SVector<f64, N>>;
+
+    /// Simulated (or plant) time since the start, s.
+    fn time_s(&self) -> f64;
+}

@@ -1,0 +1,370 @@
+//! The in-process simulated CKCM: the repaired dynamics integrated by RK4 with a
+//! zero-order-hold force, plus disturbance, sensor and mass-mismatch options.
+
+use nalgebra::SVector;
+use serde::{Deserialize, Serialize};
+
+use crate::Vec2;
+use crate::disturbance::{Disturbance, DisturbanceSpec};
+use crate::dynamics::ModelParams;
+use crate::integrator::{PhaseState, rk4_step};
+use crate::kinematics::{Kinematics, LegLimits};
+use crate::plant::{Measurement, Plant, PlantError};
+use crate::sensor::{Sensor, SensorSpec};
+
+/// Default number of RK4 substeps per control period.
+pub const DEFAULT_SUBSTEPS: u32 = 10;
+
+/// Everything a simulated rig is built from; every field has a default (Table 1, ideal
+/// sensors, no disturbance, no mismatch, 10 substeps).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimConfig {
+    /// The nominal physical parameters (Table 1).
+    #[serde(default)]
+    pub model: ModelParams,
+    /// Leg travel.
+    #[serde(default)]
+    pub legs: LegLimits,
+    /// RK4 substeps per control period (≥ 1).
+    #[serde(default = "default_substeps")]
+    pub substeps: u32,
+    /// The true masses are the nominal ones times this factor (payload or model
+    /// mismatch for robustness studies); 1 by default.
+    #[serde(default = "default_mass_scale")]
+    pub mass_scale: f64,
+    /// External disturbance τ_d.
+    #[serde(default)]
+    pub disturbance: DisturbanceSpec,
+    /// Sensor model.
+    #[serde(default)]
+    pub sensor: SensorSpec,
+}
+
+fn default_substeps() -> u32 {
+    DEFAULT_SUBSTEPS
+}
+
+fn default_mass_scale() -> f64 {
+    1.0
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        SimConfig {
+            model: ModelParams::default(),
+            legs: LegLimits::default(),
+            substeps: DEFAULT_SUBSTEPS,
+            mass_scale: 1.0,
+            disturbance: DisturbanceSpec::default(),
+            sensor: SensorSpec::default(),
+        }
+    }
+}
+
+impl SimConfig {
+    /// Every rule this configuration breaks, as (field, rule) pairs with full field paths.
+    pub fn validate(&self) -> Vec<(String, String)> {
+        let mut errors: Vec<(String, String)> = self
+            .model
+            .validate()
+            .into_iter()
+            .map(|(f, r)| (format!("model.{f}"), r))
+            .collect();
+        let legs = self.legs;
+        if !(legs.min_m.is_finite() && legs.min_m > 0.0) {
+            errors.push((
+                "legs.min_m".into(),
+                format!("must be finite and > 0, got {}", legs.min_m),
+            ));
+        }
+        if !(legs.max_m.is_finite() && legs.max_m > legs.min_m) {
+            errors.push((
+                "legs.max_m".into(),
+                format!(
+                    "must be finite and > legs.min_m ({}), got {}",
+                    legs.min_m, legs.max_m
+                ),
+            ));
+        }
+        if self.substeps == 0 {
+            errors.push(("substeps".into(), "must be ≥ 1, got 0".into()));
+        }
+        if !(self.mass_scale.is_finite() && self.mass_scale > 0.0) {
+            errors.push((
+                "mass_scale".into(),
+                format!("must be finite and > 0, got {}", self.mass_scale),
+            ));
+        }
+        errors.extend(self.disturbance.validate());
+        errors.extend(self.sensor.validate());
+        errors
+    }
+}
+
+/// The simulated 2-DOF CKCM.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimulatedCkcm {
+    config: SimConfig,
+    truth: ModelParams,
+    kinematics: Kinematics,
+    state: PhaseState<2>,
+    force: Vec2,
+    time_s: f64,
+    disturbance: Disturbance,
+    sensor: Sensor,
+}
+
+impl SimulatedCkcm {
+    /// A simulated rig; every invalid field is listed in the error.
+    pub fn new(config: SimConfig) -> Result<Self, Vec<(String, String)>> {
+        let errors = config.validate();
+        if !errors.is_empty() {
+            return Err(errors);
+        }
+        Ok(SimulatedCkcm {
+            config,
+            truth: config.model.with_mass_scale(config.mass_scale),
+            kinematics: Kinematics::new(config.model.d_m, config.legs),
+            state: PhaseState {
+                q: Vec2::zeros(),
+                q_dot: Vec2::zeros(),
+            },
+            force: Vec2::zeros(),
+            time_s: 0.0,
+            disturbance: Disturbance::new(config.disturbance),
+            sensor: Sensor::new(config.sensor),
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SimConfig {
+        &self.config
+    }
+
+    /// The true model (nominal masses times the mass scale).
+    pub fn true_model(&self) -> &ModelParams {
+        &self.truth
+    }
+
+    /// The kinematics (base width and leg limits).
+    pub fn kinematics(&self) -> &Kinematics {
+        &self.kinematics
+    }
+
+    /// The true (not measured) state.
+    pub fn state(&self) -> &PhaseState<2> {
+        &self.state
+    }
+
+    /// The true acceleration under the held force at the current state, m/s².
+    pub fn acceleration(&self) -> Vec2 {
+        self.truth.acceleration(
+            &self.state.q,
+            &self.state.q_dot,
+            &self.force,
+            &self.disturbance.force(self.time_s),
+        )
+    }
+}
+
+impl Plant<2> for SimulatedCkcm {
+    fn start_at_rest(&mut self, q: &SVector<f64, 2>) -> Result<(), PlantError> {
+        if self.kinematics.forward(q).is_none_or(|p| !(p.y < 0.0)) {
+            return Err(PlantError::CannotStart {
+                reason: "the legs do not close a triangle below the base",
+            });
+        }
+        self.state = PhaseState {
+            q: *q,
+            q_dot: Vec2::zeros(),
+        };
+        self.force = Vec2::zeros();
+        self.time_s = 0.0;
+        self.disturbance.reset();
+        self.sensor.reset();
+        Ok(())
+    }
+
+    #[inline]
+    fn apply_force(&mut self, force: &SVector<f64, 2>) {
+        self.force = *force;
+    }
+
+    fn advance(&mut self, dt_s: f64) -> Result<(), PlantError> {
+        if !(dt_s.is_finite() && dt_s > 0.0) {
+            return Err(PlantError::InvalidStep { dt_s });
+        }
+        if !self.force.iter().all(|f| f.is_finite()) {
+            return Err(PlantError::NonFinite {
+                time_s: self.time_s,
+            });
+        }
+        self.disturbance.next_period();
+        let substeps = self.config.substeps;
+        let h = dt_s / f64::from(substeps);
+        let t0 = self.time_s;
+        let (truth, force, disturbance) = (&self.truth, self.force, &self.disturbance);
+        let mut x = self.state;
+        for i in 0..substeps {
+            let t = t0 + f64::from(i) * h;
+            x = rk4_step(&x, t, h, |t, q, v| {
+                truth.acceleration(q, v, &force, &disturbance.force(t))
+            });
+        }
+        self.time_s = t0 + dt_s;
+        if !(x.q.iter().chain(x.q_dot.iter()).all(|v| v.is_finite())) {
+            return Err(PlantError::NonFinite {
+                time_s: self.time_s,
+            });
+        }
+        if self.kinematics.forward(&x.q).is_none_or(|p| !(p.y < 0.0)) {
+            return Err(PlantError::LeftWorkspace {
+                time_s: self.time_s,
+                q1: x.q.x,
+                q2: x.q.y,
+            });
+        }
+        self.state = x;
+        Ok(())
+    }
+
+    #[inline]
+    fn measure(&mut self) -> Measurement<2> {
+        let (q, q_dot) = self.sensor.read(&self.state.q, &self.state.q_dot);
+        Measurement { q, q_dot }
+    }
+
+    fn measures_velocity(&self) -> bool {
+        self.sensor.measures_velocity()
+    }
+
+    #[inline]
+    fn lumped_dynamics(&self, mbar: &SVector<f64, 2>) -> Option<SVector<f64, 2>> {
+        let tau_d = self.disturbance.force(self.time_s);
+        let q_ddot = self
+            .truth
+            .acceleration(&self.state.q, &self.state.q_dot, &self.force, &tau_d);
+        Some(
+            self.truth
+                .lumped(&self.state.q, &self.state.q_dot, &q_ddot, mbar, &tau_d),
+        )
+    }
+
+    fn time_s(&self) -> f64 {
+        self.time_s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn paper_centre() -> Vec2 {
+        Kinematics::new(0.74, LegLimits::default()).inverse(&Vec2::new(0.3683, -0.4183))
+    }
+
+    #[test]
+    fn holding_the_gravity_force_keeps_the_plant_at_rest() {
+        let mut plant = SimulatedCkcm::new(SimConfig::default()).unwrap();
+        let q0 = paper_centre();
+        plant.start_at_rest(&q0).unwrap();
+        let hold = plant.true_model().gravity(&q0);
+        plant.apply_force(&hold);
+        for _ in 0..1000 {
+            plant.advance(1e-3).unwrap();
+        }
+        assert!((plant.state().q - q0).norm() < 1e-12);
+        assert!((plant.time_s() - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn unpowered_plant_falls_and_friction_limits_its_speed() {
+        let mut plant = SimulatedCkcm::new(SimConfig::default()).unwrap();
+        let q0 = paper_centre();
+        plant.start_at_rest(&q0).unwrap();
+        plant.apply_force(&Vec2::zeros());
+        plant.advance(1e-3).unwrap();
+        // Legs lengthen under gravity (G < 0 ⇒ q̈ = −G/m1 − friction > 0 once moving).
+        let m = plant.measure();
+        assert!(m.q.iter().zip(q0.iter()).all(|(q, q0)| q > q0), "{:?}", m.q);
+        assert!(m.q_dot.unwrap().iter().all(|v| *v > 0.0));
+    }
+
+    #[test]
+    fn rk4_substeps_converge() {
+        // The same 0.2 s of free fall with 1, 10 and 100 substeps. Coulomb friction is
+        // off: its jump at q̇ = 0 (sign(0) = 0 at rest) caps any integrator at first order.
+        let run = |substeps| {
+            let mut plant = SimulatedCkcm::new(SimConfig {
+                substeps,
+                model: ModelParams {
+                    coulomb_n: [0.0, 0.0],
+                    ..ModelParams::default()
+                },
+                ..SimConfig::default()
+            })
+            .unwrap();
+            plant.start_at_rest(&paper_centre()).unwrap();
+            plant.apply_force(&Vec2::zeros());
+            for _ in 0..200 {
+                plant.advance(1e-3).unwrap();
+            }
+            plant.state().q
+        };
+        let (a, b, c) = (run(1), run(10), run(100));
+        assert!((b - c).norm() < (a - c).norm());
+        assert!(
+            (b - c).norm() < 1e-9,
+            "{} vs {}",
+            (b - c).norm(),
+            (a - c).norm()
+        );
+    }
+
+    #[test]
+    fn bad_steps_and_forces_are_refused() {
+        let mut plant = SimulatedCkcm::new(SimConfig::default()).unwrap();
+        plant.start_at_rest(&paper_centre()).unwrap();
+        assert_eq!(
+            plant.advance(0.0),
+            Err(PlantError::InvalidStep { dt_s: 0.0 })
+        );
+        assert!(matches!(
+            plant.advance(f64::NAN),
+            Err(PlantError::InvalidStep { .. })
+        ));
+        plant.apply_force(&Vec2::new(f64::NAN, 0.0));
+        assert_eq!(
+            plant.advance(1e-3),
+            Err(PlantError::NonFinite { time_s: 0.0 })
+        );
+        assert!(plant.start_at_rest(&Vec2::new(0.2, 0.2)).is_err());
+    }
+
+    #[test]
+    fn invalid_configuration_lists_every_field() {
+        let config = SimConfig {
+            substeps: 0,
+            mass_scale: -2.0,
+            ..SimConfig::default()
+        };
+        let fields: Vec<_> = SimulatedCkcm::new(config)
+            .unwrap_err()
+            .into_iter()
+            .map(|(f, _)| f)
+            .collect();
+        assert_eq!(fields, ["substeps", "mass_scale"]);
+    }
+
+    #[test]
+    fn mass_scale_changes_the_true_model_only() {
+        let plant = SimulatedCkcm::new(SimConfig {
+            mass_scale: 1.5,
+            ..SimConfig::default()
+        })
+        .unwrap();
+        assert!((plant.true_model().m1_kg - 0.885).abs() < 1e-12);
+        assert_eq!(plant.config().model.m1_kg, 0.59);
+    }
+}
