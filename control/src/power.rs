@@ -125,7 +125,7 @@ mod tests {
 
     #[test]
     fn signed_pow_is_odd_and_matches_abs_pow() {
-        for &x in &[0.0, 1e-9, 0.3, 2.0, 17.0] {
+        for &x in &[0.0f64, 1e-9, 0.3, 2.0, 17.0] {
             let c = 19.0 / 17.0;
             assert!((signed_pow(x, c) - x.powf(c)).abs() <= 1e-15 * x.powf(c).max(1.0));
             assert_eq!(signed_pow(-x, c), -signed_pow(x, c));
@@ -135,7 +135,7 @@ mod tests {
     #[test]
     fn nftsmc_factor_equals_printed_form_away_from_zero_and_vanishes_at_zero() {
         let gamma = 11.0 / 9.0;
-        for &x in &[-2.0, -1e-3, 1e-6, 0.5, 3.0] {
+        for &x in &[-2.0f64, -1e-3, 1e-6, 0.5, 3.0] {
             let printed = x / x.abs().powf(gamma - 1.0);
             let ours = nftsmc_velocity_factor(x, gamma);
             assert!((printed - ours).abs() <= 1e-12 * printed.abs());

@@ -218,7 +218,8 @@ impl Plant<2> for SimulatedCkcm {
                 time_s: self.time_s,
             });
         }
-        if self.kinematics.forward(&x.q).is_none_or(|p| !(p.y < 0.0)) {
+        // Beyond its travel a leg is on its end stop, which this model does not simulate.
+        if self.kinematics.check_joints(&x.q).is_err() {
             return Err(PlantError::LeftWorkspace {
                 time_s: self.time_s,
                 q1: x.q.x,

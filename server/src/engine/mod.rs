@@ -1,0 +1,237 @@
+//! The closed-loop engine: one tick = measure, compute the law, saturate, apply, emit one
+//! sample. It owns a plant, a controller and a reference, never reads a clock and never
+//! allocates, blocks or logs per tick; pacing (real time or accelerated) is the caller's.
+
+mod metrics;
+mod reference;
+mod sample;
+
+pub use metrics::{MetricsAccumulator, MetricsSummary};
+pub use reference::{Desired, PlanarReference, Reference};
+pub use sample::Sample;
+
+use ckcm_control::{Controller, JointMeasurement, ValidationErrors, Vector};
+use ckcm_plant_sim::{Plant, PlantError, WorkspaceViolation};
+
+/// How long a run lasts and how hard the actuators may push.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunLimits<const N: usize> {
+    /// Run length T, s: the run has round(T / L) ticks at t_k = k L.
+    pub duration_s: f64,
+    /// |τ_i| is clipped to this, N (∞: no saturation, as in the paper).
+    pub force_limit_n: Vector<N>,
+}
+
+impl<const N: usize> RunLimits<N> {
+    /// A run of `duration_s` seconds without force saturation.
+    pub fn unsaturated(duration_s: f64) -> Self {
+        RunLimits {
+            duration_s,
+            force_limit_n: Vector::<N>::repeat(f64::INFINITY),
+        }
+    }
+}
+
+/// Why an engine could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EngineError {
+    /// The run length is not a finite positive number of at least one period.
+    #[error("duration_s: must be finite and at least one period ({period_s} s), got {duration_s}")]
+    Duration {
+        /// Asked duration, s.
+        duration_s: f64,
+        /// The controller's period, s.
+        period_s: f64,
+    },
+    /// A force limit is not > 0 (it may be ∞).
+    #[error("force_limit_n[{index}]: must be > 0 (∞ for none), got {value}")]
+    ForceLimit {
+        /// Which joint.
+        index: usize,
+        /// The value given.
+        value: f64,
+    },
+    /// The trajectory leaves the workspace somewhere in the run.
+    #[error(transparent)]
+    Workspace(#[from] WorkspaceViolation),
+    /// The plant refused to start at q_d(0).
+    #[error("plant: {0}")]
+    Plant(#[from] PlantError),
+    /// A controller update was rejected.
+    #[error(transparent)]
+    Parameters(#[from] ValidationErrors),
+}
+
+/// Where a run is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum EngineState {
+    /// More ticks to go.
+    Running,
+    /// All ticks done.
+    Finished,
+    /// The plant failed; the last sample was the last tick.
+    Faulted(PlantError),
+}
+
+/// One closed-loop run.
+pub struct Engine<const N: usize, P: Plant<N>, R: Reference<N>> {
+    plant: P,
+    controller: Controller<N>,
+    reference: R,
+    period_s: f64,
+    ticks: u64,
+    tick: u64,
+    force_limit: Vector<N>,
+    metrics: MetricsAccumulator<N>,
+    state: EngineState,
+}
+
+impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
+    /// Prepares a run: checks the limits and the whole path against the workspace, puts
+    /// the plant at rest at q_d(0) and clears the controller's history.
+    pub fn new(
+        mut plant: P,
+        mut controller: Controller<N>,
+        reference: R,
+        limits: RunLimits<N>,
+    ) -> Result<Self, EngineError> {
+        let period_s = controller.period_s();
+        let ticks_f = (limits.duration_s / period_s).round();
+        if !(limits.duration_s.is_finite() && ticks_f >= 1.0 && ticks_f < u64::MAX as f64) {
+            return Err(EngineError::Duration {
+                duration_s: limits.duration_s,
+                period_s,
+            });
+        }
+        if let Some((index, &value)) = limits
+            .force_limit_n
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !(**v > 0.0))
+        {
+            return Err(EngineError::ForceLimit { index, value });
+        }
+        let ticks = ticks_f as u64;
+        reference.check_path(period_s, ticks)?;
+        plant.start_at_rest(&reference.desired(0.0).joint.q)?;
+        controller.reset();
+        Ok(Engine {
+            plant,
+            controller,
+            reference,
+            period_s,
+            ticks,
+            tick: 0,
+            force_limit: limits.force_limit_n,
+            metrics: MetricsAccumulator::new(),
+            state: EngineState::Running,
+        })
+    }
+
+    /// One tick: measure, compute the law, saturate, apply, advance the plant by one
+    /// period, and return the sample. `None` once the run is finished or faulted.
+    #[inline]
+    pub fn step(&mut self) -> Option<Sample<N>> {
+        if self.state != EngineState::Running {
+            return None;
+        }
+        let t_s = self.tick as f64 * self.period_s;
+        let measured = self.plant.measure();
+        let measurement = JointMeasurement {
+            q: measured.q,
+            q_dot: measured.q_dot,
+        };
+        let desired = self.reference.desired(t_s);
+        let out = self.controller.step(&measurement, &desired.joint);
+        let force = out
+            .force
+            .zip_map(&self.force_limit, |f, lim| f.clamp(-lim, lim));
+        if force != out.force {
+            self.controller.record_applied(&force);
+        }
+        self.plant.apply_force(&force);
+        let estimation_error = match out.h_hat {
+            Some(h_hat) => self
+                .plant
+                .lumped_dynamics(self.controller.mbar())
+                .map(|h| h - h_hat),
+            None => None,
+        };
+        let sample = Sample {
+            tick: self.tick,
+            t_s,
+            q_d: desired.joint.q,
+            q: measurement.q,
+            e: out.e,
+            e_s: out.e_s,
+            e_c: out.e_c,
+            s: out.s,
+            force,
+            h_hat: out.h_hat,
+            estimation_error,
+            x: self.reference.task_position(&measurement.q),
+            x_d: desired.task,
+        };
+        self.metrics.add(&sample);
+        self.tick += 1;
+        if let Err(fault) = self.plant.advance(self.period_s) {
+            self.state = EngineState::Faulted(fault);
+        } else if self.tick == self.ticks {
+            self.state = EngineState::Finished;
+        }
+        Some(sample)
+    }
+
+    /// Runs every remaining tick, handing each sample to `sink`.
+    pub fn run_to_end(&mut self, mut sink: impl FnMut(&Sample<N>)) -> EngineState {
+        while let Some(sample) = self.step() {
+            sink(&sample);
+        }
+        self.state
+    }
+
+    /// Applies a new controller configuration before the next tick, all fields at once.
+    /// Returns the tick at which it takes effect; a rejected update changes nothing.
+    pub fn update_controller(
+        &mut self,
+        config: &ckcm_control::ControllerConfig,
+    ) -> Result<u64, EngineError> {
+        self.controller.reconfigure(config)?;
+        Ok(self.tick)
+    }
+
+    /// Where the run is.
+    pub fn state(&self) -> EngineState {
+        self.state
+    }
+
+    /// The next tick's index (= ticks done so far).
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// Total ticks of the run, round(T / L).
+    pub fn total_ticks(&self) -> u64 {
+        self.ticks
+    }
+
+    /// The control period L, s.
+    pub fn period_s(&self) -> f64 {
+        self.period_s
+    }
+
+    /// The online metrics so far.
+    pub fn metrics(&self) -> &MetricsAccumulator<N> {
+        &self.metrics
+    }
+
+    /// The plant.
+    pub fn plant(&self) -> &P {
+        &self.plant
+    }
+
+    /// The controller.
+    pub fn controller(&self) -> &Controller<N> {
+        &self.controller
+    }
+}

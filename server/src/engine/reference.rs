@@ -1,0 +1,64 @@
+//! What the engine tracks: the desired joint motion at any time, and the map from joint
+//! to task space for reporting.
+
+use ckcm_control::{JointReference, Vector};
+use ckcm_plant_sim::{Kinematics, Trajectory, WorkspaceViolation};
+
+/// The desired motion at one instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Desired<const N: usize> {
+    /// q_d, q̇_d, q̈_d.
+    pub joint: JointReference<N>,
+    /// The desired task-space position, m.
+    pub task: Vector<N>,
+}
+
+/// A source of desired motion for an N-joint mechanism.
+pub trait Reference<const N: usize> {
+    /// The desired motion at `t_s`.
+    fn desired(&self, t_s: f64) -> Desired<N>;
+
+    /// The task-space position of joint positions `q` (NaN where it has none).
+    fn task_position(&self, q: &Vector<N>) -> Vector<N>;
+
+    /// Checks every tick t_k = k·period, k < ticks, against the workspace.
+    fn check_path(&self, period_s: f64, ticks: u64) -> Result<(), WorkspaceViolation>;
+}
+
+/// A planar trajectory tracked by the 2-DOF CKCM, mapped to joints by its inverse
+/// kinematics (analytic derivatives).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlanarReference {
+    /// The Cartesian trajectory.
+    pub trajectory: Trajectory,
+    /// The mechanism's kinematics.
+    pub kinematics: Kinematics,
+}
+
+impl Reference<2> for PlanarReference {
+    #[inline]
+    fn desired(&self, t_s: f64) -> Desired<2> {
+        let c = self.trajectory.cartesian(t_s);
+        let j = self.kinematics.joint_state(&c);
+        Desired {
+            joint: JointReference {
+                q: j.q,
+                q_dot: j.q_dot,
+                q_ddot: j.q_ddot,
+            },
+            task: c.p,
+        }
+    }
+
+    #[inline]
+    fn task_position(&self, q: &Vector<2>) -> Vector<2> {
+        self.kinematics
+            .forward(q)
+            .unwrap_or_else(|| Vector::<2>::repeat(f64::NAN))
+    }
+
+    fn check_path(&self, period_s: f64, ticks: u64) -> Result<(), WorkspaceViolation> {
+        self.trajectory
+            .check_workspace(&self.kinematics, period_s, ticks)
+    }
+}
