@@ -15,7 +15,7 @@ pub mod sim;
 pub mod trajectory;
 
 pub use disturbance::DisturbanceSpec;
-pub use dynamics::ModelParams;
+pub use dynamics::{Dynamics, ModelParams};
 pub use kinematics::{CartesianState, JointState, Kinematics, LegLimits, WorkspaceRule};
 pub use plant::{Measurement, Plant, PlantError};
 pub use sensor::SensorSpec;

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::Vec2;
 use crate::disturbance::{Disturbance, DisturbanceSpec};
-use crate::dynamics::ModelParams;
+use crate::dynamics::{Dynamics, ModelParams};
 use crate::integrator::{PhaseState, rk4_step};
 use crate::kinematics::{Kinematics, LegLimits};
 use crate::plant::{Measurement, Plant, PlantError};
@@ -106,7 +106,7 @@ impl SimConfig {
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimulatedCkcm {
     config: SimConfig,
-    truth: ModelParams,
+    truth: Dynamics,
     kinematics: Kinematics,
     state: PhaseState<2>,
     force: Vec2,
@@ -124,7 +124,7 @@ impl SimulatedCkcm {
         }
         Ok(SimulatedCkcm {
             config,
-            truth: config.model.with_mass_scale(config.mass_scale),
+            truth: config.model.with_mass_scale(config.mass_scale).dynamics(),
             kinematics: Kinematics::new(config.model.d_m, config.legs),
             state: PhaseState {
                 q: Vec2::zeros(),
@@ -142,8 +142,8 @@ impl SimulatedCkcm {
         &self.config
     }
 
-    /// The true model (nominal masses times the mass scale).
-    pub fn true_model(&self) -> &ModelParams {
+    /// The true dynamics (nominal masses times the mass scale).
+    pub fn true_model(&self) -> &Dynamics {
         &self.truth
     }
 
@@ -243,13 +243,13 @@ impl Plant<2> for SimulatedCkcm {
     #[inline]
     fn lumped_dynamics(&self, mbar: &SVector<f64, 2>) -> Option<SVector<f64, 2>> {
         let tau_d = self.disturbance.force(self.time_s);
-        let q_ddot = self
-            .truth
-            .acceleration(&self.state.q, &self.state.q_dot, &self.force, &tau_d);
-        Some(
-            self.truth
-                .lumped(&self.state.q, &self.state.q_dot, &q_ddot, mbar, &tau_d),
-        )
+        Some(self.truth.lumped_under_force(
+            &self.state.q,
+            &self.state.q_dot,
+            &self.force,
+            mbar,
+            &tau_d,
+        ))
     }
 
     fn time_s(&self) -> f64 {
@@ -275,7 +275,13 @@ mod tests {
         for _ in 0..1000 {
             plant.advance(1e-3).unwrap();
         }
-        assert!((plant.state().q - q0).norm() < 1e-12);
+        // Not exactly: a rounding-level imbalance gives q̇ ≈ 1e-19 m/s, and sign(q̇)
+        // then switches the full 5 N of Coulomb friction on and off. 10 nm after 1 s.
+        let drift = (plant.state().q - q0).norm();
+        assert!(drift < 1e-7, "{drift}");
+        // The chatter's speed is one substep of Coulomb friction: 5 N / 0.59 kg × 0.1 ms.
+        let speed = plant.state().q_dot.amax();
+        assert!(speed < 2.0 * 5.0 / 0.59 * 1e-4, "{speed}");
         assert!((plant.time_s() - 1.0).abs() < 1e-9);
     }
 
@@ -365,7 +371,7 @@ mod tests {
             ..SimConfig::default()
         })
         .unwrap();
-        assert!((plant.true_model().m1_kg - 0.885).abs() < 1e-12);
+        assert!((plant.true_model().params().m1_kg - 0.885).abs() < 1e-12);
         assert_eq!(plant.config().model.m1_kg, 0.59);
     }
 }
