@@ -3,14 +3,13 @@
 
 use std::fmt::Write as _;
 
-use ckcm_control::{Controller, ControllerConfig, LawKind, Switching, SyncKind, VelocitySource};
-use ckcm_plant_sim::{Kinematics, SimConfig, SimulatedCkcm, Trajectory, TrajectorySpec};
+use ckcm_control::{ControllerConfig, LawKind, Switching, SyncKind, VelocitySource};
+use ckcm_plant_sim::{SimConfig, TrajectorySpec};
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{Engine, EngineError, EngineState, MetricsSummary, PlanarReference, RunLimits};
-
-/// The simulated paper run: the engine over the in-process plant and a planar trajectory.
-pub type PaperEngine = Engine<2, SimulatedCkcm, PlanarReference>;
+use crate::engine::{
+    EngineState, MetricsSummary, RunLimits, SetupError, SimulatedEngine, simulated_engine,
+};
 
 /// Which desired path to track.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -70,18 +69,12 @@ impl Default for PaperOptions {
     }
 }
 
-/// A reproduction could not be set up.
+/// A reproduction could not be run.
 #[derive(Debug, thiserror::Error)]
 pub enum ReproductionError {
-    /// The options give an invalid controller.
-    #[error("controller: {0}")]
-    Controller(#[from] ckcm_control::ValidationErrors),
-    /// The options give an invalid plant.
-    #[error("plant: {}", .0.iter().map(|(f, r)| format!("{f}: {r}")).collect::<Vec<_>>().join("; "))]
-    Plant(Vec<(String, String)>),
-    /// The engine refused the run.
+    /// The options give an invalid setup.
     #[error(transparent)]
-    Engine(#[from] EngineError),
+    Setup(#[from] SetupError),
     /// The plant faulted during the run.
     #[error("{scheme} faulted during the run: {fault}")]
     Faulted {
@@ -153,32 +146,22 @@ pub fn paper_controller(kind: LawKind, options: &PaperOptions) -> ControllerConf
     config
 }
 
-/// A ready-to-run engine for law `kind` under `options`.
-pub fn paper_engine(
-    kind: LawKind,
-    options: &PaperOptions,
-) -> Result<PaperEngine, ReproductionError> {
+/// A ready-to-run engine for law `kind` under `options` (Table 1 plant, ideal sensors).
+pub fn paper_engine(kind: LawKind, options: &PaperOptions) -> Result<SimulatedEngine, SetupError> {
     let sim = SimConfig {
         substeps: options.substeps,
         ..SimConfig::default()
     };
-    let plant = SimulatedCkcm::new(sim).map_err(ReproductionError::Plant)?;
-    let kinematics = Kinematics::new(sim.model.d_m, sim.legs);
-    let spec = match options.trajectory {
+    let trajectory = match options.trajectory {
         PaperTrajectory::Paper => TrajectorySpec::Paper,
         PaperTrajectory::Circle => TrajectorySpec::paper_circle(),
     };
-    let trajectory = Trajectory::new(spec).expect("the built-in trajectories are valid");
-    let controller = Controller::<2>::new(&paper_controller(kind, options))?;
-    Ok(Engine::new(
-        plant,
-        controller,
-        PlanarReference {
-            trajectory,
-            kinematics,
-        },
+    simulated_engine(
+        sim,
+        &paper_controller(kind, options),
+        trajectory,
         RunLimits::unsaturated(options.duration_s),
-    )?)
+    )
 }
 
 /// Runs law `kind` to the end and returns its metrics.

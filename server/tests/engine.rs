@@ -266,3 +266,153 @@ fn a_plant_fault_ends_the_run_after_its_sample() {
         other => panic!("an unpowered plant falls past its leg travel, got {other:?}"),
     }
 }
+
+mod simulated_options {
+    use ckcm_control::{ControllerConfig, LawKind, Vector};
+    use ckcm_plant_sim::disturbance::StepDisturbance;
+    use ckcm_plant_sim::{DisturbanceSpec, SensorSpec, SimConfig, TrajectorySpec};
+    use ckcm_server::engine::{RunLimits, Sample, SetupError, simulated_engine};
+
+    fn run(sim: SimConfig, kind: LawKind, duration_s: f64) -> Vec<Sample<2>> {
+        let mut engine = simulated_engine(
+            sim,
+            &ControllerConfig::paper(kind, 2),
+            TrajectorySpec::Paper,
+            RunLimits::unsaturated(duration_s),
+        )
+        .unwrap();
+        let mut samples = Vec::new();
+        engine.run_to_end(|s| samples.push(*s));
+        samples
+    }
+
+    #[test]
+    fn a_step_disturbance_shows_in_the_estimation_error_for_one_tick() {
+        // τ_d switches on between tick 250 and 251 (away from the velocity reversals of
+        // (52) at t = 0, 0.5, 1, … s, where Coulomb friction makes its own spike); H
+        // includes it at once, Ĥ only from the next tick.
+        let start_s = 250.5 * 9.999e-4;
+        let sim = SimConfig {
+            disturbance: DisturbanceSpec {
+                step: Some(StepDisturbance {
+                    start_s,
+                    force_n: [3.0, -2.0],
+                }),
+                ..DisturbanceSpec::default()
+            },
+            ..SimConfig::default()
+        };
+        let samples = run(sim, LawKind::TdeLinear, 0.8);
+        let est = |k: usize| samples[k].estimation_error.unwrap();
+        // Before the step the estimate is good to a few tens of mN.
+        assert!(est(249).amax() < 0.1, "{:?}", est(249));
+        // The first tick under the step: with τ_k fixed, H = τ_k − M̄ q̈_k and τ_d lowers
+        // q̈ by τ_d / M, so H − Ĥ jumps by (M̄ / M) τ_d = (0.1 / 0.59) (3, −2) N.
+        let jump = est(251) - est(250);
+        let want = Vector::<2>::new(3.0, -2.0) * (0.1 / 0.59);
+        assert!(
+            (jump - want).amax() < 0.15 * want.amax(),
+            "{jump:?} vs {want:?}"
+        );
+        // Then the TDE catches up: within a dozen ticks (12 ms) the error is under a
+        // quarter of that jump and stays there (until the velocity reversal at 0.5 s).
+        for k in 262..480 {
+            assert!(est(k).amax() < 0.25 * jump.amax(), "tick {k}: {:?}", est(k));
+        }
+        let hold_before = samples[249].force;
+        let hold_after = samples[300].force;
+        assert!(
+            hold_after[0] - hold_before[0] > 1.0,
+            "{hold_before:?} → {hold_after:?}"
+        );
+    }
+
+    #[test]
+    fn tde_tolerates_a_fifty_percent_heavier_plant_where_linear_does_not() {
+        let heavy = SimConfig {
+            mass_scale: 1.5,
+            ..SimConfig::default()
+        };
+        let aate = |samples: &[Sample<2>]| {
+            samples.iter().map(|s| s.e.abs()).sum::<Vector<2>>() / samples.len() as f64 * 1e3
+        };
+        let tde_nominal = aate(&run(SimConfig::default(), LawKind::TdeLinear, 4.0));
+        let tde_heavy = aate(&run(heavy, LawKind::TdeLinear, 4.0));
+        let linear_nominal = aate(&run(SimConfig::default(), LawKind::Linear, 4.0));
+        let linear_heavy = aate(&run(heavy, LawKind::Linear, 4.0));
+        // LINEAR's gravity sag grows with the mass (≈ ×1.5); TDE's error stays within 2×.
+        assert!(
+            linear_heavy.min() > 1.3 * linear_nominal.max(),
+            "{linear_nominal:?} → {linear_heavy:?}"
+        );
+        assert!(
+            tde_heavy.max() < 2.0 * tde_nominal.max(),
+            "{tde_nominal:?} → {tde_heavy:?}"
+        );
+        assert!(
+            tde_heavy.max() < 0.1,
+            "TDE-LINEAR still tracks within 0.1 mm: {tde_heavy:?}"
+        );
+    }
+
+    #[test]
+    fn sensor_quantization_reaches_the_controller() {
+        let sim = SimConfig {
+            sensor: SensorSpec {
+                position_resolution_m: 1e-5,
+                ..SensorSpec::default()
+            },
+            ..SimConfig::default()
+        };
+        for s in run(sim, LawKind::SynTdeLinear, 0.2) {
+            for q in s.q.iter() {
+                let steps = q / 1e-5;
+                assert!(
+                    (steps - steps.round()).abs() < 1e-6,
+                    "q = {q} is not on the 10 µm grid"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn every_bad_field_is_listed_before_anything_runs() {
+        let sim = SimConfig {
+            substeps: 0,
+            mass_scale: f64::NAN,
+            ..SimConfig::default()
+        };
+        match simulated_engine(
+            sim,
+            &ControllerConfig::paper(LawKind::Linear, 2),
+            TrajectorySpec::Paper,
+            RunLimits::unsaturated(1.0),
+        ) {
+            Err(SetupError::Plant(errors)) => {
+                let fields: Vec<_> = errors.iter().map(|(f, _)| f.as_str()).collect();
+                assert_eq!(fields, ["substeps", "mass_scale"]);
+            }
+            other => panic!("{:?}", other.err()),
+        }
+        let bad_circle = TrajectorySpec::Circle {
+            center_m: [0.37, -0.4],
+            radius_m: 0.0,
+            angular_velocity_rad_s: f64::INFINITY,
+            phase_rad: 0.0,
+        };
+        let err = simulated_engine(
+            SimConfig::default(),
+            &ControllerConfig::paper(LawKind::Linear, 2),
+            bad_circle,
+            RunLimits::unsaturated(1.0),
+        )
+        .err()
+        .unwrap();
+        let text = err.to_string();
+        assert!(
+            text.contains("trajectory.radius_m")
+                && text.contains("trajectory.angular_velocity_rad_s"),
+            "{text}"
+        );
+    }
+}

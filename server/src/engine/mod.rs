@@ -5,10 +5,12 @@
 mod metrics;
 mod reference;
 mod sample;
+mod simulated;
 
 pub use metrics::{MetricsAccumulator, MetricsSummary};
 pub use reference::{Desired, PlanarReference, Reference};
 pub use sample::Sample;
+pub use simulated::{SetupError, SimulatedEngine, simulated_engine};
 
 use ckcm_control::{Controller, JointMeasurement, ValidationErrors, Vector};
 use ckcm_plant_sim::{Plant, PlantError, WorkspaceViolation};
