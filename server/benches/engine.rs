@@ -1,5 +1,5 @@
-//! Benchmarks of the control core: one closed-loop tick per law, the law alone, and the
-//! whole 20 s paper run (20,002 ticks, 10 RK4 substeps each).
+//! Benchmarks of the control core: one closed-loop tick per law, the law alone, the plant
+//! alone, and the whole 20 s paper run (20,002 ticks, 10 RK4 substeps each).
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 use ckcm_control::{
     Controller, ControllerConfig, JointMeasurement, JointReference, LawKind, Vector,
 };
+use ckcm_plant_sim::{Plant, SimConfig, SimulatedCkcm};
 use ckcm_server::reproduction::{PaperOptions, paper_engine};
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 
@@ -56,6 +57,26 @@ fn law_only(c: &mut Criterion) {
     group.finish();
 }
 
+fn plant_only(c: &mut Criterion) {
+    let mut group = c.benchmark_group("plant_advance");
+    for substeps in [1, 10] {
+        let mut plant = SimulatedCkcm::new(SimConfig {
+            substeps,
+            ..SimConfig::default()
+        })
+        .expect("default plant");
+        let q0 = Vector::<2>::new(0.5573, 0.5596);
+        plant.start_at_rest(&q0).expect("inside the workspace");
+        // Hold gravity: the plant stays near q0 however many periods the bench runs.
+        let hold = plant.true_model().gravity(&q0);
+        plant.apply_force(&hold);
+        group.bench_function(format!("{substeps}_rk4_substeps"), |b| {
+            b.iter(|| plant.advance(black_box(9.999e-4)))
+        });
+    }
+    group.finish();
+}
+
 fn paper_run(c: &mut Criterion) {
     let options = PaperOptions::default();
     let mut group = c.benchmark_group("paper_run_20s");
@@ -80,5 +101,5 @@ fn paper_run(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, tick, law_only, paper_run);
+criterion_group!(benches, tick, law_only, plant_only, paper_run);
 criterion_main!(benches);
