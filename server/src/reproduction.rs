@@ -85,42 +85,24 @@ pub enum ReproductionError {
     },
 }
 
-/// One law's figures, as printed by `--json`.
+/// One law's figures, as printed by `--json`: its name, then the metrics' fields
+/// (`aate_mm`, `aase_mm`, `aace_mm`, `aaee_n`, `rms_e_mm`, `max_abs_e_mm`,
+/// `max_abs_force_n`, `chattering_n`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SchemeReport {
     /// The law's machine name.
     pub scheme: String,
-    /// AATE per joint, mm.
-    pub aate_mm: Vec<f64>,
-    /// AASE per joint, mm.
-    pub aase_mm: Vec<f64>,
-    /// AACE per joint, mm.
-    pub aace_mm: Vec<f64>,
-    /// AAEE per joint, N (null for LINEAR).
-    pub aaee_n: Option<Vec<f64>>,
-    /// RMS e per joint, mm.
-    pub rms_e_mm: Vec<f64>,
-    /// max |e| per joint, mm.
-    pub max_abs_e_mm: Vec<f64>,
-    /// max |τ|, N.
-    pub max_abs_force_n: f64,
-    /// mean |Δτ| per joint, N.
-    pub chattering_n: Vec<f64>,
+    /// The run's metrics.
+    #[serde(flatten)]
+    pub metrics: MetricsSummary,
 }
 
 impl SchemeReport {
     /// The report of law `kind` from its run's metrics.
-    pub fn new(kind: LawKind, m: MetricsSummary) -> Self {
+    pub fn new(kind: LawKind, metrics: MetricsSummary) -> Self {
         SchemeReport {
             scheme: kind.name().to_owned(),
-            aate_mm: m.aate_mm,
-            aase_mm: m.aase_mm,
-            aace_mm: m.aace_mm,
-            aaee_n: m.aaee_n,
-            rms_e_mm: m.rms_e_mm,
-            max_abs_e_mm: m.max_abs_e_mm,
-            max_abs_force_n: m.max_abs_force_n,
-            chattering_n: m.chattering_n,
+            metrics,
         }
     }
 }
@@ -237,7 +219,7 @@ pub mod printed {
 /// One row of a printed table: a label, our value, the paper's value.
 struct Row {
     label: &'static str,
-    ours: fn(&SchemeReport) -> Option<f64>,
+    ours: fn(&MetricsSummary) -> Option<f64>,
     paper: fn(LawKind) -> Option<f64>,
 }
 
@@ -262,7 +244,7 @@ fn write_table(
                 .schemes
                 .iter()
                 .find(|s| s.scheme == k.name())
-                .and_then(row.ours);
+                .and_then(|s| (row.ours)(&s.metrics));
             let cell = format!("{:>10} | {:<10}", fmt(ours), fmt((row.paper)(*k)));
             let _ = write!(out, "{cell:^25}");
         }
@@ -354,14 +336,15 @@ pub fn render_tables(report: &PaperReport) -> String {
     );
     for s in &report.schemes {
         let pair = |v: &[f64]| format!("{:.3e}, {:.3e}", v[0], v[1]);
+        let m = &s.metrics;
         let _ = writeln!(
             out,
             "{:<16}{:>22}{:>22}{:>14.3}{:>22}",
             s.scheme,
-            pair(&s.rms_e_mm),
-            pair(&s.max_abs_e_mm),
-            s.max_abs_force_n,
-            pair(&s.chattering_n)
+            pair(&m.rms_e_mm),
+            pair(&m.max_abs_e_mm),
+            m.max_abs_force_n,
+            pair(&m.chattering_n)
         );
     }
     out

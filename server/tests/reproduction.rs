@@ -113,6 +113,7 @@ fn check(options: &PaperOptions, expected: &[Expected], tolerance_of: impl Fn(La
             .schemes
             .iter()
             .find(|s| s.scheme == want.kind.name())
+            .map(|s| &s.metrics)
             .expect("every law is reported");
         let tol = tolerance_of(want.kind);
         let name = want.kind.name();
@@ -214,4 +215,44 @@ fn tables_show_every_law_with_the_papers_values() {
         );
     }
     assert!(text.contains("Table 3") && text.contains("Table 4") && text.contains("Table 5"));
+}
+
+#[test]
+fn json_has_exactly_the_documented_keys() {
+    let report = run_paper(&PaperOptions {
+        duration_s: 0.1,
+        ..PaperOptions::default()
+    })
+    .unwrap();
+    let value = serde_json::to_value(&report).unwrap();
+    let top: Vec<_> = value.as_object().unwrap().keys().cloned().collect();
+    assert_eq!(top, ["duration_s", "period_s", "schemes"]);
+    let text = serde_json::to_string(&report).unwrap();
+    assert!(
+        text.starts_with(
+            r#"{"duration_s":0.1,"period_s":0.0009999,"schemes":[{"scheme":"linear","aate_mm":["#
+        ),
+        "{text}"
+    );
+    for scheme in value["schemes"].as_array().unwrap() {
+        let mut keys: Vec<_> = scheme.as_object().unwrap().keys().cloned().collect();
+        keys.sort();
+        assert_eq!(
+            keys,
+            [
+                "aace_mm",
+                "aaee_n",
+                "aase_mm",
+                "aate_mm",
+                "chattering_n",
+                "max_abs_e_mm",
+                "max_abs_force_n",
+                "rms_e_mm",
+                "scheme"
+            ]
+        );
+    }
+    assert!(value["schemes"][0]["aaee_n"].is_null());
+    assert_eq!(value["schemes"][4]["scheme"], "syn-tde-nftsmc");
+    assert_eq!(value["schemes"][4]["aaee_n"].as_array().unwrap().len(), 2);
 }

@@ -25,8 +25,6 @@ pub struct MetricsAccumulator<const N: usize> {
 /// The metrics of a run, in the units of the paper's tables (errors in mm, forces in N).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MetricsSummary {
-    /// Ticks averaged over.
-    pub ticks: u64,
     /// AATE: mean |e_i| per joint, mm (Table 3).
     pub aate_mm: Vec<f64>,
     /// AASE: mean |e_s,i| per joint, mm (Table 4).
@@ -101,7 +99,6 @@ impl<const N: usize> MetricsAccumulator<N> {
         let n = self.ticks.max(1) as f64;
         let mm = |v: &Vector<N>, scale: f64| v.iter().map(|x| x * scale).collect::<Vec<f64>>();
         MetricsSummary {
-            ticks: self.ticks,
             aate_mm: mm(&self.sum_abs_e, 1e3 / n),
             aase_mm: mm(&self.sum_abs_e_s, 1e3 / n),
             aace_mm: mm(&self.sum_abs_e_c, 1e3 / n),
@@ -148,7 +145,7 @@ mod tests {
         m.add(&sample(1, [-3e-3, 0.0], [-1.0, 4.0], Some([1.5, 0.5])));
         m.add(&sample(2, [0.0, 2e-3], [1.0, 4.0], None));
         let s = m.summary();
-        assert_eq!(s.ticks, 3);
+        assert_eq!(m.ticks(), 3);
         let close = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-12);
         assert!(
             close(&s.aate_mm, &[4.0 / 3.0, 4.0 / 3.0]),
