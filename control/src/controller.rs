@@ -139,6 +139,28 @@ impl<const N: usize> Controller<N> {
         Ok(())
     }
 
+    /// Exchanges every parameter (law, gains, matrices, options) with `other`, keeping
+    /// this controller's TDE history, so that a parameter set built and validated
+    /// elsewhere takes effect at the next tick. Neither allocates nor frees, so the
+    /// control loop can call it; `other` leaves with the old parameters, for the caller
+    /// to drop. Returns false, changing nothing, if the periods differ (the TDE delay
+    /// cannot change under a running history).
+    pub fn swap_parameters(&mut self, other: &mut Controller<N>) -> bool {
+        if other.config.period_s != self.config.period_s {
+            return false;
+        }
+        std::mem::swap(&mut self.config, &mut other.config);
+        std::mem::swap(&mut self.kind, &mut other.kind);
+        std::mem::swap(&mut self.law, &mut other.law);
+        std::mem::swap(&mut self.mbar, &mut other.mbar);
+        std::mem::swap(&mut self.sync, &mut other.sync);
+        std::mem::swap(&mut self.coupling, &mut other.coupling);
+        std::mem::swap(&mut self.velocity, &mut other.velocity);
+        self.tde.set_mbar(self.mbar);
+        other.tde.set_mbar(other.mbar);
+        true
+    }
+
     /// Forgets the TDE history, for a new run.
     pub fn reset(&mut self) {
         self.tde.reset();

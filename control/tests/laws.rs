@@ -415,3 +415,33 @@ fn configuration_reads_from_json_and_refuses_unknown_fields() {
         want
     );
 }
+
+#[test]
+fn swapping_parameters_keeps_the_history_and_refuses_another_period() {
+    let r = reference([0.5, 0.6], [0.0, 0.0], [0.0, 0.0]);
+    let mut running =
+        Controller::<2>::new(&ControllerConfig::paper(LawKind::SynTdeNftsmc, 2)).unwrap();
+    running.step(&measured([0.499, 0.6], [0.0, 0.0]), &r);
+    let mut reference_run = running.clone();
+    let mut incoming =
+        Controller::<2>::new(&ControllerConfig::paper(LawKind::SynTdeSmc, 2)).unwrap();
+    assert!(running.swap_parameters(&mut incoming));
+    assert_eq!(running.kind(), LawKind::SynTdeSmc);
+    assert_eq!(
+        incoming.kind(),
+        LawKind::SynTdeNftsmc,
+        "the old parameters come back"
+    );
+    reference_run
+        .reconfigure(&ControllerConfig::paper(LawKind::SynTdeSmc, 2))
+        .unwrap();
+    let a = running.step(&measured([0.499, 0.6], [0.0, 0.0]), &r);
+    let b = reference_run.step(&measured([0.499, 0.6], [0.0, 0.0]), &r);
+    assert_eq!(a, b, "swap is the same as reconfigure");
+    let mut other_period_config = ControllerConfig::paper(LawKind::Linear, 2);
+    other_period_config.period_s = 1e-3;
+    let mut other_period = Controller::<2>::new(&other_period_config).unwrap();
+    let before = running.clone();
+    assert!(!running.swap_parameters(&mut other_period));
+    assert_eq!(running, before);
+}

@@ -18,9 +18,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::{Mat2, Vec2};
 
-/// The physical parameters of Table 1 (all configurable).
+/// The physical parameters of Table 1 (all configurable; a missing field takes Table 1's
+/// value).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct ModelParams {
     /// m: mass of each leg's fixed part, kg (Table 1: "link's total mass").
     pub m_kg: f64,

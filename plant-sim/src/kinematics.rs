@@ -34,7 +34,7 @@ pub struct JointState {
 /// docs/reproduction.md): a leg cannot be shorter than its fixed part l_s = 0.26 m, and
 /// 1 m is a generous stroke that (52) stays far inside (0.49 m to 0.63 m).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct LegLimits {
     /// Shortest allowed leg length, m.
     pub min_m: f64,

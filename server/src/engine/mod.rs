@@ -202,6 +202,21 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
         Ok(self.tick)
     }
 
+    /// Exchanges the controller's parameters with `incoming` before the next tick
+    /// (see [`Controller::swap_parameters`]); `incoming` leaves with the old ones. Returns
+    /// the tick at which the new parameters take effect, or `None` (nothing changed) if
+    /// the periods differ. Allocation-free, for the run thread.
+    pub fn swap_controller_parameters(&mut self, incoming: &mut Controller<N>) -> Option<u64> {
+        self.controller
+            .swap_parameters(incoming)
+            .then_some(self.tick)
+    }
+
+    /// Brings the plant to its safe state: zero force.
+    pub fn make_safe(&mut self) {
+        self.plant.apply_force(&Vector::<N>::zeros());
+    }
+
     /// Where the run is.
     pub fn state(&self) -> EngineState {
         self.state

@@ -1,0 +1,14 @@
+//! The `ckcm.v1` gRPC API: messages, service clients and servers generated from
+//! `proto/ckcm/v1/ckcm.proto`, and its encoded file descriptor set for reflection.
+
+#![allow(missing_docs)]
+
+/// Package `ckcm.v1`.
+pub mod v1 {
+    #![allow(clippy::all, clippy::pedantic)]
+    tonic::include_proto!("ckcm.v1");
+}
+
+/// The encoded `FileDescriptorSet` of `ckcm.v1`, for `tonic-reflection`.
+pub const FILE_DESCRIPTOR_SET: &[u8] =
+    include_bytes!(concat!(env!("OUT_DIR"), "/ckcm_v1_descriptor.bin"));

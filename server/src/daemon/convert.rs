@@ -1,0 +1,713 @@
+//! Conversions between the `ckcm.v1` messages and the domain types, with errors that
+//! name the request field (as the client spelled it) and the rule it breaks.
+
+use ckcm_control::params::PAPER_PERIOD_S;
+use ckcm_control::{
+    ControllerConfig, LawKind, LawParams, LinearParams, NftsmcParams, SmcParams, Switching,
+    SynLinearParams, SyncKind, VelocitySource,
+};
+use ckcm_plant_sim::disturbance::{NoiseDisturbance, SineDisturbance, StepDisturbance};
+use ckcm_plant_sim::trajectory::Waypoint;
+use ckcm_plant_sim::{DisturbanceSpec, SensorSpec, TrajectorySpec};
+use ckcm_proto::v1 as pb;
+
+use super::recorder::{EndReason, TimingStats};
+use super::runner::ClockMode;
+use super::{ControllerView, DaemonError, RigView, RunView, SimulationOverrides};
+use crate::engine::{MetricsSummary, Sample};
+
+fn invalid(field: &str, rule: impl std::fmt::Display) -> DaemonError {
+    DaemonError::InvalidArgument(format!("{field}: {rule}"))
+}
+
+/// The law of a proto enum value.
+pub fn law_from_proto(value: i32, field: &str) -> Result<LawKind, DaemonError> {
+    match pb::Law::try_from(value) {
+        Ok(pb::Law::Linear) => Ok(LawKind::Linear),
+        Ok(pb::Law::TdeLinear) => Ok(LawKind::TdeLinear),
+        Ok(pb::Law::SynTdeLinear) => Ok(LawKind::SynTdeLinear),
+        Ok(pb::Law::SynTdeSmc) => Ok(LawKind::SynTdeSmc),
+        Ok(pb::Law::SynTdeNftsmc) => Ok(LawKind::SynTdeNftsmc),
+        Ok(pb::Law::Unspecified) | Err(_) => Err(invalid(
+            field,
+            format!(
+                "must be one of LAW_LINEAR, LAW_TDE_LINEAR, LAW_SYN_TDE_LINEAR, LAW_SYN_TDE_SMC, LAW_SYN_TDE_NFTSMC, got {value}"
+            ),
+        )),
+    }
+}
+
+/// The proto enum value of a law.
+pub fn law_to_proto(kind: LawKind) -> pb::Law {
+    match kind {
+        LawKind::Linear => pb::Law::Linear,
+        LawKind::TdeLinear => pb::Law::TdeLinear,
+        LawKind::SynTdeLinear => pb::Law::SynTdeLinear,
+        LawKind::SynTdeSmc => pb::Law::SynTdeSmc,
+        LawKind::SynTdeNftsmc => pb::Law::SynTdeNftsmc,
+    }
+}
+
+fn gains_field(kind: LawKind) -> &'static str {
+    match kind {
+        LawKind::Linear => "linear",
+        LawKind::TdeLinear => "tde_linear",
+        LawKind::SynTdeLinear => "syn_tde_linear",
+        LawKind::SynTdeSmc => "syn_tde_smc",
+        LawKind::SynTdeNftsmc => "syn_tde_nftsmc",
+    }
+}
+
+/// The request field that a domain validation field corresponds to.
+fn spec_field(prefix: &str, kind: LawKind, field: &str) -> String {
+    if field.starts_with("period_s") || field.starts_with("preload_n") || field == "n" {
+        return format!("{prefix}{field}");
+    }
+    let field = field
+        .strip_prefix("mbar")
+        .map_or_else(|| field.to_owned(), |rest| format!("mbar_kg{rest}"));
+    format!("{prefix}gains.{}.{field}", gains_field(kind))
+}
+
+/// Validates a controller configuration for a 2-DOF rig, naming request fields.
+pub fn validate_spec(config: &ControllerConfig, prefix: &str) -> Result<(), DaemonError> {
+    config.validate(2).map_err(|errors| {
+        DaemonError::InvalidArgument(
+            errors
+                .0
+                .iter()
+                .map(|e| {
+                    format!(
+                        "{}: {}",
+                        spec_field(prefix, config.law.kind(), &e.field),
+                        e.rule
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join("; "),
+        )
+    })
+}
+
+/// The switching function of a request (absent: sign).
+pub fn switching_from_proto(
+    s: Option<&pb::Switching>,
+    field: &str,
+) -> Result<Switching, DaemonError> {
+    let Some(s) = s else {
+        return Ok(Switching::Sign);
+    };
+    match pb::switching::Kind::try_from(s.kind) {
+        Ok(pb::switching::Kind::Unspecified | pb::switching::Kind::Sign) => Ok(Switching::Sign),
+        Ok(pb::switching::Kind::Sat) => Ok(Switching::Sat { phi: s.phi }),
+        Ok(pb::switching::Kind::Tanh) => Ok(Switching::Tanh { phi: s.phi }),
+        Err(_) => Err(invalid(
+            &format!("{field}.kind"),
+            format!("unknown switching kind {}", s.kind),
+        )),
+    }
+}
+
+fn switching_to_proto(s: Switching) -> pb::Switching {
+    match s {
+        Switching::Sign => pb::Switching {
+            kind: pb::switching::Kind::Sign.into(),
+            phi: 0.0,
+        },
+        Switching::Sat { phi } => pb::Switching {
+            kind: pb::switching::Kind::Sat.into(),
+            phi,
+        },
+        Switching::Tanh { phi } => pb::Switching {
+            kind: pb::switching::Kind::Tanh.into(),
+            phi,
+        },
+    }
+}
+
+/// A controller specification from a request (not yet validated: see [`validate_spec`]).
+pub fn spec_from_proto(
+    spec: Option<&pb::ControllerSpec>,
+    prefix: &str,
+) -> Result<ControllerConfig, DaemonError> {
+    let spec = spec.ok_or_else(|| invalid(prefix.trim_end_matches('.'), "is required"))?;
+    let gains = spec
+        .gains
+        .as_ref()
+        .and_then(|g| g.gains.as_ref())
+        .ok_or_else(|| invalid(&format!("{prefix}gains"), "one law's gains are required (linear, tde_linear, syn_tde_linear, syn_tde_smc or syn_tde_nftsmc)"))?;
+    use pb::law_gains::Gains;
+    let law = match gains {
+        Gains::Linear(g) | Gains::TdeLinear(g) => {
+            let p = LinearParams {
+                mbar: g.mbar_kg.clone(),
+                kp: g.kp.clone(),
+                kd: g.kd.clone(),
+            };
+            if matches!(gains, Gains::Linear(_)) {
+                LawParams::Linear(p)
+            } else {
+                LawParams::TdeLinear(p)
+            }
+        }
+        Gains::SynTdeLinear(g) => LawParams::SynTdeLinear(SynLinearParams {
+            mbar: g.mbar_kg.clone(),
+            kp: g.kp.clone(),
+            kd: g.kd.clone(),
+            alpha: g.alpha.clone(),
+        }),
+        Gains::SynTdeSmc(g) => LawParams::SynTdeSmc(SmcParams {
+            mbar: g.mbar_kg.clone(),
+            k1: g.k1.clone(),
+            ke: g.ke.clone(),
+            ksw: g.ksw.clone(),
+            alpha: g.alpha.clone(),
+            switching: switching_from_proto(
+                g.switching.as_ref(),
+                &format!("{prefix}gains.syn_tde_smc.switching"),
+            )?,
+        }),
+        Gains::SynTdeNftsmc(g) => LawParams::SynTdeNftsmc(NftsmcParams {
+            mbar: g.mbar_kg.clone(),
+            p1: g.p1,
+            q1: g.q1,
+            p2: g.p2,
+            q2: g.q2,
+            k1: g.k1.clone(),
+            k2: g.k2.clone(),
+            k: g.k.clone(),
+            ksw: g.ksw.clone(),
+            alpha: g.alpha.clone(),
+            switching: switching_from_proto(
+                g.switching.as_ref(),
+                &format!("{prefix}gains.syn_tde_nftsmc.switching"),
+            )?,
+        }),
+    };
+    let sync = match pb::SyncMatrix::try_from(spec.sync) {
+        Ok(pb::SyncMatrix::Unspecified | pb::SyncMatrix::Cyclic) => SyncKind::Cyclic,
+        Ok(pb::SyncMatrix::Tridiagonal) => SyncKind::Tridiagonal,
+        Err(_) => {
+            return Err(invalid(
+                &format!("{prefix}sync"),
+                format!("unknown sync matrix {}", spec.sync),
+            ));
+        }
+    };
+    let velocity = match pb::VelocitySource::try_from(spec.velocity) {
+        Ok(pb::VelocitySource::Unspecified | pb::VelocitySource::Measured) => {
+            VelocitySource::Measured
+        }
+        Ok(pb::VelocitySource::Difference) => VelocitySource::Difference,
+        Err(_) => {
+            return Err(invalid(
+                &format!("{prefix}velocity"),
+                format!("unknown velocity source {}", spec.velocity),
+            ));
+        }
+    };
+    Ok(ControllerConfig {
+        law,
+        period_s: spec.period_s,
+        sync,
+        velocity,
+        preload_n: (!spec.preload_n.is_empty()).then(|| spec.preload_n.clone()),
+    })
+}
+
+/// The proto form of a controller configuration.
+pub fn spec_to_proto(c: &ControllerConfig) -> pb::ControllerSpec {
+    use pb::law_gains::Gains;
+    let gains = match &c.law {
+        LawParams::Linear(p) | LawParams::TdeLinear(p) => {
+            let g = pb::LinearGains {
+                mbar_kg: p.mbar.clone(),
+                kp: p.kp.clone(),
+                kd: p.kd.clone(),
+            };
+            if matches!(c.law, LawParams::Linear(_)) {
+                Gains::Linear(g)
+            } else {
+                Gains::TdeLinear(g)
+            }
+        }
+        LawParams::SynTdeLinear(p) => Gains::SynTdeLinear(pb::SynLinearGains {
+            mbar_kg: p.mbar.clone(),
+            kp: p.kp.clone(),
+            kd: p.kd.clone(),
+            alpha: p.alpha.clone(),
+        }),
+        LawParams::SynTdeSmc(p) => Gains::SynTdeSmc(pb::SmcGains {
+            mbar_kg: p.mbar.clone(),
+            k1: p.k1.clone(),
+            ke: p.ke.clone(),
+            ksw: p.ksw.clone(),
+            alpha: p.alpha.clone(),
+            switching: Some(switching_to_proto(p.switching)),
+        }),
+        LawParams::SynTdeNftsmc(p) => Gains::SynTdeNftsmc(pb::NftsmcGains {
+            mbar_kg: p.mbar.clone(),
+            p1: p.p1,
+            q1: p.q1,
+            p2: p.p2,
+            q2: p.q2,
+            k1: p.k1.clone(),
+            k2: p.k2.clone(),
+            k: p.k.clone(),
+            ksw: p.ksw.clone(),
+            alpha: p.alpha.clone(),
+            switching: Some(switching_to_proto(p.switching)),
+        }),
+    };
+    pb::ControllerSpec {
+        gains: Some(pb::LawGains { gains: Some(gains) }),
+        period_s: c.period_s,
+        sync: match c.sync {
+            SyncKind::Cyclic => pb::SyncMatrix::Cyclic,
+            SyncKind::Tridiagonal => pb::SyncMatrix::Tridiagonal,
+        }
+        .into(),
+        velocity: match c.velocity {
+            VelocitySource::Measured => pb::VelocitySource::Measured,
+            VelocitySource::Difference => pb::VelocitySource::Difference,
+        }
+        .into(),
+        preload_n: c.preload_n.clone().unwrap_or_default(),
+    }
+}
+
+/// The configuration a CreateController request asks for.
+pub fn create_request(req: &pb::CreateControllerRequest) -> Result<ControllerConfig, DaemonError> {
+    use pb::create_controller_request::Source;
+    let config = match &req.source {
+        Some(Source::Preset(law)) => {
+            let kind = law_from_proto(*law, "preset")?;
+            let mut c = ControllerConfig::paper(kind, 2);
+            c.law.set_switching(switching_from_proto(
+                req.preset_switching.as_ref(),
+                "preset_switching",
+            )?);
+            c
+        }
+        Some(Source::Spec(spec)) => spec_from_proto(Some(spec), "spec.")?,
+        None => {
+            return Err(invalid(
+                "source",
+                "give either `preset` (a law) or `spec` (explicit gains)",
+            ));
+        }
+    };
+    let prefix = if matches!(req.source, Some(Source::Spec(_))) {
+        "spec."
+    } else {
+        "preset."
+    };
+    validate_spec(&config, prefix)?;
+    debug_assert!(config.period_s > 0.0 || config.period_s == PAPER_PERIOD_S);
+    Ok(config)
+}
+
+/// The pacing of a run.
+pub fn clock_from_proto(value: i32) -> Result<ClockMode, DaemonError> {
+    match pb::Clock::try_from(value) {
+        Ok(pb::Clock::Realtime) => Ok(ClockMode::Realtime),
+        Ok(pb::Clock::Accelerated) => Ok(ClockMode::Accelerated),
+        _ => Err(invalid(
+            "clock",
+            format!("must be CLOCK_REALTIME or CLOCK_ACCELERATED, got {value}"),
+        )),
+    }
+}
+
+fn clock_to_proto(c: ClockMode) -> pb::Clock {
+    match c {
+        ClockMode::Realtime => pb::Clock::Realtime,
+        ClockMode::Accelerated => pb::Clock::Accelerated,
+    }
+}
+
+fn point(p: Option<&pb::Point>, field: &str) -> Result<[f64; 2], DaemonError> {
+    let p = p.ok_or_else(|| invalid(field, "is required"))?;
+    Ok([p.x_m, p.y_m])
+}
+
+/// The trajectory of a StartRun request. Field names in later trajectory errors
+/// (`trajectory.radius_m`, …) are the plant-sim names, which match these messages.
+pub fn trajectory_from_proto(t: Option<&pb::Trajectory>) -> Result<TrajectorySpec, DaemonError> {
+    use pb::trajectory::Kind;
+    let kind = t.and_then(|t| t.kind.as_ref()).ok_or_else(|| {
+        invalid(
+            "trajectory",
+            "one of paper, circle, line, minimum_jerk or waypoints is required",
+        )
+    })?;
+    Ok(match kind {
+        Kind::Paper(_) => TrajectorySpec::Paper,
+        Kind::Circle(c) => TrajectorySpec::Circle {
+            center_m: point(c.center.as_ref(), "trajectory.circle.center")?,
+            radius_m: c.radius_m,
+            angular_velocity_rad_s: c.angular_velocity_rad_s,
+            phase_rad: c.phase_rad,
+        },
+        Kind::Line(l) => TrajectorySpec::Line {
+            start_m: point(l.start.as_ref(), "trajectory.line.start")?,
+            end_m: point(l.end.as_ref(), "trajectory.line.end")?,
+            duration_s: l.duration_s,
+        },
+        Kind::MinimumJerk(l) => TrajectorySpec::MinimumJerk {
+            start_m: point(l.start.as_ref(), "trajectory.minimum_jerk.start")?,
+            end_m: point(l.end.as_ref(), "trajectory.minimum_jerk.end")?,
+            duration_s: l.duration_s,
+        },
+        Kind::Waypoints(w) => TrajectorySpec::Waypoints {
+            points: w
+                .points
+                .iter()
+                .enumerate()
+                .map(|(i, p)| {
+                    Ok(Waypoint {
+                        time_s: p.time_s,
+                        position_m: point(
+                            p.position.as_ref(),
+                            &format!("trajectory.waypoints.points[{i}].position"),
+                        )?,
+                    })
+                })
+                .collect::<Result<_, DaemonError>>()?,
+        },
+    })
+}
+
+fn pair(values: &[f64], field: &str) -> Result<Option<[f64; 2]>, DaemonError> {
+    match values {
+        [] => Ok(None),
+        [a, b] => Ok(Some([*a, *b])),
+        other => Err(invalid(
+            field,
+            format!(
+                "must have 2 entries (one per joint) or none, got {}",
+                other.len()
+            ),
+        )),
+    }
+}
+
+/// The simulation options of a StartRun request.
+pub fn simulation_from_proto(
+    o: Option<&pb::SimulationOptions>,
+) -> Result<SimulationOverrides, DaemonError> {
+    let Some(o) = o else {
+        return Ok(SimulationOverrides::default());
+    };
+    let disturbance = DisturbanceSpec {
+        step: pair(&o.step_force_n, "simulation.step_force_n")?.map(|force_n| StepDisturbance {
+            start_s: o.step_start_s,
+            force_n,
+        }),
+        sine: pair(&o.sine_amplitude_n, "simulation.sine_amplitude_n")?.map(|amplitude_n| {
+            SineDisturbance {
+                amplitude_n,
+                frequency_hz: o.sine_frequency_hz,
+                phase_rad: o.sine_phase_rad,
+            }
+        }),
+        noise: pair(&o.noise_std_n, "simulation.noise_std_n")?.map(|std_n| NoiseDisturbance {
+            std_n,
+            seed: o.seed,
+        }),
+    };
+    let sensor_used = o.position_resolution_m != 0.0
+        || o.position_noise_std_m != 0.0
+        || o.velocity_noise_std_m_s != 0.0;
+    Ok(SimulationOverrides {
+        mass_scale: (o.mass_scale != 0.0).then_some(o.mass_scale),
+        disturbance,
+        sensor: sensor_used.then_some(SensorSpec {
+            position_resolution_m: o.position_resolution_m,
+            position_noise_std_m: o.position_noise_std_m,
+            velocity_noise_std_m_s: o.velocity_noise_std_m_s,
+            seed: o.seed,
+            ..SensorSpec::default()
+        }),
+    })
+}
+
+/// The proto form of a rig.
+pub fn rig_to_proto(r: &RigView) -> pb::Rig {
+    let m = &r.config.model;
+    pb::Rig {
+        id: r.id.clone(),
+        kind: pb::RigKind::Simulated.into(),
+        dof: 2,
+        model: Some(pb::PlantModel {
+            m_kg: m.m_kg,
+            m1_kg: m.m1_kg,
+            d_m: m.d_m,
+            ls_m: m.ls_m,
+            viscous_n_s_per_m: m.viscous_n_s_per_m.to_vec(),
+            coulomb_n: m.coulomb_n.to_vec(),
+            g_m_s2: m.g_m_s2,
+        }),
+        leg_min_m: r.config.legs.min_m,
+        leg_max_m: r.config.legs.max_m,
+        force_limit_n: r
+            .config
+            .force_limit_n
+            .map(|f| f.to_vec())
+            .unwrap_or_default(),
+        substeps: r.config.substeps,
+        state: if r.active_run.is_some() {
+            pb::RigState::Running
+        } else if r.faulted {
+            pb::RigState::Faulted
+        } else {
+            pb::RigState::Idle
+        }
+        .into(),
+        active_run_id: r.active_run.clone().unwrap_or_default(),
+    }
+}
+
+/// The proto form of a controller.
+pub fn controller_to_proto(c: &ControllerView) -> pb::Controller {
+    pb::Controller {
+        id: c.id.clone(),
+        rig_id: c.rig_id.clone(),
+        law: law_to_proto(c.config.law.kind()).into(),
+        spec: Some(spec_to_proto(&c.config)),
+        active_run_id: c.active_run.clone().unwrap_or_default(),
+    }
+}
+
+/// The proto form of metrics over `ticks` ticks.
+pub fn metrics_to_proto(m: &MetricsSummary, ticks: u64) -> pb::Metrics {
+    pb::Metrics {
+        ticks,
+        aate_mm: m.aate_mm.clone(),
+        aase_mm: m.aase_mm.clone(),
+        aace_mm: m.aace_mm.clone(),
+        aaee_n: m.aaee_n.clone().unwrap_or_default(),
+        rms_e_mm: m.rms_e_mm.clone(),
+        max_abs_e_mm: m.max_abs_e_mm.clone(),
+        max_abs_force_n: m.max_abs_force_n,
+        chattering_n: m.chattering_n.clone(),
+    }
+}
+
+fn timing_to_proto(t: &TimingStats) -> pb::LoopTiming {
+    pb::LoopTiming {
+        samples: t.samples,
+        period_error_p50_s: t.p50_s,
+        period_error_p99_s: t.p99_s,
+        period_error_p999_s: t.p999_s,
+        period_error_max_s: t.max_s,
+        overruns: t.overruns,
+        missed_ticks: t.missed_ticks,
+    }
+}
+
+fn end_reason_to_proto(r: EndReason) -> pb::EndReason {
+    match r {
+        EndReason::Completed => pb::EndReason::Completed,
+        EndReason::Stopped => pb::EndReason::Stopped,
+        EndReason::Fault => pb::EndReason::Fault,
+        EndReason::Shutdown => pb::EndReason::Shutdown,
+        EndReason::Overflow => pb::EndReason::Overflow,
+    }
+}
+
+/// The proto form of a run.
+pub fn run_to_proto(r: &RunView) -> pb::Run {
+    let (state, reason, fault, metrics, timing, ticks) = match &r.ended {
+        Some(end) => (
+            pb::RunState::Ended,
+            end_reason_to_proto(end.reason),
+            end.fault.clone().unwrap_or_default(),
+            end.metrics.clone(),
+            end.timing,
+            end.ticks,
+        ),
+        None => (
+            pb::RunState::Running,
+            pb::EndReason::Unspecified,
+            String::new(),
+            r.live.metrics.summary(),
+            r.live.timing,
+            r.live.metrics.ticks(),
+        ),
+    };
+    let done = r.ended.as_ref().map_or(r.ticks_done, |e| e.ticks);
+    pb::Run {
+        id: r.id.clone(),
+        rig_id: r.rig_id.clone(),
+        controller_id: r.controller_id.clone(),
+        law: law_to_proto(r.law).into(),
+        clock: clock_to_proto(r.clock).into(),
+        state: state.into(),
+        end_reason: reason.into(),
+        fault,
+        ticks_done: done,
+        total_ticks: r.total_ticks,
+        period_s: r.period_s,
+        progress: if r.total_ticks == 0 {
+            0.0
+        } else {
+            done as f64 / r.total_ticks as f64
+        },
+        metrics: Some(metrics_to_proto(&metrics, ticks)),
+        timing: Some(timing_to_proto(&timing)),
+        telemetry_dropped: r.telemetry_dropped,
+        recording_path: r.recording_path.display().to_string(),
+    }
+}
+
+/// Which sample fields a subscriber wants (bit i for `SampleField` value i).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FieldMask(u32);
+
+impl FieldMask {
+    /// Every field.
+    pub const ALL: FieldMask = FieldMask(u32::MAX);
+
+    /// The mask of a request's field list (empty: all).
+    pub fn from_proto(fields: &[i32]) -> Result<FieldMask, DaemonError> {
+        if fields.is_empty() {
+            return Ok(FieldMask::ALL);
+        }
+        let mut bits = 0;
+        for (i, f) in fields.iter().enumerate() {
+            match pb::SampleField::try_from(*f) {
+                Ok(pb::SampleField::Unspecified) | Err(_) => {
+                    return Err(invalid(
+                        &format!("fields[{i}]"),
+                        format!("unknown sample field {f}"),
+                    ));
+                }
+                Ok(field) => bits |= 1 << (field as i32),
+            }
+        }
+        Ok(FieldMask(bits))
+    }
+
+    fn has(self, field: pb::SampleField) -> bool {
+        self.0 & (1 << (field as i32)) != 0
+    }
+}
+
+/// The proto form of a sample, with only the fields in `mask`.
+pub fn sample_to_proto(s: &Sample<2>, mask: FieldMask) -> pb::Sample {
+    use pb::SampleField as F;
+    let v = |field: F, x: &ckcm_control::Vector<2>| {
+        if mask.has(field) {
+            vec![x[0], x[1]]
+        } else {
+            Vec::new()
+        }
+    };
+    let o = |field: F, x: &Option<ckcm_control::Vector<2>>| match x {
+        Some(x) if mask.has(field) => vec![x[0], x[1]],
+        _ => Vec::new(),
+    };
+    pb::Sample {
+        tick: s.tick,
+        t_s: s.t_s,
+        q_d_m: v(F::QD, &s.q_d),
+        q_m: v(F::Q, &s.q),
+        e_m: v(F::E, &s.e),
+        e_s_m: v(F::ES, &s.e_s),
+        e_c_m: v(F::EC, &s.e_c),
+        s: o(F::S, &s.s),
+        force_n: v(F::Force, &s.force),
+        h_hat_n: o(F::HHat, &s.h_hat),
+        estimation_error_n: o(F::EstimationError, &s.estimation_error),
+        x_m: v(F::X, &s.x),
+        x_d_m: v(F::XD, &s.x_d),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_of_every_law_convert_and_round_trip() {
+        for law in [
+            pb::Law::Linear,
+            pb::Law::TdeLinear,
+            pb::Law::SynTdeLinear,
+            pb::Law::SynTdeSmc,
+            pb::Law::SynTdeNftsmc,
+        ] {
+            let req = pb::CreateControllerRequest {
+                rig_id: "sim0".into(),
+                source: Some(pb::create_controller_request::Source::Preset(law.into())),
+                preset_switching: None,
+            };
+            let config = create_request(&req).unwrap();
+            assert_eq!(law_to_proto(config.law.kind()), law);
+            let back = spec_from_proto(Some(&spec_to_proto(&config)), "spec.").unwrap();
+            assert_eq!(back, config);
+        }
+    }
+
+    #[test]
+    fn bad_gains_name_the_request_field() {
+        let mut spec = spec_to_proto(&ControllerConfig::paper(LawKind::SynTdeNftsmc, 2));
+        if let Some(pb::LawGains {
+            gains: Some(pb::law_gains::Gains::SynTdeNftsmc(g)),
+        }) = &mut spec.gains
+        {
+            g.p2 = 10;
+            g.mbar_kg[1] = f64::NAN;
+        }
+        let req = pb::CreateControllerRequest {
+            rig_id: "sim0".into(),
+            source: Some(pb::create_controller_request::Source::Spec(spec)),
+            preset_switching: None,
+        };
+        let DaemonError::InvalidArgument(message) = create_request(&req).unwrap_err() else {
+            panic!("expected INVALID_ARGUMENT");
+        };
+        assert!(
+            message
+                .contains("spec.gains.syn_tde_nftsmc.p2: must be a positive odd integer, got 10"),
+            "{message}"
+        );
+        assert!(
+            message.contains("spec.gains.syn_tde_nftsmc.mbar_kg[1]: must be finite and > 0"),
+            "{message}"
+        );
+        let none = pb::CreateControllerRequest::default();
+        assert!(
+            create_request(&none)
+                .unwrap_err()
+                .to_string()
+                .starts_with("source:")
+        );
+    }
+
+    #[test]
+    fn field_mask_selects_fields_and_refuses_unknown_ones() {
+        let mask =
+            FieldMask::from_proto(&[pb::SampleField::E as i32, pb::SampleField::Force as i32])
+                .unwrap();
+        let mut engine = crate::reproduction::paper_engine(
+            LawKind::SynTdeSmc,
+            &crate::reproduction::PaperOptions {
+                duration_s: 0.01,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let s = sample_to_proto(&engine.step().unwrap(), mask);
+        assert_eq!(s.e_m.len(), 2);
+        assert_eq!(s.force_n.len(), 2);
+        assert!(s.q_m.is_empty() && s.s.is_empty() && s.x_m.is_empty());
+        assert!(
+            FieldMask::from_proto(&[99])
+                .unwrap_err()
+                .to_string()
+                .starts_with("fields[0]")
+        );
+    }
+}

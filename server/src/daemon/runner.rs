@@ -1,0 +1,344 @@
+//! The run thread: one named OS thread per run owns the engine (plant and controller),
+//! drains its command channel once per tick, paces REALTIME runs with absolute
+//! deadlines, and pushes every sample into the lock-free queue without waiting (an
+//! ACCELERATED run waits for room instead, since its time can pause). A second thread
+//! per run drains the queue into the recording and the telemetry hub.
+
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, TryRecvError};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use ckcm_control::Controller;
+use crossbeam_queue::ArrayQueue;
+use hdrhistogram::Histogram;
+use tokio::sync::{oneshot, watch};
+
+use super::recorder::{EndReason, EndRecord, RecordingWriter, TimingStats};
+use super::telemetry::{Hub, SampleQueue, drain};
+use crate::engine::{EngineState, MetricsAccumulator, MetricsSummary, SimulatedEngine};
+
+/// How a run is paced.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ClockMode {
+    /// One tick per period of wall-clock time.
+    Realtime,
+    /// As fast as possible.
+    Accelerated,
+}
+
+impl ClockMode {
+    /// `realtime` or `accelerated`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ClockMode::Realtime => "realtime",
+            ClockMode::Accelerated => "accelerated",
+        }
+    }
+}
+
+/// Capacity of the loop → drain queue: 32 s of samples at 1 kHz.
+pub const QUEUE_CAPACITY: usize = 1 << 15;
+/// Ticks between two publications of live metrics and timing.
+const PUBLISH_EVERY: u64 = 64;
+/// The last stretch before a deadline is spun, not slept (sleep overshoots by ~50-100 µs).
+const SPIN_WINDOW: Duration = Duration::from_micros(200);
+
+/// A message to a running loop, handled at the next tick boundary.
+pub enum RunCommand {
+    /// End the run with this reason (`Stopped` or `Shutdown`).
+    Stop(EndReason),
+    /// Swap in a validated controller; the reply gives the effective tick (or `None` if
+    /// the period differs) and hands back the box with the old parameters, so the loop
+    /// never frees memory.
+    Update {
+        /// The new parameters, built off the loop.
+        controller: Box<Controller<2>>,
+        /// Where the answer goes.
+        reply: oneshot::Sender<(Option<u64>, Box<Controller<2>>)>,
+    },
+}
+
+/// What the loop publishes while it runs (`Copy`: published with `try_lock`, no
+/// allocation).
+#[derive(Clone, Copy, Debug)]
+pub struct LiveSnapshot {
+    /// Metrics so far.
+    pub metrics: MetricsAccumulator<2>,
+    /// Loop timing so far.
+    pub timing: TimingStats,
+}
+
+/// The end of a run, once its recording is closed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FinalReport {
+    /// Why it ended.
+    pub reason: EndReason,
+    /// The plant fault, if any.
+    pub fault: Option<String>,
+    /// Ticks run.
+    pub ticks: u64,
+    /// Final metrics.
+    pub metrics: MetricsSummary,
+    /// Loop timing.
+    pub timing: TimingStats,
+    /// Set if the recording could not be written completely.
+    pub recording_error: Option<String>,
+}
+
+/// State shared by the loop, the drain thread and the handlers.
+pub struct RunStatus {
+    ticks_done: AtomicU64,
+    loop_finished: AtomicBool,
+    live: Mutex<LiveSnapshot>,
+    ended: watch::Sender<Option<FinalReport>>,
+}
+
+impl RunStatus {
+    /// Ticks done so far.
+    pub fn ticks_done(&self) -> u64 {
+        self.ticks_done.load(Ordering::Relaxed)
+    }
+
+    /// Whether the loop has pushed its last sample.
+    pub fn loop_finished(&self) -> bool {
+        self.loop_finished.load(Ordering::Acquire)
+    }
+
+    /// The latest live snapshot.
+    pub fn live(&self) -> LiveSnapshot {
+        *self.live.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// The final report, once the run has ended and its recording is closed.
+    pub fn ended(&self) -> Option<FinalReport> {
+        self.ended.borrow().clone()
+    }
+
+    /// A receiver that sees the final report when it comes.
+    pub fn watch_end(&self) -> watch::Receiver<Option<FinalReport>> {
+        self.ended.subscribe()
+    }
+}
+
+/// What the daemon keeps of a started run.
+pub struct RunHandle {
+    /// Commands to the loop (bounded).
+    pub commands: std::sync::mpsc::SyncSender<RunCommand>,
+    /// Shared status.
+    pub status: Arc<RunStatus>,
+    /// Samples and subscribers.
+    pub hub: Arc<Hub>,
+}
+
+/// Starts the loop and drain threads of a prepared run.
+pub fn spawn(
+    run_id: &str,
+    engine: SimulatedEngine,
+    clock: ClockMode,
+    writer: RecordingWriter,
+) -> std::io::Result<RunHandle> {
+    let (commands, rx) = std::sync::mpsc::sync_channel(16);
+    let (ended, _) = watch::channel(None);
+    let status = Arc::new(RunStatus {
+        ticks_done: AtomicU64::new(0),
+        loop_finished: AtomicBool::new(false),
+        live: Mutex::new(LiveSnapshot {
+            metrics: MetricsAccumulator::new(),
+            timing: TimingStats::default(),
+        }),
+        ended,
+    });
+    let hub = Arc::new(Hub::new());
+    let queue: SampleQueue = Arc::new(ArrayQueue::new(QUEUE_CAPACITY));
+    let (outcome_tx, outcome_rx) = std::sync::mpsc::channel::<(EndReason, Option<String>)>();
+
+    let span = tracing::info_span!("run", run_id = %run_id, law = %engine.controller().kind(), clock = clock.name());
+    let loop_status = Arc::clone(&status);
+    let loop_queue = Arc::clone(&queue);
+    let loop_span = span.clone();
+    std::thread::Builder::new()
+        .name(format!("ckcm-run-{run_id}"))
+        .spawn(move || {
+            let _enter = loop_span.enter();
+            tracing::info!(
+                ticks = engine.total_ticks(),
+                period_s = engine.period_s(),
+                "run started"
+            );
+            let outcome = run_loop(engine, clock, &rx, &loop_queue, &loop_status);
+            loop_status.loop_finished.store(true, Ordering::Release);
+            let _ = outcome_tx.send(outcome);
+        })?;
+
+    let drain_status = Arc::clone(&status);
+    let drain_hub = Arc::clone(&hub);
+    std::thread::Builder::new()
+        .name(format!("ckcm-drain-{run_id}"))
+        .spawn(move || {
+            let _enter = span.enter();
+            let (writer, mut recording_error) =
+                drain(&queue, &drain_status, &drain_hub, Some(writer));
+            let (reason, fault) = outcome_rx.recv().unwrap_or((
+                EndReason::Fault,
+                Some("run thread ended without an outcome".into()),
+            ));
+            let live = drain_status.live();
+            let end = EndRecord {
+                reason,
+                fault: fault.clone(),
+                ticks: drain_status.ticks_done(),
+                metrics: live.metrics.summary(),
+                timing: live.timing,
+            };
+            if let Some(w) = writer
+                && let Err(e) = w.finish(&end)
+            {
+                tracing::error!(error = %e, "recording could not be closed");
+                recording_error = Some(e.to_string());
+            }
+            drain_hub.close();
+            tracing::info!(reason = ?reason, ticks = end.ticks, "run ended");
+            drain_status.ended.send_replace(Some(FinalReport {
+                reason,
+                fault,
+                ticks: end.ticks,
+                metrics: end.metrics,
+                timing: end.timing,
+                recording_error,
+            }));
+        })?;
+    Ok(RunHandle {
+        commands,
+        status,
+        hub,
+    })
+}
+
+/// Period-error statistics of a REALTIME loop; fixed-size once created.
+struct Timing {
+    histogram: Histogram<u64>,
+    max_ns: u64,
+    overruns: u64,
+    missed: u64,
+}
+
+impl Timing {
+    fn new() -> Self {
+        Timing {
+            // 1 ns to 100 s at 3 significant digits: allocated here, never resized.
+            histogram: Histogram::new_with_bounds(1, 100_000_000_000, 3).expect("valid bounds"),
+            max_ns: 0,
+            overruns: 0,
+            missed: 0,
+        }
+    }
+
+    fn record(&mut self, error_ns: u64) {
+        self.histogram.saturating_record(error_ns.max(1));
+        self.max_ns = self.max_ns.max(error_ns);
+    }
+
+    fn stats(&self) -> TimingStats {
+        let q = |p: f64| self.histogram.value_at_quantile(p) as f64 * 1e-9;
+        TimingStats {
+            samples: self.histogram.len(),
+            p50_s: q(0.5),
+            p99_s: q(0.99),
+            p999_s: q(0.999),
+            max_s: self.max_ns as f64 * 1e-9,
+            overruns: self.overruns,
+            missed_ticks: self.missed,
+        }
+    }
+}
+
+fn run_loop(
+    mut engine: SimulatedEngine,
+    clock: ClockMode,
+    commands: &Receiver<RunCommand>,
+    queue: &ArrayQueue<crate::engine::Sample<2>>,
+    status: &RunStatus,
+) -> (EndReason, Option<String>) {
+    let period = Duration::from_secs_f64(engine.period_s());
+    let mut timing = Timing::new();
+    let start = Instant::now() + period;
+    let publish = |engine: &SimulatedEngine, timing: &Timing| {
+        if let Ok(mut live) = status.live.try_lock() {
+            live.metrics = *engine.metrics();
+            live.timing = timing.stats();
+        }
+    };
+    let outcome = 'ticks: loop {
+        let tick = engine.tick();
+        if clock == ClockMode::Realtime {
+            let deadline = start + period.mul_f64(tick as f64);
+            let now = Instant::now();
+            if now + SPIN_WINDOW < deadline {
+                std::thread::sleep(deadline - now - SPIN_WINDOW);
+            }
+            while Instant::now() < deadline {
+                std::hint::spin_loop();
+            }
+            let late = Instant::now() - deadline;
+            timing.record(late.as_nanos() as u64);
+            if late >= period {
+                timing.missed += (late.as_nanos() / period.as_nanos()) as u64;
+            }
+        }
+        loop {
+            match commands.try_recv() {
+                Ok(RunCommand::Stop(reason)) => break 'ticks (reason, None),
+                Ok(RunCommand::Update {
+                    mut controller,
+                    reply,
+                }) => {
+                    let effective = engine.swap_controller_parameters(&mut controller);
+                    let _ = reply.send((effective, controller));
+                }
+                Err(TryRecvError::Empty | TryRecvError::Disconnected) => break,
+            }
+        }
+        let Some(mut sample) = engine.step() else {
+            break match engine.state() {
+                EngineState::Faulted(fault) => (EndReason::Fault, Some(fault.to_string())),
+                _ => (EndReason::Completed, None),
+            };
+        };
+        loop {
+            match queue.push(sample) {
+                Ok(()) => break,
+                Err(back) if clock == ClockMode::Accelerated => {
+                    // Simulated time can pause: wait for the drain thread to make room.
+                    sample = back;
+                    std::thread::yield_now();
+                }
+                Err(_) => {
+                    break 'ticks (EndReason::Overflow, Some("telemetry queue overflow".into()));
+                }
+            }
+        }
+        status.ticks_done.store(engine.tick(), Ordering::Relaxed);
+        if clock == ClockMode::Realtime
+            && Instant::now() > start + period.mul_f64(engine.tick() as f64)
+        {
+            timing.overruns += 1;
+        }
+        if engine.tick().is_multiple_of(PUBLISH_EVERY) {
+            publish(&engine, &timing);
+        }
+        match engine.state() {
+            EngineState::Running => {}
+            EngineState::Finished => break (EndReason::Completed, None),
+            EngineState::Faulted(fault) => break (EndReason::Fault, Some(fault.to_string())),
+        }
+    };
+    engine.make_safe();
+    status.ticks_done.store(engine.tick(), Ordering::Relaxed);
+    // The final snapshot must land: wait for the lock this once.
+    if let Ok(mut live) = status.live.lock() {
+        live.metrics = *engine.metrics();
+        live.timing = timing.stats();
+    }
+    outcome
+}

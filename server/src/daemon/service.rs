@@ -1,0 +1,357 @@
+//! The gRPC services: thin handlers that convert the request, call the daemon, and
+//! convert the answer; plus the one mapping from daemon errors to status codes.
+
+use std::sync::Arc;
+
+use ckcm_proto::v1 as pb;
+use tokio::sync::mpsc;
+use tokio_stream::wrappers::ReceiverStream;
+use tonic::{Request, Response, Status};
+
+use super::convert::{self, FieldMask};
+use super::{Daemon, DaemonError, StartRun};
+
+impl From<DaemonError> for Status {
+    fn from(e: DaemonError) -> Self {
+        match e {
+            DaemonError::InvalidArgument(m) => Status::invalid_argument(m),
+            DaemonError::NotFound { .. } => Status::not_found(e.to_string()),
+            DaemonError::FailedPrecondition(m) => Status::failed_precondition(m),
+            DaemonError::ResourceExhausted(m) => Status::resource_exhausted(m),
+            DaemonError::Unavailable(m) => Status::unavailable(m),
+            DaemonError::Internal(m) => Status::internal(m),
+        }
+    }
+}
+
+/// Batches a subscriber's live channel holds before it starts losing samples.
+const SUBSCRIBER_BATCHES: usize = 64;
+/// Samples per batch when replaying history or a recording.
+const REPLAY_BATCH: usize = 1024;
+
+/// Every service, sharing one daemon.
+#[derive(Clone)]
+pub struct Api {
+    daemon: Arc<Daemon>,
+}
+
+impl Api {
+    /// The services over `daemon`.
+    pub fn new(daemon: Arc<Daemon>) -> Self {
+        Api { daemon }
+    }
+}
+
+#[tonic::async_trait]
+impl pb::rig_service_server::RigService for Api {
+    async fn list_rigs(
+        &self,
+        _: Request<pb::ListRigsRequest>,
+    ) -> Result<Response<pb::ListRigsResponse>, Status> {
+        let rigs = self
+            .daemon
+            .list_rigs()
+            .iter()
+            .map(convert::rig_to_proto)
+            .collect();
+        Ok(Response::new(pb::ListRigsResponse { rigs }))
+    }
+
+    async fn get_rig(&self, req: Request<pb::GetRigRequest>) -> Result<Response<pb::Rig>, Status> {
+        Ok(Response::new(convert::rig_to_proto(
+            &self.daemon.get_rig(&req.into_inner().rig_id)?,
+        )))
+    }
+}
+
+#[tonic::async_trait]
+impl pb::controller_service_server::ControllerService for Api {
+    async fn create_controller(
+        &self,
+        req: Request<pb::CreateControllerRequest>,
+    ) -> Result<Response<pb::Controller>, Status> {
+        let req = req.into_inner();
+        let config = convert::create_request(&req)?;
+        let view = self.daemon.create_controller(&req.rig_id, config)?;
+        Ok(Response::new(convert::controller_to_proto(&view)))
+    }
+
+    async fn get_controller(
+        &self,
+        req: Request<pb::GetControllerRequest>,
+    ) -> Result<Response<pb::Controller>, Status> {
+        let view = self
+            .daemon
+            .get_controller(&req.into_inner().controller_id)?;
+        Ok(Response::new(convert::controller_to_proto(&view)))
+    }
+
+    async fn list_controllers(
+        &self,
+        req: Request<pb::ListControllersRequest>,
+    ) -> Result<Response<pb::ListControllersResponse>, Status> {
+        let rig = req.into_inner().rig_id;
+        let controllers = self
+            .daemon
+            .list_controllers((!rig.is_empty()).then_some(rig.as_str()))
+            .iter()
+            .map(convert::controller_to_proto)
+            .collect();
+        Ok(Response::new(pb::ListControllersResponse { controllers }))
+    }
+
+    async fn update_controller(
+        &self,
+        req: Request<pb::UpdateControllerRequest>,
+    ) -> Result<Response<pb::UpdateControllerResponse>, Status> {
+        let req = req.into_inner();
+        let config = convert::spec_from_proto(req.spec.as_ref(), "spec.")?;
+        convert::validate_spec(&config, "spec.")?;
+        let (view, effective) = self
+            .daemon
+            .update_controller(&req.controller_id, config)
+            .await?;
+        Ok(Response::new(pb::UpdateControllerResponse {
+            controller: Some(convert::controller_to_proto(&view)),
+            applied_to_run: effective.is_some(),
+            effective_tick: effective.unwrap_or(0),
+        }))
+    }
+
+    async fn delete_controller(
+        &self,
+        req: Request<pb::DeleteControllerRequest>,
+    ) -> Result<Response<pb::DeleteControllerResponse>, Status> {
+        self.daemon
+            .delete_controller(&req.into_inner().controller_id)?;
+        Ok(Response::new(pb::DeleteControllerResponse {}))
+    }
+}
+
+#[tonic::async_trait]
+impl pb::run_service_server::RunService for Api {
+    async fn start_run(
+        &self,
+        req: Request<pb::StartRunRequest>,
+    ) -> Result<Response<pb::Run>, Status> {
+        let req = req.into_inner();
+        let start = StartRun {
+            controller_id: req.controller_id.clone(),
+            trajectory: convert::trajectory_from_proto(req.trajectory.as_ref())?,
+            duration_s: req.duration_s,
+            clock: convert::clock_from_proto(req.clock)?,
+            simulation: convert::simulation_from_proto(req.simulation.as_ref())?,
+        };
+        let daemon = Arc::clone(&self.daemon);
+        // Setting a run up checks every tick of its path: keep that off the async workers.
+        let view = tokio::task::spawn_blocking(move || daemon.start_run(start))
+            .await
+            .map_err(|e| Status::internal(format!("start_run task failed: {e}")))??;
+        Ok(Response::new(convert::run_to_proto(&view)))
+    }
+
+    async fn stop_run(
+        &self,
+        req: Request<pb::StopRunRequest>,
+    ) -> Result<Response<pb::Run>, Status> {
+        let view = self.daemon.stop_run(
+            &req.into_inner().run_id,
+            super::recorder::EndReason::Stopped,
+        )?;
+        Ok(Response::new(convert::run_to_proto(&view)))
+    }
+
+    async fn get_run(&self, req: Request<pb::GetRunRequest>) -> Result<Response<pb::Run>, Status> {
+        Ok(Response::new(convert::run_to_proto(
+            &self.daemon.get_run(&req.into_inner().run_id)?,
+        )))
+    }
+
+    async fn list_runs(
+        &self,
+        _: Request<pb::ListRunsRequest>,
+    ) -> Result<Response<pb::ListRunsResponse>, Status> {
+        let runs = self
+            .daemon
+            .list_runs()
+            .iter()
+            .map(convert::run_to_proto)
+            .collect();
+        Ok(Response::new(pb::ListRunsResponse { runs }))
+    }
+
+    async fn wait_run(
+        &self,
+        req: Request<pb::WaitRunRequest>,
+    ) -> Result<Response<pb::Run>, Status> {
+        let view = self.daemon.wait_run(&req.into_inner().run_id).await?;
+        Ok(Response::new(convert::run_to_proto(&view)))
+    }
+}
+
+type MessageStream = ReceiverStream<Result<pb::TelemetryMessage, Status>>;
+
+fn batch_message(
+    samples: &[crate::engine::Sample<2>],
+    decimation: u64,
+    mask: FieldMask,
+    lost_before: u64,
+    lost_total: u64,
+) -> pb::TelemetryMessage {
+    pb::TelemetryMessage {
+        message: Some(pb::telemetry_message::Message::Batch(pb::SampleBatch {
+            first_sequence: samples.first().map_or(0, |s| s.tick / decimation),
+            samples: samples
+                .iter()
+                .map(|s| convert::sample_to_proto(s, mask))
+                .collect(),
+            lost_before,
+            lost_total,
+        })),
+    }
+}
+
+#[tonic::async_trait]
+impl pb::telemetry_service_server::TelemetryService for Api {
+    type SubscribeStream = MessageStream;
+
+    async fn subscribe(
+        &self,
+        req: Request<pb::SubscribeRequest>,
+    ) -> Result<Response<Self::SubscribeStream>, Status> {
+        let req = req.into_inner();
+        let mask = FieldMask::from_proto(&req.fields)?;
+        let decimation = u64::from(req.decimation.max(1));
+        let (hub, mut end) = self.daemon.telemetry(&req.run_id)?;
+        let mut sub = hub.subscribe(decimation, SUBSCRIBER_BATCHES);
+        let (tx, rx) = mpsc::channel(16);
+        let daemon = Arc::clone(&self.daemon);
+        tokio::spawn(async move {
+            let start_tick = if req.from_start {
+                0
+            } else {
+                sub.live_from_tick
+            };
+            let mut delivered: u64 = 0;
+            let mut from = start_tick;
+            while from < sub.live_from_tick {
+                let chunk = hub.history(from, sub.live_from_tick, decimation, REPLAY_BATCH);
+                let Some(last) = chunk.last() else { break };
+                from = last.tick + 1;
+                delivered += chunk.len() as u64;
+                if tx
+                    .send(Ok(batch_message(&chunk, decimation, mask, 0, 0)))
+                    .await
+                    .is_err()
+                {
+                    return;
+                }
+            }
+            while let Some(batch) = sub.live.recv().await {
+                delivered += batch.samples.len() as u64;
+                let message = batch_message(
+                    &batch.samples,
+                    decimation,
+                    mask,
+                    batch.lost_before,
+                    batch.lost_total,
+                );
+                if tx.send(Ok(message)).await.is_err() {
+                    return;
+                }
+            }
+            if end.wait_for(Option::is_some).await.is_err() {
+                return;
+            }
+            let Ok(run) = daemon.get_run(&req.run_id) else {
+                return;
+            };
+            let last_tick = run.ended.as_ref().map_or(run.ticks_done, |e| e.ticks);
+            let owed = if last_tick > start_tick {
+                (last_tick - 1) / decimation - start_tick.div_ceil(decimation) + 1
+            } else {
+                0
+            };
+            let _ = tx
+                .send(Ok(pb::TelemetryMessage {
+                    message: Some(pb::telemetry_message::Message::End(pb::RunEnd {
+                        run: Some(convert::run_to_proto(&run)),
+                        lost_total: owed.saturating_sub(delivered),
+                        delivered,
+                    })),
+                }))
+                .await;
+        });
+        Ok(Response::new(ReceiverStream::new(rx)))
+    }
+}
+
+async fn read_recording(
+    daemon: &Daemon,
+    run_id: &str,
+) -> Result<super::recorder::Recording, Status> {
+    let path = daemon.recording_path(run_id)?;
+    tokio::task::spawn_blocking(move || super::recorder::read(&path))
+        .await
+        .map_err(|e| Status::internal(format!("recording reader failed: {e}")))?
+        .map_err(|e| Status::internal(e.to_string()))
+}
+
+#[tonic::async_trait]
+impl pb::recording_service_server::RecordingService for Api {
+    type ReadRecordingStream = ReceiverStream<Result<pb::SampleBatch, Status>>;
+    type ExportCsvStream = ReceiverStream<Result<pb::CsvChunk, Status>>;
+
+    async fn read_recording(
+        &self,
+        req: Request<pb::ReadRecordingRequest>,
+    ) -> Result<Response<Self::ReadRecordingStream>, Status> {
+        let recording = read_recording(&self.daemon, &req.into_inner().run_id).await?;
+        let (tx, rx) = mpsc::channel(4);
+        tokio::spawn(async move {
+            for chunk in recording.samples.chunks(REPLAY_BATCH) {
+                let batch = pb::SampleBatch {
+                    first_sequence: chunk[0].tick,
+                    samples: chunk
+                        .iter()
+                        .map(|s| convert::sample_to_proto(s, FieldMask::ALL))
+                        .collect(),
+                    lost_before: 0,
+                    lost_total: 0,
+                };
+                if tx.send(Ok(batch)).await.is_err() {
+                    return;
+                }
+            }
+        });
+        Ok(Response::new(ReceiverStream::new(rx)))
+    }
+
+    async fn export_csv(
+        &self,
+        req: Request<pb::ExportCsvRequest>,
+    ) -> Result<Response<Self::ExportCsvStream>, Status> {
+        let recording = read_recording(&self.daemon, &req.into_inner().run_id).await?;
+        let (tx, rx) = mpsc::channel(4);
+        tokio::spawn(async move {
+            let mut text = String::from(super::recorder::CSV_HEADER);
+            for s in &recording.samples {
+                text.push_str(&super::recorder::csv_line(s));
+                if text.len() >= 1 << 16 {
+                    let data = std::mem::take(&mut text).into_bytes();
+                    if tx.send(Ok(pb::CsvChunk { data })).await.is_err() {
+                        return;
+                    }
+                }
+            }
+            if !text.is_empty() {
+                let _ = tx
+                    .send(Ok(pb::CsvChunk {
+                        data: text.into_bytes(),
+                    }))
+                    .await;
+            }
+        });
+        Ok(Response::new(ReceiverStream::new(rx)))
+    }
+}

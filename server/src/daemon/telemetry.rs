@@ -1,0 +1,312 @@
+//! Telemetry fan-out: the per-run hub that keeps every sample of the run (for late
+//! subscribers and recording reads) and hands batches to each subscriber's bounded
+//! channel without ever waiting; and the drain thread that moves samples from the
+//! loop's lock-free queue to the recording and the hub.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, RwLock};
+use std::time::Duration;
+
+use crossbeam_queue::ArrayQueue;
+use tokio::sync::mpsc;
+
+use super::recorder::RecordingWriter;
+use super::runner::RunStatus;
+use crate::engine::Sample;
+
+/// Samples the drain thread moves per cycle at most.
+const DRAIN_CHUNK: usize = 4096;
+
+/// One batch for one subscriber.
+#[derive(Debug)]
+pub struct LiveBatch {
+    /// tick / decimation of the first sample.
+    pub first_sequence: u64,
+    /// The samples (decimated).
+    pub samples: Vec<Sample<2>>,
+    /// Samples this subscriber lost right before this batch.
+    pub lost_before: u64,
+    /// Samples this subscriber lost so far.
+    pub lost_total: u64,
+}
+
+struct Slot {
+    decimation: u64,
+    tx: mpsc::Sender<LiveBatch>,
+    lost_pending: u64,
+    lost_total: u64,
+}
+
+struct HubInner {
+    samples: Vec<Sample<2>>,
+    slots: Vec<Slot>,
+    closed: bool,
+}
+
+/// A run's samples and subscribers.
+///
+/// One `RwLock`: the drain thread takes it for writing once per cycle (append, then
+/// offer each subscriber its batch with `try_send`, which never waits); subscribers take
+/// it to register and to copy history. The control loop never touches it.
+pub struct Hub {
+    inner: RwLock<HubInner>,
+    dropped: AtomicU64,
+}
+
+/// A new subscription: the live channel plus where its live part starts.
+pub struct Subscription {
+    /// Live batches; ends when the run's telemetry is complete.
+    pub live: mpsc::Receiver<LiveBatch>,
+    /// Samples recorded before the subscription; the live channel starts at this tick.
+    pub live_from_tick: u64,
+}
+
+impl Default for Hub {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Hub {
+    /// An empty hub.
+    pub fn new() -> Self {
+        Hub {
+            inner: RwLock::new(HubInner {
+                samples: Vec::new(),
+                slots: Vec::new(),
+                closed: false,
+            }),
+            dropped: AtomicU64::new(0),
+        }
+    }
+
+    fn read(&self) -> std::sync::RwLockReadGuard<'_, HubInner> {
+        self.inner.read().unwrap_or_else(|p| p.into_inner())
+    }
+
+    fn write(&self) -> std::sync::RwLockWriteGuard<'_, HubInner> {
+        self.inner.write().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Registers a subscriber for every `decimation`-th tick from now on, with a channel
+    /// of `capacity` batches. Registration and the history boundary are taken under the
+    /// same lock as publishing, so history [0, live_from_tick) plus the live channel is
+    /// every sample exactly once.
+    pub fn subscribe(&self, decimation: u64, capacity: usize) -> Subscription {
+        let (tx, rx) = mpsc::channel(capacity.max(1));
+        let mut inner = self.write();
+        let live_from_tick = inner.samples.len() as u64;
+        if !inner.closed {
+            inner.slots.push(Slot {
+                decimation: decimation.max(1),
+                tx,
+                lost_pending: 0,
+                lost_total: 0,
+            });
+        }
+        Subscription {
+            live: rx,
+            live_from_tick,
+        }
+    }
+
+    /// Copies recorded samples with tick in [from, to) whose tick is a multiple of
+    /// `decimation`, at most `max` of them.
+    pub fn history(&self, from: u64, to: u64, decimation: u64, max: usize) -> Vec<Sample<2>> {
+        let inner = self.read();
+        let to = to.min(inner.samples.len() as u64);
+        let d = decimation.max(1);
+        let first = from.div_ceil(d) * d;
+        (first..to)
+            .step_by(d as usize)
+            .take(max)
+            .map(|t| inner.samples[t as usize])
+            .collect()
+    }
+
+    /// Samples recorded so far.
+    pub fn len(&self) -> u64 {
+        self.read().samples.len() as u64
+    }
+
+    /// Whether nothing is recorded yet.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Samples lost by slow subscribers so far (all subscribers together).
+    pub fn dropped(&self) -> u64 {
+        self.dropped.load(Ordering::Relaxed)
+    }
+
+    /// Appends `new` and offers each subscriber its share.
+    pub fn publish(&self, new: &[Sample<2>]) {
+        let mut guard = self.write();
+        let inner = &mut *guard;
+        inner.samples.extend_from_slice(new);
+        let mut dropped = 0;
+        inner.slots.retain_mut(|slot| {
+            let d = slot.decimation;
+            let samples: Vec<Sample<2>> = new.iter().filter(|s| s.tick.is_multiple_of(d)).copied().collect();
+            let Some(first) = samples.first() else {
+                return true;
+            };
+            let n = samples.len() as u64;
+            let batch = LiveBatch {
+                first_sequence: first.tick / d,
+                samples,
+                lost_before: slot.lost_pending,
+                lost_total: slot.lost_total,
+            };
+            match slot.tx.try_send(batch) {
+                Ok(()) => {
+                    slot.lost_pending = 0;
+                    true
+                }
+                Err(mpsc::error::TrySendError::Full(_)) => {
+                    slot.lost_pending += n;
+                    slot.lost_total += n;
+                    dropped += n;
+                    true
+                }
+                Err(mpsc::error::TrySendError::Closed(_)) => false,
+            }
+        });
+        self.dropped.fetch_add(dropped, Ordering::Relaxed);
+    }
+
+    /// Ends every live channel: the run's telemetry is complete.
+    pub fn close(&self) {
+        let mut inner = self.write();
+        inner.closed = true;
+        inner.slots.clear();
+    }
+}
+
+/// Moves samples from the loop's queue to the recording and the hub until the loop has
+/// finished and the queue is empty; returns the writer (for its end line) and the first
+/// recording error, if any (the hub still gets every sample).
+pub fn drain(
+    queue: &ArrayQueue<Sample<2>>,
+    status: &RunStatus,
+    hub: &Hub,
+    mut writer: Option<RecordingWriter>,
+) -> (Option<RecordingWriter>, Option<String>) {
+    let mut chunk = Vec::with_capacity(DRAIN_CHUNK);
+    let mut recording_error = None;
+    loop {
+        // Read the flag before popping: if it was set, every push happened before, so
+        // an empty queue after it means the run's samples are all out.
+        let finished = status.loop_finished();
+        while chunk.len() < DRAIN_CHUNK {
+            match queue.pop() {
+                Some(s) => chunk.push(s),
+                None => break,
+            }
+        }
+        if chunk.is_empty() {
+            if finished {
+                break;
+            }
+            std::thread::sleep(Duration::from_micros(500));
+            continue;
+        }
+        if let Some(w) = writer.as_mut() {
+            for s in &chunk {
+                if let Err(e) = w.sample(s) {
+                    tracing::error!(error = %e, "recording failed; telemetry continues");
+                    recording_error = Some(e.to_string());
+                    writer = None;
+                    break;
+                }
+            }
+        }
+        hub.publish(&chunk);
+        chunk.clear();
+    }
+    (writer, recording_error)
+}
+
+/// The bounded lock-free queue from the run loop to the drain thread.
+pub type SampleQueue = Arc<ArrayQueue<Sample<2>>>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ckcm_control::Vector;
+
+    fn sample(tick: u64) -> Sample<2> {
+        Sample {
+            tick,
+            t_s: tick as f64 * 1e-3,
+            q_d: Vector::<2>::zeros(),
+            q: Vector::<2>::zeros(),
+            e: Vector::<2>::zeros(),
+            e_s: Vector::<2>::zeros(),
+            e_c: Vector::<2>::zeros(),
+            s: None,
+            force: Vector::<2>::zeros(),
+            h_hat: None,
+            estimation_error: None,
+            x: Vector::<2>::zeros(),
+            x_d: Vector::<2>::zeros(),
+        }
+    }
+
+    #[test]
+    fn late_subscriber_gets_history_then_live_with_no_hole_or_duplicate() {
+        let hub = Hub::new();
+        hub.publish(&(0..10).map(sample).collect::<Vec<_>>());
+        let mut sub = hub.subscribe(1, 8);
+        assert_eq!(sub.live_from_tick, 10);
+        hub.publish(&(10..15).map(sample).collect::<Vec<_>>());
+        hub.close();
+        let mut ticks: Vec<u64> = hub
+            .history(0, sub.live_from_tick, 1, 1000)
+            .iter()
+            .map(|s| s.tick)
+            .collect();
+        while let Ok(batch) = sub.live.try_recv() {
+            ticks.extend(batch.samples.iter().map(|s| s.tick));
+        }
+        assert_eq!(ticks, (0..15).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn a_full_subscriber_loses_samples_and_is_told_while_others_get_everything() {
+        let hub = Hub::new();
+        let mut slow = hub.subscribe(1, 1);
+        let mut fast = hub.subscribe(1, 100);
+        for k in 0..5 {
+            hub.publish(&[sample(k)]);
+        }
+        // The slow one's channel held one batch: ticks 1..5 were lost.
+        let first = slow.live.try_recv().unwrap();
+        assert_eq!(first.samples[0].tick, 0);
+        hub.publish(&[sample(5)]);
+        let second = slow.live.try_recv().unwrap();
+        assert_eq!(
+            (second.first_sequence, second.lost_before, second.lost_total),
+            (5, 4, 4)
+        );
+        assert_eq!(hub.dropped(), 4);
+        let mut got = Vec::new();
+        while let Ok(b) = fast.live.try_recv() {
+            got.extend(b.samples.iter().map(|s| s.tick));
+        }
+        assert_eq!(got, (0..6).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn decimation_keeps_multiples_of_k_with_sequence_tick_over_k() {
+        let hub = Hub::new();
+        let mut sub = hub.subscribe(3, 10);
+        hub.publish(&(0..10).map(sample).collect::<Vec<_>>());
+        let batch = sub.live.try_recv().unwrap();
+        let ticks: Vec<u64> = batch.samples.iter().map(|s| s.tick).collect();
+        assert_eq!(ticks, [0, 3, 6, 9]);
+        assert_eq!(batch.first_sequence, 0);
+        let history: Vec<u64> = hub.history(1, 10, 3, 100).iter().map(|s| s.tick).collect();
+        assert_eq!(history, [3, 6, 9]);
+    }
+}
