@@ -780,3 +780,61 @@ async fn reflection_lists_the_api_and_health() {
         );
     }
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn accelerated_runs_beyond_the_cap_are_refused_with_resource_exhausted() {
+    let dir = scratch_dir("cap-config");
+    let config = dir.join("cap.toml");
+    std::fs::write(&config, "[server]\nmax_accelerated_runs = 1\n[rigs.a]\nkind = \"simulated\"\n[rigs.b]\nkind = \"simulated\"\n").unwrap();
+    let daemon = Ckcmd::start("cap", &["--config", config.to_str().unwrap()]).await;
+    let channel = daemon.channel().await;
+    let mut make = ControllerServiceClient::new(channel.clone());
+    let preset = |rig: &str| pb::CreateControllerRequest {
+        rig_id: rig.into(),
+        source: Some(pb::create_controller_request::Source::Preset(
+            law(LawKind::SynTdeNftsmc).into(),
+        )),
+        preset_switching: None,
+    };
+    let a = make
+        .create_controller(preset("a"))
+        .await
+        .unwrap()
+        .into_inner();
+    let b = make
+        .create_controller(preset("b"))
+        .await
+        .unwrap()
+        .into_inner();
+    // An hour of simulated time keeps rig a busy long enough to ask for a second run.
+    let long = start(&channel, &a.id, 3600.0, pb::Clock::Accelerated)
+        .await
+        .unwrap();
+    let (code, message) =
+        code_and_message(start(&channel, &b.id, 1.0, pb::Clock::Accelerated).await);
+    assert_eq!(code, Code::ResourceExhausted, "{message}");
+    assert!(message.contains("max_accelerated_runs"), "{message}");
+    // REALTIME runs do not count against the cap.
+    let realtime = start(&channel, &b.id, 0.2, pb::Clock::Realtime)
+        .await
+        .unwrap();
+    let mut runs = RunServiceClient::new(channel.clone());
+    runs.stop_run(pb::StopRunRequest {
+        run_id: long.id.clone(),
+    })
+    .await
+    .unwrap();
+    let ended = runs
+        .wait_run(pb::WaitRunRequest { run_id: long.id })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(ended.end_reason, pb::EndReason::Stopped as i32);
+    assert!(ended.ticks_done < ended.total_ticks);
+    runs.wait_run(pb::WaitRunRequest {
+        run_id: realtime.id,
+    })
+    .await
+    .unwrap();
+    std::fs::remove_dir_all(dir).ok();
+}

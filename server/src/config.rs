@@ -17,6 +17,7 @@ data_dir = "ckcm-data"
 max_accelerated_runs = 4
 max_duration_s = 3600.0
 log_format = "text"
+realtime_priority = 80
 
 [rigs.sim0]
 kind = "simulated"
@@ -46,6 +47,8 @@ pub struct ServerConfig {
     pub max_duration_s: f64,
     /// Log format.
     pub log_format: LogFormat,
+    /// SCHED_FIFO priority (1-99) of REALTIME run threads; 0 keeps normal scheduling.
+    pub realtime_priority: u8,
 }
 
 /// Kinds of rig.
@@ -188,6 +191,12 @@ impl DaemonConfig {
             errors.push(format!(
                 "server.max_duration_s: must be finite and > 0, got {}",
                 self.server.max_duration_s
+            ));
+        }
+        if self.server.realtime_priority > 99 {
+            errors.push(format!(
+                "server.realtime_priority: must be 0 (off) or a SCHED_FIFO priority 1-99, got {}",
+                self.server.realtime_priority
             ));
         }
         if self.rigs.is_empty() {

@@ -558,6 +558,8 @@ pub fn run_to_proto(r: &RunView) -> pb::Run {
         timing: Some(timing_to_proto(&timing)),
         telemetry_dropped: r.telemetry_dropped,
         recording_path: r.recording_path.display().to_string(),
+        started_unix_s: r.started_unix_s,
+        realtime_elevated: r.realtime_elevated,
     }
 }
 
@@ -683,6 +685,50 @@ mod tests {
                 .unwrap_err()
                 .to_string()
                 .starts_with("source:")
+        );
+    }
+
+    #[test]
+    fn simulation_options_become_disturbance_sensor_and_mass_scale() {
+        let o = pb::SimulationOptions {
+            mass_scale: 1.5,
+            step_force_n: vec![2.0, -1.0],
+            step_start_s: 0.5,
+            noise_std_n: vec![0.1, 0.2],
+            position_resolution_m: 1e-6,
+            seed: 9,
+            ..Default::default()
+        };
+        let s = simulation_from_proto(Some(&o)).unwrap();
+        assert_eq!(s.mass_scale, Some(1.5));
+        assert_eq!(
+            s.disturbance.step,
+            Some(StepDisturbance {
+                start_s: 0.5,
+                force_n: [2.0, -1.0]
+            })
+        );
+        assert_eq!(
+            s.disturbance.noise,
+            Some(NoiseDisturbance {
+                std_n: [0.1, 0.2],
+                seed: 9
+            })
+        );
+        assert_eq!(s.disturbance.sine, None);
+        let sensor = s.sensor.unwrap();
+        assert_eq!((sensor.position_resolution_m, sensor.seed), (1e-6, 9));
+        let none = simulation_from_proto(Some(&pb::SimulationOptions::default())).unwrap();
+        assert_eq!(none, SimulationOverrides::default());
+        let bad = pb::SimulationOptions {
+            sine_amplitude_n: vec![1.0],
+            ..Default::default()
+        };
+        assert!(
+            simulation_from_proto(Some(&bad))
+                .unwrap_err()
+                .to_string()
+                .starts_with("simulation.sine_amplitude_n")
         );
     }
 

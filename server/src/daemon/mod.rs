@@ -120,6 +120,10 @@ pub struct RunView {
     pub telemetry_dropped: u64,
     /// Recording file.
     pub recording_path: PathBuf,
+    /// Wall-clock time of tick 0's deadline, s since the Unix epoch.
+    pub started_unix_s: f64,
+    /// Whether the run thread runs with SCHED_FIFO priority.
+    pub realtime_elevated: bool,
 }
 
 /// A run's inputs after conversion from the request.
@@ -531,8 +535,14 @@ impl Daemon {
             .map_err(|e| DaemonError::Internal(e.to_string()))?;
         let total_ticks = engine.total_ticks();
         let period_s = engine.period_s();
-        let handle = runner::spawn(&run_id, engine, request.clock, writer)
-            .map_err(|e| DaemonError::Internal(format!("cannot start the run thread: {e}")))?;
+        let handle = runner::spawn(
+            &run_id,
+            engine,
+            request.clock,
+            self.config.server.realtime_priority,
+            writer,
+        )
+        .map_err(|e| DaemonError::Internal(format!("cannot start the run thread: {e}")))?;
         reg.rigs.get_mut(&rig_id).expect("checked").last_run = Some(run_id.clone());
         reg.runs.insert(
             run_id.clone(),
@@ -566,6 +576,8 @@ impl Daemon {
             ended: status.ended(),
             telemetry_dropped: r.handle.hub.dropped(),
             recording_path: r.recording_path.clone(),
+            started_unix_s: status.started_unix_s(),
+            realtime_elevated: status.elevated(),
         })
     }
 

@@ -63,7 +63,7 @@ pub struct TimingStats {
     pub max_s: f64,
     /// Ticks that ended after the next deadline.
     pub overruns: u64,
-    /// Deadlines skipped entirely.
+    /// Ticks that started a whole period or more late.
     pub missed_ticks: u64,
 }
 

@@ -88,6 +88,8 @@ pub struct FinalReport {
 
 /// State shared by the loop, the drain thread and the handlers.
 pub struct RunStatus {
+    started_unix_s: Mutex<f64>,
+    elevated: AtomicBool,
     ticks_done: AtomicU64,
     loop_finished: AtomicBool,
     live: Mutex<LiveSnapshot>,
@@ -95,6 +97,19 @@ pub struct RunStatus {
 }
 
 impl RunStatus {
+    /// Wall-clock time of tick 0's deadline, s since the Unix epoch (0 until the loop starts).
+    pub fn started_unix_s(&self) -> f64 {
+        *self
+            .started_unix_s
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Whether the run thread got SCHED_FIFO priority.
+    pub fn elevated(&self) -> bool {
+        self.elevated.load(Ordering::Relaxed)
+    }
+
     /// Ticks done so far.
     pub fn ticks_done(&self) -> u64 {
         self.ticks_done.load(Ordering::Relaxed)
@@ -136,11 +151,14 @@ pub fn spawn(
     run_id: &str,
     engine: SimulatedEngine,
     clock: ClockMode,
+    realtime_priority: u8,
     writer: RecordingWriter,
 ) -> std::io::Result<RunHandle> {
     let (commands, rx) = std::sync::mpsc::sync_channel(16);
     let (ended, _) = watch::channel(None);
     let status = Arc::new(RunStatus {
+        started_unix_s: Mutex::new(0.0),
+        elevated: AtomicBool::new(false),
         ticks_done: AtomicU64::new(0),
         loop_finished: AtomicBool::new(false),
         live: Mutex::new(LiveSnapshot {
@@ -161,6 +179,16 @@ pub fn spawn(
         .name(format!("ckcm-run-{run_id}"))
         .spawn(move || {
             let _enter = loop_span.enter();
+            if clock == ClockMode::Realtime && realtime_priority > 0 {
+                match elevate(realtime_priority) {
+                    Ok(()) => loop_status.elevated.store(true, Ordering::Relaxed),
+                    Err(e) => tracing::warn!(
+                        priority = realtime_priority,
+                        error = %e,
+                        "cannot give the run thread SCHED_FIFO priority (needs CAP_SYS_NICE); it runs at normal priority and may miss deadlines under load"
+                    ),
+                }
+            }
             tracing::info!(
                 ticks = engine.total_ticks(),
                 period_s = engine.period_s(),
@@ -215,6 +243,22 @@ pub fn spawn(
     })
 }
 
+/// Gives the calling thread SCHED_FIFO priority `priority` (1-99), so that the
+/// scheduler runs it ahead of the daemon's other threads and the clients on the machine.
+fn elevate(priority: u8) -> Result<(), String> {
+    use thread_priority::{
+        RealtimeThreadSchedulePolicy, ThreadPriority, ThreadPriorityValue, ThreadSchedulePolicy,
+        set_thread_priority_and_policy, thread_native_id,
+    };
+    let value = ThreadPriorityValue::try_from(priority).map_err(|e| e.to_string())?;
+    set_thread_priority_and_policy(
+        thread_native_id(),
+        ThreadPriority::Crossplatform(value),
+        ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo),
+    )
+    .map_err(|e| format!("{e:?}"))
+}
+
 /// Period-error statistics of a REALTIME loop; fixed-size once created.
 struct Timing {
     histogram: Histogram<u64>,
@@ -263,6 +307,12 @@ fn run_loop(
     let period = Duration::from_secs_f64(engine.period_s());
     let mut timing = Timing::new();
     let start = Instant::now() + period;
+    let unix_now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64());
+    if let Ok(mut started) = status.started_unix_s.lock() {
+        *started = unix_now + (start - Instant::now()).as_secs_f64();
+    }
     let publish = |engine: &SimulatedEngine, timing: &Timing| {
         if let Ok(mut live) = status.live.try_lock() {
             live.metrics = *engine.metrics();
@@ -283,7 +333,7 @@ fn run_loop(
             let late = Instant::now() - deadline;
             timing.record(late.as_nanos() as u64);
             if late >= period {
-                timing.missed += (late.as_nanos() / period.as_nanos()) as u64;
+                timing.missed += 1;
             }
         }
         loop {

@@ -147,7 +147,11 @@ impl Hub {
         let mut dropped = 0;
         inner.slots.retain_mut(|slot| {
             let d = slot.decimation;
-            let samples: Vec<Sample<2>> = new.iter().filter(|s| s.tick.is_multiple_of(d)).copied().collect();
+            let samples: Vec<Sample<2>> = new
+                .iter()
+                .filter(|s| s.tick.is_multiple_of(d))
+                .copied()
+                .collect();
             let Some(first) = samples.first() else {
                 return true;
             };

@@ -1,0 +1,395 @@
+//! Load figures of the real `ckcmd` (release build) over gRPC on loopback:
+//! REALTIME loop timing at 1 kHz with 16 subscribers and recording on, the highest
+//! rate that holds the same p99, telemetry latency with 1/16/64 subscribers, accelerated
+//! paper runs per second, and the daemon's RSS idle and with 8 runs going.
+//!
+//! `cargo bench -p ckcm-server --bench daemon` (add `-- --quick` for short runs).
+
+use std::io::{BufRead, BufReader, Write as _};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use ckcm_control::{ControllerConfig, LawKind};
+use ckcm_proto::v1 as pb;
+use ckcm_server::daemon::convert::spec_to_proto;
+use pb::controller_service_client::ControllerServiceClient;
+use pb::run_service_client::RunServiceClient;
+use pb::telemetry_service_client::TelemetryServiceClient;
+use tonic::transport::Channel;
+
+struct Daemon {
+    child: Child,
+    addr: String,
+    dir: std::path::PathBuf,
+}
+
+impl Drop for Daemon {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+fn start_daemon(rigs: usize) -> Daemon {
+    let dir = std::env::temp_dir().join(format!("ckcm-bench-{}-{rigs}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = dir.join("bench.toml");
+    let mut toml = String::from("[server]\nmax_accelerated_runs = 4\n");
+    for i in 0..rigs {
+        toml.push_str(&format!("[rigs.sim{i}]\nkind = \"simulated\"\n"));
+    }
+    std::fs::write(&config, toml).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ckcmd"))
+        .arg("--config")
+        .arg(&config)
+        .args(["--listen", "127.0.0.1:0", "--data-dir"])
+        .arg(dir.join("data"))
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("ckcmd");
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let addr = line
+        .trim()
+        .strip_prefix("ckcmd listening on ")
+        .expect("readiness line")
+        .to_owned();
+    Daemon { child, addr, dir }
+}
+
+async fn connect(d: &Daemon) -> Channel {
+    for _ in 0..200 {
+        if let Ok(c) = Channel::from_shared(format!("http://{}", d.addr))
+            .unwrap()
+            .connect()
+            .await
+        {
+            let mut health = tonic_health::pb::health_client::HealthClient::new(c.clone());
+            if health
+                .check(tonic_health::pb::HealthCheckRequest {
+                    service: String::new(),
+                })
+                .await
+                .is_ok_and(|r| r.into_inner().status == 1)
+            {
+                return c;
+            }
+        }
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    panic!("ckcmd not serving");
+}
+
+fn rss_kib(pid: u32) -> u64 {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.trim().trim_end_matches(" kB").trim().parse().ok())
+        .unwrap_or(0)
+}
+
+async fn controller(ch: &Channel, rig: &str, kind: LawKind, period_s: f64) -> String {
+    let mut config = ControllerConfig::paper(kind, 2);
+    config.period_s = period_s;
+    ControllerServiceClient::new(ch.clone())
+        .create_controller(pb::CreateControllerRequest {
+            rig_id: rig.into(),
+            source: Some(pb::create_controller_request::Source::Spec(spec_to_proto(
+                &config,
+            ))),
+            preset_switching: None,
+        })
+        .await
+        .unwrap()
+        .into_inner()
+        .id
+}
+
+async fn start(ch: &Channel, controller_id: &str, duration_s: f64, clock: pb::Clock) -> pb::Run {
+    RunServiceClient::new(ch.clone())
+        .start_run(pb::StartRunRequest {
+            controller_id: controller_id.into(),
+            trajectory: Some(pb::Trajectory {
+                kind: Some(pb::trajectory::Kind::Paper(pb::trajectory::Paper {})),
+            }),
+            duration_s,
+            clock: clock.into(),
+            simulation: None,
+        })
+        .await
+        .unwrap()
+        .into_inner()
+}
+
+fn now_unix() -> f64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64()
+}
+
+/// Subscribes and returns each sample's latency from its tick's deadline, s.
+async fn latencies(ch: Channel, run_id: String, period_s: f64) -> Vec<f64> {
+    let mut stream = TelemetryServiceClient::new(ch.clone())
+        .subscribe(pb::SubscribeRequest {
+            run_id: run_id.clone(),
+            decimation: 1,
+            fields: vec![],
+            from_start: false,
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    let mut started = 0.0;
+    let mut out = Vec::new();
+    while let Ok(Some(m)) = stream.message().await {
+        let received = now_unix();
+        match m.message {
+            Some(pb::telemetry_message::Message::Batch(b)) => {
+                if started == 0.0 {
+                    let run = RunServiceClient::new(ch.clone())
+                        .get_run(pb::GetRunRequest {
+                            run_id: run_id.clone(),
+                        })
+                        .await
+                        .unwrap()
+                        .into_inner();
+                    started = run.started_unix_s;
+                }
+                for s in b.samples {
+                    out.push(received - (started + s.tick as f64 * period_s));
+                }
+            }
+            _ => break,
+        }
+    }
+    out
+}
+
+/// What the machine itself does to a thread that never sleeps: for `seconds`, a
+/// SCHED_FIFO thread reads the clock in a loop and records every gap over 50 µs. On a
+/// shared VM these gaps (the vCPU being descheduled) bound any loop's timing.
+fn machine_jitter(seconds: f64) -> (usize, f64, f64) {
+    std::thread::spawn(move || {
+        use thread_priority::{
+            RealtimeThreadSchedulePolicy, ThreadPriority, ThreadPriorityValue, ThreadSchedulePolicy,
+        };
+        let fifo = ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo);
+        let _ = thread_priority::set_thread_priority_and_policy(
+            thread_priority::thread_native_id(),
+            ThreadPriority::Crossplatform(ThreadPriorityValue::try_from(80u8).unwrap()),
+            fifo,
+        );
+        let end = Instant::now() + Duration::from_secs_f64(seconds);
+        let mut last = Instant::now();
+        let (mut count, mut total, mut max) = (0, 0.0, 0.0f64);
+        loop {
+            let now = Instant::now();
+            if now > end {
+                break;
+            }
+            let gap = (now - last).as_secs_f64();
+            if gap > 50e-6 {
+                count += 1;
+                total += gap;
+                max = max.max(gap);
+            }
+            last = now;
+        }
+        (count, total, max)
+    })
+    .join()
+    .unwrap()
+}
+
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+}
+
+fn us(v: f64) -> String {
+    format!("{:.1} µs", v * 1e6)
+}
+
+/// One REALTIME run with `subscribers` readers; returns its timing and the latencies.
+async fn realtime(
+    ch: &Channel,
+    rig: &str,
+    period_s: f64,
+    duration_s: f64,
+    subscribers: usize,
+) -> (pb::LoopTiming, Vec<f64>) {
+    let (timing, lat, _) = realtime_run(ch, rig, period_s, duration_s, subscribers).await;
+    (timing, lat)
+}
+
+/// As [`realtime`], also returning the ended run.
+async fn realtime_run(
+    ch: &Channel,
+    rig: &str,
+    period_s: f64,
+    duration_s: f64,
+    subscribers: usize,
+) -> (pb::LoopTiming, Vec<f64>, pb::Run) {
+    let id = controller(ch, rig, LawKind::SynTdeNftsmc, period_s).await;
+    let run = start(ch, &id, duration_s, pb::Clock::Realtime).await;
+    let readers: Vec<_> = (0..subscribers)
+        .map(|_| tokio::spawn(latencies(ch.clone(), run.id.clone(), period_s)))
+        .collect();
+    let ended = RunServiceClient::new(ch.clone())
+        .wait_run(pb::WaitRunRequest {
+            run_id: run.id.clone(),
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    let mut all = Vec::new();
+    for r in readers {
+        all.extend(r.await.unwrap());
+    }
+    all.sort_by(f64::total_cmp);
+    (ended.timing.unwrap(), all, ended)
+}
+
+fn print_timing(label: &str, t: &pb::LoopTiming) {
+    println!(
+        "{label}: period error p50 {} p99 {} p99.9 {} max {}; overruns {}, missed {} ({} ticks)",
+        us(t.period_error_p50_s),
+        us(t.period_error_p99_s),
+        us(t.period_error_p999_s),
+        us(t.period_error_max_s),
+        t.overruns,
+        t.missed_ticks,
+        t.samples
+    );
+}
+
+#[tokio::main(flavor = "multi_thread", worker_threads = 2)]
+async fn main() {
+    let quick = std::env::args().any(|a| a == "--quick");
+    let long = if quick { 10.0 } else { 60.0 };
+    let short = if quick { 3.0 } else { 10.0 };
+    println!(
+        "ckcmd load figures ({}), {} cores",
+        if quick { "quick" } else { "full" },
+        std::thread::available_parallelism().map_or(0, |n| n.get())
+    );
+
+    let (count, total, max) = machine_jitter(short);
+    println!(
+        "machine: a SCHED_FIFO spin loop alone saw {count} gaps > 50 µs in {short} s, {:.1} ms in all, the longest {:.1} ms",
+        total * 1e3,
+        max * 1e3
+    );
+
+    let daemon = start_daemon(8);
+    let ch = connect(&daemon).await;
+    println!(
+        "RSS idle: {} MiB",
+        rss_kib(daemon.child.id()) as f64 / 1024.0
+    );
+
+    for subscribers in [0, 1] {
+        let (timing, _, run) = realtime_run(&ch, "sim0", 1e-3, short, subscribers).await;
+        print_timing(
+            &format!(
+                "REALTIME 1 kHz, {short} s, {subscribers} subscriber(s) (SCHED_FIFO: {})",
+                run.realtime_elevated
+            ),
+            &timing,
+        );
+    }
+    if std::env::args().any(|a| a == "--baseline") {
+        return;
+    }
+
+    let (timing, lat) = realtime(&ch, "sim0", 1e-3, long, 16).await;
+    print_timing(
+        &format!("REALTIME 1 kHz, {long} s, 16 subscribers, recording on"),
+        &timing,
+    );
+    println!(
+        "  telemetry latency over {} samples: p50 {} p99 {}",
+        lat.len(),
+        us(quantile(&lat, 0.5)),
+        us(quantile(&lat, 0.99))
+    );
+
+    for subscribers in [1, 16, 64] {
+        let (_, lat) = realtime(&ch, "sim1", 1e-3, short, subscribers).await;
+        println!(
+            "telemetry latency, {subscribers} subscriber(s), 1 kHz: p50 {} p99 {} ({} samples)",
+            us(quantile(&lat, 0.5)),
+            us(quantile(&lat, 0.99)),
+            lat.len()
+        );
+    }
+
+    let mut best = None;
+    for rate_hz in [1000.0, 2000.0, 4000.0, 8000.0, 10000.0] {
+        let (timing, _) = realtime(&ch, "sim2", 1.0 / rate_hz, short, 16).await;
+        print_timing(
+            &format!("REALTIME {rate_hz} Hz, {short} s, 16 subscribers"),
+            &timing,
+        );
+        if timing.period_error_p99_s <= 50e-6 && timing.overruns == 0 {
+            best = Some(rate_hz);
+        }
+    }
+    println!(
+        "highest rate holding p99 ≤ 50 µs with no overrun: {}",
+        best.map_or("none".into(), |r| format!("{r} Hz"))
+    );
+
+    let id = controller(
+        &ch,
+        "sim3",
+        LawKind::SynTdeNftsmc,
+        ckcm_control::params::PAPER_PERIOD_S,
+    )
+    .await;
+    let n = if quick { 5 } else { 20 };
+    let t0 = Instant::now();
+    for _ in 0..n {
+        let run = start(&ch, &id, 20.0, pb::Clock::Accelerated).await;
+        RunServiceClient::new(ch.clone())
+            .wait_run(pb::WaitRunRequest { run_id: run.id })
+            .await
+            .unwrap();
+    }
+    let elapsed = t0.elapsed().as_secs_f64();
+    println!(
+        "accelerated 20 s paper runs through the API, one after another: {:.1} runs/s ({n} in {elapsed:.2} s)",
+        n as f64 / elapsed
+    );
+
+    let mut runs = Vec::new();
+    for i in 0..8 {
+        let id = controller(&ch, &format!("sim{i}"), LawKind::SynTdeNftsmc, 1e-3).await;
+        runs.push(start(&ch, &id, short, pb::Clock::Realtime).await);
+    }
+    tokio::time::sleep(Duration::from_secs_f64(short / 2.0)).await;
+    println!(
+        "RSS with 8 REALTIME runs going: {} MiB",
+        rss_kib(daemon.child.id()) as f64 / 1024.0
+    );
+    for r in runs {
+        let ended = RunServiceClient::new(ch.clone())
+            .wait_run(pb::WaitRunRequest { run_id: r.id })
+            .await
+            .unwrap()
+            .into_inner();
+        print_timing(
+            &format!("  {} (one of 8 at once)", ended.rig_id),
+            &ended.timing.unwrap(),
+        );
+    }
+    std::io::stdout().flush().unwrap();
+}
