@@ -451,6 +451,20 @@ async fn a_late_subscriber_from_tick_zero_gets_every_sample_once() {
     let late = follow(&channel, &run.id, true, None).await;
     assert_contiguous(&late.samples, 0, run.total_ticks);
     assert_eq!(late.end.lost_total, 0);
+    // After the end the daemon has released the run's samples: a subscriber from tick 0
+    // is served from the recording, the same samples.
+    let after = follow(&channel, &run.id, true, None).await;
+    assert_same_samples(&after.samples, &late.samples, "replay after the end");
+    assert_eq!(
+        (after.end.delivered, after.end.lost_total),
+        (run.total_ticks, 0)
+    );
+    let live_only = follow(&channel, &run.id, false, None).await;
+    assert!(live_only.samples.is_empty());
+    assert_eq!(
+        live_only.end.lost_total, 0,
+        "a live-only subscriber to an ended run is owed nothing"
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

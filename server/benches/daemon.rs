@@ -171,20 +171,12 @@ async fn latencies(ch: Channel, run_id: String, period_s: f64) -> Vec<f64> {
     out
 }
 
-/// What the machine itself does to a thread that never sleeps: for `seconds`, a
-/// SCHED_FIFO thread reads the clock in a loop and records every gap over 50 µs. On a
-/// shared VM these gaps (the vCPU being descheduled) bound any loop's timing.
+/// What the machine itself does to a thread that never sleeps: for `seconds`, a thread
+/// at normal priority reads the clock in a loop and records every gap over 50 µs (at
+/// SCHED_FIFO a spinner would also meet the kernel's real-time throttle, 95 % per
+/// second). On a shared VM these gaps — the vCPU descheduled — bound any loop's timing.
 fn machine_jitter(seconds: f64) -> (usize, f64, f64) {
     std::thread::spawn(move || {
-        use thread_priority::{
-            RealtimeThreadSchedulePolicy, ThreadPriority, ThreadPriorityValue, ThreadSchedulePolicy,
-        };
-        let fifo = ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo);
-        let _ = thread_priority::set_thread_priority_and_policy(
-            thread_priority::thread_native_id(),
-            ThreadPriority::Crossplatform(ThreadPriorityValue::try_from(80u8).unwrap()),
-            fifo,
-        );
         let end = Instant::now() + Duration::from_secs_f64(seconds);
         let mut last = Instant::now();
         let (mut count, mut total, mut max) = (0, 0.0, 0.0f64);
@@ -284,7 +276,7 @@ async fn main() {
 
     let (count, total, max) = machine_jitter(short);
     println!(
-        "machine: a SCHED_FIFO spin loop alone saw {count} gaps > 50 µs in {short} s, {:.1} ms in all, the longest {:.1} ms",
+        "machine: a spin loop alone (no daemon running) saw {count} gaps > 50 µs in {short} s, {:.1} ms in all, the longest {:.1} ms",
         total * 1e3,
         max * 1e3
     );

@@ -223,30 +223,52 @@ impl pb::telemetry_service_server::TelemetryService for Api {
         let mask = FieldMask::from_proto(&req.fields)?;
         let decimation = u64::from(req.decimation.max(1));
         let (hub, mut end) = self.daemon.telemetry(&req.run_id)?;
-        let mut sub = hub.subscribe(decimation, SUBSCRIBER_BATCHES);
+        let mut sub = hub.subscribe(decimation, SUBSCRIBER_BATCHES, req.from_start);
+        drop(hub);
         let (tx, rx) = mpsc::channel(16);
         let daemon = Arc::clone(&self.daemon);
         tokio::spawn(async move {
-            let start_tick = if req.from_start {
-                0
-            } else {
-                sub.live_from_tick
+            let start_tick = match (req.from_start, sub.closed) {
+                (true, _) => 0,
+                (false, false) => sub.live_from_tick,
+                // Live only, and the run is over: nothing is owed.
+                (false, true) => u64::MAX,
             };
             let mut delivered: u64 = 0;
-            let mut from = start_tick;
-            while from < sub.live_from_tick {
-                let chunk = hub.history(from, sub.live_from_tick, decimation, REPLAY_BATCH);
-                let Some(last) = chunk.last() else { break };
-                from = last.tick + 1;
+            let history = if sub.closed {
+                // The run is over and its samples are released: replay the recording.
+                if end.wait_for(Option::is_some).await.is_err() {
+                    return;
+                }
+                if req.from_start {
+                    match read_recording(&daemon, &req.run_id).await {
+                        Ok(r) => r
+                            .samples
+                            .into_iter()
+                            .filter(|s| s.tick.is_multiple_of(decimation))
+                            .collect(),
+                        Err(status) => {
+                            let _ = tx.send(Err(status)).await;
+                            return;
+                        }
+                    }
+                } else {
+                    Vec::new()
+                }
+            } else {
+                std::mem::take(&mut sub.history)
+            };
+            for chunk in history.chunks(REPLAY_BATCH) {
                 delivered += chunk.len() as u64;
                 if tx
-                    .send(Ok(batch_message(&chunk, decimation, mask, 0, 0)))
+                    .send(Ok(batch_message(chunk, decimation, mask, 0, 0)))
                     .await
                     .is_err()
                 {
                     return;
                 }
             }
+            drop(history);
             while let Some(batch) = sub.live.recv().await {
                 delivered += batch.samples.len() as u64;
                 let message = batch_message(

@@ -53,12 +53,19 @@ pub struct Hub {
     dropped: AtomicU64,
 }
 
-/// A new subscription: the live channel plus where its live part starts.
+/// A new subscription: the history it asked for, the live channel, and where the live
+/// part starts.
 pub struct Subscription {
     /// Live batches; ends when the run's telemetry is complete.
     pub live: mpsc::Receiver<LiveBatch>,
     /// Samples recorded before the subscription; the live channel starts at this tick.
     pub live_from_tick: u64,
+    /// With `from_start`: the decimated samples of ticks [0, live_from_tick), copied at
+    /// registration.
+    pub history: Vec<Sample<2>>,
+    /// The run's telemetry was already complete and its samples released: read the
+    /// recording instead.
+    pub closed: bool,
 }
 
 impl Default for Hub {
@@ -89,16 +96,28 @@ impl Hub {
     }
 
     /// Registers a subscriber for every `decimation`-th tick from now on, with a channel
-    /// of `capacity` batches. Registration and the history boundary are taken under the
-    /// same lock as publishing, so history [0, live_from_tick) plus the live channel is
-    /// every sample exactly once.
-    pub fn subscribe(&self, decimation: u64, capacity: usize) -> Subscription {
+    /// of `capacity` batches, and (with `from_start`) copies the history before it.
+    /// Registration, the copy and the live boundary happen under the lock that
+    /// publishing takes, so history plus live channel is every sample exactly once.
+    pub fn subscribe(&self, decimation: u64, capacity: usize, from_start: bool) -> Subscription {
         let (tx, rx) = mpsc::channel(capacity.max(1));
+        let d = decimation.max(1);
         let mut inner = self.write();
         let live_from_tick = inner.samples.len() as u64;
-        if !inner.closed {
+        let history = if from_start {
+            inner
+                .samples
+                .iter()
+                .filter(|s| s.tick.is_multiple_of(d))
+                .copied()
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let closed = inner.closed;
+        if !closed {
             inner.slots.push(Slot {
-                decimation: decimation.max(1),
+                decimation: d,
                 tx,
                 lost_pending: 0,
                 lost_total: 0,
@@ -107,21 +126,9 @@ impl Hub {
         Subscription {
             live: rx,
             live_from_tick,
+            history,
+            closed,
         }
-    }
-
-    /// Copies recorded samples with tick in [from, to) whose tick is a multiple of
-    /// `decimation`, at most `max` of them.
-    pub fn history(&self, from: u64, to: u64, decimation: u64, max: usize) -> Vec<Sample<2>> {
-        let inner = self.read();
-        let to = to.min(inner.samples.len() as u64);
-        let d = decimation.max(1);
-        let first = from.div_ceil(d) * d;
-        (first..to)
-            .step_by(d as usize)
-            .take(max)
-            .map(|t| inner.samples[t as usize])
-            .collect()
     }
 
     /// Samples recorded so far.
@@ -179,11 +186,13 @@ impl Hub {
         self.dropped.fetch_add(dropped, Ordering::Relaxed);
     }
 
-    /// Ends every live channel: the run's telemetry is complete.
+    /// Ends every live channel and frees the samples: the run's telemetry is complete
+    /// and its recording closed, so later readers read the file.
     pub fn close(&self) {
         let mut inner = self.write();
         inner.closed = true;
         inner.slots.clear();
+        inner.samples = Vec::new();
     }
 }
 
@@ -261,15 +270,11 @@ mod tests {
     fn late_subscriber_gets_history_then_live_with_no_hole_or_duplicate() {
         let hub = Hub::new();
         hub.publish(&(0..10).map(sample).collect::<Vec<_>>());
-        let mut sub = hub.subscribe(1, 8);
+        let mut sub = hub.subscribe(1, 8, true);
         assert_eq!(sub.live_from_tick, 10);
         hub.publish(&(10..15).map(sample).collect::<Vec<_>>());
         hub.close();
-        let mut ticks: Vec<u64> = hub
-            .history(0, sub.live_from_tick, 1, 1000)
-            .iter()
-            .map(|s| s.tick)
-            .collect();
+        let mut ticks: Vec<u64> = sub.history.iter().map(|s| s.tick).collect();
         while let Ok(batch) = sub.live.try_recv() {
             ticks.extend(batch.samples.iter().map(|s| s.tick));
         }
@@ -279,8 +284,8 @@ mod tests {
     #[test]
     fn a_full_subscriber_loses_samples_and_is_told_while_others_get_everything() {
         let hub = Hub::new();
-        let mut slow = hub.subscribe(1, 1);
-        let mut fast = hub.subscribe(1, 100);
+        let mut slow = hub.subscribe(1, 1, false);
+        let mut fast = hub.subscribe(1, 100, false);
         for k in 0..5 {
             hub.publish(&[sample(k)]);
         }
@@ -304,13 +309,19 @@ mod tests {
     #[test]
     fn decimation_keeps_multiples_of_k_with_sequence_tick_over_k() {
         let hub = Hub::new();
-        let mut sub = hub.subscribe(3, 10);
-        hub.publish(&(0..10).map(sample).collect::<Vec<_>>());
+        hub.publish(&[sample(0), sample(1)]);
+        let mut sub = hub.subscribe(3, 10, true);
+        assert_eq!(sub.history.iter().map(|s| s.tick).collect::<Vec<_>>(), [0]);
+        hub.publish(&(2..10).map(sample).collect::<Vec<_>>());
         let batch = sub.live.try_recv().unwrap();
         let ticks: Vec<u64> = batch.samples.iter().map(|s| s.tick).collect();
-        assert_eq!(ticks, [0, 3, 6, 9]);
-        assert_eq!(batch.first_sequence, 0);
-        let history: Vec<u64> = hub.history(1, 10, 3, 100).iter().map(|s| s.tick).collect();
-        assert_eq!(history, [3, 6, 9]);
+        assert_eq!(ticks, [3, 6, 9]);
+        assert_eq!(batch.first_sequence, 1);
+        hub.close();
+        let late = hub.subscribe(3, 10, true);
+        assert!(
+            late.closed && late.history.is_empty(),
+            "after close the samples are freed"
+        );
     }
 }
