@@ -215,6 +215,32 @@ async fn follow(
     panic!("stream ended without RunEnd");
 }
 
+/// A live subscription, read until the run is past `tick` (the run is under way).
+async fn live_past_tick(
+    channel: &Channel,
+    run_id: &str,
+    tick: u64,
+) -> tonic::Streaming<pb::TelemetryMessage> {
+    let mut stream = TelemetryServiceClient::new(channel.clone())
+        .subscribe(pb::SubscribeRequest {
+            run_id: run_id.into(),
+            decimation: 1,
+            fields: vec![],
+            from_start: false,
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    loop {
+        if let Some(pb::telemetry_message::Message::Batch(b)) =
+            stream.message().await.unwrap().unwrap().message
+            && b.samples.last().is_some_and(|s| s.tick > tick)
+        {
+            return stream;
+        }
+    }
+}
+
 async fn recording(channel: &Channel, run_id: &str) -> Vec<pb::Sample> {
     let mut stream = RecordingServiceClient::new(channel.clone())
         .read_recording(pb::ReadRecordingRequest {
@@ -305,24 +331,7 @@ async fn a_parameter_update_takes_effect_at_exactly_the_tick_it_reports() {
         .await
         .unwrap();
     // Wait (on the stream) until the run is under way, then update.
-    let mut stream = TelemetryServiceClient::new(channel.clone())
-        .subscribe(pb::SubscribeRequest {
-            run_id: run.id.clone(),
-            decimation: 1,
-            fields: vec![],
-            from_start: false,
-        })
-        .await
-        .unwrap()
-        .into_inner();
-    loop {
-        if let Some(pb::telemetry_message::Message::Batch(b)) =
-            stream.message().await.unwrap().unwrap().message
-            && b.samples.last().is_some_and(|s| s.tick > 300)
-        {
-            break;
-        }
-    }
+    let stream = live_past_tick(&channel, &run.id, 300).await;
     let mut config = ControllerConfig::paper(LawKind::SynTdeNftsmc, 2);
     if let LawParams::SynTdeNftsmc(p) = &mut config.law {
         p.ksw = vec![40.0, 40.0];
@@ -430,24 +439,7 @@ async fn a_late_subscriber_from_tick_zero_gets_every_sample_once() {
     let run = start(&channel, &controller.id, 1.0, pb::Clock::Realtime)
         .await
         .unwrap();
-    let mut live = TelemetryServiceClient::new(channel.clone())
-        .subscribe(pb::SubscribeRequest {
-            run_id: run.id.clone(),
-            decimation: 1,
-            fields: vec![],
-            from_start: false,
-        })
-        .await
-        .unwrap()
-        .into_inner();
-    loop {
-        if let Some(pb::telemetry_message::Message::Batch(b)) =
-            live.message().await.unwrap().unwrap().message
-            && b.samples.last().is_some_and(|s| s.tick > 400)
-        {
-            break;
-        }
-    }
+    let _live = live_past_tick(&channel, &run.id, 400).await;
     let late = follow(&channel, &run.id, true, None).await;
     assert_contiguous(&late.samples, 0, run.total_ticks);
     assert_eq!(late.end.lost_total, 0);
@@ -486,24 +478,7 @@ async fn sigterm_mid_run_exits_zero_with_a_complete_recording_ending_in_shutdown
         health.message().await.unwrap().unwrap().status,
         ServingStatus::Serving as i32
     );
-    let mut live = TelemetryServiceClient::new(channel.clone())
-        .subscribe(pb::SubscribeRequest {
-            run_id: run.id.clone(),
-            decimation: 1,
-            fields: vec![],
-            from_start: false,
-        })
-        .await
-        .unwrap()
-        .into_inner();
-    loop {
-        if let Some(pb::telemetry_message::Message::Batch(b)) =
-            live.message().await.unwrap().unwrap().message
-            && b.samples.last().is_some_and(|s| s.tick > 200)
-        {
-            break;
-        }
-    }
+    let _live = live_past_tick(&channel, &run.id, 200).await;
     let status = tokio::task::block_in_place(|| daemon.terminate());
     assert_eq!(status.code(), Some(0), "ckcmd exits 0 on SIGTERM");
     let not_serving = health.message().await.ok().flatten().map(|m| m.status);
