@@ -26,6 +26,15 @@ use crate::engine::{RunLimits, SetupError, simulated_engine};
 use recorder::{EndReason, Manifest, RecordingWriter};
 use runner::{ClockMode, FinalReport, RunCommand, RunHandle};
 
+/// Ids end in a number from one daemon-wide counter: sorting by it lists oldest first
+/// (the map's string order would put `run-10` before `run-2`).
+fn creation_order(id: &str) -> u64 {
+    id.rsplit('-')
+        .next()
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(u64::MAX)
+}
+
 /// Everything a request can get wrong, mapped one to one onto gRPC codes.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DaemonError {
@@ -333,11 +342,14 @@ impl Daemon {
     /// Controllers, optionally of one rig.
     pub fn list_controllers(&self, rig_id: Option<&str>) -> Vec<ControllerView> {
         let reg = self.registry();
-        reg.controllers
+        let mut list = reg
+            .controllers
             .iter()
             .filter(|(_, c)| rig_id.is_none_or(|r| c.rig_id == r))
             .filter_map(|(id, _)| Self::controller_view(&reg, id))
-            .collect()
+            .collect::<Vec<_>>();
+        list.sort_by_key(|c| creation_order(&c.id));
+        list
     }
 
     /// Replaces a controller's parameters. While it runs, the new ones reach the loop at
@@ -589,13 +601,16 @@ impl Daemon {
         })
     }
 
-    /// Every run since start.
+    /// Every run since start, oldest first.
     pub fn list_runs(&self) -> Vec<RunView> {
         let reg = self.registry();
-        reg.runs
+        let mut runs: Vec<RunView> = reg
+            .runs
             .keys()
             .filter_map(|id| Self::run_view(&reg, id))
-            .collect()
+            .collect();
+        runs.sort_by_key(|r| creation_order(&r.id));
+        runs
     }
 
     /// Asks a run to stop (it ends STOPPED at its next tick boundary).

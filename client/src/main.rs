@@ -1,0 +1,878 @@
+//! `ckcmctl`: the thin command-line client of the ckcm daemon. Every API operation is a
+//! subcommand; tables for people, `--output json` for scripts (one document per
+//! command). Exit codes: 0 success, 1 a server error (its status code name and message
+//! are printed), 2 a usage error.
+
+mod output;
+mod paper;
+
+use std::process::ExitCode;
+use std::time::Duration;
+
+use ckcm_proto::v1 as pb;
+use clap::{CommandFactory, Parser, Subcommand};
+use output::Format;
+use pb::controller_service_client::ControllerServiceClient;
+use pb::recording_service_client::RecordingServiceClient;
+use pb::rig_service_client::RigServiceClient;
+use pb::run_service_client::RunServiceClient;
+use pb::telemetry_service_client::TelemetryServiceClient;
+use serde_json::json;
+use tonic::metadata::{Ascii, MetadataValue};
+use tonic::service::interceptor::InterceptedService;
+use tonic::transport::{Channel, Endpoint};
+
+/// Command-line client of ckcmd, the ckcm controller daemon.
+#[derive(Parser, Debug)]
+#[command(version, about)]
+struct Cli {
+    /// Daemon address.
+    #[arg(
+        long,
+        global = true,
+        env = "CKCM_SERVER",
+        default_value = "http://127.0.0.1:50051"
+    )]
+    server: String,
+    /// Bearer token sent with every call.
+    #[arg(long, global = true, env = "CKCM_TOKEN")]
+    token: Option<String>,
+    /// Seconds allowed for connecting and for each single call (not for wait, follow, paper).
+    #[arg(long, global = true, default_value_t = 10.0)]
+    timeout: f64,
+    /// Output form.
+    #[arg(long, global = true, value_enum, default_value_t = Format::Table)]
+    output: Format,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// The daemon's gRPC health.
+    Health,
+    /// Rigs.
+    #[command(subcommand)]
+    Rigs(RigsCommand),
+    /// Controllers.
+    #[command(subcommand)]
+    Controllers(ControllersCommand),
+    /// Runs.
+    #[command(subcommand)]
+    Runs(RunsCommand),
+    /// Recordings of ended runs.
+    #[command(subcommand)]
+    Recordings(RecordingsCommand),
+    /// The paper's comparison through the daemon: five laws, Table 2 gains, (52).
+    Paper(PaperArgs),
+    /// Shell completions.
+    Completions {
+        /// bash, zsh, fish, elvish or powershell.
+        shell: clap_complete::Shell,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum RigsCommand {
+    /// Every rig.
+    List,
+    /// One rig in full.
+    Describe {
+        /// Rig id.
+        rig: String,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum ControllersCommand {
+    /// Creates a controller from a law's Table 2 preset.
+    Create {
+        /// Rig id.
+        #[arg(long, default_value = "sim0")]
+        rig: String,
+        /// linear, tde-linear, syn-tde-linear, syn-tde-smc or syn-tde-nftsmc.
+        #[arg(long)]
+        law: String,
+        /// sign, sat:PHI or tanh:PHI (sliding-mode laws).
+        #[arg(long, default_value = "sign")]
+        switching: String,
+    },
+    /// One controller.
+    Get {
+        /// Controller id.
+        controller: String,
+    },
+    /// Controllers, optionally of one rig.
+    List {
+        /// Only this rig's.
+        #[arg(long)]
+        rig: Option<String>,
+    },
+    /// Changes gains (all at once; while running, at a tick boundary).
+    Set {
+        /// Controller id.
+        controller: String,
+        /// NAME=VALUE[,VALUE…]: a gain (mbar_kg, kp, kd, alpha, k1, k2, k, ke, ksw), an
+        /// exponent (p1, q1, p2, q2), period_s, or switching=sign|sat:PHI|tanh:PHI.
+        #[arg(long = "set", required = true)]
+        assignments: Vec<String>,
+    },
+    /// Deletes a controller that is not running.
+    Delete {
+        /// Controller id.
+        controller: String,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum RunsCommand {
+    /// Starts a run.
+    Start {
+        /// Controller id.
+        #[arg(long)]
+        controller: String,
+        /// paper ((52) as printed) or circle.
+        #[arg(long, default_value = "paper")]
+        trajectory: String,
+        /// Run length, s.
+        #[arg(long, default_value_t = 20.0)]
+        duration: f64,
+        /// realtime or accelerated.
+        #[arg(long, default_value = "accelerated")]
+        clock: String,
+    },
+    /// Stops a run.
+    Stop {
+        /// Run id.
+        run: String,
+    },
+    /// One run.
+    Get {
+        /// Run id.
+        run: String,
+    },
+    /// Every run.
+    List,
+    /// Waits until a run has ended.
+    Wait {
+        /// Run id.
+        run: String,
+    },
+    /// Streams a run's telemetry: one line per batch, the final metrics at the end.
+    Follow {
+        /// Run id.
+        run: String,
+        /// Every k-th tick.
+        #[arg(long, default_value_t = 100)]
+        decimation: u32,
+        /// Start from tick 0.
+        #[arg(long)]
+        from_start: bool,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum RecordingsCommand {
+    /// Writes a run's recording as CSV (to stdout, or --out FILE).
+    Export {
+        /// Run id.
+        run: String,
+        /// Output file.
+        #[arg(long)]
+        out: Option<std::path::PathBuf>,
+    },
+}
+
+#[derive(clap::Args, Debug)]
+struct PaperArgs {
+    /// Rig to run on.
+    #[arg(long, default_value = "sim0")]
+    rig: String,
+    /// Print the JSON document of the offline example instead of the tables.
+    #[arg(long)]
+    json: bool,
+    /// Run length, s.
+    #[arg(long, default_value_t = 20.0)]
+    duration: f64,
+    /// Control period, s.
+    #[arg(long, default_value_t = 9.999e-4)]
+    period: f64,
+    /// paper or circle.
+    #[arg(long, default_value = "paper")]
+    trajectory: String,
+    /// cyclic or tridiagonal.
+    #[arg(long, default_value = "cyclic")]
+    sync: String,
+    /// measured or difference.
+    #[arg(long, default_value = "measured")]
+    velocity: String,
+    /// sign, sat:PHI or tanh:PHI.
+    #[arg(long, default_value = "sign")]
+    switching: String,
+}
+
+/// Adds the bearer token to every call.
+#[derive(Clone)]
+struct Auth(Option<MetadataValue<Ascii>>);
+
+impl tonic::service::Interceptor for Auth {
+    fn call(
+        &mut self,
+        mut request: tonic::Request<()>,
+    ) -> Result<tonic::Request<()>, tonic::Status> {
+        if let Some(token) = &self.0 {
+            request
+                .metadata_mut()
+                .insert("authorization", token.clone());
+        }
+        Ok(request)
+    }
+}
+
+/// The channel every client uses.
+type Ch = InterceptedService<Channel, Auth>;
+
+/// What went wrong, and so the exit code.
+enum Failure {
+    /// The daemon answered with an error status (exit 1).
+    Server(tonic::Status),
+    /// The daemon could not be reached, or a local file failed (exit 1).
+    Other(String),
+    /// The command line is wrong (exit 2).
+    Usage(String),
+}
+
+impl From<tonic::Status> for Failure {
+    fn from(s: tonic::Status) -> Self {
+        Failure::Server(s)
+    }
+}
+
+/// The canonical gRPC name of a status code (NOT_FOUND, …).
+fn code_name(code: tonic::Code) -> String {
+    let debug = format!("{code:?}");
+    let mut out = String::new();
+    for (i, c) in debug.chars().enumerate() {
+        if c.is_uppercase() && i > 0 {
+            out.push('_');
+        }
+        out.push(c.to_ascii_uppercase());
+    }
+    if code == tonic::Code::Ok {
+        "OK".into()
+    } else {
+        out
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let runtime = match tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+    {
+        Ok(rt) => rt,
+        Err(e) => {
+            eprintln!("error: cannot start the runtime: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    match runtime.block_on(run(cli)) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Server(status)) => {
+            eprintln!("error: {}: {}", code_name(status.code()), status.message());
+            ExitCode::from(1)
+        }
+        Err(Failure::Other(message)) => {
+            eprintln!("error: {message}");
+            ExitCode::from(1)
+        }
+        Err(Failure::Usage(message)) => {
+            eprintln!("error: {message}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+async fn connect(cli: &Cli) -> Result<Ch, Failure> {
+    let timeout = Duration::from_secs_f64(cli.timeout.max(0.001));
+    let endpoint = Endpoint::from_shared(cli.server.clone())
+        .map_err(|e| Failure::Usage(format!("--server: not a URL ({e}): {}", cli.server)))?
+        .connect_timeout(timeout);
+    let channel = endpoint
+        .connect()
+        .await
+        .map_err(|e| Failure::Other(format!("cannot reach {}: {e}", cli.server)))?;
+    let token = match &cli.token {
+        Some(t) => Some(
+            format!("Bearer {t}")
+                .parse::<MetadataValue<Ascii>>()
+                .map_err(|_| Failure::Usage("--token: must be printable ASCII".into()))?,
+        ),
+        None => None,
+    };
+    Ok(InterceptedService::new(channel, Auth(token)))
+}
+
+/// Bounds one unary call by --timeout.
+async fn call<T>(
+    cli: &Cli,
+    fut: impl std::future::Future<Output = Result<tonic::Response<T>, tonic::Status>>,
+) -> Result<T, Failure> {
+    match tokio::time::timeout(Duration::from_secs_f64(cli.timeout.max(0.001)), fut).await {
+        Ok(r) => Ok(r?.into_inner()),
+        Err(_) => Err(Failure::Server(tonic::Status::deadline_exceeded(format!(
+            "no answer within {} s (--timeout)",
+            cli.timeout
+        )))),
+    }
+}
+
+fn print_json(value: &serde_json::Value) {
+    println!(
+        "{}",
+        serde_json::to_string_pretty(value).unwrap_or_default()
+    );
+}
+
+fn law_value(name: &str) -> Result<pb::Law, Failure> {
+    paper::LAWS
+        .iter()
+        .find(|(_, n, _)| *n == name)
+        .map(|(l, _, _)| *l)
+        .ok_or_else(|| Failure::Usage(format!("--law: expected one of linear, tde-linear, syn-tde-linear, syn-tde-smc, syn-tde-nftsmc, got `{name}`")))
+}
+
+fn switching_value(text: &str, flag: &str) -> Result<pb::Switching, Failure> {
+    use pb::switching::Kind;
+    let bad = || {
+        Failure::Usage(format!(
+            "{flag}: expected sign, sat:PHI or tanh:PHI with PHI > 0, got `{text}`"
+        ))
+    };
+    let (kind, phi) = match text.split_once(':') {
+        None if text == "sign" => {
+            return Ok(pb::Switching {
+                kind: Kind::Sign.into(),
+                phi: 0.0,
+            });
+        }
+        None => return Err(bad()),
+        Some((k, p)) => (k, p.parse::<f64>().map_err(|_| bad())?),
+    };
+    if !(phi.is_finite() && phi > 0.0) {
+        return Err(bad());
+    }
+    let kind = match kind {
+        "sat" => Kind::Sat,
+        "tanh" => Kind::Tanh,
+        _ => return Err(bad()),
+    };
+    Ok(pb::Switching {
+        kind: kind.into(),
+        phi,
+    })
+}
+
+fn trajectory_value(name: &str) -> Result<bool, Failure> {
+    match name {
+        "paper" => Ok(false),
+        "circle" => Ok(true),
+        other => Err(Failure::Usage(format!(
+            "--trajectory: expected paper or circle, got `{other}`"
+        ))),
+    }
+}
+
+/// Applies `NAME=VALUE[,VALUE…]` to a controller specification.
+fn apply_assignment(spec: &mut pb::ControllerSpec, assignment: &str) -> Result<(), Failure> {
+    use pb::law_gains::Gains;
+    let usage = |m: String| Failure::Usage(format!("--set {assignment}: {m}"));
+    let (name, value) = assignment
+        .split_once('=')
+        .ok_or_else(|| usage("expected NAME=VALUE".into()))?;
+    if name == "period_s" {
+        spec.period_s = value
+            .parse()
+            .map_err(|_| usage("period_s takes one number".into()))?;
+        return Ok(());
+    }
+    let gains = spec
+        .gains
+        .as_mut()
+        .and_then(|g| g.gains.as_mut())
+        .ok_or_else(|| usage("the controller has no gains".into()))?;
+    if name == "switching" {
+        let s = switching_value(value, "--set switching")?;
+        return match gains {
+            Gains::SynTdeSmc(g) => {
+                g.switching = Some(s);
+                Ok(())
+            }
+            Gains::SynTdeNftsmc(g) => {
+                g.switching = Some(s);
+                Ok(())
+            }
+            _ => Err(usage(
+                "only the sliding-mode laws have a switching function".into(),
+            )),
+        };
+    }
+    if matches!(name, "p1" | "q1" | "p2" | "q2") {
+        let Gains::SynTdeNftsmc(g) = gains else {
+            return Err(usage(format!("{name} exists only for syn-tde-nftsmc")));
+        };
+        let v: i64 = value
+            .parse()
+            .map_err(|_| usage(format!("{name} takes one integer")))?;
+        match name {
+            "p1" => g.p1 = v,
+            "q1" => g.q1 = v,
+            "p2" => g.p2 = v,
+            _ => g.q2 = v,
+        }
+        return Ok(());
+    }
+    let values: Vec<f64> = value
+        .split(',')
+        .map(|v| v.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| usage("values must be numbers separated by commas".into()))?;
+    let slot: Option<&mut Vec<f64>> = match (gains, name) {
+        (Gains::Linear(g) | Gains::TdeLinear(g), "mbar_kg") => Some(&mut g.mbar_kg),
+        (Gains::Linear(g) | Gains::TdeLinear(g), "kp") => Some(&mut g.kp),
+        (Gains::Linear(g) | Gains::TdeLinear(g), "kd") => Some(&mut g.kd),
+        (Gains::SynTdeLinear(g), "mbar_kg") => Some(&mut g.mbar_kg),
+        (Gains::SynTdeLinear(g), "kp") => Some(&mut g.kp),
+        (Gains::SynTdeLinear(g), "kd") => Some(&mut g.kd),
+        (Gains::SynTdeLinear(g), "alpha") => Some(&mut g.alpha),
+        (Gains::SynTdeSmc(g), "mbar_kg") => Some(&mut g.mbar_kg),
+        (Gains::SynTdeSmc(g), "k1") => Some(&mut g.k1),
+        (Gains::SynTdeSmc(g), "ke") => Some(&mut g.ke),
+        (Gains::SynTdeSmc(g), "ksw") => Some(&mut g.ksw),
+        (Gains::SynTdeSmc(g), "alpha") => Some(&mut g.alpha),
+        (Gains::SynTdeNftsmc(g), "mbar_kg") => Some(&mut g.mbar_kg),
+        (Gains::SynTdeNftsmc(g), "k1") => Some(&mut g.k1),
+        (Gains::SynTdeNftsmc(g), "k2") => Some(&mut g.k2),
+        (Gains::SynTdeNftsmc(g), "k") => Some(&mut g.k),
+        (Gains::SynTdeNftsmc(g), "ksw") => Some(&mut g.ksw),
+        (Gains::SynTdeNftsmc(g), "alpha") => Some(&mut g.alpha),
+        _ => None,
+    };
+    let slot = slot.ok_or_else(|| usage(format!("this controller's law has no gain `{name}`")))?;
+    *slot = values;
+    Ok(())
+}
+
+async fn run(cli: Cli) -> Result<(), Failure> {
+    if let Command::Completions { shell } = &cli.command {
+        clap_complete::generate(
+            *shell,
+            &mut Cli::command(),
+            "ckcmctl",
+            &mut std::io::stdout(),
+        );
+        return Ok(());
+    }
+    let ch = connect(&cli).await?;
+    let json = cli.output == Format::Json;
+    match &cli.command {
+        Command::Completions { .. } => unreachable!("handled above"),
+        Command::Health => {
+            let mut health = tonic_health::pb::health_client::HealthClient::new(ch.clone());
+            let answer = call(
+                &cli,
+                health.check(tonic_health::pb::HealthCheckRequest {
+                    service: String::new(),
+                }),
+            )
+            .await?;
+            let status =
+                tonic_health::pb::health_check_response::ServingStatus::try_from(answer.status)
+                    .map_or("UNKNOWN", |s| s.as_str_name());
+            if json {
+                print_json(&json!({"server": cli.server, "status": status}));
+            } else {
+                println!("{}: {status}", cli.server);
+            }
+        }
+        Command::Rigs(RigsCommand::List) => {
+            let rigs = call(
+                &cli,
+                RigServiceClient::new(ch.clone()).list_rigs(pb::ListRigsRequest {}),
+            )
+            .await?
+            .rigs;
+            if json {
+                print_json(&json!({"rigs": rigs.iter().map(output::rig_json).collect::<Vec<_>>()}));
+            } else {
+                let rows: Vec<Vec<String>> = rigs
+                    .iter()
+                    .map(|r| {
+                        let j = output::rig_json(r);
+                        vec![
+                            r.id.clone(),
+                            j["kind"].as_str().unwrap_or("").into(),
+                            r.dof.to_string(),
+                            j["state"].as_str().unwrap_or("").into(),
+                            r.active_run_id.clone(),
+                        ]
+                    })
+                    .collect();
+                print!(
+                    "{}",
+                    output::table(&["RIG", "KIND", "DOF", "STATE", "ACTIVE RUN"], &rows)
+                );
+            }
+        }
+        Command::Rigs(RigsCommand::Describe { rig }) => {
+            let r = call(
+                &cli,
+                RigServiceClient::new(ch.clone()).get_rig(pb::GetRigRequest {
+                    rig_id: rig.clone(),
+                }),
+            )
+            .await?;
+            print_json(&output::rig_json(&r));
+        }
+        Command::Controllers(c) => controllers(&cli, &ch, c, json).await?,
+        Command::Runs(r) => runs(&cli, &ch, r, json).await?,
+        Command::Recordings(RecordingsCommand::Export { run, out }) => {
+            let mut stream = RecordingServiceClient::new(ch.clone())
+                .export_csv(pb::ExportCsvRequest {
+                    run_id: run.clone(),
+                })
+                .await?
+                .into_inner();
+            let mut data = Vec::new();
+            while let Some(chunk) = stream.message().await? {
+                data.extend(chunk.data);
+            }
+            match out {
+                Some(path) => {
+                    std::fs::write(path, &data)
+                        .map_err(|e| Failure::Other(format!("--out {}: {e}", path.display())))?;
+                    if json {
+                        print_json(&json!({"run_id": run, "path": path, "bytes": data.len()}));
+                    } else {
+                        println!("wrote {} bytes to {}", data.len(), path.display());
+                    }
+                }
+                None => {
+                    use std::io::Write as _;
+                    std::io::stdout()
+                        .write_all(&data)
+                        .map_err(|e| Failure::Other(e.to_string()))?;
+                }
+            }
+        }
+        Command::Paper(p) => {
+            let options = paper::Options {
+                rig: p.rig.clone(),
+                duration_s: p.duration,
+                period_s: p.period,
+                circle: trajectory_value(&p.trajectory)?,
+                sync: match p.sync.as_str() {
+                    "cyclic" => pb::SyncMatrix::Cyclic,
+                    "tridiagonal" => pb::SyncMatrix::Tridiagonal,
+                    other => {
+                        return Err(Failure::Usage(format!(
+                            "--sync: expected cyclic or tridiagonal, got `{other}`"
+                        )));
+                    }
+                },
+                velocity: match p.velocity.as_str() {
+                    "measured" => pb::VelocitySource::Measured,
+                    "difference" => pb::VelocitySource::Difference,
+                    other => {
+                        return Err(Failure::Usage(format!(
+                            "--velocity: expected measured or difference, got `{other}`"
+                        )));
+                    }
+                },
+                switching: switching_value(&p.switching, "--switching")?,
+            };
+            let ended = paper::run(&ch, &options).await?;
+            if p.json || json {
+                println!("{}", paper::json_report(&options, &ended));
+            } else {
+                print!("{}", paper::tables(&options, &ended));
+            }
+        }
+    }
+    Ok(())
+}
+
+async fn controllers(
+    cli: &Cli,
+    ch: &Ch,
+    command: &ControllersCommand,
+    json: bool,
+) -> Result<(), Failure> {
+    let mut client = ControllerServiceClient::new(ch.clone());
+    let show = |c: &pb::Controller| {
+        if json {
+            print_json(&output::controller_json(c));
+        } else {
+            println!(
+                "{} on {}: {} (period {} s){}",
+                c.id,
+                c.rig_id,
+                output::law_name(c.law),
+                c.spec.as_ref().map_or(0.0, |s| s.period_s),
+                if c.active_run_id.is_empty() {
+                    String::new()
+                } else {
+                    format!(", running {}", c.active_run_id)
+                }
+            );
+        }
+    };
+    match command {
+        ControllersCommand::Create {
+            rig,
+            law,
+            switching,
+        } => {
+            let request = pb::CreateControllerRequest {
+                rig_id: rig.clone(),
+                source: Some(pb::create_controller_request::Source::Preset(
+                    law_value(law)?.into(),
+                )),
+                preset_switching: Some(switching_value(switching, "--switching")?),
+            };
+            show(&call(cli, client.create_controller(request)).await?);
+        }
+        ControllersCommand::Get { controller } => {
+            show(
+                &call(
+                    cli,
+                    client.get_controller(pb::GetControllerRequest {
+                        controller_id: controller.clone(),
+                    }),
+                )
+                .await?,
+            );
+        }
+        ControllersCommand::List { rig } => {
+            let list = call(
+                cli,
+                client.list_controllers(pb::ListControllersRequest {
+                    rig_id: rig.clone().unwrap_or_default(),
+                }),
+            )
+            .await?
+            .controllers;
+            if json {
+                print_json(
+                    &json!({"controllers": list.iter().map(output::controller_json).collect::<Vec<_>>()}),
+                );
+            } else {
+                let rows: Vec<Vec<String>> = list
+                    .iter()
+                    .map(|c| {
+                        vec![
+                            c.id.clone(),
+                            c.rig_id.clone(),
+                            output::law_name(c.law),
+                            c.active_run_id.clone(),
+                        ]
+                    })
+                    .collect();
+                print!(
+                    "{}",
+                    output::table(&["CONTROLLER", "RIG", "LAW", "ACTIVE RUN"], &rows)
+                );
+            }
+        }
+        ControllersCommand::Set {
+            controller,
+            assignments,
+        } => {
+            let current = call(
+                cli,
+                client.get_controller(pb::GetControllerRequest {
+                    controller_id: controller.clone(),
+                }),
+            )
+            .await?;
+            let mut spec = current.spec.unwrap_or_default();
+            for a in assignments {
+                apply_assignment(&mut spec, a)?;
+            }
+            let reply = call(
+                cli,
+                client.update_controller(pb::UpdateControllerRequest {
+                    controller_id: controller.clone(),
+                    spec: Some(spec),
+                }),
+            )
+            .await?;
+            let updated = reply.controller.unwrap_or_default();
+            if json {
+                print_json(
+                    &json!({"controller": output::controller_json(&updated), "applied_to_run": reply.applied_to_run, "effective_tick": reply.effective_tick}),
+                );
+            } else if reply.applied_to_run {
+                println!(
+                    "{}: updated; the running loop uses the new gains from tick {}",
+                    updated.id, reply.effective_tick
+                );
+            } else {
+                println!("{}: updated (not running)", updated.id);
+            }
+        }
+        ControllersCommand::Delete { controller } => {
+            call(
+                cli,
+                client.delete_controller(pb::DeleteControllerRequest {
+                    controller_id: controller.clone(),
+                }),
+            )
+            .await?;
+            if json {
+                print_json(&json!({"deleted": controller}));
+            } else {
+                println!("{controller}: deleted");
+            }
+        }
+    }
+    Ok(())
+}
+
+async fn runs(cli: &Cli, ch: &Ch, command: &RunsCommand, json: bool) -> Result<(), Failure> {
+    let mut client = RunServiceClient::new(ch.clone());
+    let show = |r: &pb::Run| {
+        if json {
+            print_json(&output::run_json(r));
+        } else {
+            print!("{}", output::run_rows(std::slice::from_ref(r)));
+        }
+    };
+    match command {
+        RunsCommand::Start {
+            controller,
+            trajectory,
+            duration,
+            clock,
+        } => {
+            let clock = match clock.as_str() {
+                "realtime" => pb::Clock::Realtime,
+                "accelerated" => pb::Clock::Accelerated,
+                other => {
+                    return Err(Failure::Usage(format!(
+                        "--clock: expected realtime or accelerated, got `{other}`"
+                    )));
+                }
+            };
+            let circle = trajectory_value(trajectory)?;
+            let request = pb::StartRunRequest {
+                controller_id: controller.clone(),
+                trajectory: Some(paper::trajectory(circle)),
+                duration_s: *duration,
+                clock: clock.into(),
+                simulation: None,
+            };
+            show(&call(cli, client.start_run(request)).await?);
+        }
+        RunsCommand::Stop { run } => show(
+            &call(
+                cli,
+                client.stop_run(pb::StopRunRequest {
+                    run_id: run.clone(),
+                }),
+            )
+            .await?,
+        ),
+        RunsCommand::Get { run } => show(
+            &call(
+                cli,
+                client.get_run(pb::GetRunRequest {
+                    run_id: run.clone(),
+                }),
+            )
+            .await?,
+        ),
+        RunsCommand::List => {
+            let list = call(cli, client.list_runs(pb::ListRunsRequest {}))
+                .await?
+                .runs;
+            if json {
+                print_json(&json!({"runs": list.iter().map(output::run_json).collect::<Vec<_>>()}));
+            } else {
+                print!("{}", output::run_rows(&list));
+            }
+        }
+        RunsCommand::Wait { run } => show(
+            &client
+                .wait_run(pb::WaitRunRequest {
+                    run_id: run.clone(),
+                })
+                .await?
+                .into_inner(),
+        ),
+        RunsCommand::Follow {
+            run,
+            decimation,
+            from_start,
+        } => {
+            let mut stream = TelemetryServiceClient::new(ch.clone())
+                .subscribe(pb::SubscribeRequest {
+                    run_id: run.clone(),
+                    decimation: *decimation,
+                    fields: vec![],
+                    from_start: *from_start,
+                })
+                .await?
+                .into_inner();
+            let mut batches = Vec::new();
+            while let Some(message) = stream.message().await? {
+                match message.message {
+                    Some(pb::telemetry_message::Message::Batch(b)) => {
+                        let Some(last) = b.samples.last() else {
+                            continue;
+                        };
+                        if json {
+                            batches.push(json!({"first_sequence": b.first_sequence, "samples": b.samples.len(), "lost_before": b.lost_before, "last_tick": last.tick, "e_m": last.e_m}));
+                        } else {
+                            let e: Vec<String> = last
+                                .e_m
+                                .iter()
+                                .map(|v| format!("{:+.3e}", v * 1e3))
+                                .collect();
+                            println!(
+                                "t = {:8.3} s  tick {:>8}  e = ({}) mm{}",
+                                last.t_s,
+                                last.tick,
+                                e.join(", "),
+                                if b.lost_before > 0 {
+                                    format!("  [{} lost]", b.lost_before)
+                                } else {
+                                    String::new()
+                                }
+                            );
+                        }
+                    }
+                    Some(pb::telemetry_message::Message::End(end)) => {
+                        let r = end.run.unwrap_or_default();
+                        if json {
+                            print_json(
+                                &json!({"batches": batches, "delivered": end.delivered, "lost_total": end.lost_total, "run": output::run_json(&r)}),
+                            );
+                        } else {
+                            println!(
+                                "ended: {} samples received, {} lost",
+                                end.delivered, end.lost_total
+                            );
+                            print!("{}", output::run_rows(std::slice::from_ref(&r)));
+                        }
+                        return Ok(());
+                    }
+                    None => {}
+                }
+            }
+            return Err(Failure::Other("the stream ended before the run did".into()));
+        }
+    }
+    Ok(())
+}

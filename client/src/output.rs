@@ -1,0 +1,203 @@
+//! How ckcmctl shows the daemon's answers: aligned tables for people, one JSON document
+//! per command for scripts.
+
+use ckcm_proto::v1 as pb;
+use serde_json::{Value, json};
+
+/// The two output forms.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// Aligned columns.
+    Table,
+    /// One JSON document.
+    Json,
+}
+
+fn enum_name(name: Option<&str>) -> String {
+    name.unwrap_or("UNKNOWN").to_owned()
+}
+
+/// The proto name of a law.
+pub fn law_name(value: i32) -> String {
+    enum_name(pb::Law::try_from(value).ok().map(|l| l.as_str_name()))
+}
+
+/// JSON of a rig.
+pub fn rig_json(r: &pb::Rig) -> Value {
+    let m = r.model.clone().unwrap_or_default();
+    json!({
+        "id": r.id,
+        "kind": enum_name(pb::RigKind::try_from(r.kind).ok().map(|k| k.as_str_name())),
+        "dof": r.dof,
+        "state": enum_name(pb::RigState::try_from(r.state).ok().map(|k| k.as_str_name())),
+        "active_run_id": r.active_run_id,
+        "model": {
+            "m_kg": m.m_kg, "m1_kg": m.m1_kg, "d_m": m.d_m, "ls_m": m.ls_m,
+            "viscous_n_s_per_m": m.viscous_n_s_per_m, "coulomb_n": m.coulomb_n, "g_m_s2": m.g_m_s2,
+        },
+        "leg_min_m": r.leg_min_m,
+        "leg_max_m": r.leg_max_m,
+        "force_limit_n": r.force_limit_n,
+        "substeps": r.substeps,
+    })
+}
+
+fn gains_json(spec: &pb::ControllerSpec) -> Value {
+    use pb::law_gains::Gains;
+    let switching = |s: &Option<pb::Switching>| {
+        s.as_ref().map(|s| {
+            json!({"kind": enum_name(pb::switching::Kind::try_from(s.kind).ok().map(|k| k.as_str_name())), "phi": s.phi})
+        })
+    };
+    match spec.gains.as_ref().and_then(|g| g.gains.as_ref()) {
+        Some(Gains::Linear(g)) | Some(Gains::TdeLinear(g)) => {
+            json!({"mbar_kg": g.mbar_kg, "kp": g.kp, "kd": g.kd})
+        }
+        Some(Gains::SynTdeLinear(g)) => {
+            json!({"mbar_kg": g.mbar_kg, "kp": g.kp, "kd": g.kd, "alpha": g.alpha})
+        }
+        Some(Gains::SynTdeSmc(g)) => json!({
+            "mbar_kg": g.mbar_kg, "k1": g.k1, "ke": g.ke, "ksw": g.ksw, "alpha": g.alpha, "switching": switching(&g.switching),
+        }),
+        Some(Gains::SynTdeNftsmc(g)) => json!({
+            "mbar_kg": g.mbar_kg, "p1": g.p1, "q1": g.q1, "p2": g.p2, "q2": g.q2, "k1": g.k1, "k2": g.k2, "k": g.k,
+            "ksw": g.ksw, "alpha": g.alpha, "switching": switching(&g.switching),
+        }),
+        None => Value::Null,
+    }
+}
+
+/// JSON of a controller.
+pub fn controller_json(c: &pb::Controller) -> Value {
+    let spec = c.spec.clone().unwrap_or_default();
+    json!({
+        "id": c.id,
+        "rig_id": c.rig_id,
+        "law": law_name(c.law),
+        "active_run_id": c.active_run_id,
+        "period_s": spec.period_s,
+        "sync": enum_name(pb::SyncMatrix::try_from(spec.sync).ok().map(|k| k.as_str_name())),
+        "velocity": enum_name(pb::VelocitySource::try_from(spec.velocity).ok().map(|k| k.as_str_name())),
+        "preload_n": spec.preload_n,
+        "gains": gains_json(&spec),
+    })
+}
+
+/// JSON of run metrics.
+pub fn metrics_json(m: &pb::Metrics) -> Value {
+    json!({
+        "ticks": m.ticks,
+        "aate_mm": m.aate_mm, "aase_mm": m.aase_mm, "aace_mm": m.aace_mm,
+        "aaee_n": if m.aaee_n.is_empty() { Value::Null } else { json!(m.aaee_n) },
+        "rms_e_mm": m.rms_e_mm, "max_abs_e_mm": m.max_abs_e_mm,
+        "max_abs_force_n": m.max_abs_force_n, "chattering_n": m.chattering_n,
+    })
+}
+
+/// JSON of a run.
+pub fn run_json(r: &pb::Run) -> Value {
+    let t = r.timing.unwrap_or_default();
+    json!({
+        "id": r.id,
+        "rig_id": r.rig_id,
+        "controller_id": r.controller_id,
+        "law": law_name(r.law),
+        "clock": enum_name(pb::Clock::try_from(r.clock).ok().map(|k| k.as_str_name())),
+        "state": enum_name(pb::RunState::try_from(r.state).ok().map(|k| k.as_str_name())),
+        "end_reason": enum_name(pb::EndReason::try_from(r.end_reason).ok().map(|k| k.as_str_name())),
+        "fault": r.fault,
+        "ticks_done": r.ticks_done,
+        "total_ticks": r.total_ticks,
+        "period_s": r.period_s,
+        "progress": r.progress,
+        "metrics": r.metrics.as_ref().map(metrics_json),
+        "timing": {
+            "samples": t.samples, "period_error_p50_s": t.period_error_p50_s, "period_error_p99_s": t.period_error_p99_s,
+            "period_error_p999_s": t.period_error_p999_s, "period_error_max_s": t.period_error_max_s,
+            "overruns": t.overruns, "missed_ticks": t.missed_ticks,
+        },
+        "telemetry_dropped": r.telemetry_dropped,
+        "recording_path": r.recording_path,
+        "realtime_elevated": r.realtime_elevated,
+    })
+}
+
+/// Prints rows as aligned columns under a header.
+pub fn table(header: &[&str], rows: &[Vec<String>]) -> String {
+    let mut width: Vec<usize> = header.iter().map(|h| h.chars().count()).collect();
+    for row in rows {
+        for (w, cell) in width.iter_mut().zip(row) {
+            *w = (*w).max(cell.chars().count());
+        }
+    }
+    let line = |cells: Vec<String>| {
+        cells
+            .iter()
+            .zip(&width)
+            .map(|(c, w)| format!("{c:<w$}"))
+            .collect::<Vec<_>>()
+            .join("  ")
+            .trim_end()
+            .to_owned()
+    };
+    let mut out = line(header.iter().map(|h| h.to_string()).collect());
+    for row in rows {
+        out.push('\n');
+        out.push_str(&line(row.clone()));
+    }
+    out.push('\n');
+    out
+}
+
+/// Table rows of runs.
+pub fn run_rows(runs: &[pb::Run]) -> String {
+    let rows: Vec<Vec<String>> = runs
+        .iter()
+        .map(|r| {
+            let m = r.metrics.clone().unwrap_or_default();
+            let aate = m
+                .aate_mm
+                .iter()
+                .map(|v| format!("{v:.3e}"))
+                .collect::<Vec<_>>()
+                .join(", ");
+            vec![
+                r.id.clone(),
+                r.rig_id.clone(),
+                law_name(r.law).trim_start_matches("LAW_").to_owned(),
+                enum_name(pb::Clock::try_from(r.clock).ok().map(|k| k.as_str_name()))
+                    .trim_start_matches("CLOCK_")
+                    .to_owned(),
+                enum_name(
+                    pb::RunState::try_from(r.state)
+                        .ok()
+                        .map(|k| k.as_str_name()),
+                )
+                .trim_start_matches("RUN_STATE_")
+                .to_owned(),
+                enum_name(
+                    pb::EndReason::try_from(r.end_reason)
+                        .ok()
+                        .map(|k| k.as_str_name()),
+                )
+                .trim_start_matches("END_REASON_")
+                .to_owned(),
+                format!("{}/{}", r.ticks_done, r.total_ticks),
+                aate,
+            ]
+        })
+        .collect();
+    table(
+        &[
+            "RUN",
+            "RIG",
+            "LAW",
+            "CLOCK",
+            "STATE",
+            "END",
+            "TICKS",
+            "AATE (mm)",
+        ],
+        &rows,
+    )
+}
