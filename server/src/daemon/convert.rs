@@ -1,7 +1,6 @@
 //! Conversions between the `ckcm.v1` messages and the domain types, with errors that
 //! name the request field (as the client spelled it) and the rule it breaks.
 
-use ckcm_control::params::PAPER_PERIOD_S;
 use ckcm_control::{
     ControllerConfig, LawKind, LawParams, LinearParams, NftsmcParams, SmcParams, Switching,
     SynLinearParams, SyncKind, VelocitySource,
@@ -303,7 +302,6 @@ pub fn create_request(req: &pb::CreateControllerRequest) -> Result<ControllerCon
         "preset."
     };
     validate_spec(&config, prefix)?;
-    debug_assert!(config.period_s > 0.0 || config.period_s == PAPER_PERIOD_S);
     Ok(config)
 }
 

@@ -41,6 +41,9 @@ impl ClockMode {
 pub const QUEUE_CAPACITY: usize = 1 << 15;
 /// Ticks between two publications of live metrics and timing.
 const PUBLISH_EVERY: u64 = 64;
+/// Ticks between two recomputations of the timing percentiles (a scan of the
+/// histogram's buckets, tens of microseconds: kept rare so it never costs a deadline).
+const TIMING_EVERY: u64 = 4096;
 /// The last stretch before a deadline is spun, not slept (sleep overshoots by ~50-100 µs).
 const SPIN_WINDOW: Duration = Duration::from_micros(200);
 
@@ -270,8 +273,9 @@ struct Timing {
 impl Timing {
     fn new() -> Self {
         Timing {
-            // 1 ns to 100 s at 3 significant digits: allocated here, never resized.
-            histogram: Histogram::new_with_bounds(1, 100_000_000_000, 3).expect("valid bounds"),
+            // 1 ns to 100 s at 2 significant digits (1 % resolution): allocated here,
+            // never resized.
+            histogram: Histogram::new_with_bounds(1, 100_000_000_000, 2).expect("valid bounds"),
             max_ns: 0,
             overruns: 0,
             missed: 0,
@@ -313,10 +317,14 @@ fn run_loop(
     if let Ok(mut started) = status.started_unix_s.lock() {
         *started = unix_now + (start - Instant::now()).as_secs_f64();
     }
-    let publish = |engine: &SimulatedEngine, timing: &Timing| {
+    let mut timing_snapshot = TimingStats::default();
+    let mut publish = |engine: &SimulatedEngine, timing: &Timing| {
+        if engine.tick().is_multiple_of(TIMING_EVERY) {
+            timing_snapshot = timing.stats();
+        }
         if let Ok(mut live) = status.live.try_lock() {
             live.metrics = *engine.metrics();
-            live.timing = timing.stats();
+            live.timing = timing_snapshot;
         }
     };
     let outcome = 'ticks: loop {
