@@ -127,6 +127,24 @@ fn paper_json_has_five_laws_whose_numbers_are_the_daemons() {
             );
         }
     }
+    // --substeps reaches the plant: 1 substep changes the figures, 10 (the rig's) does not.
+    let ten = json_of(&ctl(
+        &d.url,
+        &["paper", "--json", "--duration", "0.5", "--substeps", "10"],
+    ));
+    assert_eq!(ten["schemes"], report["schemes"]);
+    let one = json_of(&ctl(
+        &d.url,
+        &["paper", "--json", "--duration", "0.5", "--substeps", "1"],
+    ));
+    assert_ne!(
+        one["schemes"][1]["aate_mm"],
+        report["schemes"][1]["aate_mm"]
+    );
+    assert_eq!(
+        ctl(&d.url, &["paper", "--substeps", "0"]).status.code(),
+        Some(2)
+    );
     let tables = ctl(&d.url, &["paper", "--duration", "0.2"]);
     assert!(tables.status.success());
     let text = String::from_utf8_lossy(&tables.stdout);

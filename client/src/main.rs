@@ -209,6 +209,9 @@ struct PaperArgs {
     /// sign, sat:PHI or tanh:PHI.
     #[arg(long, default_value = "sign")]
     switching: String,
+    /// RK4 substeps per control period (default: the rig's, 10).
+    #[arg(long)]
+    substeps: Option<u32>,
 }
 
 /// Adds the bearer token to every call.
@@ -591,6 +594,11 @@ async fn run(cli: Cli) -> Result<(), Failure> {
                     }
                 },
                 switching: switching_value(&p.switching, "--switching")?,
+                substeps: match p.substeps {
+                    Some(0) => return Err(Failure::Usage("--substeps: must be ≥ 1".into())),
+                    Some(n) => n,
+                    None => 0,
+                },
             };
             let ended = paper::run(&ch, &options).await?;
             if p.json || json {

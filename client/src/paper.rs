@@ -59,6 +59,8 @@ pub struct Options {
     pub velocity: pb::VelocitySource,
     /// Switching of the sliding-mode laws.
     pub switching: pb::Switching,
+    /// RK4 substeps per period (0: the rig's).
+    pub substeps: u32,
 }
 
 /// (52) as printed, or the true circle through its start.
@@ -112,7 +114,10 @@ pub async fn run(channel: &crate::Ch, o: &Options) -> Result<Vec<pb::Run>, tonic
                 trajectory: Some(trajectory(o.circle)),
                 duration_s: o.duration_s,
                 clock: pb::Clock::Accelerated.into(),
-                simulation: None,
+                simulation: Some(pb::SimulationOptions {
+                    substeps: o.substeps,
+                    ..Default::default()
+                }),
             })
             .await?
             .into_inner();

@@ -427,6 +427,7 @@ pub fn simulation_from_proto(
             seed: o.seed,
             ..SensorSpec::default()
         }),
+        substeps: (o.substeps != 0).then_some(o.substeps),
     })
 }
 
@@ -699,6 +700,15 @@ mod tests {
         };
         let s = simulation_from_proto(Some(&o)).unwrap();
         assert_eq!(s.mass_scale, Some(1.5));
+        assert_eq!(s.substeps, None, "0 keeps the rig's substeps");
+        let five = pb::SimulationOptions {
+            substeps: 5,
+            ..Default::default()
+        };
+        assert_eq!(
+            simulation_from_proto(Some(&five)).unwrap().substeps,
+            Some(5)
+        );
         assert_eq!(
             s.disturbance.step,
             Some(StepDisturbance {

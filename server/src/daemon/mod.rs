@@ -159,6 +159,8 @@ pub struct SimulationOverrides {
     pub disturbance: ckcm_plant_sim::DisturbanceSpec,
     /// Sensor model.
     pub sensor: Option<ckcm_plant_sim::SensorSpec>,
+    /// RK4 substeps per period, instead of the rig's.
+    pub substeps: Option<u32>,
 }
 
 struct RigEntry {
@@ -500,6 +502,9 @@ impl Daemon {
         sim.disturbance = o.disturbance;
         if let Some(sensor) = o.sensor {
             sim.sensor = sensor;
+        }
+        if let Some(substeps) = o.substeps {
+            sim.substeps = substeps;
         }
         let mut limits = RunLimits::unsaturated(request.duration_s);
         if let Some(f) = rig.force_limit_n {
