@@ -106,11 +106,6 @@ impl<const N: usize> Law<N> {
         })
     }
 
-    /// Whether the law has a sliding variable s (the two sliding-mode laws).
-    pub fn has_surface(&self) -> bool {
-        !matches!(self, Law::Linear { .. })
-    }
-
     /// The commanded acceleration u and, for sliding-mode laws, the sliding variable s.
     #[inline]
     pub fn command(&self, x: &LawInput<'_, N>) -> (Vector<N>, Option<Vector<N>>) {

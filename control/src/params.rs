@@ -68,14 +68,6 @@ impl LawKind {
     pub fn uses_tde(self) -> bool {
         self != LawKind::Linear
     }
-
-    /// Whether the law works on the cross-coupling error e_c (and so has an α).
-    pub fn is_synchronized(self) -> bool {
-        matches!(
-            self,
-            LawKind::SynTdeLinear | LawKind::SynTdeSmc | LawKind::SynTdeNftsmc
-        )
-    }
 }
 
 impl fmt::Display for LawKind {

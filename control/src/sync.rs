@@ -104,17 +104,6 @@ pub fn is_positive_definite<const N: usize>(a: &Matrix<N>) -> bool {
     nalgebra::Cholesky::new(symmetric).is_some()
 }
 
-/// The three error signals of the synchronization subsystem for one tick.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SyncErrors<const N: usize> {
-    /// e = q_d − q (9).
-    pub e: Vector<N>,
-    /// e_s = C e (13).
-    pub e_s: Vector<N>,
-    /// e_c = (I + αC) e (14).
-    pub e_c: Vector<N>,
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

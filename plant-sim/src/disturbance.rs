@@ -139,11 +139,6 @@ impl Disturbance {
         }
         f
     }
-
-    /// Whether any component is present.
-    pub fn is_active(&self) -> bool {
-        self.spec.step.is_some() || self.spec.sine.is_some() || self.spec.noise.is_some()
-    }
 }
 
 #[cfg(test)]

@@ -4,7 +4,7 @@
 //! loop's lock-free queue to the recording and the hub.
 
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Arc, RwLock};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use crossbeam_queue::ArrayQueue;
@@ -45,11 +45,11 @@ struct HubInner {
 
 /// A run's samples and subscribers.
 ///
-/// One `RwLock`: the drain thread takes it for writing once per cycle (append, then
-/// offer each subscriber its batch with `try_send`, which never waits); subscribers take
-/// it to register and to copy history. The control loop never touches it.
+/// One `Mutex`: the drain thread takes it once per cycle (append, then offer each
+/// subscriber its batch with `try_send`, which never waits); a new subscriber takes it
+/// to register and copy its history. The control loop never touches it.
 pub struct Hub {
-    inner: RwLock<HubInner>,
+    inner: Mutex<HubInner>,
     dropped: AtomicU64,
 }
 
@@ -78,7 +78,7 @@ impl Hub {
     /// An empty hub.
     pub fn new() -> Self {
         Hub {
-            inner: RwLock::new(HubInner {
+            inner: Mutex::new(HubInner {
                 samples: Vec::new(),
                 slots: Vec::new(),
                 closed: false,
@@ -87,12 +87,8 @@ impl Hub {
         }
     }
 
-    fn read(&self) -> std::sync::RwLockReadGuard<'_, HubInner> {
-        self.inner.read().unwrap_or_else(|p| p.into_inner())
-    }
-
-    fn write(&self) -> std::sync::RwLockWriteGuard<'_, HubInner> {
-        self.inner.write().unwrap_or_else(|p| p.into_inner())
+    fn lock(&self) -> std::sync::MutexGuard<'_, HubInner> {
+        self.inner.lock().unwrap_or_else(|p| p.into_inner())
     }
 
     /// Registers a subscriber for every `decimation`-th tick from now on, with a channel
@@ -102,7 +98,7 @@ impl Hub {
     pub fn subscribe(&self, decimation: u64, capacity: usize, from_start: bool) -> Subscription {
         let (tx, rx) = mpsc::channel(capacity.max(1));
         let d = decimation.max(1);
-        let mut inner = self.write();
+        let mut inner = self.lock();
         let live_from_tick = inner.samples.len() as u64;
         let history = if from_start {
             inner
@@ -131,16 +127,6 @@ impl Hub {
         }
     }
 
-    /// Samples recorded so far.
-    pub fn len(&self) -> u64 {
-        self.read().samples.len() as u64
-    }
-
-    /// Whether nothing is recorded yet.
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
     /// Samples lost by slow subscribers so far (all subscribers together).
     pub fn dropped(&self) -> u64 {
         self.dropped.load(Ordering::Relaxed)
@@ -148,7 +134,7 @@ impl Hub {
 
     /// Appends `new` and offers each subscriber its share.
     pub fn publish(&self, new: &[Sample<2>]) {
-        let mut guard = self.write();
+        let mut guard = self.lock();
         let inner = &mut *guard;
         inner.samples.extend_from_slice(new);
         let mut dropped = 0;
@@ -189,7 +175,7 @@ impl Hub {
     /// Ends every live channel and frees the samples: the run's telemetry is complete
     /// and its recording closed, so later readers read the file.
     pub fn close(&self) {
-        let mut inner = self.write();
+        let mut inner = self.lock();
         inner.closed = true;
         inner.slots.clear();
         inner.samples = Vec::new();
