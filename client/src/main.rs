@@ -3,20 +3,25 @@
 //! command). Exit codes: 0 success, 1 a server error (its status code name and message
 //! are printed), 2 a usage error.
 
+mod figures;
+mod follow;
+mod local_daemon;
 mod output;
 mod paper;
+mod plot;
+mod run_args;
 
 use std::process::ExitCode;
 use std::time::Duration;
 
 use ckcm_proto::v1 as pb;
-use clap::{CommandFactory, Parser, Subcommand};
+use clap::parser::ValueSource;
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use output::Format;
 use pb::controller_service_client::ControllerServiceClient;
 use pb::recording_service_client::RecordingServiceClient;
 use pb::rig_service_client::RigServiceClient;
 use pb::run_service_client::RunServiceClient;
-use pb::telemetry_service_client::TelemetryServiceClient;
 use serde_json::json;
 use tonic::metadata::{Ascii, MetadataValue};
 use tonic::service::interceptor::InterceptedService;
@@ -63,8 +68,19 @@ enum Command {
     /// Recordings of ended runs.
     #[command(subcommand)]
     Recordings(RecordingsCommand),
-    /// The paper's comparison through the daemon: five laws, Table 2 gains, (52).
-    Paper(PaperArgs),
+    /// The paper's comparison through the daemon: five laws, Table 2 gains, (52). With
+    /// no --server given and no daemon answering, starts a private ckcmd (the one next
+    /// to ckcmctl) on an ephemeral loopback port for the command.
+    Paper(Box<PaperArgs>),
+    /// Draws Figures 5-9 of ended runs (one or more, as in the paper) as SVG and PNG.
+    Plot {
+        /// Run ids; each becomes one line on every figure.
+        #[arg(required = true)]
+        runs: Vec<String>,
+        /// Directory for the ten files (created if missing).
+        #[arg(long)]
+        out: std::path::PathBuf,
+    },
     /// Shell completions.
     Completions {
         /// bash, zsh, fish, elvish or powershell.
@@ -131,15 +147,16 @@ enum RunsCommand {
         /// Controller id.
         #[arg(long)]
         controller: String,
-        /// paper ((52) as printed) or circle.
-        #[arg(long, default_value = "paper")]
-        trajectory: String,
+        #[command(flatten)]
+        trajectory: Box<run_args::TrajectoryArgs>,
         /// Run length, s.
         #[arg(long, default_value_t = 20.0)]
         duration: f64,
         /// realtime or accelerated.
         #[arg(long, default_value = "accelerated")]
         clock: String,
+        #[command(flatten)]
+        simulation: Box<run_args::SimulationArgs>,
     },
     /// Stops a run.
     Stop {
@@ -158,7 +175,8 @@ enum RunsCommand {
         /// Run id.
         run: String,
     },
-    /// Streams a run's telemetry: one line per batch, the final metrics at the end.
+    /// Shows a run live — a progress bar (ACCELERATED) or live error figures (REALTIME)
+    /// on a terminal, one line per batch otherwise — and its final metrics at the end.
     Follow {
         /// Run id.
         run: String,
@@ -197,9 +215,8 @@ struct PaperArgs {
     /// Control period, s.
     #[arg(long, default_value_t = 9.999e-4)]
     period: f64,
-    /// paper or circle.
-    #[arg(long, default_value = "paper")]
-    trajectory: String,
+    #[command(flatten)]
+    trajectory: run_args::TrajectoryArgs,
     /// cyclic or tridiagonal.
     #[arg(long, default_value = "cyclic")]
     sync: String,
@@ -209,9 +226,11 @@ struct PaperArgs {
     /// sign, sat:PHI or tanh:PHI.
     #[arg(long, default_value = "sign")]
     switching: String,
-    /// RK4 substeps per control period (default: the rig's, 10).
+    #[command(flatten)]
+    simulation: run_args::SimulationArgs,
+    /// Also write Figures 5-9 (SVG and PNG) into this directory.
     #[arg(long)]
-    substeps: Option<u32>,
+    out: Option<std::path::PathBuf>,
 }
 
 /// Adds the bearer token to every call.
@@ -236,6 +255,7 @@ impl tonic::service::Interceptor for Auth {
 type Ch = InterceptedService<Channel, Auth>;
 
 /// What went wrong, and so the exit code.
+#[derive(Debug)]
 enum Failure {
     /// The daemon answered with an error status (exit 1).
     Server(tonic::Status),
@@ -269,7 +289,16 @@ fn code_name(code: tonic::Code) -> String {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let matches = Cli::command().get_matches();
+    let cli = match Cli::from_arg_matches(&matches) {
+        Ok(cli) => cli,
+        Err(e) => e.exit(),
+    };
+    // `paper` may start its own daemon only when the user named none.
+    let server_named = !matches!(
+        matches.value_source("server"),
+        None | Some(ValueSource::DefaultValue)
+    );
     let runtime = match tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
@@ -280,7 +309,7 @@ fn main() -> ExitCode {
             return ExitCode::from(1);
         }
     };
-    match runtime.block_on(run(cli)) {
+    match runtime.block_on(run(cli, server_named)) {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Server(status)) => {
             eprintln!("error: {}: {}", code_name(status.code()), status.message());
@@ -297,20 +326,45 @@ fn main() -> ExitCode {
     }
 }
 
+/// Why a connection was not made.
+enum ConnectError {
+    /// Nothing answered there.
+    Unreachable(Failure),
+    /// The options are wrong.
+    Options(Failure),
+}
+
+impl From<ConnectError> for Failure {
+    fn from(e: ConnectError) -> Self {
+        match e {
+            ConnectError::Unreachable(f) | ConnectError::Options(f) => f,
+        }
+    }
+}
+
 async fn connect(cli: &Cli) -> Result<Ch, Failure> {
+    Ok(connect_to(cli, &cli.server).await?)
+}
+
+async fn connect_to(cli: &Cli, server: &str) -> Result<Ch, ConnectError> {
     let timeout = Duration::from_secs_f64(cli.timeout.max(0.001));
-    let endpoint = Endpoint::from_shared(cli.server.clone())
-        .map_err(|e| Failure::Usage(format!("--server: not a URL ({e}): {}", cli.server)))?
+    let endpoint = Endpoint::from_shared(server.to_owned())
+        .map_err(|e| {
+            ConnectError::Options(Failure::Usage(format!(
+                "--server: not a URL ({e}): {server}"
+            )))
+        })?
         .connect_timeout(timeout);
-    let channel = endpoint
-        .connect()
-        .await
-        .map_err(|e| Failure::Other(format!("cannot reach {}: {e}", cli.server)))?;
+    let channel = endpoint.connect().await.map_err(|e| {
+        ConnectError::Unreachable(Failure::Other(format!("cannot reach {server}: {e}")))
+    })?;
     let token = match &cli.token {
         Some(t) => Some(
             format!("Bearer {t}")
                 .parse::<MetadataValue<Ascii>>()
-                .map_err(|_| Failure::Usage("--token: must be printable ASCII".into()))?,
+                .map_err(|_| {
+                    ConnectError::Options(Failure::Usage("--token: must be printable ASCII".into()))
+                })?,
         ),
         None => None,
     };
@@ -375,16 +429,6 @@ fn switching_value(text: &str, flag: &str) -> Result<pb::Switching, Failure> {
         kind: kind.into(),
         phi,
     })
-}
-
-fn trajectory_value(name: &str) -> Result<bool, Failure> {
-    match name {
-        "paper" => Ok(false),
-        "circle" => Ok(true),
-        other => Err(Failure::Usage(format!(
-            "--trajectory: expected paper or circle, got `{other}`"
-        ))),
-    }
 }
 
 /// Applies `NAME=VALUE[,VALUE…]` to a controller specification.
@@ -467,7 +511,7 @@ fn apply_assignment(spec: &mut pb::ControllerSpec, assignment: &str) -> Result<(
     Ok(())
 }
 
-async fn run(cli: Cli) -> Result<(), Failure> {
+async fn run(cli: Cli, server_named: bool) -> Result<(), Failure> {
     if let Command::Completions { shell } = &cli.command {
         clap_complete::generate(
             *shell,
@@ -476,6 +520,9 @@ async fn run(cli: Cli) -> Result<(), Failure> {
             &mut std::io::stdout(),
         );
         return Ok(());
+    }
+    if let Command::Paper(p) = &cli.command {
+        return paper_command(&cli, p, server_named).await;
     }
     let ch = connect(&cli).await?;
     let json = cli.output == Format::Json;
@@ -569,44 +616,86 @@ async fn run(cli: Cli) -> Result<(), Failure> {
                 }
             }
         }
-        Command::Paper(p) => {
-            let options = paper::Options {
-                rig: p.rig.clone(),
-                duration_s: p.duration,
-                period_s: p.period,
-                circle: trajectory_value(&p.trajectory)?,
-                sync: match p.sync.as_str() {
-                    "cyclic" => pb::SyncMatrix::Cyclic,
-                    "tridiagonal" => pb::SyncMatrix::Tridiagonal,
-                    other => {
-                        return Err(Failure::Usage(format!(
-                            "--sync: expected cyclic or tridiagonal, got `{other}`"
-                        )));
-                    }
-                },
-                velocity: match p.velocity.as_str() {
-                    "measured" => pb::VelocitySource::Measured,
-                    "difference" => pb::VelocitySource::Difference,
-                    other => {
-                        return Err(Failure::Usage(format!(
-                            "--velocity: expected measured or difference, got `{other}`"
-                        )));
-                    }
-                },
-                switching: switching_value(&p.switching, "--switching")?,
-                substeps: match p.substeps {
-                    Some(0) => return Err(Failure::Usage("--substeps: must be ≥ 1".into())),
-                    Some(n) => n,
-                    None => 0,
-                },
-            };
-            let ended = paper::run(&ch, &options).await?;
-            if p.json || json {
-                println!("{}", paper::json_report(&options, &ended));
+        Command::Paper(_) => unreachable!("handled above"),
+        Command::Plot { runs, out } => {
+            let runs = plot::get_runs(&ch, runs).await?;
+            let files = plot::plot_runs(&ch, &runs, out).await?;
+            if json {
+                print_json(&json!({"files": plot::files_json(&files)}));
             } else {
-                print!("{}", paper::tables(&options, &ended));
+                print!("{}", plot::files_text(&files));
             }
         }
+    }
+    Ok(())
+}
+
+/// `ckcmctl paper`: on the named daemon, or on a private one when none is named and the
+/// default address does not answer.
+async fn paper_command(cli: &Cli, p: &PaperArgs, server_named: bool) -> Result<(), Failure> {
+    let options = paper::Options {
+        rig: p.rig.clone(),
+        duration_s: p.duration,
+        period_s: p.period,
+        trajectory: p.trajectory.to_proto()?,
+        sync: match p.sync.as_str() {
+            "cyclic" => pb::SyncMatrix::Cyclic,
+            "tridiagonal" => pb::SyncMatrix::Tridiagonal,
+            other => {
+                return Err(Failure::Usage(format!(
+                    "--sync: expected cyclic or tridiagonal, got `{other}`"
+                )));
+            }
+        },
+        velocity: match p.velocity.as_str() {
+            "measured" => pb::VelocitySource::Measured,
+            "difference" => pb::VelocitySource::Difference,
+            other => {
+                return Err(Failure::Usage(format!(
+                    "--velocity: expected measured or difference, got `{other}`"
+                )));
+            }
+        },
+        switching: switching_value(&p.switching, "--switching")?,
+        simulation: p.simulation.to_proto()?,
+    };
+    let (ch, local) = match connect_to(cli, &cli.server).await {
+        Ok(ch) => (ch, None),
+        Err(ConnectError::Unreachable(_)) if !server_named => {
+            let local = local_daemon::LocalDaemon::start()
+                .await
+                .map_err(|e| Failure::Other(format!("no daemon at {}; {e}", cli.server)))?;
+            eprintln!(
+                "no daemon at {}; started a private ckcmd at {} for this command",
+                cli.server, local.url
+            );
+            (connect_to(cli, &local.url).await?, Some(local))
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let outcome = paper_on(cli, p, &options, &ch).await;
+    if let Some(local) = local {
+        local.stop().await;
+    }
+    outcome
+}
+
+async fn paper_on(
+    cli: &Cli,
+    p: &PaperArgs,
+    options: &paper::Options,
+    ch: &Ch,
+) -> Result<(), Failure> {
+    let ended = paper::run(ch, options).await?;
+    if p.json || cli.output == Format::Json {
+        println!("{}", paper::json_report(options, &ended));
+    } else {
+        print!("{}", paper::tables(options, &ended));
+    }
+    if let Some(dir) = &p.out {
+        let files = plot::plot_runs(ch, &ended, dir).await?;
+        // stdout carries the tables or the JSON document; the file list goes to stderr.
+        eprint!("{}", plot::files_text(&files));
     }
     Ok(())
 }
@@ -763,6 +852,7 @@ async fn runs(cli: &Cli, ch: &Ch, command: &RunsCommand, json: bool) -> Result<(
             trajectory,
             duration,
             clock,
+            simulation,
         } => {
             let clock = match clock.as_str() {
                 "realtime" => pb::Clock::Realtime,
@@ -773,13 +863,12 @@ async fn runs(cli: &Cli, ch: &Ch, command: &RunsCommand, json: bool) -> Result<(
                     )));
                 }
             };
-            let circle = trajectory_value(trajectory)?;
             let request = pb::StartRunRequest {
                 controller_id: controller.clone(),
-                trajectory: Some(paper::trajectory(circle)),
+                trajectory: Some(trajectory.to_proto()?),
                 duration_s: *duration,
                 clock: clock.into(),
-                simulation: None,
+                simulation: Some(simulation.to_proto()?),
             };
             show(&call(cli, client.start_run(request)).await?);
         }
@@ -823,64 +912,7 @@ async fn runs(cli: &Cli, ch: &Ch, command: &RunsCommand, json: bool) -> Result<(
             run,
             decimation,
             from_start,
-        } => {
-            let mut stream = TelemetryServiceClient::new(ch.clone())
-                .subscribe(pb::SubscribeRequest {
-                    run_id: run.clone(),
-                    decimation: *decimation,
-                    fields: vec![],
-                    from_start: *from_start,
-                })
-                .await?
-                .into_inner();
-            let mut batches = Vec::new();
-            while let Some(message) = stream.message().await? {
-                match message.message {
-                    Some(pb::telemetry_message::Message::Batch(b)) => {
-                        let Some(last) = b.samples.last() else {
-                            continue;
-                        };
-                        if json {
-                            batches.push(json!({"first_sequence": b.first_sequence, "samples": b.samples.len(), "lost_before": b.lost_before, "last_tick": last.tick, "e_m": last.e_m}));
-                        } else {
-                            let e: Vec<String> = last
-                                .e_m
-                                .iter()
-                                .map(|v| format!("{:+.3e}", v * 1e3))
-                                .collect();
-                            println!(
-                                "t = {:8.3} s  tick {:>8}  e = ({}) mm{}",
-                                last.t_s,
-                                last.tick,
-                                e.join(", "),
-                                if b.lost_before > 0 {
-                                    format!("  [{} lost]", b.lost_before)
-                                } else {
-                                    String::new()
-                                }
-                            );
-                        }
-                    }
-                    Some(pb::telemetry_message::Message::End(end)) => {
-                        let r = end.run.unwrap_or_default();
-                        if json {
-                            print_json(
-                                &json!({"batches": batches, "delivered": end.delivered, "lost_total": end.lost_total, "run": output::run_json(&r)}),
-                            );
-                        } else {
-                            println!(
-                                "ended: {} samples received, {} lost",
-                                end.delivered, end.lost_total
-                            );
-                            print!("{}", output::run_rows(std::slice::from_ref(&r)));
-                        }
-                        return Ok(());
-                    }
-                    None => {}
-                }
-            }
-            return Err(Failure::Other("the stream ended before the run did".into()));
-        }
+        } => follow::follow(ch, run, *decimation, *from_start, json).await?,
     }
     Ok(())
 }

@@ -51,36 +51,24 @@ pub struct Options {
     pub duration_s: f64,
     /// Control period, s.
     pub period_s: f64,
-    /// `paper` or `circle`.
-    pub circle: bool,
+    /// The desired path.
+    pub trajectory: pb::Trajectory,
     /// Synchronization matrix.
     pub sync: pb::SyncMatrix,
     /// Velocity source.
     pub velocity: pb::VelocitySource,
     /// Switching of the sliding-mode laws.
     pub switching: pb::Switching,
-    /// RK4 substeps per period (0: the rig's).
-    pub substeps: u32,
+    /// Simulation options of every run (substeps, disturbances, sensor, mass scale).
+    pub simulation: pb::SimulationOptions,
 }
 
-/// (52) as printed, or the true circle through its start.
-pub fn trajectory(circle: bool) -> pb::Trajectory {
-    use pb::trajectory::Kind;
-    pb::Trajectory {
-        kind: Some(if circle {
-            Kind::Circle(pb::trajectory::Circle {
-                center: Some(pb::Point {
-                    x_m: 0.3683,
-                    y_m: -0.4183,
-                }),
-                radius_m: 0.05,
-                angular_velocity_rad_s: -std::f64::consts::PI,
-                phase_rad: -std::f64::consts::FRAC_PI_2,
-            })
-        } else {
-            Kind::Paper(pb::trajectory::Paper {})
-        }),
-    }
+/// The paper's name of a law (`Syn-TDE-NFTSMC`), or its proto name when unknown.
+pub fn display_name(law: i32) -> String {
+    LAWS.iter().find(|(l, _, _)| *l as i32 == law).map_or_else(
+        || crate::output::law_name(law),
+        |(_, _, label)| (*label).to_owned(),
+    )
 }
 
 /// Runs the five laws one after another and returns the ended runs.
@@ -111,13 +99,10 @@ pub async fn run(channel: &crate::Ch, o: &Options) -> Result<Vec<pb::Run>, tonic
         let run = runs
             .start_run(pb::StartRunRequest {
                 controller_id: created.id.clone(),
-                trajectory: Some(trajectory(o.circle)),
+                trajectory: Some(o.trajectory.clone()),
                 duration_s: o.duration_s,
                 clock: pb::Clock::Accelerated.into(),
-                simulation: Some(pb::SimulationOptions {
-                    substeps: o.substeps,
-                    ..Default::default()
-                }),
+                simulation: Some(o.simulation.clone()),
             })
             .await?
             .into_inner();

@@ -35,6 +35,10 @@ struct Args {
     /// Validate the configuration, print it, and exit.
     #[arg(long)]
     check_config: bool,
+    /// Shut down (as on SIGTERM) when standard input reaches end of file: a parent that
+    /// starts ckcmd for itself keeps the pipe open, and the daemon cannot outlive it.
+    #[arg(long)]
+    exit_on_stdin_eof: bool,
 }
 
 /// How long open calls may go on after every run has stopped at shutdown.
@@ -90,7 +94,10 @@ fn main() -> ExitCode {
             return ExitCode::FAILURE;
         }
     };
-    match runtime.block_on(serve(config)) {
+    let served = runtime.block_on(serve(config, args.exit_on_stdin_eof));
+    // A blocking read of stdin may still be parked in the pool; it holds nothing.
+    runtime.shutdown_timeout(std::time::Duration::from_millis(100));
+    match served {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             tracing::error!(error = format!("{e:#}"), "ckcmd failed");
@@ -112,17 +119,37 @@ fn init_tracing(format: LogFormat) {
     }
 }
 
-async fn shutdown_signal() -> anyhow::Result<&'static str> {
+async fn shutdown_signal(exit_on_stdin_eof: bool) -> anyhow::Result<&'static str> {
     use tokio::signal::unix::{SignalKind, signal};
     let mut term = signal(SignalKind::terminate()).context("cannot watch SIGTERM")?;
     let mut int = signal(SignalKind::interrupt()).context("cannot watch SIGINT")?;
+    let stdin_closed = async {
+        if exit_on_stdin_eof {
+            stdin_eof().await
+        } else {
+            std::future::pending().await
+        }
+    };
     Ok(tokio::select! {
         _ = term.recv() => "SIGTERM",
         _ = int.recv() => "SIGINT",
+        () = stdin_closed => "end of standard input",
     })
 }
 
-async fn serve(config: DaemonConfig) -> anyhow::Result<()> {
+/// Resolves when standard input reaches end of file (or fails).
+async fn stdin_eof() {
+    use tokio::io::AsyncReadExt as _;
+    let mut stdin = tokio::io::stdin();
+    let mut buf = [0u8; 256];
+    while let Ok(n) = stdin.read(&mut buf).await {
+        if n == 0 {
+            break;
+        }
+    }
+}
+
+async fn serve(config: DaemonConfig, exit_on_stdin_eof: bool) -> anyhow::Result<()> {
     let listener = TcpListener::bind(config.listen_addr())
         .await
         .with_context(|| format!("cannot listen on {}", config.server.listen))?;
@@ -161,7 +188,7 @@ async fn serve(config: DaemonConfig) -> anyhow::Result<()> {
     let shutdown_health = health.clone();
     let (drained_tx, drained_rx) = tokio::sync::oneshot::channel::<()>();
     let shutdown = async move {
-        match shutdown_signal().await {
+        match shutdown_signal(exit_on_stdin_eof).await {
             Ok(signal) => {
                 tracing::info!(signal, "shutting down: stopping runs, closing recordings")
             }

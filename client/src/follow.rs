@@ -1,0 +1,185 @@
+//! `ckcmctl runs follow`: a run's telemetry shown live. On a terminal, a progress bar
+//! for ACCELERATED runs and a live line of error figures for REALTIME ones (both on
+//! stderr, redrawn at most 20 times a second); otherwise one line per batch on stdout.
+//! Final metrics at the end; `--output json` prints one document when the run ends.
+
+use std::time::Duration;
+
+use ckcm_proto::v1 as pb;
+use indicatif::{ProgressBar, ProgressStyle};
+use pb::run_service_client::RunServiceClient;
+use pb::telemetry_service_client::TelemetryServiceClient;
+use serde_json::json;
+
+use crate::{Ch, Failure, output, print_json};
+
+/// Running error figures over the samples received.
+#[derive(Default)]
+struct LiveErrors {
+    samples: u64,
+    sum_sq_mm2: Vec<f64>,
+    max_abs_mm: Vec<f64>,
+}
+
+impl LiveErrors {
+    fn add(&mut self, e_m: &[f64]) {
+        if self.sum_sq_mm2.len() < e_m.len() {
+            self.sum_sq_mm2.resize(e_m.len(), 0.0);
+            self.max_abs_mm.resize(e_m.len(), 0.0);
+        }
+        for (j, e) in e_m.iter().enumerate() {
+            let mm = e * 1e3;
+            self.sum_sq_mm2[j] += mm * mm;
+            self.max_abs_mm[j] = self.max_abs_mm[j].max(mm.abs());
+        }
+        self.samples += 1;
+    }
+
+    fn rms_mm(&self) -> Vec<f64> {
+        self.sum_sq_mm2
+            .iter()
+            .map(|s| (s / self.samples.max(1) as f64).sqrt())
+            .collect()
+    }
+}
+
+fn list(values: &[f64], precision: usize) -> String {
+    values
+        .iter()
+        .map(|v| format!("{v:+.precision$e}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The bar (or spinner) for this run, hidden when stderr is not a terminal.
+fn bar(run: &pb::Run) -> ProgressBar {
+    if run.clock == pb::Clock::Accelerated as i32 {
+        let bar = ProgressBar::new(run.total_ticks);
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} ticks ({eta} left)  {msg}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        bar
+    } else {
+        let bar = ProgressBar::new_spinner();
+        bar.set_style(
+            ProgressStyle::with_template("{spinner} {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+        );
+        bar.enable_steady_tick(Duration::from_millis(100));
+        bar
+    }
+}
+
+/// Follows one run until it ends.
+pub async fn follow(
+    ch: &Ch,
+    run_id: &str,
+    decimation: u32,
+    from_start: bool,
+    json: bool,
+) -> Result<(), Failure> {
+    let run = RunServiceClient::new(ch.clone())
+        .get_run(pb::GetRunRequest {
+            run_id: run_id.to_owned(),
+        })
+        .await?
+        .into_inner();
+    let mut stream = TelemetryServiceClient::new(ch.clone())
+        .subscribe(pb::SubscribeRequest {
+            run_id: run_id.to_owned(),
+            decimation,
+            fields: vec![],
+            from_start,
+        })
+        .await?
+        .into_inner();
+    let bar = if json {
+        ProgressBar::hidden()
+    } else {
+        bar(&run)
+    };
+    let lines = !json && bar.is_hidden();
+    let realtime = run.clock == pb::Clock::Realtime as i32;
+    let mut live = LiveErrors::default();
+    let mut batches = Vec::new();
+    while let Some(message) = stream.message().await? {
+        match message.message {
+            Some(pb::telemetry_message::Message::Batch(b)) => {
+                for s in &b.samples {
+                    live.add(&s.e_m);
+                }
+                let Some(last) = b.samples.last() else {
+                    continue;
+                };
+                let e_mm: Vec<f64> = last.e_m.iter().map(|v| v * 1e3).collect();
+                if json {
+                    batches.push(json!({"first_sequence": b.first_sequence, "samples": b.samples.len(), "lost_before": b.lost_before, "last_tick": last.tick, "e_m": last.e_m}));
+                } else if lines {
+                    println!(
+                        "t = {:8.3} s  tick {:>8}  e = ({}) mm{}",
+                        last.t_s,
+                        last.tick,
+                        list(&e_mm, 3),
+                        if b.lost_before > 0 {
+                            format!("  [{} lost]", b.lost_before)
+                        } else {
+                            String::new()
+                        }
+                    );
+                } else if realtime {
+                    bar.set_message(format!(
+                        "t = {:.3} s / {:.3} s   e = ({}) mm   rms ({}) mm   max |e| ({}) mm   lost {}",
+                        last.t_s,
+                        run.total_ticks.saturating_sub(1) as f64 * run.period_s,
+                        list(&e_mm, 3),
+                        list(&live.rms_mm(), 3),
+                        list(&live.max_abs_mm, 3),
+                        b.lost_total
+                    ));
+                } else {
+                    bar.set_position(last.tick + 1);
+                    bar.set_message(format!("e = ({}) mm", list(&e_mm, 2)));
+                }
+            }
+            Some(pb::telemetry_message::Message::End(end)) => {
+                bar.finish_and_clear();
+                let r = end.run.unwrap_or_default();
+                if json {
+                    print_json(
+                        &json!({"batches": batches, "delivered": end.delivered, "lost_total": end.lost_total, "run": output::run_json(&r)}),
+                    );
+                } else {
+                    println!(
+                        "ended: {} samples received, {} lost",
+                        end.delivered, end.lost_total
+                    );
+                    print!("{}", output::run_rows(std::slice::from_ref(&r)));
+                }
+                return Ok(());
+            }
+            None => {}
+        }
+    }
+    bar.abandon();
+    Err(Failure::Other("the stream ended before the run did".into()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn live_errors_are_rms_and_max_in_mm() {
+        let mut live = LiveErrors::default();
+        live.add(&[0.003, -0.001]);
+        live.add(&[-0.004, 0.0]);
+        let rms = live.rms_mm();
+        assert!((rms[0] - (12.5f64).sqrt()).abs() < 1e-12, "{rms:?}");
+        assert!((rms[1] - (0.5f64).sqrt()).abs() < 1e-12, "{rms:?}");
+        assert!((live.max_abs_mm[0] - 4.0).abs() < 1e-12);
+        assert!((live.max_abs_mm[1] - 1.0).abs() < 1e-12);
+    }
+}

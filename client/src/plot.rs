@@ -1,0 +1,94 @@
+//! `ckcmctl plot` and `paper --out`: reads ended runs' recordings over gRPC and draws
+//! the figures of [`crate::figures`] from them.
+
+use std::path::Path;
+
+use ckcm_proto::v1 as pb;
+use pb::recording_service_client::RecordingServiceClient;
+use pb::run_service_client::RunServiceClient;
+use serde_json::{Value, json};
+
+use crate::figures::{self, FigureFile, Series};
+use crate::{Ch, Failure};
+
+/// Every recorded sample of one ended run.
+pub async fn recorded_series(ch: &Ch, run_id: &str, label: &str) -> Result<Series, Failure> {
+    let mut stream = RecordingServiceClient::new(ch.clone())
+        .read_recording(pb::ReadRecordingRequest {
+            run_id: run_id.to_owned(),
+        })
+        .await?
+        .into_inner();
+    let mut series = Series::new(label);
+    while let Some(batch) = stream.message().await? {
+        for s in &batch.samples {
+            series.push(s);
+        }
+    }
+    Ok(series)
+}
+
+/// The legend label of a run: its law, with the run id when two runs share a law.
+fn labels(runs: &[pb::Run]) -> Vec<String> {
+    let laws: Vec<String> = runs
+        .iter()
+        .map(|r| crate::paper::display_name(r.law))
+        .collect();
+    laws.iter()
+        .zip(runs)
+        .map(|(law, r)| {
+            if laws.iter().filter(|l| *l == law).count() > 1 {
+                format!("{law} ({})", r.id)
+            } else {
+                law.clone()
+            }
+        })
+        .collect()
+}
+
+/// Draws the figures of these ended runs into `dir`.
+pub async fn plot_runs(ch: &Ch, runs: &[pb::Run], dir: &Path) -> Result<Vec<FigureFile>, Failure> {
+    let mut series = Vec::with_capacity(runs.len());
+    for (run, label) in runs.iter().zip(labels(runs)) {
+        series.push(recorded_series(ch, &run.id, &label).await?);
+    }
+    figures::write_all(dir, &series).map_err(|e| Failure::Other(format!("--out: {e}")))
+}
+
+/// Fetches runs by id (NOT_FOUND names the one missing).
+pub async fn get_runs(ch: &Ch, ids: &[String]) -> Result<Vec<pb::Run>, Failure> {
+    let mut client = RunServiceClient::new(ch.clone());
+    let mut runs = Vec::with_capacity(ids.len());
+    for id in ids {
+        runs.push(
+            client
+                .get_run(pb::GetRunRequest { run_id: id.clone() })
+                .await?
+                .into_inner(),
+        );
+    }
+    Ok(runs)
+}
+
+/// The files as one JSON value: `[{"path","format","width","height"}]`.
+pub fn files_json(files: &[FigureFile]) -> Value {
+    files
+        .iter()
+        .map(|f| json!({"path": f.path, "format": f.format, "width": f.width, "height": f.height}))
+        .collect()
+}
+
+/// One line per file, for people.
+pub fn files_text(files: &[FigureFile]) -> String {
+    files
+        .iter()
+        .map(|f| {
+            format!(
+                "wrote {} ({} × {} px)\n",
+                f.path.display(),
+                f.width,
+                f.height
+            )
+        })
+        .collect()
+}
