@@ -644,3 +644,97 @@ fn runs_start_takes_every_trajectory_kind_and_simulation_option() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--from: required"));
 }
+
+/// Runs ckcmctl on a pseudo-terminal (util-linux `script`), returning what it drew.
+fn on_terminal(url: &str, args: &[&str]) -> String {
+    let command = std::iter::once(env!("CARGO_BIN_EXE_ckcmctl").to_owned())
+        .chain(["--server", url].iter().chain(args).map(|a| a.to_string()))
+        .collect::<Vec<_>>()
+        .join(" ");
+    let out = Command::new("script")
+        .args(["-qec", &command, "/dev/null"])
+        .output()
+        .expect("util-linux `script` is installed");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn follow_draws_a_bar_for_accelerated_runs_and_live_errors_for_realtime_ones() {
+    let d = start("follow");
+    let j = |args: &[&str]| {
+        let mut all = vec!["--output", "json"];
+        all.extend_from_slice(args);
+        json_of(&ctl(&d.url, &all))
+    };
+    let c = j(&["controllers", "create", "--law", "syn-tde-linear"]);
+    let id = c["id"].as_str().unwrap().to_owned();
+    let run = j(&["runs", "start", "--controller", &id, "--duration", "2"]);
+    let drawn = on_terminal(
+        &d.url,
+        &[
+            "runs",
+            "follow",
+            run["id"].as_str().unwrap(),
+            "--from-start",
+        ],
+    );
+    assert!(drawn.contains("/2000 ticks"), "no progress bar:\n{drawn}");
+    assert!(
+        drawn.contains("ended: 20 samples received, 0 lost"),
+        "{drawn}"
+    );
+    assert!(drawn.contains("COMPLETED"), "{drawn}");
+    let run = j(&[
+        "runs",
+        "start",
+        "--controller",
+        &id,
+        "--duration",
+        "0.5",
+        "--clock",
+        "realtime",
+    ]);
+    let drawn = on_terminal(
+        &d.url,
+        &[
+            "runs",
+            "follow",
+            run["id"].as_str().unwrap(),
+            "--from-start",
+            "--decimation",
+            "10",
+        ],
+    );
+    assert!(
+        drawn.contains("rms (") && drawn.contains("max |e| ("),
+        "no live errors:\n{drawn}"
+    );
+    assert!(drawn.contains("ended: 50 samples received"), "{drawn}");
+    // Without a terminal: one plain line per batch.
+    let run = j(&["runs", "start", "--controller", &id, "--duration", "0.2"]);
+    let plain = ctl(
+        &d.url,
+        &[
+            "runs",
+            "follow",
+            run["id"].as_str().unwrap(),
+            "--from-start",
+            "--decimation",
+            "10",
+        ],
+    );
+    let text = String::from_utf8_lossy(&plain.stdout);
+    assert!(
+        text.lines().filter(|l| l.starts_with("t = ")).count() >= 1,
+        "{text}"
+    );
+    assert!(
+        !text.contains('\u{1b}'),
+        "escape codes without a terminal:\n{text}"
+    );
+}
