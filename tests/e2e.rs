@@ -158,6 +158,9 @@ async fn start(
             duration_s,
             clock: clock.into(),
             simulation: None,
+            // These tests send no heartbeats: the longest window keeps REALTIME runs alive.
+            heartbeat_window_s: 60.0,
+            lease_id: String::new(),
         })
         .await
         .map(|r| r.into_inner())
@@ -340,6 +343,7 @@ async fn a_parameter_update_takes_effect_at_exactly_the_tick_it_reports() {
         .update_controller(pb::UpdateControllerRequest {
             controller_id: controller.id.clone(),
             spec: Some(ckcm_server::daemon::convert::spec_to_proto(&config)),
+            ..Default::default()
         })
         .await
         .unwrap()
@@ -605,6 +609,7 @@ async fn bad_requests_get_the_right_code_and_name_the_field_and_change_nothing()
         duration_s: 2.0,
         clock: pb::Clock::Accelerated.into(),
         simulation: None,
+        ..Default::default()
     };
     let (code, message) = code_and_message(runs.start_run(outside).await);
     assert_eq!(code, Code::InvalidArgument);
@@ -658,6 +663,7 @@ async fn bad_requests_get_the_right_code_and_name_the_field_and_change_nothing()
     let stopped = runs
         .stop_run(pb::StopRunRequest {
             run_id: first.id.clone(),
+            ..Default::default()
         })
         .await
         .unwrap()
@@ -810,6 +816,7 @@ async fn accelerated_runs_beyond_the_cap_are_refused_with_resource_exhausted() {
     let mut runs = RunServiceClient::new(channel.clone());
     runs.stop_run(pb::StopRunRequest {
         run_id: long.id.clone(),
+        ..Default::default()
     })
     .await
     .unwrap();

@@ -73,6 +73,37 @@ fn bar(run: &pb::Run) -> ProgressBar {
     }
 }
 
+/// Aborts a task when dropped, so the heartbeat stops with the follow (and with it the
+/// run, if nothing else keeps it alive).
+struct AbortOnDrop(tokio::task::JoinHandle<()>);
+
+impl Drop for AbortOnDrop {
+    fn drop(&mut self) {
+        self.0.abort();
+    }
+}
+
+/// Sends RunService.Heartbeat every `window_s / 4` until the run ends or refuses it.
+fn heartbeat_task(ch: Ch, run_id: String, window_s: f64) -> tokio::task::JoinHandle<()> {
+    tokio::spawn(async move {
+        let mut client = RunServiceClient::new(ch);
+        let mut every = tokio::time::interval(Duration::from_secs_f64((window_s / 4.0).max(0.002)));
+        every.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        loop {
+            every.tick().await;
+            let beat = client.heartbeat(pb::HeartbeatRequest {
+                run_id: run_id.clone(),
+            });
+            match tokio::time::timeout(Duration::from_secs_f64(window_s), beat).await {
+                Ok(Ok(_)) => {}
+                // Ended, or lapsed: the stream tells the rest.
+                Ok(Err(status)) if status.code() == tonic::Code::FailedPrecondition => return,
+                Ok(Err(_)) | Err(_) => {}
+            }
+        }
+    })
+}
+
 /// Follows one run until it ends.
 pub async fn follow(
     ch: &Ch,
@@ -102,6 +133,10 @@ pub async fn follow(
         bar(&run)
     };
     let lines = !json && bar.is_hidden();
+    // The run's deadman: beat at a quarter of its window for as long as this follows.
+    let heartbeat = (run.heartbeat_window_s > 0.0 && run.state == pb::RunState::Running as i32)
+        .then(|| heartbeat_task(ch.clone(), run_id.to_owned(), run.heartbeat_window_s));
+    let _stop_heartbeat = heartbeat.map(AbortOnDrop);
     let realtime = run.clock == pb::Clock::Realtime as i32;
     let mut live = LiveErrors::default();
     let mut batches = Vec::new();

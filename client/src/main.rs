@@ -10,6 +10,7 @@ mod output;
 mod paper;
 mod plot;
 mod run_args;
+mod safety;
 
 use std::process::ExitCode;
 use std::time::Duration;
@@ -48,6 +49,9 @@ struct Cli {
     /// Output form.
     #[arg(long, global = true, value_enum, default_value_t = Format::Table)]
     output: Format,
+    /// The rig's lease, sent with commands on a leased rig (see `ckcmctl lease`).
+    #[arg(long, global = true, env = "CKCM_LEASE")]
+    lease: Option<String>,
     #[command(subcommand)]
     command: Command,
 }
@@ -81,6 +85,13 @@ enum Command {
         #[arg(long)]
         out: std::path::PathBuf,
     },
+    /// E-stops one rig (or every rig): zero force at the next tick, latched until reset.
+    Estop(safety::EstopArgs),
+    /// Clears a rig's e-stop and latched fault.
+    Reset(safety::ResetArgs),
+    /// Rig leases: acquire, retain, release, or hold one while a command runs.
+    #[command(subcommand)]
+    Lease(safety::LeaseCommand),
     /// Shell completions.
     Completions {
         /// bash, zsh, fish, elvish or powershell.
@@ -155,6 +166,10 @@ enum RunsCommand {
         /// realtime or accelerated.
         #[arg(long, default_value = "accelerated")]
         clock: String,
+        /// Heartbeat window, s (0: the daemon's default). A REALTIME run halts when no
+        /// heartbeat comes for this long: follow it (`runs follow`) to keep it alive.
+        #[arg(long, default_value_t = 0.0)]
+        heartbeat_window: f64,
         #[command(flatten)]
         simulation: Box<run_args::SimulationArgs>,
     },
@@ -616,6 +631,9 @@ async fn run(cli: Cli, server_named: bool) -> Result<(), Failure> {
                 }
             }
         }
+        Command::Estop(a) => safety::estop(&cli, &ch, a, json).await?,
+        Command::Reset(a) => safety::reset(&cli, &ch, a, json).await?,
+        Command::Lease(c) => safety::lease(&cli, &ch, c, json).await?,
         Command::Paper(_) => unreachable!("handled above"),
         Command::Plot { runs, out } => {
             let runs = plot::get_runs(&ch, runs).await?;
@@ -802,6 +820,7 @@ async fn controllers(
                 client.update_controller(pb::UpdateControllerRequest {
                     controller_id: controller.clone(),
                     spec: Some(spec),
+                    lease_id: cli.lease.clone().unwrap_or_default(),
                 }),
             )
             .await?;
@@ -852,6 +871,7 @@ async fn runs(cli: &Cli, ch: &Ch, command: &RunsCommand, json: bool) -> Result<(
             trajectory,
             duration,
             clock,
+            heartbeat_window,
             simulation,
         } => {
             let clock = match clock.as_str() {
@@ -869,14 +889,24 @@ async fn runs(cli: &Cli, ch: &Ch, command: &RunsCommand, json: bool) -> Result<(
                 duration_s: *duration,
                 clock: clock.into(),
                 simulation: Some(simulation.to_proto()?),
+                heartbeat_window_s: *heartbeat_window,
+                lease_id: cli.lease.clone().unwrap_or_default(),
             };
-            show(&call(cli, client.start_run(request)).await?);
+            let run = call(cli, client.start_run(request)).await?;
+            show(&run);
+            if run.heartbeat_window_s > 0.0 && !json {
+                eprintln!(
+                    "{} needs a heartbeat every {} s or it halts: keep `ckcmctl runs follow {}` running",
+                    run.id, run.heartbeat_window_s, run.id
+                );
+            }
         }
         RunsCommand::Stop { run } => show(
             &call(
                 cli,
                 client.stop_run(pb::StopRunRequest {
                     run_id: run.clone(),
+                    lease_id: cli.lease.clone().unwrap_or_default(),
                 }),
             )
             .await?,

@@ -39,6 +39,28 @@ pub fn rig_json(r: &pb::Rig) -> Value {
         "leg_max_m": r.leg_max_m,
         "force_limit_n": r.force_limit_n,
         "substeps": r.substeps,
+        "limits": {
+            "velocity_max_m_s": r.velocity_max_m_s, "condition_number_max": r.condition_number_max,
+            "tracking_error_max_m": r.tracking_error_max_m, "surface_max": r.surface_max,
+            "workspace_m": r.workspace_m,
+        },
+        "estop": r.estop.as_ref().map(|e| json!({"by": e.by, "at_unix_s": e.at_unix_s, "run_id": e.run_id})),
+        "latched": r.latched.as_ref().map(|l| json!({
+            "run_id": l.run_id,
+            "end_reason": enum_name(pb::EndReason::try_from(l.end_reason).ok().map(|k| k.as_str_name())),
+            "halt": l.halt.as_ref().map(halt_json),
+            "fault": l.fault,
+        })),
+        "lease": r.lease.as_ref().map(|l| json!({"lease_id": l.lease_id, "holder": l.holder, "timeout_s": l.timeout_s, "stale": l.stale, "taken_over_from": l.taken_over_from})),
+    })
+}
+
+/// A halt record: rule, ticks, values.
+pub fn halt_json(h: &pb::Halt) -> Value {
+    json!({
+        "rule": enum_name(pb::HaltRule::try_from(h.rule).ok().map(|k| k.as_str_name())),
+        "tick": h.tick, "trigger_tick": h.trigger_tick, "joint": h.joint,
+        "value": h.value, "bound": h.bound, "description": h.description,
     })
 }
 
@@ -119,6 +141,10 @@ pub fn run_json(r: &pb::Run) -> Value {
         "telemetry_dropped": r.telemetry_dropped,
         "recording_path": r.recording_path,
         "realtime_elevated": r.realtime_elevated,
+        "halt": r.halt.as_ref().map(halt_json),
+        "saturated_ticks": r.saturated_ticks,
+        "heartbeat_window_s": r.heartbeat_window_s,
+        "lease_id": r.lease_id,
     })
 }
 

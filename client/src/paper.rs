@@ -94,6 +94,7 @@ pub async fn run(channel: &crate::Ch, o: &Options) -> Result<Vec<pb::Run>, tonic
             .update_controller(pb::UpdateControllerRequest {
                 controller_id: created.id.clone(),
                 spec: Some(spec),
+                ..Default::default()
             })
             .await?;
         let run = runs
@@ -103,6 +104,7 @@ pub async fn run(channel: &crate::Ch, o: &Options) -> Result<Vec<pb::Run>, tonic
                 duration_s: o.duration_s,
                 clock: pb::Clock::Accelerated.into(),
                 simulation: Some(o.simulation.clone()),
+                ..Default::default()
             })
             .await?
             .into_inner();

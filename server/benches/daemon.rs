@@ -120,6 +120,9 @@ async fn start(ch: &Channel, controller_id: &str, duration_s: f64, clock: pb::Cl
             duration_s,
             clock: clock.into(),
             simulation: None,
+            // The bench sends no heartbeats: the longest window keeps its REALTIME runs.
+            heartbeat_window_s: 60.0,
+            ..Default::default()
         })
         .await
         .unwrap()
@@ -235,6 +238,22 @@ async fn realtime_run(
     let readers: Vec<_> = (0..subscribers)
         .map(|_| tokio::spawn(latencies(ch.clone(), run.id.clone(), period_s)))
         .collect();
+    // Keep the run's deadman fed, as a following client does.
+    let heartbeat = {
+        let (mut client, run_id) = (RunServiceClient::new(ch.clone()), run.id.clone());
+        tokio::spawn(async move {
+            let mut every = tokio::time::interval(std::time::Duration::from_secs(1));
+            loop {
+                every.tick().await;
+                let beat = pb::HeartbeatRequest {
+                    run_id: run_id.clone(),
+                };
+                if client.heartbeat(beat).await.is_err() {
+                    return;
+                }
+            }
+        })
+    };
     let ended = RunServiceClient::new(ch.clone())
         .wait_run(pb::WaitRunRequest {
             run_id: run.id.clone(),
@@ -242,6 +261,7 @@ async fn realtime_run(
         .await
         .unwrap()
         .into_inner();
+    heartbeat.abort();
     let mut all = Vec::new();
     for r in readers {
         all.extend(r.await.unwrap());

@@ -19,6 +19,10 @@ max_duration_s = 3600.0
 log_format = "text"
 realtime_priority = 80
 
+[safety]
+heartbeat_window_s = 1.0
+lease_timeout_s = 5.0
+
 [rigs.sim0]
 kind = "simulated"
 "#;
@@ -51,6 +55,82 @@ pub struct ServerConfig {
     pub realtime_priority: u8,
 }
 
+/// `[safety]`: the daemon-wide timers of the safety rules.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SafetyConfig {
+    /// Heartbeat window of a run that asks for none, s (10 ms to 60 s).
+    pub heartbeat_window_s: f64,
+    /// Lease timeout of an acquisition that asks for none, s (10 ms to 600 s).
+    pub lease_timeout_s: f64,
+}
+
+/// The shortest and longest heartbeat window a run may have, s.
+pub const HEARTBEAT_WINDOW_RANGE_S: (f64, f64) = (0.01, 60.0);
+/// The shortest and longest lease timeout, s.
+pub const LEASE_TIMEOUT_RANGE_S: (f64, f64) = (0.01, 600.0);
+
+/// A task-space box, m.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorkspaceBox {
+    /// Smallest x, m.
+    pub x_min: f64,
+    /// Largest x, m.
+    pub x_max: f64,
+    /// Smallest y, m.
+    pub y_min: f64,
+    /// Largest y, m.
+    pub y_max: f64,
+}
+
+/// `[rigs.ID.limits]`: what every tick of a run on the rig is checked against. A breach
+/// applies zero force at that tick, ends the run LIMIT_TRIP and latches the rig.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsConfig {
+    /// Largest |q̇_i| of a leg, m/s.
+    #[serde(default = "default_velocity_max")]
+    pub velocity_max_m_s: f64,
+    /// The end effector must stay in this box (absent: only the legs' travel bounds it).
+    #[serde(default)]
+    pub workspace_m: Option<WorkspaceBox>,
+    /// Largest condition number of the Jacobian (singularity proximity).
+    #[serde(default = "default_condition_number_max")]
+    pub condition_number_max: f64,
+    /// Largest |e_i|, m (divergence).
+    #[serde(default = "default_tracking_error_max")]
+    pub tracking_error_max_m: f64,
+    /// Largest |s_i| of a sliding-mode law (divergence).
+    #[serde(default = "default_surface_max")]
+    pub surface_max: f64,
+}
+
+fn default_velocity_max() -> f64 {
+    1.0
+}
+fn default_condition_number_max() -> f64 {
+    20.0
+}
+fn default_tracking_error_max() -> f64 {
+    0.05
+}
+fn default_surface_max() -> f64 {
+    10.0
+}
+
+impl Default for LimitsConfig {
+    fn default() -> Self {
+        LimitsConfig {
+            velocity_max_m_s: default_velocity_max(),
+            workspace_m: None,
+            condition_number_max: default_condition_number_max(),
+            tracking_error_max_m: default_tracking_error_max(),
+            surface_max: default_surface_max(),
+        }
+    }
+}
+
 /// Kinds of rig.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -77,6 +157,12 @@ pub struct RigConfig {
     /// Actuator force limit per joint, N (absent: no saturation).
     #[serde(default)]
     pub force_limit_n: Option<[f64; 2]>,
+    /// Per-tick safety limits.
+    #[serde(default)]
+    pub limits: LimitsConfig,
+    /// Whether ACCELERATED runs also need a heartbeat (REALTIME runs always do).
+    #[serde(default)]
+    pub deadman_accelerated: bool,
 }
 
 fn default_substeps() -> u32 {
@@ -93,6 +179,23 @@ impl RigConfig {
             ..SimConfig::default()
         }
     }
+
+    /// The per-tick limits of this rig, for the engine.
+    pub fn safety_limits(&self) -> crate::engine::SafetyLimits {
+        let l = &self.limits;
+        let inf = f64::INFINITY;
+        crate::engine::SafetyLimits {
+            leg_min_m: self.legs.min_m,
+            leg_max_m: self.legs.max_m,
+            velocity_max_m_s: l.velocity_max_m_s,
+            workspace_m: l.workspace_m.map_or([-inf, inf, -inf, inf], |b| {
+                [b.x_min, b.x_max, b.y_min, b.y_max]
+            }),
+            condition_number_max: l.condition_number_max,
+            tracking_error_max_m: l.tracking_error_max_m,
+            surface_max: l.surface_max,
+        }
+    }
 }
 
 /// The whole configuration.
@@ -103,6 +206,8 @@ pub struct DaemonConfig {
     pub server: ServerConfig,
     /// `[rigs.ID]`, by id.
     pub rigs: BTreeMap<String, RigConfig>,
+    /// `[safety]`.
+    pub safety: SafetyConfig,
 }
 
 /// Command-line values that override everything else.
@@ -199,6 +304,19 @@ impl DaemonConfig {
                 self.server.realtime_priority
             ));
         }
+        let in_range = |v: f64, (lo, hi): (f64, f64)| v.is_finite() && v >= lo && v <= hi;
+        if !in_range(self.safety.heartbeat_window_s, HEARTBEAT_WINDOW_RANGE_S) {
+            errors.push(format!(
+                "safety.heartbeat_window_s: must be between 0.01 and 60 s, got {}",
+                self.safety.heartbeat_window_s
+            ));
+        }
+        if !in_range(self.safety.lease_timeout_s, LEASE_TIMEOUT_RANGE_S) {
+            errors.push(format!(
+                "safety.lease_timeout_s: must be between 0.01 and 600 s, got {}",
+                self.safety.lease_timeout_s
+            ));
+        }
         if self.rigs.is_empty() {
             errors.push("rigs: at least one rig must be configured".into());
         }
@@ -222,6 +340,46 @@ impl DaemonConfig {
                             "rigs.{id}.force_limit_n[{i}]: must be > 0, got {v}"
                         ));
                     }
+                }
+            }
+            let l = &rig.limits;
+            for (key, v) in [
+                ("velocity_max_m_s", l.velocity_max_m_s),
+                ("condition_number_max", l.condition_number_max),
+                ("tracking_error_max_m", l.tracking_error_max_m),
+                ("surface_max", l.surface_max),
+            ] {
+                // ∞ turns a check off; NaN or a bound ≤ 0 would trip every tick.
+                if !(v > 0.0) {
+                    errors.push(format!(
+                        "rigs.{id}.limits.{key}: must be > 0 (inf: off), got {v}"
+                    ));
+                }
+            }
+            if l.condition_number_max > 0.0 && l.condition_number_max < 1.0 {
+                errors.push(format!(
+                    "rigs.{id}.limits.condition_number_max: a condition number is ≥ 1, got {}",
+                    l.condition_number_max
+                ));
+            }
+            if let Some(b) = l.workspace_m {
+                for (key, v) in [
+                    ("x_min", b.x_min),
+                    ("x_max", b.x_max),
+                    ("y_min", b.y_min),
+                    ("y_max", b.y_max),
+                ] {
+                    if !v.is_finite() {
+                        errors.push(format!(
+                            "rigs.{id}.limits.workspace_m.{key}: must be finite, got {v}"
+                        ));
+                    }
+                }
+                if !(b.x_min < b.x_max && b.y_min < b.y_max) {
+                    errors.push(format!(
+                        "rigs.{id}.limits.workspace_m: needs x_min < x_max and y_min < y_max, got x {}..{}, y {}..{}",
+                        b.x_min, b.x_max, b.y_min, b.y_max
+                    ));
                 }
             }
         }

@@ -6,4 +6,5 @@
 pub mod config;
 pub mod daemon;
 pub mod engine;
+pub mod json_float;
 pub mod reproduction;

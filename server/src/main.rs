@@ -176,6 +176,9 @@ async fn serve(config: DaemonConfig, exit_on_stdin_eof: bool) -> anyhow::Result<
         .set_serving::<pb::recording_service_server::RecordingServiceServer<Api>>()
         .await;
     health
+        .set_serving::<pb::safety_service_server::SafetyServiceServer<Api>>()
+        .await;
+    health
         .set_service_status("", tonic_health::ServingStatus::Serving)
         .await;
     let reflection = tonic_reflection::server::Builder::configure()
@@ -233,8 +236,9 @@ async fn serve(config: DaemonConfig, exit_on_stdin_eof: bool) -> anyhow::Result<
             api.clone(),
         ))
         .add_service(pb::recording_service_server::RecordingServiceServer::new(
-            api,
+            api.clone(),
         ))
+        .add_service(pb::safety_service_server::SafetyServiceServer::new(api))
         .serve_with_incoming_shutdown(TcpListenerStream::new(listener), shutdown);
     tokio::select! {
         served = server => served.context("gRPC server failed")?,

@@ -119,6 +119,7 @@ fn forces_are_saturated_and_the_estimator_sees_the_applied_force() {
         RunLimits {
             duration_s: 0.2,
             force_limit_n: Vector::<2>::repeat(limit),
+            ..RunLimits::unsaturated(0.2)
         },
     )
     .unwrap();
@@ -248,6 +249,7 @@ fn a_plant_fault_ends_the_run_after_its_sample() {
         RunLimits {
             duration_s: 20.0,
             force_limit_n: Vector::<2>::repeat(1e-3),
+            ..RunLimits::unsaturated(20.0)
         },
     )
     .unwrap();

@@ -13,7 +13,7 @@ use ckcm_proto::v1 as pb;
 use super::recorder::{EndReason, TimingStats};
 use super::runner::ClockMode;
 use super::{ControllerView, DaemonError, RigView, RunView, SimulationOverrides};
-use crate::engine::{MetricsSummary, Sample};
+use crate::engine::{Halt, HaltRule, MetricsSummary, Sample};
 
 fn invalid(field: &str, rule: impl std::fmt::Display) -> DaemonError {
     DaemonError::InvalidArgument(format!("{field}: {rule}"))
@@ -457,13 +457,82 @@ pub fn rig_to_proto(r: &RigView) -> pb::Rig {
         substeps: r.config.substeps,
         state: if r.active_run.is_some() {
             pb::RigState::Running
-        } else if r.faulted {
+        } else if r.estop.is_some() {
+            pb::RigState::Estopped
+        } else if r.latch.is_some() {
             pb::RigState::Faulted
         } else {
             pb::RigState::Idle
         }
         .into(),
         active_run_id: r.active_run.clone().unwrap_or_default(),
+        estop: r.estop.as_ref().map(|e| pb::EStopState {
+            by: e.by.clone(),
+            at_unix_s: e.at_unix_s,
+            run_id: e.run_id.clone().unwrap_or_default(),
+        }),
+        latched: r.latch.as_ref().map(|l| pb::LatchedFault {
+            run_id: l.run_id.clone(),
+            end_reason: end_reason_to_proto(l.reason).into(),
+            halt: l.halt.as_ref().map(halt_to_proto),
+            fault: l.fault.clone().unwrap_or_default(),
+        }),
+        lease: r.lease.as_ref().map(lease_to_proto),
+        velocity_max_m_s: r.config.limits.velocity_max_m_s,
+        condition_number_max: r.config.limits.condition_number_max,
+        tracking_error_max_m: r.config.limits.tracking_error_max_m,
+        surface_max: r.config.limits.surface_max,
+        workspace_m: r
+            .config
+            .limits
+            .workspace_m
+            .map(|b| vec![b.x_min, b.x_max, b.y_min, b.y_max])
+            .unwrap_or_default(),
+    }
+}
+
+/// The proto form of a lease.
+pub fn lease_to_proto(l: &super::LeaseView) -> pb::Lease {
+    pb::Lease {
+        lease_id: l.id.clone(),
+        rig_id: l.rig_id.clone(),
+        holder: l.holder.clone(),
+        timeout_s: l.timeout_s,
+        stale: l.stale,
+        since_retained_s: l.since_retained_s,
+        acquired_unix_s: l.acquired_unix_s,
+        taken_over_from: l.taken_over_from.clone().unwrap_or_default(),
+    }
+}
+
+fn halt_rule_to_proto(r: HaltRule) -> pb::HaltRule {
+    match r {
+        HaltRule::NonFinite => pb::HaltRule::NonFinite,
+        HaltRule::LegLength => pb::HaltRule::LegLength,
+        HaltRule::Velocity => pb::HaltRule::Velocity,
+        HaltRule::Workspace => pb::HaltRule::Workspace,
+        HaltRule::Singularity => pb::HaltRule::Singularity,
+        HaltRule::TrackingDivergence => pb::HaltRule::TrackingDivergence,
+        HaltRule::SurfaceDivergence => pb::HaltRule::SurfaceDivergence,
+        HaltRule::EStop => pb::HaltRule::Estop,
+        HaltRule::HeartbeatLost => pb::HaltRule::HeartbeatLost,
+        HaltRule::LeaseLost => pb::HaltRule::LeaseLost,
+        HaltRule::LeaseRevoked => pb::HaltRule::LeaseRevoked,
+        HaltRule::Stopped => pb::HaltRule::Stopped,
+        HaltRule::Shutdown => pb::HaltRule::Shutdown,
+    }
+}
+
+/// The proto form of a halt record.
+pub fn halt_to_proto(h: &Halt) -> pb::Halt {
+    pb::Halt {
+        rule: halt_rule_to_proto(h.rule).into(),
+        tick: h.tick,
+        trigger_tick: h.trigger_tick,
+        joint: h.joint.map_or(0, |j| j as u32 + 1),
+        value: h.value,
+        bound: h.bound,
+        description: super::runner::describe_halt(h),
     }
 }
 
@@ -512,6 +581,11 @@ fn end_reason_to_proto(r: EndReason) -> pb::EndReason {
         EndReason::Fault => pb::EndReason::Fault,
         EndReason::Shutdown => pb::EndReason::Shutdown,
         EndReason::Overflow => pb::EndReason::Overflow,
+        EndReason::Estop => pb::EndReason::Estop,
+        EndReason::HeartbeatLost => pb::EndReason::HeartbeatLost,
+        EndReason::LeaseLost => pb::EndReason::LeaseLost,
+        EndReason::LeaseRevoked => pb::EndReason::LeaseRevoked,
+        EndReason::LimitTrip => pb::EndReason::LimitTrip,
     }
 }
 
@@ -559,6 +633,18 @@ pub fn run_to_proto(r: &RunView) -> pb::Run {
         recording_path: r.recording_path.display().to_string(),
         started_unix_s: r.started_unix_s,
         realtime_elevated: r.realtime_elevated,
+        halt: r
+            .ended
+            .as_ref()
+            .and_then(|e| e.halt.as_ref())
+            .map(halt_to_proto),
+        saturated_ticks: r
+            .ended
+            .as_ref()
+            .map_or(r.live.saturated_ticks, |e| e.saturated_ticks)
+            .to_vec(),
+        heartbeat_window_s: r.heartbeat_window_s.unwrap_or(0.0),
+        lease_id: r.lease_id.clone().unwrap_or_default(),
     }
 }
 

@@ -7,6 +7,7 @@
 //! to the daemon through their command channel and their `RunStatus`.
 
 pub mod convert;
+pub mod deadman;
 pub mod recorder;
 pub mod runner;
 pub mod service;
@@ -21,10 +22,17 @@ use std::time::Duration;
 use ckcm_control::{Controller, ControllerConfig, FieldError, LawKind};
 use ckcm_plant_sim::{SimConfig, TrajectorySpec};
 
-use crate::config::{DaemonConfig, RigConfig};
-use crate::engine::{RunLimits, SetupError, simulated_engine};
+use crate::config::{DaemonConfig, HEARTBEAT_WINDOW_RANGE_S, LEASE_TIMEOUT_RANGE_S, RigConfig};
+use crate::engine::{Halt, HaltRule, RunLimits, SetupError, simulated_engine};
+use deadman::Deadman;
 use recorder::{EndReason, Manifest, RecordingWriter};
-use runner::{ClockMode, FinalReport, RunCommand, RunHandle};
+use runner::{ClockMode, FinalReport, RunCommand, RunHandle, Watchdogs};
+
+fn unix_now() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
+}
 
 /// Ids end in a number from one daemon-wide counter: sorting by it lists oldest first
 /// (the map's string order would put `run-10` before `run-2`).
@@ -85,8 +93,57 @@ pub struct RigView {
     pub config: RigConfig,
     /// The run going on it.
     pub active_run: Option<String>,
-    /// Whether its last run ended with a plant fault.
-    pub faulted: bool,
+    /// The e-stop latched on it, until a reset.
+    pub estop: Option<EstopRecord>,
+    /// The fault latched by its last run's end, until a reset.
+    pub latch: Option<Latch>,
+    /// Its lease, if one was acquired and not released.
+    pub lease: Option<LeaseView>,
+}
+
+/// An e-stop, latched on a rig until an explicit reset.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EstopRecord {
+    /// Who pressed it.
+    pub by: String,
+    /// When, s since the Unix epoch.
+    pub at_unix_s: f64,
+    /// The run it halted, if one was going.
+    pub run_id: Option<String>,
+}
+
+/// The end of a rig's last run that keeps the rig from starting another until a reset.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Latch {
+    /// The run.
+    pub run_id: String,
+    /// How it ended.
+    pub reason: EndReason,
+    /// The rule, tick and values, for a halt.
+    pub halt: Option<Halt>,
+    /// The fault in words.
+    pub fault: Option<String>,
+}
+
+/// A rig's lease as clients see it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LeaseView {
+    /// Lease id (the credential commands carry).
+    pub id: String,
+    /// Rig.
+    pub rig_id: String,
+    /// Who holds it.
+    pub holder: String,
+    /// Its timeout, s.
+    pub timeout_s: f64,
+    /// Whether it went stale (not retained within its timeout): anyone may acquire it.
+    pub stale: bool,
+    /// Seconds since it was last retained.
+    pub since_retained_s: f64,
+    /// When it was acquired, s since the Unix epoch.
+    pub acquired_unix_s: f64,
+    /// The holder it was taken over from, if it was.
+    pub taken_over_from: Option<String>,
 }
 
 /// A controller as the daemon sees it.
@@ -133,6 +190,10 @@ pub struct RunView {
     pub started_unix_s: f64,
     /// Whether the run thread runs with SCHED_FIFO priority.
     pub realtime_elevated: bool,
+    /// The heartbeat window, s (`None`: no heartbeat needed).
+    pub heartbeat_window_s: Option<f64>,
+    /// The lease it was started under.
+    pub lease_id: Option<String>,
 }
 
 /// A run's inputs after conversion from the request.
@@ -148,6 +209,10 @@ pub struct StartRun {
     pub clock: ClockMode,
     /// Simulation options applied on top of the rig's configuration.
     pub simulation: SimulationOverrides,
+    /// Heartbeat window, s (`None`: the configured default).
+    pub heartbeat_window_s: Option<f64>,
+    /// The lease the caller holds on the rig, if any.
+    pub lease_id: Option<String>,
 }
 
 /// Per-run options of a simulated rig.
@@ -167,6 +232,38 @@ struct RigEntry {
     config: RigConfig,
     /// The latest run started on this rig (running or ended).
     last_run: Option<String>,
+    estop: Option<EstopRecord>,
+    /// The run whose latched end a reset acknowledged.
+    reset_run: Option<String>,
+    lease: Option<LeaseEntry>,
+}
+
+struct LeaseEntry {
+    id: String,
+    holder: String,
+    timer: Arc<Deadman>,
+    acquired_unix_s: f64,
+    taken_over_from: Option<String>,
+}
+
+impl LeaseEntry {
+    fn live(&self) -> bool {
+        self.timer.lapsed(std::time::Instant::now()).is_none()
+    }
+
+    fn view(&self, rig_id: &str) -> LeaseView {
+        let now = std::time::Instant::now();
+        LeaseView {
+            id: self.id.clone(),
+            rig_id: rig_id.to_owned(),
+            holder: self.holder.clone(),
+            timeout_s: self.timer.window().as_secs_f64(),
+            stale: self.timer.lapsed(now).is_some(),
+            since_retained_s: self.timer.since_last(now).as_secs_f64(),
+            acquired_unix_s: self.acquired_unix_s,
+            taken_over_from: self.taken_over_from.clone(),
+        }
+    }
 }
 
 struct ControllerEntry {
@@ -183,6 +280,8 @@ struct RunEntry {
     total_ticks: u64,
     recording_path: PathBuf,
     handle: RunHandle,
+    heartbeat: Option<Arc<Deadman>>,
+    lease_id: Option<String>,
 }
 
 impl RunEntry {
@@ -205,6 +304,49 @@ impl Registry {
             .get(run_id)
             .filter(|r| r.running())
             .map(|_| run_id)
+    }
+
+    /// The latched end of the rig's last run, unless a reset acknowledged it.
+    fn latch_of_rig(&self, rig_id: &str) -> Option<Latch> {
+        let rig = self.rigs.get(rig_id)?;
+        let run_id = rig.last_run.as_ref()?;
+        if rig.reset_run.as_ref() == Some(run_id) {
+            return None;
+        }
+        let end = self.runs.get(run_id)?.handle.status.ended()?;
+        end.reason.latches().then(|| Latch {
+            run_id: run_id.clone(),
+            reason: end.reason,
+            halt: end.halt,
+            fault: end.fault,
+        })
+    }
+
+    /// Checks that a command on `rig_id` may go ahead under `lease_id`; returns the
+    /// lease's timer when the command runs under a live lease.
+    fn check_lease(
+        &self,
+        rig_id: &str,
+        lease_id: Option<&str>,
+    ) -> Result<Option<Arc<Deadman>>, DaemonError> {
+        let live = self
+            .rigs
+            .get(rig_id)
+            .and_then(|r| r.lease.as_ref())
+            .filter(|l| l.live());
+        match (live, lease_id) {
+            (Some(l), Some(id)) if l.id == id => Ok(Some(Arc::clone(&l.timer))),
+            (Some(l), _) => Err(DaemonError::FailedPrecondition(format!(
+                "rig `{rig_id}` is leased by `{}` (lease `{}`); commands need that lease — wait until it goes stale ({} s without a retain) or take it over (AcquireLease with take_over)",
+                l.holder,
+                l.id,
+                l.timer.window().as_secs_f64()
+            ))),
+            (None, Some(id)) => Err(DaemonError::FailedPrecondition(format!(
+                "lease_id: `{id}` is not the current lease of rig `{rig_id}` (it went stale, was released or taken over); acquire the lease again"
+            ))),
+            (None, None) => Ok(None),
+        }
     }
 
     fn active_run_of_controller(&self, controller_id: &str) -> Option<&str> {
@@ -233,6 +375,9 @@ impl Daemon {
                 RigEntry {
                     config: rig.clone(),
                     last_run: None,
+                    estop: None,
+                    reset_run: None,
+                    lease: None,
                 },
             );
         }
@@ -277,18 +422,13 @@ impl Daemon {
     fn rig_view(reg: &Registry, id: &str) -> Option<RigView> {
         let rig = reg.rigs.get(id)?;
         let active_run = reg.active_run_of_rig(id).map(str::to_owned);
-        let faulted = active_run.is_none()
-            && rig
-                .last_run
-                .as_ref()
-                .and_then(|r| reg.runs.get(r))
-                .and_then(|r| r.handle.status.ended())
-                .is_some_and(|end| end.reason == EndReason::Fault);
         Some(RigView {
             id: id.to_owned(),
             config: rig.config.clone(),
+            latch: active_run.is_none().then(|| reg.latch_of_rig(id)).flatten(),
             active_run,
-            faulted,
+            estop: rig.estop.clone(),
+            lease: rig.lease.as_ref().map(|l| l.view(id)),
         })
     }
 
@@ -360,6 +500,7 @@ impl Daemon {
         &self,
         id: &str,
         config: ControllerConfig,
+        lease_id: Option<&str>,
     ) -> Result<(ControllerView, Option<u64>), DaemonError> {
         let built =
             Controller::<2>::new(&config).map_err(|e| DaemonError::fields("spec.", &e.0))?;
@@ -372,6 +513,7 @@ impl Daemon {
                     kind: "controller",
                     id: id.to_owned(),
                 })?;
+            reg.check_lease(&entry.rig_id, lease_id)?;
             match reg.active_run_of_controller(id) {
                 Some(run_id) => {
                     if config.period_s != entry.config.period_s {
@@ -480,6 +622,35 @@ impl Daemon {
                 "rig `{rig_id}` is busy with run `{busy}`; one run per rig at a time"
             )));
         }
+        if let Some(e) = &reg.rigs[&rig_id].estop {
+            return Err(DaemonError::FailedPrecondition(format!(
+                "rig `{rig_id}` is e-stopped (by `{}`{}); nothing starts on it until ResetRig",
+                e.by,
+                e.run_id
+                    .as_ref()
+                    .map(|r| format!(", halting `{r}`"))
+                    .unwrap_or_default()
+            )));
+        }
+        if let Some(latch) = reg.latch_of_rig(&rig_id) {
+            return Err(DaemonError::FailedPrecondition(format!(
+                "rig `{rig_id}` is latched by the end of run `{}` ({:?}: {}); nothing starts on it until ResetRig",
+                latch.run_id,
+                latch.reason,
+                latch.fault.as_deref().unwrap_or("no detail")
+            )));
+        }
+        let lease_timer = reg.check_lease(&rig_id, request.lease_id.as_deref())?;
+        let heartbeat_window_s = request
+            .heartbeat_window_s
+            .unwrap_or(self.config.safety.heartbeat_window_s);
+        let (lo, hi) = HEARTBEAT_WINDOW_RANGE_S;
+        if !(heartbeat_window_s >= lo && heartbeat_window_s <= hi) {
+            return Err(DaemonError::InvalidArgument(format!(
+                "heartbeat_window_s: must be between {lo} and {hi} s (0: the configured {} s), got {heartbeat_window_s}",
+                self.config.safety.heartbeat_window_s
+            )));
+        }
         if request.clock == ClockMode::Accelerated {
             let cap = self.config.server.max_accelerated_runs as usize;
             let going = reg
@@ -510,6 +681,8 @@ impl Daemon {
         if let Some(f) = rig.force_limit_n {
             limits.force_limit_n = f.into();
         }
+        limits.safety = rig.safety_limits();
+        let needs_heartbeat = request.clock == ClockMode::Realtime || rig.deadman_accelerated;
         let engine = simulated_engine(sim, &controller_config, request.trajectory.clone(), limits)
             .map_err(|e| match e {
                 SetupError::Plant(errors) => DaemonError::InvalidArgument(
@@ -552,12 +725,19 @@ impl Daemon {
             .map_err(|e| DaemonError::Internal(e.to_string()))?;
         let total_ticks = engine.total_ticks();
         let period_s = engine.period_s();
+        let heartbeat = needs_heartbeat
+            .then(|| Arc::new(Deadman::new(Duration::from_secs_f64(heartbeat_window_s))));
+        let watchdogs = Watchdogs {
+            heartbeat: heartbeat.clone(),
+            lease: lease_timer,
+        };
         let handle = runner::spawn(
             &run_id,
             engine,
             request.clock,
             self.config.server.realtime_priority,
             writer,
+            watchdogs,
         )
         .map_err(|e| DaemonError::Internal(format!("cannot start the run thread: {e}")))?;
         reg.rigs.get_mut(&rig_id).expect("checked").last_run = Some(run_id.clone());
@@ -572,6 +752,8 @@ impl Daemon {
                 total_ticks,
                 recording_path,
                 handle,
+                heartbeat,
+                lease_id: request.lease_id,
             },
         );
         Ok(Self::run_view(&reg, &run_id).expect("inserted"))
@@ -595,6 +777,8 @@ impl Daemon {
             recording_path: r.recording_path.clone(),
             started_unix_s: status.started_unix_s(),
             realtime_elevated: status.elevated(),
+            heartbeat_window_s: r.heartbeat.as_ref().map(|h| h.window().as_secs_f64()),
+            lease_id: r.lease_id.clone(),
         })
     }
 
@@ -618,19 +802,222 @@ impl Daemon {
         runs
     }
 
-    /// Asks a run to stop (it ends STOPPED at its next tick boundary).
-    pub fn stop_run(&self, id: &str, reason: EndReason) -> Result<RunView, DaemonError> {
+    /// Asks a run to stop: its next tick applies zero force and it ends STOPPED.
+    pub fn stop_run(&self, id: &str, lease_id: Option<&str>) -> Result<RunView, DaemonError> {
         let reg = self.registry();
         let run = reg.runs.get(id).ok_or_else(|| DaemonError::NotFound {
             kind: "run",
             id: id.to_owned(),
         })?;
         if run.running() {
-            // A full channel means 16 commands are already waiting; a stop among them or
-            // the run's end will come.
-            let _ = run.handle.commands.try_send(RunCommand::Stop(reason));
+            reg.check_lease(&run.rig_id, lease_id)?;
+            run.handle.status.request_halt(HaltRule::Stopped);
         }
         Ok(Self::run_view(&reg, id).expect("present"))
+    }
+
+    /// Keeps a run's client session alive; returns the run's heartbeat window (`None`:
+    /// the run needs none).
+    pub fn heartbeat(&self, id: &str) -> Result<(RunView, Option<f64>), DaemonError> {
+        let reg = self.registry();
+        let run = reg.runs.get(id).ok_or_else(|| DaemonError::NotFound {
+            kind: "run",
+            id: id.to_owned(),
+        })?;
+        if let Some(end) = run.handle.status.ended() {
+            return Err(DaemonError::FailedPrecondition(format!(
+                "run `{id}` has ended ({:?}); nothing to keep alive",
+                end.reason
+            )));
+        }
+        let window = match &run.heartbeat {
+            Some(timer) => {
+                if !timer.beat() {
+                    return Err(DaemonError::FailedPrecondition(format!(
+                        "run `{id}`: its heartbeat already lapsed (window {} s); the run is stopping with HEARTBEAT_LOST",
+                        timer.window().as_secs_f64()
+                    )));
+                }
+                Some(timer.window().as_secs_f64())
+            }
+            None => None,
+        };
+        Ok((Self::run_view(&reg, id).expect("present"), window))
+    }
+
+    /// E-stops one rig, or every rig (`None`): latches the e-stop, makes the going run
+    /// apply zero force at its next tick (ending ESTOP), and waits (up to 2 s) until it
+    /// has. Any operator may press it, lease or not.
+    pub async fn estop(&self, rig_id: Option<&str>, by: &str) -> Result<Vec<RigView>, DaemonError> {
+        let (ids, watches) = {
+            let mut reg = self.registry();
+            let ids: Vec<String> = match rig_id {
+                Some(id) if reg.rigs.contains_key(id) => vec![id.to_owned()],
+                Some(id) => {
+                    return Err(DaemonError::NotFound {
+                        kind: "rig",
+                        id: id.to_owned(),
+                    });
+                }
+                None => reg.rigs.keys().cloned().collect(),
+            };
+            let mut watches = Vec::new();
+            for id in &ids {
+                let active = reg.active_run_of_rig(id).map(str::to_owned);
+                if let Some(run_id) = &active {
+                    let status = &reg.runs[run_id].handle.status;
+                    status.request_halt(HaltRule::EStop);
+                    watches.push(status.watch_end());
+                }
+                let rig = reg.rigs.get_mut(id).expect("listed");
+                if rig.estop.is_none() {
+                    rig.estop = Some(EstopRecord {
+                        by: by.to_owned(),
+                        at_unix_s: unix_now(),
+                        run_id: active,
+                    });
+                }
+                tracing::warn!(rig = %id, by, "e-stop latched");
+            }
+            (ids, watches)
+        };
+        for mut w in watches {
+            let _ = tokio::time::timeout(Duration::from_secs(2), w.wait_for(Option::is_some)).await;
+        }
+        let reg = self.registry();
+        Ok(ids
+            .iter()
+            .filter_map(|id| Self::rig_view(&reg, id))
+            .collect())
+    }
+
+    /// Clears a rig's e-stop and the latched end of its last run, so runs may start
+    /// again. Refused while a run is going.
+    pub fn reset_rig(&self, rig_id: &str, by: &str) -> Result<RigView, DaemonError> {
+        let mut reg = self.registry();
+        if !reg.rigs.contains_key(rig_id) {
+            return Err(DaemonError::NotFound {
+                kind: "rig",
+                id: rig_id.to_owned(),
+            });
+        }
+        if let Some(run) = reg.active_run_of_rig(rig_id) {
+            return Err(DaemonError::FailedPrecondition(format!(
+                "rig `{rig_id}` has run `{run}` going; stop it before a reset"
+            )));
+        }
+        let rig = reg.rigs.get_mut(rig_id).expect("checked");
+        let cleared_estop = rig.estop.take();
+        rig.reset_run = rig.last_run.clone();
+        tracing::warn!(rig = %rig_id, by, estop_cleared = cleared_estop.is_some(), "rig reset");
+        Ok(Self::rig_view(&reg, rig_id).expect("present"))
+    }
+
+    /// Acquires a rig's lease for `holder`. A live lease held by someone else is refused
+    /// unless `take_over`, which revokes it (runs started under it halt LEASE_REVOKED)
+    /// and records whom it was taken from.
+    pub fn acquire_lease(
+        &self,
+        rig_id: &str,
+        holder: &str,
+        timeout_s: Option<f64>,
+        take_over: bool,
+    ) -> Result<LeaseView, DaemonError> {
+        let timeout_s = timeout_s.unwrap_or(self.config.safety.lease_timeout_s);
+        let (lo, hi) = LEASE_TIMEOUT_RANGE_S;
+        if !(timeout_s >= lo && timeout_s <= hi) {
+            return Err(DaemonError::InvalidArgument(format!(
+                "timeout_s: must be between {lo} and {hi} s (0: the configured {} s), got {timeout_s}",
+                self.config.safety.lease_timeout_s
+            )));
+        }
+        if holder.is_empty() || holder.len() > 128 || holder.chars().any(char::is_control) {
+            return Err(DaemonError::InvalidArgument(
+                "holder: must be 1-128 printable characters".into(),
+            ));
+        }
+        let mut reg = self.registry();
+        let Some(rig) = reg.rigs.get(rig_id) else {
+            return Err(DaemonError::NotFound {
+                kind: "rig",
+                id: rig_id.to_owned(),
+            });
+        };
+        let mut taken_over_from = None;
+        if let Some(old) = rig.lease.as_ref().filter(|l| l.live()) {
+            if !take_over {
+                return Err(DaemonError::FailedPrecondition(format!(
+                    "rig `{rig_id}` is leased by `{}` (lease `{}`, retained {:.3} s ago, timeout {} s); wait until it goes stale or take it over (take_over)",
+                    old.holder,
+                    old.id,
+                    old.timer
+                        .since_last(std::time::Instant::now())
+                        .as_secs_f64(),
+                    old.timer.window().as_secs_f64()
+                )));
+            }
+            let old_id = old.id.clone();
+            taken_over_from = Some(old.holder.clone());
+            for run in reg.runs.values() {
+                if run.running() && run.lease_id.as_deref() == Some(old_id.as_str()) {
+                    run.handle.status.request_halt(HaltRule::LeaseRevoked);
+                }
+            }
+            tracing::warn!(rig = %rig_id, from = %taken_over_from.as_deref().unwrap_or(""), to = holder, lease = %old_id, "lease taken over");
+        }
+        let id = self.new_id("lease");
+        let entry = LeaseEntry {
+            id,
+            holder: holder.to_owned(),
+            timer: Arc::new(Deadman::new(Duration::from_secs_f64(timeout_s))),
+            acquired_unix_s: unix_now(),
+            taken_over_from,
+        };
+        let view = entry.view(rig_id);
+        reg.rigs.get_mut(rig_id).expect("checked").lease = Some(entry);
+        Ok(view)
+    }
+
+    fn rig_of_lease(reg: &Registry, lease_id: &str) -> Result<String, DaemonError> {
+        reg.rigs
+            .iter()
+            .find(|(_, r)| r.lease.as_ref().is_some_and(|l| l.id == lease_id))
+            .map(|(id, _)| id.clone())
+            .ok_or_else(|| DaemonError::NotFound {
+                kind: "lease",
+                id: lease_id.to_owned(),
+            })
+    }
+
+    /// Keeps a lease alive; a stale one cannot be revived (acquire it again).
+    pub fn retain_lease(&self, lease_id: &str) -> Result<LeaseView, DaemonError> {
+        let reg = self.registry();
+        let rig_id = Self::rig_of_lease(&reg, lease_id)?;
+        let lease = reg.rigs[&rig_id].lease.as_ref().expect("found");
+        if !lease.timer.beat() {
+            return Err(DaemonError::FailedPrecondition(format!(
+                "lease_id: `{lease_id}` went stale (not retained within {} s); acquire the lease again",
+                lease.timer.window().as_secs_f64()
+            )));
+        }
+        Ok(lease.view(&rig_id))
+    }
+
+    /// Gives a lease back. Refused while a run started under it is going.
+    pub fn release_lease(&self, lease_id: &str) -> Result<(), DaemonError> {
+        let mut reg = self.registry();
+        let rig_id = Self::rig_of_lease(&reg, lease_id)?;
+        if let Some((run_id, _)) = reg
+            .runs
+            .iter()
+            .find(|(_, r)| r.running() && r.lease_id.as_deref() == Some(lease_id))
+        {
+            return Err(DaemonError::FailedPrecondition(format!(
+                "run `{run_id}` was started under lease `{lease_id}` and is going; stop it first"
+            )));
+        }
+        reg.rigs.get_mut(&rig_id).expect("found").lease = None;
+        Ok(())
     }
 
     /// Waits until a run has ended.
@@ -689,10 +1076,7 @@ impl Daemon {
                 .values()
                 .filter(|r| r.running())
                 .map(|r| {
-                    let _ = r
-                        .handle
-                        .commands
-                        .try_send(RunCommand::Stop(EndReason::Shutdown));
+                    r.handle.status.request_halt(HaltRule::Shutdown);
                     r.handle.status.watch_end()
                 })
                 .collect()

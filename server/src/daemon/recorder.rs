@@ -81,6 +81,26 @@ pub enum EndReason {
     Shutdown,
     /// The telemetry queue overflowed (REALTIME).
     Overflow,
+    /// An operator pressed the e-stop.
+    Estop,
+    /// The client session's heartbeat lapsed.
+    HeartbeatLost,
+    /// The lease the run was started under was not retained.
+    LeaseLost,
+    /// Another operator took the lease over.
+    LeaseRevoked,
+    /// A safety limit tripped (see `halt`).
+    LimitTrip,
+}
+
+impl EndReason {
+    /// Whether the rig stays latched after this end until an explicit reset.
+    pub fn latches(self) -> bool {
+        !matches!(
+            self,
+            EndReason::Completed | EndReason::Stopped | EndReason::Shutdown
+        )
+    }
 }
 
 /// The last line of a recording.
@@ -96,6 +116,12 @@ pub struct EndRecord {
     pub metrics: MetricsSummary,
     /// Loop timing.
     pub timing: TimingStats,
+    /// Why the safe state was applied: rule, tick, trigger tick, values.
+    #[serde(default)]
+    pub halt: Option<crate::engine::Halt>,
+    /// Ticks with a saturated force, per joint.
+    #[serde(default)]
+    pub saturated_ticks: [u64; 2],
 }
 
 /// One tick as stored.
@@ -104,28 +130,40 @@ pub struct RecordedSample {
     /// Tick index.
     pub tick: u64,
     /// Run time, s.
+    #[serde(deserialize_with = "crate::json_float::f64_or_nan")]
     pub t_s: f64,
     /// q_d, m.
+    #[serde(deserialize_with = "crate::json_float::pair_or_nan")]
     pub q_d: [f64; 2],
     /// q, m.
+    #[serde(deserialize_with = "crate::json_float::pair_or_nan")]
     pub q: [f64; 2],
     /// e, m.
+    #[serde(deserialize_with = "crate::json_float::pair_or_nan")]
     pub e: [f64; 2],
     /// e_s, m.
+    #[serde(deserialize_with = "crate::json_float::pair_or_nan")]
     pub e_s: [f64; 2],
     /// e_c, m.
+    #[serde(deserialize_with = "crate::json_float::pair_or_nan")]
     pub e_c: [f64; 2],
     /// s.
+    #[serde(default, deserialize_with = "crate::json_float::opt_pair_or_nan")]
     pub s: Option<[f64; 2]>,
     /// Applied force, N.
+    #[serde(deserialize_with = "crate::json_float::pair_or_nan")]
     pub force: [f64; 2],
     /// Ĥ, N.
+    #[serde(default, deserialize_with = "crate::json_float::opt_pair_or_nan")]
     pub h_hat: Option<[f64; 2]>,
     /// H − Ĥ, N.
+    #[serde(default, deserialize_with = "crate::json_float::opt_pair_or_nan")]
     pub estimation_error: Option<[f64; 2]>,
     /// (x, y), m.
+    #[serde(deserialize_with = "crate::json_float::pair_or_nan")]
     pub x: [f64; 2],
     /// (x_d, y_d), m.
+    #[serde(deserialize_with = "crate::json_float::pair_or_nan")]
     pub x_d: [f64; 2],
 }
 
@@ -393,6 +431,8 @@ mod tests {
             ticks: samples.len() as u64,
             metrics: engine.metrics().summary(),
             timing: TimingStats::default(),
+            halt: None,
+            saturated_ticks: [0, 0],
         };
         writer.finish(&end).unwrap();
         let back = read(&path).unwrap();

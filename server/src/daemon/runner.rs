@@ -4,8 +4,8 @@
 //! ACCELERATED run waits for room instead, since its time can pause). A second thread
 //! per run drains the queue into the recording and the telemetry hub.
 
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::mpsc::{Receiver, TryRecvError};
+use std::sync::atomic::{AtomicBool, AtomicU8, AtomicU64, Ordering};
+use std::sync::mpsc::Receiver;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -14,9 +14,12 @@ use crossbeam_queue::ArrayQueue;
 use hdrhistogram::Histogram;
 use tokio::sync::{oneshot, watch};
 
+use super::deadman::Deadman;
 use super::recorder::{EndReason, EndRecord, RecordingWriter, TimingStats};
 use super::telemetry::{Hub, SampleQueue, drain};
-use crate::engine::{EngineState, MetricsAccumulator, MetricsSummary, SimulatedEngine};
+use crate::engine::{
+    EngineState, ExternalHalt, Halt, HaltRule, MetricsAccumulator, MetricsSummary, SimulatedEngine,
+};
 
 /// How a run is paced.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -47,10 +50,9 @@ const TIMING_EVERY: u64 = 4096;
 /// The last stretch before a deadline is spun, not slept (sleep overshoots by ~50-100 µs).
 const SPIN_WINDOW: Duration = Duration::from_micros(200);
 
-/// A message to a running loop, handled at the next tick boundary.
+/// A message to a running loop, handled at the next tick boundary. (Stopping goes through
+/// [`RunStatus::request_halt`], which cannot be full.)
 pub enum RunCommand {
-    /// End the run with this reason (`Stopped` or `Shutdown`).
-    Stop(EndReason),
     /// Swap in a validated controller; the reply gives the effective tick (or `None` if
     /// the period differs) and hands back the box with the old parameters, so the loop
     /// never frees memory.
@@ -70,6 +72,8 @@ pub struct LiveSnapshot {
     pub metrics: MetricsAccumulator<2>,
     /// Loop timing so far.
     pub timing: TimingStats,
+    /// Ticks with a saturated force, per joint.
+    pub saturated_ticks: [u64; 2],
 }
 
 /// The end of a run, once its recording is closed.
@@ -87,6 +91,10 @@ pub struct FinalReport {
     pub timing: TimingStats,
     /// Set if the recording could not be written completely.
     pub recording_error: Option<String>,
+    /// Why the safe state was applied, for every end but completion and plant faults.
+    pub halt: Option<Halt>,
+    /// Ticks with a saturated force, per joint.
+    pub saturated_ticks: [u64; 2],
 }
 
 /// State shared by the loop, the drain thread and the handlers.
@@ -97,6 +105,10 @@ pub struct RunStatus {
     loop_finished: AtomicBool,
     live: Mutex<LiveSnapshot>,
     ended: watch::Sender<Option<FinalReport>>,
+    /// A [`HaltRule::code`] asked from outside (0: none); the first one wins.
+    halt_request: AtomicU8,
+    /// The loop's tick count when that request came.
+    halt_trigger_tick: AtomicU64,
 }
 
 impl RunStatus {
@@ -133,6 +145,27 @@ impl RunStatus {
         self.ended.borrow().clone()
     }
 
+    /// Asks the loop to apply the safe state at its next tick and end with `rule`.
+    /// Lock-free and never full; `false` if another cause was asked first.
+    pub fn request_halt(&self, rule: HaltRule) -> bool {
+        let trigger = self.ticks_done();
+        let first = self
+            .halt_request
+            .compare_exchange(0, rule.code(), Ordering::AcqRel, Ordering::Acquire)
+            .is_ok();
+        if first {
+            self.halt_trigger_tick.store(trigger, Ordering::Release);
+        }
+        first
+    }
+
+    /// The outside cause asked for, if any, with its trigger tick.
+    #[inline]
+    fn requested_halt(&self) -> Option<(HaltRule, u64)> {
+        let rule = HaltRule::from_code(self.halt_request.load(Ordering::Acquire))?;
+        Some((rule, self.halt_trigger_tick.load(Ordering::Acquire)))
+    }
+
     /// A receiver that sees the final report when it comes.
     pub fn watch_end(&self) -> watch::Receiver<Option<FinalReport>> {
         self.ended.subscribe()
@@ -149,6 +182,74 @@ pub struct RunHandle {
     pub hub: Arc<Hub>,
 }
 
+/// The timers a run is halted by when they lapse.
+#[derive(Clone, Debug, Default)]
+pub struct Watchdogs {
+    /// The client session's heartbeat (reason HEARTBEAT_LOST).
+    pub heartbeat: Option<Arc<Deadman>>,
+    /// The lease the run was started under (reason LEASE_LOST).
+    pub lease: Option<Arc<Deadman>>,
+}
+
+impl Watchdogs {
+    /// The first lapsed timer at `now`, as a halt cause at `tick`.
+    #[inline]
+    fn lapsed(&self, now: Instant, tick: u64) -> Option<ExternalHalt> {
+        let check = |timer: &Option<Arc<Deadman>>, rule| {
+            let timer = timer.as_ref()?;
+            let late = timer.lapsed(now)?;
+            Some(ExternalHalt {
+                rule,
+                trigger_tick: tick,
+                value: late.as_secs_f64(),
+                bound: timer.window().as_secs_f64(),
+            })
+        };
+        check(&self.heartbeat, HaltRule::HeartbeatLost)
+            .or_else(|| check(&self.lease, HaltRule::LeaseLost))
+    }
+
+    fn any(&self) -> bool {
+        self.heartbeat.is_some() || self.lease.is_some()
+    }
+}
+
+/// The end reason of a halt rule.
+pub fn end_reason(rule: HaltRule) -> EndReason {
+    match rule {
+        HaltRule::EStop => EndReason::Estop,
+        HaltRule::HeartbeatLost => EndReason::HeartbeatLost,
+        HaltRule::LeaseLost => EndReason::LeaseLost,
+        HaltRule::LeaseRevoked => EndReason::LeaseRevoked,
+        HaltRule::Stopped => EndReason::Stopped,
+        HaltRule::Shutdown => EndReason::Shutdown,
+        _ => EndReason::LimitTrip,
+    }
+}
+
+/// A halt in words: the rule, where, and the values.
+pub fn describe_halt(halt: &Halt) -> String {
+    let joint = halt
+        .joint
+        .map(|j| format!(" joint {}", j + 1))
+        .unwrap_or_default();
+    let values = match halt.rule {
+        HaltRule::HeartbeatLost | HaltRule::LeaseLost => format!(
+            ": noticed {:.6} s after its {:.3} s window",
+            halt.value, halt.bound
+        ),
+        HaltRule::NonFinite => format!(": value {}", halt.value),
+        r if r.is_trip() => format!(": value {}, bound {}", halt.value, halt.bound),
+        _ => String::new(),
+    };
+    format!(
+        "{} at tick {} (triggered at tick {}){joint}{values}",
+        halt.rule.describe(),
+        halt.tick,
+        halt.trigger_tick
+    )
+}
+
 /// Starts the loop and drain threads of a prepared run.
 pub fn spawn(
     run_id: &str,
@@ -156,6 +257,7 @@ pub fn spawn(
     clock: ClockMode,
     realtime_priority: u8,
     writer: RecordingWriter,
+    watchdogs: Watchdogs,
 ) -> std::io::Result<RunHandle> {
     let (commands, rx) = std::sync::mpsc::sync_channel(16);
     let (ended, _) = watch::channel(None);
@@ -167,12 +269,15 @@ pub fn spawn(
         live: Mutex::new(LiveSnapshot {
             metrics: MetricsAccumulator::new(),
             timing: TimingStats::default(),
+            saturated_ticks: [0; 2],
         }),
         ended,
+        halt_request: AtomicU8::new(0),
+        halt_trigger_tick: AtomicU64::new(0),
     });
     let hub = Arc::new(Hub::new());
     let queue: SampleQueue = Arc::new(ArrayQueue::new(QUEUE_CAPACITY));
-    let (outcome_tx, outcome_rx) = std::sync::mpsc::channel::<(EndReason, Option<String>)>();
+    let (outcome_tx, outcome_rx) = std::sync::mpsc::channel::<Outcome>();
 
     let span = tracing::info_span!("run", run_id = %run_id, law = %engine.controller().kind(), clock = clock.name());
     let loop_status = Arc::clone(&status);
@@ -197,7 +302,10 @@ pub fn spawn(
                 period_s = engine.period_s(),
                 "run started"
             );
-            let outcome = run_loop(engine, clock, &rx, &loop_queue, &loop_status);
+            let outcome = run_loop(engine, clock, &rx, &loop_queue, &loop_status, &watchdogs);
+            if let Some(halt) = &outcome.halt {
+                tracing::warn!(rule = ?halt.rule, tick = halt.tick, trigger_tick = halt.trigger_tick, value = halt.value, bound = halt.bound, "run halted: zero force applied");
+            }
             loop_status.loop_finished.store(true, Ordering::Release);
             let _ = outcome_tx.send(outcome);
         })?;
@@ -210,10 +318,15 @@ pub fn spawn(
             let _enter = span.enter();
             let (writer, mut recording_error) =
                 drain(&queue, &drain_status, &drain_hub, Some(writer));
-            let (reason, fault) = outcome_rx.recv().unwrap_or((
-                EndReason::Fault,
-                Some("run thread ended without an outcome".into()),
-            ));
+            let Outcome {
+                reason,
+                fault,
+                halt,
+            } = outcome_rx.recv().unwrap_or(Outcome {
+                reason: EndReason::Fault,
+                fault: Some("run thread ended without an outcome".into()),
+                halt: None,
+            });
             let live = drain_status.live();
             let end = EndRecord {
                 reason,
@@ -221,6 +334,8 @@ pub fn spawn(
                 ticks: drain_status.ticks_done(),
                 metrics: live.metrics.summary(),
                 timing: live.timing,
+                halt,
+                saturated_ticks: live.saturated_ticks,
             };
             if let Some(w) = writer
                 && let Err(e) = w.finish(&end)
@@ -237,6 +352,8 @@ pub fn spawn(
                 metrics: end.metrics,
                 timing: end.timing,
                 recording_error,
+                halt,
+                saturated_ticks: live.saturated_ticks,
             }));
         })?;
     Ok(RunHandle {
@@ -301,13 +418,31 @@ impl Timing {
     }
 }
 
+/// How a loop ended.
+struct Outcome {
+    reason: EndReason,
+    fault: Option<String>,
+    halt: Option<Halt>,
+}
+
+impl Outcome {
+    fn plain(reason: EndReason, fault: Option<String>) -> Self {
+        Outcome {
+            reason,
+            fault,
+            halt: None,
+        }
+    }
+}
+
 fn run_loop(
     mut engine: SimulatedEngine,
     clock: ClockMode,
     commands: &Receiver<RunCommand>,
     queue: &ArrayQueue<crate::engine::Sample<2>>,
     status: &RunStatus,
-) -> (EndReason, Option<String>) {
+    watchdogs: &Watchdogs,
+) -> Outcome {
     let period = Duration::from_secs_f64(engine.period_s());
     let mut timing = Timing::new();
     let start = Instant::now() + period;
@@ -325,8 +460,10 @@ fn run_loop(
         if let Ok(mut live) = status.live.try_lock() {
             live.metrics = *engine.metrics();
             live.timing = timing_snapshot;
+            live.saturated_ticks = engine.saturated_ticks();
         }
     };
+    let watched = watchdogs.any();
     let outcome = 'ticks: loop {
         let tick = engine.tick();
         if clock == ClockMode::Realtime {
@@ -344,24 +481,28 @@ fn run_loop(
                 timing.missed += 1;
             }
         }
-        loop {
-            match commands.try_recv() {
-                Ok(RunCommand::Stop(reason)) => break 'ticks (reason, None),
-                Ok(RunCommand::Update {
-                    mut controller,
-                    reply,
-                }) => {
-                    let effective = engine.swap_controller_parameters(&mut controller);
-                    let _ = reply.send((effective, controller));
-                }
-                Err(TryRecvError::Empty | TryRecvError::Disconnected) => break,
-            }
+        while let Ok(RunCommand::Update {
+            mut controller,
+            reply,
+        }) = commands.try_recv()
+        {
+            let effective = engine.swap_controller_parameters(&mut controller);
+            let _ = reply.send((effective, controller));
         }
-        let Some(mut sample) = engine.step() else {
-            break match engine.state() {
-                EngineState::Faulted(fault) => (EndReason::Fault, Some(fault.to_string())),
-                _ => (EndReason::Completed, None),
-            };
+        // Outside causes first (an e-stop, a stop), then the timers: one atomic load,
+        // and a clock read when a timer is armed.
+        let external = match status.requested_halt() {
+            Some((rule, trigger_tick)) => Some(ExternalHalt {
+                rule,
+                trigger_tick,
+                value: f64::NAN,
+                bound: f64::NAN,
+            }),
+            None if watched => watchdogs.lapsed(Instant::now(), tick),
+            None => None,
+        };
+        let Some(mut sample) = engine.step_with(external) else {
+            break ending(engine.state());
         };
         loop {
             match queue.push(sample) {
@@ -372,7 +513,10 @@ fn run_loop(
                     std::thread::yield_now();
                 }
                 Err(_) => {
-                    break 'ticks (EndReason::Overflow, Some("telemetry queue overflow".into()));
+                    break 'ticks Outcome::plain(
+                        EndReason::Overflow,
+                        Some("telemetry queue overflow".into()),
+                    );
                 }
             }
         }
@@ -385,10 +529,8 @@ fn run_loop(
         if engine.tick().is_multiple_of(PUBLISH_EVERY) {
             publish(&engine, &timing);
         }
-        match engine.state() {
-            EngineState::Running => {}
-            EngineState::Finished => break (EndReason::Completed, None),
-            EngineState::Faulted(fault) => break (EndReason::Fault, Some(fault.to_string())),
+        if engine.state() != EngineState::Running {
+            break ending(engine.state());
         }
     };
     engine.make_safe();
@@ -397,6 +539,21 @@ fn run_loop(
     if let Ok(mut live) = status.live.lock() {
         live.metrics = *engine.metrics();
         live.timing = timing.stats();
+        live.saturated_ticks = engine.saturated_ticks();
     }
     outcome
+}
+
+/// The outcome of an engine that stopped running.
+fn ending(state: EngineState) -> Outcome {
+    match state {
+        EngineState::Faulted(fault) => Outcome::plain(EndReason::Fault, Some(fault.to_string())),
+        EngineState::Halted(halt) => Outcome {
+            reason: end_reason(halt.rule),
+            fault: (halt.rule != HaltRule::Stopped && halt.rule != HaltRule::Shutdown)
+                .then(|| describe_halt(&halt)),
+            halt: Some(halt),
+        },
+        EngineState::Running | EngineState::Finished => Outcome::plain(EndReason::Completed, None),
+    }
 }

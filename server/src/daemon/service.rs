@@ -42,6 +42,25 @@ impl Api {
     }
 }
 
+/// An empty string as `None`.
+fn given(s: &str) -> Option<&str> {
+    (!s.is_empty()).then_some(s)
+}
+
+/// A proto double where 0 means "the configured default".
+fn or_default(v: f64) -> Option<f64> {
+    (v != 0.0).then_some(v)
+}
+
+/// Who is calling, for the records: the name the request gives, else `anonymous`.
+fn caller_name<T>(_req: &Request<T>, named: &str) -> String {
+    if named.is_empty() {
+        "anonymous".to_owned()
+    } else {
+        named.chars().take(128).collect()
+    }
+}
+
 #[tonic::async_trait]
 impl pb::rig_service_server::RigService for Api {
     async fn list_rigs(
@@ -61,6 +80,61 @@ impl pb::rig_service_server::RigService for Api {
         Ok(Response::new(convert::rig_to_proto(
             &self.daemon.get_rig(&req.into_inner().rig_id)?,
         )))
+    }
+}
+
+#[tonic::async_trait]
+impl pb::safety_service_server::SafetyService for Api {
+    async fn e_stop(
+        &self,
+        req: Request<pb::EStopRequest>,
+    ) -> Result<Response<pb::EStopResponse>, Status> {
+        let by = caller_name(&req, &req.get_ref().by);
+        let rigs = self
+            .daemon
+            .estop(given(&req.get_ref().rig_id), &by)
+            .await?
+            .iter()
+            .map(convert::rig_to_proto)
+            .collect();
+        Ok(Response::new(pb::EStopResponse { rigs }))
+    }
+
+    async fn reset_rig(
+        &self,
+        req: Request<pb::ResetRigRequest>,
+    ) -> Result<Response<pb::Rig>, Status> {
+        let by = caller_name(&req, &req.get_ref().by);
+        let view = self.daemon.reset_rig(&req.get_ref().rig_id, &by)?;
+        Ok(Response::new(convert::rig_to_proto(&view)))
+    }
+
+    async fn acquire_lease(
+        &self,
+        req: Request<pb::AcquireLeaseRequest>,
+    ) -> Result<Response<pb::Lease>, Status> {
+        let holder = caller_name(&req, &req.get_ref().holder);
+        let r = req.get_ref();
+        let view =
+            self.daemon
+                .acquire_lease(&r.rig_id, &holder, or_default(r.timeout_s), r.take_over)?;
+        Ok(Response::new(convert::lease_to_proto(&view)))
+    }
+
+    async fn retain_lease(
+        &self,
+        req: Request<pb::RetainLeaseRequest>,
+    ) -> Result<Response<pb::Lease>, Status> {
+        let view = self.daemon.retain_lease(&req.get_ref().lease_id)?;
+        Ok(Response::new(convert::lease_to_proto(&view)))
+    }
+
+    async fn release_lease(
+        &self,
+        req: Request<pb::ReleaseLeaseRequest>,
+    ) -> Result<Response<pb::ReleaseLeaseResponse>, Status> {
+        self.daemon.release_lease(&req.get_ref().lease_id)?;
+        Ok(Response::new(pb::ReleaseLeaseResponse {}))
     }
 }
 
@@ -109,7 +183,7 @@ impl pb::controller_service_server::ControllerService for Api {
         convert::validate_spec(&config, "spec.")?;
         let (view, effective) = self
             .daemon
-            .update_controller(&req.controller_id, config)
+            .update_controller(&req.controller_id, config, given(&req.lease_id))
             .await?;
         Ok(Response::new(pb::UpdateControllerResponse {
             controller: Some(convert::controller_to_proto(&view)),
@@ -141,6 +215,8 @@ impl pb::run_service_server::RunService for Api {
             duration_s: req.duration_s,
             clock: convert::clock_from_proto(req.clock)?,
             simulation: convert::simulation_from_proto(req.simulation.as_ref())?,
+            heartbeat_window_s: or_default(req.heartbeat_window_s),
+            lease_id: given(&req.lease_id).map(str::to_owned),
         };
         let daemon = Arc::clone(&self.daemon);
         // Setting a run up checks every tick of its path: keep that off the async workers.
@@ -154,11 +230,20 @@ impl pb::run_service_server::RunService for Api {
         &self,
         req: Request<pb::StopRunRequest>,
     ) -> Result<Response<pb::Run>, Status> {
-        let view = self.daemon.stop_run(
-            &req.into_inner().run_id,
-            super::recorder::EndReason::Stopped,
-        )?;
+        let req = req.into_inner();
+        let view = self.daemon.stop_run(&req.run_id, given(&req.lease_id))?;
         Ok(Response::new(convert::run_to_proto(&view)))
+    }
+
+    async fn heartbeat(
+        &self,
+        req: Request<pb::HeartbeatRequest>,
+    ) -> Result<Response<pb::HeartbeatResponse>, Status> {
+        let (view, window) = self.daemon.heartbeat(&req.into_inner().run_id)?;
+        Ok(Response::new(pb::HeartbeatResponse {
+            window_s: window.unwrap_or(0.0),
+            ticks_done: view.ticks_done,
+        }))
     }
 
     async fn get_run(&self, req: Request<pb::GetRunRequest>) -> Result<Response<pb::Run>, Status> {

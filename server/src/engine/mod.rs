@@ -4,11 +4,13 @@
 
 mod metrics;
 mod reference;
+mod safety;
 mod sample;
 mod simulated;
 
 pub use metrics::{MetricsAccumulator, MetricsSummary};
 pub use reference::{Desired, PlanarReference, Reference};
+pub use safety::{ExternalHalt, Halt, HaltRule, SafetyLimits, TickValues};
 pub use sample::Sample;
 pub use simulated::{SetupError, SimulatedEngine, simulated_engine};
 
@@ -22,6 +24,8 @@ pub struct RunLimits<const N: usize> {
     pub duration_s: f64,
     /// |τ_i| is clipped to this, N (∞: no saturation, as in the paper).
     pub force_limit_n: Vector<N>,
+    /// What every tick is checked against; a breach applies zero force at that tick.
+    pub safety: SafetyLimits,
 }
 
 impl<const N: usize> RunLimits<N> {
@@ -30,6 +34,7 @@ impl<const N: usize> RunLimits<N> {
         RunLimits {
             duration_s,
             force_limit_n: Vector::<N>::repeat(f64::INFINITY),
+            safety: SafetyLimits::unlimited(),
         }
     }
 }
@@ -62,6 +67,70 @@ pub enum EngineError {
     /// A controller update was rejected.
     #[error(transparent)]
     Parameters(#[from] ValidationErrors),
+    /// The desired path itself breaks a safety limit of the rig.
+    #[error(
+        "trajectory: the desired path breaks a limit at t = {t_s} s: {rule} (value {value}, bound {bound})"
+    )]
+    PathBreaksLimit {
+        /// When, s.
+        t_s: f64,
+        /// The rule in words.
+        rule: &'static str,
+        /// The desired value there.
+        value: f64,
+        /// The bound.
+        bound: f64,
+    },
+}
+
+/// Refuses a run whose desired motion itself would trip a limit (velocity, workspace box,
+/// singularity): it would start only to be halted.
+fn check_path_limits<const N: usize, R: Reference<N>>(
+    reference: &R,
+    safety: &SafetyLimits,
+    period_s: f64,
+    ticks: u64,
+) -> Result<(), EngineError> {
+    let [x_min, x_max, y_min, y_max] = safety.workspace_m;
+    let bounds = [(x_min, x_max), (y_min, y_max)];
+    for k in 0..ticks {
+        let t_s = k as f64 * period_s;
+        let d = reference.desired(t_s);
+        let broken = |rule: HaltRule, value: f64, bound: f64| EngineError::PathBreaksLimit {
+            t_s,
+            rule: rule.describe(),
+            value,
+            bound,
+        };
+        if let Some(v) = d
+            .joint
+            .q_dot
+            .iter()
+            .find(|v| v.abs() > safety.velocity_max_m_s)
+        {
+            return Err(broken(HaltRule::Velocity, *v, safety.velocity_max_m_s));
+        }
+        for (j, &(lo, hi)) in bounds.iter().enumerate().take(N) {
+            let x = d.task[j];
+            if x < lo {
+                return Err(broken(HaltRule::Workspace, x, lo));
+            }
+            if x > hi {
+                return Err(broken(HaltRule::Workspace, x, hi));
+            }
+        }
+        if safety.checks_condition_number() {
+            let c = reference.condition_number(&d.joint.q);
+            if !(c <= safety.condition_number_max) {
+                return Err(broken(
+                    HaltRule::Singularity,
+                    c,
+                    safety.condition_number_max,
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Where a run is.
@@ -73,6 +142,9 @@ pub enum EngineState {
     Finished,
     /// The plant failed; the last sample was the last tick.
     Faulted(PlantError),
+    /// A limit tripped or an outside cause halted the run; the last sample applied zero
+    /// force.
+    Halted(Halt),
 }
 
 /// One closed-loop run.
@@ -84,6 +156,8 @@ pub struct Engine<const N: usize, P: Plant<N>, R: Reference<N>> {
     ticks: u64,
     tick: u64,
     force_limit: Vector<N>,
+    safety: SafetyLimits,
+    saturated_ticks: [u64; N],
     metrics: MetricsAccumulator<N>,
     state: EngineState,
 }
@@ -115,6 +189,7 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
         }
         let ticks = ticks_f as u64;
         reference.check_path(period_s, ticks)?;
+        check_path_limits(&reference, &limits.safety, period_s, ticks)?;
         plant.start_at_rest(&reference.desired(0.0).joint.q)?;
         controller.reset();
         Ok(Engine {
@@ -125,15 +200,26 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
             ticks,
             tick: 0,
             force_limit: limits.force_limit_n,
+            safety: limits.safety,
+            saturated_ticks: [0; N],
             metrics: MetricsAccumulator::new(),
             state: EngineState::Running,
         })
     }
 
     /// One tick: measure, compute the law, saturate, apply, advance the plant by one
-    /// period, and return the sample. `None` once the run is finished or faulted.
+    /// period, and return the sample. `None` once the run is finished, faulted or halted.
     #[inline]
     pub fn step(&mut self) -> Option<Sample<N>> {
+        self.step_with(None)
+    }
+
+    /// One tick as [`Engine::step`], after checking it against the safety limits. A
+    /// breach, or an `external` cause, makes this tick apply zero force (the safe state)
+    /// instead of the law's, the plant is not advanced further, and the run ends
+    /// [`EngineState::Halted`]; the returned sample shows the zero force.
+    #[inline]
+    pub fn step_with(&mut self, external: Option<ExternalHalt>) -> Option<Sample<N>> {
         if self.state != EngineState::Running {
             return None;
         }
@@ -145,9 +231,49 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
         };
         let desired = self.reference.desired(t_s);
         let out = self.controller.step(&measurement, &desired.joint);
-        let force = out
+        let mut force = out
             .force
             .zip_map(&self.force_limit, |f, lim| f.clamp(-lim, lim));
+        for i in 0..N {
+            if force[i] != out.force[i] && !out.force[i].is_nan() {
+                self.saturated_ticks[i] += 1;
+            }
+        }
+        let x = self.reference.task_position(&measurement.q);
+        let halt = match external {
+            Some(cause) => Some(Halt {
+                rule: cause.rule,
+                tick: self.tick,
+                trigger_tick: cause.trigger_tick,
+                joint: None,
+                value: cause.value,
+                bound: cause.bound,
+            }),
+            None => {
+                let q_dot = measured
+                    .q_dot
+                    .unwrap_or_else(|| desired.joint.q_dot - out.e_dot);
+                let condition_number = if self.safety.checks_condition_number() {
+                    self.reference.condition_number(&measurement.q)
+                } else {
+                    f64::NAN
+                };
+                self.safety.check(
+                    self.tick,
+                    &TickValues {
+                        q: &measurement.q,
+                        q_dot: &q_dot,
+                        out: &out,
+                        force: &force,
+                        x: &x,
+                        condition_number,
+                    },
+                )
+            }
+        };
+        if halt.is_some() {
+            force = Vector::<N>::zeros();
+        }
         if force != out.force {
             self.controller.record_applied(&force);
         }
@@ -171,17 +297,24 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
             force,
             h_hat: out.h_hat,
             estimation_error,
-            x: self.reference.task_position(&measurement.q),
+            x,
             x_d: desired.task,
         };
         self.metrics.add(&sample);
         self.tick += 1;
-        if let Err(fault) = self.plant.advance(self.period_s) {
+        if let Some(halt) = halt {
+            self.state = EngineState::Halted(halt);
+        } else if let Err(fault) = self.plant.advance(self.period_s) {
             self.state = EngineState::Faulted(fault);
         } else if self.tick == self.ticks {
             self.state = EngineState::Finished;
         }
         Some(sample)
+    }
+
+    /// Ticks on which the law's force was clipped to the force limit, per joint.
+    pub fn saturated_ticks(&self) -> [u64; N] {
+        self.saturated_ticks
     }
 
     /// Runs every remaining tick, handing each sample to `sink`.

@@ -21,6 +21,10 @@ pub trait Reference<const N: usize> {
     /// The task-space position of joint positions `q` (NaN where it has none).
     fn task_position(&self, q: &Vector<N>) -> Vector<N>;
 
+    /// The condition number of the Jacobian at joint positions `q` (∞ where there is no
+    /// forward kinematics or at a singularity).
+    fn condition_number(&self, q: &Vector<N>) -> f64;
+
     /// Checks every tick t_k = k·period, k < ticks, against the workspace.
     fn check_path(&self, period_s: f64, ticks: u64) -> Result<(), WorkspaceViolation>;
 }
@@ -55,6 +59,12 @@ impl Reference<2> for PlanarReference {
         self.kinematics
             .forward(q)
             .unwrap_or_else(|| Vector::<2>::repeat(f64::NAN))
+    }
+
+    fn condition_number(&self, q: &Vector<2>) -> f64 {
+        self.kinematics
+            .forward(q)
+            .map_or(f64::INFINITY, |p| self.kinematics.condition_number(&p))
     }
 
     fn check_path(&self, period_s: f64, ticks: u64) -> Result<(), WorkspaceViolation> {
