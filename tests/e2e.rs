@@ -1,9 +1,8 @@
 //! End-to-end tests of `ckcmd`: each starts the real binary on an ephemeral port, waits
 //! for its gRPC health service to report SERVING, and talks to it over gRPC.
 
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::path::Path;
+use std::process::Command;
 use std::time::Duration;
 
 use ckcm_control::{ControllerConfig, LawKind, LawParams};
@@ -17,109 +16,13 @@ use pb::run_service_client::RunServiceClient;
 use pb::telemetry_service_client::TelemetryServiceClient;
 use tonic::Code;
 use tonic::transport::Channel;
+
+#[path = "support/ckcmd.rs"]
+mod ckcmd;
+use ckcmd::{Ckcmd, scratch_dir};
 use tonic_health::pb::HealthCheckRequest;
 use tonic_health::pb::health_check_response::ServingStatus;
 use tonic_health::pb::health_client::HealthClient;
-
-/// A running `ckcmd`, killed when dropped.
-struct Ckcmd {
-    child: Child,
-    addr: String,
-    data_dir: PathBuf,
-}
-
-fn scratch_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("ckcm-e2e-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-impl Ckcmd {
-    /// Starts the daemon on 127.0.0.1:0 and waits until its health service says SERVING.
-    async fn start(name: &str, extra: &[&str]) -> Ckcmd {
-        let data_dir = scratch_dir(name);
-        let mut child = Command::new(env!("CARGO_BIN_EXE_ckcmd"))
-            .args(["--listen", "127.0.0.1:0", "--data-dir"])
-            .arg(&data_dir)
-            .args(extra)
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .expect("ckcmd starts");
-        // The daemon prints its bound address once it listens.
-        let stdout = child.stdout.take().unwrap();
-        let line = tokio::task::spawn_blocking(move || {
-            let mut line = String::new();
-            BufReader::new(stdout).read_line(&mut line).map(|_| line)
-        })
-        .await
-        .unwrap()
-        .unwrap();
-        let addr = line
-            .trim()
-            .strip_prefix("ckcmd listening on ")
-            .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-            .to_owned();
-        let daemon = Ckcmd {
-            child,
-            addr,
-            data_dir,
-        };
-        daemon.wait_serving().await;
-        daemon
-    }
-
-    async fn channel(&self) -> Channel {
-        Channel::from_shared(format!("http://{}", self.addr))
-            .unwrap()
-            .connect()
-            .await
-            .unwrap()
-    }
-
-    async fn wait_serving(&self) {
-        for _ in 0..200 {
-            if let Ok(channel) = Channel::from_shared(format!("http://{}", self.addr))
-                .unwrap()
-                .connect()
-                .await
-            {
-                let mut health = HealthClient::new(channel);
-                if let Ok(r) = health
-                    .check(HealthCheckRequest {
-                        service: String::new(),
-                    })
-                    .await
-                    && r.into_inner().status == ServingStatus::Serving as i32
-                {
-                    return;
-                }
-            }
-            // Between health probes only; readiness itself is the health answer.
-            tokio::time::sleep(Duration::from_millis(10)).await;
-        }
-        panic!("ckcmd never reported SERVING");
-    }
-
-    fn terminate(&mut self) -> std::process::ExitStatus {
-        let status = Command::new("kill")
-            .args(["-TERM", &self.child.id().to_string()])
-            .status()
-            .unwrap();
-        assert!(status.success());
-        self.child.wait().unwrap()
-    }
-}
-
-impl Drop for Ckcmd {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-        let _ = std::fs::remove_dir_all(&self.data_dir);
-    }
-}
 
 fn law(kind: LawKind) -> pb::Law {
     ckcm_server::daemon::convert::law_to_proto(kind)

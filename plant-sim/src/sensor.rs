@@ -26,6 +26,10 @@ pub struct SensorSpec {
     /// Seed of the noise.
     #[serde(default)]
     pub seed: u64,
+    /// Fault injection: from this simulated time on, s, the position sensor reads NaN
+    /// (a broken encoder line), so the loop's non-finite rule can be exercised.
+    #[serde(default)]
+    pub failure_at_s: Option<f64>,
 }
 
 fn yes() -> bool {
@@ -40,6 +44,7 @@ impl Default for SensorSpec {
             position_noise_std_m: 0.0,
             velocity_noise_std_m_s: 0.0,
             seed: 0,
+            failure_at_s: None,
         }
     }
 }
@@ -55,6 +60,16 @@ impl SensorSpec {
         .into_iter()
         .filter(|(_, v)| !(v.is_finite() && *v >= 0.0))
         .map(|(f, v)| (f.to_owned(), format!("must be finite and ≥ 0, got {v}")))
+        .chain(
+            self.failure_at_s
+                .filter(|t| !(t.is_finite() && *t >= 0.0))
+                .map(|t| {
+                    (
+                        "sensor.failure_at_s".to_owned(),
+                        format!("must be finite and ≥ 0, got {t}"),
+                    )
+                }),
+        )
         .collect()
     }
 }
@@ -85,11 +100,15 @@ impl Sensor {
         self.spec.measures_velocity
     }
 
-    /// What the sensors read for the true positions `q` and velocities `q_dot`.
+    /// What the sensors read at simulated time `time_s` for the true positions `q` and
+    /// velocities `q_dot`.
     #[inline]
-    pub fn read(&mut self, q: &Vec2, q_dot: &Vec2) -> (Vec2, Option<Vec2>) {
+    pub fn read(&mut self, time_s: f64, q: &Vec2, q_dot: &Vec2) -> (Vec2, Option<Vec2>) {
         let s = self.spec;
         let mut qm = *q;
+        if s.failure_at_s.is_some_and(|t| time_s >= t) {
+            qm = Vec2::repeat(f64::NAN);
+        }
         if s.position_noise_std_m > 0.0 {
             qm +=
                 Vec2::new(self.rng.next_normal(), self.rng.next_normal()) * s.position_noise_std_m;
@@ -117,9 +136,25 @@ mod tests {
     #[test]
     fn ideal_sensor_reads_truth() {
         let mut s = Sensor::new(SensorSpec::default());
-        let (q, v) = s.read(&Vec2::new(0.5, 0.6), &Vec2::new(0.1, 0.2));
+        let (q, v) = s.read(0.0, &Vec2::new(0.5, 0.6), &Vec2::new(0.1, 0.2));
         assert_eq!(q, Vec2::new(0.5, 0.6));
         assert_eq!(v, Some(Vec2::new(0.1, 0.2)));
+    }
+
+    #[test]
+    fn an_injected_failure_reads_nan_from_its_time_on() {
+        let mut s = Sensor::new(SensorSpec {
+            failure_at_s: Some(0.5),
+            ..Default::default()
+        });
+        let q = Vec2::new(0.5, 0.6);
+        assert_eq!(s.read(0.499, &q, &Vec2::zeros()).0, q);
+        assert!(s.read(0.5, &q, &Vec2::zeros()).0.iter().all(|v| v.is_nan()));
+        let bad = SensorSpec {
+            failure_at_s: Some(f64::NAN),
+            ..Default::default()
+        };
+        assert_eq!(bad.validate()[0].0, "sensor.failure_at_s");
     }
 
     #[test]
@@ -129,7 +164,7 @@ mod tests {
             measures_velocity: false,
             ..Default::default()
         });
-        let (q, v) = s.read(&Vec2::new(0.123_456_7, 0.5), &Vec2::zeros());
+        let (q, v) = s.read(0.0, &Vec2::new(0.123_456_7, 0.5), &Vec2::zeros());
         assert!((q.x - 0.12346).abs() < 1e-15, "{q:?}");
         assert_eq!(v, None);
     }
@@ -145,7 +180,7 @@ mod tests {
         let n = 50_000;
         let mut sum_sq = 0.0;
         for _ in 0..n {
-            let (q, _) = s.read(&Vec2::zeros(), &Vec2::zeros());
+            let (q, _) = s.read(0.0, &Vec2::zeros(), &Vec2::zeros());
             sum_sq += q.x * q.x;
         }
         let std = (sum_sq / n as f64).sqrt();
@@ -153,8 +188,8 @@ mod tests {
         let mut a = Sensor::new(spec);
         let mut b = Sensor::new(spec);
         assert_eq!(
-            a.read(&Vec2::zeros(), &Vec2::zeros()),
-            b.read(&Vec2::zeros(), &Vec2::zeros())
+            a.read(0.0, &Vec2::zeros(), &Vec2::zeros()),
+            b.read(0.0, &Vec2::zeros(), &Vec2::zeros())
         );
     }
 }

@@ -232,7 +232,9 @@ impl Plant<2> for SimulatedCkcm {
 
     #[inline]
     fn measure(&mut self) -> Measurement<2> {
-        let (q, q_dot) = self.sensor.read(&self.state.q, &self.state.q_dot);
+        let (q, q_dot) = self
+            .sensor
+            .read(self.time_s, &self.state.q, &self.state.q_dot);
         Measurement { q, q_dot }
     }
 

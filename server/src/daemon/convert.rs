@@ -416,7 +416,8 @@ pub fn simulation_from_proto(
     };
     let sensor_used = o.position_resolution_m != 0.0
         || o.position_noise_std_m != 0.0
-        || o.velocity_noise_std_m_s != 0.0;
+        || o.velocity_noise_std_m_s != 0.0
+        || o.sensor_failure_at_s.is_some();
     Ok(SimulationOverrides {
         mass_scale: (o.mass_scale != 0.0).then_some(o.mass_scale),
         disturbance,
@@ -425,6 +426,7 @@ pub fn simulation_from_proto(
             position_noise_std_m: o.position_noise_std_m,
             velocity_noise_std_m_s: o.velocity_noise_std_m_s,
             seed: o.seed,
+            failure_at_s: o.sensor_failure_at_s,
             ..SensorSpec::default()
         }),
         substeps: (o.substeps != 0).then_some(o.substeps),

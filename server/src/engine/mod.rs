@@ -300,7 +300,11 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
             x,
             x_d: desired.task,
         };
-        self.metrics.add(&sample);
+        // A non-finite tick would turn every average into NaN; its sample is recorded,
+        // its values stay out of the metrics.
+        if !halt.is_some_and(|h| h.rule == HaltRule::NonFinite) {
+            self.metrics.add(&sample);
+        }
         self.tick += 1;
         if let Some(halt) = halt {
             self.state = EngineState::Halted(halt);
