@@ -83,6 +83,10 @@ pub struct SimulationArgs {
     /// RK4 substeps per control period (default: the rig's).
     #[arg(long)]
     pub substeps: Option<u32>,
+    /// Fault injection: the position sensor reads NaN from this run time on, s (the
+    /// loop's non-finite rule then halts the run and latches the rig).
+    #[arg(long)]
+    pub sensor_failure_at: Option<f64>,
 }
 
 fn parse_point(text: &str, flag: &str) -> Result<pb::Point, Failure> {
@@ -192,6 +196,7 @@ impl SimulationArgs {
             velocity_noise_std_m_s: self.velocity_noise,
             seed: self.seed,
             substeps,
+            sensor_failure_at_s: self.sensor_failure_at,
         })
     }
 }

@@ -4,27 +4,31 @@
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use ckcm_control::{LawKind, Switching};
-use ckcm_server::reproduction::{PaperOptions, paper_engine};
+use ckcm_plant_sim::{SimConfig, TrajectorySpec};
+use ckcm_server::config::RigConfig;
+use ckcm_server::daemon::deadman::Deadman;
+use ckcm_server::engine::{EngineState, ExternalHalt, HaltRule, RunLimits, simulated_engine};
+use ckcm_server::reproduction::{PaperOptions, paper_controller, paper_engine};
 
 struct CountingAllocator;
 
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
 
 thread_local! {
     // Const-initialised, so reading it inside the allocator never allocates itself.
     static COUNTING: Cell<bool> = const { Cell::new(false) };
+    // Per thread, so tests running side by side don't see each other's allocations.
+    static OPS: Cell<u64> = const { Cell::new(0) };
 }
 
 // SAFETY: every method forwards its arguments unchanged to `System`, which upholds the
-// `GlobalAlloc` contract; the only addition is an atomic counter increment and a read of a
-// const-initialised thread-local `Cell<bool>`, neither of which allocates or unwinds.
+// `GlobalAlloc` contract; the only addition is a read and an increment of
+// const-initialised thread-local `Cell`s, neither of which allocates or unwinds.
 unsafe impl GlobalAlloc for CountingAllocator {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         if COUNTING.with(Cell::get) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+            OPS.with(|n| n.set(n.get() + 1));
         }
         // SAFETY: same layout the caller gave us, as `GlobalAlloc::alloc` requires.
         unsafe { System.alloc(layout) }
@@ -32,7 +36,7 @@ unsafe impl GlobalAlloc for CountingAllocator {
 
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         if COUNTING.with(Cell::get) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+            OPS.with(|n| n.set(n.get() + 1));
         }
         // SAFETY: `ptr` was allocated by `System` with `layout` (we forward every alloc).
         unsafe { System.dealloc(ptr, layout) }
@@ -40,7 +44,7 @@ unsafe impl GlobalAlloc for CountingAllocator {
 
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
         if COUNTING.with(Cell::get) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+            OPS.with(|n| n.set(n.get() + 1));
         }
         // SAFETY: `ptr`/`layout` come from `System` via this allocator; new_size is the caller's.
         unsafe { System.realloc(ptr, layout, new_size) }
@@ -52,11 +56,11 @@ static GLOBAL: CountingAllocator = CountingAllocator;
 
 /// Heap operations made by this thread while `f` runs.
 fn heap_operations(f: impl FnOnce()) -> u64 {
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = OPS.with(Cell::get);
     COUNTING.with(|c| c.set(true));
     f();
     COUNTING.with(|c| c.set(false));
-    ALLOCATIONS.load(Ordering::Relaxed) - before
+    OPS.with(Cell::get) - before
 }
 
 #[test]
@@ -95,5 +99,62 @@ fn ten_thousand_ticks_of_each_law_allocate_nothing() {
             assert_eq!(engine.tick(), 10_000);
             assert!(checksum.is_finite());
         }
+    }
+}
+
+#[test]
+fn safety_checks_watchdogs_and_a_halt_allocate_nothing() {
+    // A rig's default limits with a force limit, the deadman read every tick as the run
+    // loop reads it, and an e-stop on the last tick.
+    let rig: RigConfig = toml_rig();
+    let options = PaperOptions::default();
+    for kind in LawKind::ALL {
+        let mut limits = RunLimits::unsaturated(12.0);
+        limits.force_limit_n = [20.0, 20.0].into();
+        limits.safety = rig.safety_limits();
+        let mut engine = simulated_engine(
+            SimConfig::default(),
+            &paper_controller(kind, &options),
+            TrajectorySpec::Paper,
+            limits,
+        )
+        .expect("paper setup is valid");
+        let deadman = Deadman::new(std::time::Duration::from_secs(60));
+        let mut lapses = 0;
+        let ops = heap_operations(|| {
+            for k in 0..10_000u64 {
+                if deadman.lapsed(std::time::Instant::now()).is_some() {
+                    lapses += 1;
+                }
+                let external = (k == 9_999).then_some(ExternalHalt {
+                    rule: HaltRule::EStop,
+                    trigger_tick: k,
+                    value: f64::NAN,
+                    bound: f64::NAN,
+                });
+                engine.step_with(external).expect("running");
+            }
+        });
+        assert_eq!(
+            ops, 0,
+            "{kind} allocated {ops} times in 10,000 checked ticks"
+        );
+        assert_eq!(lapses, 0);
+        match engine.state() {
+            EngineState::Halted(h) => assert_eq!((h.rule, h.tick), (HaltRule::EStop, 9_999)),
+            other => panic!("{kind}: expected the e-stop halt, got {other:?}"),
+        }
+    }
+}
+
+fn toml_rig() -> RigConfig {
+    RigConfig {
+        kind: ckcm_server::config::RigKindConfig::Simulated,
+        model: Default::default(),
+        legs: Default::default(),
+        substeps: 10,
+        force_limit_n: Some([20.0, 20.0]),
+        limits: Default::default(),
+        deadman_accelerated: false,
     }
 }
