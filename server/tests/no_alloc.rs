@@ -14,7 +14,6 @@ use ckcm_server::reproduction::{PaperOptions, paper_controller, paper_engine};
 
 struct CountingAllocator;
 
-
 thread_local! {
     // Const-initialised, so reading it inside the allocator never allocates itself.
     static COUNTING: Cell<bool> = const { Cell::new(false) };
