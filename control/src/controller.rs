@@ -230,7 +230,7 @@ impl<const N: usize> Built<N> {
         let law = Law::build(&config.law, &coupling).ok_or_else(|| {
             ValidationErrors(vec![FieldError {
                 field: "k2".into(),
-                rule: "K2 (I + αC) must be invertible".into(),
+                rule: "K2 (I + αC) must be invertible, with a finite inverse".into(),
             }])
         })?;
         Ok(Built {

@@ -69,8 +69,8 @@ pub enum Law<const N: usize> {
 impl<const N: usize> Law<N> {
     /// Builds the law from validated parameters and the cross-coupling matrix I + αC.
     ///
-    /// Returns `None` only if [K_2(I + αC)] is singular, which validated parameters rule
-    /// out (K_2 > 0 and I + αC positive definite).
+    /// Returns `None` only if [K_2(I + αC)] is singular or its inverse is not finite,
+    /// which validated parameters rule out except for extreme (subnormal) K_2.
     pub fn build(params: &LawParams, coupling: &Matrix<N>) -> Option<Law<N>> {
         Some(match params {
             LawParams::Linear(p) | LawParams::TdeLinear(p) => Law::Linear {
@@ -91,7 +91,9 @@ impl<const N: usize> Law<N> {
             },
             LawParams::SynTdeNftsmc(p) => {
                 let k2 = to_vector::<N>(&p.k2);
-                let inverse = (Matrix::<N>::from_diagonal(&k2) * coupling).try_inverse()?;
+                let inverse = (Matrix::<N>::from_diagonal(&k2) * coupling)
+                    .try_inverse()
+                    .filter(|m| m.iter().all(|v| v.is_finite()))?;
                 Law::Nftsmc {
                     gamma1: p.p1 as f64 / p.q1 as f64,
                     gamma2: p.p2 as f64 / p.q2 as f64,

@@ -495,7 +495,10 @@ impl Checker {
                 ok = false;
             }
         }
-        if ok && !(q < p && p < 2 * q) {
+        // In i128, as 2q overflows i64 for q > i64::MAX / 2; and the ratio the law uses,
+        // p as f64 / q as f64, must be in range too (it rounds to 1 for huge p and q).
+        let gamma = p as f64 / q as f64;
+        if ok && !(q < p && i128::from(p) < 2 * i128::from(q) && 1.0 < gamma && gamma < 2.0) {
             self.push(
                 format!("{p_name}/{q_name}"),
                 format!("must satisfy 1 < {p_name}/{q_name} < 2, got {p}/{q}"),

@@ -264,6 +264,19 @@ fn every_validation_rule_names_its_field() {
     rejects(&nft(&|p| (p.p1, p.q1) = (17, 19)), "p1/q1", "1 < p1/q1 < 2");
     rejects(&nft(&|p| (p.p2, p.q2) = (19, 9)), "p2/q2", "1 < p2/q2 < 2");
     rejects(&nft(&|p| (p.p2, p.q2) = (9, 9)), "p2/q2", "1 < p2/q2 < 2");
+    // 2·q1 overflows i64 (this panicked in debug builds), and p1/q1 rounds to 1 in f64.
+    rejects(
+        &nft(&|p| (p.p1, p.q1) = (i64::MAX, i64::MAX - 2)),
+        "p1/q1",
+        "1 < p1/q1 < 2",
+    );
+    // Valid-looking K2 whose [K2 (I + αC)]⁻¹ is singular or infinite in floating point.
+    rejects(&nft(&|p| p.k2 = vec![5e-324, 5e-324]), "k2", "invertible");
+    rejects(
+        &nft(&|p| p.k2 = vec![1e300, 5e-324]),
+        "k2",
+        "finite inverse",
+    );
     rejects(&nft(&|p| p.k1[1] = f64::NAN), "k1[1]", "finite and > 0");
     rejects(&nft(&|p| p.k2[0] = 0.0), "k2[0]", "finite and > 0");
     rejects(&nft(&|p| p.k[0] = f64::INFINITY), "k[0]", "finite and > 0");

@@ -89,7 +89,7 @@ pub struct TrajectoryError {
 /// Where and how a trajectory leaves the workspace.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 #[error(
-    "trajectory leaves the workspace at t = {time_s} s, (x, y) = ({x_m}, {y_m}) m: {}",
+    "trajectory: leaves the workspace at t = {time_s} s, (x, y) = ({x_m}, {y_m}) m: {}",
     rule.describe()
 )]
 pub struct WorkspaceViolation {

@@ -4,44 +4,44 @@
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use ckcm_control::{LawKind, Switching};
 use ckcm_server::reproduction::{PaperOptions, paper_engine};
 
 struct CountingAllocator;
 
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
 thread_local! {
-    // Const-initialised, so reading it inside the allocator never allocates itself.
+    // Const-initialised, so using them inside the allocator never allocates itself. Both
+    // per thread: a global count also saw the other tests' allocations (a flaky failure).
     static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn count() {
+    if COUNTING.with(Cell::get) {
+        ALLOCATIONS.with(|n| n.set(n.get() + 1));
+    }
 }
 
 // SAFETY: every method forwards its arguments unchanged to `System`, which upholds the
-// `GlobalAlloc` contract; the only addition is an atomic counter increment and a read of a
-// const-initialised thread-local `Cell<bool>`, neither of which allocates or unwinds.
+// `GlobalAlloc` contract; the only addition is a read of a const-initialised thread-local
+// `Cell<bool>` and an increment of a const-initialised thread-local `Cell<u64>`, neither of
+// which allocates or unwinds.
 unsafe impl GlobalAlloc for CountingAllocator {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.with(Cell::get) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
+        count();
         // SAFETY: same layout the caller gave us, as `GlobalAlloc::alloc` requires.
         unsafe { System.alloc(layout) }
     }
 
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        if COUNTING.with(Cell::get) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
+        count();
         // SAFETY: `ptr` was allocated by `System` with `layout` (we forward every alloc).
         unsafe { System.dealloc(ptr, layout) }
     }
 
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if COUNTING.with(Cell::get) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
+        count();
         // SAFETY: `ptr`/`layout` come from `System` via this allocator; new_size is the caller's.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -52,11 +52,11 @@ static GLOBAL: CountingAllocator = CountingAllocator;
 
 /// Heap operations made by this thread while `f` runs.
 fn heap_operations(f: impl FnOnce()) -> u64 {
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = ALLOCATIONS.with(Cell::get);
     COUNTING.with(|c| c.set(true));
     f();
     COUNTING.with(|c| c.set(false));
-    ALLOCATIONS.load(Ordering::Relaxed) - before
+    ALLOCATIONS.with(Cell::get) - before
 }
 
 #[test]

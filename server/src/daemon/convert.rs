@@ -2,12 +2,12 @@
 //! name the request field (as the client spelled it) and the rule it breaks.
 
 use ckcm_control::{
-    ControllerConfig, LawKind, LawParams, LinearParams, NftsmcParams, SmcParams, Switching,
-    SynLinearParams, SyncKind, VelocitySource,
+    Controller, ControllerConfig, LawKind, LawParams, LinearParams, NftsmcParams, SmcParams,
+    Switching, SynLinearParams, SyncKind, VelocitySource,
 };
 use ckcm_plant_sim::disturbance::{NoiseDisturbance, SineDisturbance, StepDisturbance};
 use ckcm_plant_sim::trajectory::Waypoint;
-use ckcm_plant_sim::{DisturbanceSpec, SensorSpec, TrajectorySpec};
+use ckcm_plant_sim::{DisturbanceSpec, SensorSpec, Trajectory, TrajectorySpec};
 use ckcm_proto::v1 as pb;
 
 use super::recorder::{EndReason, TimingStats};
@@ -62,15 +62,19 @@ fn spec_field(prefix: &str, kind: LawKind, field: &str) -> String {
     if field.starts_with("period_s") || field.starts_with("preload_n") || field == "n" {
         return format!("{prefix}{field}");
     }
+    // The ratio rule `p1/q1` is named by its numerator, a real request field.
+    let field = field.split_once('/').map_or(field, |(p, _)| p);
     let field = field
         .strip_prefix("mbar")
         .map_or_else(|| field.to_owned(), |rest| format!("mbar_kg{rest}"));
     format!("{prefix}gains.{}.{field}", gains_field(kind))
 }
 
-/// Validates a controller configuration for a 2-DOF rig, naming request fields.
+/// Validates a controller configuration for a 2-DOF rig, naming request fields. It builds
+/// the controller, so the rules checked only while building (K2 (I + αC) invertible) are
+/// named here too.
 pub fn validate_spec(config: &ControllerConfig, prefix: &str) -> Result<(), DaemonError> {
-    config.validate(2).map_err(|errors| {
+    Controller::<2>::new(config).map(drop).map_err(|errors| {
         DaemonError::InvalidArgument(
             errors
                 .0
@@ -88,7 +92,8 @@ pub fn validate_spec(config: &ControllerConfig, prefix: &str) -> Result<(), Daem
     })
 }
 
-/// The switching function of a request (absent: sign).
+/// The switching function of a request (absent: sign). `phi` must be finite, and > 0
+/// for SAT and TANH.
 pub fn switching_from_proto(
     s: Option<&pb::Switching>,
     field: &str,
@@ -96,15 +101,30 @@ pub fn switching_from_proto(
     let Some(s) = s else {
         return Ok(Switching::Sign);
     };
-    match pb::switching::Kind::try_from(s.kind) {
-        Ok(pb::switching::Kind::Unspecified | pb::switching::Kind::Sign) => Ok(Switching::Sign),
-        Ok(pb::switching::Kind::Sat) => Ok(Switching::Sat { phi: s.phi }),
-        Ok(pb::switching::Kind::Tanh) => Ok(Switching::Tanh { phi: s.phi }),
-        Err(_) => Err(invalid(
-            &format!("{field}.kind"),
-            format!("unknown switching kind {}", s.kind),
-        )),
+    let switching = match pb::switching::Kind::try_from(s.kind) {
+        Ok(pb::switching::Kind::Unspecified | pb::switching::Kind::Sign) => Switching::Sign,
+        Ok(pb::switching::Kind::Sat) => Switching::Sat { phi: s.phi },
+        Ok(pb::switching::Kind::Tanh) => Switching::Tanh { phi: s.phi },
+        Err(_) => {
+            return Err(invalid(
+                &format!("{field}.kind"),
+                format!("unknown switching kind {}", s.kind),
+            ));
+        }
+    };
+    let bounded = switching.phi().is_some();
+    if !(s.phi.is_finite() && (!bounded || s.phi > 0.0)) {
+        let rule = if bounded {
+            "must be finite and > 0 with KIND_SAT or KIND_TANH"
+        } else {
+            "must be finite (it is unused with KIND_SIGN)"
+        };
+        return Err(invalid(
+            &format!("{field}.phi"),
+            format!("{rule}, got {}", s.phi),
+        ));
     }
+    Ok(switching)
 }
 
 fn switching_to_proto(s: Switching) -> pb::Switching {
@@ -278,14 +298,13 @@ pub fn spec_to_proto(c: &ControllerConfig) -> pb::ControllerSpec {
 /// The configuration a CreateController request asks for.
 pub fn create_request(req: &pb::CreateControllerRequest) -> Result<ControllerConfig, DaemonError> {
     use pb::create_controller_request::Source;
+    // Checked whenever given, so that no bad value is taken silently.
+    let preset_switching = switching_from_proto(req.preset_switching.as_ref(), "preset_switching")?;
     let config = match &req.source {
         Some(Source::Preset(law)) => {
             let kind = law_from_proto(*law, "preset")?;
             let mut c = ControllerConfig::paper(kind, 2);
-            c.law.set_switching(switching_from_proto(
-                req.preset_switching.as_ref(),
-                "preset_switching",
-            )?);
+            c.law.set_switching(preset_switching);
             c
         }
         Some(Source::Spec(spec)) => spec_from_proto(Some(spec), "spec.")?,
@@ -329,8 +348,17 @@ fn point(p: Option<&pb::Point>, field: &str) -> Result<[f64; 2], DaemonError> {
     Ok([p.x_m, p.y_m])
 }
 
-/// The trajectory of a StartRun request. Field names in later trajectory errors
-/// (`trajectory.radius_m`, …) are the plant-sim names, which match these messages.
+/// The request field of a plant-sim trajectory field: `trajectory.center_m[0]` of a
+/// circle is `trajectory.circle.center.x_m`, `trajectory.points[2].time_s` is
+/// `trajectory.waypoints.points[2].time_s`.
+fn trajectory_field(kind: &str, field: &str) -> String {
+    let rest = field.strip_prefix("trajectory.").unwrap_or(field);
+    let rest = rest.replace("_m[0]", ".x_m").replace("_m[1]", ".y_m");
+    format!("trajectory.{kind}.{rest}")
+}
+
+/// The trajectory of a StartRun request, validated (finite values, positive durations,
+/// increasing waypoint times; not yet the workspace), with errors naming request fields.
 pub fn trajectory_from_proto(t: Option<&pb::Trajectory>) -> Result<TrajectorySpec, DaemonError> {
     use pb::trajectory::Kind;
     let kind = t.and_then(|t| t.kind.as_ref()).ok_or_else(|| {
@@ -339,7 +367,14 @@ pub fn trajectory_from_proto(t: Option<&pb::Trajectory>) -> Result<TrajectorySpe
             "one of paper, circle, line, minimum_jerk or waypoints is required",
         )
     })?;
-    Ok(match kind {
+    let name = match kind {
+        Kind::Paper(_) => "paper",
+        Kind::Circle(_) => "circle",
+        Kind::Line(_) => "line",
+        Kind::MinimumJerk(_) => "minimum_jerk",
+        Kind::Waypoints(_) => "waypoints",
+    };
+    let spec = match kind {
         Kind::Paper(_) => TrajectorySpec::Paper,
         Kind::Circle(c) => TrajectorySpec::Circle {
             center_m: point(c.center.as_ref(), "trajectory.circle.center")?,
@@ -373,7 +408,17 @@ pub fn trajectory_from_proto(t: Option<&pb::Trajectory>) -> Result<TrajectorySpe
                 })
                 .collect::<Result<_, DaemonError>>()?,
         },
-    })
+    };
+    Trajectory::new(spec.clone()).map_err(|errors| {
+        DaemonError::InvalidArgument(
+            errors
+                .iter()
+                .map(|e| format!("{}: {}", trajectory_field(name, &e.field), e.rule))
+                .collect::<Vec<_>>()
+                .join("; "),
+        )
+    })?;
+    Ok(spec)
 }
 
 fn pair(values: &[f64], field: &str) -> Result<Option<[f64; 2]>, DaemonError> {
@@ -390,13 +435,70 @@ fn pair(values: &[f64], field: &str) -> Result<Option<[f64; 2]>, DaemonError> {
     }
 }
 
-/// The simulation options of a StartRun request.
+/// Most RK4 substeps per period a run may ask for: a run stops only at a tick
+/// boundary, so a tick must stay short.
+pub const MAX_SUBSTEPS: u32 = 10_000;
+
+/// Every rule the values of simulation options break, named by request field (a value
+/// is checked even where the option it belongs to is off).
+fn check_simulation(o: &pb::SimulationOptions) -> Result<(), DaemonError> {
+    let mut errors = Vec::new();
+    let mut check = |field: String, v: f64, nonneg: bool| {
+        if !(v.is_finite() && (!nonneg || v >= 0.0)) {
+            let rule = if nonneg {
+                "must be finite and ≥ 0"
+            } else {
+                "must be finite"
+            };
+            errors.push(format!("simulation.{field}: {rule}, got {v}"));
+        }
+    };
+    for (name, values, nonneg) in [
+        ("step_force_n", &o.step_force_n, false),
+        ("sine_amplitude_n", &o.sine_amplitude_n, false),
+        ("noise_std_n", &o.noise_std_n, true),
+    ] {
+        for (i, v) in values.iter().enumerate() {
+            check(format!("{name}[{i}]"), *v, nonneg);
+        }
+    }
+    for (name, v, nonneg) in [
+        ("step_start_s", o.step_start_s, true),
+        ("sine_frequency_hz", o.sine_frequency_hz, true),
+        ("sine_phase_rad", o.sine_phase_rad, false),
+        ("position_resolution_m", o.position_resolution_m, true),
+        ("position_noise_std_m", o.position_noise_std_m, true),
+        ("velocity_noise_std_m_s", o.velocity_noise_std_m_s, true),
+    ] {
+        check(name.into(), v, nonneg);
+    }
+    if o.mass_scale != 0.0 && !(o.mass_scale.is_finite() && o.mass_scale > 0.0) {
+        errors.push(format!(
+            "simulation.mass_scale: must be finite and > 0 (0: the nominal masses), got {}",
+            o.mass_scale
+        ));
+    }
+    if o.substeps > MAX_SUBSTEPS {
+        errors.push(format!(
+            "simulation.substeps: must be ≤ {MAX_SUBSTEPS} (0: the rig's), got {}",
+            o.substeps
+        ));
+    }
+    if errors.is_empty() {
+        Ok(())
+    } else {
+        Err(DaemonError::InvalidArgument(errors.join("; ")))
+    }
+}
+
+/// The simulation options of a StartRun request, validated.
 pub fn simulation_from_proto(
     o: Option<&pb::SimulationOptions>,
 ) -> Result<SimulationOverrides, DaemonError> {
     let Some(o) = o else {
         return Ok(SimulationOverrides::default());
     };
+    check_simulation(o)?;
     let disturbance = DisturbanceSpec {
         step: pair(&o.step_force_n, "simulation.step_force_n")?.map(|force_n| StepDisturbance {
             start_s: o.step_start_s,
@@ -685,6 +787,180 @@ mod tests {
                 .to_string()
                 .starts_with("source:")
         );
+    }
+
+    fn message(e: DaemonError) -> String {
+        match e {
+            DaemonError::InvalidArgument(m) => m,
+            other => panic!("expected INVALID_ARGUMENT, got {other:?}"),
+        }
+    }
+
+    fn nftsmc_request(edit: impl Fn(&mut pb::NftsmcGains)) -> pb::CreateControllerRequest {
+        let mut spec = spec_to_proto(&ControllerConfig::paper(LawKind::SynTdeNftsmc, 2));
+        if let Some(pb::LawGains {
+            gains: Some(pb::law_gains::Gains::SynTdeNftsmc(g)),
+        }) = &mut spec.gains
+        {
+            edit(g);
+        }
+        pb::CreateControllerRequest {
+            rig_id: "sim0".into(),
+            source: Some(pb::create_controller_request::Source::Spec(spec)),
+            preset_switching: None,
+        }
+    }
+
+    #[test]
+    fn exponent_ratio_and_k2_errors_name_request_fields() {
+        let m = message(create_request(&nftsmc_request(|g| (g.p1, g.q1) = (17, 19))).unwrap_err());
+        assert!(
+            m.starts_with("spec.gains.syn_tde_nftsmc.p1: must satisfy 1 < p1/q1 < 2"),
+            "{m}"
+        );
+        // 2q overflows i64 here (a panic in debug builds), and p/q rounds to 1 in f64.
+        let huge = nftsmc_request(|g| (g.p2, g.q2) = (i64::MAX, i64::MAX - 2));
+        let m = message(create_request(&huge).unwrap_err());
+        assert!(m.starts_with("spec.gains.syn_tde_nftsmc.p2: "), "{m}");
+        // K2 (I + αC) singular in floating point, or with an infinite inverse: was
+        // refused as `k2` (no request field) or accepted.
+        for k2 in [[5e-324, 5e-324], [1e300, 5e-324]] {
+            let m = message(create_request(&nftsmc_request(|g| g.k2 = k2.to_vec())).unwrap_err());
+            assert!(
+                m.starts_with("spec.gains.syn_tde_nftsmc.k2: K2 (I + αC) must be invertible"),
+                "{k2:?}: {m}"
+            );
+        }
+    }
+
+    #[test]
+    fn switching_phi_is_checked_wherever_it_is_given() {
+        let sw = |kind: pb::switching::Kind, phi: f64| pb::Switching {
+            kind: kind.into(),
+            phi,
+        };
+        let preset = |law: pb::Law, s: pb::Switching| pb::CreateControllerRequest {
+            rig_id: "sim0".into(),
+            source: Some(pb::create_controller_request::Source::Preset(law.into())),
+            preset_switching: Some(s),
+        };
+        use pb::switching::Kind;
+        for req in [
+            // Was refused as `preset.gains.syn_tde_smc.switching.phi`.
+            preset(pb::Law::SynTdeSmc, sw(Kind::Tanh, 0.0)),
+            // Were accepted: a NaN taken silently.
+            preset(pb::Law::Linear, sw(Kind::Sat, f64::NAN)),
+            preset(pb::Law::SynTdeNftsmc, sw(Kind::Sign, f64::NAN)),
+            pb::CreateControllerRequest {
+                preset_switching: Some(sw(Kind::Sat, f64::INFINITY)),
+                ..nftsmc_request(|_| {})
+            },
+        ] {
+            let m = message(create_request(&req).unwrap_err());
+            assert!(m.starts_with("preset_switching.phi: must be finite"), "{m}");
+        }
+        // What `ckcmctl paper --switching sat:PHI` sends for every law stays accepted.
+        assert!(create_request(&preset(pb::Law::Linear, sw(Kind::Sat, 0.01))).is_ok());
+        let bad_gains = nftsmc_request(|g| g.switching = Some(sw(Kind::Sat, -1.0)));
+        let m = message(create_request(&bad_gains).unwrap_err());
+        assert!(
+            m.starts_with("spec.gains.syn_tde_nftsmc.switching.phi: must be finite and > 0"),
+            "{m}"
+        );
+    }
+
+    #[test]
+    fn trajectory_errors_name_request_fields() {
+        use pb::trajectory::Kind;
+        let p = |x_m: f64, y_m: f64| Some(pb::Point { x_m, y_m });
+        let check = |kind: Kind, expected: &[&str]| {
+            let t = pb::Trajectory { kind: Some(kind) };
+            let m = message(trajectory_from_proto(Some(&t)).unwrap_err());
+            let fields: Vec<_> = m
+                .split("; ")
+                .map(|part| part.split_once(": ").unwrap().0)
+                .collect();
+            assert_eq!(fields, expected, "{m}");
+        };
+        check(
+            Kind::Circle(pb::trajectory::Circle {
+                center: p(f64::NAN, -0.4),
+                radius_m: -1.0,
+                angular_velocity_rad_s: f64::INFINITY,
+                phase_rad: 0.0,
+            }),
+            &[
+                "trajectory.circle.center.x_m",
+                "trajectory.circle.radius_m",
+                "trajectory.circle.angular_velocity_rad_s",
+            ],
+        );
+        check(
+            Kind::MinimumJerk(pb::trajectory::MinimumJerk {
+                start: p(0.3, -0.4),
+                end: p(0.3, f64::NEG_INFINITY),
+                duration_s: 0.0,
+            }),
+            &[
+                "trajectory.minimum_jerk.end.y_m",
+                "trajectory.minimum_jerk.duration_s",
+            ],
+        );
+        let w = |time_s: f64, y: f64| pb::Waypoint {
+            time_s,
+            position: p(0.3, y),
+        };
+        check(
+            Kind::Waypoints(pb::trajectory::Waypoints {
+                points: vec![w(0.0, -0.4), w(1.0, f64::NAN), w(1.0, -0.4)],
+            }),
+            &[
+                "trajectory.waypoints.points[1].position.y_m",
+                "trajectory.waypoints.points[2].time_s",
+            ],
+        );
+        check(
+            Kind::Waypoints(pb::trajectory::Waypoints {
+                points: vec![w(0.0, -0.4)],
+            }),
+            &["trajectory.waypoints.points"],
+        );
+    }
+
+    #[test]
+    fn simulation_values_are_checked_by_request_field_even_when_unused() {
+        let o = pb::SimulationOptions {
+            mass_scale: f64::NAN,
+            step_start_s: f64::NAN,
+            sine_amplitude_n: vec![1.0, f64::INFINITY],
+            noise_std_n: vec![-1.0, 0.0],
+            position_noise_std_m: -1e-3,
+            substeps: u32::MAX,
+            ..Default::default()
+        };
+        let m = message(simulation_from_proto(Some(&o)).unwrap_err());
+        let fields: Vec<_> = m
+            .split("; ")
+            .map(|part| part.split_once(": ").unwrap().0)
+            .collect();
+        assert_eq!(
+            fields,
+            [
+                "simulation.sine_amplitude_n[1]",
+                "simulation.noise_std_n[0]",
+                "simulation.step_start_s",
+                "simulation.position_noise_std_m",
+                "simulation.mass_scale",
+                "simulation.substeps",
+            ],
+            "{m}"
+        );
+        let most = pb::SimulationOptions {
+            substeps: MAX_SUBSTEPS,
+            mass_scale: -0.0,
+            ..Default::default()
+        };
+        assert!(simulation_from_proto(Some(&most)).is_ok());
     }
 
     #[test]

@@ -2,16 +2,69 @@
 //! line per tick, and an end line — plus reading them back and CSV export.
 //!
 //! Floats are written in shortest round-trip form, so a sample read back equals the
-//! sample the loop produced, bit for bit.
+//! sample the loop produced, bit for bit. The one exception: JSON has no NaN or infinity,
+//! so a non-finite value (a faulted run's last samples, x where q has no forward
+//! kinematics) is written as `null` and read back as NaN.
 
 use std::fs::File;
 use std::io::{BufRead, BufReader, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use ckcm_control::Vector;
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize};
 
 use crate::engine::{MetricsSummary, Sample};
+
+/// Readers of floats that serde_json wrote as `null` (NaN, ±∞): they come back as NaN.
+mod lenient {
+    use super::*;
+
+    fn nan(v: Option<f64>) -> f64 {
+        v.unwrap_or(f64::NAN)
+    }
+
+    fn nans(v: Vec<Option<f64>>) -> Vec<f64> {
+        v.into_iter().map(nan).collect()
+    }
+
+    pub fn float<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Option::<f64>::deserialize(d).map(nan)
+    }
+
+    pub fn pair<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
+        <[Option<f64>; 2]>::deserialize(d).map(|v| v.map(nan))
+    }
+
+    pub fn optional_pair<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 2]>, D::Error> {
+        Option::<[Option<f64>; 2]>::deserialize(d).map(|v| v.map(|v| v.map(nan)))
+    }
+
+    #[derive(Deserialize)]
+    struct Metrics {
+        aate_mm: Vec<Option<f64>>,
+        aase_mm: Vec<Option<f64>>,
+        aace_mm: Vec<Option<f64>>,
+        aaee_n: Option<Vec<Option<f64>>>,
+        rms_e_mm: Vec<Option<f64>>,
+        max_abs_e_mm: Vec<Option<f64>>,
+        max_abs_force_n: Option<f64>,
+        chattering_n: Vec<Option<f64>>,
+    }
+
+    pub fn metrics<'de, D: Deserializer<'de>>(d: D) -> Result<MetricsSummary, D::Error> {
+        let m = Metrics::deserialize(d)?;
+        Ok(MetricsSummary {
+            aate_mm: nans(m.aate_mm),
+            aase_mm: nans(m.aase_mm),
+            aace_mm: nans(m.aace_mm),
+            aaee_n: m.aaee_n.map(nans),
+            rms_e_mm: nans(m.rms_e_mm),
+            max_abs_e_mm: nans(m.max_abs_e_mm),
+            max_abs_force_n: nan(m.max_abs_force_n),
+            chattering_n: nans(m.chattering_n),
+        })
+    }
+}
 
 /// The first line of a recording.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -93,6 +146,7 @@ pub struct EndRecord {
     /// Ticks run (= sample lines written).
     pub ticks: u64,
     /// Final metrics.
+    #[serde(deserialize_with = "lenient::metrics")]
     pub metrics: MetricsSummary,
     /// Loop timing.
     pub timing: TimingStats,
@@ -104,28 +158,40 @@ pub struct RecordedSample {
     /// Tick index.
     pub tick: u64,
     /// Run time, s.
+    #[serde(deserialize_with = "lenient::float")]
     pub t_s: f64,
     /// q_d, m.
+    #[serde(deserialize_with = "lenient::pair")]
     pub q_d: [f64; 2],
     /// q, m.
+    #[serde(deserialize_with = "lenient::pair")]
     pub q: [f64; 2],
     /// e, m.
+    #[serde(deserialize_with = "lenient::pair")]
     pub e: [f64; 2],
     /// e_s, m.
+    #[serde(deserialize_with = "lenient::pair")]
     pub e_s: [f64; 2],
     /// e_c, m.
+    #[serde(deserialize_with = "lenient::pair")]
     pub e_c: [f64; 2],
     /// s.
+    #[serde(deserialize_with = "lenient::optional_pair")]
     pub s: Option<[f64; 2]>,
     /// Applied force, N.
+    #[serde(deserialize_with = "lenient::pair")]
     pub force: [f64; 2],
     /// Ĥ, N.
+    #[serde(deserialize_with = "lenient::optional_pair")]
     pub h_hat: Option<[f64; 2]>,
     /// H − Ĥ, N.
+    #[serde(deserialize_with = "lenient::optional_pair")]
     pub estimation_error: Option<[f64; 2]>,
     /// (x, y), m.
+    #[serde(deserialize_with = "lenient::pair")]
     pub x: [f64; 2],
     /// (x_d, y_d), m.
+    #[serde(deserialize_with = "lenient::pair")]
     pub x_d: [f64; 2],
 }
 
@@ -402,6 +468,69 @@ mod tests {
         let csv = csv_line(&samples[3]);
         assert_eq!(csv.matches(',').count(), CSV_HEADER.matches(',').count());
         assert!(csv.starts_with("3,"));
+        std::fs::remove_dir_all(dir).ok();
+    }
+
+    #[test]
+    fn non_finite_values_are_read_back_as_nan() {
+        // A faulted run's last samples, and x where q has no forward kinematics, are not
+        // finite; such a recording could not be read at all (ReadRecording, ExportCsv
+        // and Subscribe from_start answered INTERNAL).
+        let options = PaperOptions {
+            duration_s: 0.01,
+            ..PaperOptions::default()
+        };
+        let mut engine = paper_engine(LawKind::SynTdeSmc, &options).unwrap();
+        let dir = std::env::temp_dir().join(format!("ckcm-recorder-nan-{}", std::process::id()));
+        let path = dir.join("run.jsonl");
+        let manifest = Manifest {
+            format: "ckcm-recording".into(),
+            version: 1,
+            software: "test".into(),
+            run_id: "r1".into(),
+            rig_id: "sim0".into(),
+            controller_id: "c1".into(),
+            controller: paper_controller(LawKind::SynTdeSmc, &options),
+            plant: ckcm_plant_sim::SimConfig::default(),
+            trajectory: ckcm_plant_sim::TrajectorySpec::Paper,
+            clock: "accelerated".into(),
+            duration_s: 0.01,
+            period_s: options.period_s,
+            total_ticks: 1,
+            force_limit_n: None,
+            started_unix_s: 0.0,
+        };
+        let mut writer = RecordingWriter::create(&path, &manifest).unwrap();
+        let mut sample = engine.step().unwrap();
+        sample.x = Vector::<2>::new(f64::NAN, f64::INFINITY);
+        sample.force[1] = f64::NEG_INFINITY;
+        sample.s = Some(Vector::<2>::new(1.0, f64::NAN));
+        writer.sample(&sample).unwrap();
+        let mut metrics = engine.metrics().summary();
+        metrics.aate_mm[0] = f64::INFINITY;
+        metrics.max_abs_force_n = f64::NAN;
+        writer
+            .finish(&EndRecord {
+                reason: EndReason::Fault,
+                fault: Some("diverged".into()),
+                ticks: 1,
+                metrics,
+                timing: TimingStats::default(),
+            })
+            .unwrap();
+        let back = read(&path).unwrap();
+        let s = &back.samples[0];
+        assert!(s.x[0].is_nan() && s.x[1].is_nan() && s.force[1].is_nan());
+        assert_eq!(s.force[0], sample.force[0]);
+        assert_eq!(s.s.unwrap()[0], 1.0);
+        assert!(s.s.unwrap()[1].is_nan());
+        assert_eq!(s.h_hat, sample.h_hat);
+        let end = back.end.unwrap();
+        assert!(end.metrics.aate_mm[0].is_nan() && end.metrics.max_abs_force_n.is_nan());
+        assert_eq!(
+            end.metrics.aate_mm[1],
+            engine.metrics().summary().aate_mm[1]
+        );
         std::fs::remove_dir_all(dir).ok();
     }
 

@@ -189,6 +189,17 @@ impl pb::run_service_server::RunService for Api {
     }
 }
 
+/// Samples a subscription from `start_tick` on is owed by a run whose last tick is
+/// `last_tick − 1`: the multiples of `decimation` in [start_tick, last_tick).
+fn owed_samples(start_tick: u64, last_tick: u64, decimation: u64) -> u64 {
+    if last_tick > start_tick {
+        // There may be none: (last_tick − 1) / d + 1 can be below ⌈start_tick / d⌉.
+        ((last_tick - 1) / decimation + 1).saturating_sub(start_tick.div_ceil(decimation))
+    } else {
+        0
+    }
+}
+
 type MessageStream = ReceiverStream<Result<pb::TelemetryMessage, Status>>;
 
 fn batch_message(
@@ -289,11 +300,7 @@ impl pb::telemetry_service_server::TelemetryService for Api {
                 return;
             };
             let last_tick = run.ended.as_ref().map_or(run.ticks_done, |e| e.ticks);
-            let owed = if last_tick > start_tick {
-                (last_tick - 1) / decimation - start_tick.div_ceil(decimation) + 1
-            } else {
-                0
-            };
+            let owed = owed_samples(start_tick, last_tick, decimation);
             let _ = tx
                 .send(Ok(pb::TelemetryMessage {
                     message: Some(pb::telemetry_message::Message::End(pb::RunEnd {
@@ -375,5 +382,23 @@ impl pb::recording_service_server::RecordingService for Api {
             }
         });
         Ok(Response::new(ReceiverStream::new(rx)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::owed_samples;
+
+    #[test]
+    fn owed_samples_counts_the_decimated_ticks_and_never_underflows() {
+        // Ticks 0..10 every 3rd: 0, 3, 6, 9.
+        assert_eq!(owed_samples(0, 10, 3), 4);
+        assert_eq!(owed_samples(4, 10, 3), 2);
+        assert_eq!(owed_samples(0, 10, 1), 10);
+        // Live from tick 5, run ended after tick 5, every 4th: nothing is owed (this
+        // used to subtract 2 from 1 and panic in the subscription task).
+        assert_eq!(owed_samples(5, 6, 4), 0);
+        assert_eq!(owed_samples(1, 2, u64::from(u32::MAX)), 0);
+        assert_eq!(owed_samples(u64::MAX, 10, 3), 0);
     }
 }
