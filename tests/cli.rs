@@ -1,6 +1,9 @@
 //! End-to-end tests of `ckcmctl` against the real `ckcmd` (found next to `ckcmctl` in
 //! the target directory; `cargo test --workspace` builds both), on an ephemeral port.
 
+#[path = "support/certs.rs"]
+mod certs;
+
 use std::io::{BufRead, BufReader};
 use std::path::PathBuf;
 use std::process::{Child, Command, Output, Stdio};
@@ -737,4 +740,165 @@ fn follow_draws_a_bar_for_accelerated_runs_and_live_errors_for_realtime_ones() {
         !text.contains('\u{1b}'),
         "escape codes without a terminal:\n{text}"
     );
+}
+
+/// A daemon with `[tls]` and `[auth]`, reachable as `https://127.0.0.1:PORT`; ready when
+/// its health answers through ckcmctl over TLS.
+fn start_tls(name: &str, pki: &certs::Pki, mtls: bool) -> Daemon {
+    let dir = std::env::temp_dir().join(format!("ckcm-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = dir.join("ckcmd.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[tls]\ncert_path = {:?}\nkey_path = {:?}\n{}\n[[auth.tokens]]\nname = \"alice\"\nrole = \"operator\"\ntoken = \"{TLS_OPERATOR}\"\n\n[[auth.tokens]]\nname = \"dash\"\nrole = \"viewer\"\ntoken = \"{TLS_VIEWER}\"\n",
+            pki.server_cert,
+            pki.server_key,
+            if mtls {
+                format!("client_ca_path = {:?}\n", pki.ca)
+            } else {
+                String::new()
+            }
+        ),
+    )
+    .unwrap();
+    let mut child = Command::new(ckcmd_path())
+        .args(["--listen", "127.0.0.1:0", "--config"])
+        .arg(&config)
+        .arg("--data-dir")
+        .arg(dir.join("data"))
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("ckcmd starts");
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let addr = line
+        .trim()
+        .strip_prefix("ckcmd listening on ")
+        .expect("readiness line")
+        .to_owned();
+    let url = format!("https://{addr}");
+    let ca = pki.ca.to_str().unwrap();
+    let mut health = vec!["--ca-cert", ca, "--output", "json", "health"];
+    if mtls {
+        health.extend([
+            "--client-cert",
+            pki.client_cert.to_str().unwrap(),
+            "--client-key",
+            pki.client_key.to_str().unwrap(),
+        ]);
+    }
+    for attempt in 0.. {
+        let out = ctl(&url, &health);
+        if out.status.success() && json_of(&out)["status"] == "SERVING" {
+            break;
+        }
+        assert!(attempt < 200, "ckcmd never reported SERVING over TLS");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    Daemon { child, url, dir }
+}
+
+const TLS_OPERATOR: &str = "cli-operator-token-0123456789";
+const TLS_VIEWER: &str = "cli-viewer-token-0123456789";
+
+#[test]
+fn tokens_and_tls_through_ckcmctl() {
+    let pki_dir = std::env::temp_dir().join(format!("ckcm-cli-{}-pki", std::process::id()));
+    let pki = certs::generate(&pki_dir);
+    let d = start_tls("tls", &pki, false);
+    let ca = pki.ca.to_str().unwrap();
+    let code_and_err = |url: &str, args: &[&str]| {
+        let out = ctl(url, args);
+        (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
+    };
+
+    // --ca-cert and --token: a viewer reads, an operator commands.
+    let rigs = json_of(&ctl(
+        &d.url,
+        &["--ca-cert", ca, "--token", TLS_VIEWER, "--output", "json", "rigs", "list"],
+    ));
+    assert_eq!(rigs["rigs"][0]["id"], "sim0");
+    let created = json_of(&ctl(
+        &d.url,
+        &[
+            "--ca-cert", ca, "--token", TLS_OPERATOR, "--tls-domain", "localhost", "--output",
+            "json", "controllers", "create", "--law", "linear",
+        ],
+    ));
+    assert!(created["id"].as_str().unwrap().starts_with("ctl-"));
+
+    // Server refusals are exit 1 with the status.
+    let (code, err) = code_and_err(&d.url, &["--ca-cert", ca, "rigs", "list"]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("UNAUTHENTICATED: missing bearer token"), "{err}");
+    let (code, err) = code_and_err(&d.url, &[
+        "--ca-cert", ca, "--token", TLS_VIEWER, "controllers", "create", "--law", "linear",
+    ]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("PERMISSION_DENIED: token `dash` has role viewer; /ckcm.v1.ControllerService/CreateController needs operator"),
+        "{err}"
+    );
+
+    // A certificate the client cannot verify: a clear TLS error, exit 1.
+    let (code, err) = code_and_err(&d.url, &[
+        "--ca-cert",
+        pki.other_ca.to_str().unwrap(),
+        "--token",
+        TLS_VIEWER,
+        "rigs",
+        "list",
+    ]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("TLS with https://") && err.contains("--ca-cert"), "{err}");
+    let (code, err) = code_and_err(&d.url, &["--ca-cert", ca, "--tls-domain", "elsewhere.invalid", "health"]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("TLS with https://"), "{err}");
+
+    // Files that cannot be read, a lone half of a pair, TLS flags on http://: exit 2.
+    for (args, flag) in [
+        (&["--ca-cert", "/nonexistent/ca.pem", "health"][..], "--ca-cert /nonexistent/ca.pem: cannot read"),
+        (&["--ca-cert", ca, "--client-cert", "/nonexistent/c.pem", "--client-key", ca, "health"], "--client-cert /nonexistent/c.pem: cannot read"),
+        (&["--ca-cert", ca, "--client-cert", ca, "health"], "--client-cert: needs --client-key"),
+    ] {
+        let (code, err) = code_and_err(&d.url, args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert!(err.contains(flag), "{args:?}: {err}");
+    }
+    let out = ctl("http://127.0.0.1:1", &["--ca-cert", ca, "health"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("--ca-cert: TLS options need an https:// --server"),
+        "{out:?}"
+    );
+    drop(d);
+
+    // A daemon that requires client certificates: --client-cert and --client-key get in
+    // (start_tls waits for health that way); without them the call fails with exit 1.
+    let d = start_tls("mtls", &pki, true);
+    let (code, err) = code_and_err(&d.url, &["--ca-cert", ca, "--token", TLS_VIEWER, "rigs", "list"]);
+    assert_eq!(code, Some(1), "{err}");
+    let out = ctl(
+        &d.url,
+        &[
+            "--ca-cert",
+            ca,
+            "--client-cert",
+            pki.client_cert.to_str().unwrap(),
+            "--client-key",
+            pki.client_key.to_str().unwrap(),
+            "--token",
+            TLS_VIEWER,
+            "rigs",
+            "list",
+        ],
+    );
+    assert!(out.status.success(), "{out:?}");
+    drop(d);
+    let _ = std::fs::remove_dir_all(&pki_dir);
 }

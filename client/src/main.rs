@@ -11,6 +11,7 @@ mod paper;
 mod plot;
 mod run_args;
 
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -25,7 +26,7 @@ use pb::run_service_client::RunServiceClient;
 use serde_json::json;
 use tonic::metadata::{Ascii, MetadataValue};
 use tonic::service::interceptor::InterceptedService;
-use tonic::transport::{Channel, Endpoint};
+use tonic::transport::{Certificate, Channel, ClientTlsConfig, Endpoint, Identity};
 
 /// Command-line client of ckcmd, the ckcm controller daemon.
 #[derive(Parser, Debug)]
@@ -42,6 +43,19 @@ struct Cli {
     /// Bearer token sent with every call.
     #[arg(long, global = true, env = "CKCM_TOKEN")]
     token: Option<String>,
+    /// PEM CA bundle that signed the daemon's certificate (an https:// --server; without
+    /// it the system's roots are trusted).
+    #[arg(long, global = true, env = "CKCM_CA_CERT", value_name = "FILE")]
+    ca_cert: Option<PathBuf>,
+    /// PEM client certificate, for a daemon that verifies clients (with --client-key).
+    #[arg(long, global = true, env = "CKCM_CLIENT_CERT", value_name = "FILE")]
+    client_cert: Option<PathBuf>,
+    /// PEM private key of --client-cert.
+    #[arg(long, global = true, env = "CKCM_CLIENT_KEY", value_name = "FILE")]
+    client_key: Option<PathBuf>,
+    /// Name the daemon's certificate must carry (default: the --server host).
+    #[arg(long, global = true, env = "CKCM_TLS_DOMAIN", value_name = "NAME")]
+    tls_domain: Option<String>,
     /// Seconds allowed for connecting and for each single call (not for wait, follow, paper).
     #[arg(long, global = true, default_value_t = 10.0)]
     timeout: f64,
@@ -347,28 +361,108 @@ async fn connect(cli: &Cli) -> Result<Ch, Failure> {
 }
 
 async fn connect_to(cli: &Cli, server: &str) -> Result<Ch, ConnectError> {
+    let options = |m: String| ConnectError::Options(Failure::Usage(m));
     let timeout = Duration::from_secs_f64(cli.timeout.max(0.001));
-    let endpoint = Endpoint::from_shared(server.to_owned())
-        .map_err(|e| {
-            ConnectError::Options(Failure::Usage(format!(
-                "--server: not a URL ({e}): {server}"
-            )))
-        })?
-        .connect_timeout(timeout);
-    let channel = endpoint.connect().await.map_err(|e| {
-        ConnectError::Unreachable(Failure::Other(format!("cannot reach {server}: {e}")))
-    })?;
     let token = match &cli.token {
         Some(t) => Some(
             format!("Bearer {t}")
                 .parse::<MetadataValue<Ascii>>()
-                .map_err(|_| {
-                    ConnectError::Options(Failure::Usage("--token: must be printable ASCII".into()))
-                })?,
+                .map_err(|_| options("--token: must be printable ASCII".into()))?,
         ),
         None => None,
     };
+    let tls = tls_config(cli, server).map_err(options)?;
+    let mut endpoint = Endpoint::from_shared(server.to_owned())
+        .map_err(|e| options(format!("--server: not a URL ({e}): {server}")))?
+        .connect_timeout(timeout);
+    if let Some(tls) = tls {
+        endpoint = endpoint.tls_config(tls).map_err(|e| {
+            options(format!(
+                "--ca-cert/--client-cert/--client-key: not usable for TLS: {}",
+                error_chain(&e)
+            ))
+        })?;
+    }
+    let channel = endpoint.connect().await.map_err(|e| {
+        let why = error_chain(&e);
+        ConnectError::Unreachable(Failure::Other(if is_tls_error(&why) {
+            format!(
+                "TLS with {server} failed: {why} (check --ca-cert, --tls-domain, --client-cert)"
+            )
+        } else {
+            format!("cannot reach {server}: {why}")
+        }))
+    })?;
     Ok(InterceptedService::new(channel, Auth(token)))
+}
+
+/// Whether an error text speaks of the TLS layer.
+fn is_tls_error(text: &str) -> bool {
+    let text = text.to_ascii_lowercase();
+    ["tls", "certificate", "handshake", "alert"]
+        .iter()
+        .any(|w| text.contains(w))
+}
+
+/// An error and its sources, `: `-separated (tonic's own Display says only "transport error").
+fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        let next = s.to_string();
+        if !text.ends_with(&next) {
+            text.push_str(": ");
+            text.push_str(&next);
+        }
+        source = s.source();
+    }
+    text
+}
+
+/// The TLS settings for an `https://` server from --ca-cert, --client-cert, --client-key
+/// and --tls-domain; `None` for `http://`. Errors are usage errors naming the flag.
+fn tls_config(cli: &Cli, server: &str) -> Result<Option<ClientTlsConfig>, String> {
+    let https = server
+        .get(..8)
+        .is_some_and(|s| s.eq_ignore_ascii_case("https://"));
+    if !https {
+        let flag = [
+            (cli.ca_cert.is_some(), "--ca-cert"),
+            (cli.client_cert.is_some(), "--client-cert"),
+            (cli.client_key.is_some(), "--client-key"),
+            (cli.tls_domain.is_some(), "--tls-domain"),
+        ]
+        .into_iter()
+        .find_map(|(given, flag)| given.then_some(flag));
+        return match flag {
+            Some(flag) => Err(format!(
+                "{flag}: TLS options need an https:// --server, got {server}"
+            )),
+            None => Ok(None),
+        };
+    }
+    let read = |flag: &str, path: &PathBuf| {
+        std::fs::read(path).map_err(|e| format!("{flag} {}: cannot read: {e}", path.display()))
+    };
+    let mut tls = match &cli.ca_cert {
+        Some(path) => ClientTlsConfig::new().ca_certificate(Certificate::from_pem(read("--ca-cert", path)?)),
+        None => ClientTlsConfig::new().with_native_roots(),
+    };
+    match (&cli.client_cert, &cli.client_key) {
+        (Some(cert), Some(key)) => {
+            tls = tls.identity(Identity::from_pem(
+                read("--client-cert", cert)?,
+                read("--client-key", key)?,
+            ));
+        }
+        (Some(_), None) => return Err("--client-cert: needs --client-key".into()),
+        (None, Some(_)) => return Err("--client-key: needs --client-cert".into()),
+        (None, None) => {}
+    }
+    if let Some(domain) = &cli.tls_domain {
+        tls = tls.domain_name(domain.clone());
+    }
+    Ok(Some(tls))
 }
 
 /// Bounds one unary call by --timeout.

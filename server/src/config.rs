@@ -2,9 +2,11 @@
 //! `CKCM__SECTION__KEY` environment variables, then command-line flags; typed, and
 //! validated as a whole before any port is bound.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::net::SocketAddr;
 use std::path::PathBuf;
+
+use crate::auth::Role;
 
 use ckcm_plant_sim::{LegLimits, ModelParams, SimConfig};
 use serde::{Deserialize, Serialize};
@@ -18,6 +20,8 @@ max_accelerated_runs = 4
 max_duration_s = 3600.0
 log_format = "text"
 realtime_priority = 80
+max_message_bytes = 4194304
+allow_unauthenticated_remote = false
 
 [rigs.sim0]
 kind = "simulated"
@@ -49,6 +53,99 @@ pub struct ServerConfig {
     pub log_format: LogFormat,
     /// SCHED_FIFO priority (1-99) of REALTIME run threads; 0 keeps normal scheduling.
     pub realtime_priority: u8,
+    /// Largest request message any service decodes, bytes (1 KiB-64 MiB).
+    pub max_message_bytes: usize,
+    /// Serve a non-loopback address without tokens (anyone reaching it may command).
+    pub allow_unauthenticated_remote: bool,
+}
+
+/// Smallest `server.max_message_bytes`.
+pub const MIN_MESSAGE_BYTES: usize = 1024;
+/// Largest `server.max_message_bytes`.
+pub const MAX_MESSAGE_BYTES: usize = 64 * 1024 * 1024;
+/// Shortest token accepted.
+pub const MIN_TOKEN_CHARS: usize = 16;
+
+/// A secret string: deserialized as written, but printed (Debug, Serialize) redacted.
+#[derive(Clone, PartialEq, Eq, Deserialize)]
+#[serde(transparent)]
+pub struct Secret(String);
+
+impl Secret {
+    /// Wraps a value.
+    pub fn new(value: impl Into<String>) -> Self {
+        Self(value.into())
+    }
+
+    /// The value itself; only for comparing tokens.
+    pub fn expose(&self) -> &str {
+        &self.0
+    }
+}
+
+impl std::fmt::Debug for Secret {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("\"<redacted>\"")
+    }
+}
+
+impl Serialize for Secret {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str("<redacted>")
+    }
+}
+
+/// `[[auth.tokens]]`: one bearer token, given inline or by environment variable.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TokenConfig {
+    /// Who holds it (logged on denials, seen by handlers).
+    pub name: String,
+    /// `viewer` or `operator` (checked by `validate`).
+    pub role: String,
+    /// The token itself.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub token: Option<Secret>,
+    /// Name of the environment variable holding the token.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub token_env: Option<String>,
+    /// The value of `token_env`, read at load.
+    #[serde(skip)]
+    pub resolved: Option<Secret>,
+}
+
+impl TokenConfig {
+    /// The token, whichever way it was given.
+    pub fn secret(&self) -> Option<&Secret> {
+        self.token.as_ref().or(self.resolved.as_ref())
+    }
+}
+
+/// `[auth]`: no tokens means authentication is off.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AuthConfig {
+    /// The bearer tokens.
+    #[serde(default)]
+    pub tokens: Vec<TokenConfig>,
+}
+
+/// `[tls]`: serve TLS when `cert_path` and `key_path` are set.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TlsConfig {
+    /// PEM certificate chain of the server.
+    #[serde(default)]
+    pub cert_path: Option<PathBuf>,
+    /// PEM private key of the server.
+    #[serde(default)]
+    pub key_path: Option<PathBuf>,
+    /// PEM bundle of the CAs that sign client certificates; set: they are verified.
+    #[serde(default)]
+    pub client_ca_path: Option<PathBuf>,
+    /// Refuse clients without a certificate (default true once `client_ca_path` is set).
+    #[serde(default)]
+    pub require_client_cert: Option<bool>,
 }
 
 /// Kinds of rig.
@@ -103,6 +200,12 @@ pub struct DaemonConfig {
     pub server: ServerConfig,
     /// `[rigs.ID]`, by id.
     pub rigs: BTreeMap<String, RigConfig>,
+    /// `[auth]`.
+    #[serde(default)]
+    pub auth: AuthConfig,
+    /// `[tls]`.
+    #[serde(default)]
+    pub tls: TlsConfig,
 }
 
 /// Command-line values that override everything else.
@@ -114,6 +217,8 @@ pub struct Overrides {
     pub data_dir: Option<PathBuf>,
     /// `--log-format`.
     pub log_format: Option<String>,
+    /// `--allow-unauthenticated-remote` (only ever turns it on).
+    pub allow_unauthenticated_remote: bool,
 }
 
 impl DaemonConfig {
@@ -136,16 +241,18 @@ impl DaemonConfig {
                 config::File::from(path.to_path_buf()).format(config::FileFormat::Toml),
             );
         }
-        let env: config::Map<String, String> = env
-            .into_iter()
+        let env: HashMap<String, String> = env.into_iter().collect();
+        let layered: config::Map<String, String> = env
+            .iter()
             .filter(|(k, _)| k.starts_with("CKCM__"))
+            .map(|(k, v)| (k.clone(), v.clone()))
             .collect();
         builder = builder.add_source(
             config::Environment::with_prefix("CKCM")
                 .prefix_separator("__")
                 .separator("__")
                 .try_parsing(true)
-                .source(Some(env)),
+                .source(Some(layered)),
         );
         let set = |b: config::ConfigBuilder<config::builder::DefaultState>,
                    key: &str,
@@ -161,14 +268,121 @@ impl DaemonConfig {
                 overrides.data_dir.as_ref().map(|p| p.display().to_string()),
             )?;
             let b = set(b, "server.log_format", overrides.log_format.clone())?;
+            let b = if overrides.allow_unauthenticated_remote {
+                b.set_override("server.allow_unauthenticated_remote", true)?
+            } else {
+                b
+            };
             b.build()?.try_deserialize::<DaemonConfig>()
         })();
-        let config = built.map_err(|e| vec![format!("config: {e}")])?;
-        let errors = config.validate();
+        let mut config = built.map_err(|e| vec![format!("config: {e}")])?;
+        let mut errors = config.resolve_token_env(&env);
+        errors.extend(config.validate());
         if errors.is_empty() {
             Ok(config)
         } else {
             Err(errors)
+        }
+    }
+
+    /// Reads each `auth.tokens[i].token_env` from `env`; a missing or empty variable
+    /// is an error.
+    fn resolve_token_env(&mut self, env: &HashMap<String, String>) -> Vec<String> {
+        let mut errors = Vec::new();
+        for (i, t) in self.auth.tokens.iter_mut().enumerate() {
+            let (Some(var), None) = (&t.token_env, &t.token) else {
+                continue;
+            };
+            match env.get(var) {
+                Some(v) if !v.is_empty() => t.resolved = Some(Secret::new(v.clone())),
+                Some(_) => errors.push(format!(
+                    "auth.tokens[{i}].token_env: environment variable {var} is empty"
+                )),
+                None => errors.push(format!(
+                    "auth.tokens[{i}].token_env: environment variable {var} is not set"
+                )),
+            }
+        }
+        errors
+    }
+
+    /// The configured tokens as `(name, role, token)`, for the authenticator (validated).
+    pub fn tokens(&self) -> Vec<(String, Role, String)> {
+        self.auth
+            .tokens
+            .iter()
+            .filter_map(|t| {
+                Some((
+                    t.name.clone(),
+                    t.role.parse().ok()?,
+                    t.secret()?.expose().to_owned(),
+                ))
+            })
+            .collect()
+    }
+
+    /// Whether the listen address is not loopback and no token is configured, and
+    /// `server.allow_unauthenticated_remote` lets that be.
+    pub fn serves_remote_unauthenticated(&self) -> bool {
+        self.auth.tokens.is_empty()
+            && self
+                .server
+                .listen
+                .parse::<SocketAddr>()
+                .is_ok_and(|a| !a.ip().is_loopback())
+    }
+
+    fn validate_auth(&self, errors: &mut Vec<String>) {
+        let mut names = HashMap::new();
+        let mut tokens: Vec<(usize, &Secret)> = Vec::new();
+        for (i, t) in self.auth.tokens.iter().enumerate() {
+            let key = format!("auth.tokens[{i}]");
+            if t.name.is_empty() {
+                errors.push(format!("{key}.name: must not be empty"));
+            } else if let Some(first) = names.insert(t.name.as_str(), i) {
+                errors.push(format!(
+                    "{key}.name: duplicate name `{}` (also auth.tokens[{first}])",
+                    t.name
+                ));
+                names.insert(t.name.as_str(), first);
+            }
+            if let Err(e) = t.role.parse::<Role>() {
+                errors.push(format!("{key}.role: {e}"));
+            }
+            match (&t.token, &t.token_env) {
+                (Some(_), Some(_)) => errors.push(format!(
+                    "{key}: give exactly one of token and token_env, not both"
+                )),
+                (None, None) => errors.push(format!(
+                    "{key}: give exactly one of token (the value) and token_env (a variable holding it)"
+                )),
+                (None, Some(var)) if var.is_empty() => {
+                    errors.push(format!("{key}.token_env: must name an environment variable"))
+                }
+                _ => {}
+            }
+            let field = if t.token.is_some() { "token" } else { "token_env" };
+            if t.token.is_some() && t.token_env.is_some() {
+                continue;
+            }
+            let Some(secret) = t.secret() else { continue };
+            let chars = secret.expose().chars().count();
+            if chars < MIN_TOKEN_CHARS {
+                errors.push(format!(
+                    "{key}.{field}: tokens must be at least {MIN_TOKEN_CHARS} characters, got {chars} (make one with `openssl rand -hex 32`)"
+                ));
+            } else if secret.expose().chars().any(|c| !c.is_ascii_graphic()) {
+                errors.push(format!(
+                    "{key}.{field}: tokens are printable ASCII without spaces"
+                ));
+            }
+            if let Some((first, _)) = tokens.iter().find(|(_, s)| *s == secret) {
+                errors.push(format!(
+                    "{key}.{field}: same token as auth.tokens[{first}]; every holder needs their own"
+                ));
+            } else {
+                tokens.push((i, secret));
+            }
         }
     }
 
@@ -181,6 +395,22 @@ impl DaemonConfig {
                 self.server.listen
             ));
         }
+        if self.serves_remote_unauthenticated() && !self.server.allow_unauthenticated_remote {
+            errors.push(format!(
+                "server.listen: `{}` is not a loopback address and no auth.tokens are configured; \
+                 anyone who can reach it could command the rig: configure [auth] tokens, or set \
+                 server.allow_unauthenticated_remote = true (--allow-unauthenticated-remote)",
+                self.server.listen
+            ));
+        }
+        if !(MIN_MESSAGE_BYTES..=MAX_MESSAGE_BYTES).contains(&self.server.max_message_bytes) {
+            errors.push(format!(
+                "server.max_message_bytes: must be {MIN_MESSAGE_BYTES} (1 KiB) to {MAX_MESSAGE_BYTES} (64 MiB), got {}",
+                self.server.max_message_bytes
+            ));
+        }
+        self.validate_auth(&mut errors);
+        errors.extend(self.tls.validate());
         if self.server.data_dir.as_os_str().is_empty() {
             errors.push("server.data_dir: must not be empty".into());
         }
@@ -246,7 +476,10 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("ckcm-config-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = toml.map(|text| {
-            let p = dir.join(format!("{:x}.toml", text.len() * 31 + env.len()));
+            // One file per call: tests run in parallel and texts may share a length.
+            static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+            let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let p = dir.join(format!("{n}.toml"));
             std::fs::write(&p, text).unwrap();
             p
         });
@@ -344,5 +577,149 @@ mod tests {
         )
         .unwrap_err();
         assert!(missing[0].starts_with("--config"), "{missing:?}");
+    }
+
+    fn errors_of(toml: &str, env: &[(&str, &str)]) -> Vec<String> {
+        load(Some(toml), env, &Overrides::default()).unwrap_err()
+    }
+
+    const OP: &str = "operator-token-0123456789";
+
+    #[test]
+    fn tokens_load_from_the_file_and_the_environment() {
+        let toml = format!(
+            "[[auth.tokens]]\nname = \"alice\"\nrole = \"operator\"\ntoken = \"{OP}\"\n[[auth.tokens]]\nname = \"dash\"\nrole = \"viewer\"\ntoken_env = \"DASH_TOKEN\"\n"
+        );
+        let c = load(
+            Some(&toml),
+            &[("DASH_TOKEN", "viewer-token-0123456789")],
+            &Overrides::default(),
+        )
+        .unwrap();
+        assert_eq!(
+            c.tokens(),
+            vec![
+                ("alice".into(), Role::Operator, OP.into()),
+                ("dash".into(), Role::Viewer, "viewer-token-0123456789".into()),
+            ]
+        );
+        // Neither Debug nor the --check-config JSON shows a token.
+        let shown = format!("{c:?}\n{}", serde_json::to_string(&c).unwrap());
+        assert!(!shown.contains(OP) && !shown.contains("viewer-token"), "{shown}");
+        assert!(shown.contains("<redacted>") && shown.contains("DASH_TOKEN"));
+    }
+
+    #[test]
+    fn token_env_must_name_a_set_non_empty_variable() {
+        let toml = "[[auth.tokens]]\nname = \"dash\"\nrole = \"viewer\"\ntoken_env = \"CKCM_DASH_TOKEN\"\n";
+        assert_eq!(
+            errors_of(toml, &[]),
+            ["auth.tokens[0].token_env: environment variable CKCM_DASH_TOKEN is not set"]
+        );
+        assert_eq!(
+            errors_of(toml, &[("CKCM_DASH_TOKEN", "")]),
+            ["auth.tokens[0].token_env: environment variable CKCM_DASH_TOKEN is empty"]
+        );
+        let short = errors_of(toml, &[("CKCM_DASH_TOKEN", "abc")]);
+        assert!(
+            short[0].starts_with("auth.tokens[0].token_env: tokens must be at least 16 characters, got 3"),
+            "{short:?}"
+        );
+    }
+
+    #[test]
+    fn token_rules_are_listed_together_naming_each_entry() {
+        let toml = format!(
+            "[[auth.tokens]]\nname = \"alice\"\nrole = \"operator\"\ntoken = \"{OP}\"\n\
+             [[auth.tokens]]\nname = \"alice\"\nrole = \"root\"\ntoken = \"{OP}\"\n\
+             [[auth.tokens]]\nname = \"bob\"\nrole = \"viewer\"\ntoken = \"too-short\"\n\
+             [[auth.tokens]]\nname = \"carol\"\nrole = \"viewer\"\n\
+             [[auth.tokens]]\nname = \"dave\"\nrole = \"viewer\"\ntoken = \"{OP}-dave\"\ntoken_env = \"X\"\n"
+        );
+        let errors = errors_of(&toml, &[("X", "operator-token-from-env-x")]);
+        let text = errors.join("\n");
+        for expected in [
+            "auth.tokens[1].name: duplicate name `alice` (also auth.tokens[0])",
+            "auth.tokens[1].role: unknown role `root`: expected viewer or operator",
+            "auth.tokens[1].token: same token as auth.tokens[0]",
+            "auth.tokens[2].token: tokens must be at least 16 characters, got 9",
+            "auth.tokens[3]: give exactly one of token (the value) and token_env",
+            "auth.tokens[4]: give exactly one of token and token_env, not both",
+        ] {
+            assert!(text.contains(expected), "{expected:?} missing from:\n{text}");
+        }
+        assert_eq!(errors.len(), 6, "{text}");
+        assert!(!text.contains(OP) && !text.contains("too-short"), "{text}");
+    }
+
+    #[test]
+    fn a_remote_address_needs_tokens_or_the_explicit_opt_out() {
+        let remote = Overrides {
+            listen: Some("0.0.0.0:50051".into()),
+            ..Overrides::default()
+        };
+        let errors = load(None, &[], &remote).unwrap_err();
+        assert_eq!(errors.len(), 1, "{errors:?}");
+        assert!(
+            errors[0].starts_with("server.listen: `0.0.0.0:50051` is not a loopback address"),
+            "{errors:?}"
+        );
+        let allowed = Overrides {
+            allow_unauthenticated_remote: true,
+            ..remote.clone()
+        };
+        let c = load(None, &[], &allowed).unwrap();
+        assert!(c.serves_remote_unauthenticated());
+        let c = load(
+            Some("[server]\nallow_unauthenticated_remote = true\n"),
+            &[],
+            &remote,
+        )
+        .unwrap();
+        assert!(c.server.allow_unauthenticated_remote);
+        let with_token = format!(
+            "[[auth.tokens]]\nname = \"alice\"\nrole = \"operator\"\ntoken = \"{OP}\"\n"
+        );
+        let c = load(Some(&with_token), &[], &remote).unwrap();
+        assert!(!c.serves_remote_unauthenticated());
+        for loopback in ["127.0.0.1:0", "127.1.2.3:9", "[::1]:50051"] {
+            let o = Overrides {
+                listen: Some(loopback.into()),
+                ..Overrides::default()
+            };
+            assert!(load(None, &[], &o).is_ok(), "{loopback}");
+        }
+    }
+
+    #[test]
+    fn max_message_bytes_defaults_to_4_mib_within_1_kib_to_64_mib() {
+        let c = load(None, &[], &Overrides::default()).unwrap();
+        assert_eq!(c.server.max_message_bytes, 4 * 1024 * 1024);
+        for bad in [0usize, 1023, 64 * 1024 * 1024 + 1] {
+            let errors = errors_of(&format!("[server]\nmax_message_bytes = {bad}\n"), &[]);
+            assert!(
+                errors[0].starts_with("server.max_message_bytes: must be 1024 (1 KiB) to 67108864 (64 MiB)"),
+                "{errors:?}"
+            );
+        }
+        for good in [1024usize, 64 * 1024 * 1024] {
+            assert!(load(Some(&format!("[server]\nmax_message_bytes = {good}\n")), &[], &Overrides::default()).is_ok());
+        }
+    }
+
+    #[test]
+    fn tls_paths_come_in_pairs_and_must_exist() {
+        let errors = errors_of("[tls]\nkey_path = \"/nonexistent/key.pem\"\n", &[]);
+        let text = errors.join("\n");
+        assert!(text.contains("tls.cert_path: must be set together with tls.key_path"), "{text}");
+        assert!(text.contains("tls.key_path: cannot read /nonexistent/key.pem"), "{text}");
+        let errors = errors_of("[tls]\nrequire_client_cert = false\n", &[]);
+        assert!(errors[0].starts_with("tls.require_client_cert: needs tls.client_ca_path"), "{errors:?}");
+        let errors = errors_of("[tls]\nclient_ca_path = \"/nonexistent/ca.pem\"\n", &[]);
+        let text = errors.join("\n");
+        assert!(text.contains("tls.client_ca_path: client certificates need TLS"), "{text}");
+        assert!(text.contains("tls.client_ca_path: cannot read"), "{text}");
+        let c = load(None, &[], &Overrides::default()).unwrap();
+        assert!(!c.tls.enabled());
     }
 }

@@ -9,6 +9,7 @@ use std::sync::Arc;
 
 use anyhow::Context as _;
 use ckcm_proto::v1 as pb;
+use ckcm_server::auth::{AuthLayer, Authenticator};
 use ckcm_server::config::{DaemonConfig, LogFormat, Overrides};
 use ckcm_server::daemon::Daemon;
 use ckcm_server::daemon::service::Api;
@@ -39,6 +40,10 @@ struct Args {
     /// starts ckcmd for itself keeps the pipe open, and the daemon cannot outlive it.
     #[arg(long)]
     exit_on_stdin_eof: bool,
+    /// Serve a non-loopback --listen address without [auth] tokens (anyone who can reach
+    /// the port can command the rig); same as server.allow_unauthenticated_remote = true.
+    #[arg(long)]
+    allow_unauthenticated_remote: bool,
 }
 
 /// How long open calls may go on after every run has stopped at shutdown.
@@ -53,6 +58,7 @@ fn main() -> ExitCode {
         listen: args.listen.clone(),
         data_dir: args.data_dir.clone(),
         log_format: args.log_format.clone(),
+        allow_unauthenticated_remote: args.allow_unauthenticated_remote,
     };
     let config = match DaemonConfig::load(args.config.as_deref(), std::env::vars(), &overrides) {
         Ok(config) => config,
@@ -149,7 +155,43 @@ async fn stdin_eof() {
     }
 }
 
+/// Logs how the daemon is reachable: TLS, client certificates, tokens, and a warning
+/// when anyone who reaches the port may command the rig.
+fn log_access(config: &DaemonConfig, auth: &Authenticator) {
+    let tls = config.tls.enabled();
+    let client_certs = format!("{:?}", config.tls.client_certs()).to_lowercase();
+    let tokens = config.auth.tokens.len();
+    tracing::info!(
+        tls = if tls { "on" } else { "off" },
+        client_certs,
+        tokens,
+        auth = if auth.is_enabled() { "on" } else { "off" },
+        "access"
+    );
+    let remote = !config.listen_addr().ip().is_loopback();
+    if config.serves_remote_unauthenticated() {
+        tracing::warn!(
+            listen = %config.server.listen,
+            "server.allow_unauthenticated_remote is set and no auth.tokens are configured: \
+             anyone who can reach the port can command the rig"
+        );
+    } else if remote && !tls {
+        tracing::warn!(
+            listen = %config.server.listen,
+            "serving a non-loopback address without [tls]: bearer tokens cross the network in clear text"
+        );
+    }
+}
+
 async fn serve(config: DaemonConfig, exit_on_stdin_eof: bool) -> anyhow::Result<()> {
+    let auth = Authenticator::new(config.tokens());
+    log_access(&config, &auth);
+    let tls = config
+        .tls
+        .server_tls_config()
+        .context("cannot read the [tls] files")?;
+    let tls_on = tls.is_some();
+    let max_message = config.server.max_message_bytes;
     let listener = TcpListener::bind(config.listen_addr())
         .await
         .with_context(|| format!("cannot listen on {}", config.server.listen))?;
@@ -160,6 +202,7 @@ async fn serve(config: DaemonConfig, exit_on_stdin_eof: bool) -> anyhow::Result<
     let api = Api::new(Arc::clone(&daemon));
 
     let (health, health_service) = tonic_health::server::health_reporter();
+    let health_service = health_service.max_decoding_message_size(max_message);
     health
         .set_serving::<pb::rig_service_server::RigServiceServer<Api>>()
         .await;
@@ -182,7 +225,8 @@ async fn serve(config: DaemonConfig, exit_on_stdin_eof: bool) -> anyhow::Result<
         .register_encoded_file_descriptor_set(ckcm_proto::FILE_DESCRIPTOR_SET)
         .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
         .build_v1()
-        .context("cannot build the reflection service")?;
+        .context("cannot build the reflection service")?
+        .max_decoding_message_size(max_message);
 
     let shutdown_daemon = Arc::clone(&daemon);
     let shutdown_health = health.clone();
@@ -218,23 +262,45 @@ async fn serve(config: DaemonConfig, exit_on_stdin_eof: bool) -> anyhow::Result<
         }
     };
 
-    tracing::info!(%local, ?rigs, data_dir = %data_dir.display(), "ckcmd serving");
+    tracing::info!(
+        %local,
+        ?rigs,
+        data_dir = %data_dir.display(),
+        tls = if tls_on { "on" } else { "off" },
+        "ckcmd serving"
+    );
     // The readiness line tests and scripts read to learn the port (port 0 picks one).
     println!("ckcmd listening on {local}");
-    let server = tonic::transport::Server::builder()
+    let mut builder = tonic::transport::Server::builder();
+    if let Some(tls) = tls {
+        builder = builder
+            .tls_config(tls)
+            .context("cannot set up TLS from [tls]")?;
+    }
+    let server = builder
+        .layer(AuthLayer::new(auth))
         .add_service(health_service)
         .add_service(reflection)
-        .add_service(pb::rig_service_server::RigServiceServer::new(api.clone()))
-        .add_service(pb::controller_service_server::ControllerServiceServer::new(
-            api.clone(),
-        ))
-        .add_service(pb::run_service_server::RunServiceServer::new(api.clone()))
-        .add_service(pb::telemetry_service_server::TelemetryServiceServer::new(
-            api.clone(),
-        ))
-        .add_service(pb::recording_service_server::RecordingServiceServer::new(
-            api,
-        ))
+        .add_service(
+            pb::rig_service_server::RigServiceServer::new(api.clone())
+                .max_decoding_message_size(max_message),
+        )
+        .add_service(
+            pb::controller_service_server::ControllerServiceServer::new(api.clone())
+                .max_decoding_message_size(max_message),
+        )
+        .add_service(
+            pb::run_service_server::RunServiceServer::new(api.clone())
+                .max_decoding_message_size(max_message),
+        )
+        .add_service(
+            pb::telemetry_service_server::TelemetryServiceServer::new(api.clone())
+                .max_decoding_message_size(max_message),
+        )
+        .add_service(
+            pb::recording_service_server::RecordingServiceServer::new(api)
+                .max_decoding_message_size(max_message),
+        )
         .serve_with_incoming_shutdown(TcpListenerStream::new(listener), shutdown);
     tokio::select! {
         served = server => served.context("gRPC server failed")?,
