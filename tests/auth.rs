@@ -282,9 +282,8 @@ async fn call(method: &str, variant: usize, ch: Ch) -> Result<(), Status> {
         "CreateController" => ControllerServiceClient::new(ch)
             .create_controller(pb::CreateControllerRequest {
                 rig_id: if variant == 0 { "no-such-rig" } else { "" }.into(),
-                source: (variant == 0).then(|| {
-                    pb::create_controller_request::Source::Preset(pb::Law::Linear.into())
-                }),
+                source: (variant == 0)
+                    .then(|| pb::create_controller_request::Source::Preset(pb::Law::Linear.into())),
                 preset_switching: None,
             })
             .await
@@ -317,7 +316,7 @@ async fn call(method: &str, variant: usize, ch: Ch) -> Result<(), Status> {
         "StartRun" => RunServiceClient::new(ch)
             .start_run(pb::StartRunRequest {
                 controller_id: missing_ctl(),
-                trajectory: (variant > 0).then(|| pb::Trajectory {
+                trajectory: (variant > 0).then_some(pb::Trajectory {
                     kind: Some(pb::trajectory::Kind::Paper(pb::trajectory::Paper {})),
                 }),
                 duration_s: if variant > 0 { 1.0 } else { 0.0 },
@@ -518,7 +517,10 @@ async fn every_method_the_daemon_serves_is_default_deny_for_non_readers() {
     for m in &all {
         // The typed table must keep up with the API (future RPCs are swept below too).
         if !known.contains(&m.path) {
-            eprintln!("note: {} has no typed row in RPCS; swept generically", m.path);
+            eprintln!(
+                "note: {} has no typed row in RPCS; swept generically",
+                m.path
+            );
         }
     }
     assert!(all.len() >= 15, "{} methods", all.len());
@@ -639,7 +641,9 @@ fn token_errors_exit_64_naming_the_key_before_binding() {
 #[test]
 fn a_non_loopback_address_without_tokens_is_refused_unless_allowed() {
     let dir = scratch_dir("remote");
-    let out = ckcmd(&dir, "", &["--listen", "0.0.0.0:0"]).output().unwrap();
+    let out = ckcmd(&dir, "", &["--listen", "0.0.0.0:0"])
+        .output()
+        .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(64), "{stderr}");
     assert!(out.stdout.is_empty(), "bound anyway: {out:?}");
@@ -735,7 +739,10 @@ async fn tls_serves_clients_that_trust_the_ca_and_refuses_plaintext() {
         ..Connector::default()
     };
     let err = other.health(&daemon.addr).await.unwrap_err();
-    assert!(err.contains("UnknownIssuer") || err.contains("certificate"), "{err}");
+    assert!(
+        err.contains("UnknownIssuer") || err.contains("certificate"),
+        "{err}"
+    );
     // Plaintext against the TLS port fails.
     assert!(Connector::default().health(&daemon.addr).await.is_err());
     let _ = std::fs::remove_dir_all(&dir);

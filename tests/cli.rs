@@ -814,20 +814,42 @@ fn tokens_and_tls_through_ckcmctl() {
     let ca = pki.ca.to_str().unwrap();
     let code_and_err = |url: &str, args: &[&str]| {
         let out = ctl(url, args);
-        (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
     };
 
     // --ca-cert and --token: a viewer reads, an operator commands.
     let rigs = json_of(&ctl(
         &d.url,
-        &["--ca-cert", ca, "--token", TLS_VIEWER, "--output", "json", "rigs", "list"],
+        &[
+            "--ca-cert",
+            ca,
+            "--token",
+            TLS_VIEWER,
+            "--output",
+            "json",
+            "rigs",
+            "list",
+        ],
     ));
     assert_eq!(rigs["rigs"][0]["id"], "sim0");
     let created = json_of(&ctl(
         &d.url,
         &[
-            "--ca-cert", ca, "--token", TLS_OPERATOR, "--tls-domain", "localhost", "--output",
-            "json", "controllers", "create", "--law", "linear",
+            "--ca-cert",
+            ca,
+            "--token",
+            TLS_OPERATOR,
+            "--tls-domain",
+            "localhost",
+            "--output",
+            "json",
+            "controllers",
+            "create",
+            "--law",
+            "linear",
         ],
     ));
     assert!(created["id"].as_str().unwrap().starts_with("ctl-"));
@@ -835,10 +857,23 @@ fn tokens_and_tls_through_ckcmctl() {
     // Server refusals are exit 1 with the status.
     let (code, err) = code_and_err(&d.url, &["--ca-cert", ca, "rigs", "list"]);
     assert_eq!(code, Some(1), "{err}");
-    assert!(err.contains("UNAUTHENTICATED: missing bearer token"), "{err}");
-    let (code, err) = code_and_err(&d.url, &[
-        "--ca-cert", ca, "--token", TLS_VIEWER, "controllers", "create", "--law", "linear",
-    ]);
+    assert!(
+        err.contains("UNAUTHENTICATED: missing bearer token"),
+        "{err}"
+    );
+    let (code, err) = code_and_err(
+        &d.url,
+        &[
+            "--ca-cert",
+            ca,
+            "--token",
+            TLS_VIEWER,
+            "controllers",
+            "create",
+            "--law",
+            "linear",
+        ],
+    );
     assert_eq!(code, Some(1), "{err}");
     assert!(
         err.contains("PERMISSION_DENIED: token `dash` has role viewer; /ckcm.v1.ControllerService/CreateController needs operator"),
@@ -846,34 +881,76 @@ fn tokens_and_tls_through_ckcmctl() {
     );
 
     // A certificate the client cannot verify: a clear TLS error, exit 1.
-    let (code, err) = code_and_err(&d.url, &[
-        "--ca-cert",
-        pki.other_ca.to_str().unwrap(),
-        "--token",
-        TLS_VIEWER,
-        "rigs",
-        "list",
-    ]);
+    let (code, err) = code_and_err(
+        &d.url,
+        &[
+            "--ca-cert",
+            pki.other_ca.to_str().unwrap(),
+            "--token",
+            TLS_VIEWER,
+            "rigs",
+            "list",
+        ],
+    );
     assert_eq!(code, Some(1), "{err}");
-    assert!(err.contains("TLS with https://") && err.contains("--ca-cert"), "{err}");
-    let (code, err) = code_and_err(&d.url, &["--ca-cert", ca, "--tls-domain", "elsewhere.invalid", "health"]);
+    assert!(
+        err.contains("TLS with https://") && err.contains("--ca-cert"),
+        "{err}"
+    );
+    let (code, err) = code_and_err(
+        &d.url,
+        &[
+            "--ca-cert",
+            ca,
+            "--tls-domain",
+            "elsewhere.invalid",
+            "health",
+        ],
+    );
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("TLS with https://"), "{err}");
 
     // Files that cannot be read, a lone half of a pair, TLS flags on http://: exit 2.
     for (args, flag) in [
-        (&["--ca-cert", "/nonexistent/ca.pem", "health"][..], "--ca-cert /nonexistent/ca.pem: cannot read"),
-        (&["--ca-cert", ca, "--client-cert", "/nonexistent/c.pem", "--client-key", ca, "health"], "--client-cert /nonexistent/c.pem: cannot read"),
-        (&["--ca-cert", ca, "--client-cert", ca, "health"], "--client-cert: needs --client-key"),
+        (
+            &["--ca-cert", "/nonexistent/ca.pem", "health"][..],
+            "--ca-cert /nonexistent/ca.pem: cannot read",
+        ),
+        (
+            &[
+                "--ca-cert",
+                ca,
+                "--client-cert",
+                "/nonexistent/c.pem",
+                "--client-key",
+                ca,
+                "health",
+            ],
+            "--client-cert /nonexistent/c.pem: cannot read",
+        ),
+        (
+            &["--ca-cert", ca, "--client-cert", ca, "health"],
+            "--client-cert: needs --client-key",
+        ),
+        (
+            &["--ca-cert", pki.client_key.to_str().unwrap(), "health"],
+            "holds no PEM certificate",
+        ),
     ] {
         let (code, err) = code_and_err(&d.url, args);
         assert_eq!(code, Some(2), "{args:?}: {err}");
         assert!(err.contains(flag), "{args:?}: {err}");
     }
+    // Plaintext against the TLS port fails, with a hint.
+    let plain = d.url.replace("https://", "http://");
+    let (code, err) = code_and_err(&plain, &["--token", TLS_VIEWER, "rigs", "list"]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("use an https:// --server"), "{err}");
     let out = ctl("http://127.0.0.1:1", &["--ca-cert", ca, "health"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(
-        String::from_utf8_lossy(&out.stderr).contains("--ca-cert: TLS options need an https:// --server"),
+        String::from_utf8_lossy(&out.stderr)
+            .contains("--ca-cert: TLS options need an https:// --server"),
         "{out:?}"
     );
     drop(d);
@@ -881,8 +958,15 @@ fn tokens_and_tls_through_ckcmctl() {
     // A daemon that requires client certificates: --client-cert and --client-key get in
     // (start_tls waits for health that way); without them the call fails with exit 1.
     let d = start_tls("mtls", &pki, true);
-    let (code, err) = code_and_err(&d.url, &["--ca-cert", ca, "--token", TLS_VIEWER, "rigs", "list"]);
+    let (code, err) = code_and_err(
+        &d.url,
+        &["--ca-cert", ca, "--token", TLS_VIEWER, "rigs", "list"],
+    );
     assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("CertificateRequired") || err.contains("transport error"),
+        "{err}"
+    );
     let out = ctl(
         &d.url,
         &[

@@ -323,10 +323,34 @@ fn main() -> ExitCode {
             return ExitCode::from(1);
         }
     };
+    let plaintext = cli.server.starts_with("http://");
     match runtime.block_on(run(cli, server_named)) {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Server(status)) => {
-            eprintln!("error: {}: {}", code_name(status.code()), status.message());
+            // A transport failure says only "transport error"; its causes say why.
+            let mut message = status.message().to_owned();
+            if let Some(source) = std::error::Error::source(&status) {
+                let why = error_chain(source);
+                if why.starts_with(&message) {
+                    message = why;
+                } else if !message.ends_with(&why) {
+                    message = format!("{message}: {why}");
+                }
+            }
+            // A plaintext client talking to a TLS port sees only a broken HTTP/2 stream.
+            let transport = matches!(
+                status.code(),
+                tonic::Code::Unknown | tonic::Code::Internal | tonic::Code::Unavailable
+            ) && (message.contains("h2 protocol error")
+                || message.contains("transport error"));
+            let hint = if plaintext && transport {
+                " (does the daemon serve TLS? then use an https:// --server)"
+            } else if !plaintext && is_tls_error(&message) {
+                " (TLS: check --ca-cert, --tls-domain, --client-cert and --client-key)"
+            } else {
+                ""
+            };
+            eprintln!("error: {}: {message}{hint}", code_name(status.code()));
             ExitCode::from(1)
         }
         Err(Failure::Other(message)) => {
@@ -390,7 +414,15 @@ async fn connect_to(cli: &Cli, server: &str) -> Result<Ch, ConnectError> {
                 "TLS with {server} failed: {why} (check --ca-cert, --tls-domain, --client-cert)"
             )
         } else {
-            format!("cannot reach {server}: {why}")
+            let hint = if server.starts_with("http://")
+                && !why.contains("tcp connect error")
+                && !why.contains("timed out")
+            {
+                " (does the daemon serve TLS? then use an https:// --server)"
+            } else {
+                ""
+            };
+            format!("cannot reach {server}: {why}{hint}")
         }))
     })?;
     Ok(InterceptedService::new(channel, Auth(token)))
@@ -441,11 +473,25 @@ fn tls_config(cli: &Cli, server: &str) -> Result<Option<ClientTlsConfig>, String
             None => Ok(None),
         };
     }
+    // Read here, so a wrong path is a usage error naming the flag; tonic parses them later.
     let read = |flag: &str, path: &PathBuf| {
-        std::fs::read(path).map_err(|e| format!("{flag} {}: cannot read: {e}", path.display()))
+        let pem = std::fs::read(path)
+            .map_err(|e| format!("{flag} {}: cannot read: {e}", path.display()))?;
+        let text = String::from_utf8_lossy(&pem);
+        let (marker, what) = if flag == "--client-key" {
+            ("PRIVATE KEY-----", "PEM private key")
+        } else {
+            ("-----BEGIN CERTIFICATE-----", "PEM certificate")
+        };
+        if !text.contains(marker) {
+            return Err(format!("{flag} {}: holds no {what}", path.display()));
+        }
+        Ok(pem)
     };
     let mut tls = match &cli.ca_cert {
-        Some(path) => ClientTlsConfig::new().ca_certificate(Certificate::from_pem(read("--ca-cert", path)?)),
+        Some(path) => {
+            ClientTlsConfig::new().ca_certificate(Certificate::from_pem(read("--ca-cert", path)?))
+        }
         None => ClientTlsConfig::new().with_native_roots(),
     };
     match (&cli.client_cert, &cli.client_key) {

@@ -94,9 +94,7 @@ pub fn required_access(path: &str) -> Access {
     if path.starts_with("/grpc.reflection.") {
         return Access::Viewer;
     }
-    let Some((service, method)) = path
-        .strip_prefix('/')
-        .and_then(|rest| rest.split_once('/'))
+    let Some((service, method)) = path.strip_prefix('/').and_then(|rest| rest.split_once('/'))
     else {
         return Access::Operator;
     };
@@ -346,7 +344,11 @@ mod tests {
 
     fn auth() -> Authenticator {
         Authenticator::new([
-            ("alice".to_owned(), Role::Operator, "operator-token-0123456789"),
+            (
+                "alice".to_owned(),
+                Role::Operator,
+                "operator-token-0123456789",
+            ),
             ("dash".to_owned(), Role::Viewer, "viewer-token-0123456789"),
         ])
     }
@@ -427,7 +429,10 @@ mod tests {
             "token `dash` has role viewer; /ckcm.v1.RunService/StartRun needs operator"
         );
         assert_eq!(denied.status().code(), tonic::Code::PermissionDenied);
-        assert_eq!(Denied::Unknown.status().code(), tonic::Code::Unauthenticated);
+        assert_eq!(
+            Denied::Unknown.status().code(),
+            tonic::Code::Unauthenticated
+        );
         let operator = header("bearer operator-token-0123456789");
         assert_eq!(
             a.authorize(start, Some(&operator)),

@@ -361,7 +361,11 @@ impl DaemonConfig {
                 }
                 _ => {}
             }
-            let field = if t.token.is_some() { "token" } else { "token_env" };
+            let field = if t.token.is_some() {
+                "token"
+            } else {
+                "token_env"
+            };
             if t.token.is_some() && t.token_env.is_some() {
                 continue;
             }
@@ -600,12 +604,19 @@ mod tests {
             c.tokens(),
             vec![
                 ("alice".into(), Role::Operator, OP.into()),
-                ("dash".into(), Role::Viewer, "viewer-token-0123456789".into()),
+                (
+                    "dash".into(),
+                    Role::Viewer,
+                    "viewer-token-0123456789".into()
+                ),
             ]
         );
         // Neither Debug nor the --check-config JSON shows a token.
         let shown = format!("{c:?}\n{}", serde_json::to_string(&c).unwrap());
-        assert!(!shown.contains(OP) && !shown.contains("viewer-token"), "{shown}");
+        assert!(
+            !shown.contains(OP) && !shown.contains("viewer-token"),
+            "{shown}"
+        );
         assert!(shown.contains("<redacted>") && shown.contains("DASH_TOKEN"));
     }
 
@@ -622,7 +633,9 @@ mod tests {
         );
         let short = errors_of(toml, &[("CKCM_DASH_TOKEN", "abc")]);
         assert!(
-            short[0].starts_with("auth.tokens[0].token_env: tokens must be at least 16 characters, got 3"),
+            short[0].starts_with(
+                "auth.tokens[0].token_env: tokens must be at least 16 characters, got 3"
+            ),
             "{short:?}"
         );
     }
@@ -646,7 +659,10 @@ mod tests {
             "auth.tokens[3]: give exactly one of token (the value) and token_env",
             "auth.tokens[4]: give exactly one of token and token_env, not both",
         ] {
-            assert!(text.contains(expected), "{expected:?} missing from:\n{text}");
+            assert!(
+                text.contains(expected),
+                "{expected:?} missing from:\n{text}"
+            );
         }
         assert_eq!(errors.len(), 6, "{text}");
         assert!(!text.contains(OP) && !text.contains("too-short"), "{text}");
@@ -677,9 +693,8 @@ mod tests {
         )
         .unwrap();
         assert!(c.server.allow_unauthenticated_remote);
-        let with_token = format!(
-            "[[auth.tokens]]\nname = \"alice\"\nrole = \"operator\"\ntoken = \"{OP}\"\n"
-        );
+        let with_token =
+            format!("[[auth.tokens]]\nname = \"alice\"\nrole = \"operator\"\ntoken = \"{OP}\"\n");
         let c = load(Some(&with_token), &[], &remote).unwrap();
         assert!(!c.serves_remote_unauthenticated());
         for loopback in ["127.0.0.1:0", "127.1.2.3:9", "[::1]:50051"] {
@@ -698,12 +713,21 @@ mod tests {
         for bad in [0usize, 1023, 64 * 1024 * 1024 + 1] {
             let errors = errors_of(&format!("[server]\nmax_message_bytes = {bad}\n"), &[]);
             assert!(
-                errors[0].starts_with("server.max_message_bytes: must be 1024 (1 KiB) to 67108864 (64 MiB)"),
+                errors[0].starts_with(
+                    "server.max_message_bytes: must be 1024 (1 KiB) to 67108864 (64 MiB)"
+                ),
                 "{errors:?}"
             );
         }
         for good in [1024usize, 64 * 1024 * 1024] {
-            assert!(load(Some(&format!("[server]\nmax_message_bytes = {good}\n")), &[], &Overrides::default()).is_ok());
+            assert!(
+                load(
+                    Some(&format!("[server]\nmax_message_bytes = {good}\n")),
+                    &[],
+                    &Overrides::default()
+                )
+                .is_ok()
+            );
         }
     }
 
@@ -711,13 +735,25 @@ mod tests {
     fn tls_paths_come_in_pairs_and_must_exist() {
         let errors = errors_of("[tls]\nkey_path = \"/nonexistent/key.pem\"\n", &[]);
         let text = errors.join("\n");
-        assert!(text.contains("tls.cert_path: must be set together with tls.key_path"), "{text}");
-        assert!(text.contains("tls.key_path: cannot read /nonexistent/key.pem"), "{text}");
+        assert!(
+            text.contains("tls.cert_path: must be set together with tls.key_path"),
+            "{text}"
+        );
+        assert!(
+            text.contains("tls.key_path: cannot read /nonexistent/key.pem"),
+            "{text}"
+        );
         let errors = errors_of("[tls]\nrequire_client_cert = false\n", &[]);
-        assert!(errors[0].starts_with("tls.require_client_cert: needs tls.client_ca_path"), "{errors:?}");
+        assert!(
+            errors[0].starts_with("tls.require_client_cert: needs tls.client_ca_path"),
+            "{errors:?}"
+        );
         let errors = errors_of("[tls]\nclient_ca_path = \"/nonexistent/ca.pem\"\n", &[]);
         let text = errors.join("\n");
-        assert!(text.contains("tls.client_ca_path: client certificates need TLS"), "{text}");
+        assert!(
+            text.contains("tls.client_ca_path: client certificates need TLS"),
+            "{text}"
+        );
         assert!(text.contains("tls.client_ca_path: cannot read"), "{text}");
         let c = load(None, &[], &Overrides::default()).unwrap();
         assert!(!c.tls.enabled());

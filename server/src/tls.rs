@@ -90,8 +90,10 @@ impl TlsConfig {
         let (Some(cert), Some(key)) = (&self.cert_path, &self.key_path) else {
             return Ok(None);
         };
-        let mut config = ServerTlsConfig::new()
-            .identity(Identity::from_pem(std::fs::read(cert)?, std::fs::read(key)?));
+        let mut config = ServerTlsConfig::new().identity(Identity::from_pem(
+            std::fs::read(cert)?,
+            std::fs::read(key)?,
+        ));
         if let Some(ca) = &self.client_ca_path {
             config = config
                 .client_ca_root(Certificate::from_pem(std::fs::read(ca)?))
