@@ -1,7 +1,8 @@
 //! `ckcmd`: the ckcm controller daemon. Loads and validates the configuration (exit 64
 //! on any error, before binding), then serves the `ckcm.v1` API, gRPC health and
-//! reflection until SIGTERM or SIGINT, when it stops every run safely, closes the
-//! recordings, reports NOT_SERVING and exits 0.
+//! reflection (behind bearer-token roles and optional TLS: `ckcm_server::auth`) until
+//! SIGTERM or SIGINT, when it stops every run safely, closes the recordings, reports
+//! NOT_SERVING and exits 0.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -191,6 +192,12 @@ async fn serve(config: DaemonConfig, exit_on_stdin_eof: bool) -> anyhow::Result<
         .server_tls_config()
         .context("cannot read the [tls] files")?;
     let tls_on = tls.is_some();
+    let mut builder = tonic::transport::Server::builder();
+    if let Some(tls) = tls {
+        builder = builder
+            .tls_config(tls)
+            .context("cannot set up TLS from [tls]")?;
+    }
     let max_message = config.server.max_message_bytes;
     let listener = TcpListener::bind(config.listen_addr())
         .await
@@ -271,12 +278,6 @@ async fn serve(config: DaemonConfig, exit_on_stdin_eof: bool) -> anyhow::Result<
     );
     // The readiness line tests and scripts read to learn the port (port 0 picks one).
     println!("ckcmd listening on {local}");
-    let mut builder = tonic::transport::Server::builder();
-    if let Some(tls) = tls {
-        builder = builder
-            .tls_config(tls)
-            .context("cannot set up TLS from [tls]")?;
-    }
     let server = builder
         .layer(AuthLayer::new(auth))
         .add_service(health_service)
