@@ -16,6 +16,7 @@ use pb::controller_service_client::ControllerServiceClient;
 use pb::recording_service_client::RecordingServiceClient;
 use pb::rig_service_client::RigServiceClient;
 use pb::run_service_client::RunServiceClient;
+use pb::safety_service_client::SafetyServiceClient;
 use pb::telemetry_service_client::TelemetryServiceClient;
 use prost::Message as _;
 use tonic::codegen::http::uri::PathAndQuery;
@@ -242,7 +243,7 @@ enum Needs {
 
 /// Every RPC of every ckcm.v1 service, with what it needs. Arguments name things that
 /// do not exist, so a call that passes authorization changes nothing.
-const RPCS: [(&str, &str, Needs); 18] = [
+const RPCS: [(&str, &str, Needs); 24] = [
     ("RigService", "ListRigs", Needs::Viewer),
     ("RigService", "GetRig", Needs::Viewer),
     ("ControllerService", "CreateController", Needs::Operator),
@@ -258,6 +259,12 @@ const RPCS: [(&str, &str, Needs); 18] = [
     ("TelemetryService", "Subscribe", Needs::Viewer),
     ("RecordingService", "ReadRecording", Needs::Viewer),
     ("RecordingService", "ExportCsv", Needs::Viewer),
+    ("RunService", "Heartbeat", Needs::Operator),
+    ("SafetyService", "EStop", Needs::Operator),
+    ("SafetyService", "ResetRig", Needs::Operator),
+    ("SafetyService", "AcquireLease", Needs::Operator),
+    ("SafetyService", "RetainLease", Needs::Operator),
+    ("SafetyService", "ReleaseLease", Needs::Operator),
     // Same RPCs, valid-looking arguments that still refer to nothing.
     ("RunService", "StartRun", Needs::Operator),
     ("ControllerService", "CreateController", Needs::Operator),
@@ -304,6 +311,7 @@ async fn call(method: &str, variant: usize, ch: Ch) -> Result<(), Status> {
             .update_controller(pb::UpdateControllerRequest {
                 controller_id: missing_ctl(),
                 spec: None,
+                ..Default::default()
             })
             .await
             .map(drop),
@@ -322,6 +330,7 @@ async fn call(method: &str, variant: usize, ch: Ch) -> Result<(), Status> {
                 duration_s: if variant > 0 { 1.0 } else { 0.0 },
                 clock: pb::Clock::Accelerated.into(),
                 simulation: None,
+                ..Default::default()
             })
             .await
             .map(drop),
@@ -332,6 +341,7 @@ async fn call(method: &str, variant: usize, ch: Ch) -> Result<(), Status> {
                 } else {
                     missing_run()
                 },
+                ..Default::default()
             })
             .await
             .map(drop),
@@ -381,6 +391,45 @@ async fn call(method: &str, variant: usize, ch: Ch) -> Result<(), Status> {
                 .into_inner();
             stream.message().await.map(drop)
         }
+        "Heartbeat" => RunServiceClient::new(ch)
+            .heartbeat(pb::HeartbeatRequest {
+                run_id: missing_run(),
+            })
+            .await
+            .map(drop),
+        "EStop" => SafetyServiceClient::new(ch)
+            .e_stop(pb::EStopRequest {
+                rig_id: "rig-missing".into(),
+                by: String::new(),
+            })
+            .await
+            .map(drop),
+        "ResetRig" => SafetyServiceClient::new(ch)
+            .reset_rig(pb::ResetRigRequest {
+                rig_id: "rig-missing".into(),
+                by: String::new(),
+            })
+            .await
+            .map(drop),
+        "AcquireLease" => SafetyServiceClient::new(ch)
+            .acquire_lease(pb::AcquireLeaseRequest {
+                rig_id: "rig-missing".into(),
+                ..Default::default()
+            })
+            .await
+            .map(drop),
+        "RetainLease" => SafetyServiceClient::new(ch)
+            .retain_lease(pb::RetainLeaseRequest {
+                lease_id: "lease-missing".into(),
+            })
+            .await
+            .map(drop),
+        "ReleaseLease" => SafetyServiceClient::new(ch)
+            .release_lease(pb::ReleaseLeaseRequest {
+                lease_id: "lease-missing".into(),
+            })
+            .await
+            .map(drop),
         other => panic!("no typed call for {other}: add it to RPCS and call()"),
     }
 }
@@ -426,7 +475,20 @@ async fn every_rpc_of_every_service_checks_token_and_role() {
         }
     }
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
-    assert_eq!(checked, 18 * 4);
+    assert_eq!(checked, RPCS.len() * 4);
+
+    // The records name the authenticated caller, whatever the request says.
+    let ch = InterceptedService::new(channel.clone(), As::Operator.header());
+    let lease = SafetyServiceClient::new(ch)
+        .acquire_lease(pb::AcquireLeaseRequest {
+            rig_id: "sim0".into(),
+            holder: "someone-else".into(),
+            ..Default::default()
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(lease.holder, "alice");
 
     // Health is open: no token, a bad one, a good one.
     for who in As::ALL {

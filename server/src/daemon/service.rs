@@ -52,12 +52,14 @@ fn or_default(v: f64) -> Option<f64> {
     (v != 0.0).then_some(v)
 }
 
-/// Who is calling, for the records: the name the request gives, else `anonymous`.
-fn caller_name<T>(_req: &Request<T>, named: &str) -> String {
-    if named.is_empty() {
-        "anonymous".to_owned()
-    } else {
-        named.chars().take(128).collect()
+/// Who is calling, for the records (e-stop, reset, lease holder): the authenticated
+/// token's name when there is one; otherwise the name the request gives, else
+/// `anonymous`.
+fn caller_name<T>(req: &Request<T>, named: &str) -> String {
+    match req.extensions().get::<crate::auth::Caller>() {
+        Some(caller) if caller.name != "anonymous" => caller.name.clone(),
+        _ if named.is_empty() => "anonymous".to_owned(),
+        _ => named.chars().take(128).collect(),
     }
 }
 
