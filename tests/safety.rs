@@ -22,6 +22,9 @@ use tonic::transport::Channel;
 /// both with 30 N actuators (the paper's run needs at most 26 N), so a larger disturbance
 /// cannot be rejected and the plant is driven away.
 const CONFIG: &str = r#"
+[server]
+max_ticks = 1000000
+
 [rigs.sim0]
 kind = "simulated"
 
@@ -575,6 +578,34 @@ async fn a_velocity_limit_trips_and_the_run_records_it() {
     assert!(halt.value.abs() > 0.2, "{halt:?}");
     assert!(halt.joint == 1 || halt.joint == 2);
     assert_latched_until_reset(&ch, "slow", &id, pb::RigState::Faulted).await;
+}
+
+#[tokio::test]
+async fn runs_beyond_the_tick_cap_are_refused_naming_the_rule() {
+    let d = daemon("max-ticks").await;
+    let ch = d.channel().await;
+    let id = controller(&ch, "sim0").await;
+    // 1200 s at L = 9.999e-4 s is 1,200,120 ticks, beyond server.max_ticks = 1,000,000.
+    let mut request = realtime(&id, 1200.0, 60.0);
+    request.clock = pb::Clock::Accelerated.into();
+    let refused = start(&ch, request).await.unwrap_err();
+    assert_eq!(refused.code(), Code::InvalidArgument);
+    assert!(
+        refused.message().starts_with("duration_s: "),
+        "{}",
+        refused.message()
+    );
+    assert!(
+        refused.message().contains("server.max_ticks (1000000)"),
+        "{}",
+        refused.message()
+    );
+    let runs = RunServiceClient::new(ch.clone())
+        .list_runs(pb::ListRunsRequest {})
+        .await
+        .unwrap()
+        .into_inner();
+    assert!(runs.runs.is_empty(), "nothing started");
 }
 
 #[tokio::test]

@@ -18,6 +18,7 @@ listen = "127.0.0.1:50051"
 data_dir = "ckcm-data"
 max_accelerated_runs = 4
 max_duration_s = 3600.0
+max_ticks = 36000000
 log_format = "text"
 realtime_priority = 80
 max_message_bytes = 4194304
@@ -53,6 +54,8 @@ pub struct ServerConfig {
     pub max_accelerated_runs: u32,
     /// Longest run a client may ask for, s.
     pub max_duration_s: f64,
+    /// Most ticks a run may have (duration / period), whatever its period.
+    pub max_ticks: u64,
     /// Log format.
     pub log_format: LogFormat,
     /// SCHED_FIFO priority (1-99) of REALTIME run threads; 0 keeps normal scheduling.
@@ -525,6 +528,9 @@ impl DaemonConfig {
         }
         if self.server.max_accelerated_runs == 0 {
             errors.push("server.max_accelerated_runs: must be ≥ 1, got 0".into());
+        }
+        if self.server.max_ticks == 0 {
+            errors.push("server.max_ticks: must be ≥ 1, got 0".into());
         }
         if !(self.server.max_duration_s.is_finite() && self.server.max_duration_s > 0.0) {
             errors.push(format!(

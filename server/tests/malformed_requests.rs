@@ -32,6 +32,7 @@ use pb::controller_service_server::ControllerService;
 use pb::recording_service_server::RecordingService;
 use pb::rig_service_server::RigService;
 use pb::run_service_server::RunService;
+use pb::safety_service_server::SafetyService;
 use pb::telemetry_service_server::TelemetryService;
 use proptest::collection::vec;
 use proptest::prelude::*;
@@ -112,6 +113,8 @@ fn start_paths(out: &mut Vec<String>) {
         "clock",
         "trajectory",
         "simulation",
+        "heartbeat_window_s",
+        "lease_id",
     ] {
         out.push(p.into());
     }
@@ -150,6 +153,7 @@ fn start_paths(out: &mut Vec<String>) {
         "velocity_noise_std_m_s",
         "seed",
         "substeps",
+        "sensor_failure_at_s",
     ] {
         out.push(format!("simulation.{f}"));
     }
@@ -766,7 +770,36 @@ fn simulation() -> BoxedStrategy<Option<pb::SimulationOptions>> {
                 ..Default::default()
             },
         );
+    let failure = prop_oneof![
+        8 => Just(None),
+        1 => select(vec![f64::NAN, f64::INFINITY, -1.0, -0.0]).prop_map(Some),
+        1 => num(0.0, 0.05).prop_map(Some),
+    ];
+    let options = (options, failure).prop_map(|(mut o, failure)| {
+        o.sensor_failure_at_s = failure;
+        o
+    });
     prop_oneof![2 => Just(None), 3 => options.prop_map(Some)].boxed()
+}
+
+/// A heartbeat window: mostly the default (0), sometimes out of range or not a number.
+fn heartbeat_window() -> BoxedStrategy<f64> {
+    prop_oneof![
+        6 => Just(0.0),
+        1 => select(vec![f64::NAN, f64::INFINITY, -1.0, 1e-3, 60.5, 1e9]),
+        1 => num(0.01, 60.0),
+    ]
+    .boxed()
+}
+
+/// A lease id: mostly none, sometimes one that names no lease.
+fn lease_id() -> BoxedStrategy<String> {
+    prop_oneof![
+        8 => Just(String::new()),
+        1 => Just("lease-404".to_owned()),
+        1 => "[a-z0-9-]{1,12}",
+    ]
+    .boxed()
 }
 
 /// A StartRun request, with its controller id still to resolve.
@@ -824,15 +857,20 @@ fn start_case() -> BoxedStrategy<StartCase> {
             1 => any::<i32>(),
         ],
         simulation(),
+        heartbeat_window(),
+        lease_id(),
     )
         .prop_map(
-            |(trajectory, duration_s, clock, simulation)| pb::StartRunRequest {
-                controller_id: String::new(),
-                trajectory,
-                duration_s,
-                clock,
-                simulation,
-                ..Default::default()
+            |(trajectory, duration_s, clock, simulation, heartbeat_window_s, lease_id)| {
+                pb::StartRunRequest {
+                    controller_id: String::new(),
+                    trajectory,
+                    duration_s,
+                    clock,
+                    simulation,
+                    heartbeat_window_s,
+                    lease_id,
+                }
             },
         );
     let followups = (
@@ -980,6 +1018,9 @@ impl Harness {
         for r in &mut rigs {
             r.state = 0;
             r.active_run_id.clear();
+            // A run accepted earlier may trip on its own while a later request is judged;
+            // the latch it leaves is that run's doing, not the request's.
+            r.latched = None;
         }
         let mut controllers = self
             .call(ControllerService::list_controllers(
@@ -1211,6 +1252,29 @@ impl Harness {
                     .is_ok_and(|r| r.state == pb::RunState::Ended as i32),
                 "wait {run_id}: {ended:?}"
             );
+            // A run that ended by a trip (a lost heartbeat, a non-finite sensor, a limit)
+            // latches its rig; reset it, so later cases still reach the accepted path.
+            if let Ok(run) = &ended {
+                let latching = ![
+                    pb::EndReason::Completed as i32,
+                    pb::EndReason::Stopped as i32,
+                ]
+                .contains(&run.end_reason);
+                if latching {
+                    self.tally(format!(
+                        "latched by {:?}",
+                        pb::EndReason::try_from(run.end_reason)
+                    ));
+                    let reset = self.call(SafetyService::reset_rig(
+                        &self.api,
+                        Request::new(pb::ResetRigRequest {
+                            rig_id: run.rig_id.clone(),
+                            by: "proptest".into(),
+                        }),
+                    ));
+                    prop_assert!(reset.is_ok(), "reset {}: {reset:?}", run.rig_id);
+                }
+            }
             self.book.borrow_mut().runs.push(run_id.clone());
         }
         self.state_changed();

@@ -472,6 +472,9 @@ fn check_simulation(o: &pb::SimulationOptions) -> Result<(), DaemonError> {
     ] {
         check(name.into(), v, nonneg);
     }
+    if let Some(t) = o.sensor_failure_at_s {
+        check("sensor_failure_at_s".into(), t, true);
+    }
     if o.mass_scale != 0.0 && !(o.mass_scale.is_finite() && o.mass_scale > 0.0) {
         errors.push(format!(
             "simulation.mass_scale: must be finite and > 0 (0: the nominal masses), got {}",

@@ -617,6 +617,14 @@ impl Daemon {
                 })?;
         let rig_id = controller.rig_id.clone();
         let controller_config = controller.config.clone();
+        let ticks = (request.duration_s / controller_config.period_s).round();
+        let max_ticks = self.config.server.max_ticks;
+        if !(ticks <= max_ticks as f64) {
+            return Err(DaemonError::InvalidArgument(format!(
+                "duration_s: {} s at the controller's period {} s is {ticks} ticks, more than server.max_ticks ({max_ticks})",
+                request.duration_s, controller_config.period_s
+            )));
+        }
         if let Some(busy) = reg.active_run_of_rig(&rig_id) {
             return Err(DaemonError::FailedPrecondition(format!(
                 "rig `{rig_id}` is busy with run `{busy}`; one run per rig at a time"
