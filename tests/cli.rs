@@ -986,3 +986,120 @@ fn tokens_and_tls_through_ckcmctl() {
     drop(d);
     let _ = std::fs::remove_dir_all(&pki_dir);
 }
+
+#[test]
+fn estop_reset_leases_and_the_follow_heartbeat_through_ckcmctl() {
+    let d = start("safety");
+    let j = |args: &[&str]| {
+        let mut all = vec!["--output", "json"];
+        all.extend_from_slice(args);
+        json_of(&ctl(&d.url, &all))
+    };
+    let id = j(&["controllers", "create", "--law", "syn-tde-nftsmc"])["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    // `runs follow` heartbeats: a 1 s REALTIME run with a 0.1 s window completes.
+    let run = j(&[
+        "runs",
+        "start",
+        "--controller",
+        &id,
+        "--clock",
+        "realtime",
+        "--duration",
+        "1",
+        "--heartbeat-window",
+        "0.1",
+    ]);
+    assert_eq!(run["heartbeat_window_s"], 0.1);
+    let run_id = run["id"].as_str().unwrap().to_owned();
+    let followed = j(&["runs", "follow", &run_id]);
+    assert_eq!(
+        followed["run"]["end_reason"], "END_REASON_COMPLETED",
+        "{followed}"
+    );
+    // Without a follower the same run halts one window in, and latches the rig.
+    let run = j(&[
+        "runs",
+        "start",
+        "--controller",
+        &id,
+        "--clock",
+        "realtime",
+        "--duration",
+        "5",
+        "--heartbeat-window",
+        "0.1",
+    ]);
+    let run_id = run["id"].as_str().unwrap().to_owned();
+    let ended = j(&["runs", "wait", &run_id]);
+    assert_eq!(ended["end_reason"], "END_REASON_HEARTBEAT_LOST", "{ended}");
+    assert_eq!(ended["halt"]["rule"], "HALT_RULE_HEARTBEAT_LOST");
+    assert!(ended["ticks_done"].as_u64().unwrap() < 1000, "{ended}");
+    let refused = ctl(
+        &d.url,
+        &["runs", "start", "--controller", &id, "--duration", "0.1"],
+    );
+    assert_eq!(refused.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        stderr.starts_with("error: FAILED_PRECONDITION: rig `sim0` is latched"),
+        "{stderr}"
+    );
+    assert_eq!(j(&["reset", "sim0"])["state"], "RIG_STATE_IDLE");
+    // E-stop: latched on the rig with who pressed it, until reset.
+    let stopped = j(&["estop", "--by", "carol"]);
+    assert_eq!(stopped["rigs"][0]["state"], "RIG_STATE_ESTOPPED");
+    assert_eq!(stopped["rigs"][0]["estop"]["by"], "carol");
+    let refused = ctl(
+        &d.url,
+        &["runs", "start", "--controller", &id, "--duration", "0.1"],
+    );
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("e-stopped (by `carol`"));
+    assert_eq!(j(&["reset", "sim0"])["state"], "RIG_STATE_IDLE");
+    // Leases: the holder is named to others; --lease lets the holder command.
+    let lease = j(&[
+        "lease",
+        "acquire",
+        "sim0",
+        "--holder",
+        "alice",
+        "--lease-timeout",
+        "30",
+    ]);
+    let lease_id = lease["lease_id"].as_str().unwrap().to_owned();
+    let other = ctl(&d.url, &["lease", "acquire", "sim0", "--holder", "bob"]);
+    assert_eq!(other.status.code(), Some(1));
+    let text = String::from_utf8_lossy(&other.stderr);
+    assert!(text.contains("leased by `alice`"), "{text}");
+    let without = ctl(
+        &d.url,
+        &["runs", "start", "--controller", &id, "--duration", "0.1"],
+    );
+    assert_eq!(without.status.code(), Some(1));
+    let with = j(&[
+        "--lease",
+        &lease_id,
+        "runs",
+        "start",
+        "--controller",
+        &id,
+        "--duration",
+        "0.1",
+    ]);
+    assert_eq!(with["lease_id"], lease_id.as_str());
+    assert_eq!(
+        j(&["runs", "wait", with["id"].as_str().unwrap()])["end_reason"],
+        "END_REASON_COMPLETED"
+    );
+    assert_eq!(j(&["lease", "retain", &lease_id])["holder"], "alice");
+    let taken = j(&["lease", "acquire", "sim0", "--holder", "bob", "--take-over"]);
+    assert_eq!(taken["taken_over_from"], "alice");
+    let stale = ctl(&d.url, &["lease", "retain", &lease_id]);
+    assert_eq!(stale.status.code(), Some(1));
+    assert_eq!(
+        j(&["lease", "release", taken["lease_id"].as_str().unwrap()])["released"],
+        taken["lease_id"]
+    );
+}

@@ -37,7 +37,7 @@ pub enum LeaseCommand {
         /// The rig.
         rig: String,
         /// Seconds without a retain before it goes stale (0: the daemon's default).
-        #[arg(long, default_value_t = 0.0)]
+        #[arg(long = "lease-timeout", default_value_t = 0.0)]
         timeout: f64,
         /// Take a live lease from its holder (its runs halt LEASE_REVOKED).
         #[arg(long)]
@@ -61,7 +61,7 @@ pub enum LeaseCommand {
         /// The rig.
         rig: String,
         /// Lease timeout, s (0: the daemon's default).
-        #[arg(long, default_value_t = 0.0)]
+        #[arg(long = "lease-timeout", default_value_t = 0.0)]
         timeout: f64,
         /// Take a live lease from its holder.
         #[arg(long)]
