@@ -12,7 +12,10 @@
 //! - an accepted request holds no NaN or infinity.
 //!
 //! A fraction of the requests is valid, so the accepted path (and requests against a
-//! running run) is exercised too; every run started is stopped and waited for.
+//! running run) is exercised too; every run started is stopped and waited for. The
+//! safety requests (Heartbeat, EStop, ResetRig, the lease RPCs) are among them; an
+//! accepted e-stop or a run that tripped is reset, an acquired lease released, so that
+//! later cases are not refused for a latch or a lease.
 //!
 //! `CKCM_PROPTEST_SEED=N` changes the (otherwise fixed) seed.
 
@@ -56,6 +59,8 @@ static PANICS: AtomicUsize = AtomicUsize::new(0);
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Req {
+    /// AcquireLease.
+    Lease,
     Create,
     Update,
     Start,
@@ -182,6 +187,11 @@ fn field_paths(req: Req) -> Vec<String> {
         Req::Start => start_paths(&mut out),
         Req::Subscribe => {
             for p in ["run_id", "decimation", "fields", "fields[]", "from_start"] {
+                out.push(p.into());
+            }
+        }
+        Req::Lease => {
+            for p in ["rig_id", "holder", "timeout_s", "take_over"] {
                 out.push(p.into());
             }
         }
@@ -933,6 +943,34 @@ enum Other {
     Subscribe(Id, SubscribeShape),
     ReadRecording(Id),
     ExportCsv(Id),
+    Heartbeat(Id),
+    EStop(String),
+    ResetRig(String),
+    AcquireLease(pb::AcquireLeaseRequest),
+    RetainLease(String),
+    ReleaseLease(String),
+}
+
+fn lease_request() -> BoxedStrategy<pb::AcquireLeaseRequest> {
+    (
+        rig_id(),
+        prop_oneof![3 => Just("alice".to_owned()), 1 => Just(String::new()), 2 => text_id()],
+        prop_oneof![
+            4 => Just(0.0),
+            2 => num(0.01, 600.0),
+            1 => select(vec![f64::NAN, f64::INFINITY, -1.0, 1e-3, 601.0]),
+        ],
+        any::<bool>(),
+    )
+        .prop_map(
+            |(rig_id, holder, timeout_s, take_over)| pb::AcquireLeaseRequest {
+                rig_id,
+                holder,
+                timeout_s,
+                take_over,
+            },
+        )
+        .boxed()
 }
 
 fn other() -> BoxedStrategy<Other> {
@@ -947,6 +985,12 @@ fn other() -> BoxedStrategy<Other> {
         (id(), subscribe_shape()).prop_map(|(i, s)| Other::Subscribe(i, s)),
         id().prop_map(Other::ReadRecording),
         id().prop_map(Other::ExportCsv),
+        id().prop_map(Other::Heartbeat),
+        prop_oneof![3 => text_id(), 1 => rig_id()].prop_map(Other::EStop),
+        rig_id().prop_map(Other::ResetRig),
+        lease_request().prop_map(Other::AcquireLease),
+        prop_oneof![Just("lease-1".to_owned()), text_id()].prop_map(Other::RetainLease),
+        prop_oneof![Just("lease-1".to_owned()), text_id()].prop_map(Other::ReleaseLease),
     ]
     .boxed()
 }
@@ -1538,7 +1582,7 @@ impl Harness {
     }
 
     fn other(&self, op: Other) -> CaseResult {
-        self.count("Get/List/Delete/Stop/Wait/Subscribe/ReadRecording/ExportCsv");
+        self.count("Get/List/Delete/Stop/Wait/Subscribe/ReadRecording/ExportCsv/Heartbeat/EStop/ResetRig/Lease");
         self.keep_pool();
         let before = self.before();
         match op {
@@ -1627,6 +1671,82 @@ impl Harness {
             }
             Other::ReadRecording(id) | Other::ExportCsv(id) => {
                 self.read_and_export(&self.run_id(&id), &before)?;
+            }
+            Other::Heartbeat(id) => {
+                let run_id = self.run_id(&id);
+                let r = self.call(RunService::heartbeat(
+                    &self.api,
+                    Request::new(pb::HeartbeatRequest { run_id }),
+                ));
+                self.judge(Req::Id("run_id"), &before, r)?;
+            }
+            Other::EStop(rig_id) => {
+                // An empty rig_id e-stops every rig; an accepted one is reset at once so
+                // later cases still reach the accepted path.
+                let r = self.call(SafetyService::e_stop(
+                    &self.api,
+                    Request::new(pb::EStopRequest {
+                        rig_id,
+                        by: "proptest".into(),
+                    }),
+                ));
+                if let Some(reply) = self.judge(Req::Id("rig_id"), &before, r)? {
+                    for rig in reply.rigs {
+                        prop_assert_eq!(rig.state, pb::RigState::Estopped as i32);
+                        let reset = self.call(SafetyService::reset_rig(
+                            &self.api,
+                            Request::new(pb::ResetRigRequest {
+                                rig_id: rig.id.clone(),
+                                by: "proptest".into(),
+                            }),
+                        ));
+                        prop_assert!(reset.is_ok(), "reset {}: {reset:?}", rig.id);
+                    }
+                    self.state_changed();
+                }
+            }
+            Other::ResetRig(rig_id) => {
+                let r = self.call(SafetyService::reset_rig(
+                    &self.api,
+                    Request::new(pb::ResetRigRequest {
+                        rig_id,
+                        by: "proptest".into(),
+                    }),
+                ));
+                if self.judge(Req::Id("rig_id"), &before, r)?.is_some() {
+                    self.state_changed();
+                }
+            }
+            Other::AcquireLease(req) => {
+                let r = self.call(SafetyService::acquire_lease(&self.api, Request::new(req)));
+                if let Some(lease) = self.judge(Req::Lease, &before, r)? {
+                    prop_assert!(lease.timeout_s.is_finite() && lease.timeout_s > 0.0);
+                    // Give it back, so later cases are not refused for want of a lease.
+                    let released = self.call(SafetyService::release_lease(
+                        &self.api,
+                        Request::new(pb::ReleaseLeaseRequest {
+                            lease_id: lease.lease_id.clone(),
+                        }),
+                    ));
+                    prop_assert!(released.is_ok(), "release {}: {released:?}", lease.lease_id);
+                    self.state_changed();
+                }
+            }
+            Other::RetainLease(lease_id) => {
+                let r = self.call(SafetyService::retain_lease(
+                    &self.api,
+                    Request::new(pb::RetainLeaseRequest { lease_id }),
+                ));
+                self.judge(Req::Id("lease_id"), &before, r)?;
+            }
+            Other::ReleaseLease(lease_id) => {
+                let r = self.call(SafetyService::release_lease(
+                    &self.api,
+                    Request::new(pb::ReleaseLeaseRequest { lease_id }),
+                ));
+                if self.judge(Req::Id("lease_id"), &before, r)?.is_some() {
+                    self.state_changed();
+                }
             }
         }
         Ok(())
