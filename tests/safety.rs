@@ -34,6 +34,12 @@ force_limit_n = [30.0, 30.0]
 [rigs.tight.limits]
 tracking_error_max_m = 0.002
 
+[rigs.held]
+kind = "simulated"
+[rigs.held.safe_state]
+policy = "hold"
+hold_s = 0.5
+
 [rigs.slow]
 kind = "simulated"
 force_limit_n = [30.0, 30.0]
@@ -233,7 +239,7 @@ async fn estop_halts_within_one_tick_latches_and_needs_a_reset() {
         .await
         .unwrap()
         .into_inner();
-    assert_eq!(reply.rigs.len(), 3, "an empty rig_id stops every rig");
+    assert_eq!(reply.rigs.len(), 4, "an empty rig_id stops every rig");
     let sim0 = reply.rigs.iter().find(|r| r.id == "sim0").unwrap();
     assert_eq!(sim0.state, pb::RigState::Estopped as i32);
     let estop = sim0.estop.clone().unwrap();
@@ -578,6 +584,69 @@ async fn a_velocity_limit_trips_and_the_run_records_it() {
     assert!(halt.value.abs() > 0.2, "{halt:?}");
     assert!(halt.joint == 1 || halt.joint == 2);
     assert_latched_until_reset(&ch, "slow", &id, pb::RigState::Faulted).await;
+}
+
+#[tokio::test]
+async fn a_hold_policy_holds_the_position_at_the_halt_then_ends() {
+    let d = daemon("hold").await;
+    let ch = d.channel().await;
+    let id = controller(&ch, "held").await;
+    let rig = RigServiceClient::new(ch.clone())
+        .get_rig(pb::GetRigRequest {
+            rig_id: "held".into(),
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!((rig.safe_state.as_str(), rig.hold_s), ("hold", 0.5));
+    let run = start(&ch, realtime(&id, 20.0, 60.0)).await.unwrap();
+    wait_for_tick(&ch, &run.id, 300).await;
+    SafetyServiceClient::new(ch.clone())
+        .e_stop(pb::EStopRequest {
+            rig_id: "held".into(),
+            by: "test".into(),
+        })
+        .await
+        .unwrap();
+    let ended = wait(&ch, &run.id).await;
+    assert_eq!(ended.end_reason, pb::EndReason::Estop as i32);
+    let halt = ended.halt.clone().unwrap();
+    assert!(halt.tick - halt.trigger_tick <= 1, "{halt:?}");
+    let samples = recording(&ch, &run.id).await;
+    assert_eq!(samples.len() as u64, ended.ticks_done);
+    let at_halt = samples.iter().position(|s| s.tick == halt.tick).unwrap();
+    let held = &samples[at_halt + 1..];
+    // 0.5 s of hold at L = 9.999e-4 s.
+    assert_eq!(held.len(), 500, "hold ticks");
+    let q_hold = samples[at_halt].q_m.clone();
+    let mut max_drift: f64 = 0.0;
+    for s in held {
+        assert_eq!(s.q_d_m, q_hold, "the hold's reference is the halt position");
+        let drift = s
+            .q_m
+            .iter()
+            .zip(&q_hold)
+            .map(|(q, h)| (q - h).abs())
+            .fold(0.0, f64::max);
+        max_drift = max_drift.max(drift);
+    }
+    // A PD hold against Coulomb friction stops within the friction band, 5 N / kp =
+    // 2.5 mm at the default kp = 2000 N/m; twice that bounds the drift.
+    assert!(
+        max_drift < 5e-3,
+        "drifted up to {max_drift} m during the hold"
+    );
+    // At the end it is still: the last 50 ticks move less than 0.01 mm.
+    let tail = &held[held.len() - 50..];
+    for j in 0..2 {
+        let span = tail.iter().map(|s| s.q_m[j]).fold(f64::MIN, f64::max)
+            - tail.iter().map(|s| s.q_m[j]).fold(f64::MAX, f64::min);
+        assert!(
+            span < 1e-5,
+            "joint {j} still moving: {span} m over 50 ticks"
+        );
+    }
+    assert_latched_until_reset(&ch, "held", &id, pb::RigState::Estopped).await;
 }
 
 #[tokio::test]

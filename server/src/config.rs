@@ -231,6 +231,68 @@ impl Default for LimitsConfig {
     }
 }
 
+/// What a halted run applies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SafePolicy {
+    /// Zero force at the halt tick; the run ends there.
+    ZeroForce,
+    /// Hold the position at the halt with a PD law for `hold_s`, then end.
+    Hold,
+}
+
+/// `[rigs.ID.safe_state]`: the rig's safe state.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SafeStateConfig {
+    /// `zero_force` (default) or `hold`.
+    pub policy: SafePolicy,
+    /// How long a hold lasts after the halt, s (0-60).
+    #[serde(default = "default_hold_s")]
+    pub hold_s: f64,
+    /// Hold stiffness, N/m.
+    #[serde(default = "default_hold_kp")]
+    pub kp_n_per_m: f64,
+    /// Hold damping, N·s/m.
+    #[serde(default = "default_hold_kd")]
+    pub kd_n_s_per_m: f64,
+}
+
+fn default_hold_s() -> f64 {
+    1.0
+}
+fn default_hold_kp() -> f64 {
+    2000.0
+}
+fn default_hold_kd() -> f64 {
+    200.0
+}
+
+impl Default for SafeStateConfig {
+    fn default() -> Self {
+        SafeStateConfig {
+            policy: SafePolicy::ZeroForce,
+            hold_s: default_hold_s(),
+            kp_n_per_m: default_hold_kp(),
+            kd_n_s_per_m: default_hold_kd(),
+        }
+    }
+}
+
+impl SafeStateConfig {
+    /// The engine's safe state at control period `period_s`.
+    pub fn engine(&self, period_s: f64) -> crate::engine::SafeState {
+        match self.policy {
+            SafePolicy::ZeroForce => crate::engine::SafeState::ZeroForce,
+            SafePolicy::Hold => crate::engine::SafeState::Hold {
+                kp_n_per_m: self.kp_n_per_m,
+                kd_n_s_per_m: self.kd_n_s_per_m,
+                ticks: (self.hold_s / period_s).round() as u64,
+            },
+        }
+    }
+}
+
 /// Kinds of rig.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -263,6 +325,9 @@ pub struct RigConfig {
     /// Whether ACCELERATED runs also need a heartbeat (REALTIME runs always do).
     #[serde(default)]
     pub deadman_accelerated: bool,
+    /// What a halted run applies.
+    #[serde(default)]
+    pub safe_state: SafeStateConfig,
 }
 
 fn default_substeps() -> u32 {
@@ -601,6 +666,23 @@ impl DaemonConfig {
                     "rigs.{id}.limits.condition_number_max: a condition number is ≥ 1, got {}",
                     l.condition_number_max
                 ));
+            }
+            let h = &rig.safe_state;
+            if !(h.hold_s.is_finite() && (0.0..=60.0).contains(&h.hold_s)) {
+                errors.push(format!(
+                    "rigs.{id}.safe_state.hold_s: must be between 0 and 60 s, got {}",
+                    h.hold_s
+                ));
+            }
+            for (key, v) in [
+                ("kp_n_per_m", h.kp_n_per_m),
+                ("kd_n_s_per_m", h.kd_n_s_per_m),
+            ] {
+                if !(v.is_finite() && v >= 0.0) {
+                    errors.push(format!(
+                        "rigs.{id}.safe_state.{key}: must be finite and ≥ 0, got {v}"
+                    ));
+                }
             }
             if let Some(b) = l.workspace_m {
                 for (key, v) in [

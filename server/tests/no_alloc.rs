@@ -9,7 +9,9 @@ use ckcm_control::{LawKind, Switching};
 use ckcm_plant_sim::{SimConfig, TrajectorySpec};
 use ckcm_server::config::RigConfig;
 use ckcm_server::daemon::deadman::Deadman;
-use ckcm_server::engine::{EngineState, ExternalHalt, HaltRule, RunLimits, simulated_engine};
+use ckcm_server::engine::{
+    EngineState, ExternalHalt, HaltRule, RunLimits, SafeState, simulated_engine,
+};
 use ckcm_server::reproduction::{PaperOptions, paper_controller, paper_engine};
 
 struct CountingAllocator;
@@ -146,6 +148,43 @@ fn safety_checks_watchdogs_and_a_halt_allocate_nothing() {
     }
 }
 
+#[test]
+fn a_hold_after_a_halt_allocates_nothing() {
+    let mut limits = RunLimits::unsaturated(12.0);
+    limits.safe_state = SafeState::Hold {
+        kp_n_per_m: 2000.0,
+        kd_n_s_per_m: 200.0,
+        ticks: 1000,
+    };
+    let options = PaperOptions::default();
+    let mut engine = simulated_engine(
+        SimConfig::default(),
+        &paper_controller(LawKind::SynTdeNftsmc, &options),
+        TrajectorySpec::Paper,
+        limits,
+    )
+    .expect("paper setup is valid");
+    for _ in 0..500 {
+        engine.step().expect("running");
+    }
+    let stop = ExternalHalt {
+        rule: HaltRule::Stopped,
+        trigger_tick: 500,
+        value: f64::NAN,
+        bound: f64::NAN,
+    };
+    let mut held = 0;
+    let ops = heap_operations(|| {
+        engine.step_with(Some(stop)).expect("the halt tick");
+        while engine.step_with(None).is_some() {
+            held += 1;
+        }
+    });
+    assert_eq!(ops, 0, "the halt and its hold allocated {ops} times");
+    assert_eq!(held, 1000);
+    assert!(matches!(engine.state(), EngineState::Halted(h) if h.tick == 500));
+}
+
 fn toml_rig() -> RigConfig {
     RigConfig {
         kind: ckcm_server::config::RigKindConfig::Simulated,
@@ -155,5 +194,6 @@ fn toml_rig() -> RigConfig {
         force_limit_n: Some([20.0, 20.0]),
         limits: Default::default(),
         deadman_accelerated: false,
+        safe_state: Default::default(),
     }
 }

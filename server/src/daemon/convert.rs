@@ -595,6 +595,15 @@ pub fn rig_to_proto(r: &RigView) -> pb::Rig {
             .workspace_m
             .map(|b| vec![b.x_min, b.x_max, b.y_min, b.y_max])
             .unwrap_or_default(),
+        safe_state: match r.config.safe_state.policy {
+            crate::config::SafePolicy::ZeroForce => "zero_force",
+            crate::config::SafePolicy::Hold => "hold",
+        }
+        .into(),
+        hold_s: match r.config.safe_state.policy {
+            crate::config::SafePolicy::ZeroForce => 0.0,
+            crate::config::SafePolicy::Hold => r.config.safe_state.hold_s,
+        },
     }
 }
 

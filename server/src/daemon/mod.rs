@@ -690,6 +690,7 @@ impl Daemon {
             limits.force_limit_n = f.into();
         }
         limits.safety = rig.safety_limits();
+        limits.safe_state = rig.safe_state.engine(controller_config.period_s);
         let needs_heartbeat = request.clock == ClockMode::Realtime || rig.deadman_accelerated;
         let engine = simulated_engine(sim, &controller_config, request.trajectory.clone(), limits)
             .map_err(|e| match e {

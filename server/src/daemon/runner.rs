@@ -304,7 +304,7 @@ pub fn spawn(
             );
             let outcome = run_loop(engine, clock, &rx, &loop_queue, &loop_status, &watchdogs);
             if let Some(halt) = &outcome.halt {
-                tracing::warn!(rule = ?halt.rule, tick = halt.tick, trigger_tick = halt.trigger_tick, value = halt.value, bound = halt.bound, "run halted: zero force applied");
+                tracing::warn!(rule = ?halt.rule, tick = halt.tick, trigger_tick = halt.trigger_tick, value = halt.value, bound = halt.bound, "run halted: safe state applied");
             }
             loop_status.loop_finished.store(true, Ordering::Release);
             let _ = outcome_tx.send(outcome);
@@ -529,7 +529,7 @@ fn run_loop(
         if engine.tick().is_multiple_of(PUBLISH_EVERY) {
             publish(&engine, &timing);
         }
-        if engine.state() != EngineState::Running {
+        if !engine.state().is_stepping() {
             break ending(engine.state());
         }
     };
@@ -548,7 +548,7 @@ fn run_loop(
 fn ending(state: EngineState) -> Outcome {
     match state {
         EngineState::Faulted(fault) => Outcome::plain(EndReason::Fault, Some(fault.to_string())),
-        EngineState::Halted(halt) => Outcome {
+        EngineState::Halted(halt) | EngineState::Holding(halt) => Outcome {
             reason: end_reason(halt.rule),
             fault: (halt.rule != HaltRule::Stopped && halt.rule != HaltRule::Shutdown)
                 .then(|| describe_halt(&halt)),

@@ -24,8 +24,28 @@ pub struct RunLimits<const N: usize> {
     pub duration_s: f64,
     /// |τ_i| is clipped to this, N (∞: no saturation, as in the paper).
     pub force_limit_n: Vector<N>,
-    /// What every tick is checked against; a breach applies zero force at that tick.
+    /// What every tick is checked against; a breach applies the safe state at that tick.
     pub safety: SafetyLimits,
+    /// What a halted run applies.
+    pub safe_state: SafeState,
+}
+
+/// The safe state a halt applies, from the halt tick on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SafeState {
+    /// Zero force; the run ends at the halt tick.
+    ZeroForce,
+    /// Hold the position measured at the halt with a PD law, τ = kp (q_hold − q) − kd q̇
+    /// (clipped to the force limit), for `ticks` ticks after the halt, then end. The halt
+    /// tick itself applies −kd q̇. Falls back to zero force on any non-finite value.
+    Hold {
+        /// Stiffness, N/m.
+        kp_n_per_m: f64,
+        /// Damping, N·s/m.
+        kd_n_s_per_m: f64,
+        /// Ticks held after the halt tick.
+        ticks: u64,
+    },
 }
 
 impl<const N: usize> RunLimits<N> {
@@ -35,6 +55,7 @@ impl<const N: usize> RunLimits<N> {
             duration_s,
             force_limit_n: Vector::<N>::repeat(f64::INFINITY),
             safety: SafetyLimits::unlimited(),
+            safe_state: SafeState::ZeroForce,
         }
     }
 }
@@ -142,9 +163,18 @@ pub enum EngineState {
     Finished,
     /// The plant failed; the last sample was the last tick.
     Faulted(PlantError),
-    /// A limit tripped or an outside cause halted the run; the last sample applied zero
-    /// force.
+    /// A limit tripped or an outside cause halted the run; the halt tick applied the safe
+    /// state, and the run has ended.
     Halted(Halt),
+    /// Halted, and the [`SafeState::Hold`] goes on: each step holds the position.
+    Holding(Halt),
+}
+
+impl EngineState {
+    /// Whether [`Engine::step_with`] still produces samples.
+    pub fn is_stepping(self) -> bool {
+        matches!(self, EngineState::Running | EngineState::Holding(_))
+    }
 }
 
 /// One closed-loop run.
@@ -157,6 +187,9 @@ pub struct Engine<const N: usize, P: Plant<N>, R: Reference<N>> {
     tick: u64,
     force_limit: Vector<N>,
     safety: SafetyLimits,
+    safe_state: SafeState,
+    /// Where a hold holds, and how many hold ticks are left.
+    hold: (Vector<N>, u64),
     saturated_ticks: [u64; N],
     metrics: MetricsAccumulator<N>,
     state: EngineState,
@@ -201,6 +234,8 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
             tick: 0,
             force_limit: limits.force_limit_n,
             safety: limits.safety,
+            safe_state: limits.safe_state,
+            hold: (Vector::<N>::zeros(), 0),
             saturated_ticks: [0; N],
             metrics: MetricsAccumulator::new(),
             state: EngineState::Running,
@@ -220,6 +255,9 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
     /// [`EngineState::Halted`]; the returned sample shows the zero force.
     #[inline]
     pub fn step_with(&mut self, external: Option<ExternalHalt>) -> Option<Sample<N>> {
+        if let EngineState::Holding(halt) = self.state {
+            return Some(self.hold_step(halt));
+        }
         if self.state != EngineState::Running {
             return None;
         }
@@ -271,8 +309,26 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
                 )
             }
         };
+        let mut holding = false;
         if halt.is_some() {
             force = Vector::<N>::zeros();
+            if let SafeState::Hold {
+                kd_n_s_per_m,
+                ticks,
+                ..
+            } = self.safe_state
+            {
+                let q_dot = measured.q_dot.unwrap_or(desired.joint.q_dot - out.e_dot);
+                let damping = self.clip(&(-q_dot * kd_n_s_per_m));
+                if damping.iter().all(|f| f.is_finite())
+                    && measurement.q.iter().all(|q| q.is_finite())
+                    && ticks > 0
+                {
+                    force = damping;
+                    self.hold = (measurement.q, ticks);
+                    holding = true;
+                }
+            }
         }
         if force != out.force {
             self.controller.record_applied(&force);
@@ -308,12 +364,68 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
         self.tick += 1;
         if let Some(halt) = halt {
             self.state = EngineState::Halted(halt);
+            if holding {
+                if self.plant.advance(self.period_s).is_ok() {
+                    self.state = EngineState::Holding(halt);
+                } else {
+                    self.make_safe();
+                }
+            }
         } else if let Err(fault) = self.plant.advance(self.period_s) {
             self.state = EngineState::Faulted(fault);
         } else if self.tick == self.ticks {
             self.state = EngineState::Finished;
         }
         Some(sample)
+    }
+
+    fn clip(&self, force: &Vector<N>) -> Vector<N> {
+        force.zip_map(&self.force_limit, |f, lim| f.clamp(-lim, lim))
+    }
+
+    /// One tick of a [`SafeState::Hold`]: PD on the held position, no law, no metrics.
+    fn hold_step(&mut self, halt: Halt) -> Sample<N> {
+        let SafeState::Hold {
+            kp_n_per_m,
+            kd_n_s_per_m,
+            ..
+        } = self.safe_state
+        else {
+            unreachable!("holding only under a hold policy")
+        };
+        let (q_hold, remaining) = self.hold;
+        let t_s = self.tick as f64 * self.period_s;
+        let measured = self.plant.measure();
+        let q_dot = measured.q_dot.unwrap_or_else(Vector::<N>::zeros);
+        let e = q_hold - measured.q;
+        let mut force = self.clip(&(e * kp_n_per_m - q_dot * kd_n_s_per_m));
+        let finite = force.iter().all(|f| f.is_finite());
+        if !finite {
+            force = Vector::<N>::zeros();
+        }
+        self.plant.apply_force(&force);
+        let sample = Sample {
+            tick: self.tick,
+            t_s,
+            q_d: q_hold,
+            q: measured.q,
+            e,
+            e_s: e,
+            e_c: e,
+            s: None,
+            force,
+            h_hat: None,
+            estimation_error: None,
+            x: self.reference.task_position(&measured.q),
+            x_d: self.reference.task_position(&q_hold),
+        };
+        self.tick += 1;
+        self.hold.1 = remaining.saturating_sub(1);
+        if !finite || self.hold.1 == 0 || self.plant.advance(self.period_s).is_err() {
+            self.make_safe();
+            self.state = EngineState::Halted(halt);
+        }
+        sample
     }
 
     /// Ticks on which the law's force was clipped to the force limit, per joint.
