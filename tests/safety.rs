@@ -24,6 +24,9 @@ use tonic::transport::Channel;
 const CONFIG: &str = r#"
 [server]
 max_ticks = 1000000
+# Normal scheduling: nine daemons run side by side here, and SCHED_FIFO run threads
+# would starve the test's own heartbeats on a 2-core machine.
+realtime_priority = 0
 
 [rigs.sim0]
 kind = "simulated"

@@ -1275,6 +1275,7 @@ impl Harness {
 
     /// Stops the runs and waits until they have ended.
     fn end_runs(&self, runs: &[String]) -> CaseResult {
+        let mut latched = Vec::new();
         for run_id in runs {
             let stopped = self.call(RunService::stop_run(
                 &self.api,
@@ -1297,29 +1298,32 @@ impl Harness {
                 "wait {run_id}: {ended:?}"
             );
             // A run that ended by a trip (a lost heartbeat, a non-finite sensor, a limit)
-            // latches its rig; reset it, so later cases still reach the accepted path.
-            if let Ok(run) = &ended {
-                let latching = ![
+            // latches its rig; reset it once every run is down, so later cases still
+            // reach the accepted path.
+            if let Ok(run) = &ended
+                && ![
                     pb::EndReason::Completed as i32,
                     pb::EndReason::Stopped as i32,
                 ]
-                .contains(&run.end_reason);
-                if latching {
-                    self.tally(format!(
-                        "latched by {:?}",
-                        pb::EndReason::try_from(run.end_reason)
-                    ));
-                    let reset = self.call(SafetyService::reset_rig(
-                        &self.api,
-                        Request::new(pb::ResetRigRequest {
-                            rig_id: run.rig_id.clone(),
-                            by: "proptest".into(),
-                        }),
-                    ));
-                    prop_assert!(reset.is_ok(), "reset {}: {reset:?}", run.rig_id);
-                }
+                .contains(&run.end_reason)
+            {
+                self.tally(format!(
+                    "latched by {:?}",
+                    pb::EndReason::try_from(run.end_reason)
+                ));
+                latched.push(run.rig_id.clone());
             }
             self.book.borrow_mut().runs.push(run_id.clone());
+        }
+        for rig_id in latched {
+            let reset = self.call(SafetyService::reset_rig(
+                &self.api,
+                Request::new(pb::ResetRigRequest {
+                    rig_id: rig_id.clone(),
+                    by: "proptest".into(),
+                }),
+            ));
+            prop_assert!(reset.is_ok(), "reset {rig_id}: {reset:?}");
         }
         self.state_changed();
         Ok(())
@@ -1406,6 +1410,16 @@ impl Harness {
         if !(1e-5..=1e-2).contains(&info.period_s) {
             return Ok(None);
         }
+        // An earlier run of random gains may have tripped and latched the rig: a helper
+        // run needs it clear (a reset with a run going is refused, and then so is this).
+        let _ = self.call(SafetyService::reset_rig(
+            &self.api,
+            Request::new(pb::ResetRigRequest {
+                rig_id: info.rig_id.clone(),
+                by: "proptest".into(),
+            }),
+        ));
+        self.state_changed();
         let request = pb::StartRunRequest {
             controller_id: controller.into(),
             trajectory: Some(pb::Trajectory {
