@@ -700,6 +700,10 @@ async fn run(cli: Cli, server_named: bool) -> Result<(), Failure> {
             } else {
                 println!("{}: {status}", cli.server);
             }
+            // A probe (a container HEALTHCHECK, a script) reads the exit status.
+            if status != "SERVING" {
+                return Err(Failure::Other(format!("{} is {status}", cli.server)));
+            }
         }
         Command::Rigs(RigsCommand::List) => {
             let rigs = call(

@@ -836,6 +836,28 @@ mod tests {
     const OP: &str = "operator-token-0123456789";
 
     #[test]
+    fn the_container_config_needs_its_tokens_and_then_serves_every_interface() {
+        let text = include_str!("../../deploy/ckcmd.docker.toml");
+        let errors = load(Some(text), &[], &Overrides::default()).unwrap_err();
+        assert_eq!(errors.len(), 2, "{errors:?}");
+        assert!(
+            errors[0].contains("CKCM_OPERATOR_TOKEN is not set"),
+            "{errors:?}"
+        );
+        let c = load(
+            Some(text),
+            &[
+                ("CKCM_OPERATOR_TOKEN", "operator-token-0123456789abcdef"),
+                ("CKCM_VIEWER_TOKEN", "viewer-token-0123456789abcdef"),
+            ],
+            &Overrides::default(),
+        )
+        .unwrap();
+        assert_eq!(c.server.listen, "0.0.0.0:50051");
+        assert_eq!(c.tokens().len(), 2);
+    }
+
+    #[test]
     fn tokens_load_from_the_file_and_the_environment() {
         let toml = format!(
             "[[auth.tokens]]\nname = \"alice\"\nrole = \"operator\"\ntoken = \"{OP}\"\n[[auth.tokens]]\nname = \"dash\"\nrole = \"viewer\"\ntoken_env = \"DASH_TOKEN\"\n"
