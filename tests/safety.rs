@@ -119,6 +119,19 @@ async fn wait_for_tick(ch: &Channel, run_id: &str, tick: u64) {
     }
 }
 
+/// A 5 s REALTIME run of `controller_id` with a step disturbance `force_n` from
+/// `from_s`, waited for until it ends.
+async fn run_pushed(ch: &Channel, controller_id: &str, force_n: [f64; 2], from_s: f64) -> pb::Run {
+    let mut request = realtime(controller_id, 5.0, 60.0);
+    request.simulation = Some(pb::SimulationOptions {
+        step_force_n: force_n.to_vec(),
+        step_start_s: from_s,
+        ..Default::default()
+    });
+    let run = start(ch, request).await.unwrap();
+    wait(ch, &run.id).await
+}
+
 async fn wait(ch: &Channel, run_id: &str) -> pb::Run {
     RunServiceClient::new(ch.clone())
         .wait_run(pb::WaitRunRequest {
@@ -465,15 +478,8 @@ async fn a_diverging_plant_trips_the_tracking_limit_at_the_first_tick_beyond_it(
     let d = daemon("diverge").await;
     let ch = d.channel().await;
     let id = controller(&ch, "tight").await;
-    let mut request = realtime(&id, 5.0, 60.0);
     // 60 N on each leg from t = 0.3 s: far more than the law rejects within 2 mm.
-    request.simulation = Some(pb::SimulationOptions {
-        step_force_n: vec![60.0, -60.0],
-        step_start_s: 0.3,
-        ..Default::default()
-    });
-    let run = start(&ch, request).await.unwrap();
-    let ended = wait(&ch, &run.id).await;
+    let ended = run_pushed(&ch, &id, [60.0, -60.0], 0.3).await;
     let halt = assert_safe_halt(
         &ch,
         &ended,
@@ -491,7 +497,7 @@ async fn a_diverging_plant_trips_the_tracking_limit_at_the_first_tick_beyond_it(
         "a trip applies zero force at its own tick"
     );
     assert_eq!(halt.bound, 0.002);
-    let samples = recording(&ch, &run.id).await;
+    let samples = recording(&ch, &ended.id).await;
     let tripped = samples.last().unwrap();
     let over = |s: &pb::Sample| s.e_m.iter().any(|e| e.abs() > 0.002);
     assert!(over(tripped));
@@ -568,14 +574,7 @@ async fn a_velocity_limit_trips_and_the_run_records_it() {
         "{}",
         refused.message()
     );
-    let mut request = realtime(&id, 5.0, 60.0);
-    request.simulation = Some(pb::SimulationOptions {
-        step_force_n: vec![200.0, 200.0],
-        step_start_s: 0.2,
-        ..Default::default()
-    });
-    let run = start(&ch, request).await.unwrap();
-    let ended = wait(&ch, &run.id).await;
+    let ended = run_pushed(&ch, &id, [200.0, 200.0], 0.2).await;
     let halt = assert_safe_halt(
         &ch,
         &ended,
