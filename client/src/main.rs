@@ -1090,3 +1090,50 @@ async fn runs(cli: &Cli, ch: &Ch, command: &RunsCommand, json: bool) -> Result<(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A subcommand option must not share the global `--timeout`'s id: clap would let
+    /// the subcommand's default overwrite the global value (this once made `lease
+    /// acquire` call with a 1 ms deadline).
+    #[test]
+    fn the_global_timeout_survives_every_subcommand() {
+        for args in [
+            &["ckcmctl", "--timeout", "7", "lease", "acquire", "sim0"][..],
+            &[
+                "ckcmctl",
+                "lease",
+                "hold",
+                "sim0",
+                "--lease-timeout",
+                "3",
+                "--timeout",
+                "7",
+            ],
+            &[
+                "ckcmctl",
+                "--timeout",
+                "7",
+                "runs",
+                "start",
+                "--controller",
+                "ctl-1",
+            ],
+            &["ckcmctl", "--timeout", "7", "paper"],
+            &["ckcmctl", "--timeout", "7", "estop"],
+        ] {
+            let cli = Cli::try_parse_from(args).unwrap();
+            assert_eq!(cli.timeout, 7.0, "{args:?}");
+        }
+        let cli = Cli::try_parse_from(["ckcmctl", "lease", "acquire", "sim0"]).unwrap();
+        assert_eq!(cli.timeout, 10.0, "the default");
+        match cli.command {
+            Command::Lease(safety::LeaseCommand::Acquire { lease_timeout, .. }) => {
+                assert_eq!(lease_timeout, 0.0)
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+}

@@ -37,8 +37,8 @@ pub enum LeaseCommand {
         /// The rig.
         rig: String,
         /// Seconds without a retain before it goes stale (0: the daemon's default).
-        #[arg(long = "lease-timeout", default_value_t = 0.0)]
-        timeout: f64,
+        #[arg(long, default_value_t = 0.0)]
+        lease_timeout: f64,
         /// Take a live lease from its holder (its runs halt LEASE_REVOKED).
         #[arg(long)]
         take_over: bool,
@@ -61,8 +61,8 @@ pub enum LeaseCommand {
         /// The rig.
         rig: String,
         /// Lease timeout, s (0: the daemon's default).
-        #[arg(long = "lease-timeout", default_value_t = 0.0)]
-        timeout: f64,
+        #[arg(long, default_value_t = 0.0)]
+        lease_timeout: f64,
         /// Take a live lease from its holder.
         #[arg(long)]
         take_over: bool,
@@ -170,13 +170,13 @@ pub async fn lease(cli: &Cli, ch: &Ch, c: &LeaseCommand, json: bool) -> Result<(
     match c {
         LeaseCommand::Acquire {
             rig,
-            timeout,
+            lease_timeout,
             take_over,
             holder,
         } => {
             let l = call(
                 cli,
-                client.acquire_lease(acquire(rig, *timeout, *take_over, holder)),
+                client.acquire_lease(acquire(rig, *lease_timeout, *take_over, holder)),
             )
             .await?;
             show_lease(&l, json);
@@ -207,13 +207,13 @@ pub async fn lease(cli: &Cli, ch: &Ch, c: &LeaseCommand, json: bool) -> Result<(
         }
         LeaseCommand::Hold {
             rig,
-            timeout,
+            lease_timeout,
             take_over,
             holder,
         } => {
             let l = call(
                 cli,
-                client.acquire_lease(acquire(rig, *timeout, *take_over, holder)),
+                client.acquire_lease(acquire(rig, *lease_timeout, *take_over, holder)),
             )
             .await?;
             show_lease(&l, json);
