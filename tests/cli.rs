@@ -54,12 +54,12 @@ fn json_of(out: &Output) -> Value {
         .unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(&out.stdout)))
 }
 
-fn start(name: &str) -> Daemon {
-    let dir = std::env::temp_dir().join(format!("ckcm-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+/// Starts ckcmd on 127.0.0.1:0 with `args` and returns it with its bound address (from
+/// the readiness line it prints once it listens).
+fn launch(args: &[&std::ffi::OsStr]) -> (Child, String) {
     let mut child = Command::new(ckcmd_path())
-        .args(["--listen", "127.0.0.1:0", "--data-dir"])
-        .arg(&dir)
+        .args(["--listen", "127.0.0.1:0"])
+        .args(args)
         .env("RUST_LOG", "warn")
         .stdout(Stdio::piped())
         .spawn()
@@ -73,16 +73,28 @@ fn start(name: &str) -> Daemon {
         .strip_prefix("ckcmd listening on ")
         .expect("readiness line")
         .to_owned();
-    let url = format!("http://{addr}");
-    // Ready when the daemon's health service says so, through the CLI itself.
+    (child, addr)
+}
+
+/// Waits until `health` (ckcmctl's arguments) reports SERVING at `url`.
+fn wait_serving(url: &str, health: &[&str]) {
     for attempt in 0.. {
-        let out = ctl(&url, &["--output", "json", "health"]);
+        let out = ctl(url, health);
         if out.status.success() && json_of(&out)["status"] == "SERVING" {
-            break;
+            return;
         }
-        assert!(attempt < 200, "ckcmd never reported SERVING");
+        assert!(attempt < 200, "ckcmd at {url} never reported SERVING");
         std::thread::sleep(std::time::Duration::from_millis(10));
     }
+}
+
+fn start(name: &str) -> Daemon {
+    let dir = std::env::temp_dir().join(format!("ckcm-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let (child, addr) = launch(&["--data-dir".as_ref(), dir.as_os_str()]);
+    let url = format!("http://{addr}");
+    // Ready when the daemon's health service says so, through the CLI itself.
+    wait_serving(&url, &["--output", "json", "health"]);
     Daemon { child, url, dir }
 }
 
@@ -763,24 +775,13 @@ fn start_tls(name: &str, pki: &certs::Pki, mtls: bool) -> Daemon {
         ),
     )
     .unwrap();
-    let mut child = Command::new(ckcmd_path())
-        .args(["--listen", "127.0.0.1:0", "--config"])
-        .arg(&config)
-        .arg("--data-dir")
-        .arg(dir.join("data"))
-        .env("RUST_LOG", "warn")
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("ckcmd starts");
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let addr = line
-        .trim()
-        .strip_prefix("ckcmd listening on ")
-        .expect("readiness line")
-        .to_owned();
+    let data = dir.join("data");
+    let (child, addr) = launch(&[
+        "--config".as_ref(),
+        config.as_os_str(),
+        "--data-dir".as_ref(),
+        data.as_os_str(),
+    ]);
     let url = format!("https://{addr}");
     let ca = pki.ca.to_str().unwrap();
     let mut health = vec!["--ca-cert", ca, "--output", "json", "health"];
@@ -792,14 +793,7 @@ fn start_tls(name: &str, pki: &certs::Pki, mtls: bool) -> Daemon {
             pki.client_key.to_str().unwrap(),
         ]);
     }
-    for attempt in 0.. {
-        let out = ctl(&url, &health);
-        if out.status.success() && json_of(&out)["status"] == "SERVING" {
-            break;
-        }
-        assert!(attempt < 200, "ckcmd never reported SERVING over TLS");
-        std::thread::sleep(std::time::Duration::from_millis(10));
-    }
+    wait_serving(&url, &health);
     Daemon { child, url, dir }
 }
 

@@ -1130,9 +1130,7 @@ mod tests {
         let cli = Cli::try_parse_from(["ckcmctl", "lease", "acquire", "sim0"]).unwrap();
         assert_eq!(cli.timeout, 10.0, "the default");
         match cli.command {
-            Command::Lease(safety::LeaseCommand::Acquire { lease_timeout, .. }) => {
-                assert_eq!(lease_timeout, 0.0)
-            }
+            Command::Lease(safety::LeaseCommand::Acquire(a)) => assert_eq!(a.lease_timeout, 0.0),
             other => panic!("{other:?}"),
         }
     }

@@ -29,23 +29,39 @@ pub struct ResetArgs {
     by: String,
 }
 
+/// What `lease acquire` and `lease hold` ask for.
+#[derive(clap::Args, Debug)]
+pub struct AcquireArgs {
+    /// The rig.
+    rig: String,
+    /// Seconds without a retain before it goes stale (0: the daemon's default). Not
+    /// `--timeout`: that is the global call timeout.
+    #[arg(long, default_value_t = 0.0)]
+    pub lease_timeout: f64,
+    /// Take a live lease from its holder (its runs halt LEASE_REVOKED).
+    #[arg(long)]
+    take_over: bool,
+    /// Holder name, for the record (the token's name wins when there is one).
+    #[arg(long, default_value = "ckcmctl")]
+    holder: String,
+}
+
+impl AcquireArgs {
+    fn request(&self) -> pb::AcquireLeaseRequest {
+        pb::AcquireLeaseRequest {
+            rig_id: self.rig.clone(),
+            holder: self.holder.clone(),
+            timeout_s: self.lease_timeout,
+            take_over: self.take_over,
+        }
+    }
+}
+
 /// `ckcmctl lease …`.
 #[derive(clap::Subcommand, Debug)]
 pub enum LeaseCommand {
     /// Acquires a rig's lease and prints its id (pass it as --lease or CKCM_LEASE).
-    Acquire {
-        /// The rig.
-        rig: String,
-        /// Seconds without a retain before it goes stale (0: the daemon's default).
-        #[arg(long, default_value_t = 0.0)]
-        lease_timeout: f64,
-        /// Take a live lease from its holder (its runs halt LEASE_REVOKED).
-        #[arg(long)]
-        take_over: bool,
-        /// Holder name, for the record.
-        #[arg(long, default_value = "ckcmctl")]
-        holder: String,
-    },
+    Acquire(AcquireArgs),
     /// Keeps a lease alive once.
     Retain {
         /// Lease id.
@@ -57,19 +73,7 @@ pub enum LeaseCommand {
         lease: String,
     },
     /// Acquires a rig's lease and retains it until interrupted (Ctrl-C), then releases it.
-    Hold {
-        /// The rig.
-        rig: String,
-        /// Lease timeout, s (0: the daemon's default).
-        #[arg(long, default_value_t = 0.0)]
-        lease_timeout: f64,
-        /// Take a live lease from its holder.
-        #[arg(long)]
-        take_over: bool,
-        /// Holder name, for the record.
-        #[arg(long, default_value = "ckcmctl")]
-        holder: String,
-    },
+    Hold(AcquireArgs),
 }
 
 fn lease_json(l: &pb::Lease) -> Value {
@@ -160,25 +164,9 @@ pub async fn reset(cli: &Cli, ch: &Ch, a: &ResetArgs, json: bool) -> Result<(), 
 /// `ckcmctl lease …`.
 pub async fn lease(cli: &Cli, ch: &Ch, c: &LeaseCommand, json: bool) -> Result<(), Failure> {
     let mut client = SafetyServiceClient::new(ch.clone());
-    let acquire =
-        |rig: &str, timeout: f64, take_over: bool, holder: &str| pb::AcquireLeaseRequest {
-            rig_id: rig.to_owned(),
-            holder: holder.to_owned(),
-            timeout_s: timeout,
-            take_over,
-        };
     match c {
-        LeaseCommand::Acquire {
-            rig,
-            lease_timeout,
-            take_over,
-            holder,
-        } => {
-            let l = call(
-                cli,
-                client.acquire_lease(acquire(rig, *lease_timeout, *take_over, holder)),
-            )
-            .await?;
+        LeaseCommand::Acquire(a) => {
+            let l = call(cli, client.acquire_lease(a.request())).await?;
             show_lease(&l, json);
         }
         LeaseCommand::Retain { lease } => {
@@ -205,17 +193,8 @@ pub async fn lease(cli: &Cli, ch: &Ch, c: &LeaseCommand, json: bool) -> Result<(
                 println!("{lease}: released");
             }
         }
-        LeaseCommand::Hold {
-            rig,
-            lease_timeout,
-            take_over,
-            holder,
-        } => {
-            let l = call(
-                cli,
-                client.acquire_lease(acquire(rig, *lease_timeout, *take_over, holder)),
-            )
-            .await?;
+        LeaseCommand::Hold(a) => {
+            let l = call(cli, client.acquire_lease(a.request())).await?;
             show_lease(&l, json);
             let every = Duration::from_secs_f64((l.timeout_s / 4.0).max(0.002));
             let mut ticker = tokio::time::interval(every);

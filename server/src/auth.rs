@@ -62,6 +62,9 @@ impl std::str::FromStr for Role {
     }
 }
 
+/// The caller's name when there is no token: authentication off, or an open method
+/// (health) called without a valid one.
+pub const ANONYMOUS: &str = "anonymous";
 /// Who is calling, as handlers see it: `request.extensions().get::<Caller>()`.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Caller {
@@ -228,7 +231,7 @@ impl Authenticator {
         authorization: Option<&HeaderValue>,
     ) -> Result<Caller, Denied> {
         let anonymous = |role| Caller {
-            name: "anonymous".into(),
+            name: ANONYMOUS.into(),
             role,
         };
         if !self.is_enabled() {

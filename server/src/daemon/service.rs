@@ -57,8 +57,8 @@ fn or_default(v: f64) -> Option<f64> {
 /// `anonymous`.
 fn caller_name<T>(req: &Request<T>, named: &str) -> String {
     match req.extensions().get::<crate::auth::Caller>() {
-        Some(caller) if caller.name != "anonymous" => caller.name.clone(),
-        _ if named.is_empty() => "anonymous".to_owned(),
+        Some(caller) if caller.name != crate::auth::ANONYMOUS => caller.name.clone(),
+        _ if named.is_empty() => crate::auth::ANONYMOUS.to_owned(),
         _ => named.chars().take(128).collect(),
     }
 }

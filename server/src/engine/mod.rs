@@ -112,8 +112,6 @@ fn check_path_limits<const N: usize, R: Reference<N>>(
     period_s: f64,
     ticks: u64,
 ) -> Result<(), EngineError> {
-    let [x_min, x_max, y_min, y_max] = safety.workspace_m;
-    let bounds = [(x_min, x_max), (y_min, y_max)];
     for k in 0..ticks {
         let t_s = k as f64 * period_s;
         let d = reference.desired(t_s);
@@ -131,14 +129,8 @@ fn check_path_limits<const N: usize, R: Reference<N>>(
         {
             return Err(broken(HaltRule::Velocity, *v, safety.velocity_max_m_s));
         }
-        for (j, &(lo, hi)) in bounds.iter().enumerate().take(N) {
-            let x = d.task[j];
-            if x < lo {
-                return Err(broken(HaltRule::Workspace, x, lo));
-            }
-            if x > hi {
-                return Err(broken(HaltRule::Workspace, x, hi));
-            }
+        if let Some((_, x, bound)) = safety.outside_workspace(&d.task) {
+            return Err(broken(HaltRule::Workspace, x, bound));
         }
         if safety.checks_condition_number() {
             let c = reference.condition_number(&d.joint.q);
@@ -278,6 +270,10 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
             }
         }
         let x = self.reference.task_position(&measurement.q);
+        // Measured where the plant measures it, else what the law used: q̇_d − ė.
+        let q_dot = measured
+            .q_dot
+            .unwrap_or_else(|| desired.joint.q_dot - out.e_dot);
         let halt = match external {
             Some(cause) => Some(Halt {
                 rule: cause.rule,
@@ -288,9 +284,6 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
                 bound: cause.bound,
             }),
             None => {
-                let q_dot = measured
-                    .q_dot
-                    .unwrap_or_else(|| desired.joint.q_dot - out.e_dot);
                 let condition_number = if self.safety.checks_condition_number() {
                     self.reference.condition_number(&measurement.q)
                 } else {
@@ -318,7 +311,6 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
                 ..
             } = self.safe_state
             {
-                let q_dot = measured.q_dot.unwrap_or(desired.joint.q_dot - out.e_dot);
                 let damping = self.clip(&(-q_dot * kd_n_s_per_m));
                 if damping.iter().all(|f| f.is_finite())
                     && measurement.q.iter().all(|q| q.is_finite())

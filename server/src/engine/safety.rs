@@ -44,6 +44,29 @@ impl SafetyLimits {
         }
     }
 
+    /// The first task-space coordinate of `x` outside the workspace box, with the bound
+    /// it crosses. NaN (no forward kinematics there) is outside any configured box.
+    #[inline]
+    pub fn outside_workspace<const N: usize>(&self, x: &Vector<N>) -> Option<(usize, f64, f64)> {
+        let [x_min, x_max, y_min, y_max] = self.workspace_m;
+        for (j, (lo, hi)) in [(x_min, x_max), (y_min, y_max)]
+            .into_iter()
+            .enumerate()
+            .take(N)
+        {
+            let v = x[j];
+            if lo.is_finite() || hi.is_finite() {
+                if !(v >= lo) {
+                    return Some((j, v, lo));
+                }
+                if !(v <= hi) {
+                    return Some((j, v, hi));
+                }
+            }
+        }
+        None
+    }
+
     /// Whether the condition number needs computing.
     pub fn checks_condition_number(&self) -> bool {
         self.condition_number_max.is_finite()
@@ -246,19 +269,8 @@ impl SafetyLimits {
         if let Some((j, x)) = first_above(v.q_dot, self.velocity_max_m_s) {
             return halt(HaltRule::Velocity, Some(j), x, self.velocity_max_m_s);
         }
-        let [x_min, x_max, y_min, y_max] = self.workspace_m;
-        let bounds = [(x_min, x_max), (y_min, y_max)];
-        for (j, &(lo, hi)) in bounds.iter().enumerate().take(N) {
-            let x = v.x[j];
-            // NaN (no forward kinematics there) is outside every box.
-            if lo.is_finite() || hi.is_finite() {
-                if !(x >= lo) {
-                    return halt(HaltRule::Workspace, Some(j), x, lo);
-                }
-                if !(x <= hi) {
-                    return halt(HaltRule::Workspace, Some(j), x, hi);
-                }
-            }
+        if let Some((j, x, bound)) = self.outside_workspace(v.x) {
+            return halt(HaltRule::Workspace, Some(j), x, bound);
         }
         if self.checks_condition_number() && !(v.condition_number <= self.condition_number_max) {
             return halt(
