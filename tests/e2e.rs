@@ -6,9 +6,9 @@ use std::process::Command;
 use std::time::Duration;
 
 use ckcm_control::{ControllerConfig, LawKind, LawParams};
+use ckcm_engine::reproduction::{PaperOptions, paper_engine, run_scheme};
 use ckcm_proto::v1 as pb;
 use ckcm_server::daemon::recorder;
-use ckcm_server::reproduction::{PaperOptions, paper_engine, run_scheme};
 use pb::controller_service_client::ControllerServiceClient;
 use pb::recording_service_client::RecordingServiceClient;
 use pb::rig_service_client::RigServiceClient;

@@ -550,8 +550,8 @@ fn print_json(value: &serde_json::Value) {
 fn law_value(name: &str) -> Result<pb::Law, Failure> {
     paper::LAWS
         .iter()
-        .find(|(_, n, _)| *n == name)
-        .map(|(l, _, _)| *l)
+        .find(|(_, kind)| kind.name() == name)
+        .map(|(l, _)| *l)
         .ok_or_else(|| Failure::Usage(format!("--law: expected one of linear, tde-linear, syn-tde-linear, syn-tde-smc, syn-tde-nftsmc, got `{name}`")))
 }
 

@@ -11,6 +11,7 @@
 
 pub mod controller;
 pub mod laws;
+pub mod paper;
 pub mod params;
 pub mod power;
 pub mod sync;

@@ -7,11 +7,11 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use ckcm_control::LawKind;
+use ckcm_engine::reproduction::{PaperOptions, paper_controller};
 use ckcm_plant_sim::TrajectorySpec;
 use ckcm_server::config::{DaemonConfig, Overrides};
 use ckcm_server::daemon::runner::ClockMode;
 use ckcm_server::daemon::{Daemon, SimulationOverrides, StartRun};
-use ckcm_server::reproduction::{PaperOptions, paper_controller};
 
 fn daemon(dir: &std::path::Path) -> Arc<Daemon> {
     let overrides = Overrides {
@@ -124,7 +124,7 @@ async fn main() {
             let run = d.start_run(request(&id, 30.0, window_s)).unwrap();
             let ended = d.wait_run(&run.id).await.unwrap().ended.unwrap();
             let halt = ended.halt.unwrap();
-            assert_eq!(halt.rule, ckcm_server::engine::HaltRule::HeartbeatLost);
+            assert_eq!(halt.rule, ckcm_engine::HaltRule::HeartbeatLost);
             late_ms.push(halt.value * 1e3);
             d.reset_rig("sim0", "bench").unwrap();
         }

@@ -281,10 +281,10 @@ impl Default for SafeStateConfig {
 
 impl SafeStateConfig {
     /// The engine's safe state at control period `period_s`.
-    pub fn engine(&self, period_s: f64) -> crate::engine::SafeState {
+    pub fn engine(&self, period_s: f64) -> ckcm_engine::SafeState {
         match self.policy {
-            SafePolicy::ZeroForce => crate::engine::SafeState::ZeroForce,
-            SafePolicy::Hold => crate::engine::SafeState::Hold {
+            SafePolicy::ZeroForce => ckcm_engine::SafeState::ZeroForce,
+            SafePolicy::Hold => ckcm_engine::SafeState::Hold {
                 kp_n_per_m: self.kp_n_per_m,
                 kd_n_s_per_m: self.kd_n_s_per_m,
                 ticks: (self.hold_s / period_s).round() as u64,
@@ -346,10 +346,10 @@ impl RigConfig {
     }
 
     /// The per-tick limits of this rig, for the engine.
-    pub fn safety_limits(&self) -> crate::engine::SafetyLimits {
+    pub fn safety_limits(&self) -> ckcm_engine::SafetyLimits {
         let l = &self.limits;
         let inf = f64::INFINITY;
-        crate::engine::SafetyLimits {
+        ckcm_engine::SafetyLimits {
             leg_min_m: self.legs.min_m,
             leg_max_m: self.legs.max_m,
             velocity_max_m_s: l.velocity_max_m_s,

@@ -6,13 +6,11 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use ckcm_control::{LawKind, Switching};
+use ckcm_engine::reproduction::{PaperOptions, paper_controller, paper_engine};
+use ckcm_engine::{EngineState, ExternalHalt, HaltRule, RunLimits, SafeState, simulated_engine};
 use ckcm_plant_sim::{SimConfig, TrajectorySpec};
 use ckcm_server::config::RigConfig;
 use ckcm_server::daemon::deadman::Deadman;
-use ckcm_server::engine::{
-    EngineState, ExternalHalt, HaltRule, RunLimits, SafeState, simulated_engine,
-};
-use ckcm_server::reproduction::{PaperOptions, paper_controller, paper_engine};
 
 struct CountingAllocator;
 

@@ -13,7 +13,7 @@ use ckcm_proto::v1 as pb;
 use super::recorder::{EndReason, TimingStats};
 use super::runner::ClockMode;
 use super::{ControllerView, DaemonError, RigView, RunView, SimulationOverrides};
-use crate::engine::{Halt, HaltRule, MetricsSummary, Sample};
+use ckcm_engine::{Halt, HaltRule, MetricsSummary, Sample};
 
 fn invalid(field: &str, rule: impl std::fmt::Display) -> DaemonError {
     DaemonError::InvalidArgument(format!("{field}: {rule}"))
@@ -1121,9 +1121,9 @@ mod tests {
         let mask =
             FieldMask::from_proto(&[pb::SampleField::E as i32, pb::SampleField::Force as i32])
                 .unwrap();
-        let mut engine = crate::reproduction::paper_engine(
+        let mut engine = ckcm_engine::reproduction::paper_engine(
             LawKind::SynTdeSmc,
-            &crate::reproduction::PaperOptions {
+            &ckcm_engine::reproduction::PaperOptions {
                 duration_s: 0.01,
                 ..Default::default()
             },

@@ -23,7 +23,7 @@ use ckcm_control::{Controller, ControllerConfig, FieldError, LawKind};
 use ckcm_plant_sim::{SimConfig, TrajectorySpec};
 
 use crate::config::{DaemonConfig, HEARTBEAT_WINDOW_RANGE_S, LEASE_TIMEOUT_RANGE_S, RigConfig};
-use crate::engine::{Halt, HaltRule, RunLimits, SetupError, simulated_engine};
+use ckcm_engine::{Halt, HaltRule, RunLimits, SetupError, simulated_engine};
 use deadman::Deadman;
 use recorder::{EndReason, Manifest, RecordingWriter};
 use runner::{ClockMode, FinalReport, RunCommand, RunHandle, Watchdogs};

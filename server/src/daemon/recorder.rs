@@ -13,10 +13,10 @@ use std::path::{Path, PathBuf};
 use ckcm_control::Vector;
 use serde::{Deserialize, Deserializer, Serialize};
 
-use crate::engine::{MetricsSummary, Sample};
+use ckcm_engine::{MetricsSummary, Sample};
 
 /// Metrics whose floats serde_json wrote as `null` (NaN, ±∞) read back as NaN (the
-/// samples' floats go through [`crate::json_float`]).
+/// samples' floats go through [`ckcm_engine::json_float`]).
 mod lenient {
     use super::*;
 
@@ -161,7 +161,7 @@ pub struct EndRecord {
     pub timing: TimingStats,
     /// Why the safe state was applied: rule, tick, trigger tick, values.
     #[serde(default)]
-    pub halt: Option<crate::engine::Halt>,
+    pub halt: Option<ckcm_engine::Halt>,
     /// Ticks with a saturated force, per joint.
     #[serde(default)]
     pub saturated_ticks: [u64; 2],
@@ -173,40 +173,40 @@ pub struct RecordedSample {
     /// Tick index.
     pub tick: u64,
     /// Run time, s.
-    #[serde(deserialize_with = "crate::json_float::f64_or_nan")]
+    #[serde(deserialize_with = "ckcm_engine::json_float::f64_or_nan")]
     pub t_s: f64,
     /// q_d, m.
-    #[serde(deserialize_with = "crate::json_float::pair_or_nan")]
+    #[serde(deserialize_with = "ckcm_engine::json_float::pair_or_nan")]
     pub q_d: [f64; 2],
     /// q, m.
-    #[serde(deserialize_with = "crate::json_float::pair_or_nan")]
+    #[serde(deserialize_with = "ckcm_engine::json_float::pair_or_nan")]
     pub q: [f64; 2],
     /// e, m.
-    #[serde(deserialize_with = "crate::json_float::pair_or_nan")]
+    #[serde(deserialize_with = "ckcm_engine::json_float::pair_or_nan")]
     pub e: [f64; 2],
     /// e_s, m.
-    #[serde(deserialize_with = "crate::json_float::pair_or_nan")]
+    #[serde(deserialize_with = "ckcm_engine::json_float::pair_or_nan")]
     pub e_s: [f64; 2],
     /// e_c, m.
-    #[serde(deserialize_with = "crate::json_float::pair_or_nan")]
+    #[serde(deserialize_with = "ckcm_engine::json_float::pair_or_nan")]
     pub e_c: [f64; 2],
     /// s.
-    #[serde(default, deserialize_with = "crate::json_float::opt_pair_or_nan")]
+    #[serde(default, deserialize_with = "ckcm_engine::json_float::opt_pair_or_nan")]
     pub s: Option<[f64; 2]>,
     /// Applied force, N.
-    #[serde(deserialize_with = "crate::json_float::pair_or_nan")]
+    #[serde(deserialize_with = "ckcm_engine::json_float::pair_or_nan")]
     pub force: [f64; 2],
     /// Ĥ, N.
-    #[serde(default, deserialize_with = "crate::json_float::opt_pair_or_nan")]
+    #[serde(default, deserialize_with = "ckcm_engine::json_float::opt_pair_or_nan")]
     pub h_hat: Option<[f64; 2]>,
     /// H − Ĥ, N.
-    #[serde(default, deserialize_with = "crate::json_float::opt_pair_or_nan")]
+    #[serde(default, deserialize_with = "ckcm_engine::json_float::opt_pair_or_nan")]
     pub estimation_error: Option<[f64; 2]>,
     /// (x, y), m.
-    #[serde(deserialize_with = "crate::json_float::pair_or_nan")]
+    #[serde(deserialize_with = "ckcm_engine::json_float::pair_or_nan")]
     pub x: [f64; 2],
     /// (x_d, y_d), m.
-    #[serde(deserialize_with = "crate::json_float::pair_or_nan")]
+    #[serde(deserialize_with = "ckcm_engine::json_float::pair_or_nan")]
     pub x_d: [f64; 2],
 }
 
@@ -433,7 +433,7 @@ mod tests {
     use super::*;
     use ckcm_control::LawKind;
 
-    use crate::reproduction::{PaperOptions, paper_controller, paper_engine};
+    use ckcm_engine::reproduction::{PaperOptions, paper_controller, paper_engine};
 
     #[test]
     fn a_recording_reads_back_bit_for_bit_with_its_manifest_and_end() {

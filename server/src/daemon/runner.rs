@@ -17,7 +17,7 @@ use tokio::sync::{oneshot, watch};
 use super::deadman::Deadman;
 use super::recorder::{EndReason, EndRecord, RecordingWriter, TimingStats};
 use super::telemetry::{Hub, SampleQueue, drain};
-use crate::engine::{
+use ckcm_engine::{
     EngineState, ExternalHalt, Halt, HaltRule, MetricsAccumulator, MetricsSummary, SimulatedEngine,
 };
 
@@ -439,7 +439,7 @@ fn run_loop(
     mut engine: SimulatedEngine,
     clock: ClockMode,
     commands: &Receiver<RunCommand>,
-    queue: &ArrayQueue<crate::engine::Sample<2>>,
+    queue: &ArrayQueue<ckcm_engine::Sample<2>>,
     status: &RunStatus,
     watchdogs: &Watchdogs,
 ) -> Outcome {

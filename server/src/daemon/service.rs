@@ -290,7 +290,7 @@ fn owed_samples(start_tick: u64, last_tick: u64, decimation: u64) -> u64 {
 type MessageStream = ReceiverStream<Result<pb::TelemetryMessage, Status>>;
 
 fn batch_message(
-    samples: &[crate::engine::Sample<2>],
+    samples: &[ckcm_engine::Sample<2>],
     decimation: u64,
     mask: FieldMask,
     lost_before: u64,

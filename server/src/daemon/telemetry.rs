@@ -12,7 +12,7 @@ use tokio::sync::mpsc;
 
 use super::recorder::RecordingWriter;
 use super::runner::RunStatus;
-use crate::engine::Sample;
+use ckcm_engine::Sample;
 
 /// Samples the drain thread moves per cycle at most.
 const DRAIN_CHUNK: usize = 4096;

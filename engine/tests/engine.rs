@@ -2,12 +2,12 @@
 //! the sample fields, saturation, parameter updates at a tick boundary, and refusals.
 
 use ckcm_control::{Controller, ControllerConfig, LawKind, LawParams, Vector};
+use ckcm_engine::reproduction::{PaperOptions, paper_engine};
+use ckcm_engine::{Engine, EngineError, EngineState, PlanarReference, RunLimits};
 use ckcm_plant_sim::{
     Kinematics, LegLimits, Plant, SimConfig, SimulatedCkcm, Trajectory, TrajectorySpec,
     WorkspaceRule,
 };
-use ckcm_server::engine::{Engine, EngineError, EngineState, PlanarReference, RunLimits};
-use ckcm_server::reproduction::{PaperOptions, paper_engine};
 
 fn reference(spec: TrajectorySpec) -> PlanarReference {
     PlanarReference {
@@ -271,9 +271,9 @@ fn a_plant_fault_ends_the_run_after_its_sample() {
 
 mod simulated_options {
     use ckcm_control::{ControllerConfig, LawKind, Vector};
+    use ckcm_engine::{RunLimits, Sample, SetupError, simulated_engine};
     use ckcm_plant_sim::disturbance::StepDisturbance;
     use ckcm_plant_sim::{DisturbanceSpec, SensorSpec, SimConfig, TrajectorySpec};
-    use ckcm_server::engine::{RunLimits, Sample, SetupError, simulated_engine};
 
     fn run(sim: SimConfig, kind: LawKind, duration_s: f64) -> Vec<Sample<2>> {
         let mut engine = simulated_engine(

@@ -1,11 +1,11 @@
 //! Offline reproduction of the paper's Tables 3-5: the five laws with Table 2's gains on
 //! the simulated 2-DOF CKCM, no daemon involved.
 //!
-//! `cargo run --release -p ckcm-server --example paper -- --json`
+//! `cargo run --release -p ckcm-engine --example paper -- --json`
 
 use anyhow::Result;
 use ckcm_control::{Switching, SyncKind, VelocitySource};
-use ckcm_server::reproduction::{PaperOptions, PaperTrajectory, render_tables, run_paper};
+use ckcm_engine::reproduction::{PaperOptions, PaperTrajectory, render_tables, run_paper};
 use clap::Parser;
 
 /// Runs LINEAR, TDE-LINEAR, Syn-TDE-LINEAR, Syn-TDE-SMC and Syn-TDE-NFTSMC on (52) and

@@ -1,9 +1,14 @@
-//! The closed-loop engine: one tick = measure, compute the law, saturate, apply, emit one
-//! sample. It owns a plant, a controller and a reference, never reads a clock and never
-//! allocates, blocks or logs per tick; pacing (real time or accelerated) is the caller's.
+//! ckcm-engine, the closed loop: one tick = measure, compute the law, check the safety
+//! limits, saturate, apply, emit one sample. An engine owns a plant, a controller and a
+//! reference, never reads a clock and never allocates, blocks or logs per tick; pacing
+//! (real time or accelerated) is the caller's. The crate depends on the laws and the
+//! plant models only — no tokio, no tonic — so Cargo itself keeps async out of the loop.
+//! It also holds the offline reproduction of the paper's Tables 3-5.
 
+pub mod json_float;
 mod metrics;
 mod reference;
+pub mod reproduction;
 mod safety;
 mod sample;
 mod simulated;

@@ -7,7 +7,7 @@
 //! rounding (re-associating one sum in the dynamics moved their AATE by 2 %).
 
 use ckcm_control::{LawKind, Switching};
-use ckcm_server::reproduction::{PaperOptions, render_tables, run_paper};
+use ckcm_engine::reproduction::{PaperOptions, render_tables, run_paper};
 
 /// docs/reproduction.md, Tables A and B: per law AATE, AASE, AACE (mm), AAEE (N),
 /// chattering (N) per joint, and max |τ| (N).

@@ -3,11 +3,12 @@
 
 use std::fmt::Write as _;
 
+use ckcm_control::paper::{self, MeasuredTables};
 use ckcm_control::{ControllerConfig, LawKind, Switching, SyncKind, VelocitySource};
 use ckcm_plant_sim::{SimConfig, TrajectorySpec};
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{
+use crate::{
     EngineState, MetricsSummary, RunLimits, SetupError, SimulatedEngine, simulated_engine,
 };
 
@@ -174,160 +175,23 @@ pub fn run_paper(options: &PaperOptions) -> Result<PaperReport, ReproductionErro
     })
 }
 
-/// The paper's printed values: (table row, law, joint) → value. Rows: AATE mm, AASE mm,
-/// AACE mm, AAEE N.
-pub mod printed {
-    use ckcm_control::LawKind;
-
-    /// Table 3, AATE per joint, mm.
-    pub fn aate_mm(kind: LawKind) -> [f64; 2] {
-        match kind {
-            LawKind::Linear => [0.32, 0.26],
-            LawKind::TdeLinear => [0.0197, 0.0192],
-            LawKind::SynTdeLinear => [0.0197, 0.0192],
-            LawKind::SynTdeSmc => [7.17e-3, 6.95e-3],
-            LawKind::SynTdeNftsmc => [4.07e-3, 5.06e-3],
-        }
-    }
-
-    /// Table 4, AASE per joint, mm (synchronized laws only).
-    pub fn aase_mm(kind: LawKind) -> Option<[f64; 2]> {
-        match kind {
-            LawKind::SynTdeLinear => Some([0.0206, 0.0206]),
-            LawKind::SynTdeSmc => Some([3.82e-3, 3.82e-3]),
-            LawKind::SynTdeNftsmc => Some([2.16e-3, 2.16e-3]),
-            _ => None,
-        }
-    }
-
-    /// Table 4, AACE per joint, mm (synchronized laws only).
-    pub fn aace_mm(kind: LawKind) -> Option<[f64; 2]> {
-        match kind {
-            LawKind::SynTdeLinear => Some([0.028, 0.016]),
-            LawKind::SynTdeSmc => Some([1.03e-2, 5.33e-3]),
-            LawKind::SynTdeNftsmc => Some([9.07e-3, 4.99e-3]),
-            _ => None,
-        }
-    }
-
-    /// Table 5, AAEE per joint, N (Syn-TDE-NFTSMC only; the paper prints "Nm").
-    pub fn aaee_n(kind: LawKind) -> Option<[f64; 2]> {
-        (kind == LawKind::SynTdeNftsmc).then_some([0.0177, 0.0172])
-    }
-}
-
-/// One row of a printed table: a label, our value, the paper's value.
-struct Row {
-    label: &'static str,
-    ours: fn(&MetricsSummary) -> Option<f64>,
-    paper: fn(LawKind) -> Option<f64>,
-}
-
-fn write_table(
-    out: &mut String,
-    report: &PaperReport,
-    title: &str,
-    kinds: &[LawKind],
-    rows: &[Row],
-) {
-    let fmt = |v: Option<f64>| v.map_or_else(|| "—".to_owned(), |v| format!("{v:.3e}"));
-    let _ = writeln!(out, "{title}  (each cell: ours | paper)");
-    let _ = write!(out, "{:<12}", "");
-    for k in kinds {
-        let _ = write!(out, "{:^25}", k.paper_label());
-    }
-    let _ = writeln!(out);
-    for row in rows {
-        let _ = write!(out, "{:<12}", row.label);
-        for k in kinds {
-            let ours = report
-                .schemes
-                .iter()
-                .find(|s| s.scheme == k.name())
-                .and_then(|s| (row.ours)(&s.metrics));
-            let cell = format!("{:>10} | {:<10}", fmt(ours), fmt((row.paper)(*k)));
-            let _ = write!(out, "{cell:^25}");
-        }
-        let _ = writeln!(out);
-    }
-    let _ = writeln!(out);
-}
-
 /// Tables 3-5 as text, ours next to the paper's ("ours | paper"), then the extra metrics.
 pub fn render_tables(report: &PaperReport) -> String {
-    let mut out = String::new();
-    let title = format!(
-        "Table 3. AATE, mm ({} s, L = {} s)",
-        report.duration_s, report.period_s
-    );
-    write_table(
-        &mut out,
-        report,
-        &title,
-        &LawKind::ALL,
-        &[
-            Row {
-                label: "e1 (mm)",
-                ours: |s| s.aate_mm.first().copied(),
-                paper: |k| Some(printed::aate_mm(k)[0]),
-            },
-            Row {
-                label: "e2 (mm)",
-                ours: |s| s.aate_mm.get(1).copied(),
-                paper: |k| Some(printed::aate_mm(k)[1]),
-            },
-        ],
-    );
-    write_table(
-        &mut out,
-        report,
-        "Table 4. AASE and AACE, mm",
-        &[
-            LawKind::SynTdeLinear,
-            LawKind::SynTdeSmc,
-            LawKind::SynTdeNftsmc,
-        ],
-        &[
-            Row {
-                label: "es1 (mm)",
-                ours: |s| s.aase_mm.first().copied(),
-                paper: |k| printed::aase_mm(k).map(|v| v[0]),
-            },
-            Row {
-                label: "es2 (mm)",
-                ours: |s| s.aase_mm.get(1).copied(),
-                paper: |k| printed::aase_mm(k).map(|v| v[1]),
-            },
-            Row {
-                label: "ec1 (mm)",
-                ours: |s| s.aace_mm.first().copied(),
-                paper: |k| printed::aace_mm(k).map(|v| v[0]),
-            },
-            Row {
-                label: "ec2 (mm)",
-                ours: |s| s.aace_mm.get(1).copied(),
-                paper: |k| printed::aace_mm(k).map(|v| v[1]),
-            },
-        ],
-    );
-    write_table(
-        &mut out,
-        report,
-        "Table 5. AAEE, N (the paper gives it for Syn-TDE-NFTSMC only)",
-        &LawKind::ALL[1..],
-        &[
-            Row {
-                label: "eest1 (N)",
-                ours: |s| s.aaee_n.as_ref().map(|v| v[0]),
-                paper: |k| printed::aaee_n(k).map(|v| v[0]),
-            },
-            Row {
-                label: "eest2 (N)",
-                ours: |s| s.aaee_n.as_ref().map(|v| v[1]),
-                paper: |k| printed::aaee_n(k).map(|v| v[1]),
-            },
-        ],
-    );
+    let measured: Vec<MeasuredTables<'_>> = report
+        .schemes
+        .iter()
+        .filter_map(|s| {
+            let kind = LawKind::ALL.into_iter().find(|k| k.name() == s.scheme)?;
+            Some(MeasuredTables {
+                kind,
+                aate_mm: &s.metrics.aate_mm,
+                aase_mm: &s.metrics.aase_mm,
+                aace_mm: &s.metrics.aace_mm,
+                aaee_n: s.metrics.aaee_n.as_deref(),
+            })
+        })
+        .collect();
+    let mut out = paper::render_tables(report.duration_s, report.period_s, &measured);
     let _ = writeln!(out, "Also measured (not in the paper):");
     let _ = writeln!(
         out,

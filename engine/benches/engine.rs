@@ -7,8 +7,8 @@ use std::time::{Duration, Instant};
 use ckcm_control::{
     Controller, ControllerConfig, JointMeasurement, JointReference, LawKind, Vector,
 };
+use ckcm_engine::reproduction::{PaperOptions, paper_engine};
 use ckcm_plant_sim::{Plant, SimConfig, SimulatedCkcm};
-use ckcm_server::reproduction::{PaperOptions, paper_engine};
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 
 fn tick(c: &mut Criterion) {
