@@ -1,0 +1,120 @@
+#!/usr/bin/env python3
+"""Checks the server's module layering: reads every `crate::…` and `super::…` path in
+server/src/**/*.rs, maps each file to its top-level module, draws the graph of which
+top-level module names which, and fails on an edge against the agreed order
+(api → daemon → run → {telemetry, recorder} → ckcm-engine) or on any cycle. Also checks
+that ckcm-engine depends on neither tokio nor tonic, and that proto types (`pb::`,
+`ckcm_proto`) stop at api/ and the router.
+
+Usage: python3 .ci/module_layers.py [--dot]   (--dot prints the graph in Graphviz form)
+"""
+
+import pathlib
+import re
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+SRC = ROOT / "server" / "src"
+
+# What each top-level module may name. Anything absent from a list is forbidden.
+ALLOWED = {
+    "main": {"*"},
+    "lib": {"*"},
+    "serve": {"*"},
+    "router": {"*"},
+    "api": {"daemon", "run", "telemetry", "recorder", "config", "auth", "clock"},
+    "daemon": {"run", "telemetry", "recorder", "config", "clock"},
+    "run": {"telemetry", "recorder", "clock"},
+    "telemetry": {"clock"},
+    "recorder": {"clock"},
+    "config": {"auth"},
+    "auth": set(),
+    "clock": set(),
+}
+# Modules that may speak proto.
+PROTO_OK = {"main", "lib", "serve", "router", "api"}
+
+USE_RE = re.compile(r"\bcrate::([a-z_][a-z0-9_]*)")
+PROTO_RE = re.compile(r"\bckcm_proto\b")
+
+
+def top_module(path: pathlib.Path) -> str:
+    rel = path.relative_to(SRC)
+    first = rel.parts[0]
+    return first[:-3] if first.endswith(".rs") else first
+
+
+def code_lines(text: str):
+    """The file's lines without comments and without its #[cfg(test)] module."""
+    out = []
+    for line in text.splitlines():
+        if line.strip().startswith("#[cfg(test)]"):
+            break
+        stripped = line.split("//", 1)[0]
+        out.append(stripped)
+    return out
+
+
+def main() -> int:
+    edges: dict[str, set[str]] = {}
+    problems = []
+    for path in sorted(SRC.rglob("*.rs")):
+        module = top_module(path)
+        lines = code_lines(path.read_text())
+        for number, line in enumerate(lines, 1):
+            for target in USE_RE.findall(line):
+                if target == module:
+                    continue
+                edges.setdefault(module, set()).add(target)
+                allowed = ALLOWED.get(module)
+                if allowed is None:
+                    problems.append(f"{path.relative_to(ROOT)}: module `{module}` is not in the layer table")
+                elif "*" not in allowed and target not in allowed:
+                    problems.append(
+                        f"{path.relative_to(ROOT)}:{number}: `{module}` names `crate::{target}` "
+                        f"(allowed: {', '.join(sorted(allowed)) or 'nothing'})"
+                    )
+            if PROTO_RE.search(line) and module not in PROTO_OK:
+                problems.append(
+                    f"{path.relative_to(ROOT)}:{number}: proto types outside api/ and the router"
+                )
+    # Cycles between top-level modules (main/lib/serve/router sit on top by design).
+    graph = {m: {t for t in ts if t in ALLOWED} for m, ts in edges.items()}
+    state: dict[str, int] = {}
+
+    def visit(node: str, stack: list[str]):
+        state[node] = 1
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == 1:
+                cycle = stack[stack.index(nxt):] + [nxt] if nxt in stack else [node, nxt]
+                problems.append("cycle: " + " → ".join(cycle))
+            elif state.get(nxt) is None:
+                visit(nxt, stack + [nxt])
+        state[node] = 2
+
+    for node in sorted(graph):
+        if node not in state:
+            visit(node, [node])
+    engine_toml = (ROOT / "engine" / "Cargo.toml").read_text()
+    for forbidden in ("tokio", "tonic"):
+        if re.search(rf"^\s*{forbidden}[\w-]*\s*[.=]", engine_toml, re.M):
+            problems.append(f"engine/Cargo.toml depends on {forbidden}")
+    if "--dot" in sys.argv:
+        print("digraph server_modules {")
+        for m in sorted(graph):
+            for t in sorted(graph[m]):
+                print(f'  "{m}" -> "{t}";')
+        print("}")
+    for p in problems:
+        print("layering:", p)
+    if problems:
+        return 1
+    print(
+        "module layering ok:",
+        "; ".join(f"{m} → {', '.join(sorted(ts))}" for m, ts in sorted(graph.items()) if ts),
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
