@@ -8,7 +8,7 @@ use std::time::Duration;
 use ckcm_control::{ControllerConfig, LawKind, LawParams};
 use ckcm_engine::reproduction::{PaperOptions, paper_engine, run_scheme};
 use ckcm_proto::v1 as pb;
-use ckcm_server::daemon::recorder;
+use ckcm_server::recorder;
 use pb::controller_service_client::ControllerServiceClient;
 use pb::recording_service_client::RecordingServiceClient;
 use pb::rig_service_client::RigServiceClient;
@@ -400,7 +400,7 @@ async fn sigterm_mid_run_exits_zero_with_a_complete_recording_ending_in_shutdown
         .join(format!("{}.jsonl", run.id));
     let rec = recorder::read(&path).unwrap();
     let end = rec.end.expect("the recording is closed with its end line");
-    assert_eq!(end.reason, recorder::EndReason::Shutdown);
+    assert_eq!(end.reason, ckcm_server::run::EndReason::Shutdown);
     assert!(
         end.ticks > 200 && end.ticks < run.total_ticks,
         "{}",

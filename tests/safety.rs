@@ -688,12 +688,9 @@ async fn sigterm_applies_the_safe_state_and_nothing_restarts() {
     wait_for_tick(&ch, &run.id, 200).await;
     assert!(d.terminate().success(), "exit 0 on SIGTERM");
     let path = d.data_dir.join("runs").join(format!("{}.jsonl", run.id));
-    let rec = ckcm_server::daemon::recorder::read(&path).unwrap();
+    let rec = ckcm_server::recorder::read(&path).unwrap();
     let end = rec.end.expect("end line written");
-    assert_eq!(
-        end.reason,
-        ckcm_server::daemon::recorder::EndReason::Shutdown
-    );
+    assert_eq!(end.reason, ckcm_server::run::EndReason::Shutdown);
     let halt = end.halt.expect("halt recorded");
     assert!(halt.tick - halt.trigger_tick <= 1, "{halt:?}");
     let last = rec.samples.last().unwrap();

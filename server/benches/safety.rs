@@ -10,8 +10,8 @@ use ckcm_control::LawKind;
 use ckcm_engine::reproduction::{PaperOptions, paper_controller};
 use ckcm_plant_sim::TrajectorySpec;
 use ckcm_server::config::{DaemonConfig, Overrides};
-use ckcm_server::daemon::runner::ClockMode;
 use ckcm_server::daemon::{Daemon, SimulationOverrides, StartRun};
+use ckcm_server::run::ClockMode;
 
 fn daemon(dir: &std::path::Path) -> Arc<Daemon> {
     let overrides = Overrides {

@@ -5,4 +5,9 @@
 pub mod auth;
 pub mod config;
 pub mod daemon;
+mod outcome;
+pub mod recorder;
+pub mod run;
+pub mod telemetry;
 pub mod tls;
+pub mod wall_clock;

@@ -10,7 +10,7 @@ use ckcm_engine::reproduction::{PaperOptions, paper_controller, paper_engine};
 use ckcm_engine::{EngineState, ExternalHalt, HaltRule, RunLimits, SafeState, simulated_engine};
 use ckcm_plant_sim::{SimConfig, TrajectorySpec};
 use ckcm_server::config::RigConfig;
-use ckcm_server::daemon::deadman::Deadman;
+use ckcm_server::run::Deadman;
 
 struct CountingAllocator;
 

@@ -10,9 +10,8 @@ use ckcm_plant_sim::trajectory::Waypoint;
 use ckcm_plant_sim::{DisturbanceSpec, SensorSpec, Trajectory, TrajectorySpec};
 use ckcm_proto::v1 as pb;
 
-use super::recorder::{EndReason, TimingStats};
-use super::runner::ClockMode;
 use super::{ControllerView, DaemonError, RigView, RunView, SimulationOverrides};
+use crate::run::{ClockMode, EndReason, TimingStats};
 use ckcm_engine::{Halt, HaltRule, MetricsSummary, Sample};
 
 fn invalid(field: &str, rule: impl std::fmt::Display) -> DaemonError {
@@ -648,7 +647,7 @@ pub fn halt_to_proto(h: &Halt) -> pb::Halt {
         joint: h.joint.map_or(0, |j| j as u32 + 1),
         value: h.value,
         bound: h.bound,
-        description: super::runner::describe_halt(h),
+        description: crate::run::describe_halt(h),
     }
 }
 

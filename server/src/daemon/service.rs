@@ -405,9 +405,9 @@ impl pb::telemetry_service_server::TelemetryService for Api {
 async fn read_recording(
     daemon: &Daemon,
     run_id: &str,
-) -> Result<super::recorder::Recording, Status> {
+) -> Result<crate::recorder::Recording, Status> {
     let path = daemon.recording_path(run_id)?;
-    tokio::task::spawn_blocking(move || super::recorder::read(&path))
+    tokio::task::spawn_blocking(move || crate::recorder::read(&path))
         .await
         .map_err(|e| Status::internal(format!("recording reader failed: {e}")))?
         .map_err(|e| Status::internal(e.to_string()))
@@ -450,9 +450,9 @@ impl pb::recording_service_server::RecordingService for Api {
         let recording = read_recording(&self.daemon, &req.into_inner().run_id).await?;
         let (tx, rx) = mpsc::channel(4);
         tokio::spawn(async move {
-            let mut text = String::from(super::recorder::CSV_HEADER);
+            let mut text = String::from(crate::recorder::CSV_HEADER);
             for s in &recording.samples {
-                text.push_str(&super::recorder::csv_line(s));
+                text.push_str(&crate::recorder::csv_line(s));
                 if text.len() >= 1 << 16 {
                     let data = std::mem::take(&mut text).into_bytes();
                     if tx.send(Ok(pb::CsvChunk { data })).await.is_err() {

@@ -1,21 +1,18 @@
 //! Telemetry fan-out: the per-run hub that keeps every sample of the run (for late
 //! subscribers and recording reads) and hands batches to each subscriber's bounded
-//! channel without ever waiting; and the drain thread that moves samples from the
-//! loop's lock-free queue to the recording and the hub.
+//! channel without ever waiting; and the type of the lock-free queue the run loop pushes
+//! its samples into.
+//!
+//! Depends only on the engine's `Sample`: the drain thread that moves samples from the
+//! queue to the recording and here lives with the run threads (`crate::run`).
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
-use std::time::Duration;
 
 use crossbeam_queue::ArrayQueue;
 use tokio::sync::mpsc;
 
-use super::recorder::RecordingWriter;
-use super::runner::RunStatus;
 use ckcm_engine::Sample;
-
-/// Samples the drain thread moves per cycle at most.
-const DRAIN_CHUNK: usize = 4096;
 
 /// One batch for one subscriber.
 #[derive(Debug)]
@@ -180,50 +177,6 @@ impl Hub {
         inner.slots.clear();
         inner.samples = Vec::new();
     }
-}
-
-/// Moves samples from the loop's queue to the recording and the hub until the loop has
-/// finished and the queue is empty; returns the writer (for its end line) and the first
-/// recording error, if any (the hub still gets every sample).
-pub fn drain(
-    queue: &ArrayQueue<Sample<2>>,
-    status: &RunStatus,
-    hub: &Hub,
-    mut writer: Option<RecordingWriter>,
-) -> (Option<RecordingWriter>, Option<String>) {
-    let mut chunk = Vec::with_capacity(DRAIN_CHUNK);
-    let mut recording_error = None;
-    loop {
-        // Read the flag before popping: if it was set, every push happened before, so
-        // an empty queue after it means the run's samples are all out.
-        let finished = status.loop_finished();
-        while chunk.len() < DRAIN_CHUNK {
-            match queue.pop() {
-                Some(s) => chunk.push(s),
-                None => break,
-            }
-        }
-        if chunk.is_empty() {
-            if finished {
-                break;
-            }
-            std::thread::sleep(Duration::from_micros(500));
-            continue;
-        }
-        if let Some(w) = writer.as_mut() {
-            for s in &chunk {
-                if let Err(e) = w.sample(s) {
-                    tracing::error!(error = %e, "recording failed; telemetry continues");
-                    recording_error = Some(e.to_string());
-                    writer = None;
-                    break;
-                }
-            }
-        }
-        hub.publish(&chunk);
-        chunk.clear();
-    }
-    (writer, recording_error)
 }
 
 /// The bounded lock-free queue from the run loop to the drain thread.

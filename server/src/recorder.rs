@@ -11,56 +11,17 @@ use std::io::{BufRead, BufReader, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use ckcm_control::Vector;
-use serde::{Deserialize, Deserializer, Serialize};
+use serde::{Deserialize, Serialize};
 
-use ckcm_engine::{MetricsSummary, Sample};
-
-/// Metrics whose floats serde_json wrote as `null` (NaN, ±∞) read back as NaN (the
-/// samples' floats go through [`ckcm_engine::json_float`]).
-mod lenient {
-    use super::*;
-
-    fn nan(v: Option<f64>) -> f64 {
-        v.unwrap_or(f64::NAN)
-    }
-
-    fn nans(v: Vec<Option<f64>>) -> Vec<f64> {
-        v.into_iter().map(nan).collect()
-    }
-
-    #[derive(Deserialize)]
-    struct Metrics {
-        aate_mm: Vec<Option<f64>>,
-        aase_mm: Vec<Option<f64>>,
-        aace_mm: Vec<Option<f64>>,
-        aaee_n: Option<Vec<Option<f64>>>,
-        rms_e_mm: Vec<Option<f64>>,
-        max_abs_e_mm: Vec<Option<f64>>,
-        max_abs_force_n: Option<f64>,
-        chattering_n: Vec<Option<f64>>,
-    }
-
-    pub fn metrics<'de, D: Deserializer<'de>>(d: D) -> Result<MetricsSummary, D::Error> {
-        let m = Metrics::deserialize(d)?;
-        Ok(MetricsSummary {
-            aate_mm: nans(m.aate_mm),
-            aase_mm: nans(m.aase_mm),
-            aace_mm: nans(m.aace_mm),
-            aaee_n: m.aaee_n.map(nans),
-            rms_e_mm: nans(m.rms_e_mm),
-            max_abs_e_mm: nans(m.max_abs_e_mm),
-            max_abs_force_n: nan(m.max_abs_force_n),
-            chattering_n: nans(m.chattering_n),
-        })
-    }
-}
+use crate::outcome::EndRecord;
+use ckcm_engine::Sample;
 
 /// The first line of a recording.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
-    /// Always `ckcm-recording`.
+    /// Always [`FORMAT`].
     pub format: String,
-    /// Format version (1).
+    /// Format version ([`FORMAT_VERSION`]).
     pub version: u32,
     /// Software that wrote it.
     pub software: String,
@@ -90,81 +51,49 @@ pub struct Manifest {
     pub started_unix_s: f64,
 }
 
-/// Loop timing statistics of a run (REALTIME; zeros for ACCELERATED).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct TimingStats {
-    /// Ticks measured.
-    pub samples: u64,
-    /// Period error percentiles and maximum, s.
-    pub p50_s: f64,
-    /// 99th percentile, s.
-    pub p99_s: f64,
-    /// 99.9th percentile, s.
-    pub p999_s: f64,
-    /// Maximum, s.
-    pub max_s: f64,
-    /// Ticks that ended after the next deadline.
-    pub overruns: u64,
-    /// Ticks that started a whole period or more late.
-    pub missed_ticks: u64,
-}
+/// The format name every manifest carries.
+pub const FORMAT: &str = "ckcm-recording";
+/// The format version this build writes.
+pub const FORMAT_VERSION: u32 = 1;
 
-/// How a run ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum EndReason {
-    /// Every tick ran.
-    Completed,
-    /// A client stopped it.
-    Stopped,
-    /// The plant faulted.
-    Fault,
-    /// The daemon shut down.
-    Shutdown,
-    /// The telemetry queue overflowed (REALTIME).
-    Overflow,
-    /// An operator pressed the e-stop.
-    Estop,
-    /// The client session's heartbeat lapsed.
-    HeartbeatLost,
-    /// The lease the run was started under was not retained.
-    LeaseLost,
-    /// Another operator took the lease over.
-    LeaseRevoked,
-    /// A safety limit tripped (see `halt`).
-    LimitTrip,
-}
-
-impl EndReason {
-    /// Whether the rig stays latched after this end until an explicit reset.
-    pub fn latches(self) -> bool {
-        !matches!(
-            self,
-            EndReason::Completed | EndReason::Stopped | EndReason::Shutdown
-        )
+impl Manifest {
+    /// The manifest of one run in this build's format and version, naming this build as
+    /// the software that wrote it.
+    // One argument per field of the file's first line: a parameter struct would be a
+    // second copy of `Manifest`, and the format fields are what this constructor owns.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        run_id: &str,
+        rig_id: &str,
+        controller_id: &str,
+        controller: ckcm_control::ControllerConfig,
+        plant: ckcm_plant_sim::SimConfig,
+        trajectory: ckcm_plant_sim::TrajectorySpec,
+        clock: &str,
+        duration_s: f64,
+        period_s: f64,
+        total_ticks: u64,
+        force_limit_n: Option<[f64; 2]>,
+        started_unix_s: f64,
+    ) -> Self {
+        Manifest {
+            format: FORMAT.into(),
+            version: FORMAT_VERSION,
+            software: format!("ckcmd {}", env!("CARGO_PKG_VERSION")),
+            run_id: run_id.to_owned(),
+            rig_id: rig_id.to_owned(),
+            controller_id: controller_id.to_owned(),
+            controller,
+            plant,
+            trajectory,
+            clock: clock.to_owned(),
+            duration_s,
+            period_s,
+            total_ticks,
+            force_limit_n,
+            started_unix_s,
+        }
     }
-}
-
-/// The last line of a recording.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct EndRecord {
-    /// Why the run ended.
-    pub reason: EndReason,
-    /// The fault, for `fault`.
-    pub fault: Option<String>,
-    /// Ticks run (= sample lines written).
-    pub ticks: u64,
-    /// Final metrics.
-    #[serde(deserialize_with = "lenient::metrics")]
-    pub metrics: MetricsSummary,
-    /// Loop timing.
-    pub timing: TimingStats,
-    /// Why the safe state was applied: rule, tick, trigger tick, values.
-    #[serde(default)]
-    pub halt: Option<ckcm_engine::Halt>,
-    /// Ticks with a saturated force, per joint.
-    #[serde(default)]
-    pub saturated_ticks: [u64; 2],
 }
 
 /// One tick as stored.
@@ -431,9 +360,28 @@ pub fn csv_line(s: &Sample<2>) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::outcome::{EndReason, TimingStats};
     use ckcm_control::LawKind;
 
     use ckcm_engine::reproduction::{PaperOptions, paper_controller, paper_engine};
+
+    /// The manifest of an accelerated paper run of `kind` on a default plant.
+    fn paper_manifest(kind: LawKind, options: &PaperOptions, total_ticks: u64) -> Manifest {
+        Manifest::new(
+            "r1",
+            "sim0",
+            "c1",
+            paper_controller(kind, options),
+            ckcm_plant_sim::SimConfig::default(),
+            ckcm_plant_sim::TrajectorySpec::Paper,
+            "accelerated",
+            options.duration_s,
+            options.period_s,
+            total_ticks,
+            None,
+            0.0,
+        )
+    }
 
     #[test]
     fn a_recording_reads_back_bit_for_bit_with_its_manifest_and_end() {
@@ -444,23 +392,7 @@ mod tests {
         let mut engine = paper_engine(LawKind::SynTdeNftsmc, &options).unwrap();
         let dir = std::env::temp_dir().join(format!("ckcm-recorder-test-{}", std::process::id()));
         let path = dir.join("run.jsonl");
-        let manifest = Manifest {
-            format: "ckcm-recording".into(),
-            version: 1,
-            software: "test".into(),
-            run_id: "r1".into(),
-            rig_id: "sim0".into(),
-            controller_id: "c1".into(),
-            controller: paper_controller(LawKind::SynTdeNftsmc, &options),
-            plant: ckcm_plant_sim::SimConfig::default(),
-            trajectory: ckcm_plant_sim::TrajectorySpec::Paper,
-            clock: "accelerated".into(),
-            duration_s: 0.05,
-            period_s: options.period_s,
-            total_ticks: engine.total_ticks(),
-            force_limit_n: None,
-            started_unix_s: 0.0,
-        };
+        let manifest = paper_manifest(LawKind::SynTdeNftsmc, &options, engine.total_ticks());
         let mut writer = RecordingWriter::create(&path, &manifest).unwrap();
         let mut samples = Vec::new();
         engine.run_to_end(|s| {
@@ -500,23 +432,7 @@ mod tests {
         let mut engine = paper_engine(LawKind::SynTdeSmc, &options).unwrap();
         let dir = std::env::temp_dir().join(format!("ckcm-recorder-nan-{}", std::process::id()));
         let path = dir.join("run.jsonl");
-        let manifest = Manifest {
-            format: "ckcm-recording".into(),
-            version: 1,
-            software: "test".into(),
-            run_id: "r1".into(),
-            rig_id: "sim0".into(),
-            controller_id: "c1".into(),
-            controller: paper_controller(LawKind::SynTdeSmc, &options),
-            plant: ckcm_plant_sim::SimConfig::default(),
-            trajectory: ckcm_plant_sim::TrajectorySpec::Paper,
-            clock: "accelerated".into(),
-            duration_s: 0.01,
-            period_s: options.period_s,
-            total_ticks: 1,
-            force_limit_n: None,
-            started_unix_s: 0.0,
-        };
+        let manifest = paper_manifest(LawKind::SynTdeSmc, &options, 1);
         let mut writer = RecordingWriter::create(&path, &manifest).unwrap();
         let mut sample = engine.step().unwrap();
         sample.x = Vector::<2>::new(f64::NAN, f64::INFINITY);

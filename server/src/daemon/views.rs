@@ -1,0 +1,156 @@
+//! What the daemon hands out and takes in: the views of rigs, controllers, runs and
+//! leases that handlers convert to replies, and the inputs of a run. Plain data, copied
+//! out of the registry under its lock, so no handler holds the lock while it replies.
+
+use std::path::PathBuf;
+
+use ckcm_control::{ControllerConfig, LawKind};
+use ckcm_plant_sim::{DisturbanceSpec, SensorSpec, TrajectorySpec};
+
+use crate::config::RigConfig;
+use crate::run::{ClockMode, EndReason, FinalReport, LiveSnapshot};
+use ckcm_engine::Halt;
+
+/// A rig as the daemon sees it.
+#[derive(Clone, Debug)]
+pub struct RigView {
+    /// Id.
+    pub id: String,
+    /// Configuration.
+    pub config: RigConfig,
+    /// The run going on it.
+    pub active_run: Option<String>,
+    /// The e-stop latched on it, until a reset.
+    pub estop: Option<EstopRecord>,
+    /// The fault latched by its last run's end, until a reset.
+    pub latch: Option<Latch>,
+    /// Its lease, if one was acquired and not released.
+    pub lease: Option<LeaseView>,
+}
+
+/// An e-stop, latched on a rig until an explicit reset.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EstopRecord {
+    /// Who pressed it.
+    pub by: String,
+    /// When, s since the Unix epoch.
+    pub at_unix_s: f64,
+    /// The run it halted, if one was going.
+    pub run_id: Option<String>,
+}
+
+/// The end of a rig's last run that keeps the rig from starting another until a reset.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Latch {
+    /// The run.
+    pub run_id: String,
+    /// How it ended.
+    pub reason: EndReason,
+    /// The rule, tick and values, for a halt.
+    pub halt: Option<Halt>,
+    /// The fault in words.
+    pub fault: Option<String>,
+}
+
+/// A rig's lease as clients see it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LeaseView {
+    /// Lease id (the credential commands carry).
+    pub id: String,
+    /// Rig.
+    pub rig_id: String,
+    /// Who holds it.
+    pub holder: String,
+    /// Its timeout, s.
+    pub timeout_s: f64,
+    /// Whether it went stale (not retained within its timeout): anyone may acquire it.
+    pub stale: bool,
+    /// Seconds since it was last retained.
+    pub since_retained_s: f64,
+    /// When it was acquired, s since the Unix epoch.
+    pub acquired_unix_s: f64,
+    /// The holder it was taken over from, if it was.
+    pub taken_over_from: Option<String>,
+}
+
+/// A controller as the daemon sees it.
+#[derive(Clone, Debug)]
+pub struct ControllerView {
+    /// Id.
+    pub id: String,
+    /// Its rig.
+    pub rig_id: String,
+    /// Law, gains, options.
+    pub config: ControllerConfig,
+    /// The run it is in.
+    pub active_run: Option<String>,
+}
+
+/// A run as the daemon sees it.
+#[derive(Clone, Debug)]
+pub struct RunView {
+    /// Id.
+    pub id: String,
+    /// Rig.
+    pub rig_id: String,
+    /// Controller.
+    pub controller_id: String,
+    /// Law.
+    pub law: LawKind,
+    /// Pacing.
+    pub clock: ClockMode,
+    /// Period, s.
+    pub period_s: f64,
+    /// Ticks planned.
+    pub total_ticks: u64,
+    /// Ticks done.
+    pub ticks_done: u64,
+    /// Live metrics and timing.
+    pub live: LiveSnapshot,
+    /// Set once ended.
+    pub ended: Option<FinalReport>,
+    /// Samples lost by slow subscribers.
+    pub telemetry_dropped: u64,
+    /// Recording file.
+    pub recording_path: PathBuf,
+    /// Wall-clock time of tick 0's deadline, s since the Unix epoch.
+    pub started_unix_s: f64,
+    /// Whether the run thread runs with SCHED_FIFO priority.
+    pub realtime_elevated: bool,
+    /// The heartbeat window, s (`None`: no heartbeat needed).
+    pub heartbeat_window_s: Option<f64>,
+    /// The lease it was started under.
+    pub lease_id: Option<String>,
+}
+
+/// A run's inputs after conversion from the request.
+#[derive(Clone, Debug)]
+pub struct StartRun {
+    /// Which controller.
+    pub controller_id: String,
+    /// Desired path.
+    pub trajectory: TrajectorySpec,
+    /// Length, s.
+    pub duration_s: f64,
+    /// Pacing.
+    pub clock: ClockMode,
+    /// Simulation options applied on top of the rig's configuration.
+    pub simulation: SimulationOverrides,
+    /// Heartbeat window, s (`None`: the configured default).
+    pub heartbeat_window_s: Option<f64>,
+    /// The lease the caller holds on the rig, if any.
+    pub lease_id: Option<String>,
+}
+
+/// Per-run options of a simulated rig.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SimulationOverrides {
+    /// Mass factor (1: none).
+    pub mass_scale: Option<f64>,
+    /// Disturbance.
+    pub disturbance: DisturbanceSpec,
+    /// Sensor model.
+    pub sensor: Option<SensorSpec>,
+    /// RK4 substeps per period, instead of the rig's.
+    pub substeps: Option<u32>,
+}

@@ -1,0 +1,208 @@
+//! The run loop: one tick per iteration, paced by absolute deadlines for a REALTIME run
+//! (sleep, then spin the last stretch, so lateness never accumulates), as fast as the
+//! drain allows for an ACCELERATED one; and the period-error statistics it keeps.
+//!
+//! Runs on the run's own OS thread. Per tick it neither allocates, nor logs, nor takes a
+//! lock it could wait on: commands come through `try_recv`, outside halts through one
+//! atomic load, samples go out through the lock-free queue, and the live snapshot is
+//! published with `try_lock`.
+
+use std::sync::atomic::Ordering;
+use std::sync::mpsc::Receiver;
+use std::time::{Duration, Instant};
+
+use crossbeam_queue::ArrayQueue;
+use hdrhistogram::Histogram;
+
+use super::status::RunStatus;
+use super::{ClockMode, RunCommand, Watchdogs};
+use crate::outcome::{EndReason, TimingStats, describe_halt, end_reason};
+use crate::wall_clock::unix_now;
+use ckcm_engine::{EngineState, ExternalHalt, Halt, HaltRule, Sample, SimulatedEngine};
+
+/// Ticks between two publications of live metrics and timing.
+const PUBLISH_EVERY: u64 = 64;
+/// Ticks between two recomputations of the timing percentiles (a scan of the
+/// histogram's buckets, tens of microseconds: kept rare so it never costs a deadline).
+const TIMING_EVERY: u64 = 4096;
+/// The last stretch before a deadline is spun, not slept (sleep overshoots by ~50-100 µs).
+const SPIN_WINDOW: Duration = Duration::from_micros(200);
+
+/// Period-error statistics of a REALTIME loop; fixed-size once created.
+struct Timing {
+    histogram: Histogram<u64>,
+    max_ns: u64,
+    overruns: u64,
+    missed: u64,
+}
+
+impl Timing {
+    fn new() -> Self {
+        Timing {
+            // 1 ns to 100 s at 2 significant digits (1 % resolution): allocated here,
+            // never resized.
+            histogram: Histogram::new_with_bounds(1, 100_000_000_000, 2).expect("valid bounds"),
+            max_ns: 0,
+            overruns: 0,
+            missed: 0,
+        }
+    }
+
+    fn record(&mut self, error_ns: u64) {
+        self.histogram.saturating_record(error_ns.max(1));
+        self.max_ns = self.max_ns.max(error_ns);
+    }
+
+    fn stats(&self) -> TimingStats {
+        let q = |p: f64| self.histogram.value_at_quantile(p) as f64 * 1e-9;
+        TimingStats {
+            samples: self.histogram.len(),
+            p50_s: q(0.5),
+            p99_s: q(0.99),
+            p999_s: q(0.999),
+            max_s: self.max_ns as f64 * 1e-9,
+            overruns: self.overruns,
+            missed_ticks: self.missed,
+        }
+    }
+}
+
+/// How a loop ended.
+pub(super) struct Outcome {
+    pub(super) reason: EndReason,
+    pub(super) fault: Option<String>,
+    pub(super) halt: Option<Halt>,
+}
+
+impl Outcome {
+    pub(super) fn plain(reason: EndReason, fault: Option<String>) -> Self {
+        Outcome {
+            reason,
+            fault,
+            halt: None,
+        }
+    }
+}
+
+/// Runs `engine` to its end, pushing every sample into `queue`; applies the safe state
+/// last and publishes the final snapshot.
+pub(super) fn run_loop(
+    mut engine: SimulatedEngine,
+    clock: ClockMode,
+    commands: &Receiver<RunCommand>,
+    queue: &ArrayQueue<Sample<2>>,
+    status: &RunStatus,
+    watchdogs: &Watchdogs,
+) -> Outcome {
+    let period = Duration::from_secs_f64(engine.period_s());
+    let mut timing = Timing::new();
+    let start = Instant::now() + period;
+    let now_unix_s = unix_now();
+    if let Ok(mut started) = status.started_unix_s.lock() {
+        *started = now_unix_s + (start - Instant::now()).as_secs_f64();
+    }
+    let mut timing_snapshot = TimingStats::default();
+    let mut publish = |engine: &SimulatedEngine, timing: &Timing| {
+        if engine.tick().is_multiple_of(TIMING_EVERY) {
+            timing_snapshot = timing.stats();
+        }
+        if let Ok(mut live) = status.live.try_lock() {
+            live.metrics = *engine.metrics();
+            live.timing = timing_snapshot;
+            live.saturated_ticks = engine.saturated_ticks();
+        }
+    };
+    let watched = watchdogs.any();
+    let outcome = 'ticks: loop {
+        let tick = engine.tick();
+        if clock == ClockMode::Realtime {
+            let deadline = start + period.mul_f64(tick as f64);
+            let now = Instant::now();
+            if now + SPIN_WINDOW < deadline {
+                std::thread::sleep(deadline - now - SPIN_WINDOW);
+            }
+            while Instant::now() < deadline {
+                std::hint::spin_loop();
+            }
+            let late = Instant::now() - deadline;
+            timing.record(late.as_nanos() as u64);
+            if late >= period {
+                timing.missed += 1;
+            }
+        }
+        while let Ok(RunCommand::Update {
+            mut controller,
+            reply,
+        }) = commands.try_recv()
+        {
+            let effective = engine.swap_controller_parameters(&mut controller);
+            let _ = reply.send((effective, controller));
+        }
+        // Outside causes first (an e-stop, a stop), then the timers: one atomic load,
+        // and a clock read when a timer is armed.
+        let external = match status.requested_halt() {
+            Some((rule, trigger_tick)) => Some(ExternalHalt {
+                rule,
+                trigger_tick,
+                value: f64::NAN,
+                bound: f64::NAN,
+            }),
+            None if watched => watchdogs.lapsed(Instant::now(), tick),
+            None => None,
+        };
+        let Some(mut sample) = engine.step_with(external) else {
+            break ending(engine.state());
+        };
+        loop {
+            match queue.push(sample) {
+                Ok(()) => break,
+                Err(back) if clock == ClockMode::Accelerated => {
+                    // Simulated time can pause: wait for the drain thread to make room.
+                    sample = back;
+                    std::thread::yield_now();
+                }
+                Err(_) => {
+                    break 'ticks Outcome::plain(
+                        EndReason::Overflow,
+                        Some("telemetry queue overflow".into()),
+                    );
+                }
+            }
+        }
+        status.ticks_done.store(engine.tick(), Ordering::Relaxed);
+        if clock == ClockMode::Realtime
+            && Instant::now() > start + period.mul_f64(engine.tick() as f64)
+        {
+            timing.overruns += 1;
+        }
+        if engine.tick().is_multiple_of(PUBLISH_EVERY) {
+            publish(&engine, &timing);
+        }
+        if !engine.state().is_stepping() {
+            break ending(engine.state());
+        }
+    };
+    engine.make_safe();
+    status.ticks_done.store(engine.tick(), Ordering::Relaxed);
+    // The final snapshot must land: wait for the lock this once.
+    if let Ok(mut live) = status.live.lock() {
+        live.metrics = *engine.metrics();
+        live.timing = timing.stats();
+        live.saturated_ticks = engine.saturated_ticks();
+    }
+    outcome
+}
+
+/// The outcome of an engine that stopped running.
+fn ending(state: EngineState) -> Outcome {
+    match state {
+        EngineState::Faulted(fault) => Outcome::plain(EndReason::Fault, Some(fault.to_string())),
+        EngineState::Halted(halt) | EngineState::Holding(halt) => Outcome {
+            reason: end_reason(halt.rule),
+            fault: (halt.rule != HaltRule::Stopped && halt.rule != HaltRule::Shutdown)
+                .then(|| describe_halt(&halt)),
+            halt: Some(halt),
+        },
+        EngineState::Running | EngineState::Finished => Outcome::plain(EndReason::Completed, None),
+    }
+}

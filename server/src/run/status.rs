@@ -1,0 +1,142 @@
+//! What a run shares between its loop thread, its drain thread and the request
+//! handlers: progress counters, the live snapshot, the final report, and the halt cell.
+//!
+//! Locking: the counters and the halt cell are atomics. The loop publishes the live
+//! snapshot with `try_lock` (it never waits on a handler), except once at its end; the
+//! start time's lock is taken once by the loop, before its first tick. The final report
+//! goes out through a `watch` channel, which handlers await.
+
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicU8, AtomicU64, Ordering};
+
+use tokio::sync::watch;
+
+use crate::outcome::{EndReason, TimingStats};
+use ckcm_engine::{Halt, HaltRule, MetricsAccumulator, MetricsSummary};
+
+/// What the loop publishes while it runs (`Copy`: published with `try_lock`, no
+/// allocation).
+#[derive(Clone, Copy, Debug)]
+pub struct LiveSnapshot {
+    /// Metrics so far.
+    pub metrics: MetricsAccumulator<2>,
+    /// Loop timing so far.
+    pub timing: TimingStats,
+    /// Ticks with a saturated force, per joint.
+    pub saturated_ticks: [u64; 2],
+}
+
+/// The end of a run, once its recording is closed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FinalReport {
+    /// Why it ended.
+    pub reason: EndReason,
+    /// The plant fault, if any.
+    pub fault: Option<String>,
+    /// Ticks run.
+    pub ticks: u64,
+    /// Final metrics.
+    pub metrics: MetricsSummary,
+    /// Loop timing.
+    pub timing: TimingStats,
+    /// Set if the recording could not be written completely.
+    pub recording_error: Option<String>,
+    /// Why the safe state was applied, for every end but completion and plant faults.
+    pub halt: Option<Halt>,
+    /// Ticks with a saturated force, per joint.
+    pub saturated_ticks: [u64; 2],
+}
+
+/// State shared by the loop, the drain thread and the handlers.
+pub struct RunStatus {
+    pub(super) started_unix_s: Mutex<f64>,
+    pub(super) elevated: AtomicBool,
+    pub(super) ticks_done: AtomicU64,
+    pub(super) loop_finished: AtomicBool,
+    pub(super) live: Mutex<LiveSnapshot>,
+    pub(super) ended: watch::Sender<Option<FinalReport>>,
+    /// A [`HaltRule::code`] asked from outside (0: none); the first one wins.
+    halt_request: AtomicU8,
+    /// The loop's tick count when that request came.
+    halt_trigger_tick: AtomicU64,
+}
+
+impl RunStatus {
+    /// The status of a run that has not started: nothing done, nothing asked.
+    pub(super) fn new() -> Self {
+        let (ended, _) = watch::channel(None);
+        RunStatus {
+            started_unix_s: Mutex::new(0.0),
+            elevated: AtomicBool::new(false),
+            ticks_done: AtomicU64::new(0),
+            loop_finished: AtomicBool::new(false),
+            live: Mutex::new(LiveSnapshot {
+                metrics: MetricsAccumulator::new(),
+                timing: TimingStats::default(),
+                saturated_ticks: [0; 2],
+            }),
+            ended,
+            halt_request: AtomicU8::new(0),
+            halt_trigger_tick: AtomicU64::new(0),
+        }
+    }
+
+    /// Wall-clock time of tick 0's deadline, s since the Unix epoch (0 until the loop starts).
+    pub fn started_unix_s(&self) -> f64 {
+        *self
+            .started_unix_s
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Whether the run thread got SCHED_FIFO priority.
+    pub fn elevated(&self) -> bool {
+        self.elevated.load(Ordering::Relaxed)
+    }
+
+    /// Ticks done so far.
+    pub fn ticks_done(&self) -> u64 {
+        self.ticks_done.load(Ordering::Relaxed)
+    }
+
+    /// Whether the loop has pushed its last sample.
+    pub fn loop_finished(&self) -> bool {
+        self.loop_finished.load(Ordering::Acquire)
+    }
+
+    /// The latest live snapshot.
+    pub fn live(&self) -> LiveSnapshot {
+        *self.live.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// The final report, once the run has ended and its recording is closed.
+    pub fn ended(&self) -> Option<FinalReport> {
+        self.ended.borrow().clone()
+    }
+
+    /// Asks the loop to apply the safe state at its next tick and end with `rule`.
+    /// Lock-free and never full; `false` if another cause was asked first.
+    pub fn request_halt(&self, rule: HaltRule) -> bool {
+        let trigger = self.ticks_done();
+        let first = self
+            .halt_request
+            .compare_exchange(0, rule.code(), Ordering::AcqRel, Ordering::Acquire)
+            .is_ok();
+        if first {
+            self.halt_trigger_tick.store(trigger, Ordering::Release);
+        }
+        first
+    }
+
+    /// The outside cause asked for, if any, with its trigger tick.
+    #[inline]
+    pub(super) fn requested_halt(&self) -> Option<(HaltRule, u64)> {
+        let rule = HaltRule::from_code(self.halt_request.load(Ordering::Acquire))?;
+        Some((rule, self.halt_trigger_tick.load(Ordering::Acquire)))
+    }
+
+    /// A receiver that sees the final report when it comes.
+    pub fn watch_end(&self) -> watch::Receiver<Option<FinalReport>> {
+        self.ended.subscribe()
+    }
+}
