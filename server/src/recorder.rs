@@ -363,36 +363,42 @@ mod tests {
     use crate::outcome::{EndReason, TimingStats};
     use ckcm_control::LawKind;
 
+    use ckcm_engine::SimulatedEngine;
     use ckcm_engine::reproduction::{PaperOptions, paper_controller, paper_engine};
 
-    /// The manifest of an accelerated paper run of `kind` on a default plant.
-    fn paper_manifest(kind: LawKind, options: &PaperOptions, total_ticks: u64) -> Manifest {
-        Manifest::new(
+    /// A paper engine of `kind` for `duration_s`, its manifest (an accelerated run on a
+    /// default plant), and a recording path in a scratch folder named after `test`.
+    fn paper_run(
+        kind: LawKind,
+        duration_s: f64,
+        test: &str,
+    ) -> (SimulatedEngine, Manifest, PathBuf) {
+        let options = PaperOptions {
+            duration_s,
+            ..PaperOptions::default()
+        };
+        let engine = paper_engine(kind, &options).unwrap();
+        let manifest = Manifest::new(
             "r1",
             "sim0",
             "c1",
-            paper_controller(kind, options),
+            paper_controller(kind, &options),
             ckcm_plant_sim::SimConfig::default(),
             ckcm_plant_sim::TrajectorySpec::Paper,
             "accelerated",
-            options.duration_s,
+            duration_s,
             options.period_s,
-            total_ticks,
+            engine.total_ticks(),
             None,
             0.0,
-        )
+        );
+        let dir = std::env::temp_dir().join(format!("ckcm-recorder-{test}-{}", std::process::id()));
+        (engine, manifest, dir.join("run.jsonl"))
     }
 
     #[test]
     fn a_recording_reads_back_bit_for_bit_with_its_manifest_and_end() {
-        let options = PaperOptions {
-            duration_s: 0.05,
-            ..PaperOptions::default()
-        };
-        let mut engine = paper_engine(LawKind::SynTdeNftsmc, &options).unwrap();
-        let dir = std::env::temp_dir().join(format!("ckcm-recorder-test-{}", std::process::id()));
-        let path = dir.join("run.jsonl");
-        let manifest = paper_manifest(LawKind::SynTdeNftsmc, &options, engine.total_ticks());
+        let (mut engine, manifest, path) = paper_run(LawKind::SynTdeNftsmc, 0.05, "test");
         let mut writer = RecordingWriter::create(&path, &manifest).unwrap();
         let mut samples = Vec::new();
         engine.run_to_end(|s| {
@@ -417,7 +423,7 @@ mod tests {
         let csv = csv_line(&samples[3]);
         assert_eq!(csv.matches(',').count(), CSV_HEADER.matches(',').count());
         assert!(csv.starts_with("3,"));
-        std::fs::remove_dir_all(dir).ok();
+        std::fs::remove_dir_all(path.parent().unwrap()).ok();
     }
 
     #[test]
@@ -425,14 +431,7 @@ mod tests {
         // A faulted run's last samples, and x where q has no forward kinematics, are not
         // finite; such a recording could not be read at all (ReadRecording, ExportCsv
         // and Subscribe from_start answered INTERNAL).
-        let options = PaperOptions {
-            duration_s: 0.01,
-            ..PaperOptions::default()
-        };
-        let mut engine = paper_engine(LawKind::SynTdeSmc, &options).unwrap();
-        let dir = std::env::temp_dir().join(format!("ckcm-recorder-nan-{}", std::process::id()));
-        let path = dir.join("run.jsonl");
-        let manifest = paper_manifest(LawKind::SynTdeSmc, &options, 1);
+        let (mut engine, manifest, path) = paper_run(LawKind::SynTdeSmc, 0.01, "nan");
         let mut writer = RecordingWriter::create(&path, &manifest).unwrap();
         let mut sample = engine.step().unwrap();
         sample.x = Vector::<2>::new(f64::NAN, f64::INFINITY);
@@ -466,7 +465,7 @@ mod tests {
             end.metrics.aate_mm[1],
             engine.metrics().summary().aate_mm[1]
         );
-        std::fs::remove_dir_all(dir).ok();
+        std::fs::remove_dir_all(path.parent().unwrap()).ok();
     }
 
     #[test]

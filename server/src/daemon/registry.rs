@@ -26,6 +26,25 @@ pub(super) fn creation_order(id: &str) -> u64 {
         .unwrap_or(u64::MAX)
 }
 
+/// The entry `id` of `map`, or NOT_FOUND naming `kind`.
+fn entry<'a, T>(
+    map: &'a BTreeMap<String, T>,
+    kind: &'static str,
+    id: &str,
+) -> Result<&'a T, DaemonError> {
+    map.get(id).ok_or_else(|| DaemonError::not_found(kind, id))
+}
+
+/// The entry `id` of `map` to change, or NOT_FOUND naming `kind`.
+fn entry_mut<'a, T>(
+    map: &'a mut BTreeMap<String, T>,
+    kind: &'static str,
+    id: &str,
+) -> Result<&'a mut T, DaemonError> {
+    map.get_mut(id)
+        .ok_or_else(|| DaemonError::not_found(kind, id))
+}
+
 /// A configured rig and what happened on it.
 pub(super) struct RigEntry {
     pub(super) config: RigConfig,
@@ -126,37 +145,27 @@ impl Registry {
 
     /// The rig `id`, or NOT_FOUND.
     pub(super) fn rig(&self, id: &str) -> Result<&RigEntry, DaemonError> {
-        self.rigs
-            .get(id)
-            .ok_or_else(|| DaemonError::not_found("rig", id))
+        entry(&self.rigs, "rig", id)
     }
 
     /// The rig `id` to change, or NOT_FOUND.
     pub(super) fn rig_mut(&mut self, id: &str) -> Result<&mut RigEntry, DaemonError> {
-        self.rigs
-            .get_mut(id)
-            .ok_or_else(|| DaemonError::not_found("rig", id))
+        entry_mut(&mut self.rigs, "rig", id)
     }
 
     /// The controller `id`, or NOT_FOUND.
     pub(super) fn controller(&self, id: &str) -> Result<&ControllerEntry, DaemonError> {
-        self.controllers
-            .get(id)
-            .ok_or_else(|| DaemonError::not_found("controller", id))
+        entry(&self.controllers, "controller", id)
     }
 
     /// The controller `id` to change, or NOT_FOUND.
     pub(super) fn controller_mut(&mut self, id: &str) -> Result<&mut ControllerEntry, DaemonError> {
-        self.controllers
-            .get_mut(id)
-            .ok_or_else(|| DaemonError::not_found("controller", id))
+        entry_mut(&mut self.controllers, "controller", id)
     }
 
     /// The run `id`, or NOT_FOUND.
     pub(super) fn run(&self, id: &str) -> Result<&RunEntry, DaemonError> {
-        self.runs
-            .get(id)
-            .ok_or_else(|| DaemonError::not_found("run", id))
+        entry(&self.runs, "run", id)
     }
 
     /// The rig whose current lease is `lease_id`, or NOT_FOUND.
