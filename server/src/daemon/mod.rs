@@ -2,9 +2,9 @@
 //! gRPC services expose, in domain types. Handlers convert proto to these types, call
 //! one method, and convert back.
 //!
-//! The operations are grouped by concern: [`controllers`], [`runs`] (a pure run plan,
-//! then its launch) and [`safety`] (e-stop, reset, leases), all methods of [`Daemon`]
-//! over the [`registry`]; the types handlers see are in [`views`] and [`error`].
+//! The operations are grouped by concern: `controllers`, `runs` (a pure run plan,
+//! then its launch) and `safety` (e-stop, reset, leases), all methods of [`Daemon`]
+//! over the `registry`; the types handlers see are in `views` and `error`.
 //!
 //! Locking: one `std::sync::Mutex` around the registry, held only for short, non-async
 //! critical sections (never across an `.await`). Run threads never take it: they talk

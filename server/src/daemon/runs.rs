@@ -1,5 +1,5 @@
-//! Runs: starting one (a pure [`RunPlan::resolve`] that checks and prepares everything,
-//! then [`Daemon::launch`] that creates the recording and spawns the threads), reading,
+//! Runs: starting one (a pure `RunPlan::resolve` that checks and prepares everything,
+//! then `Daemon::launch` that creates the recording and spawns the threads), reading,
 //! listing, stopping, heartbeats, waiting for the end, and the ways to its telemetry and
 //! recording.
 

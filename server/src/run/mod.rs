@@ -4,8 +4,8 @@
 //! ACCELERATED run waits for room instead, since its time can pause). A second thread
 //! per run drains the queue into the recording and the telemetry hub.
 //!
-//! Threads and locks: the loop thread ([`pacing`]) takes no lock it could wait on while
-//! ticking; the drain thread ([`drain`]) takes the hub's lock once per chunk; handlers
+//! Threads and locks: the loop thread (`pacing`) takes no lock it could wait on while
+//! ticking; the drain thread (`drain`) takes the hub's lock once per chunk; handlers
 //! reach a run only through its [`RunHandle`]: the bounded command channel, the atomics
 //! and `watch` of its [`RunStatus`], and its hub. No run thread touches the daemon's
 //! registry.
