@@ -2,7 +2,7 @@
 """Checks the server's module layering: reads every `crate::…` and `super::…` path in
 server/src/**/*.rs, maps each file to its top-level module, draws the graph of which
 top-level module names which, and fails on an edge against the agreed order
-(api → daemon → run → {telemetry, recorder} → ckcm-engine) or on any cycle. Also checks
+(api → daemon → run → {telemetry, recorder} → outcome → ckcm-engine) or on any cycle. Also checks
 that ckcm-engine depends on neither tokio nor tonic, and that proto types (`pb::`,
 `ckcm_proto`) stop at api/ and the router.
 
@@ -22,14 +22,16 @@ ALLOWED = {
     "lib": {"*"},
     "serve": {"*"},
     "router": {"*"},
-    "api": {"daemon", "run", "telemetry", "recorder", "config", "auth", "clock"},
-    "daemon": {"run", "telemetry", "recorder", "config", "clock"},
-    "run": {"telemetry", "recorder", "clock"},
-    "telemetry": {"clock"},
-    "recorder": {"clock"},
+    "api": {"daemon", "run", "telemetry", "recorder", "outcome", "config", "auth", "wall_clock"},
+    "daemon": {"run", "telemetry", "recorder", "outcome", "config", "wall_clock"},
+    "run": {"telemetry", "recorder", "outcome", "wall_clock"},
+    "telemetry": {"wall_clock"},
+    "recorder": {"outcome", "wall_clock"},
+    # The run's end types, below both the run threads and the recording's end line.
+    "outcome": set(),
     "config": {"auth"},
     "auth": set(),
-    "clock": set(),
+    "wall_clock": set(),
 }
 # Modules that may speak proto.
 PROTO_OK = {"main", "lib", "serve", "router", "api"}
