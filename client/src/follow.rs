@@ -11,7 +11,9 @@ use pb::run_service_client::RunServiceClient;
 use pb::telemetry_service_client::TelemetryServiceClient;
 use serde_json::json;
 
-use crate::{Ch, Failure, output, print_json};
+use crate::connect::Ch;
+use crate::failure::Failure;
+use crate::output::{self, print_json};
 
 /// Running error figures over the samples received.
 #[derive(Default)]

@@ -13,13 +13,51 @@ pub enum Format {
     Json,
 }
 
-fn enum_name(name: Option<&str>) -> String {
-    name.unwrap_or("UNKNOWN").to_owned()
+/// The proto name of an enum field's value (`RUN_STATE_ENDED`), `UNKNOWN` for a
+/// number the proto does not define.
+fn enum_name<E: TryFrom<i32>>(value: i32, as_str_name: impl Fn(&E) -> &'static str) -> String {
+    E::try_from(value)
+        .map_or("UNKNOWN", |e| as_str_name(&e))
+        .to_owned()
+}
+
+/// The proto name without its enum's prefix (`ENDED`), for table cells.
+fn short_name<E: TryFrom<i32>>(
+    value: i32,
+    as_str_name: impl Fn(&E) -> &'static str,
+    prefix: &str,
+) -> String {
+    enum_name(value, as_str_name)
+        .trim_start_matches(prefix)
+        .to_owned()
 }
 
 /// The proto name of a law.
 pub fn law_name(value: i32) -> String {
-    enum_name(pb::Law::try_from(value).ok().map(|l| l.as_str_name()))
+    enum_name(value, pb::Law::as_str_name)
+}
+
+/// Prints one JSON document on stdout.
+pub fn print_json(value: &Value) {
+    println!(
+        "{}",
+        serde_json::to_string_pretty(value).unwrap_or_default()
+    );
+}
+
+/// Prints a list: `{"KEY": [...]}` for scripts, or the table `rows` makes for people.
+pub fn print_list<T>(
+    json: bool,
+    key: &str,
+    items: &[T],
+    item_json: impl Fn(&T) -> Value,
+    rows: impl FnOnce(&[T]) -> String,
+) {
+    if json {
+        print_json(&json!({ key: items.iter().map(item_json).collect::<Vec<_>>() }));
+    } else {
+        print!("{}", rows(items));
+    }
 }
 
 /// JSON of a rig.
@@ -27,9 +65,9 @@ pub fn rig_json(r: &pb::Rig) -> Value {
     let m = r.model.clone().unwrap_or_default();
     json!({
         "id": r.id,
-        "kind": enum_name(pb::RigKind::try_from(r.kind).ok().map(|k| k.as_str_name())),
+        "kind": enum_name(r.kind, pb::RigKind::as_str_name),
         "dof": r.dof,
-        "state": enum_name(pb::RigState::try_from(r.state).ok().map(|k| k.as_str_name())),
+        "state": enum_name(r.state, pb::RigState::as_str_name),
         "active_run_id": r.active_run_id,
         "model": {
             "m_kg": m.m_kg, "m1_kg": m.m1_kg, "d_m": m.d_m, "ls_m": m.ls_m,
@@ -47,7 +85,7 @@ pub fn rig_json(r: &pb::Rig) -> Value {
         "estop": r.estop.as_ref().map(|e| json!({"by": e.by, "at_unix_s": e.at_unix_s, "run_id": e.run_id})),
         "latched": r.latched.as_ref().map(|l| json!({
             "run_id": l.run_id,
-            "end_reason": enum_name(pb::EndReason::try_from(l.end_reason).ok().map(|k| k.as_str_name())),
+            "end_reason": enum_name(l.end_reason, pb::EndReason::as_str_name),
             "halt": l.halt.as_ref().map(halt_json),
             "fault": l.fault,
         })),
@@ -58,7 +96,7 @@ pub fn rig_json(r: &pb::Rig) -> Value {
 /// A halt record: rule, ticks, values.
 pub fn halt_json(h: &pb::Halt) -> Value {
     json!({
-        "rule": enum_name(pb::HaltRule::try_from(h.rule).ok().map(|k| k.as_str_name())),
+        "rule": enum_name(h.rule, pb::HaltRule::as_str_name),
         "tick": h.tick, "trigger_tick": h.trigger_tick, "joint": h.joint,
         "value": h.value, "bound": h.bound, "description": h.description,
     })
@@ -67,9 +105,9 @@ pub fn halt_json(h: &pb::Halt) -> Value {
 fn gains_json(spec: &pb::ControllerSpec) -> Value {
     use pb::law_gains::Gains;
     let switching = |s: &Option<pb::Switching>| {
-        s.as_ref().map(|s| {
-            json!({"kind": enum_name(pb::switching::Kind::try_from(s.kind).ok().map(|k| k.as_str_name())), "phi": s.phi})
-        })
+        s.as_ref().map(
+            |s| json!({"kind": enum_name(s.kind, pb::switching::Kind::as_str_name), "phi": s.phi}),
+        )
     };
     match spec.gains.as_ref().and_then(|g| g.gains.as_ref()) {
         Some(Gains::Linear(g)) | Some(Gains::TdeLinear(g)) => {
@@ -98,8 +136,8 @@ pub fn controller_json(c: &pb::Controller) -> Value {
         "law": law_name(c.law),
         "active_run_id": c.active_run_id,
         "period_s": spec.period_s,
-        "sync": enum_name(pb::SyncMatrix::try_from(spec.sync).ok().map(|k| k.as_str_name())),
-        "velocity": enum_name(pb::VelocitySource::try_from(spec.velocity).ok().map(|k| k.as_str_name())),
+        "sync": enum_name(spec.sync, pb::SyncMatrix::as_str_name),
+        "velocity": enum_name(spec.velocity, pb::VelocitySource::as_str_name),
         "preload_n": spec.preload_n,
         "gains": gains_json(&spec),
     })
@@ -124,9 +162,9 @@ pub fn run_json(r: &pb::Run) -> Value {
         "rig_id": r.rig_id,
         "controller_id": r.controller_id,
         "law": law_name(r.law),
-        "clock": enum_name(pb::Clock::try_from(r.clock).ok().map(|k| k.as_str_name())),
-        "state": enum_name(pb::RunState::try_from(r.state).ok().map(|k| k.as_str_name())),
-        "end_reason": enum_name(pb::EndReason::try_from(r.end_reason).ok().map(|k| k.as_str_name())),
+        "clock": enum_name(r.clock, pb::Clock::as_str_name),
+        "state": enum_name(r.state, pb::RunState::as_str_name),
+        "end_reason": enum_name(r.end_reason, pb::EndReason::as_str_name),
         "fault": r.fault,
         "ticks_done": r.ticks_done,
         "total_ticks": r.total_ticks,
@@ -190,24 +228,10 @@ pub fn run_rows(runs: &[pb::Run]) -> String {
             vec![
                 r.id.clone(),
                 r.rig_id.clone(),
-                law_name(r.law).trim_start_matches("LAW_").to_owned(),
-                enum_name(pb::Clock::try_from(r.clock).ok().map(|k| k.as_str_name()))
-                    .trim_start_matches("CLOCK_")
-                    .to_owned(),
-                enum_name(
-                    pb::RunState::try_from(r.state)
-                        .ok()
-                        .map(|k| k.as_str_name()),
-                )
-                .trim_start_matches("RUN_STATE_")
-                .to_owned(),
-                enum_name(
-                    pb::EndReason::try_from(r.end_reason)
-                        .ok()
-                        .map(|k| k.as_str_name()),
-                )
-                .trim_start_matches("END_REASON_")
-                .to_owned(),
+                short_name(r.law, pb::Law::as_str_name, "LAW_"),
+                short_name(r.clock, pb::Clock::as_str_name, "CLOCK_"),
+                short_name(r.state, pb::RunState::as_str_name, "RUN_STATE_"),
+                short_name(r.end_reason, pb::EndReason::as_str_name, "END_REASON_"),
                 format!("{}/{}", r.ticks_done, r.total_ticks),
                 aate,
             ]
@@ -226,4 +250,32 @@ pub fn run_rows(runs: &[pb::Run]) -> String {
         ],
         &rows,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn enum_values_are_named_as_the_proto_does() {
+        assert_eq!(law_name(pb::Law::SynTdeSmc as i32), "LAW_SYN_TDE_SMC");
+        assert_eq!(law_name(99), "UNKNOWN");
+        let state = pb::RunState::Ended as i32;
+        assert_eq!(
+            short_name(state, pb::RunState::as_str_name, "RUN_STATE_"),
+            "ENDED"
+        );
+    }
+
+    #[test]
+    fn tables_align_their_columns() {
+        let text = table(
+            &["A", "LONG"],
+            &[
+                vec!["wide cell".into(), "x".into()],
+                vec!["b".into(), String::new()],
+            ],
+        );
+        assert_eq!(text, "A          LONG\nwide cell  x\nb\n");
+    }
 }

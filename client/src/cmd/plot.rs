@@ -8,11 +8,26 @@ use pb::recording_service_client::RecordingServiceClient;
 use pb::run_service_client::RunServiceClient;
 use serde_json::{Value, json};
 
+use super::{Session, paper};
+use crate::connect::Ch;
+use crate::failure::Failure;
 use crate::figures::{self, FigureFile, Series};
-use crate::{Ch, Failure};
+use crate::output::print_json;
+
+/// `ckcmctl plot RUN… --out DIR`.
+pub async fn plot(s: &Session, ids: &[String], out: &Path) -> Result<(), Failure> {
+    let runs = get_runs(&s.channel, ids).await?;
+    let files = plot_runs(&s.channel, &runs, out).await?;
+    if s.json {
+        print_json(&json!({"files": files_json(&files)}));
+    } else {
+        print!("{}", files_text(&files));
+    }
+    Ok(())
+}
 
 /// Every recorded sample of one ended run.
-pub async fn recorded_series(ch: &Ch, run_id: &str, label: &str) -> Result<Series, Failure> {
+async fn recorded_series(ch: &Ch, run_id: &str, label: &str) -> Result<Series, Failure> {
     let mut stream = RecordingServiceClient::new(ch.clone())
         .read_recording(pb::ReadRecordingRequest {
             run_id: run_id.to_owned(),
@@ -30,10 +45,7 @@ pub async fn recorded_series(ch: &Ch, run_id: &str, label: &str) -> Result<Serie
 
 /// The legend label of a run: its law, with the run id when two runs share a law.
 fn labels(runs: &[pb::Run]) -> Vec<String> {
-    let laws: Vec<String> = runs
-        .iter()
-        .map(|r| crate::paper::display_name(r.law))
-        .collect();
+    let laws: Vec<String> = runs.iter().map(|r| paper::display_name(r.law)).collect();
     laws.iter()
         .zip(runs)
         .map(|(law, r)| {
@@ -56,7 +68,7 @@ pub async fn plot_runs(ch: &Ch, runs: &[pb::Run], dir: &Path) -> Result<Vec<Figu
 }
 
 /// Fetches runs by id (NOT_FOUND names the one missing).
-pub async fn get_runs(ch: &Ch, ids: &[String]) -> Result<Vec<pb::Run>, Failure> {
+async fn get_runs(ch: &Ch, ids: &[String]) -> Result<Vec<pb::Run>, Failure> {
     let mut client = RunServiceClient::new(ch.clone());
     let mut runs = Vec::with_capacity(ids.len());
     for id in ids {
@@ -71,7 +83,7 @@ pub async fn get_runs(ch: &Ch, ids: &[String]) -> Result<Vec<pb::Run>, Failure> 
 }
 
 /// The files as one JSON value: `[{"path","format","width","height"}]`.
-pub fn files_json(files: &[FigureFile]) -> Value {
+fn files_json(files: &[FigureFile]) -> Value {
     files
         .iter()
         .map(|f| json!({"path": f.path, "format": f.format, "width": f.width, "height": f.height}))

@@ -5,14 +5,15 @@
 
 use ckcm_proto::v1 as pb;
 
-use crate::Failure;
+use super::values::TrajectoryKind;
+use crate::failure::Failure;
 
 /// The desired path of a run.
 #[derive(clap::Args, Debug, Clone)]
 pub struct TrajectoryArgs {
     /// paper ((52) as printed), circle, line, minimum-jerk or waypoints.
-    #[arg(long, default_value = "paper")]
-    pub trajectory: String,
+    #[arg(long, value_enum, default_value_t = TrajectoryKind::Paper)]
+    pub trajectory: TrajectoryKind,
     /// circle: centre X,Y, m.
     #[arg(
         long,
@@ -116,15 +117,15 @@ impl TrajectoryArgs {
     /// The API's trajectory.
     pub fn to_proto(&self) -> Result<pb::Trajectory, Failure> {
         use pb::trajectory::{Circle, Kind, Line, MinimumJerk, Paper, Waypoints};
-        let kind = match self.trajectory.as_str() {
-            "paper" => Kind::Paper(Paper {}),
-            "circle" => Kind::Circle(Circle {
+        let kind = match self.trajectory {
+            TrajectoryKind::Paper => Kind::Paper(Paper {}),
+            TrajectoryKind::Circle => Kind::Circle(Circle {
                 center: Some(parse_point(&self.center, "--center")?),
                 radius_m: self.radius,
                 angular_velocity_rad_s: self.angular_velocity,
                 phase_rad: self.phase,
             }),
-            "line" => {
+            TrajectoryKind::Line => {
                 let (start, end) = endpoints(self)?;
                 Kind::Line(Line {
                     start: Some(start),
@@ -132,7 +133,7 @@ impl TrajectoryArgs {
                     duration_s: self.move_duration,
                 })
             }
-            "minimum-jerk" => {
+            TrajectoryKind::MinimumJerk => {
                 let (start, end) = endpoints(self)?;
                 Kind::MinimumJerk(MinimumJerk {
                     start: Some(start),
@@ -140,7 +141,7 @@ impl TrajectoryArgs {
                     duration_s: self.move_duration,
                 })
             }
-            "waypoints" => {
+            TrajectoryKind::Waypoints => {
                 if self.waypoints.is_empty() {
                     return Err(Failure::Usage(
                         "--waypoint: at least one T:X,Y is required with --trajectory waypoints"
@@ -164,11 +165,6 @@ impl TrajectoryArgs {
                     })
                     .collect::<Result<Vec<_>, Failure>>()?;
                 Kind::Waypoints(Waypoints { points })
-            }
-            other => {
-                return Err(Failure::Usage(format!(
-                    "--trajectory: expected paper, circle, line, minimum-jerk or waypoints, got `{other}`"
-                )));
             }
         };
         Ok(pb::Trajectory { kind: Some(kind) })
@@ -284,8 +280,11 @@ mod tests {
         assert!(m.starts_with("--from: expected X,Y"), "{m}");
         let m = usage(probe(&["--trajectory", "waypoints"]).trajectory.to_proto());
         assert!(m.starts_with("--waypoint: at least one"), "{m}");
-        let m = usage(probe(&["--trajectory", "spiral"]).trajectory.to_proto());
-        assert!(m.contains("got `spiral`"), "{m}");
+        // An unknown kind does not even parse (clap's usage error, exit 2).
+        let e = Probe::try_parse_from(["probe", "--trajectory", "spiral"])
+            .err()
+            .expect("spiral is no trajectory");
+        assert_eq!(e.kind(), clap::error::ErrorKind::InvalidValue);
         let m = usage(probe(&["--substeps", "0"]).simulation.to_proto());
         assert!(m.starts_with("--substeps"), "{m}");
     }

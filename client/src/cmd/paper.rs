@@ -1,6 +1,8 @@
 //! `ckcmctl paper`: the paper's comparison through the daemon — the five laws with
 //! Table 2's gains, (52) for 20 s ACCELERATED over real gRPC — printed as Tables 3-5 next
-//! to the paper's values, or as the same JSON document as the offline example.
+//! to the paper's values, or as the same JSON document as the offline example; on the
+//! named daemon, or on a private one when none is named and the default address does
+//! not answer.
 
 use ckcm_control::LawKind;
 use ckcm_control::paper::{MeasuredTables, render_tables};
@@ -8,6 +10,13 @@ use ckcm_proto::v1 as pb;
 use pb::controller_service_client::ControllerServiceClient;
 use pb::run_service_client::RunServiceClient;
 use serde_json::{Value, json};
+
+use super::plot;
+use crate::cli::{ConnectionArgs, PaperArgs};
+use crate::connect::{Ch, ConnectError, connect_to};
+use crate::failure::Failure;
+use crate::local_daemon::LocalDaemon;
+use crate::output;
 
 /// The five laws in the paper's order, as the API names them and as the tables do.
 pub const LAWS: [(pb::Law, LawKind); 5] = [
@@ -39,16 +48,80 @@ pub struct Options {
     pub simulation: pb::SimulationOptions,
 }
 
+impl Options {
+    /// The comparison `ckcmctl paper` was asked for (a usage error names the flag that
+    /// does not form a trajectory or simulation).
+    pub fn from_args(p: &PaperArgs) -> Result<Self, Failure> {
+        Ok(Self {
+            rig: p.rig.clone(),
+            duration_s: p.length.duration,
+            period_s: p.period,
+            trajectory: p.trajectory.to_proto()?,
+            sync: p.sync.into(),
+            velocity: p.velocity.into(),
+            switching: p.switching,
+            simulation: p.simulation.to_proto()?,
+        })
+    }
+}
+
+/// `ckcmctl paper`: connects to --server, or, when none was named and the default does
+/// not answer, to a private ckcmd started for the command (and stopped after it).
+pub async fn paper(
+    flags: &ConnectionArgs,
+    timeout_s: f64,
+    server_named: bool,
+    p: &PaperArgs,
+    json: bool,
+) -> Result<(), Failure> {
+    let options = Options::from_args(p)?;
+    let (ch, local) = match connect_to(flags, &flags.server, timeout_s).await {
+        Ok(ch) => (ch, None),
+        Err(ConnectError::Unreachable(_)) if !server_named => {
+            let local = LocalDaemon::start()
+                .await
+                .map_err(|e| Failure::Other(format!("no daemon at {}; {e}", flags.server)))?;
+            eprintln!(
+                "no daemon at {}; started a private ckcmd at {} for this command",
+                flags.server, local.url
+            );
+            (connect_to(flags, &local.url, timeout_s).await?, Some(local))
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let outcome = compare(&ch, p, &options, json || p.json).await;
+    if let Some(local) = local {
+        local.stop().await;
+    }
+    outcome
+}
+
+/// Runs the comparison on `ch` and prints it (and draws it with --out).
+async fn compare(ch: &Ch, p: &PaperArgs, options: &Options, json: bool) -> Result<(), Failure> {
+    let ended = run(ch, options).await?;
+    if json {
+        println!("{}", json_report(options, &ended));
+    } else {
+        print!("{}", tables(options, &ended));
+    }
+    if let Some(dir) = &p.out {
+        let files = plot::plot_runs(ch, &ended, dir).await?;
+        // stdout carries the tables or the JSON document; the file list goes to stderr.
+        eprint!("{}", plot::files_text(&files));
+    }
+    Ok(())
+}
+
 /// The paper's name of a law (`Syn-TDE-NFTSMC`), or its proto name when unknown.
 pub fn display_name(law: i32) -> String {
     LAWS.iter().find(|(l, _)| *l as i32 == law).map_or_else(
-        || crate::output::law_name(law),
+        || output::law_name(law),
         |(_, kind)| kind.paper_label().to_owned(),
     )
 }
 
 /// Runs the five laws one after another and returns the ended runs.
-pub async fn run(channel: &crate::Ch, o: &Options) -> Result<Vec<pb::Run>, tonic::Status> {
+pub async fn run(channel: &Ch, o: &Options) -> Result<Vec<pb::Run>, tonic::Status> {
     let mut controllers = ControllerServiceClient::new(channel.clone());
     let mut runs = RunServiceClient::new(channel.clone());
     let mut ended = Vec::new();
@@ -104,14 +177,13 @@ pub fn json_report(o: &Options, runs: &[pb::Run]) -> Value {
         .iter()
         .zip(LAWS)
         .map(|(r, (_, kind))| {
-            let m = r.metrics.clone().unwrap_or_default();
-            json!({
-                "scheme": kind.name(),
-                "aate_mm": m.aate_mm, "aase_mm": m.aase_mm, "aace_mm": m.aace_mm,
-                "aaee_n": if m.aaee_n.is_empty() { Value::Null } else { json!(m.aaee_n) },
-                "rms_e_mm": m.rms_e_mm, "max_abs_e_mm": m.max_abs_e_mm,
-                "max_abs_force_n": m.max_abs_force_n, "chattering_n": m.chattering_n,
-            })
+            // The run's metrics as `runs get` shows them, less the tick count.
+            let metrics = output::metrics_json(&r.metrics.clone().unwrap_or_default());
+            let mut scheme = json!({"scheme": kind.name()});
+            if let (Value::Object(scheme), Value::Object(metrics)) = (&mut scheme, metrics) {
+                scheme.extend(metrics.into_iter().filter(|(key, _)| key != "ticks"));
+            }
+            scheme
         })
         .collect();
     json!({"duration_s": o.duration_s, "period_s": o.period_s, "schemes": schemes})

@@ -1,0 +1,267 @@
+//! `ckcmctl controllers create|get|list|set|delete`, and the `--set NAME=VALUE[,VALUE…]`
+//! assignments `set` applies to a controller's specification before sending it whole.
+
+use ckcm_proto::v1 as pb;
+use pb::controller_service_client::ControllerServiceClient;
+use serde_json::json;
+
+use super::Session;
+use crate::cli::{ControllersCommand, values};
+use crate::failure::Failure;
+use crate::output::{self, print_json, print_list};
+
+/// One controller, as a line for people or its JSON.
+fn show(c: &pb::Controller, json: bool) {
+    if json {
+        print_json(&output::controller_json(c));
+        return;
+    }
+    let running = if c.active_run_id.is_empty() {
+        String::new()
+    } else {
+        format!(", running {}", c.active_run_id)
+    };
+    println!(
+        "{} on {}: {} (period {} s){running}",
+        c.id,
+        c.rig_id,
+        output::law_name(c.law),
+        c.spec.as_ref().map_or(0.0, |s| s.period_s),
+    );
+}
+
+/// The table of controllers.
+fn controller_rows(list: &[pb::Controller]) -> String {
+    let rows: Vec<Vec<String>> = list
+        .iter()
+        .map(|c| {
+            vec![
+                c.id.clone(),
+                c.rig_id.clone(),
+                output::law_name(c.law),
+                c.active_run_id.clone(),
+            ]
+        })
+        .collect();
+    output::table(&["CONTROLLER", "RIG", "LAW", "ACTIVE RUN"], &rows)
+}
+
+/// `ckcmctl controllers …`.
+pub async fn controllers(s: &Session, command: &ControllersCommand) -> Result<(), Failure> {
+    let mut client = ControllerServiceClient::new(s.channel.clone());
+    let get = |controller: &String| pb::GetControllerRequest {
+        controller_id: controller.clone(),
+    };
+    match command {
+        ControllersCommand::Create {
+            rig,
+            law,
+            switching,
+        } => {
+            let request = pb::CreateControllerRequest {
+                rig_id: rig.clone(),
+                source: Some(pb::create_controller_request::Source::Preset(
+                    pb::Law::from(*law).into(),
+                )),
+                preset_switching: Some(*switching),
+            };
+            show(&s.call(client.create_controller(request)).await?, s.json);
+        }
+        ControllersCommand::Get { controller } => {
+            show(
+                &s.call(client.get_controller(get(controller))).await?,
+                s.json,
+            );
+        }
+        ControllersCommand::List { rig } => {
+            let request = pb::ListControllersRequest {
+                rig_id: rig.clone().unwrap_or_default(),
+            };
+            let list = s.call(client.list_controllers(request)).await?.controllers;
+            print_list(
+                s.json,
+                "controllers",
+                &list,
+                output::controller_json,
+                controller_rows,
+            );
+        }
+        ControllersCommand::Set {
+            controller,
+            assignments,
+        } => {
+            let current = s.call(client.get_controller(get(controller))).await?;
+            let mut spec = current.spec.unwrap_or_default();
+            for a in assignments {
+                apply_assignment(&mut spec, a)?;
+            }
+            let request = pb::UpdateControllerRequest {
+                controller_id: controller.clone(),
+                spec: Some(spec),
+                lease_id: s.lease_id(),
+            };
+            let reply = s.call(client.update_controller(request)).await?;
+            let updated = reply.controller.unwrap_or_default();
+            if s.json {
+                print_json(
+                    &json!({"controller": output::controller_json(&updated), "applied_to_run": reply.applied_to_run, "effective_tick": reply.effective_tick}),
+                );
+            } else if reply.applied_to_run {
+                println!(
+                    "{}: updated; the running loop uses the new gains from tick {}",
+                    updated.id, reply.effective_tick
+                );
+            } else {
+                println!("{}: updated (not running)", updated.id);
+            }
+        }
+        ControllersCommand::Delete { controller } => {
+            let request = pb::DeleteControllerRequest {
+                controller_id: controller.clone(),
+            };
+            s.call(client.delete_controller(request)).await?;
+            if s.json {
+                print_json(&json!({"deleted": controller}));
+            } else {
+                println!("{controller}: deleted");
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Applies `NAME=VALUE[,VALUE…]` to a controller specification. Ranges are the
+/// daemon's to check; this rejects only what names nothing or is not a number.
+pub fn apply_assignment(spec: &mut pb::ControllerSpec, assignment: &str) -> Result<(), Failure> {
+    use pb::law_gains::Gains;
+    let usage = |m: String| Failure::Usage(format!("--set {assignment}: {m}"));
+    let (name, value) = assignment
+        .split_once('=')
+        .ok_or_else(|| usage("expected NAME=VALUE".into()))?;
+    if name == "period_s" {
+        spec.period_s = value
+            .parse()
+            .map_err(|_| usage("period_s takes one number".into()))?;
+        return Ok(());
+    }
+    let gains = spec
+        .gains
+        .as_mut()
+        .and_then(|g| g.gains.as_mut())
+        .ok_or_else(|| usage("the controller has no gains".into()))?;
+    if name == "switching" {
+        let switching =
+            values::switching(value).map_err(|e| Failure::Usage(format!("--set {e}")))?;
+        let slot = match gains {
+            Gains::SynTdeSmc(g) => &mut g.switching,
+            Gains::SynTdeNftsmc(g) => &mut g.switching,
+            _ => {
+                return Err(usage(
+                    "only the sliding-mode laws have a switching function".into(),
+                ));
+            }
+        };
+        *slot = Some(switching);
+        return Ok(());
+    }
+    if matches!(name, "p1" | "q1" | "p2" | "q2") {
+        let Gains::SynTdeNftsmc(g) = gains else {
+            return Err(usage(format!("{name} exists only for syn-tde-nftsmc")));
+        };
+        let v: i64 = value
+            .parse()
+            .map_err(|_| usage(format!("{name} takes one integer")))?;
+        match name {
+            "p1" => g.p1 = v,
+            "q1" => g.q1 = v,
+            "p2" => g.p2 = v,
+            _ => g.q2 = v,
+        }
+        return Ok(());
+    }
+    let values: Vec<f64> = value
+        .split(',')
+        .map(|v| v.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| usage("values must be numbers separated by commas".into()))?;
+    let slot: Option<&mut Vec<f64>> = match (gains, name) {
+        (Gains::Linear(g) | Gains::TdeLinear(g), "mbar_kg") => Some(&mut g.mbar_kg),
+        (Gains::Linear(g) | Gains::TdeLinear(g), "kp") => Some(&mut g.kp),
+        (Gains::Linear(g) | Gains::TdeLinear(g), "kd") => Some(&mut g.kd),
+        (Gains::SynTdeLinear(g), "mbar_kg") => Some(&mut g.mbar_kg),
+        (Gains::SynTdeLinear(g), "kp") => Some(&mut g.kp),
+        (Gains::SynTdeLinear(g), "kd") => Some(&mut g.kd),
+        (Gains::SynTdeLinear(g), "alpha") => Some(&mut g.alpha),
+        (Gains::SynTdeSmc(g), "mbar_kg") => Some(&mut g.mbar_kg),
+        (Gains::SynTdeSmc(g), "k1") => Some(&mut g.k1),
+        (Gains::SynTdeSmc(g), "ke") => Some(&mut g.ke),
+        (Gains::SynTdeSmc(g), "ksw") => Some(&mut g.ksw),
+        (Gains::SynTdeSmc(g), "alpha") => Some(&mut g.alpha),
+        (Gains::SynTdeNftsmc(g), "mbar_kg") => Some(&mut g.mbar_kg),
+        (Gains::SynTdeNftsmc(g), "k1") => Some(&mut g.k1),
+        (Gains::SynTdeNftsmc(g), "k2") => Some(&mut g.k2),
+        (Gains::SynTdeNftsmc(g), "k") => Some(&mut g.k),
+        (Gains::SynTdeNftsmc(g), "ksw") => Some(&mut g.ksw),
+        (Gains::SynTdeNftsmc(g), "alpha") => Some(&mut g.alpha),
+        _ => None,
+    };
+    let slot = slot.ok_or_else(|| usage(format!("this controller's law has no gain `{name}`")))?;
+    *slot = values;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pb::law_gains::Gains;
+
+    fn spec(gains: Gains) -> pb::ControllerSpec {
+        pb::ControllerSpec {
+            period_s: 1e-3,
+            gains: Some(pb::LawGains { gains: Some(gains) }),
+            ..Default::default()
+        }
+    }
+
+    fn usage(r: Result<(), Failure>) -> String {
+        match r {
+            Err(Failure::Usage(m)) => m,
+            other => panic!("expected a usage error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn assignments_set_gains_exponents_period_and_switching() {
+        let mut s = spec(Gains::SynTdeNftsmc(Default::default()));
+        for a in ["k1=3, 4", "p2=7", "period_s=0.002", "switching=tanh:0.5"] {
+            apply_assignment(&mut s, a).unwrap();
+        }
+        assert_eq!(s.period_s, 0.002);
+        let Some(Gains::SynTdeNftsmc(g)) = s.gains.and_then(|g| g.gains) else {
+            panic!("the law changed")
+        };
+        assert_eq!((g.k1, g.p2), (vec![3.0, 4.0], 7));
+        let sw = g.switching.unwrap();
+        assert_eq!((sw.kind, sw.phi), (pb::switching::Kind::Tanh as i32, 0.5));
+    }
+
+    #[test]
+    fn wrong_assignments_are_usage_errors_naming_the_assignment() {
+        let mut s = spec(Gains::Linear(Default::default()));
+        assert!(usage(apply_assignment(&mut s, "kp")).contains("expected NAME=VALUE"));
+        let m = usage(apply_assignment(&mut s, "ksw=1"));
+        assert!(
+            m.starts_with("--set ksw=1: ") && m.contains("no gain `ksw`"),
+            "{m}"
+        );
+        assert!(usage(apply_assignment(&mut s, "p1=3")).contains("only for syn-tde-nftsmc"));
+        assert!(usage(apply_assignment(&mut s, "kp=a,1")).contains("numbers"));
+        let m = usage(apply_assignment(&mut s, "switching=sign"));
+        assert!(m.contains("only the sliding-mode laws"), "{m}");
+        let mut smc = spec(Gains::SynTdeSmc(Default::default()));
+        let m = usage(apply_assignment(&mut smc, "switching=sat:0"));
+        assert!(m.starts_with("--set switching: expected"), "{m}");
+        let mut bare = pb::ControllerSpec::default();
+        assert!(usage(apply_assignment(&mut bare, "kp=1")).contains("has no gains"));
+    }
+}

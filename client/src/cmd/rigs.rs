@@ -1,0 +1,45 @@
+//! `ckcmctl rigs list|describe`.
+
+use ckcm_proto::v1 as pb;
+use pb::rig_service_client::RigServiceClient;
+
+use super::Session;
+use crate::cli::RigsCommand;
+use crate::failure::Failure;
+use crate::output::{self, print_json, print_list};
+
+/// The table of rigs.
+fn rig_rows(rigs: &[pb::Rig]) -> String {
+    let rows: Vec<Vec<String>> = rigs
+        .iter()
+        .map(|r| {
+            let j = output::rig_json(r);
+            vec![
+                r.id.clone(),
+                j["kind"].as_str().unwrap_or("").into(),
+                r.dof.to_string(),
+                j["state"].as_str().unwrap_or("").into(),
+                r.active_run_id.clone(),
+            ]
+        })
+        .collect();
+    output::table(&["RIG", "KIND", "DOF", "STATE", "ACTIVE RUN"], &rows)
+}
+
+/// `ckcmctl rigs …`.
+pub async fn rigs(s: &Session, command: &RigsCommand) -> Result<(), Failure> {
+    let mut client = RigServiceClient::new(s.channel.clone());
+    match command {
+        RigsCommand::List => {
+            let rigs = s.call(client.list_rigs(pb::ListRigsRequest {})).await?.rigs;
+            print_list(s.json, "rigs", &rigs, output::rig_json, rig_rows);
+        }
+        RigsCommand::Describe { rig } => {
+            let request = pb::GetRigRequest {
+                rig_id: rig.clone(),
+            };
+            print_json(&output::rig_json(&s.call(client.get_rig(request)).await?));
+        }
+    }
+    Ok(())
+}
