@@ -37,6 +37,16 @@ pub fn law_name(value: i32) -> String {
     enum_name(value, pb::Law::as_str_name)
 }
 
+/// `lead` and `value` (`", running run-3"`), or nothing when `value` is empty: the
+/// optional clauses of a line for people.
+pub fn clause(lead: &str, value: &str) -> String {
+    if value.is_empty() {
+        String::new()
+    } else {
+        format!("{lead}{value}")
+    }
+}
+
 /// Prints one JSON document on stdout.
 pub fn print_json(value: &Value) {
     println!(
@@ -260,6 +270,8 @@ mod tests {
     fn enum_values_are_named_as_the_proto_does() {
         assert_eq!(law_name(pb::Law::SynTdeSmc as i32), "LAW_SYN_TDE_SMC");
         assert_eq!(law_name(99), "UNKNOWN");
+        assert_eq!(clause(", running ", "run-3"), ", running run-3");
+        assert_eq!(clause(", running ", ""), "");
         let state = pb::RunState::Ended as i32;
         assert_eq!(
             short_name(state, pb::RunState::as_str_name, "RUN_STATE_"),

@@ -140,7 +140,7 @@ pub enum ControllersCommand {
         /// Rig id.
         #[arg(long, default_value = "sim0")]
         rig: String,
-        /// linear, tde-linear, syn-tde-linear, syn-tde-smc or syn-tde-nftsmc.
+        /// The law, with its Table 2 gains.
         #[arg(long, value_enum)]
         law: Law,
         /// sign, sat:PHI or tanh:PHI (sliding-mode laws).
@@ -193,7 +193,7 @@ pub enum RunsCommand {
         trajectory: Box<TrajectoryArgs>,
         #[command(flatten)]
         length: RunLength,
-        /// realtime or accelerated.
+        /// The run's clock.
         #[arg(long, value_enum, default_value_t = Clock::Accelerated)]
         clock: Clock,
         /// Heartbeat window, s (0: the daemon's default). A REALTIME run halts when no
@@ -262,10 +262,10 @@ pub struct PaperArgs {
     pub period: f64,
     #[command(flatten)]
     pub trajectory: TrajectoryArgs,
-    /// cyclic or tridiagonal.
+    /// Synchronization matrix.
     #[arg(long, value_enum, default_value_t = Sync::Cyclic)]
     pub sync: Sync,
-    /// measured or difference.
+    /// Source of the error rate ė.
     #[arg(long, value_enum, default_value_t = Velocity::Measured)]
     pub velocity: Velocity,
     /// sign, sat:PHI or tanh:PHI.

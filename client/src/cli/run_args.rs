@@ -11,7 +11,7 @@ use crate::failure::Failure;
 /// The desired path of a run.
 #[derive(clap::Args, Debug, Clone)]
 pub struct TrajectoryArgs {
-    /// paper ((52) as printed), circle, line, minimum-jerk or waypoints.
+    /// Desired path.
     #[arg(long, value_enum, default_value_t = TrajectoryKind::Paper)]
     pub trajectory: TrajectoryKind,
     /// circle: centre X,Y, m.

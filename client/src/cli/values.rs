@@ -8,10 +8,15 @@ use ckcm_proto::v1 as pb;
 /// `--law`: the five laws, in the paper's order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Law {
+    /// LINEAR: PD control (A1), no time-delay estimation.
     Linear,
+    /// TDE-LINEAR: TDE plus PD on the joint errors (A2).
     TdeLinear,
+    /// Syn-TDE-LINEAR: TDE plus PD on the cross-coupling errors (A3).
     SynTdeLinear,
+    /// Syn-TDE-SMC: TDE plus sliding-mode control (A4).
     SynTdeSmc,
+    /// Syn-TDE-NFTSMC: the proposed law, TDE plus nonsingular fast terminal SMC.
     SynTdeNftsmc,
 }
 
@@ -30,7 +35,9 @@ impl From<Law> for pb::Law {
 /// `--clock` of `runs start`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Clock {
+    /// Paced by the wall clock, one tick per control period.
     Realtime,
+    /// As fast as the machine computes the ticks.
     Accelerated,
 }
 
@@ -46,7 +53,9 @@ impl From<Clock> for pb::Clock {
 /// `--sync` of `paper`: the synchronization matrix.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Sync {
+    /// The paper's cyclic matrix (12).
     Cyclic,
+    /// The tridiagonal band, without wrap-around corners.
     Tridiagonal,
 }
 
@@ -62,7 +71,9 @@ impl From<Sync> for pb::SyncMatrix {
 /// `--velocity` of `paper`: where ė comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Velocity {
+    /// The plant's measured velocity.
     Measured,
+    /// The backward difference of measured positions.
     Difference,
 }
 
@@ -78,10 +89,15 @@ impl From<Velocity> for pb::VelocitySource {
 /// `--trajectory`: the kind of desired path (its parameters are flags of their own).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum TrajectoryKind {
+    /// (52) as printed.
     Paper,
+    /// A circle: --center, --radius, --angular-velocity, --phase.
     Circle,
+    /// A straight line at constant speed: --from, --to, --move-duration.
     Line,
+    /// A minimum-jerk move, rest to rest: --from, --to, --move-duration.
     MinimumJerk,
+    /// Minimum-jerk segments through the --waypoint T:X,Y points.
     Waypoints,
 }
 
@@ -97,7 +113,14 @@ impl std::fmt::Display for TrajectoryKind {
 pub fn switching(text: &str) -> Result<pb::Switching, String> {
     use ckcm_control::Switching;
     use pb::switching::Kind;
-    let (kind, phi) = match text.parse::<Switching>().map_err(|e| e.to_string())? {
+    // The flag's name is said by clap (or by `--set switching`), so not again here.
+    let parsed = text.parse::<Switching>().map_err(|e| {
+        let message = e.to_string();
+        message
+            .strip_prefix("switching: ")
+            .map_or(message.clone(), str::to_owned)
+    })?;
+    let (kind, phi) = match parsed {
         Switching::Sign => (Kind::Sign, 0.0),
         Switching::Sat { phi } => (Kind::Sat, phi),
         Switching::Tanh { phi } => (Kind::Tanh, phi),
@@ -191,7 +214,9 @@ mod tests {
         ] {
             let e = switching(bad).unwrap_err();
             assert!(
-                e.contains("sat:PHI") && e.contains(&format!("`{bad}`")),
+                !e.starts_with("switching")
+                    && e.contains("sat:PHI")
+                    && e.contains(&format!("`{bad}`")),
                 "{bad}: {e}"
             );
         }

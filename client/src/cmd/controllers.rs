@@ -16,17 +16,13 @@ fn show(c: &pb::Controller, json: bool) {
         print_json(&output::controller_json(c));
         return;
     }
-    let running = if c.active_run_id.is_empty() {
-        String::new()
-    } else {
-        format!(", running {}", c.active_run_id)
-    };
     println!(
-        "{} on {}: {} (period {} s){running}",
+        "{} on {}: {} (period {} s){}",
         c.id,
         c.rig_id,
         output::law_name(c.law),
         c.spec.as_ref().map_or(0.0, |s| s.period_s),
+        output::clause(", running ", &c.active_run_id),
     );
 }
 
@@ -150,8 +146,8 @@ pub fn apply_assignment(spec: &mut pb::ControllerSpec, assignment: &str) -> Resu
         .and_then(|g| g.gains.as_mut())
         .ok_or_else(|| usage("the controller has no gains".into()))?;
     if name == "switching" {
-        let switching =
-            values::switching(value).map_err(|e| Failure::Usage(format!("--set {e}")))?;
+        let switching = values::switching(value)
+            .map_err(|e| Failure::Usage(format!("--set switching: {e}")))?;
         let slot = match gains {
             Gains::SynTdeSmc(g) => &mut g.switching,
             Gains::SynTdeNftsmc(g) => &mut g.switching,

@@ -33,14 +33,13 @@ fn show_lease(l: &pb::Lease, json: bool) {
         print_json(&lease_json(l));
         return;
     }
-    let taken = if l.taken_over_from.is_empty() {
-        String::new()
-    } else {
-        format!(", taken over from {}", l.taken_over_from)
-    };
     println!(
-        "{} on {} held by {} (timeout {} s{taken})",
-        l.lease_id, l.rig_id, l.holder, l.timeout_s
+        "{} on {} held by {} (timeout {} s{})",
+        l.lease_id,
+        l.rig_id,
+        l.holder,
+        l.timeout_s,
+        output::clause(", taken over from ", &l.taken_over_from)
     );
 }
 
@@ -54,8 +53,11 @@ fn show_rig(r: &pb::Rig, json: bool) {
         .map(|s| s.as_str_name().trim_start_matches("RIG_STATE_").to_owned())
         .unwrap_or_default();
     let detail = match (&r.estop, &r.latched) {
-        (Some(e), _) if e.run_id.is_empty() => format!(" — e-stop by {}", e.by),
-        (Some(e), _) => format!(" — e-stop by {}, halted {}", e.by, e.run_id),
+        (Some(e), _) => format!(
+            " — e-stop by {}{}",
+            e.by,
+            output::clause(", halted ", &e.run_id)
+        ),
         (None, Some(l)) => format!(" — latched by {}: {}", l.run_id, l.fault),
         (None, None) => String::new(),
     };
