@@ -1,6 +1,7 @@
 //! How ckcmctl shows the daemon's answers: aligned tables for people, one JSON document
 //! per command for scripts.
 
+use ckcm_control::LawKind;
 use ckcm_proto::v1 as pb;
 use serde_json::{Value, json};
 
@@ -45,6 +46,22 @@ pub fn clause(lead: &str, value: &str) -> String {
     } else {
         format!("{lead}{value}")
     }
+}
+
+/// The five laws in the paper's order, as the API names them and as the tables do.
+pub const LAWS: [(pb::Law, LawKind); 5] = [
+    (pb::Law::Linear, LawKind::Linear),
+    (pb::Law::TdeLinear, LawKind::TdeLinear),
+    (pb::Law::SynTdeLinear, LawKind::SynTdeLinear),
+    (pb::Law::SynTdeSmc, LawKind::SynTdeSmc),
+    (pb::Law::SynTdeNftsmc, LawKind::SynTdeNftsmc),
+];
+
+/// The paper's name of a law (`Syn-TDE-NFTSMC`), or its proto name when unknown.
+pub fn law_label(law: i32) -> String {
+    LAWS.iter()
+        .find(|(l, _)| *l as i32 == law)
+        .map_or_else(|| law_name(law), |(_, kind)| kind.paper_label().to_owned())
 }
 
 /// Prints one JSON document on stdout.
@@ -270,6 +287,8 @@ mod tests {
     fn enum_values_are_named_as_the_proto_does() {
         assert_eq!(law_name(pb::Law::SynTdeSmc as i32), "LAW_SYN_TDE_SMC");
         assert_eq!(law_name(99), "UNKNOWN");
+        assert_eq!(law_label(pb::Law::SynTdeNftsmc as i32), "Syn-TDE-NFTSMC");
+        assert_eq!(law_label(99), "UNKNOWN");
         assert_eq!(clause(", running ", "run-3"), ", running run-3");
         assert_eq!(clause(", running ", ""), "");
         let state = pb::RunState::Ended as i32;

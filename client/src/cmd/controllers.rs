@@ -5,7 +5,7 @@ use ckcm_proto::v1 as pb;
 use pb::controller_service_client::ControllerServiceClient;
 use serde_json::json;
 
-use super::Session;
+use super::session::Session;
 use crate::cli::{ControllersCommand, values};
 use crate::failure::Failure;
 use crate::output::{self, print_json, print_list};

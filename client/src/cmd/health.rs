@@ -4,7 +4,7 @@ use serde_json::json;
 use tonic_health::pb::health_check_response::ServingStatus;
 use tonic_health::pb::{HealthCheckRequest, health_client::HealthClient};
 
-use super::Session;
+use super::session::Session;
 use crate::failure::Failure;
 use crate::output::print_json;
 

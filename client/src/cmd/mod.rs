@@ -1,5 +1,6 @@
-//! The handlers of ckcmctl's subcommands, one file per command group, and what they
-//! share: the [`Session`] (the channel, the call timeout, the lease, the output form).
+//! The handlers of ckcmctl's subcommands, one file per command group, and the dispatch
+//! to them. What the handlers share is [`session::Session`] (the channel, the call
+//! timeout, the lease, the output form); they import it, never this module.
 
 pub mod controllers;
 pub mod health;
@@ -9,51 +10,15 @@ pub mod recordings;
 pub mod rigs;
 pub mod runs;
 pub mod safety;
-
-use std::time::Duration;
+pub mod session;
 
 use clap::CommandFactory;
 
 use crate::cli::{Cli, Command};
-use crate::connect::{Ch, connect_to};
+use crate::connect::connect_to;
 use crate::failure::Failure;
 use crate::output::Format;
-
-/// A connected command's context.
-pub struct Session {
-    /// The channel to the daemon.
-    pub channel: Ch,
-    /// The --server address, as given.
-    pub server: String,
-    /// --timeout, s.
-    timeout_s: f64,
-    /// --lease, sent with the commands that act on a leased rig.
-    lease: Option<String>,
-    /// `--output json`: one JSON document instead of text for people.
-    pub json: bool,
-}
-
-impl Session {
-    /// Bounds one unary call by --timeout.
-    pub async fn call<T>(
-        &self,
-        fut: impl Future<Output = Result<tonic::Response<T>, tonic::Status>>,
-    ) -> Result<T, Failure> {
-        let limit = Duration::from_secs_f64(self.timeout_s.max(0.001));
-        match tokio::time::timeout(limit, fut).await {
-            Ok(reply) => Ok(reply?.into_inner()),
-            Err(_) => Err(Failure::Server(tonic::Status::deadline_exceeded(format!(
-                "no answer within {} s (--timeout)",
-                self.timeout_s
-            )))),
-        }
-    }
-
-    /// The lease id to send (empty: none).
-    pub fn lease_id(&self) -> String {
-        self.lease.clone().unwrap_or_default()
-    }
-}
+use session::Session;
 
 /// Runs the command the user gave.
 pub async fn run(cli: Cli, server_named: bool) -> Result<(), Failure> {

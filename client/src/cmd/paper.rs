@@ -16,16 +16,7 @@ use crate::cli::{ConnectionArgs, PaperArgs};
 use crate::connect::{Ch, ConnectError, connect_to};
 use crate::failure::Failure;
 use crate::local_daemon::LocalDaemon;
-use crate::output;
-
-/// The five laws in the paper's order, as the API names them and as the tables do.
-pub const LAWS: [(pb::Law, LawKind); 5] = [
-    (pb::Law::Linear, LawKind::Linear),
-    (pb::Law::TdeLinear, LawKind::TdeLinear),
-    (pb::Law::SynTdeLinear, LawKind::SynTdeLinear),
-    (pb::Law::SynTdeSmc, LawKind::SynTdeSmc),
-    (pb::Law::SynTdeNftsmc, LawKind::SynTdeNftsmc),
-];
+use crate::output::{self, LAWS};
 
 /// The modelling choices of the comparison.
 #[derive(Clone, Debug)]
@@ -110,14 +101,6 @@ async fn compare(ch: &Ch, p: &PaperArgs, options: &Options, json: bool) -> Resul
         eprint!("{}", plot::files_text(&files));
     }
     Ok(())
-}
-
-/// The paper's name of a law (`Syn-TDE-NFTSMC`), or its proto name when unknown.
-pub fn display_name(law: i32) -> String {
-    LAWS.iter().find(|(l, _)| *l as i32 == law).map_or_else(
-        || output::law_name(law),
-        |(_, kind)| kind.paper_label().to_owned(),
-    )
 }
 
 /// Runs the five laws one after another and returns the ended runs.

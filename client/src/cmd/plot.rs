@@ -8,11 +8,11 @@ use pb::recording_service_client::RecordingServiceClient;
 use pb::run_service_client::RunServiceClient;
 use serde_json::{Value, json};
 
-use super::{Session, paper};
+use super::session::Session;
 use crate::connect::Ch;
 use crate::failure::Failure;
 use crate::figures::{self, FigureFile, Series};
-use crate::output::print_json;
+use crate::output::{self, print_json};
 
 /// `ckcmctl plot RUN… --out DIR`.
 pub async fn plot(s: &Session, ids: &[String], out: &Path) -> Result<(), Failure> {
@@ -45,7 +45,7 @@ async fn recorded_series(ch: &Ch, run_id: &str, label: &str) -> Result<Series, F
 
 /// The legend label of a run: its law, with the run id when two runs share a law.
 fn labels(runs: &[pb::Run]) -> Vec<String> {
-    let laws: Vec<String> = runs.iter().map(|r| paper::display_name(r.law)).collect();
+    let laws: Vec<String> = runs.iter().map(|r| output::law_label(r.law)).collect();
     laws.iter()
         .zip(runs)
         .map(|(law, r)| {

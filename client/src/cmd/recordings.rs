@@ -6,7 +6,7 @@ use ckcm_proto::v1 as pb;
 use pb::recording_service_client::RecordingServiceClient;
 use serde_json::json;
 
-use super::Session;
+use super::session::Session;
 use crate::cli::RecordingsCommand;
 use crate::failure::Failure;
 use crate::output::print_json;

@@ -3,7 +3,7 @@
 use ckcm_proto::v1 as pb;
 use pb::rig_service_client::RigServiceClient;
 
-use super::Session;
+use super::session::Session;
 use crate::cli::RigsCommand;
 use crate::failure::Failure;
 use crate::output::{self, print_json, print_list};

@@ -3,7 +3,7 @@
 use ckcm_proto::v1 as pb;
 use pb::run_service_client::RunServiceClient;
 
-use super::Session;
+use super::session::Session;
 use crate::cli::RunsCommand;
 use crate::failure::Failure;
 use crate::follow;

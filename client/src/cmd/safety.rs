@@ -7,7 +7,7 @@ use ckcm_proto::v1 as pb;
 use pb::safety_service_client::SafetyServiceClient;
 use serde_json::{Value, json};
 
-use super::Session;
+use super::session::Session;
 use crate::cli::{AcquireArgs, EstopArgs, LeaseCommand, ResetArgs};
 use crate::failure::Failure;
 use crate::output::{self, print_json};

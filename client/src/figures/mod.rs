@@ -2,18 +2,20 @@
 //! each as SVG and PNG: the XY path against the desired one, tracking errors,
 //! synchronization and cross-coupling errors, estimation errors, control forces. Every
 //! law given is drawn on every figure, joints as panels ([`panels`]); long runs are
-//! thinned first ([`points`]).
+//! thinned first ([`points`]). The modules' order: this one → panels → {series,
+//! points}; nothing imports back.
 
 mod panels;
 mod points;
-
-use panels::draw_one;
+mod series;
 
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
-use ckcm_proto::v1 as pb;
 use plotters::prelude::*;
+
+use panels::draw_one;
+pub use series::Series;
 
 /// One figure file written.
 #[derive(Clone, Debug, PartialEq)]
@@ -50,76 +52,6 @@ pub enum FigureError {
     /// Nothing to draw.
     #[error("no samples to draw (the recording is empty)")]
     Empty,
-}
-
-/// The recorded samples of one run, by column, joints as the inner index.
-#[derive(Clone, Debug, Default)]
-pub struct Series {
-    /// Legend label (the law's name).
-    pub label: String,
-    /// Time, s.
-    pub t: Vec<f64>,
-    /// End-effector position, m.
-    pub x: Vec<(f64, f64)>,
-    /// Desired end-effector position, m.
-    pub x_d: Vec<(f64, f64)>,
-    /// Tracking error per joint, m.
-    pub e: Vec<Vec<f64>>,
-    /// Synchronization error per joint, m.
-    pub e_s: Vec<Vec<f64>>,
-    /// Cross-coupling error per joint, m.
-    pub e_c: Vec<Vec<f64>>,
-    /// H − Ĥ per joint, N (empty for laws without an estimator).
-    pub estimation_error: Vec<Vec<f64>>,
-    /// Applied force per joint, N.
-    pub force: Vec<Vec<f64>>,
-}
-
-fn push_joints(columns: &mut Vec<Vec<f64>>, values: &[f64]) {
-    if columns.len() < values.len() {
-        columns.resize(values.len(), Vec::new());
-    }
-    for (column, v) in columns.iter_mut().zip(values) {
-        column.push(*v);
-    }
-}
-
-fn point(v: &[f64]) -> (f64, f64) {
-    (
-        v.first().copied().unwrap_or(f64::NAN),
-        v.get(1).copied().unwrap_or(f64::NAN),
-    )
-}
-
-impl Series {
-    /// An empty series with this legend label.
-    pub fn new(label: impl Into<String>) -> Self {
-        Self {
-            label: label.into(),
-            ..Self::default()
-        }
-    }
-
-    /// Appends one telemetry or recording sample.
-    pub fn push(&mut self, s: &pb::Sample) {
-        self.t.push(s.t_s);
-        self.x.push(point(&s.x_m));
-        self.x_d.push(point(&s.x_d_m));
-        push_joints(&mut self.e, &s.e_m);
-        push_joints(&mut self.e_s, &s.e_s_m);
-        push_joints(&mut self.e_c, &s.e_c_m);
-        push_joints(&mut self.estimation_error, &s.estimation_error_n);
-        push_joints(&mut self.force, &s.force_n);
-    }
-
-    /// Number of samples.
-    pub fn len(&self) -> usize {
-        self.t.len()
-    }
-
-    fn joints(&self) -> usize {
-        self.e.len()
-    }
 }
 
 /// Width and height of a figure of one or two rows of panels, px.

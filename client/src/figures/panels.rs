@@ -4,8 +4,8 @@
 use plotters::coord::{CoordTranslate, Shift};
 use plotters::prelude::*;
 
-use super::Series;
 use super::points::{envelope, range, thin};
+use super::series::Series;
 
 /// Colours of the five laws in the paper's order; more series cycle through them.
 const COLOURS: [RGBColor; 5] = [

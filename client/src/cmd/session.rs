@@ -1,0 +1,76 @@
+//! What a connected command's handler is given: the channel, the call timeout, the
+//! lease and the output form.
+
+use std::time::Duration;
+
+use crate::connect::Ch;
+use crate::failure::Failure;
+
+/// A connected command's context.
+pub struct Session {
+    /// The channel to the daemon.
+    pub channel: Ch,
+    /// The --server address, as given.
+    pub server: String,
+    /// --timeout, s.
+    pub timeout_s: f64,
+    /// --lease, sent with the commands that act on a leased rig.
+    pub lease: Option<String>,
+    /// `--output json`: one JSON document instead of text for people.
+    pub json: bool,
+}
+
+impl Session {
+    /// Bounds one unary call by --timeout.
+    pub async fn call<T>(
+        &self,
+        fut: impl Future<Output = Result<tonic::Response<T>, tonic::Status>>,
+    ) -> Result<T, Failure> {
+        bounded(self.timeout_s, fut).await
+    }
+
+    /// The lease id to send (empty: none).
+    pub fn lease_id(&self) -> String {
+        self.lease.clone().unwrap_or_default()
+    }
+}
+
+/// The reply of `fut`, or DEADLINE_EXCEEDED naming --timeout after `timeout_s` (at least
+/// 1 ms).
+async fn bounded<T>(
+    timeout_s: f64,
+    fut: impl Future<Output = Result<tonic::Response<T>, tonic::Status>>,
+) -> Result<T, Failure> {
+    let limit = Duration::from_secs_f64(timeout_s.max(0.001));
+    match tokio::time::timeout(limit, fut).await {
+        Ok(reply) => Ok(reply?.into_inner()),
+        Err(_) => Err(Failure::Server(tonic::Status::deadline_exceeded(format!(
+            "no answer within {timeout_s} s (--timeout)"
+        )))),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[tokio::test]
+    async fn a_call_is_bounded_by_the_timeout() {
+        let ok = bounded(1.0, async { Ok(tonic::Response::new(7)) }).await;
+        assert_eq!(ok.unwrap(), 7);
+        let late = bounded(
+            0.0,
+            std::future::pending::<Result<tonic::Response<()>, _>>(),
+        )
+        .await;
+        match late {
+            Err(Failure::Server(status)) => {
+                assert_eq!(status.code(), tonic::Code::DeadlineExceeded);
+                assert_eq!(status.message(), "no answer within 0 s (--timeout)");
+            }
+            other => panic!("{other:?}"),
+        }
+        let refused = bounded::<()>(1.0, async { Err(tonic::Status::not_found("x")) }).await;
+        assert!(matches!(refused, Err(Failure::Server(s)) if s.code() == tonic::Code::NotFound));
+    }
+}
