@@ -1,0 +1,69 @@
+//! The handlers of ckcmctl's subcommands, one file per command group, and the dispatch
+//! to them. What the handlers share is [`session::Session`] (the channel, the call
+//! timeout, the lease, the output form); they import it, never this module.
+
+pub mod controllers;
+pub mod health;
+pub mod paper;
+pub mod plot;
+pub mod recordings;
+pub mod rigs;
+pub mod runs;
+pub mod safety;
+pub mod session;
+
+use clap::CommandFactory;
+
+use crate::cli::{Cli, Command};
+use crate::connect::connect_to;
+use crate::failure::Failure;
+use crate::output::Format;
+use session::Session;
+
+/// Runs the command the user gave.
+pub async fn run(cli: Cli, server_named: bool) -> Result<(), Failure> {
+    let json = cli.output == Format::Json;
+    match cli.command {
+        Command::Completions { shell } => {
+            clap_complete::generate(
+                shell,
+                &mut Cli::command(),
+                "ckcmctl",
+                &mut std::io::stdout(),
+            );
+            Ok(())
+        }
+        // `paper` connects by itself: it may start a private daemon.
+        Command::Paper(args) => {
+            paper::paper(&cli.connection, cli.timeout, server_named, &args, json).await
+        }
+        command => {
+            let channel = connect_to(&cli.connection, &cli.connection.server, cli.timeout).await?;
+            let session = Session {
+                channel,
+                server: cli.connection.server,
+                timeout_s: cli.timeout,
+                lease: cli.lease,
+                json,
+            };
+            dispatch(&session, command).await
+        }
+    }
+}
+
+async fn dispatch(session: &Session, command: Command) -> Result<(), Failure> {
+    match command {
+        Command::Health => health::health(session).await,
+        Command::Rigs(c) => rigs::rigs(session, &c).await,
+        Command::Controllers(c) => controllers::controllers(session, &c).await,
+        Command::Runs(c) => runs::runs(session, &c).await,
+        Command::Recordings(c) => recordings::recordings(session, &c).await,
+        Command::Plot { runs, out } => plot::plot(session, &runs, &out).await,
+        Command::Estop(a) => safety::estop(session, &a).await,
+        Command::Reset(a) => safety::reset(session, &a).await,
+        Command::Lease(c) => safety::lease(session, &c).await,
+        Command::Paper(_) | Command::Completions { .. } => {
+            unreachable!("`run` handles the commands that need no session")
+        }
+    }
+}
