@@ -62,6 +62,20 @@ impl std::str::FromStr for Role {
     }
 }
 
+impl serde::Serialize for Role {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.as_str())
+    }
+}
+
+/// Parsed as [`FromStr`](std::str::FromStr) does, so a bad name gets its message.
+impl<'de> serde::Deserialize<'de> for Role {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        name.parse().map_err(serde::de::Error::custom)
+    }
+}
+
 /// The caller's name when there is no token: authentication off, or an open method
 /// (health) called without a valid one.
 pub const ANONYMOUS: &str = "anonymous";

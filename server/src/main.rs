@@ -169,7 +169,7 @@ fn log_access(config: &DaemonConfig, auth: &Authenticator) {
         auth = if auth.is_enabled() { "on" } else { "off" },
         "access"
     );
-    let remote = !config.listen_addr().ip().is_loopback();
+    let remote = !config.server.listen.ip().is_loopback();
     if config.serves_remote_unauthenticated() {
         tracing::warn!(
             listen = %config.server.listen,
@@ -199,7 +199,7 @@ async fn serve(config: DaemonConfig, exit_on_stdin_eof: bool) -> anyhow::Result<
             .context("cannot set up TLS from [tls]")?;
     }
     let max_message = config.server.max_message_bytes;
-    let listener = TcpListener::bind(config.listen_addr())
+    let listener = TcpListener::bind(config.server.listen)
         .await
         .with_context(|| format!("cannot listen on {}", config.server.listen))?;
     let local = listener.local_addr()?;

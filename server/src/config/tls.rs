@@ -1,14 +1,27 @@
-//! TLS for ckcmd (`[tls]`): the PEM files are read and checked when the configuration
-//! loads, so a missing or broken certificate is a configuration error (exit 64), and the
-//! same files become tonic's rustls `ServerTlsConfig` at bind.
+//! `[tls]`: the PEM files are read and checked when the configuration loads, so a
+//! missing or broken certificate is a configuration error (exit 64), and the same files
+//! become tonic's rustls `ServerTlsConfig` at bind.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use rustls_pki_types::pem::PemObject as _;
 use rustls_pki_types::{CertificateDer, PrivateKeyDer};
+use serde::{Deserialize, Serialize};
 use tonic::transport::{Certificate, Identity, ServerTlsConfig};
 
-use crate::config::TlsConfig;
+/// `[tls]`: serve TLS when `cert_path` and `key_path` are set.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TlsConfig {
+    /// PEM certificate chain of the server.
+    pub cert_path: Option<PathBuf>,
+    /// PEM private key of the server.
+    pub key_path: Option<PathBuf>,
+    /// PEM bundle of the CAs that sign client certificates; set: they are verified.
+    pub client_ca_path: Option<PathBuf>,
+    /// Refuse clients without a certificate (default true once `client_ca_path` is set).
+    pub require_client_cert: Option<bool>,
+}
 
 /// How the daemon treats client certificates.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -138,7 +151,8 @@ fn private_key(pem: &[u8]) -> Result<(), String> {
         .map_err(|e| format!("holds no PEM private key (PKCS#8, PKCS#1 or SEC1): {e}"))
 }
 
-/// An error and its sources, `: `-separated.
+/// An error and its sources, `: `-separated: tonic's transport errors put the reason
+/// (rustls's) in a source that their own message leaves out.
 pub fn error_chain(e: &dyn std::error::Error) -> String {
     let mut text = e.to_string();
     let mut source = e.source();
@@ -151,4 +165,38 @@ pub fn error_chain(e: &dyn std::error::Error) -> String {
         source = s.source();
     }
     text
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::config::Overrides;
+    use crate::config::tests::{errors_of, load};
+
+    #[test]
+    fn tls_paths_come_in_pairs_and_must_exist() {
+        let errors = errors_of("[tls]\nkey_path = \"/nonexistent/key.pem\"\n", &[]);
+        let text = errors.join("\n");
+        assert!(
+            text.contains("tls.cert_path: must be set together with tls.key_path"),
+            "{text}"
+        );
+        assert!(
+            text.contains("tls.key_path: cannot read /nonexistent/key.pem"),
+            "{text}"
+        );
+        let errors = errors_of("[tls]\nrequire_client_cert = false\n", &[]);
+        assert!(
+            errors[0].starts_with("tls.require_client_cert: needs tls.client_ca_path"),
+            "{errors:?}"
+        );
+        let errors = errors_of("[tls]\nclient_ca_path = \"/nonexistent/ca.pem\"\n", &[]);
+        let text = errors.join("\n");
+        assert!(
+            text.contains("tls.client_ca_path: client certificates need TLS"),
+            "{text}"
+        );
+        assert!(text.contains("tls.client_ca_path: cannot read"), "{text}");
+        let c = load(None, &[], &Overrides::default()).unwrap();
+        assert!(!c.tls.enabled());
+    }
 }
