@@ -102,17 +102,14 @@ impl ServerConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::tests::{errors_of, load};
+    use crate::config::tests::{errors_of, listen_flag, load};
     use crate::config::{DaemonConfig, Overrides};
 
     const OP: &str = "operator-token-0123456789";
 
     #[test]
     fn a_remote_address_needs_tokens_or_the_explicit_opt_out() {
-        let remote = Overrides {
-            listen: Some("0.0.0.0:50051".into()),
-            ..Overrides::default()
-        };
+        let remote = listen_flag("0.0.0.0:50051");
         let errors = load(None, &[], &remote).unwrap_err();
         assert_eq!(errors.len(), 1, "{errors:?}");
         assert!(
@@ -137,11 +134,10 @@ mod tests {
         let c = load(Some(&with_token), &[], &remote).unwrap();
         assert!(!c.serves_remote_unauthenticated());
         for loopback in ["127.0.0.1:0", "127.1.2.3:9", "[::1]:50051"] {
-            let o = Overrides {
-                listen: Some(loopback.into()),
-                ..Overrides::default()
-            };
-            assert!(load(None, &[], &o).is_ok(), "{loopback}");
+            assert!(
+                load(None, &[], &listen_flag(loopback)).is_ok(),
+                "{loopback}"
+            );
         }
     }
 
@@ -185,11 +181,12 @@ mod tests {
             ]
         );
         // The same rule for --listen, which reaches the configuration as a string.
-        let flag = Overrides {
-            listen: Some("50051".into()),
-            ..Overrides::default()
-        };
-        let errors = load(Some("[server]\nmax_ticks = 0\n"), &[], &flag).unwrap_err();
+        let errors = load(
+            Some("[server]\nmax_ticks = 0\n"),
+            &[],
+            &listen_flag("50051"),
+        )
+        .unwrap_err();
         assert_eq!(errors.len(), 2, "{errors:?}");
         assert_eq!(
             errors[0],

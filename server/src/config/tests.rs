@@ -27,6 +27,14 @@ pub(crate) fn load(
     )
 }
 
+/// The flags of `ckcmd --listen ADDR`.
+pub(crate) fn listen_flag(addr: &str) -> Overrides {
+    Overrides {
+        listen: Some(addr.into()),
+        ..Overrides::default()
+    }
+}
+
 /// The errors of `toml` with `env` and no flags (it must not load).
 pub(crate) fn errors_of(toml: &str, env: &[(&str, &str)]) -> Vec<String> {
     load(Some(toml), env, &Overrides::default()).unwrap_err()
@@ -56,14 +64,10 @@ fn layers_apply_in_order_file_then_env_then_flags() {
     assert_eq!(c.server.listen.to_string(), "127.0.0.1:6000");
     assert_eq!(c.server.max_accelerated_runs, 7, "env beats file");
     assert_eq!(c.rigs["sim0"].substeps, 4);
-    let flags = Overrides {
-        listen: Some("127.0.0.1:0".into()),
-        ..Overrides::default()
-    };
     let c = load(
         Some(toml),
         &[("CKCM__SERVER__LISTEN", "127.0.0.1:7000")],
-        &flags,
+        &listen_flag("127.0.0.1:0"),
     )
     .unwrap();
     assert_eq!(c.server.listen.to_string(), "127.0.0.1:0", "flags beat env");
@@ -108,12 +112,12 @@ fn bad_names_of_typed_values_are_listed_with_the_other_errors() {
             "rigs.sim0.safe_state.hold_s: must be between 0 and 60 s, got -1",
         ]
     );
-    let flag = Overrides {
+    let log_format = Overrides {
         log_format: Some("yaml".into()),
         ..Overrides::default()
     };
     assert_eq!(
-        load(None, &[], &flag).unwrap_err(),
+        load(None, &[], &log_format).unwrap_err(),
         ["server.log_format: unknown variant `yaml`, expected `text` or `json`"]
     );
 }
@@ -148,20 +152,16 @@ fn a_good_config_round_trips_through_the_check_config_json() {
 
 #[test]
 fn typos_are_errors_not_silent_defaults() {
-    let errors = load(
-        Some("[server]\nlisten_addr = \"127.0.0.1:1\"\n"),
-        &[],
-        &Overrides::default(),
-    )
-    .unwrap_err();
-    assert!(errors[0].contains("listen_addr"), "{errors:?}");
-    let errors = load(
-        Some("[rigs.sim0]\nkind = \"simulated\"\nsubstep = 3\n"),
-        &[],
-        &Overrides::default(),
-    )
-    .unwrap_err();
-    assert!(errors[0].contains("substep"), "{errors:?}");
+    for (toml, typo) in [
+        ("[server]\nlisten_addr = \"127.0.0.1:1\"\n", "listen_addr"),
+        (
+            "[rigs.sim0]\nkind = \"simulated\"\nsubstep = 3\n",
+            "substep",
+        ),
+    ] {
+        let errors = errors_of(toml, &[]);
+        assert!(errors[0].contains(typo), "{errors:?}");
+    }
     let errors = load(None, &[], &Overrides::default()).map(|_| ());
     assert!(errors.is_ok());
     let missing = DaemonConfig::load(
