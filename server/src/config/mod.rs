@@ -26,7 +26,7 @@ pub use self::rig::{
 pub use self::server::{
     LogFormat, MAX_MESSAGE_BYTES, MAX_REALTIME_PRIORITY, MIN_MESSAGE_BYTES, ServerConfig,
 };
-pub use self::tls::{ClientCerts, TlsConfig, error_chain};
+pub use self::tls::{ClientCerts, TlsConfig};
 
 /// The defaults, as a TOML document (also what `deploy/ckcmd.example.toml` spells out).
 pub const DEFAULTS_TOML: &str = r#"
