@@ -9,5 +9,4 @@ mod outcome;
 pub mod recorder;
 pub mod run;
 pub mod telemetry;
-pub mod tls;
 pub mod wall_clock;
