@@ -8,6 +8,7 @@ use std::time::Duration;
 use ckcm_control::{ControllerConfig, LawKind, LawParams};
 use ckcm_engine::reproduction::{PaperOptions, paper_engine, run_scheme};
 use ckcm_proto::v1 as pb;
+use ckcm_server::api::convert::ToProto;
 use ckcm_server::daemon::recorder;
 use pb::controller_service_client::ControllerServiceClient;
 use pb::recording_service_client::RecordingServiceClient;
@@ -25,7 +26,7 @@ use tonic_health::pb::health_check_response::ServingStatus;
 use tonic_health::pb::health_client::HealthClient;
 
 fn law(kind: LawKind) -> pb::Law {
-    ckcm_server::daemon::convert::law_to_proto(kind)
+    kind.to_proto()
 }
 
 async fn create_preset(channel: &Channel, kind: LawKind) -> pb::Controller {
@@ -245,7 +246,7 @@ async fn a_parameter_update_takes_effect_at_exactly_the_tick_it_reports() {
     let reply = ControllerServiceClient::new(channel.clone())
         .update_controller(pb::UpdateControllerRequest {
             controller_id: controller.id.clone(),
-            spec: Some(ckcm_server::daemon::convert::spec_to_proto(&config)),
+            spec: Some(config.to_proto()),
             ..Default::default()
         })
         .await
@@ -453,10 +454,7 @@ async fn bad_requests_get_the_right_code_and_name_the_field_and_change_nothing()
     let (code, _) = code_and_message(start(&channel, "ctl-9", 1.0, pb::Clock::Accelerated).await);
     assert_eq!(code, Code::NotFound);
     // NaN gains and an even exponent, in one request: both named.
-    let mut spec = ckcm_server::daemon::convert::spec_to_proto(&ControllerConfig::paper(
-        LawKind::SynTdeNftsmc,
-        2,
-    ));
+    let mut spec = ControllerConfig::paper(LawKind::SynTdeNftsmc, 2).to_proto();
     if let Some(pb::LawGains {
         gains: Some(pb::law_gains::Gains::SynTdeNftsmc(g)),
     }) = &mut spec.gains

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use ckcm_control::{ControllerConfig, LawKind};
 use ckcm_proto::v1 as pb;
-use ckcm_server::daemon::convert::spec_to_proto;
+use ckcm_server::api::convert::ToProto;
 use pb::controller_service_client::ControllerServiceClient;
 use pb::run_service_client::RunServiceClient;
 use pb::telemetry_service_client::TelemetryServiceClient;
@@ -99,9 +99,9 @@ async fn controller(ch: &Channel, rig: &str, kind: LawKind, period_s: f64) -> St
     ControllerServiceClient::new(ch.clone())
         .create_controller(pb::CreateControllerRequest {
             rig_id: rig.into(),
-            source: Some(pb::create_controller_request::Source::Spec(spec_to_proto(
-                &config,
-            ))),
+            source: Some(pb::create_controller_request::Source::Spec(
+                config.to_proto(),
+            )),
             preset_switching: None,
         })
         .await

@@ -2,7 +2,9 @@
 //! telemetry, recorder, gRPC services, access control and TLS, around the closed loop
 //! of `ckcm-engine`.
 
+pub mod api;
 pub mod auth;
 pub mod config;
 pub mod daemon;
+pub mod replay;
 pub mod tls;

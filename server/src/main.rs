@@ -10,10 +10,10 @@ use std::sync::Arc;
 
 use anyhow::Context as _;
 use ckcm_proto::v1 as pb;
+use ckcm_server::api::Api;
 use ckcm_server::auth::{AuthLayer, Authenticator};
 use ckcm_server::config::{DaemonConfig, LogFormat, Overrides};
 use ckcm_server::daemon::Daemon;
-use ckcm_server::daemon::service::Api;
 use clap::Parser;
 use tokio::net::TcpListener;
 use tokio_stream::wrappers::TcpListenerStream;

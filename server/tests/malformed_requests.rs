@@ -27,10 +27,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use ckcm_proto::v1 as pb;
+use ckcm_server::api::Api;
 use ckcm_server::config::{DaemonConfig, Overrides};
-use ckcm_server::daemon::Daemon;
-use ckcm_server::daemon::convert::MAX_SUBSTEPS;
-use ckcm_server::daemon::service::Api;
+use ckcm_server::daemon::{Daemon, SimulationOverrides};
 use pb::controller_service_server::ControllerService;
 use pb::recording_service_server::RecordingService;
 use pb::rig_service_server::RigService;
@@ -742,7 +741,12 @@ fn simulation() -> BoxedStrategy<Option<pb::SimulationOptions>> {
             prop_oneof![
                 6 => Just(0u32),
                 4 => 1u32..20,
-                1 => select(vec![MAX_SUBSTEPS, MAX_SUBSTEPS + 1, 1_000_000, u32::MAX]),
+                1 => select(vec![
+                    SimulationOverrides::MAX_SUBSTEPS,
+                    SimulationOverrides::MAX_SUBSTEPS + 1,
+                    1_000_000,
+                    u32::MAX,
+                ]),
             ],
         ),
     )

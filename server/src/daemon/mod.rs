@@ -6,11 +6,10 @@
 //! critical sections (never across an `.await`). Run threads never take it: they talk
 //! to the daemon through their command channel and their `RunStatus`.
 
-pub mod convert;
 pub mod deadman;
 pub mod recorder;
+pub mod recordings;
 pub mod runner;
-pub mod service;
 pub mod telemetry;
 
 use std::collections::BTreeMap;
@@ -226,6 +225,25 @@ pub struct SimulationOverrides {
     pub sensor: Option<ckcm_plant_sim::SensorSpec>,
     /// RK4 substeps per period, instead of the rig's.
     pub substeps: Option<u32>,
+}
+
+impl SimulationOverrides {
+    /// Most RK4 substeps per period a run may ask for: a run stops only at a tick
+    /// boundary, so a tick must stay short. A run's rule, not the plant's: a rig's own
+    /// configuration is not bound by it.
+    pub const MAX_SUBSTEPS: u32 = 10_000;
+
+    /// Every rule these overrides break on their own, by field; the values they share
+    /// with the rig's configuration are the plant's to check once merged into it.
+    pub fn validate(&self) -> Vec<FieldError> {
+        match self.substeps {
+            Some(n) if n > Self::MAX_SUBSTEPS => vec![FieldError {
+                field: "substeps".into(),
+                rule: format!("must be ≤ {} (0: the rig's), got {n}", Self::MAX_SUBSTEPS),
+            }],
+            _ => Vec::new(),
+        }
+    }
 }
 
 struct RigEntry {
@@ -675,6 +693,10 @@ impl Daemon {
         let rig = &reg.rigs[&rig_id].config;
         let mut sim: SimConfig = rig.sim_config();
         let o = request.simulation;
+        let override_errors = o.validate();
+        if !override_errors.is_empty() {
+            return Err(DaemonError::fields("simulation.", &override_errors));
+        }
         if let Some(scale) = o.mass_scale {
             sim.mass_scale = scale;
         }

@@ -1,0 +1,515 @@
+//! Controller specifications and switching functions, the CreateController and
+//! UpdateController requests built on them, and the controller view.
+//!
+//! A specification is checked once, here, by building the controller the daemon would
+//! build (so the rules only building checks, K2 (I + αC) invertible, are caught too),
+//! and every rule is reported under its request field. The daemon builds it again from
+//! the same configuration: that check cannot disagree with this one.
+
+use ckcm_control::{
+    Controller, ControllerConfig, LawKind, LawParams, LinearParams, NftsmcParams, SmcParams,
+    Switching, SynLinearParams, SyncKind, VelocitySource,
+};
+use ckcm_proto::v1 as pb;
+use pb::law_gains::Gains;
+
+use super::{AtField, FieldError, FromProto, ToProto, required};
+use crate::api::given;
+use crate::daemon::ControllerView;
+
+/// Absent: sign. `phi` must be finite, and > 0 for SAT and TANH.
+impl FromProto<Option<pb::Switching>> for Switching {
+    fn from_proto(s: Option<pb::Switching>) -> Result<Self, FieldError> {
+        let Some(pb::Switching { kind, phi }) = s else {
+            return Ok(Switching::Sign);
+        };
+        let switching = match pb::switching::Kind::try_from(kind) {
+            Ok(pb::switching::Kind::Unspecified | pb::switching::Kind::Sign) => Switching::Sign,
+            Ok(pb::switching::Kind::Sat) => Switching::Sat { phi },
+            Ok(pb::switching::Kind::Tanh) => Switching::Tanh { phi },
+            Err(_) => {
+                return Err(FieldError::new(
+                    "kind",
+                    format!("unknown switching kind {kind}"),
+                ));
+            }
+        };
+        let bounded = switching.phi().is_some();
+        if !(phi.is_finite() && (!bounded || phi > 0.0)) {
+            let rule = if bounded {
+                "must be finite and > 0 with KIND_SAT or KIND_TANH"
+            } else {
+                "must be finite (it is unused with KIND_SIGN)"
+            };
+            return Err(FieldError::new("phi", format!("{rule}, got {phi}")));
+        }
+        Ok(switching)
+    }
+}
+
+impl ToProto for Switching {
+    type Proto = pb::Switching;
+
+    fn to_proto(&self) -> pb::Switching {
+        let (kind, phi) = match *self {
+            Switching::Sign => (pb::switching::Kind::Sign, 0.0),
+            Switching::Sat { phi } => (pb::switching::Kind::Sat, phi),
+            Switching::Tanh { phi } => (pb::switching::Kind::Tanh, phi),
+        };
+        pb::Switching {
+            kind: kind.into(),
+            phi,
+        }
+    }
+}
+
+/// The field of the law's gains message (`spec.gains.<this>`).
+fn gains_field(kind: LawKind) -> &'static str {
+    match kind {
+        LawKind::Linear => "linear",
+        LawKind::TdeLinear => "tde_linear",
+        LawKind::SynTdeLinear => "syn_tde_linear",
+        LawKind::SynTdeSmc => "syn_tde_smc",
+        LawKind::SynTdeNftsmc => "syn_tde_nftsmc",
+    }
+}
+
+/// The ControllerSpec field that a field of the domain's validation stands for.
+fn spec_field(kind: LawKind, field: &str) -> String {
+    if field.starts_with("period_s") || field.starts_with("preload_n") || field == "n" {
+        return field.to_owned();
+    }
+    // The ratio rule `p1/q1` is named by its numerator, a real request field.
+    let field = field.split_once('/').map_or(field, |(p, _)| p);
+    let field = field
+        .strip_prefix("mbar")
+        .map_or_else(|| field.to_owned(), |rest| format!("mbar_kg{rest}"));
+    format!("gains.{}.{field}", gains_field(kind))
+}
+
+/// Every rule `config` breaks for a 2-DOF rig, named by ControllerSpec field.
+fn check(config: &ControllerConfig) -> Result<(), FieldError> {
+    match Controller::<2>::new(config) {
+        Ok(_) => Ok(()),
+        Err(errors) => {
+            let kind = config.law.kind();
+            FieldError::all(
+                errors
+                    .0
+                    .into_iter()
+                    .map(|e| (spec_field(kind, &e.field), e.rule)),
+            )
+        }
+    }
+}
+
+fn law_from_proto(gains: Gains) -> Result<LawParams, FieldError> {
+    Ok(match gains {
+        Gains::Linear(pb::LinearGains { mbar_kg, kp, kd }) => LawParams::Linear(LinearParams {
+            mbar: mbar_kg,
+            kp,
+            kd,
+        }),
+        Gains::TdeLinear(pb::LinearGains { mbar_kg, kp, kd }) => {
+            LawParams::TdeLinear(LinearParams {
+                mbar: mbar_kg,
+                kp,
+                kd,
+            })
+        }
+        Gains::SynTdeLinear(pb::SynLinearGains {
+            mbar_kg,
+            kp,
+            kd,
+            alpha,
+        }) => LawParams::SynTdeLinear(SynLinearParams {
+            mbar: mbar_kg,
+            kp,
+            kd,
+            alpha,
+        }),
+        Gains::SynTdeSmc(pb::SmcGains {
+            mbar_kg,
+            k1,
+            ke,
+            ksw,
+            alpha,
+            switching,
+        }) => LawParams::SynTdeSmc(SmcParams {
+            mbar: mbar_kg,
+            k1,
+            ke,
+            ksw,
+            alpha,
+            switching: Switching::from_proto(switching).at("gains.syn_tde_smc.switching")?,
+        }),
+        Gains::SynTdeNftsmc(pb::NftsmcGains {
+            mbar_kg,
+            p1,
+            q1,
+            p2,
+            q2,
+            k1,
+            k2,
+            k,
+            ksw,
+            alpha,
+            switching,
+        }) => LawParams::SynTdeNftsmc(NftsmcParams {
+            mbar: mbar_kg,
+            p1,
+            q1,
+            p2,
+            q2,
+            k1,
+            k2,
+            k,
+            ksw,
+            alpha,
+            switching: Switching::from_proto(switching).at("gains.syn_tde_nftsmc.switching")?,
+        }),
+    })
+}
+
+/// A specification, validated for a 2-DOF rig.
+impl FromProto<pb::ControllerSpec> for ControllerConfig {
+    fn from_proto(spec: pb::ControllerSpec) -> Result<Self, FieldError> {
+        let pb::ControllerSpec {
+            gains,
+            period_s,
+            sync,
+            velocity,
+            preload_n,
+        } = spec;
+        let gains = gains.and_then(|pb::LawGains { gains }| gains).ok_or_else(|| {
+            FieldError::new(
+                "gains",
+                "one law's gains are required (linear, tde_linear, syn_tde_linear, syn_tde_smc or syn_tde_nftsmc)",
+            )
+        })?;
+        let config = ControllerConfig {
+            law: law_from_proto(gains)?,
+            period_s,
+            sync: SyncKind::from_proto(sync).at("sync")?,
+            velocity: VelocitySource::from_proto(velocity).at("velocity")?,
+            preload_n: (!preload_n.is_empty()).then_some(preload_n),
+        };
+        check(&config)?;
+        Ok(config)
+    }
+}
+
+impl ToProto for ControllerConfig {
+    type Proto = pb::ControllerSpec;
+
+    fn to_proto(&self) -> pb::ControllerSpec {
+        let ControllerConfig {
+            law,
+            period_s,
+            sync,
+            velocity,
+            preload_n,
+        } = self;
+        let linear = |p: &LinearParams| pb::LinearGains {
+            mbar_kg: p.mbar.clone(),
+            kp: p.kp.clone(),
+            kd: p.kd.clone(),
+        };
+        let gains = match law {
+            LawParams::Linear(p) => Gains::Linear(linear(p)),
+            LawParams::TdeLinear(p) => Gains::TdeLinear(linear(p)),
+            LawParams::SynTdeLinear(p) => Gains::SynTdeLinear(pb::SynLinearGains {
+                mbar_kg: p.mbar.clone(),
+                kp: p.kp.clone(),
+                kd: p.kd.clone(),
+                alpha: p.alpha.clone(),
+            }),
+            LawParams::SynTdeSmc(p) => Gains::SynTdeSmc(pb::SmcGains {
+                mbar_kg: p.mbar.clone(),
+                k1: p.k1.clone(),
+                ke: p.ke.clone(),
+                ksw: p.ksw.clone(),
+                alpha: p.alpha.clone(),
+                switching: Some(p.switching.to_proto()),
+            }),
+            LawParams::SynTdeNftsmc(p) => Gains::SynTdeNftsmc(pb::NftsmcGains {
+                mbar_kg: p.mbar.clone(),
+                p1: p.p1,
+                q1: p.q1,
+                p2: p.p2,
+                q2: p.q2,
+                k1: p.k1.clone(),
+                k2: p.k2.clone(),
+                k: p.k.clone(),
+                ksw: p.ksw.clone(),
+                alpha: p.alpha.clone(),
+                switching: Some(p.switching.to_proto()),
+            }),
+        };
+        pb::ControllerSpec {
+            gains: Some(pb::LawGains { gains: Some(gains) }),
+            period_s: *period_s,
+            sync: sync.to_proto().into(),
+            velocity: velocity.to_proto().into(),
+            preload_n: preload_n.clone().unwrap_or_default(),
+        }
+    }
+}
+
+/// A CreateController request: the rig and the validated configuration it asks for.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CreateController {
+    /// The rig.
+    pub rig_id: String,
+    /// A preset with its switching function, or explicit gains.
+    pub config: ControllerConfig,
+}
+
+impl TryFrom<pb::CreateControllerRequest> for CreateController {
+    type Error = FieldError;
+
+    fn try_from(req: pb::CreateControllerRequest) -> Result<Self, FieldError> {
+        use pb::create_controller_request::Source;
+        let pb::CreateControllerRequest {
+            rig_id,
+            source,
+            preset_switching,
+        } = req;
+        // Checked whenever given, so that no bad value is taken silently.
+        let preset_switching = Switching::from_proto(preset_switching).at("preset_switching")?;
+        let config = match source {
+            Some(Source::Preset(law)) => {
+                let kind = LawKind::from_proto(law).at("preset")?;
+                let mut config = ControllerConfig::paper(kind, 2);
+                config.law.set_switching(preset_switching);
+                check(&config).at("preset")?;
+                config
+            }
+            Some(Source::Spec(spec)) => ControllerConfig::from_proto(spec).at("spec")?,
+            None => {
+                return Err(FieldError::new(
+                    "source",
+                    "give either `preset` (a law) or `spec` (explicit gains)",
+                ));
+            }
+        };
+        Ok(CreateController { rig_id, config })
+    }
+}
+
+/// An UpdateController request.
+#[derive(Clone, Debug, PartialEq)]
+pub struct UpdateController {
+    /// The controller.
+    pub controller_id: String,
+    /// Its new configuration, validated.
+    pub config: ControllerConfig,
+    /// The lease the caller holds on the controller's rig.
+    pub lease_id: Option<String>,
+}
+
+impl TryFrom<pb::UpdateControllerRequest> for UpdateController {
+    type Error = FieldError;
+
+    fn try_from(req: pb::UpdateControllerRequest) -> Result<Self, FieldError> {
+        let pb::UpdateControllerRequest {
+            controller_id,
+            spec,
+            lease_id,
+        } = req;
+        let config = required(spec)
+            .and_then(ControllerConfig::from_proto)
+            .at("spec")?;
+        Ok(UpdateController {
+            controller_id,
+            config,
+            lease_id: given(lease_id),
+        })
+    }
+}
+
+impl From<&ControllerView> for pb::Controller {
+    fn from(c: &ControllerView) -> Self {
+        let ControllerView {
+            id,
+            rig_id,
+            config,
+            active_run,
+        } = c;
+        pb::Controller {
+            id: id.clone(),
+            rig_id: rig_id.clone(),
+            law: config.law.kind().to_proto().into(),
+            spec: Some(config.to_proto()),
+            active_run_id: active_run.clone().unwrap_or_default(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn create(req: &pb::CreateControllerRequest) -> Result<ControllerConfig, FieldError> {
+        CreateController::try_from(req.clone()).map(|c| c.config)
+    }
+
+    #[test]
+    fn presets_of_every_law_convert_and_round_trip() {
+        for law in [
+            pb::Law::Linear,
+            pb::Law::TdeLinear,
+            pb::Law::SynTdeLinear,
+            pb::Law::SynTdeSmc,
+            pb::Law::SynTdeNftsmc,
+        ] {
+            let req = pb::CreateControllerRequest {
+                rig_id: "sim0".into(),
+                source: Some(pb::create_controller_request::Source::Preset(law.into())),
+                preset_switching: None,
+            };
+            let config = create(&req).unwrap();
+            assert_eq!(config.law.kind().to_proto(), law);
+            let back = ControllerConfig::from_proto(config.to_proto()).unwrap();
+            assert_eq!(back, config);
+        }
+    }
+
+    #[test]
+    fn bad_gains_name_the_request_field() {
+        let mut spec = ControllerConfig::paper(LawKind::SynTdeNftsmc, 2).to_proto();
+        if let Some(pb::LawGains {
+            gains: Some(Gains::SynTdeNftsmc(g)),
+        }) = &mut spec.gains
+        {
+            g.p2 = 10;
+            g.mbar_kg[1] = f64::NAN;
+        }
+        let req = pb::CreateControllerRequest {
+            rig_id: "sim0".into(),
+            source: Some(pb::create_controller_request::Source::Spec(spec)),
+            preset_switching: None,
+        };
+        let message = create(&req).unwrap_err().to_string();
+        assert!(
+            message
+                .contains("spec.gains.syn_tde_nftsmc.p2: must be a positive odd integer, got 10"),
+            "{message}"
+        );
+        assert!(
+            message.contains("spec.gains.syn_tde_nftsmc.mbar_kg[1]: must be finite and > 0"),
+            "{message}"
+        );
+        let none = pb::CreateControllerRequest::default();
+        assert!(
+            create(&none)
+                .unwrap_err()
+                .to_string()
+                .starts_with("source:")
+        );
+    }
+
+    fn message(e: FieldError) -> String {
+        e.to_string()
+    }
+
+    fn nftsmc_request(edit: impl Fn(&mut pb::NftsmcGains)) -> pb::CreateControllerRequest {
+        let mut spec = ControllerConfig::paper(LawKind::SynTdeNftsmc, 2).to_proto();
+        if let Some(pb::LawGains {
+            gains: Some(Gains::SynTdeNftsmc(g)),
+        }) = &mut spec.gains
+        {
+            edit(g);
+        }
+        pb::CreateControllerRequest {
+            rig_id: "sim0".into(),
+            source: Some(pb::create_controller_request::Source::Spec(spec)),
+            preset_switching: None,
+        }
+    }
+
+    #[test]
+    fn exponent_ratio_and_k2_errors_name_request_fields() {
+        let m = message(create(&nftsmc_request(|g| (g.p1, g.q1) = (17, 19))).unwrap_err());
+        assert!(
+            m.starts_with("spec.gains.syn_tde_nftsmc.p1: must satisfy 1 < p1/q1 < 2"),
+            "{m}"
+        );
+        // 2q overflows i64 here (a panic in debug builds), and p/q rounds to 1 in f64.
+        let huge = nftsmc_request(|g| (g.p2, g.q2) = (i64::MAX, i64::MAX - 2));
+        let m = message(create(&huge).unwrap_err());
+        assert!(m.starts_with("spec.gains.syn_tde_nftsmc.p2: "), "{m}");
+        // K2 (I + αC) singular in floating point, or with an infinite inverse: was
+        // refused as `k2` (no request field) or accepted.
+        for k2 in [[5e-324, 5e-324], [1e300, 5e-324]] {
+            let m = message(create(&nftsmc_request(|g| g.k2 = k2.to_vec())).unwrap_err());
+            assert!(
+                m.starts_with("spec.gains.syn_tde_nftsmc.k2: K2 (I + αC) must be invertible"),
+                "{k2:?}: {m}"
+            );
+        }
+    }
+
+    #[test]
+    fn switching_phi_is_checked_wherever_it_is_given() {
+        let sw = |kind: pb::switching::Kind, phi: f64| pb::Switching {
+            kind: kind.into(),
+            phi,
+        };
+        let preset = |law: pb::Law, s: pb::Switching| pb::CreateControllerRequest {
+            rig_id: "sim0".into(),
+            source: Some(pb::create_controller_request::Source::Preset(law.into())),
+            preset_switching: Some(s),
+        };
+        use pb::switching::Kind;
+        for req in [
+            // Was refused as `preset.gains.syn_tde_smc.switching.phi`.
+            preset(pb::Law::SynTdeSmc, sw(Kind::Tanh, 0.0)),
+            // Were accepted: a NaN taken silently.
+            preset(pb::Law::Linear, sw(Kind::Sat, f64::NAN)),
+            preset(pb::Law::SynTdeNftsmc, sw(Kind::Sign, f64::NAN)),
+            pb::CreateControllerRequest {
+                preset_switching: Some(sw(Kind::Sat, f64::INFINITY)),
+                ..nftsmc_request(|_| {})
+            },
+        ] {
+            let m = message(create(&req).unwrap_err());
+            assert!(m.starts_with("preset_switching.phi: must be finite"), "{m}");
+        }
+        // What `ckcmctl paper --switching sat:PHI` sends for every law stays accepted.
+        assert!(create(&preset(pb::Law::Linear, sw(Kind::Sat, 0.01))).is_ok());
+        let bad_gains = nftsmc_request(|g| g.switching = Some(sw(Kind::Sat, -1.0)));
+        let m = message(create(&bad_gains).unwrap_err());
+        assert!(
+            m.starts_with("spec.gains.syn_tde_nftsmc.switching.phi: must be finite and > 0"),
+            "{m}"
+        );
+    }
+
+    #[test]
+    fn an_update_needs_a_spec_and_names_its_fields() {
+        let update = |spec| {
+            UpdateController::try_from(pb::UpdateControllerRequest {
+                controller_id: "ctl-1".into(),
+                spec,
+                lease_id: String::new(),
+            })
+        };
+        assert_eq!(update(None).unwrap_err().to_string(), "spec: is required");
+        let mut spec = ControllerConfig::paper(LawKind::Linear, 2).to_proto();
+        spec.period_s = 0.0;
+        spec.sync = 7;
+        assert_eq!(
+            update(Some(spec.clone())).unwrap_err().to_string(),
+            "spec.sync: unknown sync matrix 7"
+        );
+        spec.sync = 0;
+        let m = update(Some(spec)).unwrap_err().to_string();
+        assert!(
+            m.starts_with("spec.period_s: must be finite and > 0"),
+            "{m}"
+        );
+        let ok = update(Some(ControllerConfig::paper(LawKind::Linear, 2).to_proto())).unwrap();
+        assert_eq!(ok.lease_id, None);
+    }
+}
