@@ -1,35 +1,35 @@
 //! ControllerService: controllers on rigs, and live gain updates.
 
 use ckcm_proto::v1 as pb;
-use tonic::{Request, Response, Status};
+use tonic::Request;
 
 use super::convert::{CreateController, UpdateController};
-use super::{Api, given};
+use super::{Api, Reply, given, reply};
 
 #[tonic::async_trait]
 impl pb::controller_service_server::ControllerService for Api {
     async fn create_controller(
         &self,
         request: Request<pb::CreateControllerRequest>,
-    ) -> Result<Response<pb::Controller>, Status> {
+    ) -> Reply<pb::Controller> {
         let CreateController { rig_id, config } = request.into_inner().try_into()?;
         let view = self.daemon.create_controller(&rig_id, config)?;
-        Ok(Response::new((&view).into()))
+        reply(&view)
     }
 
     async fn get_controller(
         &self,
         request: Request<pb::GetControllerRequest>,
-    ) -> Result<Response<pb::Controller>, Status> {
+    ) -> Reply<pb::Controller> {
         let pb::GetControllerRequest { controller_id } = request.into_inner();
         let view = self.daemon.get_controller(&controller_id)?;
-        Ok(Response::new((&view).into()))
+        reply(&view)
     }
 
     async fn list_controllers(
         &self,
         request: Request<pb::ListControllersRequest>,
-    ) -> Result<Response<pb::ListControllersResponse>, Status> {
+    ) -> Reply<pb::ListControllersResponse> {
         let pb::ListControllersRequest { rig_id } = request.into_inner();
         let controllers = self
             .daemon
@@ -37,13 +37,13 @@ impl pb::controller_service_server::ControllerService for Api {
             .iter()
             .map(pb::Controller::from)
             .collect();
-        Ok(Response::new(pb::ListControllersResponse { controllers }))
+        reply(pb::ListControllersResponse { controllers })
     }
 
     async fn update_controller(
         &self,
         request: Request<pb::UpdateControllerRequest>,
-    ) -> Result<Response<pb::UpdateControllerResponse>, Status> {
+    ) -> Reply<pb::UpdateControllerResponse> {
         let UpdateController {
             controller_id,
             config,
@@ -53,19 +53,19 @@ impl pb::controller_service_server::ControllerService for Api {
             .daemon
             .update_controller(&controller_id, config, lease_id.as_deref())
             .await?;
-        Ok(Response::new(pb::UpdateControllerResponse {
+        reply(pb::UpdateControllerResponse {
             controller: Some((&view).into()),
             applied_to_run: effective.is_some(),
             effective_tick: effective.unwrap_or(0),
-        }))
+        })
     }
 
     async fn delete_controller(
         &self,
         request: Request<pb::DeleteControllerRequest>,
-    ) -> Result<Response<pb::DeleteControllerResponse>, Status> {
+    ) -> Reply<pb::DeleteControllerResponse> {
         let pb::DeleteControllerRequest { controller_id } = request.into_inner();
         self.daemon.delete_controller(&controller_id)?;
-        Ok(Response::new(pb::DeleteControllerResponse {}))
+        reply(pb::DeleteControllerResponse {})
     }
 }

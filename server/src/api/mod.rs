@@ -12,7 +12,7 @@ mod telemetry;
 
 use std::sync::Arc;
 
-use tonic::{Request, Status};
+use tonic::{Extensions, Response, Status};
 
 use crate::daemon::{Daemon, DaemonError};
 
@@ -42,6 +42,14 @@ impl From<DaemonError> for Status {
     }
 }
 
+/// What a handler answers.
+type Reply<M> = Result<Response<M>, Status>;
+
+/// A daemon answer in its proto form.
+fn reply<M>(answer: impl Into<M>) -> Reply<M> {
+    Ok(Response::new(answer.into()))
+}
+
 /// A proto3 string where empty means "none".
 fn given(s: String) -> Option<String> {
     (!s.is_empty()).then_some(s)
@@ -55,8 +63,8 @@ fn or_default(v: f64) -> Option<f64> {
 /// Who is calling, for the records (e-stop, reset, lease holder): the authenticated
 /// token's name when there is one; otherwise the name the request gives, else
 /// `anonymous`.
-fn caller_name<T>(req: &Request<T>, named: &str) -> String {
-    match req.extensions().get::<crate::auth::Caller>() {
+fn caller_name(extensions: &Extensions, named: &str) -> String {
+    match extensions.get::<crate::auth::Caller>() {
         Some(caller) if caller.name != crate::auth::ANONYMOUS => caller.name.clone(),
         _ if named.is_empty() => crate::auth::ANONYMOUS.to_owned(),
         _ => named.chars().take(128).collect(),

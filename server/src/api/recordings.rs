@@ -5,8 +5,8 @@ use tokio::sync::mpsc;
 use tokio_stream::wrappers::ReceiverStream;
 use tonic::{Request, Response, Status};
 
-use super::Api;
 use super::convert::FieldMask;
+use super::{Api, Reply};
 
 /// Sends every item of `items`, converted, until the client goes away.
 fn stream<I, M>(
@@ -37,7 +37,7 @@ impl pb::recording_service_server::RecordingService for Api {
     async fn read_recording(
         &self,
         request: Request<pb::ReadRecordingRequest>,
-    ) -> Result<Response<Self::ReadRecordingStream>, Status> {
+    ) -> Reply<Self::ReadRecordingStream> {
         let pb::ReadRecordingRequest { run_id } = request.into_inner();
         let batches = self.daemon.recorded_batches(&run_id).await?;
         Ok(Response::new(stream(batches, |b| FieldMask::ALL.batch(&b))))
@@ -46,7 +46,7 @@ impl pb::recording_service_server::RecordingService for Api {
     async fn export_csv(
         &self,
         request: Request<pb::ExportCsvRequest>,
-    ) -> Result<Response<Self::ExportCsvStream>, Status> {
+    ) -> Reply<Self::ExportCsvStream> {
         let pb::ExportCsvRequest { run_id } = request.into_inner();
         let chunks = self.daemon.export_csv(&run_id).await?;
         Ok(Response::new(stream(chunks, |text| pb::CsvChunk {

@@ -1,27 +1,24 @@
 //! RigService: the rigs and their state.
 
 use ckcm_proto::v1 as pb;
-use tonic::{Request, Response, Status};
+use tonic::Request;
 
-use super::Api;
+use super::{Api, Reply, reply};
 
 #[tonic::async_trait]
 impl pb::rig_service_server::RigService for Api {
     async fn list_rigs(
         &self,
         request: Request<pb::ListRigsRequest>,
-    ) -> Result<Response<pb::ListRigsResponse>, Status> {
+    ) -> Reply<pb::ListRigsResponse> {
         let pb::ListRigsRequest {} = request.into_inner();
         let rigs = self.daemon.list_rigs().iter().map(pb::Rig::from).collect();
-        Ok(Response::new(pb::ListRigsResponse { rigs }))
+        reply(pb::ListRigsResponse { rigs })
     }
 
-    async fn get_rig(
-        &self,
-        request: Request<pb::GetRigRequest>,
-    ) -> Result<Response<pb::Rig>, Status> {
+    async fn get_rig(&self, request: Request<pb::GetRigRequest>) -> Reply<pb::Rig> {
         let pb::GetRigRequest { rig_id } = request.into_inner();
         let view = self.daemon.get_rig(&rig_id)?;
-        Ok(Response::new((&view).into()))
+        reply(&view)
     }
 }

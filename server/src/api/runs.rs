@@ -3,71 +3,59 @@
 use std::sync::Arc;
 
 use ckcm_proto::v1 as pb;
-use tonic::{Request, Response, Status};
+use tonic::{Request, Status};
 
-use super::{Api, given};
+use super::{Api, Reply, given, reply};
 use crate::daemon::StartRun;
 
 #[tonic::async_trait]
 impl pb::run_service_server::RunService for Api {
-    async fn start_run(
-        &self,
-        request: Request<pb::StartRunRequest>,
-    ) -> Result<Response<pb::Run>, Status> {
+    async fn start_run(&self, request: Request<pb::StartRunRequest>) -> Reply<pb::Run> {
         let start = StartRun::try_from(request.into_inner())?;
         let daemon = Arc::clone(&self.daemon);
         // Setting a run up checks every tick of its path: keep that off the async workers.
         let view = tokio::task::spawn_blocking(move || daemon.start_run(start))
             .await
             .map_err(|e| Status::internal(format!("start_run task failed: {e}")))??;
-        Ok(Response::new((&view).into()))
+        reply(&view)
     }
 
-    async fn stop_run(
-        &self,
-        request: Request<pb::StopRunRequest>,
-    ) -> Result<Response<pb::Run>, Status> {
+    async fn stop_run(&self, request: Request<pb::StopRunRequest>) -> Reply<pb::Run> {
         let pb::StopRunRequest { run_id, lease_id } = request.into_inner();
         let view = self.daemon.stop_run(&run_id, given(lease_id).as_deref())?;
-        Ok(Response::new((&view).into()))
+        reply(&view)
     }
 
     async fn heartbeat(
         &self,
         request: Request<pb::HeartbeatRequest>,
-    ) -> Result<Response<pb::HeartbeatResponse>, Status> {
+    ) -> Reply<pb::HeartbeatResponse> {
         let pb::HeartbeatRequest { run_id } = request.into_inner();
         let (view, window) = self.daemon.heartbeat(&run_id)?;
-        Ok(Response::new(pb::HeartbeatResponse {
+        reply(pb::HeartbeatResponse {
             window_s: window.unwrap_or(0.0),
             ticks_done: view.ticks_done,
-        }))
+        })
     }
 
-    async fn get_run(
-        &self,
-        request: Request<pb::GetRunRequest>,
-    ) -> Result<Response<pb::Run>, Status> {
+    async fn get_run(&self, request: Request<pb::GetRunRequest>) -> Reply<pb::Run> {
         let pb::GetRunRequest { run_id } = request.into_inner();
         let view = self.daemon.get_run(&run_id)?;
-        Ok(Response::new((&view).into()))
+        reply(&view)
     }
 
     async fn list_runs(
         &self,
         request: Request<pb::ListRunsRequest>,
-    ) -> Result<Response<pb::ListRunsResponse>, Status> {
+    ) -> Reply<pb::ListRunsResponse> {
         let pb::ListRunsRequest {} = request.into_inner();
         let runs = self.daemon.list_runs().iter().map(pb::Run::from).collect();
-        Ok(Response::new(pb::ListRunsResponse { runs }))
+        reply(pb::ListRunsResponse { runs })
     }
 
-    async fn wait_run(
-        &self,
-        request: Request<pb::WaitRunRequest>,
-    ) -> Result<Response<pb::Run>, Status> {
+    async fn wait_run(&self, request: Request<pb::WaitRunRequest>) -> Reply<pb::Run> {
         let pb::WaitRunRequest { run_id } = request.into_inner();
         let view = self.daemon.wait_run(&run_id).await?;
-        Ok(Response::new((&view).into()))
+        reply(&view)
     }
 }

@@ -2,18 +2,15 @@
 //! the authenticated caller when there is one (see [`super::caller_name`]).
 
 use ckcm_proto::v1 as pb;
-use tonic::{Request, Response, Status};
+use tonic::Request;
 
-use super::{Api, caller_name, given, or_default};
+use super::{Api, Reply, caller_name, given, or_default, reply};
 
 #[tonic::async_trait]
 impl pb::safety_service_server::SafetyService for Api {
-    async fn e_stop(
-        &self,
-        request: Request<pb::EStopRequest>,
-    ) -> Result<Response<pb::EStopResponse>, Status> {
-        let by = caller_name(&request, &request.get_ref().by);
-        let pb::EStopRequest { rig_id, by: _ } = request.into_inner();
+    async fn e_stop(&self, request: Request<pb::EStopRequest>) -> Reply<pb::EStopResponse> {
+        let (_, extensions, pb::EStopRequest { rig_id, by }) = request.into_parts();
+        let by = caller_name(&extensions, &by);
         let rigs = self
             .daemon
             .estop(given(rig_id).as_deref(), &by)
@@ -21,51 +18,43 @@ impl pb::safety_service_server::SafetyService for Api {
             .iter()
             .map(pb::Rig::from)
             .collect();
-        Ok(Response::new(pb::EStopResponse { rigs }))
+        reply(pb::EStopResponse { rigs })
     }
 
-    async fn reset_rig(
-        &self,
-        request: Request<pb::ResetRigRequest>,
-    ) -> Result<Response<pb::Rig>, Status> {
-        let by = caller_name(&request, &request.get_ref().by);
-        let pb::ResetRigRequest { rig_id, by: _ } = request.into_inner();
+    async fn reset_rig(&self, request: Request<pb::ResetRigRequest>) -> Reply<pb::Rig> {
+        let (_, extensions, pb::ResetRigRequest { rig_id, by }) = request.into_parts();
+        let by = caller_name(&extensions, &by);
         let view = self.daemon.reset_rig(&rig_id, &by)?;
-        Ok(Response::new((&view).into()))
+        reply(&view)
     }
 
-    async fn acquire_lease(
-        &self,
-        request: Request<pb::AcquireLeaseRequest>,
-    ) -> Result<Response<pb::Lease>, Status> {
-        let holder = caller_name(&request, &request.get_ref().holder);
+    async fn acquire_lease(&self, request: Request<pb::AcquireLeaseRequest>) -> Reply<pb::Lease> {
+        let (_, extensions, message) = request.into_parts();
         let pb::AcquireLeaseRequest {
             rig_id,
-            holder: _,
+            holder,
             timeout_s,
             take_over,
-        } = request.into_inner();
+        } = message;
+        let holder = caller_name(&extensions, &holder);
         let view = self
             .daemon
             .acquire_lease(&rig_id, &holder, or_default(timeout_s), take_over)?;
-        Ok(Response::new((&view).into()))
+        reply(&view)
     }
 
-    async fn retain_lease(
-        &self,
-        request: Request<pb::RetainLeaseRequest>,
-    ) -> Result<Response<pb::Lease>, Status> {
+    async fn retain_lease(&self, request: Request<pb::RetainLeaseRequest>) -> Reply<pb::Lease> {
         let pb::RetainLeaseRequest { lease_id } = request.into_inner();
         let view = self.daemon.retain_lease(&lease_id)?;
-        Ok(Response::new((&view).into()))
+        reply(&view)
     }
 
     async fn release_lease(
         &self,
         request: Request<pb::ReleaseLeaseRequest>,
-    ) -> Result<Response<pb::ReleaseLeaseResponse>, Status> {
+    ) -> Reply<pb::ReleaseLeaseResponse> {
         let pb::ReleaseLeaseRequest { lease_id } = request.into_inner();
         self.daemon.release_lease(&lease_id)?;
-        Ok(Response::new(pb::ReleaseLeaseResponse {}))
+        reply(pb::ReleaseLeaseResponse {})
     }
 }

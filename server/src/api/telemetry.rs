@@ -8,8 +8,8 @@ use tokio::sync::mpsc;
 use tokio_stream::wrappers::ReceiverStream;
 use tonic::{Request, Response, Status};
 
-use super::Api;
 use super::convert::{FieldMask, SubscribeArgs};
+use super::{Api, Reply};
 use crate::replay::{Replay, ReplayItem, RunEnd};
 
 fn message(item: ReplayItem, mask: FieldMask) -> pb::TelemetryMessage {
@@ -41,7 +41,7 @@ impl pb::telemetry_service_server::TelemetryService for Api {
     async fn subscribe(
         &self,
         request: Request<pb::SubscribeRequest>,
-    ) -> Result<Response<Self::SubscribeStream>, Status> {
+    ) -> Reply<Self::SubscribeStream> {
         let SubscribeArgs { replay, mask } = request.into_inner().try_into()?;
         let mut replay = Replay::open(Arc::clone(&self.daemon), replay)?;
         let (tx, rx) = mpsc::channel(16);

@@ -13,6 +13,7 @@ use ckcm_control::{
 use ckcm_proto::v1 as pb;
 use pb::law_gains::Gains;
 
+use super::enums::known;
 use super::{AtField, FieldError, FromProto, ToProto, required};
 use crate::api::given;
 use crate::daemon::ControllerView;
@@ -23,16 +24,10 @@ impl FromProto<Option<pb::Switching>> for Switching {
         let Some(pb::Switching { kind, phi }) = s else {
             return Ok(Switching::Sign);
         };
-        let switching = match pb::switching::Kind::try_from(kind) {
-            Ok(pb::switching::Kind::Unspecified | pb::switching::Kind::Sign) => Switching::Sign,
-            Ok(pb::switching::Kind::Sat) => Switching::Sat { phi },
-            Ok(pb::switching::Kind::Tanh) => Switching::Tanh { phi },
-            Err(_) => {
-                return Err(FieldError::new(
-                    "kind",
-                    format!("unknown switching kind {kind}"),
-                ));
-            }
+        let switching = match known(kind, "switching kind").at("kind")? {
+            pb::switching::Kind::Unspecified | pb::switching::Kind::Sign => Switching::Sign,
+            pb::switching::Kind::Sat => Switching::Sat { phi },
+            pb::switching::Kind::Tanh => Switching::Tanh { phi },
         };
         let bounded = switching.phi().is_some();
         if !(phi.is_finite() && (!bounded || phi > 0.0)) {

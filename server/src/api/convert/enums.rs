@@ -41,14 +41,18 @@ impl ToProto for LawKind {
     }
 }
 
+/// The proto enum `E` a raw value names; else the rule "unknown `what` `value`".
+pub(super) fn known<E: TryFrom<i32>>(value: i32, what: &str) -> Result<E, FieldError> {
+    E::try_from(value).map_err(|_| FieldError::new("", format!("unknown {what} {value}")))
+}
+
 /// Unspecified is the default, cyclic.
 impl FromProto<i32> for SyncKind {
     fn from_proto(value: i32) -> Result<Self, FieldError> {
-        match pb::SyncMatrix::try_from(value) {
-            Ok(pb::SyncMatrix::Unspecified | pb::SyncMatrix::Cyclic) => Ok(SyncKind::Cyclic),
-            Ok(pb::SyncMatrix::Tridiagonal) => Ok(SyncKind::Tridiagonal),
-            Err(_) => Err(FieldError::new("", format!("unknown sync matrix {value}"))),
-        }
+        Ok(match known(value, "sync matrix")? {
+            pb::SyncMatrix::Unspecified | pb::SyncMatrix::Cyclic => SyncKind::Cyclic,
+            pb::SyncMatrix::Tridiagonal => SyncKind::Tridiagonal,
+        })
     }
 }
 
@@ -66,16 +70,12 @@ impl ToProto for SyncKind {
 /// Unspecified is the default, measured.
 impl FromProto<i32> for VelocitySource {
     fn from_proto(value: i32) -> Result<Self, FieldError> {
-        match pb::VelocitySource::try_from(value) {
-            Ok(pb::VelocitySource::Unspecified | pb::VelocitySource::Measured) => {
-                Ok(VelocitySource::Measured)
+        Ok(match known(value, "velocity source")? {
+            pb::VelocitySource::Unspecified | pb::VelocitySource::Measured => {
+                VelocitySource::Measured
             }
-            Ok(pb::VelocitySource::Difference) => Ok(VelocitySource::Difference),
-            Err(_) => Err(FieldError::new(
-                "",
-                format!("unknown velocity source {value}"),
-            )),
-        }
+            pb::VelocitySource::Difference => VelocitySource::Difference,
+        })
     }
 }
 
