@@ -12,12 +12,11 @@
 //! [`crate::run`]). Lease and heartbeat timers are lock-free [`crate::run::Deadman`]s,
 //! shared with the run loops that read them.
 
-pub mod convert;
-pub mod service;
-
 mod controllers;
 mod error;
+mod recordings;
 mod registry;
+mod replay;
 mod runs;
 mod safety;
 mod views;
@@ -30,6 +29,8 @@ use ckcm_engine::HaltRule;
 use registry::Registry;
 
 pub use error::DaemonError;
+pub use recordings::{Batches, CsvChunks, REPLAY_BATCH};
+pub use replay::{Replay, ReplayItem, ReplayRequest, RunEnd};
 pub use views::{
     ControllerView, EstopRecord, Latch, LeaseView, RigView, RunView, SimulationOverrides, StartRun,
 };

@@ -120,6 +120,10 @@ impl RunPlan {
         let rig = &rig_entry.config;
         let mut plant: SimConfig = rig.sim_config();
         let o = request.simulation;
+        let override_errors = o.validate();
+        if !override_errors.is_empty() {
+            return Err(DaemonError::fields("simulation.", &override_errors));
+        }
         if let Some(scale) = o.mass_scale {
             plant.mass_scale = scale;
         }

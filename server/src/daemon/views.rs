@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-use ckcm_control::{ControllerConfig, LawKind};
+use ckcm_control::{ControllerConfig, FieldError, LawKind};
 use ckcm_plant_sim::{DisturbanceSpec, SensorSpec, TrajectorySpec};
 
 use crate::config::RigConfig;
@@ -153,4 +153,23 @@ pub struct SimulationOverrides {
     pub sensor: Option<SensorSpec>,
     /// RK4 substeps per period, instead of the rig's.
     pub substeps: Option<u32>,
+}
+
+impl SimulationOverrides {
+    /// Most RK4 substeps per period a run may ask for: a run stops only at a tick
+    /// boundary, so a tick must stay short. A run's rule, not the plant's: a rig's own
+    /// configuration is not bound by it.
+    pub const MAX_SUBSTEPS: u32 = 10_000;
+
+    /// Every rule these overrides break on their own, by field; the values they share
+    /// with the rig's configuration are the plant's to check once merged into it.
+    pub fn validate(&self) -> Vec<FieldError> {
+        match self.substeps {
+            Some(n) if n > Self::MAX_SUBSTEPS => vec![FieldError {
+                field: "substeps".into(),
+                rule: format!("must be ≤ {} (0: the rig's), got {n}", Self::MAX_SUBSTEPS),
+            }],
+            _ => Vec::new(),
+        }
+    }
 }
