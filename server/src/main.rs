@@ -6,17 +6,11 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::Arc;
 
 use anyhow::Context as _;
-use ckcm_proto::v1 as pb;
-use ckcm_server::auth::{AuthLayer, Authenticator};
 use ckcm_server::config::{DaemonConfig, LogFormat, Overrides};
-use ckcm_server::daemon::Daemon;
-use ckcm_server::daemon::service::Api;
 use clap::Parser;
 use tokio::net::TcpListener;
-use tokio_stream::wrappers::TcpListenerStream;
 
 /// The ckcm controller daemon.
 #[derive(Parser, Debug)]
@@ -46,9 +40,6 @@ struct Args {
     #[arg(long)]
     allow_unauthenticated_remote: bool,
 }
-
-/// How long open calls may go on after every run has stopped at shutdown.
-const SHUTDOWN_GRACE: std::time::Duration = std::time::Duration::from_secs(2);
 
 /// Exit status for a configuration error (EX_CONFIG-style "usage" code of sysexits).
 const EXIT_CONFIG: u8 = 64;
@@ -101,7 +92,7 @@ fn main() -> ExitCode {
             return ExitCode::FAILURE;
         }
     };
-    let served = runtime.block_on(serve(config, args.exit_on_stdin_eof));
+    let served = runtime.block_on(bind_and_serve(config, args.exit_on_stdin_eof));
     // A blocking read of stdin may still be parked in the pool; it holds nothing.
     runtime.shutdown_timeout(std::time::Duration::from_millis(100));
     match served {
@@ -156,91 +147,11 @@ async fn stdin_eof() {
     }
 }
 
-/// Logs how the daemon is reachable: TLS, client certificates, tokens, and a warning
-/// when anyone who reaches the port may command the rig.
-fn log_access(config: &DaemonConfig, auth: &Authenticator) {
-    let tls = config.tls.enabled();
-    let client_certs = format!("{:?}", config.tls.client_certs()).to_lowercase();
-    let tokens = config.auth.tokens.len();
-    tracing::info!(
-        tls = if tls { "on" } else { "off" },
-        client_certs,
-        tokens,
-        auth = if auth.is_enabled() { "on" } else { "off" },
-        "access"
-    );
-    let remote = !config.listen_addr().ip().is_loopback();
-    if config.serves_remote_unauthenticated() {
-        tracing::warn!(
-            listen = %config.server.listen,
-            "server.allow_unauthenticated_remote is set and no auth.tokens are configured: \
-             anyone who can reach the port can command the rig"
-        );
-    } else if remote && !tls {
-        tracing::warn!(
-            listen = %config.server.listen,
-            "serving a non-loopback address without [tls]: bearer tokens cross the network in clear text"
-        );
-    }
-}
-
-async fn serve(config: DaemonConfig, exit_on_stdin_eof: bool) -> anyhow::Result<()> {
-    let auth = Authenticator::new(config.tokens());
-    log_access(&config, &auth);
-    let tls = config
-        .tls
-        .server_tls_config()
-        .context("cannot read the [tls] files")?;
-    let tls_on = tls.is_some();
-    let mut builder = tonic::transport::Server::builder();
-    if let Some(tls) = tls {
-        builder = builder
-            .tls_config(tls)
-            .context("cannot set up TLS from [tls]")?;
-    }
-    let max_message = config.server.max_message_bytes;
+/// Binds the configured address and serves until a signal (or end of standard input).
+async fn bind_and_serve(config: DaemonConfig, exit_on_stdin_eof: bool) -> anyhow::Result<()> {
     let listener = TcpListener::bind(config.listen_addr())
         .await
         .with_context(|| format!("cannot listen on {}", config.server.listen))?;
-    let local = listener.local_addr()?;
-    let rigs: Vec<String> = config.rigs.keys().cloned().collect();
-    let data_dir = config.server.data_dir.clone();
-    let daemon = Daemon::new(config);
-    let api = Api::new(Arc::clone(&daemon));
-
-    let (health, health_service) = tonic_health::server::health_reporter();
-    let health_service = health_service.max_decoding_message_size(max_message);
-    health
-        .set_serving::<pb::rig_service_server::RigServiceServer<Api>>()
-        .await;
-    health
-        .set_serving::<pb::controller_service_server::ControllerServiceServer<Api>>()
-        .await;
-    health
-        .set_serving::<pb::run_service_server::RunServiceServer<Api>>()
-        .await;
-    health
-        .set_serving::<pb::telemetry_service_server::TelemetryServiceServer<Api>>()
-        .await;
-    health
-        .set_serving::<pb::recording_service_server::RecordingServiceServer<Api>>()
-        .await;
-    health
-        .set_serving::<pb::safety_service_server::SafetyServiceServer<Api>>()
-        .await;
-    health
-        .set_service_status("", tonic_health::ServingStatus::Serving)
-        .await;
-    let reflection = tonic_reflection::server::Builder::configure()
-        .register_encoded_file_descriptor_set(ckcm_proto::FILE_DESCRIPTOR_SET)
-        .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
-        .build_v1()
-        .context("cannot build the reflection service")?
-        .max_decoding_message_size(max_message);
-
-    let shutdown_daemon = Arc::clone(&daemon);
-    let shutdown_health = health.clone();
-    let (drained_tx, drained_rx) = tokio::sync::oneshot::channel::<()>();
     let shutdown = async move {
         match shutdown_signal(exit_on_stdin_eof).await {
             Ok(signal) => {
@@ -248,72 +159,9 @@ async fn serve(config: DaemonConfig, exit_on_stdin_eof: bool) -> anyhow::Result<
             }
             Err(e) => tracing::error!(error = %e, "signal handling failed; shutting down"),
         }
-        shutdown_health
-            .set_service_status("", tonic_health::ServingStatus::NotServing)
-            .await;
-        shutdown_health
-            .set_not_serving::<pb::run_service_server::RunServiceServer<Api>>()
-            .await;
-        shutdown_daemon.shutdown().await;
-        tracing::info!("every run stopped and recorded");
-        let _ = drained_tx.send(());
     };
-    // Graceful shutdown waits for open calls; endless ones (a health Watch, a client
-    // that never reads) must not hold the daemon up once every run is safe and recorded.
-    let deadline = async move {
-        if drained_rx.await.is_ok() {
-            tokio::time::sleep(SHUTDOWN_GRACE).await;
-            tracing::warn!(
-                grace_s = SHUTDOWN_GRACE.as_secs_f64(),
-                "closing the calls still open"
-            );
-        } else {
-            std::future::pending::<()>().await;
-        }
-    };
-
-    tracing::info!(
-        %local,
-        ?rigs,
-        data_dir = %data_dir.display(),
-        tls = if tls_on { "on" } else { "off" },
-        "ckcmd serving"
-    );
     // The readiness line tests and scripts read to learn the port (port 0 picks one).
-    println!("ckcmd listening on {local}");
-    let server = builder
-        .layer(AuthLayer::new(auth))
-        .add_service(health_service)
-        .add_service(reflection)
-        .add_service(
-            pb::rig_service_server::RigServiceServer::new(api.clone())
-                .max_decoding_message_size(max_message),
-        )
-        .add_service(
-            pb::controller_service_server::ControllerServiceServer::new(api.clone())
-                .max_decoding_message_size(max_message),
-        )
-        .add_service(
-            pb::run_service_server::RunServiceServer::new(api.clone())
-                .max_decoding_message_size(max_message),
-        )
-        .add_service(
-            pb::telemetry_service_server::TelemetryServiceServer::new(api.clone())
-                .max_decoding_message_size(max_message),
-        )
-        .add_service(
-            pb::recording_service_server::RecordingServiceServer::new(api.clone())
-                .max_decoding_message_size(max_message),
-        )
-        .add_service(
-            pb::safety_service_server::SafetyServiceServer::new(api)
-                .max_decoding_message_size(max_message),
-        )
-        .serve_with_incoming_shutdown(TcpListenerStream::new(listener), shutdown);
-    tokio::select! {
-        served = server => served.context("gRPC server failed")?,
-        () = deadline => {}
-    }
-    tracing::info!("ckcmd stopped");
+    let ready = |local| println!("ckcmd listening on {local}");
+    ckcm_server::serve_with_ready(config, listener, shutdown, ready).await?;
     Ok(())
 }

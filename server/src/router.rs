@@ -1,0 +1,81 @@
+//! The one list of the ckcm.v1 services. It feeds the router (each service with the
+//! message-size limit), the health reporter (SERVING for each) and reflection (which
+//! advertises what is served), so a new service is added in one line here.
+
+use std::convert::Infallible;
+
+use ckcm_proto::v1 as pb;
+use tonic::body::Body;
+use tonic::codegen::Service;
+use tonic::codegen::http::{Request, Response};
+use tonic::server::NamedService;
+use tonic::service::{Routes, RoutesBuilder};
+use tonic_health::ServingStatus;
+use tonic_health::server::HealthReporter;
+
+/// The gRPC handlers of every ckcm.v1 service (the one place that names their type).
+pub use crate::daemon::service::Api;
+
+/// The service whose health turns NOT_SERVING first at shutdown (no run may start).
+pub const RUN_SERVICE: &str = <pb::run_service_server::RunServiceServer<Api> as NamedService>::NAME;
+
+/// The services served, by name, and their routes.
+struct ServiceList {
+    names: Vec<&'static str>,
+    routes: RoutesBuilder,
+}
+
+impl ServiceList {
+    fn add<S>(&mut self, service: S) -> &mut Self
+    where
+        S: Service<Request<Body>, Response = Response<Body>, Error = Infallible>
+            + NamedService
+            + Clone
+            + Send
+            + Sync
+            + 'static,
+        S::Future: Send + 'static,
+    {
+        self.names.push(S::NAME);
+        self.routes.add_service(service);
+        self
+    }
+}
+
+/// Every service of the daemon: the six ckcm.v1 services over `api`, health and
+/// reflection, each refusing requests over `max_message_bytes`; health says SERVING for
+/// each service and for the server as a whole ("").
+pub async fn routes(
+    api: Api,
+    max_message_bytes: usize,
+) -> Result<(HealthReporter, Routes), tonic_reflection::server::Error> {
+    let max = max_message_bytes;
+    let mut list = ServiceList {
+        names: Vec::new(),
+        routes: RoutesBuilder::default(),
+    };
+    list.add(pb::rig_service_server::RigServiceServer::new(api.clone()).max_decoding_message_size(max))
+        .add(pb::controller_service_server::ControllerServiceServer::new(api.clone()).max_decoding_message_size(max))
+        .add(pb::run_service_server::RunServiceServer::new(api.clone()).max_decoding_message_size(max))
+        .add(pb::telemetry_service_server::TelemetryServiceServer::new(api.clone()).max_decoding_message_size(max))
+        .add(pb::recording_service_server::RecordingServiceServer::new(api.clone()).max_decoding_message_size(max))
+        .add(pb::safety_service_server::SafetyServiceServer::new(api).max_decoding_message_size(max));
+
+    let (health, health_service) = tonic_health::server::health_reporter();
+    for name in &list.names {
+        health.set_service_status(name, ServingStatus::Serving).await;
+    }
+    health.set_service_status("", ServingStatus::Serving).await;
+    list.add(health_service.max_decoding_message_size(max));
+
+    // Reflection advertises what is served: the list so far, and itself.
+    let mut reflection = tonic_reflection::server::Builder::configure()
+        .register_encoded_file_descriptor_set(ckcm_proto::FILE_DESCRIPTOR_SET)
+        .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
+        .with_service_name(tonic_reflection::pb::v1::server_reflection_server::SERVICE_NAME);
+    for name in &list.names {
+        reflection = reflection.with_service_name(*name);
+    }
+    list.add(reflection.build_v1()?.max_decoding_message_size(max));
+    Ok((health, list.routes.routes()))
+}

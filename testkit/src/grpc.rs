@@ -1,0 +1,141 @@
+//! The gRPC requests and reads the tests and benches repeat: presets, paper runs, waiting
+//! for a run's end or for it to be under way, and its recording.
+
+use ckcm_control::LawKind;
+use ckcm_proto::v1 as pb;
+use pb::controller_service_client::ControllerServiceClient;
+use pb::recording_service_client::RecordingServiceClient;
+use pb::run_service_client::RunServiceClient;
+use pb::telemetry_service_client::TelemetryServiceClient;
+use tonic::Status;
+use tonic::transport::Channel;
+
+/// Each law and its wire name, written out here independently of the daemon's mapping.
+pub const LAWS: [(LawKind, pb::Law); 5] = [
+    (LawKind::Linear, pb::Law::Linear),
+    (LawKind::TdeLinear, pb::Law::TdeLinear),
+    (LawKind::SynTdeLinear, pb::Law::SynTdeLinear),
+    (LawKind::SynTdeSmc, pb::Law::SynTdeSmc),
+    (LawKind::SynTdeNftsmc, pb::Law::SynTdeNftsmc),
+];
+
+/// The wire name of `kind`.
+pub fn law(kind: LawKind) -> pb::Law {
+    LAWS.iter()
+        .find(|(k, _)| *k == kind)
+        .map(|(_, law)| *law)
+        .expect("every law is listed")
+}
+
+/// Creates a controller of `law` with Table 2's gains (a preset) on `rig`.
+pub async fn create_preset(ch: &Channel, rig: &str, law: pb::Law) -> pb::Controller {
+    ControllerServiceClient::new(ch.clone())
+        .create_controller(pb::CreateControllerRequest {
+            rig_id: rig.into(),
+            source: Some(pb::create_controller_request::Source::Preset(law.into())),
+            preset_switching: None,
+        })
+        .await
+        .unwrap_or_else(|s| panic!("preset {law:?} on {rig}: {s:?}"))
+        .into_inner()
+}
+
+/// The spec of the preset of `law` as the daemon reports it (a preset is created on
+/// `rig` to read it, then deleted), to edit and send back as explicit gains.
+pub async fn preset_spec(ch: &Channel, rig: &str, law: pb::Law) -> pb::ControllerSpec {
+    let preset = create_preset(ch, rig, law).await;
+    ControllerServiceClient::new(ch.clone())
+        .delete_controller(pb::DeleteControllerRequest {
+            controller_id: preset.id,
+        })
+        .await
+        .expect("an idle preset can be deleted");
+    preset.spec.expect("a controller has a spec")
+}
+
+/// A run of the paper's trajectory.
+pub fn paper_run(
+    controller_id: &str,
+    duration_s: f64,
+    clock: pb::Clock,
+    heartbeat_window_s: f64,
+) -> pb::StartRunRequest {
+    pb::StartRunRequest {
+        controller_id: controller_id.into(),
+        trajectory: Some(pb::Trajectory {
+            kind: Some(pb::trajectory::Kind::Paper(pb::trajectory::Paper {})),
+        }),
+        duration_s,
+        clock: clock.into(),
+        heartbeat_window_s,
+        ..Default::default()
+    }
+}
+
+/// Starts a run.
+pub async fn start_run(ch: &Channel, request: pb::StartRunRequest) -> Result<pb::Run, Status> {
+    RunServiceClient::new(ch.clone())
+        .start_run(request)
+        .await
+        .map(|r| r.into_inner())
+}
+
+/// Waits until the run has ended and returns it.
+pub async fn wait_run(ch: &Channel, run_id: &str) -> pb::Run {
+    RunServiceClient::new(ch.clone())
+        .wait_run(pb::WaitRunRequest {
+            run_id: run_id.into(),
+        })
+        .await
+        .unwrap_or_else(|s| panic!("WaitRun {run_id}: {s:?}"))
+        .into_inner()
+}
+
+/// Reads the run's live telemetry until a sample at or past `tick` arrives (the run is
+/// under way: readiness by data, not time) and returns the still open subscription.
+pub async fn follow_until_tick(
+    ch: &Channel,
+    run_id: &str,
+    tick: u64,
+) -> tonic::Streaming<pb::TelemetryMessage> {
+    let mut stream = TelemetryServiceClient::new(ch.clone())
+        .subscribe(pb::SubscribeRequest {
+            run_id: run_id.into(),
+            decimation: 1,
+            fields: vec![],
+            from_start: false,
+        })
+        .await
+        .unwrap_or_else(|s| panic!("Subscribe {run_id}: {s:?}"))
+        .into_inner();
+    while let Some(m) = stream.message().await.expect("telemetry") {
+        match m.message {
+            Some(pb::telemetry_message::Message::Batch(b))
+                if b.samples.last().is_some_and(|s| s.tick >= tick) =>
+            {
+                return stream;
+            }
+            Some(pb::telemetry_message::Message::End(_)) => {
+                panic!("{run_id} ended before tick {tick}")
+            }
+            _ => {}
+        }
+    }
+    panic!("the subscription to {run_id} closed before tick {tick}");
+}
+
+/// Every sample of the run's recording.
+pub async fn recording(ch: &Channel, run_id: &str) -> Vec<pb::Sample> {
+    let mut stream = RecordingServiceClient::new(ch.clone())
+        .read_recording(pb::ReadRecordingRequest {
+            run_id: run_id.into(),
+        })
+        .await
+        .unwrap_or_else(|s| panic!("ReadRecording {run_id}: {s:?}"))
+        .into_inner();
+    let mut samples = Vec::new();
+    while let Some(batch) = stream.message().await.expect("recording") {
+        samples.extend(batch.samples);
+    }
+    samples
+}

@@ -1,0 +1,27 @@
+//! The one launcher of `ckcmd` for the workspace's tests and benches.
+//!
+//! - [`Daemon`]: the daemon in-process through [`ckcm_server::serve`] on 127.0.0.1:0,
+//!   for tests of API behaviour;
+//! - [`Ckcmd`]: the real binary, for tests about the process (exit codes, signals, the
+//!   readiness line, configuration errors at start);
+//! - [`Setup`]: what either is started with (extra TOML, environment, how readiness is
+//!   checked), in a [`ScratchDir`] removed when the daemon is dropped;
+//! - [`Connector`]: how a client reaches it (plaintext or TLS, client certificates);
+//! - [`grpc`]: the requests and reads the tests repeat; [`certs`]: a throw-away PKI.
+//!
+//! Readiness is the gRPC health service saying SERVING (watched, never slept on).
+
+pub mod certs;
+mod connect;
+pub mod grpc;
+mod launch;
+mod scratch;
+
+pub use connect::Connector;
+pub use launch::{Ckcmd, Daemon, READINESS_PREFIX, Setup};
+pub use scratch::ScratchDir;
+
+/// The recorder's reader, for tests that read a recording after the process has gone.
+pub mod recording_file {
+    pub use ckcm_server::daemon::recorder::{EndReason, read};
+}

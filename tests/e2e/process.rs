@@ -1,0 +1,115 @@
+//! What is about the process: SIGTERM mid-run (exit 0, NOT_SERVING first, the recording
+//! closed), and a bad configuration (exit 64 before binding).
+
+use std::path::Path;
+use std::process::Command;
+
+use ckcm_control::LawKind;
+use ckcm_proto::v1 as pb;
+use ckcm_testkit::grpc::follow_until_tick;
+use ckcm_testkit::recording_file;
+use ckcm_testkit::{ScratchDir, Setup};
+use tonic_health::pb::HealthCheckRequest;
+use tonic_health::pb::health_check_response::ServingStatus;
+use tonic_health::pb::health_client::HealthClient;
+
+use crate::{create_preset, start};
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sigterm_mid_run_exits_zero_with_a_complete_recording_ending_in_shutdown() {
+    let mut daemon = Setup::new("sigterm")
+        .start_binary(env!("CARGO_BIN_EXE_ckcmd"))
+        .await;
+    let channel = daemon.channel().await;
+    let controller = create_preset(&channel, LawKind::SynTdeNftsmc).await;
+    let run = start(&channel, &controller.id, 30.0, pb::Clock::Realtime)
+        .await
+        .unwrap();
+    let mut health = HealthClient::new(channel.clone())
+        .watch(HealthCheckRequest {
+            service: String::new(),
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(
+        health.message().await.unwrap().unwrap().status,
+        ServingStatus::Serving as i32
+    );
+    let _live = follow_until_tick(&channel, &run.id, 201).await;
+    let status = tokio::task::block_in_place(|| daemon.terminate());
+    assert_eq!(status.code(), Some(0), "ckcmd exits 0 on SIGTERM");
+    let not_serving = health.message().await.ok().flatten().map(|m| m.status);
+    assert_eq!(
+        not_serving,
+        Some(ServingStatus::NotServing as i32),
+        "NOT_SERVING is reported before exit"
+    );
+    let path = daemon
+        .data_dir()
+        .join("runs")
+        .join(format!("{}.jsonl", run.id));
+    let rec = recording_file::read(&path).unwrap();
+    let end = rec.end.expect("the recording is closed with its end line");
+    assert_eq!(end.reason, recording_file::EndReason::Shutdown);
+    assert!(
+        end.ticks > 200 && end.ticks < run.total_ticks,
+        "{}",
+        end.ticks
+    );
+    assert_eq!(rec.samples.len() as u64, end.ticks);
+    for (k, s) in rec.samples.iter().enumerate() {
+        assert_eq!(s.tick, k as u64);
+    }
+    assert_eq!(rec.manifest.run_id, run.id);
+    assert_eq!(rec.manifest.clock, "realtime");
+}
+
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_bad_config_exits_64_listing_every_error_before_binding() {
+    let dir = ScratchDir::new("badconfig");
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, "[server]\nlisten = \"not-an-address\"\nmax_accelerated_runs = 0\n[rigs.sim0]\nkind = \"simulated\"\nsubsteps = 0\n").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_ckcmd"))
+        .arg("--config")
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(64));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    for field in [
+        "server.listen",
+        "server.max_accelerated_runs",
+        "rigs.sim0.substeps",
+    ] {
+        assert!(stderr.contains(field), "{field} missing:\n{stderr}");
+    }
+    assert!(stderr.contains("3 errors"), "{stderr}");
+    assert!(out.stdout.is_empty(), "nothing was served");
+    let out = Command::new(env!("CARGO_BIN_EXE_ckcmd"))
+        .env("CKCM__SERVER__MAX_DURATION_S", "-3")
+        .arg("--check-config")
+        .arg("--data-dir")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(64));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("server.max_duration_s"));
+    let example = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/ckcmd.example.toml");
+    let out = Command::new(env!("CARGO_BIN_EXE_ckcmd"))
+        .arg("--config")
+        .arg(example)
+        .args(["--check-config", "--data-dir"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("sim-heavy"));
+}
+

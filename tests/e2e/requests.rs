@@ -1,0 +1,281 @@
+//! Requests the daemon refuses (each with its code, naming the field, changing nothing),
+//! reflection, and the cap on accelerated runs.
+
+use ckcm_control::LawKind;
+use ckcm_proto::v1 as pb;
+use ckcm_testkit::grpc::preset_spec;
+use ckcm_testkit::{Daemon, Setup};
+use pb::controller_service_client::ControllerServiceClient;
+use pb::rig_service_client::RigServiceClient;
+use pb::run_service_client::RunServiceClient;
+use tonic::Code;
+
+use crate::{code_and_message, create_preset, start};
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_requests_get_the_right_code_and_name_the_field_and_change_nothing() {
+    let daemon = Daemon::in_process("bad").await;
+    let channel = daemon.channel().await;
+    let mut controllers = ControllerServiceClient::new(channel.clone());
+    let mut runs = RunServiceClient::new(channel.clone());
+    let count = |c: pb::ListControllersResponse| c.controllers.len();
+    // Unknown ids.
+    let (code, message) = code_and_message(
+        runs.get_run(pb::GetRunRequest {
+            run_id: "run-404".into(),
+        })
+        .await,
+    );
+    assert_eq!((code, message.contains("run-404")), (Code::NotFound, true));
+    let (code, _) = code_and_message(
+        RigServiceClient::new(channel.clone())
+            .get_rig(pb::GetRigRequest {
+                rig_id: "nope".into(),
+            })
+            .await,
+    );
+    assert_eq!(code, Code::NotFound);
+    let (code, _) = code_and_message(
+        controllers
+            .get_controller(pb::GetControllerRequest {
+                controller_id: "ctl-9".into(),
+            })
+            .await,
+    );
+    assert_eq!(code, Code::NotFound);
+    let (code, _) = code_and_message(start(&channel, "ctl-9", 1.0, pb::Clock::Accelerated).await);
+    assert_eq!(code, Code::NotFound);
+    // NaN gains and an even exponent, in one request: both named.
+    let mut spec = preset_spec(&channel, "sim0", pb::Law::SynTdeNftsmc).await;
+    if let Some(pb::LawGains {
+        gains: Some(pb::law_gains::Gains::SynTdeNftsmc(g)),
+    }) = &mut spec.gains
+    {
+        g.k1[0] = f64::NAN;
+        g.p1 = 18;
+    }
+    let (code, message) = code_and_message(
+        controllers
+            .create_controller(pb::CreateControllerRequest {
+                rig_id: "sim0".into(),
+                source: Some(pb::create_controller_request::Source::Spec(spec)),
+                preset_switching: None,
+            })
+            .await,
+    );
+    assert_eq!(code, Code::InvalidArgument);
+    assert!(
+        message.contains("spec.gains.syn_tde_nftsmc.k1[0]: must be finite and > 0"),
+        "{message}"
+    );
+    assert!(
+        message.contains("spec.gains.syn_tde_nftsmc.p1: must be a positive odd integer"),
+        "{message}"
+    );
+    assert_eq!(
+        count(
+            controllers
+                .list_controllers(pb::ListControllersRequest::default())
+                .await
+                .unwrap()
+                .into_inner()
+        ),
+        0
+    );
+    // A trajectory outside the workspace: refused with where it leaves.
+    let controller = create_preset(&channel, LawKind::TdeLinear).await;
+    let outside = pb::StartRunRequest {
+        controller_id: controller.id.clone(),
+        trajectory: Some(pb::Trajectory {
+            kind: Some(pb::trajectory::Kind::Line(pb::trajectory::Line {
+                start: Some(pb::Point {
+                    x_m: 0.37,
+                    y_m: -0.4,
+                }),
+                end: Some(pb::Point {
+                    x_m: 0.37,
+                    y_m: 0.1,
+                }),
+                duration_s: 1.0,
+            })),
+        }),
+        duration_s: 2.0,
+        clock: pb::Clock::Accelerated.into(),
+        simulation: None,
+        ..Default::default()
+    };
+    let (code, message) = code_and_message(runs.start_run(outside).await);
+    assert_eq!(code, Code::InvalidArgument);
+    assert!(
+        message.contains("leaves the workspace at t = 0.8"),
+        "{message}"
+    );
+    let (code, message) =
+        code_and_message(start(&channel, &controller.id, f64::NAN, pb::Clock::Accelerated).await);
+    assert_eq!(
+        (code, message.starts_with("duration_s")),
+        (Code::InvalidArgument, true),
+        "{message}"
+    );
+    let (code, message) =
+        code_and_message(start(&channel, &controller.id, 1.0, pb::Clock::Unspecified).await);
+    assert_eq!(
+        (code, message.starts_with("clock")),
+        (Code::InvalidArgument, true),
+        "{message}"
+    );
+    assert!(
+        runs.list_runs(pb::ListRunsRequest {})
+            .await
+            .unwrap()
+            .into_inner()
+            .runs
+            .is_empty(),
+        "no run was created"
+    );
+    // A second run on a busy rig, and deleting a running controller.
+    let first = start(&channel, &controller.id, 5.0, pb::Clock::Realtime)
+        .await
+        .unwrap();
+    let other = create_preset(&channel, LawKind::Linear).await;
+    let (code, message) =
+        code_and_message(start(&channel, &other.id, 1.0, pb::Clock::Accelerated).await);
+    assert_eq!(code, Code::FailedPrecondition);
+    assert!(
+        message.contains("sim0") && message.contains(&first.id),
+        "{message}"
+    );
+    let (code, _) = code_and_message(
+        controllers
+            .delete_controller(pb::DeleteControllerRequest {
+                controller_id: controller.id.clone(),
+            })
+            .await,
+    );
+    assert_eq!(code, Code::FailedPrecondition);
+    let stopped = runs
+        .stop_run(pb::StopRunRequest {
+            run_id: first.id.clone(),
+            ..Default::default()
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(stopped.id, first.id);
+    let ended = runs
+        .wait_run(pb::WaitRunRequest {
+            run_id: first.id.clone(),
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(ended.end_reason, pb::EndReason::Stopped as i32);
+    assert_eq!(
+        runs.list_runs(pb::ListRunsRequest {})
+            .await
+            .unwrap()
+            .into_inner()
+            .runs
+            .len(),
+        1
+    );
+    controllers
+        .delete_controller(pb::DeleteControllerRequest {
+            controller_id: controller.id.clone(),
+        })
+        .await
+        .unwrap();
+}
+
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn reflection_lists_the_api_and_health() {
+    use tonic_reflection::pb::v1::ServerReflectionRequest;
+    use tonic_reflection::pb::v1::server_reflection_client::ServerReflectionClient;
+    use tonic_reflection::pb::v1::server_reflection_request::MessageRequest;
+    use tonic_reflection::pb::v1::server_reflection_response::MessageResponse;
+    let daemon = Daemon::in_process("reflection").await;
+    let mut client = ServerReflectionClient::new(daemon.channel().await);
+    let request = ServerReflectionRequest {
+        host: String::new(),
+        message_request: Some(MessageRequest::ListServices(String::new())),
+    };
+    let mut stream = client
+        .server_reflection_info(tokio_stream::iter(vec![request]))
+        .await
+        .unwrap()
+        .into_inner();
+    let response = stream.message().await.unwrap().unwrap();
+    let Some(MessageResponse::ListServicesResponse(list)) = response.message_response else {
+        panic!("unexpected reflection answer");
+    };
+    let names: Vec<String> = list.service.into_iter().map(|s| s.name).collect();
+    for want in [
+        "ckcm.v1.RunService",
+        "ckcm.v1.TelemetryService",
+        "grpc.health.v1.Health",
+    ] {
+        assert!(
+            names.iter().any(|n| n == want),
+            "{want} missing from {names:?}"
+        );
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn accelerated_runs_beyond_the_cap_are_refused_with_resource_exhausted() {
+    let daemon = Setup::new("cap")
+        .toml("[server]\nmax_accelerated_runs = 1\n[rigs.a]\nkind = \"simulated\"\n[rigs.b]\nkind = \"simulated\"\n")
+        .start()
+        .await;
+    let channel = daemon.channel().await;
+    let mut make = ControllerServiceClient::new(channel.clone());
+    let preset = |rig: &str| pb::CreateControllerRequest {
+        rig_id: rig.into(),
+        source: Some(pb::create_controller_request::Source::Preset(
+            pb::Law::SynTdeNftsmc.into(),
+        )),
+        preset_switching: None,
+    };
+    let a = make
+        .create_controller(preset("a"))
+        .await
+        .unwrap()
+        .into_inner();
+    let b = make
+        .create_controller(preset("b"))
+        .await
+        .unwrap()
+        .into_inner();
+    // An hour of simulated time keeps rig a busy long enough to ask for a second run.
+    let long = start(&channel, &a.id, 3600.0, pb::Clock::Accelerated)
+        .await
+        .unwrap();
+    let (code, message) =
+        code_and_message(start(&channel, &b.id, 1.0, pb::Clock::Accelerated).await);
+    assert_eq!(code, Code::ResourceExhausted, "{message}");
+    assert!(message.contains("max_accelerated_runs"), "{message}");
+    // REALTIME runs do not count against the cap.
+    let realtime = start(&channel, &b.id, 0.2, pb::Clock::Realtime)
+        .await
+        .unwrap();
+    let mut runs = RunServiceClient::new(channel.clone());
+    runs.stop_run(pb::StopRunRequest {
+        run_id: long.id.clone(),
+        ..Default::default()
+    })
+    .await
+    .unwrap();
+    let ended = runs
+        .wait_run(pb::WaitRunRequest { run_id: long.id })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(ended.end_reason, pb::EndReason::Stopped as i32);
+    assert!(ended.ticks_done < ended.total_ticks);
+    runs.wait_run(pb::WaitRunRequest {
+        run_id: realtime.id,
+    })
+    .await
+    .unwrap();
+}

@@ -1,0 +1,161 @@
+//! Every fault path of a REALTIME run on a simulated rig, through the daemon in-process
+//! (and the real `ckcmd` for SIGTERM): an injected fault (e-stop, lost heartbeat, lost
+//! and taken-over lease, a plant driven to diverge, a non-finite sensor value, a velocity
+//! limit, SIGTERM), then from the run's own recording: the safe state (zero force) within
+//! one tick of the trigger, the recorded reason and values, the recording complete, and
+//! no new run without a reset.
+
+use ckcm_proto::v1 as pb;
+use ckcm_testkit::grpc::{self, recording, start_run as start, wait_run as wait};
+use ckcm_testkit::{Daemon, Setup};
+use pb::rig_service_client::RigServiceClient;
+use pb::safety_service_client::SafetyServiceClient;
+use tonic::Code;
+use tonic::transport::Channel;
+
+mod limits;
+mod outside;
+mod process;
+
+
+/// sim0 with the default limits; `tight` trips on |e| > 2 mm and `slow` on |q̇| > 0.2 m/s,
+/// both with 30 N actuators (the paper's run needs at most 26 N), so a larger disturbance
+/// cannot be rejected and the plant is driven away.
+const CONFIG: &str = r#"
+[server]
+max_ticks = 1000000
+# Normal scheduling: nine daemons run side by side here, and SCHED_FIFO run threads
+# would starve the test's own heartbeats on a 2-core machine.
+realtime_priority = 0
+
+[rigs.sim0]
+kind = "simulated"
+
+[rigs.tight]
+kind = "simulated"
+force_limit_n = [30.0, 30.0]
+[rigs.tight.limits]
+tracking_error_max_m = 0.002
+
+[rigs.held]
+kind = "simulated"
+[rigs.held.safe_state]
+policy = "hold"
+hold_s = 0.5
+
+[rigs.slow]
+kind = "simulated"
+force_limit_n = [30.0, 30.0]
+[rigs.slow.limits]
+velocity_max_m_s = 0.2
+"#;
+
+async fn daemon(name: &str) -> Daemon {
+    Setup::new(name).toml(CONFIG).start().await
+}
+
+async fn controller(ch: &Channel, rig: &str) -> String {
+    grpc::create_preset(ch, rig, pb::Law::SynTdeNftsmc).await.id
+}
+
+fn realtime(controller_id: &str, duration_s: f64, heartbeat_window_s: f64) -> pb::StartRunRequest {
+    grpc::paper_run(controller_id, duration_s, pb::Clock::Realtime, heartbeat_window_s)
+}
+
+
+/// A 5 s REALTIME run of `controller_id` with a step disturbance `force_n` from
+/// `from_s`, waited for until it ends.
+async fn run_pushed(ch: &Channel, controller_id: &str, force_n: [f64; 2], from_s: f64) -> pb::Run {
+    let mut request = realtime(controller_id, 5.0, 60.0);
+    request.simulation = Some(pb::SimulationOptions {
+        step_force_n: force_n.to_vec(),
+        step_start_s: from_s,
+        ..Default::default()
+    });
+    let run = start(ch, request).await.unwrap();
+    wait(ch, &run.id).await
+}
+
+/// The checks every fault path shares: reason and rule recorded, the recording whole
+/// (ticks 0..=halt tick, as many as the run did), the last sample at zero force, within
+/// one tick of the trigger. Returns the halt record.
+async fn assert_safe_halt(
+    ch: &Channel,
+    run: &pb::Run,
+    reason: pb::EndReason,
+    rule: pb::HaltRule,
+) -> pb::Halt {
+    assert_eq!(run.state, pb::RunState::Ended as i32);
+    assert_eq!(run.end_reason, reason as i32, "{run:?}");
+    let halt = run
+        .halt
+        .clone()
+        .unwrap_or_else(|| panic!("no halt record: {run:?}"));
+    assert_eq!(halt.rule, rule as i32, "{halt:?}");
+    assert!(
+        halt.tick >= halt.trigger_tick && halt.tick - halt.trigger_tick <= 1,
+        "safe state at tick {} for a trigger at tick {}",
+        halt.tick,
+        halt.trigger_tick
+    );
+    let samples = recording(ch, &run.id).await;
+    assert_eq!(samples.len() as u64, run.ticks_done, "recording complete");
+    assert!(
+        samples.iter().enumerate().all(|(i, s)| s.tick == i as u64),
+        "contiguous ticks"
+    );
+    let last = samples.last().unwrap();
+    assert_eq!(
+        last.tick, halt.tick,
+        "the last recorded tick is the safe one"
+    );
+    assert_eq!(last.force_n, vec![0.0, 0.0], "zero force at the safe tick");
+    assert!(
+        samples[..samples.len() - 1]
+            .iter()
+            .any(|s| s.force_n.iter().any(|f| *f != 0.0)),
+        "the law was pushing before"
+    );
+    halt
+}
+
+/// After a latching end: the rig refuses new runs until ResetRig, then takes one.
+async fn assert_latched_until_reset(
+    ch: &Channel,
+    rig: &str,
+    controller_id: &str,
+    state: pb::RigState,
+) {
+    let view = RigServiceClient::new(ch.clone())
+        .get_rig(pb::GetRigRequest { rig_id: rig.into() })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(view.state, state as i32, "{view:?}");
+    let refused = start(ch, realtime(controller_id, 0.05, 60.0))
+        .await
+        .unwrap_err();
+    assert_eq!(refused.code(), Code::FailedPrecondition);
+    assert!(
+        refused.message().contains("until ResetRig"),
+        "{}",
+        refused.message()
+    );
+    let reset = SafetyServiceClient::new(ch.clone())
+        .reset_rig(pb::ResetRigRequest {
+            rig_id: rig.into(),
+            by: "test".into(),
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(reset.state, pb::RigState::Idle as i32, "{reset:?}");
+    let again = start(ch, realtime(controller_id, 0.05, 60.0))
+        .await
+        .unwrap();
+    assert_eq!(
+        wait(ch, &again.id).await.end_reason,
+        pb::EndReason::Completed as i32
+    );
+}
+
