@@ -5,83 +5,26 @@
 //!
 //! `cargo bench -p ckcm-server --bench daemon` (add `-- --quick` for short runs).
 
-use std::io::{BufRead, BufReader, Write as _};
-use std::process::{Child, Command, Stdio};
+use std::io::Write as _;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use ckcm_control::{ControllerConfig, LawKind};
 use ckcm_proto::v1 as pb;
-use ckcm_server::daemon::convert::spec_to_proto;
+use ckcm_testkit::{Ckcmd, Setup, grpc};
 use pb::controller_service_client::ControllerServiceClient;
 use pb::run_service_client::RunServiceClient;
 use pb::telemetry_service_client::TelemetryServiceClient;
 use tonic::transport::Channel;
 
-struct Daemon {
-    child: Child,
-    addr: String,
-    dir: std::path::PathBuf,
-}
-
-impl Drop for Daemon {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-        let _ = std::fs::remove_dir_all(&self.dir);
-    }
-}
-
-fn start_daemon(rigs: usize) -> Daemon {
-    let dir = std::env::temp_dir().join(format!("ckcm-bench-{}-{rigs}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let config = dir.join("bench.toml");
+/// The release `ckcmd` with `rigs` simulated rigs, ready.
+async fn start_daemon(rigs: usize) -> Ckcmd {
     let mut toml = String::from("[server]\nmax_accelerated_runs = 4\n");
     for i in 0..rigs {
         toml.push_str(&format!("[rigs.sim{i}]\nkind = \"simulated\"\n"));
     }
-    std::fs::write(&config, toml).unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_ckcmd"))
-        .arg("--config")
-        .arg(&config)
-        .args(["--listen", "127.0.0.1:0", "--data-dir"])
-        .arg(dir.join("data"))
-        .env("RUST_LOG", "warn")
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("ckcmd");
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let addr = line
-        .trim()
-        .strip_prefix("ckcmd listening on ")
-        .expect("readiness line")
-        .to_owned();
-    Daemon { child, addr, dir }
-}
-
-async fn connect(d: &Daemon) -> Channel {
-    for _ in 0..200 {
-        if let Ok(c) = Channel::from_shared(format!("http://{}", d.addr))
-            .unwrap()
-            .connect()
-            .await
-        {
-            let mut health = tonic_health::pb::health_client::HealthClient::new(c.clone());
-            if health
-                .check(tonic_health::pb::HealthCheckRequest {
-                    service: String::new(),
-                })
-                .await
-                .is_ok_and(|r| r.into_inner().status == 1)
-            {
-                return c;
-            }
-        }
-        tokio::time::sleep(Duration::from_millis(10)).await;
-    }
-    panic!("ckcmd not serving");
+    Setup::new(&format!("bench-{rigs}"))
+        .toml(&toml)
+        .start_binary(env!("CARGO_BIN_EXE_ckcmd"))
+        .await
 }
 
 fn rss_kib(pid: u32) -> u64 {
@@ -93,15 +36,14 @@ fn rss_kib(pid: u32) -> u64 {
         .unwrap_or(0)
 }
 
-async fn controller(ch: &Channel, rig: &str, kind: LawKind, period_s: f64) -> String {
-    let mut config = ControllerConfig::paper(kind, 2);
-    config.period_s = period_s;
+async fn controller(ch: &Channel, rig: &str, law: pb::Law, period_s: f64) -> String {
+    // The preset's gains as the daemon reports them, at another period.
+    let mut spec = grpc::preset_spec(ch, rig, law).await;
+    spec.period_s = period_s;
     ControllerServiceClient::new(ch.clone())
         .create_controller(pb::CreateControllerRequest {
             rig_id: rig.into(),
-            source: Some(pb::create_controller_request::Source::Spec(spec_to_proto(
-                &config,
-            ))),
+            source: Some(pb::create_controller_request::Source::Spec(spec)),
             preset_switching: None,
         })
         .await
@@ -111,22 +53,10 @@ async fn controller(ch: &Channel, rig: &str, kind: LawKind, period_s: f64) -> St
 }
 
 async fn start(ch: &Channel, controller_id: &str, duration_s: f64, clock: pb::Clock) -> pb::Run {
-    RunServiceClient::new(ch.clone())
-        .start_run(pb::StartRunRequest {
-            controller_id: controller_id.into(),
-            trajectory: Some(pb::Trajectory {
-                kind: Some(pb::trajectory::Kind::Paper(pb::trajectory::Paper {})),
-            }),
-            duration_s,
-            clock: clock.into(),
-            simulation: None,
-            // The bench sends no heartbeats: the longest window keeps its REALTIME runs.
-            heartbeat_window_s: 60.0,
-            ..Default::default()
-        })
+    // The bench sends no heartbeats: the longest window keeps its REALTIME runs.
+    grpc::start_run(ch, grpc::paper_run(controller_id, duration_s, clock, 60.0))
         .await
         .unwrap()
-        .into_inner()
 }
 
 fn now_unix() -> f64 {
@@ -233,7 +163,7 @@ async fn realtime_run(
     duration_s: f64,
     subscribers: usize,
 ) -> (pb::LoopTiming, Vec<f64>, pb::Run) {
-    let id = controller(ch, rig, LawKind::SynTdeNftsmc, period_s).await;
+    let id = controller(ch, rig, pb::Law::SynTdeNftsmc, period_s).await;
     let run = start(ch, &id, duration_s, pb::Clock::Realtime).await;
     let readers: Vec<_> = (0..subscribers)
         .map(|_| tokio::spawn(latencies(ch.clone(), run.id.clone(), period_s)))
@@ -301,12 +231,9 @@ async fn main() {
         max * 1e3
     );
 
-    let daemon = start_daemon(8);
-    let ch = connect(&daemon).await;
-    println!(
-        "RSS idle: {} MiB",
-        rss_kib(daemon.child.id()) as f64 / 1024.0
-    );
+    let daemon = start_daemon(8).await;
+    let ch = daemon.channel().await;
+    println!("RSS idle: {} MiB", rss_kib(daemon.pid()) as f64 / 1024.0);
 
     for subscribers in [0, 1] {
         let (timing, _, run) = realtime_run(&ch, "sim0", 1e-3, short, subscribers).await;
@@ -363,7 +290,7 @@ async fn main() {
     let id = controller(
         &ch,
         "sim3",
-        LawKind::SynTdeNftsmc,
+        pb::Law::SynTdeNftsmc,
         ckcm_control::params::PAPER_PERIOD_S,
     )
     .await;
@@ -384,13 +311,13 @@ async fn main() {
 
     let mut runs = Vec::new();
     for i in 0..8 {
-        let id = controller(&ch, &format!("sim{i}"), LawKind::SynTdeNftsmc, 1e-3).await;
+        let id = controller(&ch, &format!("sim{i}"), pb::Law::SynTdeNftsmc, 1e-3).await;
         runs.push(start(&ch, &id, short, pb::Clock::Realtime).await);
     }
     tokio::time::sleep(Duration::from_secs_f64(short / 2.0)).await;
     println!(
         "RSS with 8 REALTIME runs going: {} MiB",
-        rss_kib(daemon.child.id()) as f64 / 1024.0
+        rss_kib(daemon.pid()) as f64 / 1024.0
     );
     for r in runs {
         let ended = RunServiceClient::new(ch.clone())

@@ -54,16 +54,29 @@ pub async fn routes(
         names: Vec::new(),
         routes: RoutesBuilder::default(),
     };
-    list.add(pb::rig_service_server::RigServiceServer::new(api.clone()).max_decoding_message_size(max))
-        .add(pb::controller_service_server::ControllerServiceServer::new(api.clone()).max_decoding_message_size(max))
-        .add(pb::run_service_server::RunServiceServer::new(api.clone()).max_decoding_message_size(max))
-        .add(pb::telemetry_service_server::TelemetryServiceServer::new(api.clone()).max_decoding_message_size(max))
-        .add(pb::recording_service_server::RecordingServiceServer::new(api.clone()).max_decoding_message_size(max))
-        .add(pb::safety_service_server::SafetyServiceServer::new(api).max_decoding_message_size(max));
+    list.add(
+        pb::rig_service_server::RigServiceServer::new(api.clone()).max_decoding_message_size(max),
+    )
+    .add(
+        pb::controller_service_server::ControllerServiceServer::new(api.clone())
+            .max_decoding_message_size(max),
+    )
+    .add(pb::run_service_server::RunServiceServer::new(api.clone()).max_decoding_message_size(max))
+    .add(
+        pb::telemetry_service_server::TelemetryServiceServer::new(api.clone())
+            .max_decoding_message_size(max),
+    )
+    .add(
+        pb::recording_service_server::RecordingServiceServer::new(api.clone())
+            .max_decoding_message_size(max),
+    )
+    .add(pb::safety_service_server::SafetyServiceServer::new(api).max_decoding_message_size(max));
 
     let (health, health_service) = tonic_health::server::health_reporter();
     for name in &list.names {
-        health.set_service_status(name, ServingStatus::Serving).await;
+        health
+            .set_service_status(name, ServingStatus::Serving)
+            .await;
     }
     health.set_service_status("", ServingStatus::Serving).await;
     list.add(health_service.max_decoding_message_size(max));

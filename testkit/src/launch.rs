@@ -122,7 +122,9 @@ impl Setup {
     /// daemon outlives any test runtime and stops cleanly when dropped.
     fn launch(self) -> Daemon {
         let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("bind 127.0.0.1:0");
-        listener.set_nonblocking(true).expect("non-blocking listener");
+        listener
+            .set_nonblocking(true)
+            .expect("non-blocking listener");
         let addr = listener.local_addr().expect("bound address");
         let overrides = Overrides {
             listen: Some(addr.to_string()),

@@ -118,11 +118,29 @@ pub async fn call(service: &str, method: &str, variant: usize, ch: Ch) -> Result
         "Heartbeat" => send(ch, p, false, pb::HeartbeatRequest { run_id: run_id() }).await,
         "EStop" => {
             let by = String::new();
-            send(ch, p, false, pb::EStopRequest { rig_id: rig_id(), by }).await
+            send(
+                ch,
+                p,
+                false,
+                pb::EStopRequest {
+                    rig_id: rig_id(),
+                    by,
+                },
+            )
+            .await
         }
         "ResetRig" => {
             let by = String::new();
-            send(ch, p, false, pb::ResetRigRequest { rig_id: rig_id(), by }).await
+            send(
+                ch,
+                p,
+                false,
+                pb::ResetRigRequest {
+                    rig_id: rig_id(),
+                    by,
+                },
+            )
+            .await
         }
         "AcquireLease" => {
             let request = pb::AcquireLeaseRequest {
@@ -208,4 +226,3 @@ pub fn documented_needs(path: &str) -> Option<Needs> {
         .any(|v| method.starts_with(v));
     Some(if read { Needs::Viewer } else { Needs::Operator })
 }
-

@@ -39,7 +39,10 @@ fn setup(name: &str, config: &str) -> Setup {
 
 /// The daemon in-process with `config`, ready once `connector` sees it SERVING.
 async fn daemon(name: &str, config: &str, connector: &Connector) -> Daemon {
-    setup(name, config).connector(connector.clone()).start().await
+    setup(name, config)
+        .connector(connector.clone())
+        .start()
+        .await
 }
 
 /// Adds `authorization` as given (a whole header value) to every call.
@@ -141,4 +144,3 @@ fn judge(path: &str, needs: Needs, who: As, outcome: &Result<(), Status>) -> Opt
     };
     (!ok).then(|| format!("{path} as {who:?} (needs {needs:?}): got {code:?} {message:?}"))
 }
-

@@ -95,7 +95,6 @@ fn a_non_loopback_address_without_tokens_is_refused_unless_allowed() {
     child.kill();
 }
 
-
 #[test]
 fn broken_tls_files_exit_64_naming_the_key() {
     let broken = setup("tls-broken", "");

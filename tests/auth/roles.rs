@@ -61,7 +61,6 @@ async fn every_rpc_of_every_service_checks_token_and_role() {
     }
 }
 
-
 #[tokio::test]
 async fn every_method_the_daemon_serves_is_default_deny_for_non_readers() {
     let daemon = daemon("sweep", TOKENS_TOML, &Connector::default()).await;
@@ -155,4 +154,3 @@ async fn oversized_requests_are_refused_by_max_message_bytes() {
     );
     assert!(big.message().contains("too large"), "{big:?}");
 }
-

@@ -79,10 +79,7 @@ async fn client_certificates_are_required_or_optional_as_configured() {
     let config = tls_toml(&pki, Some((&pki.ca, None)));
     let daemon = daemon("mtls", &config, &with_cert).await;
     let addr = daemon.addr();
-    assert_eq!(
-        with_cert.health(addr).await,
-        Ok(ServingStatus::Serving)
-    );
+    assert_eq!(with_cert.health(addr).await, Ok(ServingStatus::Serving));
     assert!(
         without_cert.health(addr).await.is_err(),
         "a client without a certificate got in"
@@ -98,13 +95,6 @@ async fn client_certificates_are_required_or_optional_as_configured() {
     let config = tls_toml(&pki, Some((&pki.ca, Some(false))));
     let daemon = crate::daemon("mtls-optional", &config, &without_cert).await;
     let addr = daemon.addr();
-    assert_eq!(
-        without_cert.health(addr).await,
-        Ok(ServingStatus::Serving)
-    );
-    assert_eq!(
-        with_cert.health(addr).await,
-        Ok(ServingStatus::Serving)
-    );
+    assert_eq!(without_cert.health(addr).await, Ok(ServingStatus::Serving));
+    assert_eq!(with_cert.health(addr).await, Ok(ServingStatus::Serving));
 }
-

@@ -26,7 +26,11 @@ async fn start(
     clock: pb::Clock,
 ) -> Result<pb::Run, tonic::Status> {
     // These tests send no heartbeats: the longest window keeps REALTIME runs alive.
-    grpc::start_run(channel, grpc::paper_run(controller_id, duration_s, clock, 60.0)).await
+    grpc::start_run(
+        channel,
+        grpc::paper_run(controller_id, duration_s, clock, 60.0),
+    )
+    .await
 }
 
 /// Everything a subscription delivered.
@@ -81,7 +85,6 @@ async fn follow(
     panic!("stream ended without RunEnd");
 }
 
-
 fn assert_contiguous(samples: &[pb::Sample], from: u64, to: u64) {
     assert_eq!(
         samples.len() as u64,
@@ -108,4 +111,3 @@ fn code_and_message(result: Result<impl std::fmt::Debug, tonic::Status>) -> (Cod
     let status = result.expect_err("the request must be refused");
     (status.code(), status.message().to_owned())
 }
-

@@ -65,7 +65,6 @@ async fn sigterm_mid_run_exits_zero_with_a_complete_recording_ending_in_shutdown
     assert_eq!(rec.manifest.clock, "realtime");
 }
 
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_bad_config_exits_64_listing_every_error_before_binding() {
     let dir = ScratchDir::new("badconfig");
@@ -112,4 +111,3 @@ async fn a_bad_config_exits_64_listing_every_error_before_binding() {
     );
     assert!(String::from_utf8_lossy(&out.stdout).contains("sim-heavy"));
 }
-

@@ -187,7 +187,6 @@ async fn bad_requests_get_the_right_code_and_name_the_field_and_change_nothing()
         .unwrap();
 }
 
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn reflection_lists_the_api_and_health() {
     use tonic_reflection::pb::v1::ServerReflectionRequest;

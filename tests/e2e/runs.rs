@@ -203,4 +203,3 @@ async fn a_late_subscriber_from_tick_zero_gets_every_sample_once() {
         "a live-only subscriber to an ended run is owed nothing"
     );
 }
-

@@ -6,7 +6,9 @@ use ckcm_testkit::grpc::{recording, start_run as start, wait_run as wait};
 use pb::run_service_client::RunServiceClient;
 use tonic::Code;
 
-use crate::{assert_latched_until_reset, assert_safe_halt, controller, daemon, realtime, run_pushed};
+use crate::{
+    assert_latched_until_reset, assert_safe_halt, controller, daemon, realtime, run_pushed,
+};
 
 #[tokio::test]
 async fn a_diverging_plant_trips_the_tracking_limit_at_the_first_tick_beyond_it() {
@@ -123,7 +125,6 @@ async fn a_velocity_limit_trips_and_the_run_records_it() {
     assert_latched_until_reset(&ch, "slow", &id, pb::RigState::Faulted).await;
 }
 
-
 #[tokio::test]
 async fn runs_beyond_the_tick_cap_are_refused_naming_the_rule() {
     let d = daemon("max-ticks").await;
@@ -151,4 +152,3 @@ async fn runs_beyond_the_tick_cap_are_refused_naming_the_rule() {
         .into_inner();
     assert!(runs.runs.is_empty(), "nothing started");
 }
-

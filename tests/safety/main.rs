@@ -17,7 +17,6 @@ mod limits;
 mod outside;
 mod process;
 
-
 /// sim0 with the default limits; `tight` trips on |e| > 2 mm and `slow` on |q̇| > 0.2 m/s,
 /// both with 30 N actuators (the paper's run needs at most 26 N), so a larger disturbance
 /// cannot be rejected and the plant is driven away.
@@ -59,9 +58,13 @@ async fn controller(ch: &Channel, rig: &str) -> String {
 }
 
 fn realtime(controller_id: &str, duration_s: f64, heartbeat_window_s: f64) -> pb::StartRunRequest {
-    grpc::paper_run(controller_id, duration_s, pb::Clock::Realtime, heartbeat_window_s)
+    grpc::paper_run(
+        controller_id,
+        duration_s,
+        pb::Clock::Realtime,
+        heartbeat_window_s,
+    )
 }
-
 
 /// A 5 s REALTIME run of `controller_id` with a step disturbance `force_n` from
 /// `from_s`, waited for until it ends.
@@ -158,4 +161,3 @@ async fn assert_latched_until_reset(
         pb::EndReason::Completed as i32
     );
 }
-

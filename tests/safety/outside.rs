@@ -243,7 +243,6 @@ async fn a_lease_not_retained_halts_its_run_and_a_take_over_revokes_it() {
     assert_eq!(rig.lease.unwrap().holder, "carol");
 }
 
-
 #[tokio::test]
 async fn a_hold_policy_holds_the_position_at_the_halt_then_ends() {
     let d = daemon("hold").await;
@@ -306,4 +305,3 @@ async fn a_hold_policy_holds_the_position_at_the_halt_then_ends() {
     }
     assert_latched_until_reset(&ch, "held", &id, pb::RigState::Estopped).await;
 }
-

@@ -22,10 +22,7 @@ async fn sigterm_applies_the_safe_state_and_nothing_restarts() {
     let path = d.data_dir().join("runs").join(format!("{}.jsonl", run.id));
     let rec = recording_file::read(&path).unwrap();
     let end = rec.end.expect("end line written");
-    assert_eq!(
-        end.reason,
-        recording_file::EndReason::Shutdown
-    );
+    assert_eq!(end.reason, recording_file::EndReason::Shutdown);
     let halt = end.halt.expect("halt recorded");
     assert!(halt.tick - halt.trigger_tick <= 1, "{halt:?}");
     let last = rec.samples.last().unwrap();
