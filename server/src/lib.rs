@@ -1,6 +1,6 @@
 //! The ckcm daemon `ckcmd` as a library: configuration, registry, run threads,
 //! telemetry, recorder, gRPC services, access control and TLS, around the closed loop
-//! of `ckcm-engine`.
+//! of `ckcm-engine`; [`serve`] runs it all on a bound listener (the binary and the tests).
 
 pub mod api;
 pub mod auth;
@@ -8,6 +8,10 @@ pub mod config;
 pub mod daemon;
 mod outcome;
 pub mod recorder;
+pub mod router;
 pub mod run;
+mod serve;
 pub mod telemetry;
 pub mod wall_clock;
+
+pub use serve::{SHUTDOWN_GRACE, ServeError, serve, serve_with_ready};
