@@ -6,13 +6,13 @@
 //! `cargo bench -p ckcm-server --bench daemon` (add `-- --quick` for short runs).
 
 use std::io::Write as _;
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use ckcm_proto::v1 as pb;
+use ckcm_server::wall_clock::unix_now;
 use ckcm_testkit::{Ckcmd, Setup, grpc};
 use pb::controller_service_client::ControllerServiceClient;
 use pb::run_service_client::RunServiceClient;
-use pb::telemetry_service_client::TelemetryServiceClient;
 use tonic::transport::Channel;
 
 /// The release `ckcmd` with `rigs` simulated rigs, ready.
@@ -59,40 +59,17 @@ async fn start(ch: &Channel, controller_id: &str, duration_s: f64, clock: pb::Cl
         .unwrap()
 }
 
-fn now_unix() -> f64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .unwrap()
-        .as_secs_f64()
-}
-
 /// Subscribes and returns each sample's latency from its tick's deadline, s.
 async fn latencies(ch: Channel, run_id: String, period_s: f64) -> Vec<f64> {
-    let mut stream = TelemetryServiceClient::new(ch.clone())
-        .subscribe(pb::SubscribeRequest {
-            run_id: run_id.clone(),
-            decimation: 1,
-            fields: vec![],
-            from_start: false,
-        })
-        .await
-        .unwrap()
-        .into_inner();
+    let mut stream = grpc::subscribe(&ch, &run_id, false).await;
     let mut started = 0.0;
     let mut out = Vec::new();
     while let Ok(Some(m)) = stream.message().await {
-        let received = now_unix();
+        let received = unix_now();
         match m.message {
             Some(pb::telemetry_message::Message::Batch(b)) => {
                 if started == 0.0 {
-                    let run = RunServiceClient::new(ch.clone())
-                        .get_run(pb::GetRunRequest {
-                            run_id: run_id.clone(),
-                        })
-                        .await
-                        .unwrap()
-                        .into_inner();
-                    started = run.started_unix_s;
+                    started = grpc::get_run(&ch, &run_id).await.unwrap().started_unix_s;
                 }
                 for s in b.samples {
                     out.push(received - (started + s.tick as f64 * period_s));
@@ -184,13 +161,7 @@ async fn realtime_run(
             }
         })
     };
-    let ended = RunServiceClient::new(ch.clone())
-        .wait_run(pb::WaitRunRequest {
-            run_id: run.id.clone(),
-        })
-        .await
-        .unwrap()
-        .into_inner();
+    let ended = grpc::wait_run(ch, &run.id).await;
     heartbeat.abort();
     let mut all = Vec::new();
     for r in readers {
@@ -298,10 +269,7 @@ async fn main() {
     let t0 = Instant::now();
     for _ in 0..n {
         let run = start(&ch, &id, 20.0, pb::Clock::Accelerated).await;
-        RunServiceClient::new(ch.clone())
-            .wait_run(pb::WaitRunRequest { run_id: run.id })
-            .await
-            .unwrap();
+        grpc::wait_run(&ch, &run.id).await;
     }
     let elapsed = t0.elapsed().as_secs_f64();
     println!(
@@ -320,11 +288,7 @@ async fn main() {
         rss_kib(daemon.pid()) as f64 / 1024.0
     );
     for r in runs {
-        let ended = RunServiceClient::new(ch.clone())
-            .wait_run(pb::WaitRunRequest { run_id: r.id })
-            .await
-            .unwrap()
-            .into_inner();
+        let ended = grpc::wait_run(&ch, &r.id).await;
         print_timing(
             &format!("  {} (one of 8 at once)", ended.rig_id),
             &ended.timing.unwrap(),

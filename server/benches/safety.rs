@@ -39,6 +39,13 @@ async fn until_tick(d: &Daemon, run_id: &str, tick: u64) {
     }
 }
 
+/// Waits for the run's end; the ticks from its halt's trigger to its safe state.
+async fn ticks_to_safe_state(d: &Daemon, run_id: &str) -> f64 {
+    let ended = d.wait_run(run_id).await.unwrap().ended.unwrap();
+    let halt = ended.halt.unwrap();
+    (halt.tick - halt.trigger_tick) as f64
+}
+
 fn summary(label: &str, values: &mut [f64], unit: &str) {
     values.sort_by(f64::total_cmp);
     let n = values.len();
@@ -67,29 +74,13 @@ async fn main() {
         let run = d.start_run(request(&id, 30.0, 60.0)).unwrap();
         until_tick(&d, &run.id, 100 + 37 * i).await;
         d.estop(Some("sim0"), "bench").await.unwrap();
-        let halt = d
-            .wait_run(&run.id)
-            .await
-            .unwrap()
-            .ended
-            .unwrap()
-            .halt
-            .unwrap();
-        estop.push((halt.tick - halt.trigger_tick) as f64);
+        estop.push(ticks_to_safe_state(&d, &run.id).await);
         d.reset_rig("sim0", "bench").unwrap();
 
         let run = d.start_run(request(&id, 30.0, 60.0)).unwrap();
         until_tick(&d, &run.id, 100 + 37 * i).await;
         d.stop_run(&run.id, None).unwrap();
-        let halt = d
-            .wait_run(&run.id)
-            .await
-            .unwrap()
-            .ended
-            .unwrap()
-            .halt
-            .unwrap();
-        stop.push((halt.tick - halt.trigger_tick) as f64);
+        stop.push(ticks_to_safe_state(&d, &run.id).await);
 
         let lease = d.acquire_lease("sim0", "a", Some(60.0), false).unwrap();
         let mut r = request(&id, 30.0, 60.0);
@@ -97,15 +88,7 @@ async fn main() {
         let run = d.start_run(r).unwrap();
         until_tick(&d, &run.id, 100 + 37 * i).await;
         let new = d.acquire_lease("sim0", "b", Some(60.0), true).unwrap();
-        let halt = d
-            .wait_run(&run.id)
-            .await
-            .unwrap()
-            .ended
-            .unwrap()
-            .halt
-            .unwrap();
-        take_over.push((halt.tick - halt.trigger_tick) as f64);
+        take_over.push(ticks_to_safe_state(&d, &run.id).await);
         d.release_lease(&new.id).unwrap();
         d.reset_rig("sim0", "bench").unwrap();
     }

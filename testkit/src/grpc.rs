@@ -1,14 +1,20 @@
-//! The gRPC requests and reads the tests and benches repeat: presets, paper runs, waiting
-//! for a run's end or for it to be under way, and its recording.
+//! The gRPC requests and reads the tests and benches repeat: presets, paper runs, a run
+//! and a rig looked up, waiting for a run's end or for it to be under way, a subscription,
+//! the safety requests, and a run's recording.
 
 use ckcm_control::LawKind;
 use ckcm_proto::v1 as pb;
 use pb::controller_service_client::ControllerServiceClient;
 use pb::recording_service_client::RecordingServiceClient;
+use pb::rig_service_client::RigServiceClient;
 use pb::run_service_client::RunServiceClient;
+use pb::safety_service_client::SafetyServiceClient;
 use pb::telemetry_service_client::TelemetryServiceClient;
 use tonic::Status;
 use tonic::transport::Channel;
+
+/// A subscription's stream of telemetry messages.
+pub type Telemetry = tonic::Streaming<pb::TelemetryMessage>;
 
 /// Each law and its wire name, written out here independently of the daemon's mapping.
 pub const LAWS: [(LawKind, pb::Law); 5] = [
@@ -80,6 +86,55 @@ pub async fn start_run(ch: &Channel, request: pb::StartRunRequest) -> Result<pb:
         .map(|r| r.into_inner())
 }
 
+/// The message of a unary call's response, or the call's status.
+async fn message<T>(
+    call: impl Future<Output = Result<tonic::Response<T>, Status>>,
+) -> Result<T, Status> {
+    Ok(call.await?.into_inner())
+}
+
+/// The run `run_id` as the daemon reports it now.
+pub async fn get_run(ch: &Channel, run_id: &str) -> Result<pb::Run, Status> {
+    let run_id = run_id.into();
+    let request = pb::GetRunRequest { run_id };
+    message(RunServiceClient::new(ch.clone()).get_run(request)).await
+}
+
+/// Every run the daemon knows.
+pub async fn list_runs(ch: &Channel) -> Vec<pb::Run> {
+    let request = pb::ListRunsRequest {};
+    let listed = message(RunServiceClient::new(ch.clone()).list_runs(request)).await;
+    listed.expect("ListRuns").runs
+}
+
+/// Stops the run `run_id` (under `lease_id`, empty for none).
+pub async fn stop_run(ch: &Channel, run_id: &str, lease_id: &str) -> Result<pb::Run, Status> {
+    let (run_id, lease_id) = (run_id.into(), lease_id.into());
+    let request = pb::StopRunRequest { run_id, lease_id };
+    message(RunServiceClient::new(ch.clone()).stop_run(request)).await
+}
+
+/// The rig `rig_id` as the daemon reports it now.
+pub async fn get_rig(ch: &Channel, rig_id: &str) -> Result<pb::Rig, Status> {
+    let rig_id = rig_id.into();
+    let request = pb::GetRigRequest { rig_id };
+    message(RigServiceClient::new(ch.clone()).get_rig(request)).await
+}
+
+/// E-stops `rig_id` (every rig when empty) in the name of `by`.
+pub async fn e_stop(ch: &Channel, rig_id: &str, by: &str) -> Result<pb::EStopResponse, Status> {
+    let (rig_id, by) = (rig_id.into(), by.into());
+    let request = pb::EStopRequest { rig_id, by };
+    message(SafetyServiceClient::new(ch.clone()).e_stop(request)).await
+}
+
+/// Clears the latch of `rig_id` in the name of `by`.
+pub async fn reset_rig(ch: &Channel, rig_id: &str, by: &str) -> Result<pb::Rig, Status> {
+    let (rig_id, by) = (rig_id.into(), by.into());
+    let request = pb::ResetRigRequest { rig_id, by };
+    message(SafetyServiceClient::new(ch.clone()).reset_rig(request)).await
+}
+
 /// Waits until the run has ended and returns it.
 pub async fn wait_run(ch: &Channel, run_id: &str) -> pb::Run {
     RunServiceClient::new(ch.clone())
@@ -91,23 +146,25 @@ pub async fn wait_run(ch: &Channel, run_id: &str) -> pb::Run {
         .into_inner()
 }
 
-/// Reads the run's live telemetry until a sample at or past `tick` arrives (the run is
-/// under way: readiness by data, not time) and returns the still open subscription.
-pub async fn follow_until_tick(
-    ch: &Channel,
-    run_id: &str,
-    tick: u64,
-) -> tonic::Streaming<pb::TelemetryMessage> {
-    let mut stream = TelemetryServiceClient::new(ch.clone())
+/// Subscribes to every sample of the run, all fields, from tick 0 if `from_start` (else
+/// from now on).
+pub async fn subscribe(ch: &Channel, run_id: &str, from_start: bool) -> Telemetry {
+    TelemetryServiceClient::new(ch.clone())
         .subscribe(pb::SubscribeRequest {
             run_id: run_id.into(),
             decimation: 1,
             fields: vec![],
-            from_start: false,
+            from_start,
         })
         .await
         .unwrap_or_else(|s| panic!("Subscribe {run_id}: {s:?}"))
-        .into_inner();
+        .into_inner()
+}
+
+/// Reads the run's live telemetry until a sample at or past `tick` arrives (the run is
+/// under way: readiness by data, not time) and returns the still open subscription.
+pub async fn follow_until_tick(ch: &Channel, run_id: &str, tick: u64) -> Telemetry {
+    let mut stream = subscribe(ch, run_id, false).await;
     while let Some(m) = stream.message().await.expect("telemetry") {
         match m.message {
             Some(pb::telemetry_message::Message::Batch(b))

@@ -2,19 +2,16 @@
 //! tick cap refused up front.
 
 use ckcm_proto::v1 as pb;
-use ckcm_testkit::grpc::{recording, start_run as start, wait_run as wait};
-use pb::run_service_client::RunServiceClient;
+use ckcm_testkit::grpc::{list_runs, recording, start_run as start, wait_run as wait};
 use tonic::Code;
 
 use crate::{
-    assert_latched_until_reset, assert_safe_halt, controller, daemon, realtime, run_pushed,
+    assert_latched_until_reset, assert_safe_halt, daemon_with_controller, realtime, run_pushed,
 };
 
 #[tokio::test]
 async fn a_diverging_plant_trips_the_tracking_limit_at_the_first_tick_beyond_it() {
-    let d = daemon("diverge").await;
-    let ch = d.channel().await;
-    let id = controller(&ch, "tight").await;
+    let (_daemon, ch, id) = daemon_with_controller("diverge", "tight").await;
     // 60 N on each leg from t = 0.3 s: far more than the law rejects within 2 mm.
     let ended = run_pushed(&ch, &id, [60.0, -60.0], 0.3).await;
     let halt = assert_safe_halt(
@@ -49,9 +46,7 @@ async fn a_diverging_plant_trips_the_tracking_limit_at_the_first_tick_beyond_it(
 
 #[tokio::test]
 async fn a_non_finite_sensor_value_trips_at_once() {
-    let d = daemon("nan").await;
-    let ch = d.channel().await;
-    let id = controller(&ch, "sim0").await;
+    let (_daemon, ch, id) = daemon_with_controller("nan", "sim0").await;
     let mut request = realtime(&id, 5.0, 60.0);
     request.simulation = Some(pb::SimulationOptions {
         sensor_failure_at_s: Some(0.25),
@@ -88,9 +83,7 @@ async fn a_non_finite_sensor_value_trips_at_once() {
 
 #[tokio::test]
 async fn a_velocity_limit_trips_and_the_run_records_it() {
-    let d = daemon("velocity").await;
-    let ch = d.channel().await;
-    let id = controller(&ch, "slow").await;
+    let (_daemon, ch, id) = daemon_with_controller("velocity", "slow").await;
     // A path that itself needs more speed than the rig allows is refused up front.
     let mut fast = realtime(&id, 2.0, 60.0);
     fast.trajectory = Some(pb::Trajectory {
@@ -127,9 +120,7 @@ async fn a_velocity_limit_trips_and_the_run_records_it() {
 
 #[tokio::test]
 async fn runs_beyond_the_tick_cap_are_refused_naming_the_rule() {
-    let d = daemon("max-ticks").await;
-    let ch = d.channel().await;
-    let id = controller(&ch, "sim0").await;
+    let (_daemon, ch, id) = daemon_with_controller("max-ticks", "sim0").await;
     // 1200 s at L = 9.999e-4 s is 1,200,120 ticks, beyond server.max_ticks = 1,000,000.
     let mut request = realtime(&id, 1200.0, 60.0);
     request.clock = pb::Clock::Accelerated.into();
@@ -145,10 +136,5 @@ async fn runs_beyond_the_tick_cap_are_refused_naming_the_rule() {
         "{}",
         refused.message()
     );
-    let runs = RunServiceClient::new(ch.clone())
-        .list_runs(pb::ListRunsRequest {})
-        .await
-        .unwrap()
-        .into_inner();
-    assert!(runs.runs.is_empty(), "nothing started");
+    assert!(list_runs(&ch).await.is_empty(), "nothing started");
 }

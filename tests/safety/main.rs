@@ -8,8 +8,6 @@
 use ckcm_proto::v1 as pb;
 use ckcm_testkit::grpc::{self, recording, start_run as start, wait_run as wait};
 use ckcm_testkit::{Daemon, Setup};
-use pb::rig_service_client::RigServiceClient;
-use pb::safety_service_client::SafetyServiceClient;
 use tonic::Code;
 use tonic::transport::Channel;
 
@@ -55,6 +53,14 @@ async fn daemon(name: &str) -> Daemon {
 
 async fn controller(ch: &Channel, rig: &str) -> String {
     grpc::create_preset(ch, rig, pb::Law::SynTdeNftsmc).await.id
+}
+
+/// The daemon (named `name`), a channel to it and the id of a controller on `rig`.
+async fn daemon_with_controller(name: &str, rig: &str) -> (Daemon, Channel, String) {
+    let d = daemon(name).await;
+    let ch = d.channel().await;
+    let id = controller(&ch, rig).await;
+    (d, ch, id)
 }
 
 fn realtime(controller_id: &str, duration_s: f64, heartbeat_window_s: f64) -> pb::StartRunRequest {
@@ -129,11 +135,7 @@ async fn assert_latched_until_reset(
     controller_id: &str,
     state: pb::RigState,
 ) {
-    let view = RigServiceClient::new(ch.clone())
-        .get_rig(pb::GetRigRequest { rig_id: rig.into() })
-        .await
-        .unwrap()
-        .into_inner();
+    let view = grpc::get_rig(ch, rig).await.unwrap();
     assert_eq!(view.state, state as i32, "{view:?}");
     let refused = start(ch, realtime(controller_id, 0.05, 60.0))
         .await
@@ -144,14 +146,7 @@ async fn assert_latched_until_reset(
         "{}",
         refused.message()
     );
-    let reset = SafetyServiceClient::new(ch.clone())
-        .reset_rig(pb::ResetRigRequest {
-            rig_id: rig.into(),
-            by: "test".into(),
-        })
-        .await
-        .unwrap()
-        .into_inner();
+    let reset = grpc::reset_rig(ch, rig, "test").await.unwrap();
     assert_eq!(reset.state, pb::RigState::Idle as i32, "{reset:?}");
     let again = start(ch, realtime(controller_id, 0.05, 60.0))
         .await

@@ -2,29 +2,23 @@
 //! hold policy after an e-stop.
 
 use ckcm_proto::v1 as pb;
-use ckcm_testkit::grpc::{follow_until_tick, recording, start_run as start, wait_run as wait};
-use pb::rig_service_client::RigServiceClient;
+use ckcm_testkit::grpc::{
+    self, follow_until_tick, recording, start_run as start, wait_run as wait,
+};
 use pb::run_service_client::RunServiceClient;
 use pb::safety_service_client::SafetyServiceClient;
 use tonic::Code;
 
-use crate::{assert_latched_until_reset, assert_safe_halt, controller, daemon, realtime};
+use crate::{
+    assert_latched_until_reset, assert_safe_halt, controller, daemon_with_controller, realtime,
+};
 
 #[tokio::test]
 async fn estop_halts_within_one_tick_latches_and_needs_a_reset() {
-    let d = daemon("estop").await;
-    let ch = d.channel().await;
-    let id = controller(&ch, "sim0").await;
+    let (_daemon, ch, id) = daemon_with_controller("estop", "sim0").await;
     let run = start(&ch, realtime(&id, 20.0, 60.0)).await.unwrap();
     follow_until_tick(&ch, &run.id, 300).await;
-    let reply = SafetyServiceClient::new(ch.clone())
-        .e_stop(pb::EStopRequest {
-            rig_id: String::new(),
-            by: "alice".into(),
-        })
-        .await
-        .unwrap()
-        .into_inner();
+    let reply = grpc::e_stop(&ch, "", "alice").await.unwrap();
     assert_eq!(reply.rigs.len(), 4, "an empty rig_id stops every rig");
     let sim0 = reply.rigs.iter().find(|r| r.id == "sim0").unwrap();
     assert_eq!(sim0.state, pb::RigState::Estopped as i32);
@@ -34,13 +28,7 @@ async fn estop_halts_within_one_tick_latches_and_needs_a_reset() {
         ("alice", run.id.as_str())
     );
     // EStop returns once the run has applied its safe state.
-    let ended = RunServiceClient::new(ch.clone())
-        .get_run(pb::GetRunRequest {
-            run_id: run.id.clone(),
-        })
-        .await
-        .unwrap()
-        .into_inner();
+    let ended = grpc::get_run(&ch, &run.id).await.unwrap();
     let halt = assert_safe_halt(&ch, &ended, pb::EndReason::Estop, pb::HaltRule::Estop).await;
     assert!(halt.trigger_tick >= 300);
     eprintln!(
@@ -61,20 +49,19 @@ async fn estop_halts_within_one_tick_latches_and_needs_a_reset() {
 
 #[tokio::test]
 async fn a_lapsed_heartbeat_halts_the_run_and_latches_the_rig() {
-    let d = daemon("heartbeat").await;
-    let ch = d.channel().await;
-    let id = controller(&ch, "sim0").await;
+    let (_daemon, ch, id) = daemon_with_controller("heartbeat", "sim0").await;
     let window_s = 0.2;
     let run = start(&ch, realtime(&id, 20.0, window_s)).await.unwrap();
     assert_eq!(run.heartbeat_window_s, window_s);
     // Heartbeats keep it going well past its window…
     let mut runs = RunServiceClient::new(ch.clone());
+    let heartbeat = pb::HeartbeatRequest {
+        run_id: run.id.clone(),
+    };
     let mut last_beat_tick = 0;
     for _ in 0..30 {
         let beat = runs
-            .heartbeat(pb::HeartbeatRequest {
-                run_id: run.id.clone(),
-            })
+            .heartbeat(heartbeat.clone())
             .await
             .unwrap()
             .into_inner();
@@ -106,21 +93,14 @@ async fn a_lapsed_heartbeat_halts_the_run_and_latches_the_rig() {
         "heartbeat {window_s} s: noticed {:.6} s after the window, at tick {} (last beat at tick ≥ {last_beat_tick})",
         halt.value, halt.tick
     );
-    let late = runs
-        .heartbeat(pb::HeartbeatRequest {
-            run_id: run.id.clone(),
-        })
-        .await
-        .unwrap_err();
+    let late = runs.heartbeat(heartbeat).await.unwrap_err();
     assert_eq!(late.code(), Code::FailedPrecondition);
     assert_latched_until_reset(&ch, "sim0", &id, pb::RigState::Faulted).await;
 }
 
 #[tokio::test]
 async fn a_lease_not_retained_halts_its_run_and_a_take_over_revokes_it() {
-    let d = daemon("lease").await;
-    let ch = d.channel().await;
-    let id = controller(&ch, "sim0").await;
+    let (_daemon, ch, id) = daemon_with_controller("lease", "sim0").await;
     let mut safety = SafetyServiceClient::new(ch.clone());
     let acquire = |holder: &str, timeout_s: f64, take_over: bool| pb::AcquireLeaseRequest {
         rig_id: "sim0".into(),
@@ -153,13 +133,11 @@ async fn a_lease_not_retained_halts_its_run_and_a_take_over_revokes_it() {
     request.lease_id = a.lease_id.clone();
     let run = start(&ch, request).await.unwrap();
     assert_eq!(run.lease_id, a.lease_id);
+    let retain = pb::RetainLeaseRequest {
+        lease_id: a.lease_id.clone(),
+    };
     for _ in 0..10 {
-        safety
-            .retain_lease(pb::RetainLeaseRequest {
-                lease_id: a.lease_id.clone(),
-            })
-            .await
-            .unwrap();
+        safety.retain_lease(retain.clone()).await.unwrap();
         tokio::time::sleep(std::time::Duration::from_millis(50)).await;
     }
     let ended = wait(&ch, &run.id).await;
@@ -177,12 +155,7 @@ async fn a_lease_not_retained_halts_its_run_and_a_take_over_revokes_it() {
         halt.tick
     );
     // The stale lease cannot be revived; bob may now acquire without a take-over.
-    let stale = safety
-        .retain_lease(pb::RetainLeaseRequest {
-            lease_id: a.lease_id.clone(),
-        })
-        .await
-        .unwrap_err();
+    let stale = safety.retain_lease(retain).await.unwrap_err();
     assert_eq!(stale.code(), Code::FailedPrecondition);
     let b = safety
         .acquire_lease(acquire("bob", 5.0, false))
@@ -197,13 +170,7 @@ async fn a_lease_not_retained_halts_its_run_and_a_take_over_revokes_it() {
         start(&ch, request.clone()).await.unwrap_err().code(),
         Code::FailedPrecondition
     );
-    safety
-        .reset_rig(pb::ResetRigRequest {
-            rig_id: "sim0".into(),
-            by: "bob".into(),
-        })
-        .await
-        .unwrap();
+    grpc::reset_rig(&ch, "sim0", "bob").await.unwrap();
     // Bob's run; carol takes the lease over: bob's run halts LEASE_REVOKED, recorded.
     let run = start(&ch, request).await.unwrap();
     follow_until_tick(&ch, &run.id, 100).await;
@@ -221,50 +188,25 @@ async fn a_lease_not_retained_halts_its_run_and_a_take_over_revokes_it() {
         pb::HaltRule::LeaseRevoked,
     )
     .await;
-    let stop_with_old = RunServiceClient::new(ch.clone())
-        .stop_run(pb::StopRunRequest {
-            run_id: run.id.clone(),
-            lease_id: b.lease_id.clone(),
-        })
-        .await;
+    let stop_with_old = grpc::stop_run(&ch, &run.id, &b.lease_id).await;
     // The run has ended, so there is nothing to refuse; a new start with bob's lease is.
     assert!(stop_with_old.is_ok());
     let mut request = realtime(&id, 1.0, 60.0);
     request.lease_id = b.lease_id.clone();
     let old = start(&ch, request).await.unwrap_err();
     assert_eq!(old.code(), Code::FailedPrecondition);
-    let rig = RigServiceClient::new(ch.clone())
-        .get_rig(pb::GetRigRequest {
-            rig_id: "sim0".into(),
-        })
-        .await
-        .unwrap()
-        .into_inner();
+    let rig = grpc::get_rig(&ch, "sim0").await.unwrap();
     assert_eq!(rig.lease.unwrap().holder, "carol");
 }
 
 #[tokio::test]
 async fn a_hold_policy_holds_the_position_at_the_halt_then_ends() {
-    let d = daemon("hold").await;
-    let ch = d.channel().await;
-    let id = controller(&ch, "held").await;
-    let rig = RigServiceClient::new(ch.clone())
-        .get_rig(pb::GetRigRequest {
-            rig_id: "held".into(),
-        })
-        .await
-        .unwrap()
-        .into_inner();
+    let (_daemon, ch, id) = daemon_with_controller("hold", "held").await;
+    let rig = grpc::get_rig(&ch, "held").await.unwrap();
     assert_eq!((rig.safe_state.as_str(), rig.hold_s), ("hold", 0.5));
     let run = start(&ch, realtime(&id, 20.0, 60.0)).await.unwrap();
     follow_until_tick(&ch, &run.id, 300).await;
-    SafetyServiceClient::new(ch.clone())
-        .e_stop(pb::EStopRequest {
-            rig_id: "held".into(),
-            by: "test".into(),
-        })
-        .await
-        .unwrap();
+    grpc::e_stop(&ch, "held", "test").await.unwrap();
     let ended = wait(&ch, &run.id).await;
     assert_eq!(ended.end_reason, pb::EndReason::Estop as i32);
     let halt = ended.halt.clone().unwrap();
