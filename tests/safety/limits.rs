@@ -2,11 +2,13 @@
 //! tick cap refused up front.
 
 use ckcm_proto::v1 as pb;
-use ckcm_testkit::grpc::{list_runs, recording, start_run as start, wait_run as wait};
+use ckcm_testkit::grpc::{list_runs, recording, start_run as start};
+use pb::{EndReason as Reason, HaltRule as Rule};
 use tonic::Code;
 
 use crate::{
-    assert_latched_until_reset, assert_safe_halt, daemon_with_controller, realtime, run_pushed,
+    assert_latched_until_reset, assert_refused, assert_safe_halt, daemon_with_controller, realtime,
+    run_pushed, run_simulated,
 };
 
 #[tokio::test]
@@ -14,13 +16,7 @@ async fn a_diverging_plant_trips_the_tracking_limit_at_the_first_tick_beyond_it(
     let (_daemon, ch, id) = daemon_with_controller("diverge", "tight").await;
     // 60 N on each leg from t = 0.3 s: far more than the law rejects within 2 mm.
     let ended = run_pushed(&ch, &id, [60.0, -60.0], 0.3).await;
-    let halt = assert_safe_halt(
-        &ch,
-        &ended,
-        pb::EndReason::LimitTrip,
-        pb::HaltRule::TrackingDivergence,
-    )
-    .await;
+    let halt = assert_safe_halt(&ch, &ended, Reason::LimitTrip, Rule::TrackingDivergence).await;
     assert!(
         ended.saturated_ticks.iter().all(|n| *n > 0),
         "30 N actuators against 60 N: {:?}",
@@ -47,22 +43,14 @@ async fn a_diverging_plant_trips_the_tracking_limit_at_the_first_tick_beyond_it(
 #[tokio::test]
 async fn a_non_finite_sensor_value_trips_at_once() {
     let (_daemon, ch, id) = daemon_with_controller("nan", "sim0").await;
-    let mut request = realtime(&id, 5.0, 60.0);
-    request.simulation = Some(pb::SimulationOptions {
+    let failing = pb::SimulationOptions {
         sensor_failure_at_s: Some(0.25),
         ..Default::default()
-    });
-    let run = start(&ch, request).await.unwrap();
-    let ended = wait(&ch, &run.id).await;
-    let halt = assert_safe_halt(
-        &ch,
-        &ended,
-        pb::EndReason::LimitTrip,
-        pb::HaltRule::NonFinite,
-    )
-    .await;
+    };
+    let ended = run_simulated(&ch, &id, failing).await;
+    let halt = assert_safe_halt(&ch, &ended, Reason::LimitTrip, Rule::NonFinite).await;
     assert_eq!(halt.tick, halt.trigger_tick);
-    let samples = recording(&ch, &run.id).await;
+    let samples = recording(&ch, &ended.id).await;
     let first_nan = samples
         .iter()
         .position(|s| s.q_m.iter().any(|q| q.is_nan()))
@@ -98,20 +86,9 @@ async fn a_velocity_limit_trips_and_the_run_records_it() {
         })),
     });
     let refused = start(&ch, fast).await.unwrap_err();
-    assert_eq!(refused.code(), Code::InvalidArgument);
-    assert!(
-        refused.message().contains("velocity_max_m_s"),
-        "{}",
-        refused.message()
-    );
+    assert_refused(&refused, Code::InvalidArgument, "velocity_max_m_s");
     let ended = run_pushed(&ch, &id, [200.0, 200.0], 0.2).await;
-    let halt = assert_safe_halt(
-        &ch,
-        &ended,
-        pb::EndReason::LimitTrip,
-        pb::HaltRule::Velocity,
-    )
-    .await;
+    let halt = assert_safe_halt(&ch, &ended, Reason::LimitTrip, Rule::Velocity).await;
     assert_eq!(halt.bound, 0.2);
     assert!(halt.value.abs() > 0.2, "{halt:?}");
     assert!(halt.joint == 1 || halt.joint == 2);
@@ -125,16 +102,12 @@ async fn runs_beyond_the_tick_cap_are_refused_naming_the_rule() {
     let mut request = realtime(&id, 1200.0, 60.0);
     request.clock = pb::Clock::Accelerated.into();
     let refused = start(&ch, request).await.unwrap_err();
-    assert_eq!(refused.code(), Code::InvalidArgument);
-    assert!(
-        refused.message().starts_with("duration_s: "),
-        "{}",
-        refused.message()
+    assert_refused(
+        &refused,
+        Code::InvalidArgument,
+        "server.max_ticks (1000000)",
     );
-    assert!(
-        refused.message().contains("server.max_ticks (1000000)"),
-        "{}",
-        refused.message()
-    );
+    let message = refused.message();
+    assert!(message.starts_with("duration_s: "), "{message}");
     assert!(list_runs(&ch).await.is_empty(), "nothing started");
 }

@@ -8,8 +8,8 @@
 use ckcm_proto::v1 as pb;
 use ckcm_testkit::grpc::{self, recording, start_run as start, wait_run as wait};
 use ckcm_testkit::{Daemon, Setup};
-use tonic::Code;
 use tonic::transport::Channel;
+use tonic::{Code, Status};
 
 mod limits;
 mod outside;
@@ -72,17 +72,26 @@ fn realtime(controller_id: &str, duration_s: f64, heartbeat_window_s: f64) -> pb
     )
 }
 
-/// A 5 s REALTIME run of `controller_id` with a step disturbance `force_n` from
-/// `from_s`, waited for until it ends.
-async fn run_pushed(ch: &Channel, controller_id: &str, force_n: [f64; 2], from_s: f64) -> pb::Run {
+/// A 5 s REALTIME run of `controller_id` with `simulation`, waited for until it ends.
+async fn run_simulated(
+    ch: &Channel,
+    controller_id: &str,
+    simulation: pb::SimulationOptions,
+) -> pb::Run {
     let mut request = realtime(controller_id, 5.0, 60.0);
-    request.simulation = Some(pb::SimulationOptions {
+    request.simulation = Some(simulation);
+    let run = start(ch, request).await.unwrap();
+    wait(ch, &run.id).await
+}
+
+/// [`run_simulated`] with a step disturbance `force_n` from `from_s`.
+async fn run_pushed(ch: &Channel, controller_id: &str, force_n: [f64; 2], from_s: f64) -> pb::Run {
+    let pushed = pb::SimulationOptions {
         step_force_n: force_n.to_vec(),
         step_start_s: from_s,
         ..Default::default()
-    });
-    let run = start(ch, request).await.unwrap();
-    wait(ch, &run.id).await
+    };
+    run_simulated(ch, controller_id, pushed).await
 }
 
 /// The checks every fault path shares: reason and rule recorded, the recording whole
@@ -128,6 +137,12 @@ async fn assert_safe_halt(
     halt
 }
 
+/// Asserts that a refusal has `code` and a message that contains `part`.
+fn assert_refused(status: &Status, code: Code, part: &str) {
+    assert_eq!(status.code(), code, "{status:?}");
+    assert!(status.message().contains(part), "{}", status.message());
+}
+
 /// After a latching end: the rig refuses new runs until ResetRig, then takes one.
 async fn assert_latched_until_reset(
     ch: &Channel,
@@ -140,12 +155,7 @@ async fn assert_latched_until_reset(
     let refused = start(ch, realtime(controller_id, 0.05, 60.0))
         .await
         .unwrap_err();
-    assert_eq!(refused.code(), Code::FailedPrecondition);
-    assert!(
-        refused.message().contains("until ResetRig"),
-        "{}",
-        refused.message()
-    );
+    assert_refused(&refused, Code::FailedPrecondition, "until ResetRig");
     let reset = grpc::reset_rig(ch, rig, "test").await.unwrap();
     assert_eq!(reset.state, pb::RigState::Idle as i32, "{reset:?}");
     let again = start(ch, realtime(controller_id, 0.05, 60.0))

@@ -7,10 +7,12 @@ use ckcm_testkit::grpc::{
 };
 use pb::run_service_client::RunServiceClient;
 use pb::safety_service_client::SafetyServiceClient;
+use pb::{EndReason as Reason, HaltRule as Rule};
 use tonic::Code;
 
 use crate::{
-    assert_latched_until_reset, assert_safe_halt, controller, daemon_with_controller, realtime,
+    assert_latched_until_reset, assert_refused, assert_safe_halt, controller,
+    daemon_with_controller, realtime,
 };
 
 #[tokio::test]
@@ -29,7 +31,7 @@ async fn estop_halts_within_one_tick_latches_and_needs_a_reset() {
     );
     // EStop returns once the run has applied its safe state.
     let ended = grpc::get_run(&ch, &run.id).await.unwrap();
-    let halt = assert_safe_halt(&ch, &ended, pb::EndReason::Estop, pb::HaltRule::Estop).await;
+    let halt = assert_safe_halt(&ch, &ended, Reason::Estop, Rule::Estop).await;
     assert!(halt.trigger_tick >= 300);
     eprintln!(
         "estop: trigger tick {} → safe tick {}",
@@ -75,13 +77,7 @@ async fn a_lapsed_heartbeat_halts_the_run_and_latches_the_rig() {
     );
     // …and their absence stops it.
     let ended = wait(&ch, &run.id).await;
-    let halt = assert_safe_halt(
-        &ch,
-        &ended,
-        pb::EndReason::HeartbeatLost,
-        pb::HaltRule::HeartbeatLost,
-    )
-    .await;
+    let halt = assert_safe_halt(&ch, &ended, Reason::HeartbeatLost, Rule::HeartbeatLost).await;
     assert_eq!(halt.bound, window_s);
     assert!(
         halt.value >= 0.0 && halt.value < window_s,
@@ -119,15 +115,9 @@ async fn a_lease_not_retained_halts_its_run_and_a_take_over_revokes_it() {
         .acquire_lease(acquire("bob", 5.0, false))
         .await
         .unwrap_err();
-    assert_eq!(refused.code(), Code::FailedPrecondition);
-    assert!(refused.message().contains("alice"), "{}", refused.message());
+    assert_refused(&refused, Code::FailedPrecondition, "alice");
     let no_lease = start(&ch, realtime(&id, 5.0, 60.0)).await.unwrap_err();
-    assert_eq!(no_lease.code(), Code::FailedPrecondition);
-    assert!(
-        no_lease.message().contains("leased by `alice`"),
-        "{}",
-        no_lease.message()
-    );
+    assert_refused(&no_lease, Code::FailedPrecondition, "leased by `alice`");
     // Alice's run, under her lease; she retains it a while, then stops.
     let mut request = realtime(&id, 20.0, 60.0);
     request.lease_id = a.lease_id.clone();
@@ -141,13 +131,7 @@ async fn a_lease_not_retained_halts_its_run_and_a_take_over_revokes_it() {
         tokio::time::sleep(std::time::Duration::from_millis(50)).await;
     }
     let ended = wait(&ch, &run.id).await;
-    let halt = assert_safe_halt(
-        &ch,
-        &ended,
-        pb::EndReason::LeaseLost,
-        pb::HaltRule::LeaseLost,
-    )
-    .await;
+    let halt = assert_safe_halt(&ch, &ended, Reason::LeaseLost, Rule::LeaseLost).await;
     assert_eq!(halt.bound, 0.3);
     assert!(
         halt.tick >= 450,
@@ -181,13 +165,7 @@ async fn a_lease_not_retained_halts_its_run_and_a_take_over_revokes_it() {
         .into_inner();
     assert_eq!(c.taken_over_from, "bob");
     let ended = wait(&ch, &run.id).await;
-    assert_safe_halt(
-        &ch,
-        &ended,
-        pb::EndReason::LeaseRevoked,
-        pb::HaltRule::LeaseRevoked,
-    )
-    .await;
+    assert_safe_halt(&ch, &ended, Reason::LeaseRevoked, Rule::LeaseRevoked).await;
     let stop_with_old = grpc::stop_run(&ch, &run.id, &b.lease_id).await;
     // The run has ended, so there is nothing to refuse; a new start with bob's lease is.
     assert!(stop_with_old.is_ok());
@@ -208,7 +186,7 @@ async fn a_hold_policy_holds_the_position_at_the_halt_then_ends() {
     follow_until_tick(&ch, &run.id, 300).await;
     grpc::e_stop(&ch, "held", "test").await.unwrap();
     let ended = wait(&ch, &run.id).await;
-    assert_eq!(ended.end_reason, pb::EndReason::Estop as i32);
+    assert_eq!(ended.end_reason, Reason::Estop as i32);
     let halt = ended.halt.clone().unwrap();
     assert!(halt.tick - halt.trigger_tick <= 1, "{halt:?}");
     let samples = recording(&ch, &run.id).await;
