@@ -7,7 +7,6 @@ use std::time::Duration;
 use ckcm_control::LawKind;
 use ckcm_proto::v1 as pb;
 use ckcm_testkit::grpc;
-use pb::telemetry_service_client::TelemetryServiceClient;
 use tonic::Code;
 use tonic::transport::Channel;
 
@@ -33,6 +32,19 @@ async fn start(
     .await
 }
 
+/// A run of a new preset controller of `kind` on sim0, started.
+async fn start_preset(
+    channel: &Channel,
+    kind: LawKind,
+    duration_s: f64,
+    clock: pb::Clock,
+) -> pb::Run {
+    let controller = create_preset(channel, kind).await;
+    start(channel, &controller.id, duration_s, clock)
+        .await
+        .unwrap()
+}
+
 /// Everything a subscription delivered.
 struct Received {
     samples: Vec<pb::Sample>,
@@ -46,16 +58,7 @@ async fn follow(
     from_start: bool,
     pause: Option<Duration>,
 ) -> Received {
-    let mut stream = TelemetryServiceClient::new(channel.clone())
-        .subscribe(pb::SubscribeRequest {
-            run_id: run_id.into(),
-            decimation: 1,
-            fields: vec![],
-            from_start,
-        })
-        .await
-        .unwrap()
-        .into_inner();
+    let mut stream = grpc::subscribe(channel, run_id, from_start).await;
     let mut samples = Vec::new();
     let mut batches = Vec::new();
     while let Some(message) = stream.message().await.unwrap() {

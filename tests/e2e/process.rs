@@ -13,7 +13,7 @@ use tonic_health::pb::HealthCheckRequest;
 use tonic_health::pb::health_check_response::ServingStatus;
 use tonic_health::pb::health_client::HealthClient;
 
-use crate::{create_preset, start};
+use crate::start_preset;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sigterm_mid_run_exits_zero_with_a_complete_recording_ending_in_shutdown() {
@@ -21,10 +21,7 @@ async fn sigterm_mid_run_exits_zero_with_a_complete_recording_ending_in_shutdown
         .start_binary(env!("CARGO_BIN_EXE_ckcmd"))
         .await;
     let channel = daemon.channel().await;
-    let controller = create_preset(&channel, LawKind::SynTdeNftsmc).await;
-    let run = start(&channel, &controller.id, 30.0, pb::Clock::Realtime)
-        .await
-        .unwrap();
+    let run = start_preset(&channel, LawKind::SynTdeNftsmc, 30.0, pb::Clock::Realtime).await;
     let mut health = HealthClient::new(channel.clone())
         .watch(HealthCheckRequest {
             service: String::new(),

@@ -3,11 +3,9 @@
 
 use ckcm_control::LawKind;
 use ckcm_proto::v1 as pb;
-use ckcm_testkit::grpc::preset_spec;
+use ckcm_testkit::grpc::{self, preset_spec};
 use ckcm_testkit::{Daemon, Setup};
 use pb::controller_service_client::ControllerServiceClient;
-use pb::rig_service_client::RigServiceClient;
-use pb::run_service_client::RunServiceClient;
 use tonic::Code;
 
 use crate::{code_and_message, create_preset, start};
@@ -17,23 +15,11 @@ async fn bad_requests_get_the_right_code_and_name_the_field_and_change_nothing()
     let daemon = Daemon::in_process("bad").await;
     let channel = daemon.channel().await;
     let mut controllers = ControllerServiceClient::new(channel.clone());
-    let mut runs = RunServiceClient::new(channel.clone());
     let count = |c: pb::ListControllersResponse| c.controllers.len();
     // Unknown ids.
-    let (code, message) = code_and_message(
-        runs.get_run(pb::GetRunRequest {
-            run_id: "run-404".into(),
-        })
-        .await,
-    );
+    let (code, message) = code_and_message(grpc::get_run(&channel, "run-404").await);
     assert_eq!((code, message.contains("run-404")), (Code::NotFound, true));
-    let (code, _) = code_and_message(
-        RigServiceClient::new(channel.clone())
-            .get_rig(pb::GetRigRequest {
-                rig_id: "nope".into(),
-            })
-            .await,
-    );
+    let (code, _) = code_and_message(grpc::get_rig(&channel, "nope").await);
     assert_eq!(code, Code::NotFound);
     let (code, _) = code_and_message(
         controllers
@@ -104,7 +90,7 @@ async fn bad_requests_get_the_right_code_and_name_the_field_and_change_nothing()
         simulation: None,
         ..Default::default()
     };
-    let (code, message) = code_and_message(runs.start_run(outside).await);
+    let (code, message) = code_and_message(grpc::start_run(&channel, outside).await);
     assert_eq!(code, Code::InvalidArgument);
     assert!(
         message.contains("leaves the workspace at t = 0.8"),
@@ -125,12 +111,7 @@ async fn bad_requests_get_the_right_code_and_name_the_field_and_change_nothing()
         "{message}"
     );
     assert!(
-        runs.list_runs(pb::ListRunsRequest {})
-            .await
-            .unwrap()
-            .into_inner()
-            .runs
-            .is_empty(),
+        grpc::list_runs(&channel).await.is_empty(),
         "no run was created"
     );
     // A second run on a busy rig, and deleting a running controller.
@@ -153,32 +134,11 @@ async fn bad_requests_get_the_right_code_and_name_the_field_and_change_nothing()
             .await,
     );
     assert_eq!(code, Code::FailedPrecondition);
-    let stopped = runs
-        .stop_run(pb::StopRunRequest {
-            run_id: first.id.clone(),
-            ..Default::default()
-        })
-        .await
-        .unwrap()
-        .into_inner();
+    let stopped = grpc::stop_run(&channel, &first.id, "").await.unwrap();
     assert_eq!(stopped.id, first.id);
-    let ended = runs
-        .wait_run(pb::WaitRunRequest {
-            run_id: first.id.clone(),
-        })
-        .await
-        .unwrap()
-        .into_inner();
+    let ended = grpc::wait_run(&channel, &first.id).await;
     assert_eq!(ended.end_reason, pb::EndReason::Stopped as i32);
-    assert_eq!(
-        runs.list_runs(pb::ListRunsRequest {})
-            .await
-            .unwrap()
-            .into_inner()
-            .runs
-            .len(),
-        1
-    );
+    assert_eq!(grpc::list_runs(&channel).await.len(), 1);
     controllers
         .delete_controller(pb::DeleteControllerRequest {
             controller_id: controller.id.clone(),
@@ -228,24 +188,8 @@ async fn accelerated_runs_beyond_the_cap_are_refused_with_resource_exhausted() {
         .start()
         .await;
     let channel = daemon.channel().await;
-    let mut make = ControllerServiceClient::new(channel.clone());
-    let preset = |rig: &str| pb::CreateControllerRequest {
-        rig_id: rig.into(),
-        source: Some(pb::create_controller_request::Source::Preset(
-            pb::Law::SynTdeNftsmc.into(),
-        )),
-        preset_switching: None,
-    };
-    let a = make
-        .create_controller(preset("a"))
-        .await
-        .unwrap()
-        .into_inner();
-    let b = make
-        .create_controller(preset("b"))
-        .await
-        .unwrap()
-        .into_inner();
+    let a = grpc::create_preset(&channel, "a", pb::Law::SynTdeNftsmc).await;
+    let b = grpc::create_preset(&channel, "b", pb::Law::SynTdeNftsmc).await;
     // An hour of simulated time keeps rig a busy long enough to ask for a second run.
     let long = start(&channel, &a.id, 3600.0, pb::Clock::Accelerated)
         .await
@@ -258,23 +202,9 @@ async fn accelerated_runs_beyond_the_cap_are_refused_with_resource_exhausted() {
     let realtime = start(&channel, &b.id, 0.2, pb::Clock::Realtime)
         .await
         .unwrap();
-    let mut runs = RunServiceClient::new(channel.clone());
-    runs.stop_run(pb::StopRunRequest {
-        run_id: long.id.clone(),
-        ..Default::default()
-    })
-    .await
-    .unwrap();
-    let ended = runs
-        .wait_run(pb::WaitRunRequest { run_id: long.id })
-        .await
-        .unwrap()
-        .into_inner();
+    grpc::stop_run(&channel, &long.id, "").await.unwrap();
+    let ended = grpc::wait_run(&channel, &long.id).await;
     assert_eq!(ended.end_reason, pb::EndReason::Stopped as i32);
     assert!(ended.ticks_done < ended.total_ticks);
-    runs.wait_run(pb::WaitRunRequest {
-        run_id: realtime.id,
-    })
-    .await
-    .unwrap();
+    grpc::wait_run(&channel, &realtime.id).await;
 }

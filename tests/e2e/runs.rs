@@ -7,13 +7,12 @@ use ckcm_control::{ControllerConfig, LawKind, LawParams};
 use ckcm_engine::reproduction::{PaperOptions, paper_engine, run_scheme};
 use ckcm_proto::v1 as pb;
 use ckcm_testkit::Daemon;
-use ckcm_testkit::grpc::{follow_until_tick, preset_spec, recording};
+use ckcm_testkit::grpc::{follow_until_tick, preset_spec, recording, wait_run};
 use pb::controller_service_client::ControllerServiceClient;
 use pb::rig_service_client::RigServiceClient;
-use pb::run_service_client::RunServiceClient;
 use tonic::transport::Channel;
 
-use crate::{assert_contiguous, assert_same_samples, create_preset, follow, start};
+use crate::{assert_contiguous, assert_same_samples, create_preset, follow, start, start_preset};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn every_law_runs_accelerated_and_its_stream_recording_and_metrics_agree() {
@@ -28,10 +27,7 @@ async fn every_law_runs_accelerated_and_its_stream_recording_and_metrics_agree()
     assert_eq!(rigs.rigs[0].id, "sim0");
     assert_eq!(rigs.rigs[0].model.as_ref().unwrap().m1_kg, 0.59);
     for kind in LawKind::ALL {
-        let controller = create_preset(&channel, kind).await;
-        let run = start(&channel, &controller.id, 20.0, pb::Clock::Accelerated)
-            .await
-            .unwrap();
+        let run = start_preset(&channel, kind, 20.0, pb::Clock::Accelerated).await;
         assert_eq!(run.total_ticks, 20_002);
         let got = follow(&channel, &run.id, true, None).await;
         assert_contiguous(&got.samples, 0, 20_002);
@@ -93,12 +89,7 @@ async fn a_parameter_update_takes_effect_at_exactly_the_tick_it_reports() {
     let at = reply.effective_tick;
     assert!(at > 300 && at < 1500, "{at}");
     drop(stream);
-    RunServiceClient::new(channel.clone())
-        .wait_run(pb::WaitRunRequest {
-            run_id: run.id.clone(),
-        })
-        .await
-        .unwrap();
+    wait_run(&channel, &run.id).await;
     let recorded = recording(&channel, &run.id).await;
     // Replay offline: the same run with the same update at tick `at`.
     let options = PaperOptions {
@@ -128,10 +119,7 @@ async fn a_parameter_update_takes_effect_at_exactly_the_tick_it_reports() {
 async fn a_slow_subscriber_loses_samples_and_is_told_while_a_fast_one_gets_all() {
     let daemon = Daemon::in_process("slow").await;
     let channel = daemon.channel().await;
-    let controller = create_preset(&channel, LawKind::TdeLinear).await;
-    let run = start(&channel, &controller.id, 3.0, pb::Clock::Realtime)
-        .await
-        .unwrap();
+    let run = start_preset(&channel, LawKind::TdeLinear, 3.0, pb::Clock::Realtime).await;
     // The slow reader's connection has small HTTP/2 windows (16 KiB), as a constrained
     // client would: with the 2 MiB defaults the network alone buffers a 3 s run.
     let small_windows = Channel::from_shared(daemon.url())
@@ -180,10 +168,7 @@ async fn a_slow_subscriber_loses_samples_and_is_told_while_a_fast_one_gets_all()
 async fn a_late_subscriber_from_tick_zero_gets_every_sample_once() {
     let daemon = Daemon::in_process("late").await;
     let channel = daemon.channel().await;
-    let controller = create_preset(&channel, LawKind::SynTdeSmc).await;
-    let run = start(&channel, &controller.id, 1.0, pb::Clock::Realtime)
-        .await
-        .unwrap();
+    let run = start_preset(&channel, LawKind::SynTdeSmc, 1.0, pb::Clock::Realtime).await;
     let _live = follow_until_tick(&channel, &run.id, 401).await;
     let late = follow(&channel, &run.id, true, None).await;
     assert_contiguous(&late.samples, 0, run.total_ticks);
