@@ -38,10 +38,12 @@ where
 /// authorization changes nothing.
 pub async fn call(service: &str, method: &str, variant: usize, ch: Ch) -> Result<(), Status> {
     let path = format!("/ckcm.v1.{service}/{method}");
-    let run_id = || "run-missing".to_owned();
-    let controller_id = || "ctl-missing".to_owned();
-    let rig_id = || "rig-missing".to_owned();
-    let lease_id = || "lease-missing".to_owned();
+    // Each arm moves the ids it needs; only one arm runs.
+    let run_id = "run-missing".to_owned();
+    let controller_id = "ctl-missing".to_owned();
+    let rig_id = "rig-missing".to_owned();
+    let lease_id = "lease-missing".to_owned();
+    let by = String::new();
     let (p, ch) = (path.as_str(), ch);
     match method {
         "ListRigs" => send(ch, p, false, pb::ListRigsRequest {}).await,
@@ -58,29 +60,21 @@ pub async fn call(service: &str, method: &str, variant: usize, ch: Ch) -> Result
             };
             send(ch, p, false, request).await
         }
-        "GetController" => {
-            let request = pb::GetControllerRequest {
-                controller_id: controller_id(),
-            };
-            send(ch, p, false, request).await
-        }
+        "GetController" => send(ch, p, false, pb::GetControllerRequest { controller_id }).await,
         "ListControllers" => send(ch, p, false, pb::ListControllersRequest::default()).await,
         "UpdateController" => {
             let request = pb::UpdateControllerRequest {
-                controller_id: controller_id(),
+                controller_id,
                 ..Default::default()
             };
             send(ch, p, false, request).await
         }
         "DeleteController" => {
-            let request = pb::DeleteControllerRequest {
-                controller_id: controller_id(),
-            };
-            send(ch, p, false, request).await
+            send(ch, p, false, pb::DeleteControllerRequest { controller_id }).await
         }
         "StartRun" => {
             let request = pb::StartRunRequest {
-                controller_id: controller_id(),
+                controller_id,
                 trajectory: (variant > 0).then_some(pb::Trajectory {
                     kind: Some(pb::trajectory::Kind::Paper(pb::trajectory::Paper {})),
                 }),
@@ -91,76 +85,39 @@ pub async fn call(service: &str, method: &str, variant: usize, ch: Ch) -> Result
             send(ch, p, false, request).await
         }
         "StopRun" => {
-            let run_id = if variant > 0 { String::new() } else { run_id() };
+            let run_id = if variant > 0 { String::new() } else { run_id };
             let request = pb::StopRunRequest {
                 run_id,
                 ..Default::default()
             };
             send(ch, p, false, request).await
         }
-        "GetRun" => send(ch, p, false, pb::GetRunRequest { run_id: run_id() }).await,
+        "GetRun" => send(ch, p, false, pb::GetRunRequest { run_id }).await,
         "ListRuns" => send(ch, p, false, pb::ListRunsRequest {}).await,
-        "WaitRun" => send(ch, p, false, pb::WaitRunRequest { run_id: run_id() }).await,
+        "WaitRun" => send(ch, p, false, pb::WaitRunRequest { run_id }).await,
         "Subscribe" => {
             let request = pb::SubscribeRequest {
-                run_id: run_id(),
+                run_id,
                 decimation: 1,
                 fields: vec![],
                 from_start: false,
             };
             send(ch, p, true, request).await
         }
-        "ReadRecording" => {
-            let request = pb::ReadRecordingRequest { run_id: run_id() };
-            send(ch, p, true, request).await
-        }
-        "ExportCsv" => send(ch, p, true, pb::ExportCsvRequest { run_id: run_id() }).await,
-        "Heartbeat" => send(ch, p, false, pb::HeartbeatRequest { run_id: run_id() }).await,
-        "EStop" => {
-            let by = String::new();
-            send(
-                ch,
-                p,
-                false,
-                pb::EStopRequest {
-                    rig_id: rig_id(),
-                    by,
-                },
-            )
-            .await
-        }
-        "ResetRig" => {
-            let by = String::new();
-            send(
-                ch,
-                p,
-                false,
-                pb::ResetRigRequest {
-                    rig_id: rig_id(),
-                    by,
-                },
-            )
-            .await
-        }
+        "ReadRecording" => send(ch, p, true, pb::ReadRecordingRequest { run_id }).await,
+        "ExportCsv" => send(ch, p, true, pb::ExportCsvRequest { run_id }).await,
+        "Heartbeat" => send(ch, p, false, pb::HeartbeatRequest { run_id }).await,
+        "EStop" => send(ch, p, false, pb::EStopRequest { rig_id, by }).await,
+        "ResetRig" => send(ch, p, false, pb::ResetRigRequest { rig_id, by }).await,
         "AcquireLease" => {
             let request = pb::AcquireLeaseRequest {
-                rig_id: rig_id(),
+                rig_id,
                 ..Default::default()
             };
             send(ch, p, false, request).await
         }
-        "RetainLease" => {
-            let request = pb::RetainLeaseRequest {
-                lease_id: lease_id(),
-            };
-            send(ch, p, false, request).await
-        }
-        "ReleaseLease" => {
-            let request = pb::ReleaseLeaseRequest {
-                lease_id: lease_id(),
-            };
-            send(ch, p, false, request).await
-        }
+        "RetainLease" => send(ch, p, false, pb::RetainLeaseRequest { lease_id }).await,
+        "ReleaseLease" => send(ch, p, false, pb::ReleaseLeaseRequest { lease_id }).await,
         other => panic!("no typed call for {other}: add it to RPCS and call()"),
     }
 }

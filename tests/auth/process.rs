@@ -2,13 +2,23 @@
 //! file errors (exit 64 before binding), and the loopback rule at start.
 
 use std::io::Read as _;
-use std::process::Stdio;
+use std::process::{Command, Stdio};
 
 use ckcm_testkit::{Ckcmd, certs};
 
 use crate::{OPERATOR_TOKEN, TOKENS_TOML, VIEWER_TOKEN, setup};
 
 const CKCMD: &str = env!("CARGO_BIN_EXE_ckcmd");
+
+/// Runs `command` to its end, which must be exit 64 before binding (nothing on stdout);
+/// returns what it wrote to stderr.
+fn refused_before_binding(command: &mut Command) -> String {
+    let out = command.output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(64), "{stderr}");
+    assert!(out.stdout.is_empty(), "bound anyway: {out:?}");
+    stderr
+}
 
 #[test]
 fn check_config_never_prints_a_token() {
@@ -29,15 +39,12 @@ fn check_config_never_prints_a_token() {
 #[test]
 fn token_errors_exit_64_naming_the_key_before_binding() {
     let config = "[[auth.tokens]]\nname = \"dash\"\nrole = \"viewer\"\ntoken_env = \"CKCM_TEST_UNSET_TOKEN\"\n\n[[auth.tokens]]\nname = \"dash\"\nrole = \"admin\"\ntoken = \"short\"\n";
-    let out = setup("token-errors", config)
-        .command(CKCMD)
-        .args(["--listen", "127.0.0.1:0"])
-        .env_remove("CKCM_TEST_UNSET_TOKEN")
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(64), "{stderr}");
-    assert!(out.stdout.is_empty(), "bound anyway: {out:?}");
+    let stderr = refused_before_binding(
+        setup("token-errors", config)
+            .command(CKCMD)
+            .args(["--listen", "127.0.0.1:0"])
+            .env_remove("CKCM_TEST_UNSET_TOKEN"),
+    );
     for expected in [
         "auth.tokens[0].token_env: environment variable CKCM_TEST_UNSET_TOKEN is not set",
         "auth.tokens[1].name: duplicate name `dash`",
@@ -51,14 +58,11 @@ fn token_errors_exit_64_naming_the_key_before_binding() {
 
 #[test]
 fn a_non_loopback_address_without_tokens_is_refused_unless_allowed() {
-    let out = setup("remote", "")
-        .command(CKCMD)
-        .args(["--listen", "0.0.0.0:0"])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(64), "{stderr}");
-    assert!(out.stdout.is_empty(), "bound anyway: {out:?}");
+    let stderr = refused_before_binding(
+        setup("remote", "")
+            .command(CKCMD)
+            .args(["--listen", "0.0.0.0:0"]),
+    );
     assert!(
         stderr.contains("server.listen: `0.0.0.0:0` is not a loopback address")
             && stderr.contains("allow_unauthenticated_remote"),
@@ -107,15 +111,12 @@ fn broken_tls_files_exit_64_naming_the_key() {
         dir.join("missing.pem"),
         pki.client_key
     );
-    let out = broken
-        .toml(&config)
-        .command(CKCMD)
-        .args(["--listen", "127.0.0.1:0"])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(64), "{stderr}");
-    assert!(out.stdout.is_empty(), "bound anyway: {out:?}");
+    let stderr = refused_before_binding(
+        broken
+            .toml(&config)
+            .command(CKCMD)
+            .args(["--listen", "127.0.0.1:0"]),
+    );
     for key in [
         "tls.cert_path: cannot read",
         "tls.key_path:",
@@ -125,13 +126,11 @@ fn broken_tls_files_exit_64_naming_the_key() {
     }
     // Only one of the pair.
     let config = format!("[tls]\ncert_path = {:?}\n", pki.server_cert);
-    let out = setup("tls-half", &config)
-        .command(CKCMD)
-        .args(["--listen", "127.0.0.1:0"])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(64), "{stderr}");
+    let stderr = refused_before_binding(
+        setup("tls-half", &config)
+            .command(CKCMD)
+            .args(["--listen", "127.0.0.1:0"]),
+    );
     assert!(
         stderr.contains("tls.key_path: must be set together with tls.cert_path"),
         "{stderr}"
