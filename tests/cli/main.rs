@@ -20,6 +20,20 @@ fn ctl(url: &str, args: &[&str]) -> Output {
         .expect("ckcmctl runs")
 }
 
+/// `line` split at whitespace: ckcmctl's arguments as they would be typed (none of those
+/// written this way holds a space).
+fn argv(line: &str) -> Vec<&str> {
+    line.split_whitespace().collect()
+}
+
+/// Runs ckcmctl, which must exit with `code`; returns what it wrote to stderr.
+fn failing(url: &str, args: &[&str], code: i32) -> String {
+    let out = ctl(url, args);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(code), "{args:?}: {stderr}");
+    stderr
+}
+
 fn json_of(out: &Output) -> Value {
     assert!(
         out.status.success(),
@@ -55,4 +69,12 @@ fn start(name: &str) -> Daemon {
     let d = Setup::new(name).start_blocking();
     assert_serving_through_ctl(&d.url(), &["--output", "json", "health"]);
     d
+}
+
+/// [`start`], and the id of a controller of `law` created through ckcmctl.
+fn start_with_controller(name: &str, law: &str) -> (Daemon, String) {
+    let d = start(name);
+    let created = json(&d.url(), &["controllers", "create", "--law", law]);
+    let id = created["id"].as_str().unwrap().to_owned();
+    (d, id)
 }

@@ -3,52 +3,28 @@
 
 use std::process::Command;
 
-use crate::{ctl, json, start};
+use serde_json::Value;
+
+use crate::{argv, ctl, failing, json, start_with_controller};
 
 #[test]
 fn runs_start_takes_every_trajectory_kind_and_simulation_option() {
-    let d = start("trajectories");
+    let (d, id) = start_with_controller("trajectories", "syn-tde-linear");
     let url = d.url();
     let j = |args: &[&str]| json(&url, args);
-    let c = j(&["controllers", "create", "--law", "syn-tde-linear"]);
-    let id = c["id"].as_str().unwrap().to_owned();
-    let kinds: [&[&str]; 5] = [
-        &["--trajectory", "paper"],
-        &["--trajectory", "circle", "--radius", "0.03"],
-        &[
-            "--trajectory",
-            "line",
-            "--from",
-            "0.3683,-0.4683",
-            "--to",
-            "0.40,-0.45",
-            "--move-duration",
-            "0.2",
-        ],
-        &[
-            "--trajectory",
-            "minimum-jerk",
-            "--from",
-            "0.3683,-0.4683",
-            "--to",
-            "0.40,-0.45",
-            "--move-duration",
-            "0.2",
-        ],
-        &[
-            "--trajectory",
-            "waypoints",
-            "--waypoint",
-            "0:0.3683,-0.4683",
-            "--waypoint",
-            "0.2:0.38,-0.46",
-        ],
+    let line = "--from 0.3683,-0.4683 --to 0.40,-0.45 --move-duration 0.2";
+    let kinds = [
+        "--trajectory paper".to_owned(),
+        "--trajectory circle --radius 0.03".to_owned(),
+        format!("--trajectory line {line}"),
+        format!("--trajectory minimum-jerk {line}"),
+        "--trajectory waypoints --waypoint 0:0.3683,-0.4683 --waypoint 0.2:0.38,-0.46".to_owned(),
     ];
     let mut aate = Vec::new();
-    for kind in kinds {
-        let mut args = vec!["runs", "start", "--controller", &id, "--duration", "0.3"];
-        args.extend_from_slice(kind);
-        let run = j(&args);
+    for kind in &kinds {
+        let run = j(&argv(&format!(
+            "runs start --controller {id} --duration 0.3 {kind}"
+        )));
         let ended = j(&["runs", "wait", run["id"].as_str().unwrap()]);
         assert_eq!(ended["end_reason"], "END_REASON_COMPLETED", "{kind:?}");
         assert_eq!(ended["ticks_done"], 300, "{kind:?}");
@@ -59,24 +35,10 @@ fn runs_start_takes_every_trajectory_kind_and_simulation_option() {
     }
     // A step disturbance changes the run; the same seed and options reproduce it.
     let disturbed = |seed: &str| {
-        let run = j(&[
-            "runs",
-            "start",
-            "--controller",
-            &id,
-            "--duration",
-            "0.3",
-            "--step-force",
-            "5,-5",
-            "--step-start",
-            "0.1",
-            "--noise-std",
-            "0.2,0.2",
-            "--seed",
-            seed,
-            "--mass-scale",
-            "1.1",
-        ]);
+        let run = j(&argv(&format!(
+            "runs start --controller {id} --duration 0.3 --step-force 5,-5 --step-start 0.1 \
+             --noise-std 0.2,0.2 --seed {seed} --mass-scale 1.1"
+        )));
         j(&["runs", "wait", run["id"].as_str().unwrap()])["metrics"]["aate_mm"].clone()
     };
     let a = disturbed("3");
@@ -84,38 +46,19 @@ fn runs_start_takes_every_trajectory_kind_and_simulation_option() {
     assert_eq!(a, disturbed("3"));
     assert_ne!(a, disturbed("4"));
     // The daemon names the field of a path that leaves the workspace.
-    let out = ctl(
-        &d.url(),
-        &[
-            "runs",
-            "start",
-            "--controller",
-            &id,
-            "--duration",
-            "0.3",
-            "--trajectory",
-            "line",
-            "--from",
-            "0.3683,-0.4683",
-            "--to",
-            "0.3683,0.2",
-            "--move-duration",
-            "0.1",
-        ],
+    let leaving = format!(
+        "runs start --controller {id} --duration 0.3 --trajectory line --from 0.3683,-0.4683 \
+         --to 0.3683,0.2 --move-duration 0.1"
     );
-    assert_eq!(out.status.code(), Some(1));
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stderr = failing(&url, &argv(&leaving), 1);
     assert!(
         stderr.contains("INVALID_ARGUMENT") && stderr.contains("trajectory"),
         "{stderr}"
     );
     // What the CLI cannot even form is a usage error.
-    let out = ctl(
-        &d.url(),
-        &["runs", "start", "--controller", &id, "--trajectory", "line"],
-    );
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--from: required"));
+    let usage = format!("runs start --controller {id} --trajectory line");
+    let stderr = failing(&url, &argv(&usage), 2);
+    assert!(stderr.contains("--from: required"));
 }
 
 /// Runs ckcmctl on a pseudo-terminal (util-linux `script`), returning what it drew.
@@ -138,48 +81,25 @@ fn on_terminal(url: &str, args: &[&str]) -> String {
 
 #[test]
 fn follow_draws_a_bar_for_accelerated_runs_and_live_errors_for_realtime_ones() {
-    let d = start("follow");
+    let (d, id) = start_with_controller("follow", "syn-tde-linear");
     let url = d.url();
     let j = |args: &[&str]| json(&url, args);
-    let c = j(&["controllers", "create", "--law", "syn-tde-linear"]);
-    let id = c["id"].as_str().unwrap().to_owned();
+    // `runs follow RUN --from-start` and `more`.
+    let follow = |run: &Value, more: &str| {
+        let run_id = run["id"].as_str().unwrap();
+        format!("runs follow {run_id} --from-start {more}")
+    };
     let run = j(&["runs", "start", "--controller", &id, "--duration", "2"]);
-    let drawn = on_terminal(
-        &d.url(),
-        &[
-            "runs",
-            "follow",
-            run["id"].as_str().unwrap(),
-            "--from-start",
-        ],
-    );
+    let drawn = on_terminal(&url, &argv(&follow(&run, "")));
     assert!(drawn.contains("/2000 ticks"), "no progress bar:\n{drawn}");
     assert!(
         drawn.contains("ended: 20 samples received, 0 lost"),
         "{drawn}"
     );
     assert!(drawn.contains("COMPLETED"), "{drawn}");
-    let run = j(&[
-        "runs",
-        "start",
-        "--controller",
-        &id,
-        "--duration",
-        "0.5",
-        "--clock",
-        "realtime",
-    ]);
-    let drawn = on_terminal(
-        &d.url(),
-        &[
-            "runs",
-            "follow",
-            run["id"].as_str().unwrap(),
-            "--from-start",
-            "--decimation",
-            "10",
-        ],
-    );
+    let realtime = format!("runs start --controller {id} --duration 0.5 --clock realtime");
+    let run = j(&argv(&realtime));
+    let drawn = on_terminal(&url, &argv(&follow(&run, "--decimation 10")));
     assert!(
         drawn.contains("rms (") && drawn.contains("max |e| ("),
         "no live errors:\n{drawn}"
@@ -187,17 +107,7 @@ fn follow_draws_a_bar_for_accelerated_runs_and_live_errors_for_realtime_ones() {
     assert!(drawn.contains("ended: 50 samples received"), "{drawn}");
     // Without a terminal: one plain line per batch.
     let run = j(&["runs", "start", "--controller", &id, "--duration", "0.2"]);
-    let plain = ctl(
-        &d.url(),
-        &[
-            "runs",
-            "follow",
-            run["id"].as_str().unwrap(),
-            "--from-start",
-            "--decimation",
-            "10",
-        ],
-    );
+    let plain = ctl(&url, &argv(&follow(&run, "--decimation 10")));
     let text = String::from_utf8_lossy(&plain.stdout);
     assert!(
         text.lines().filter(|l| l.starts_with("t = ")).count() >= 1,
