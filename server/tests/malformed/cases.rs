@@ -45,23 +45,25 @@ impl Harness {
             self.state_changed();
             running.push(run.id);
         }
-        let before = self.before();
+        self.update_spec(controller_id, case.spec)?;
+        self.end_runs(&running)
+    }
+
+    /// UpdateController of `controller_id` to `spec`, judged; what is accepted is finite.
+    fn update_spec(&self, controller_id: String, spec: Option<pb::ControllerSpec>) -> CaseResult {
         let req = pb::UpdateControllerRequest {
             controller_id,
-            spec: case.spec,
+            spec,
             ..Default::default()
         };
-        let result = self.call(ControllerService::update_controller(
-            &self.api,
-            Request::new(req.clone()),
-        ));
-        if let Some(updated) = self.judge(Req::Update, &before, result)? {
+        let call = self.api.update_controller(Request::new(req.clone()));
+        if let Some(updated) = self.ask(Req::Update, call)? {
             let mut numbers = Vec::new();
             spec_numbers(req.spec.as_ref().expect("spec"), &mut numbers);
             prop_assert!(all_finite(&numbers), "accepted a non-finite value: {req:?}");
             self.remember_controller(updated.controller.as_ref().expect("controller"));
         }
-        self.end_runs(&running)
+        Ok(())
     }
 
     pub(crate) fn start(&self, case: StartCase) -> CaseResult {
@@ -91,26 +93,10 @@ impl Harness {
             None => None,
         };
         if let Some(spec) = f.update {
-            let before = self.before();
-            let req = pb::UpdateControllerRequest {
-                controller_id: req.controller_id.clone(),
-                spec: Some(spec),
-                ..Default::default()
-            };
-            let result = self.call(ControllerService::update_controller(
-                &self.api,
-                Request::new(req.clone()),
-            ));
-            if let Some(updated) = self.judge(Req::Update, &before, result)? {
-                let mut numbers = Vec::new();
-                spec_numbers(req.spec.as_ref().expect("spec"), &mut numbers);
-                prop_assert!(all_finite(&numbers), "accepted a non-finite value: {req:?}");
-                self.remember_controller(updated.controller.as_ref().expect("controller"));
-            }
+            self.update_spec(req.controller_id.clone(), Some(spec))?;
         }
         if f.read_recording {
-            let before = self.before();
-            self.read_and_export(&run.id, &before)?;
+            self.read_and_export(&run.id)?;
         }
         if f.delete_controller {
             let before = self.before();
@@ -155,8 +141,7 @@ impl Harness {
             )?;
         }
         if f.read_recording {
-            let before = self.before();
-            self.read_and_export(&run.id, &before)?;
+            self.read_and_export(&run.id)?;
         }
         Ok(())
     }
@@ -167,24 +152,20 @@ impl Harness {
         let before = self.before();
         match op {
             Other::GetRig(rig_id) => {
-                let r = self.call(RigService::get_rig(
-                    &self.api,
-                    Request::new(pb::GetRigRequest {
-                        rig_id: rig_id.clone(),
-                    }),
-                ));
-                if let Some(rig) = self.judge(Req::Id("rig_id"), &before, r)? {
+                let request = Request::new(pb::GetRigRequest {
+                    rig_id: rig_id.clone(),
+                });
+                if let Some(rig) = self.ask(Req::Id("rig_id"), self.api.get_rig(request))? {
                     prop_assert_eq!(rig.id, rig_id);
                 }
             }
             Other::ListControllers(rig_id) => {
-                let r = self.call(ControllerService::list_controllers(
-                    &self.api,
-                    Request::new(pb::ListControllersRequest {
+                let listed = self
+                    .api
+                    .list_controllers(Request::new(pb::ListControllersRequest {
                         rig_id: rig_id.clone(),
-                    }),
-                ));
-                if let Some(list) = self.judge(Req::Id("rig_id"), &before, r)? {
+                    }));
+                if let Some(list) = self.ask(Req::Id("rig_id"), listed)? {
                     prop_assert!(
                         list.controllers
                             .iter()
@@ -194,11 +175,8 @@ impl Harness {
             }
             Other::GetController(id) => {
                 let controller_id = self.controller_id(&id);
-                let r = self.call(ControllerService::get_controller(
-                    &self.api,
-                    Request::new(pb::GetControllerRequest { controller_id }),
-                ));
-                self.judge(Req::Id("controller_id"), &before, r)?;
+                let request = Request::new(pb::GetControllerRequest { controller_id });
+                self.ask(Req::Id("controller_id"), self.api.get_controller(request))?;
             }
             Other::DeleteController(id) => {
                 let controller_id = self.controller_id(&id);
@@ -214,30 +192,18 @@ impl Harness {
             }
             Other::GetRun(id) => {
                 let run_id = self.run_id(&id);
-                let r = self.call(RunService::get_run(
-                    &self.api,
-                    Request::new(pb::GetRunRequest { run_id }),
-                ));
-                self.judge(Req::Id("run_id"), &before, r)?;
+                let request = Request::new(pb::GetRunRequest { run_id });
+                self.ask(Req::Id("run_id"), self.api.get_run(request))?;
             }
             Other::StopRun(id) => {
-                let run_id = self.run_id(&id);
-                let r = self.call(RunService::stop_run(
-                    &self.api,
-                    Request::new(pb::StopRunRequest {
-                        run_id,
-                        ..Default::default()
-                    }),
-                ));
-                self.judge(Req::Id("run_id"), &before, r)?;
+                let (run_id, lease_id) = (self.run_id(&id), String::new());
+                let request = Request::new(pb::StopRunRequest { run_id, lease_id });
+                self.ask(Req::Id("run_id"), self.api.stop_run(request))?;
             }
             Other::WaitRun(id) => {
                 let run_id = self.run_id(&id);
-                let r = self.call(RunService::wait_run(
-                    &self.api,
-                    Request::new(pb::WaitRunRequest { run_id }),
-                ));
-                self.judge(Req::Id("run_id"), &before, r)?;
+                let request = Request::new(pb::WaitRunRequest { run_id });
+                self.ask(Req::Id("run_id"), self.api.wait_run(request))?;
             }
             Other::Subscribe(id, shape) => {
                 let r = self.subscribe(self.run_id(&id), &shape);
@@ -250,15 +216,12 @@ impl Harness {
                 }
             }
             Other::ReadRecording(id) | Other::ExportCsv(id) => {
-                self.read_and_export(&self.run_id(&id), &before)?;
+                self.read_and_export(&self.run_id(&id))?;
             }
             Other::Heartbeat(id) => {
                 let run_id = self.run_id(&id);
-                let r = self.call(RunService::heartbeat(
-                    &self.api,
-                    Request::new(pb::HeartbeatRequest { run_id }),
-                ));
-                self.judge(Req::Id("run_id"), &before, r)?;
+                let request = Request::new(pb::HeartbeatRequest { run_id });
+                self.ask(Req::Id("run_id"), self.api.heartbeat(request))?;
             }
             Other::EStop(rig_id) => {
                 // An empty rig_id e-stops every rig; an accepted one is reset at once so
@@ -273,26 +236,14 @@ impl Harness {
                 if let Some(reply) = self.judge(Req::Id("rig_id"), &before, r)? {
                     for rig in reply.rigs {
                         prop_assert_eq!(rig.state, pb::RigState::Estopped as i32);
-                        let reset = self.call(SafetyService::reset_rig(
-                            &self.api,
-                            Request::new(pb::ResetRigRequest {
-                                rig_id: rig.id.clone(),
-                                by: "proptest".into(),
-                            }),
-                        ));
+                        let reset = self.reset(rig.id.clone());
                         prop_assert!(reset.is_ok(), "reset {}: {reset:?}", rig.id);
                     }
                     self.state_changed();
                 }
             }
             Other::ResetRig(rig_id) => {
-                let r = self.call(SafetyService::reset_rig(
-                    &self.api,
-                    Request::new(pb::ResetRigRequest {
-                        rig_id,
-                        by: "proptest".into(),
-                    }),
-                ));
+                let r = self.reset(rig_id);
                 if self.judge(Req::Id("rig_id"), &before, r)?.is_some() {
                     self.state_changed();
                 }
@@ -313,11 +264,8 @@ impl Harness {
                 }
             }
             Other::RetainLease(lease_id) => {
-                let r = self.call(SafetyService::retain_lease(
-                    &self.api,
-                    Request::new(pb::RetainLeaseRequest { lease_id }),
-                ));
-                self.judge(Req::Id("lease_id"), &before, r)?;
+                let request = Request::new(pb::RetainLeaseRequest { lease_id });
+                self.ask(Req::Id("lease_id"), self.api.retain_lease(request))?;
             }
             Other::ReleaseLease(lease_id) => {
                 let r = self.call(SafetyService::release_lease(

@@ -46,6 +46,16 @@ pub(crate) struct Harness {
 
 pub(crate) type CaseResult = Result<(), TestCaseError>;
 
+/// The id `id` stands for: a known one picked by index (`none` while there is none), or
+/// the text as drawn.
+fn resolve(id: &Id, known: &[&str], none: &str) -> String {
+    match id {
+        Id::Known(_) if known.is_empty() => none.into(),
+        Id::Known(i) => known[i % known.len()].into(),
+        Id::Text(t) => t.clone(),
+    }
+}
+
 impl Harness {
     pub(crate) fn call<T>(
         &self,
@@ -164,32 +174,36 @@ impl Harness {
         }
     }
 
+    /// Makes the call `f` (not yet started) and judges it against the state before it.
+    pub(crate) fn ask<T>(
+        &self,
+        req: Req,
+        f: impl Future<Output = Result<tonic::Response<T>, Status>>,
+    ) -> Result<Option<T>, TestCaseError> {
+        let before = self.before();
+        let result = self.call(f);
+        self.judge(req, &before, result)
+    }
+
+    /// ResetRig of `rig_id`, by the property test.
+    pub(crate) fn reset(&self, rig_id: String) -> Result<pb::Rig, Status> {
+        let by = "proptest".into();
+        self.call(
+            self.api
+                .reset_rig(Request::new(pb::ResetRigRequest { rig_id, by })),
+        )
+    }
+
     pub(crate) fn controller_id(&self, id: &Id) -> String {
-        match id {
-            Id::Known(i) => {
-                let book = self.book.borrow();
-                if book.controllers.is_empty() {
-                    "ctl-0".into()
-                } else {
-                    book.controllers[i % book.controllers.len()].id.clone()
-                }
-            }
-            Id::Text(t) => t.clone(),
-        }
+        let book = self.book.borrow();
+        let known: Vec<&str> = book.controllers.iter().map(|c| c.id.as_str()).collect();
+        resolve(id, &known, "ctl-0")
     }
 
     pub(crate) fn run_id(&self, id: &Id) -> String {
-        match id {
-            Id::Known(i) => {
-                let book = self.book.borrow();
-                if book.runs.is_empty() {
-                    "run-0".into()
-                } else {
-                    book.runs[i % book.runs.len()].clone()
-                }
-            }
-            Id::Text(t) => t.clone(),
-        }
+        let book = self.book.borrow();
+        let known: Vec<&str> = book.runs.iter().map(String::as_str).collect();
+        resolve(id, &known, "run-0")
     }
 
     pub(crate) fn controller_info(&self, id: &str) -> Option<ControllerInfo> {
@@ -324,13 +338,7 @@ impl Harness {
             self.book.borrow_mut().runs.push(run_id.clone());
         }
         for rig_id in latched {
-            let reset = self.call(SafetyService::reset_rig(
-                &self.api,
-                Request::new(pb::ResetRigRequest {
-                    rig_id: rig_id.clone(),
-                    by: "proptest".into(),
-                }),
-            ));
+            let reset = self.reset(rig_id.clone());
             prop_assert!(reset.is_ok(), "reset {rig_id}: {reset:?}");
         }
         self.state_changed();
@@ -384,23 +392,17 @@ impl Harness {
         Ok(())
     }
 
-    pub(crate) fn read_and_export(&self, run_id: &str, before: &Snapshot) -> CaseResult {
-        let read = self.call(RecordingService::read_recording(
-            &self.api,
-            Request::new(pb::ReadRecordingRequest {
-                run_id: run_id.into(),
-            }),
-        ));
-        if let Some(stream) = self.judge(Req::Id("run_id"), before, read)? {
+    /// ReadRecording and ExportCsv of `run_id`, judged, each stream read to its end.
+    pub(crate) fn read_and_export(&self, run_id: &str) -> CaseResult {
+        let run_id = run_id.to_owned();
+        let read = Request::new(pb::ReadRecordingRequest {
+            run_id: run_id.clone(),
+        });
+        if let Some(stream) = self.ask(Req::Id("run_id"), self.api.read_recording(read))? {
             self.drain(stream, |_| false, false)?;
         }
-        let csv = self.call(RecordingService::export_csv(
-            &self.api,
-            Request::new(pb::ExportCsvRequest {
-                run_id: run_id.into(),
-            }),
-        ));
-        if let Some(stream) = self.judge(Req::Id("run_id"), before, csv)? {
+        let csv = Request::new(pb::ExportCsvRequest { run_id });
+        if let Some(stream) = self.ask(Req::Id("run_id"), self.api.export_csv(csv))? {
             self.drain(stream, |_| false, false)?;
         }
         Ok(())
@@ -420,13 +422,7 @@ impl Harness {
         }
         // An earlier run of random gains may have tripped and latched the rig: a helper
         // run needs it clear (a reset with a run going is refused, and then so is this).
-        let _ = self.call(SafetyService::reset_rig(
-            &self.api,
-            Request::new(pb::ResetRigRequest {
-                rig_id: info.rig_id.clone(),
-                by: "proptest".into(),
-            }),
-        ));
+        let _ = self.reset(info.rig_id.clone());
         self.state_changed();
         let request = pb::StartRunRequest {
             controller_id: controller.into(),

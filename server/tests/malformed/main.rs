@@ -74,6 +74,15 @@ fn runner(seed: u64) -> TestRunner {
     })
 }
 
+/// Runs one property from `seed`; its failure, if any, as text.
+fn check<T: std::fmt::Debug>(
+    seed: u64,
+    strategy: BoxedStrategy<T>,
+    test: impl Fn(T) -> CaseResult,
+) -> Result<(), String> {
+    runner(seed).run(&strategy, test).map_err(|e| e.to_string())
+}
+
 #[test]
 fn malformed_requests_are_refused_by_name_and_change_nothing() {
     let default_hook = std::panic::take_hook();
@@ -113,28 +122,14 @@ fn malformed_requests_are_refused_by_name_and_change_nothing() {
     let results = [
         (
             "CreateController",
-            runner(seed)
-                .run(&create_request(), |r| h.create(r))
-                .map_err(|e| e.to_string()),
+            check(seed, create_request(), |r| h.create(r)),
         ),
         (
             "UpdateController",
-            runner(seed + 1)
-                .run(&update_case(), |c| h.update(c))
-                .map_err(|e| e.to_string()),
+            check(seed + 1, update_case(), |c| h.update(c)),
         ),
-        (
-            "StartRun",
-            runner(seed + 2)
-                .run(&start_case(), |c| h.start(c))
-                .map_err(|e| e.to_string()),
-        ),
-        (
-            "others",
-            runner(seed + 3)
-                .run(&other(), |o| h.other(o))
-                .map_err(|e| e.to_string()),
-        ),
+        ("StartRun", check(seed + 2, start_case(), |c| h.start(c))),
+        ("others", check(seed + 3, other(), |o| h.other(o))),
     ];
     let elapsed = started.elapsed();
     let book = h.book.borrow();

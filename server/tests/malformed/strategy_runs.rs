@@ -144,40 +144,27 @@ pub(crate) fn simulation() -> BoxedStrategy<Option<pb::SimulationOptions>> {
             ],
         ),
     )
-        .prop_map(
-            |(
-                (
-                    mass_scale,
-                    step_force_n,
-                    step_start_s,
-                    sine_amplitude_n,
-                    sine_frequency_hz,
-                    sine_phase_rad,
-                ),
-                (
-                    noise_std_n,
-                    position_resolution_m,
-                    position_noise_std_m,
-                    velocity_noise_std_m_s,
-                    seed,
-                    substeps,
-                ),
-            )| pb::SimulationOptions {
-                mass_scale,
-                step_force_n,
-                step_start_s,
-                sine_amplitude_n,
-                sine_frequency_hz,
-                sine_phase_rad,
-                noise_std_n,
-                position_resolution_m,
-                position_noise_std_m,
-                velocity_noise_std_m_s,
-                seed,
-                substeps,
-                ..Default::default()
-            },
-        );
+        .prop_map(|(forces, sensors)| {
+            // Every field but the sensor failure, drawn above in this order.
+            let mut drawn = pb::SimulationOptions::default();
+            (
+                drawn.mass_scale,
+                drawn.step_force_n,
+                drawn.step_start_s,
+                drawn.sine_amplitude_n,
+                drawn.sine_frequency_hz,
+                drawn.sine_phase_rad,
+            ) = forces;
+            (
+                drawn.noise_std_n,
+                drawn.position_resolution_m,
+                drawn.position_noise_std_m,
+                drawn.velocity_noise_std_m_s,
+                drawn.seed,
+                drawn.substeps,
+            ) = sensors;
+            drawn
+        });
     let failure = prop_oneof![
         8 => Just(None),
         1 => select(vec![f64::NAN, f64::INFINITY, -1.0, -0.0]).prop_map(Some),
