@@ -6,7 +6,7 @@ use std::process::Command;
 
 use serde_json::Value;
 
-use crate::{ctl, json, json_of, start};
+use crate::{argv, ctl, failing, json, json_of, start};
 
 fn ckcmd_path() -> PathBuf {
     let path = PathBuf::from(env!("CARGO_BIN_EXE_ckcmctl")).with_file_name("ckcmd");
@@ -99,62 +99,31 @@ fn paper_json_has_five_laws_whose_numbers_are_the_daemons() {
 #[test]
 fn server_errors_exit_1_with_the_status_and_usage_errors_exit_2() {
     let d = start("errors");
-    let out = ctl(&d.url(), &["runs", "get", "run-404"]);
-    assert_eq!(out.status.code(), Some(1));
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let url = d.url();
+    let stderr = failing(&url, &["runs", "get", "run-404"], 1);
     assert!(
         stderr.contains("NOT_FOUND") && stderr.contains("run-404"),
         "{stderr}"
     );
-    let out = ctl(
-        &d.url(),
-        &[
-            "controllers",
-            "create",
-            "--law",
-            "syn-tde-nftsmc",
-            "--rig",
-            "nope",
-        ],
-    );
-    assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("NOT_FOUND"));
+    let create = argv("controllers create --law syn-tde-nftsmc --rig nope");
+    assert!(failing(&url, &create, 1).contains("NOT_FOUND"));
     for args in [
         &["runs"][..],
         &["controllers", "create", "--law", "bogus"],
         &["runs", "start"],
         &["paper", "--switching", "sat:-1"],
     ] {
-        let out = ctl(&d.url(), args);
-        assert_eq!(
-            out.status.code(),
-            Some(2),
-            "{args:?}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        failing(&url, args, 2);
     }
-    let created = json_of(&ctl(
-        &d.url(),
-        &[
-            "--output",
-            "json",
-            "controllers",
-            "create",
-            "--law",
-            "syn-tde-nftsmc",
-        ],
-    ));
+    let created = json(&url, &["controllers", "create", "--law", "syn-tde-nftsmc"]);
     let id = created["id"].as_str().unwrap();
-    let out = ctl(&d.url(), &["controllers", "set", id, "--set", "p2=10"]);
-    assert_eq!(out.status.code(), Some(1));
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stderr = failing(&url, &["controllers", "set", id, "--set", "p2=10"], 1);
     assert!(
         stderr.contains("INVALID_ARGUMENT") && stderr.contains("spec.gains.syn_tde_nftsmc.p2"),
         "{stderr}"
     );
-    let out = ctl("http://127.0.0.1:1", &["--timeout", "2", "rigs", "list"]);
-    assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot reach"));
+    let unreachable = failing("http://127.0.0.1:1", &["--timeout", "2", "rigs", "list"], 1);
+    assert!(unreachable.contains("cannot reach"));
 }
 
 #[test]
@@ -274,12 +243,8 @@ fn paper_starts_a_private_daemon_only_when_no_server_is_named() {
         assert!(stderr.is_empty(), "{stderr}");
     }
     // A named server that does not answer is an error, not a reason to start one.
-    let named = ctl(
-        "http://127.0.0.1:1",
-        &["--timeout", "2", "paper", "--duration", "0.2"],
-    );
-    assert_eq!(named.status.code(), Some(1));
-    let stderr = String::from_utf8_lossy(&named.stderr);
+    let named = argv("--timeout 2 paper --duration 0.2");
+    let stderr = failing("http://127.0.0.1:1", &named, 1);
     assert!(
         stderr.contains("cannot reach") && !stderr.contains("private"),
         "{stderr}"

@@ -7,6 +7,25 @@ use super::*;
 // Strategies
 // ---------------------------------------------------------------------------------------
 
+/// A message around a oneof: absent (weight 1), present with nothing chosen (1), or
+/// holding one of `choice` (`weight`).
+pub(crate) fn oneof_message<T, M>(
+    choice: impl Strategy<Value = T> + 'static,
+    weight: u32,
+    wrap: fn(Option<T>) -> M,
+) -> BoxedStrategy<Option<M>>
+where
+    T: std::fmt::Debug + 'static,
+    M: Clone + std::fmt::Debug + 'static,
+{
+    prop_oneof![
+        1 => Just(None),
+        1 => Just(Some(wrap(None))),
+        weight => choice.prop_map(move |c| Some(wrap(Some(c)))),
+    ]
+    .boxed()
+}
+
 /// Values that break most rules, and some extreme ones that break none.
 pub(crate) fn weird() -> BoxedStrategy<f64> {
     prop_oneof![
@@ -152,12 +171,7 @@ pub(crate) fn law_gains() -> BoxedStrategy<Option<pb::LawGains>> {
                 }
             ),
     ];
-    prop_oneof![
-        1 => Just(None),
-        1 => Just(Some(pb::LawGains { gains: None })),
-        24 => gains.prop_map(|g| Some(pb::LawGains { gains: Some(g) })),
-    ]
-    .boxed()
+    oneof_message(gains, 24, |gains| pb::LawGains { gains })
 }
 
 pub(crate) fn period() -> BoxedStrategy<f64> {

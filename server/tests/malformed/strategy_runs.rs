@@ -91,12 +91,7 @@ pub(crate) fn trajectory() -> BoxedStrategy<Option<pb::Trajectory>> {
         }),
         3 => waypoints().prop_map(|points| Kind::Waypoints(Waypoints { points })),
     ];
-    prop_oneof![
-        1 => Just(None),
-        1 => Just(Some(pb::Trajectory { kind: None })),
-        20 => kind.prop_map(|k| Some(pb::Trajectory { kind: Some(k) })),
-    ]
-    .boxed()
+    oneof_message(kind, 20, |kind| pb::Trajectory { kind })
 }
 
 pub(crate) fn duration() -> BoxedStrategy<f64> {
