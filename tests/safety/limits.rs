@@ -2,28 +2,21 @@
 //! tick cap refused up front.
 
 use ckcm_proto::v1 as pb;
-use ckcm_testkit::grpc::{recording, start_run as start, wait_run as wait};
-use pb::run_service_client::RunServiceClient;
+use ckcm_testkit::grpc::{list_runs, recording, start_run as start};
+use pb::{EndReason as Reason, HaltRule as Rule};
 use tonic::Code;
 
 use crate::{
-    assert_latched_until_reset, assert_safe_halt, controller, daemon, realtime, run_pushed,
+    assert_latched_until_reset, assert_refused, assert_safe_halt, daemon_with_controller, realtime,
+    run_pushed, run_simulated,
 };
 
 #[tokio::test]
 async fn a_diverging_plant_trips_the_tracking_limit_at_the_first_tick_beyond_it() {
-    let d = daemon("diverge").await;
-    let ch = d.channel().await;
-    let id = controller(&ch, "tight").await;
+    let (_daemon, ch, id) = daemon_with_controller("diverge", "tight").await;
     // 60 N on each leg from t = 0.3 s: far more than the law rejects within 2 mm.
     let ended = run_pushed(&ch, &id, [60.0, -60.0], 0.3).await;
-    let halt = assert_safe_halt(
-        &ch,
-        &ended,
-        pb::EndReason::LimitTrip,
-        pb::HaltRule::TrackingDivergence,
-    )
-    .await;
+    let halt = assert_safe_halt(&ch, &ended, Reason::LimitTrip, Rule::TrackingDivergence).await;
     assert!(
         ended.saturated_ticks.iter().all(|n| *n > 0),
         "30 N actuators against 60 N: {:?}",
@@ -49,25 +42,15 @@ async fn a_diverging_plant_trips_the_tracking_limit_at_the_first_tick_beyond_it(
 
 #[tokio::test]
 async fn a_non_finite_sensor_value_trips_at_once() {
-    let d = daemon("nan").await;
-    let ch = d.channel().await;
-    let id = controller(&ch, "sim0").await;
-    let mut request = realtime(&id, 5.0, 60.0);
-    request.simulation = Some(pb::SimulationOptions {
+    let (_daemon, ch, id) = daemon_with_controller("nan", "sim0").await;
+    let failing = pb::SimulationOptions {
         sensor_failure_at_s: Some(0.25),
         ..Default::default()
-    });
-    let run = start(&ch, request).await.unwrap();
-    let ended = wait(&ch, &run.id).await;
-    let halt = assert_safe_halt(
-        &ch,
-        &ended,
-        pb::EndReason::LimitTrip,
-        pb::HaltRule::NonFinite,
-    )
-    .await;
+    };
+    let ended = run_simulated(&ch, &id, failing).await;
+    let halt = assert_safe_halt(&ch, &ended, Reason::LimitTrip, Rule::NonFinite).await;
     assert_eq!(halt.tick, halt.trigger_tick);
-    let samples = recording(&ch, &run.id).await;
+    let samples = recording(&ch, &ended.id).await;
     let first_nan = samples
         .iter()
         .position(|s| s.q_m.iter().any(|q| q.is_nan()))
@@ -88,9 +71,7 @@ async fn a_non_finite_sensor_value_trips_at_once() {
 
 #[tokio::test]
 async fn a_velocity_limit_trips_and_the_run_records_it() {
-    let d = daemon("velocity").await;
-    let ch = d.channel().await;
-    let id = controller(&ch, "slow").await;
+    let (_daemon, ch, id) = daemon_with_controller("velocity", "slow").await;
     // A path that itself needs more speed than the rig allows is refused up front.
     let mut fast = realtime(&id, 2.0, 60.0);
     fast.trajectory = Some(pb::Trajectory {
@@ -105,20 +86,9 @@ async fn a_velocity_limit_trips_and_the_run_records_it() {
         })),
     });
     let refused = start(&ch, fast).await.unwrap_err();
-    assert_eq!(refused.code(), Code::InvalidArgument);
-    assert!(
-        refused.message().contains("velocity_max_m_s"),
-        "{}",
-        refused.message()
-    );
+    assert_refused(&refused, Code::InvalidArgument, "velocity_max_m_s");
     let ended = run_pushed(&ch, &id, [200.0, 200.0], 0.2).await;
-    let halt = assert_safe_halt(
-        &ch,
-        &ended,
-        pb::EndReason::LimitTrip,
-        pb::HaltRule::Velocity,
-    )
-    .await;
+    let halt = assert_safe_halt(&ch, &ended, Reason::LimitTrip, Rule::Velocity).await;
     assert_eq!(halt.bound, 0.2);
     assert!(halt.value.abs() > 0.2, "{halt:?}");
     assert!(halt.joint == 1 || halt.joint == 2);
@@ -127,28 +97,17 @@ async fn a_velocity_limit_trips_and_the_run_records_it() {
 
 #[tokio::test]
 async fn runs_beyond_the_tick_cap_are_refused_naming_the_rule() {
-    let d = daemon("max-ticks").await;
-    let ch = d.channel().await;
-    let id = controller(&ch, "sim0").await;
+    let (_daemon, ch, id) = daemon_with_controller("max-ticks", "sim0").await;
     // 1200 s at L = 9.999e-4 s is 1,200,120 ticks, beyond server.max_ticks = 1,000,000.
     let mut request = realtime(&id, 1200.0, 60.0);
     request.clock = pb::Clock::Accelerated.into();
     let refused = start(&ch, request).await.unwrap_err();
-    assert_eq!(refused.code(), Code::InvalidArgument);
-    assert!(
-        refused.message().starts_with("duration_s: "),
-        "{}",
-        refused.message()
+    assert_refused(
+        &refused,
+        Code::InvalidArgument,
+        "server.max_ticks (1000000)",
     );
-    assert!(
-        refused.message().contains("server.max_ticks (1000000)"),
-        "{}",
-        refused.message()
-    );
-    let runs = RunServiceClient::new(ch.clone())
-        .list_runs(pb::ListRunsRequest {})
-        .await
-        .unwrap()
-        .into_inner();
-    assert!(runs.runs.is_empty(), "nothing started");
+    let message = refused.message();
+    assert!(message.starts_with("duration_s: "), "{message}");
+    assert!(list_runs(&ch).await.is_empty(), "nothing started");
 }

@@ -8,10 +8,8 @@
 use ckcm_proto::v1 as pb;
 use ckcm_testkit::grpc::{self, recording, start_run as start, wait_run as wait};
 use ckcm_testkit::{Daemon, Setup};
-use pb::rig_service_client::RigServiceClient;
-use pb::safety_service_client::SafetyServiceClient;
-use tonic::Code;
 use tonic::transport::Channel;
+use tonic::{Code, Status};
 
 mod limits;
 mod outside;
@@ -57,6 +55,14 @@ async fn controller(ch: &Channel, rig: &str) -> String {
     grpc::create_preset(ch, rig, pb::Law::SynTdeNftsmc).await.id
 }
 
+/// The daemon (named `name`), a channel to it and the id of a controller on `rig`.
+async fn daemon_with_controller(name: &str, rig: &str) -> (Daemon, Channel, String) {
+    let d = daemon(name).await;
+    let ch = d.channel().await;
+    let id = controller(&ch, rig).await;
+    (d, ch, id)
+}
+
 fn realtime(controller_id: &str, duration_s: f64, heartbeat_window_s: f64) -> pb::StartRunRequest {
     grpc::paper_run(
         controller_id,
@@ -66,17 +72,26 @@ fn realtime(controller_id: &str, duration_s: f64, heartbeat_window_s: f64) -> pb
     )
 }
 
-/// A 5 s REALTIME run of `controller_id` with a step disturbance `force_n` from
-/// `from_s`, waited for until it ends.
-async fn run_pushed(ch: &Channel, controller_id: &str, force_n: [f64; 2], from_s: f64) -> pb::Run {
+/// A 5 s REALTIME run of `controller_id` with `simulation`, waited for until it ends.
+async fn run_simulated(
+    ch: &Channel,
+    controller_id: &str,
+    simulation: pb::SimulationOptions,
+) -> pb::Run {
     let mut request = realtime(controller_id, 5.0, 60.0);
-    request.simulation = Some(pb::SimulationOptions {
+    request.simulation = Some(simulation);
+    let run = start(ch, request).await.unwrap();
+    wait(ch, &run.id).await
+}
+
+/// [`run_simulated`] with a step disturbance `force_n` from `from_s`.
+async fn run_pushed(ch: &Channel, controller_id: &str, force_n: [f64; 2], from_s: f64) -> pb::Run {
+    let pushed = pb::SimulationOptions {
         step_force_n: force_n.to_vec(),
         step_start_s: from_s,
         ..Default::default()
-    });
-    let run = start(ch, request).await.unwrap();
-    wait(ch, &run.id).await
+    };
+    run_simulated(ch, controller_id, pushed).await
 }
 
 /// The checks every fault path shares: reason and rule recorded, the recording whole
@@ -122,6 +137,12 @@ async fn assert_safe_halt(
     halt
 }
 
+/// Asserts that a refusal has `code` and a message that contains `part`.
+fn assert_refused(status: &Status, code: Code, part: &str) {
+    assert_eq!(status.code(), code, "{status:?}");
+    assert!(status.message().contains(part), "{}", status.message());
+}
+
 /// After a latching end: the rig refuses new runs until ResetRig, then takes one.
 async fn assert_latched_until_reset(
     ch: &Channel,
@@ -129,29 +150,13 @@ async fn assert_latched_until_reset(
     controller_id: &str,
     state: pb::RigState,
 ) {
-    let view = RigServiceClient::new(ch.clone())
-        .get_rig(pb::GetRigRequest { rig_id: rig.into() })
-        .await
-        .unwrap()
-        .into_inner();
+    let view = grpc::get_rig(ch, rig).await.unwrap();
     assert_eq!(view.state, state as i32, "{view:?}");
     let refused = start(ch, realtime(controller_id, 0.05, 60.0))
         .await
         .unwrap_err();
-    assert_eq!(refused.code(), Code::FailedPrecondition);
-    assert!(
-        refused.message().contains("until ResetRig"),
-        "{}",
-        refused.message()
-    );
-    let reset = SafetyServiceClient::new(ch.clone())
-        .reset_rig(pb::ResetRigRequest {
-            rig_id: rig.into(),
-            by: "test".into(),
-        })
-        .await
-        .unwrap()
-        .into_inner();
+    assert_refused(&refused, Code::FailedPrecondition, "until ResetRig");
+    let reset = grpc::reset_rig(ch, rig, "test").await.unwrap();
     assert_eq!(reset.state, pb::RigState::Idle as i32, "{reset:?}");
     let again = start(ch, realtime(controller_id, 0.05, 60.0))
         .await
