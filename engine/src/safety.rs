@@ -103,11 +103,13 @@ pub enum HaltRule {
     Stopped,
     /// The daemon shut down.
     Shutdown,
+    /// A sample could not be written to the run's recording (disk full, I/O error).
+    RecordingFailed,
 }
 
 impl HaltRule {
     /// Every rule, in a fixed order (its index is its code).
-    pub const ALL: [HaltRule; 13] = [
+    pub const ALL: [HaltRule; 14] = [
         HaltRule::NonFinite,
         HaltRule::LegLength,
         HaltRule::Velocity,
@@ -121,6 +123,7 @@ impl HaltRule {
         HaltRule::LeaseRevoked,
         HaltRule::Stopped,
         HaltRule::Shutdown,
+        HaltRule::RecordingFailed,
     ];
 
     /// A nonzero code for an atomic cell (0 = none).
@@ -163,6 +166,7 @@ impl HaltRule {
             HaltRule::LeaseRevoked => "lease taken over by another operator",
             HaltRule::Stopped => "stopped by a client",
             HaltRule::Shutdown => "daemon shutdown",
+            HaltRule::RecordingFailed => "recording could not be written",
         }
     }
 }

@@ -92,6 +92,8 @@ pub enum EndReason {
     LeaseRevoked,
     /// A safety limit tripped (see `halt`).
     LimitTrip,
+    /// The recording could not be written or closed (`fault` names the error).
+    RecordingFailed,
 }
 
 impl EndReason {
@@ -135,6 +137,7 @@ pub fn end_reason(rule: HaltRule) -> EndReason {
         HaltRule::LeaseRevoked => EndReason::LeaseRevoked,
         HaltRule::Stopped => EndReason::Stopped,
         HaltRule::Shutdown => EndReason::Shutdown,
+        HaltRule::RecordingFailed => EndReason::RecordingFailed,
         _ => EndReason::LimitTrip,
     }
 }

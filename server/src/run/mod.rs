@@ -23,12 +23,12 @@ use ckcm_control::Controller;
 use crossbeam_queue::ArrayQueue;
 use tokio::sync::oneshot;
 
-use crate::recorder::RecordingWriter;
 use crate::telemetry::{Hub, SampleQueue};
 use ckcm_engine::{ExternalHalt, HaltRule, SimulatedEngine};
 
 pub use crate::outcome::{EndReason, EndRecord, TimingStats, describe_halt, end_reason};
 pub use deadman::Deadman;
+pub use drain::SampleSink;
 pub use status::{FinalReport, LiveSnapshot, RunStatus};
 
 /// How a run is paced.
@@ -109,13 +109,14 @@ impl Watchdogs {
     }
 }
 
-/// Starts the loop and drain threads of a prepared run.
+/// Starts the loop and drain threads of a prepared run; `writer` gets every sample (the
+/// recording: [`crate::recorder::RecordingWriter`]).
 pub fn spawn(
     run_id: &str,
     engine: SimulatedEngine,
     clock: ClockMode,
     realtime_priority: u8,
-    writer: RecordingWriter,
+    writer: impl SampleSink,
     watchdogs: Watchdogs,
 ) -> std::io::Result<RunHandle> {
     let (commands, rx) = std::sync::mpsc::sync_channel(16);
@@ -186,3 +187,6 @@ fn elevate(priority: u8) -> Result<(), String> {
     )
     .map_err(|e| format!("{e:?}"))
 }
+
+#[cfg(test)]
+mod tests;

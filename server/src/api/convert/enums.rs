@@ -130,6 +130,7 @@ impl ToProto for HaltRule {
             HaltRule::LeaseRevoked => pb::HaltRule::LeaseRevoked,
             HaltRule::Stopped => pb::HaltRule::Stopped,
             HaltRule::Shutdown => pb::HaltRule::Shutdown,
+            HaltRule::RecordingFailed => pb::HaltRule::RecordingFailed,
         }
     }
 }
@@ -147,6 +148,7 @@ impl From<EndReason> for pb::EndReason {
             EndReason::LeaseLost => pb::EndReason::LeaseLost,
             EndReason::LeaseRevoked => pb::EndReason::LeaseRevoked,
             EndReason::LimitTrip => pb::EndReason::LimitTrip,
+            EndReason::RecordingFailed => pb::EndReason::RecordingFailed,
         }
     }
 }
