@@ -88,8 +88,12 @@ pub async fn serve_with_ready(
         health
             .set_service_status(router::RUN_SERVICE, ServingStatus::NotServing)
             .await;
-        daemon.shutdown().await;
-        tracing::info!("every run stopped and recorded");
+        let unrecorded = daemon.shutdown().await;
+        if unrecorded.is_empty() {
+            tracing::info!("every run stopped and recorded");
+        } else {
+            tracing::error!(runs = ?unrecorded, "every run stopped; the recordings of these runs are incomplete");
+        }
         let _ = drained_tx.send(());
     };
     // Graceful shutdown waits for open calls; endless ones (a health Watch, a client

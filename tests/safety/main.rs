@@ -1,9 +1,9 @@
 //! Every fault path of a REALTIME run on a simulated rig, through the daemon in-process
-//! (and the real `ckcmd` for SIGTERM): an injected fault (e-stop, lost heartbeat, lost
-//! and taken-over lease, a plant driven to diverge, a non-finite sensor value, a velocity
-//! limit, SIGTERM), then from the run's own recording: the safe state (zero force) within
-//! one tick of the trigger, the recorded reason and values, the recording complete, and
-//! no new run without a reset.
+//! (and the real `ckcmd` for SIGTERM and a full disk): an injected fault (e-stop, lost
+//! heartbeat, lost and taken-over lease, a plant driven to diverge, a non-finite sensor
+//! value, a velocity limit, SIGTERM, a full disk), then from the run's own recording: the
+//! safe state (zero force) within one tick of the trigger, the recorded reason and
+//! values, the recording complete, and no new run without a reset.
 
 use ckcm_proto::v1 as pb;
 use ckcm_testkit::grpc::{self, recording, start_run as start, wait_run as wait};
@@ -14,6 +14,7 @@ use tonic::{Code, Status};
 mod limits;
 mod outside;
 mod process;
+mod recording;
 
 /// sim0 with the default limits; `tight` trips on |e| > 2 mm and `slow` on |q̇| > 0.2 m/s,
 /// both with 30 N actuators (the paper's run needs at most 26 N), so a larger disturbance

@@ -4,9 +4,11 @@
 //! bound, every problem listed at once.
 //!
 //! One section a module: [`server`] (`[server]`), [`rig`] (`[rigs.ID]`), [`auth`]
-//! (`[auth]`), [`tls`] (`[tls]`); this module layers them and holds `[safety]`.
+//! (`[auth]`), [`tls`] (`[tls]`), [`recording`] (`[recording]`); this module layers them
+//! and holds `[safety]`.
 
 pub mod auth;
+pub mod recording;
 pub mod rig;
 pub mod server;
 pub mod tls;
@@ -20,6 +22,7 @@ use serde::{Deserialize, Serialize};
 use crate::auth::Role;
 
 pub use self::auth::{AuthConfig, MIN_TOKEN_CHARS, Secret, TokenConfig};
+pub use self::recording::{DEFAULT_MIN_FREE_BYTES, RecordingConfig};
 pub use self::rig::{
     HOLD_S_RANGE, LimitsConfig, RigConfig, RigKindConfig, SafePolicy, SafeStateConfig, WorkspaceBox,
 };
@@ -44,6 +47,9 @@ allow_unauthenticated_remote = false
 [safety]
 heartbeat_window_s = 1.0
 lease_timeout_s = 5.0
+
+[recording]
+min_free_bytes = 268435456
 
 [rigs.sim0]
 kind = "simulated"
@@ -82,6 +88,9 @@ pub struct DaemonConfig {
     /// `[tls]`.
     #[serde(default)]
     pub tls: TlsConfig,
+    /// `[recording]`.
+    #[serde(default)]
+    pub recording: RecordingConfig,
 }
 
 /// Command-line values that override everything else.

@@ -87,8 +87,9 @@ impl Daemon {
         self.registry().rig_view(id)
     }
 
-    /// Stops every run with reason SHUTDOWN and waits until their recordings are closed.
-    pub async fn shutdown(&self) {
+    /// Stops every run with reason SHUTDOWN and waits until their recordings are closed;
+    /// returns the ids of the runs (of the daemon's whole life) whose recording failed.
+    pub async fn shutdown(&self) -> Vec<String> {
         self.shutting_down.store(true, Ordering::Release);
         let watches: Vec<_> = {
             let reg = self.registry();
@@ -104,5 +105,19 @@ impl Daemon {
         for mut w in watches {
             let _ = w.wait_for(Option::is_some).await;
         }
+        let reg = self.registry();
+        let mut unrecorded: Vec<String> = reg
+            .runs
+            .iter()
+            .filter(|(_, r)| {
+                r.handle
+                    .status
+                    .ended()
+                    .is_some_and(|e| e.recording_error.is_some())
+            })
+            .map(|(id, _)| id.clone())
+            .collect();
+        unrecorded.sort_by_key(|id| registry::creation_order(id));
+        unrecorded
     }
 }

@@ -3,7 +3,7 @@
 //! listing, stopping, heartbeats, waiting for the end, and the ways to its telemetry and
 //! recording.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -13,7 +13,7 @@ use tokio::sync::watch;
 
 use super::registry::{Registry, RunEntry, creation_order};
 use super::{Daemon, DaemonError, RunView, StartRun};
-use crate::config::{DaemonConfig, HEARTBEAT_WINDOW_RANGE_S};
+use crate::config::{DaemonConfig, HEARTBEAT_WINDOW_RANGE_S, RecordingConfig};
 use crate::recorder::{Manifest, RecordingWriter};
 use crate::run::{self, ClockMode, Deadman, FinalReport, Watchdogs};
 use crate::telemetry::Hub;
@@ -175,6 +175,36 @@ impl RunPlan {
     }
 }
 
+/// Refuses a run when the file system `dir` is on (or would be, as its nearest existing
+/// ancestor) has less free space than `recording.min_free_bytes`: a run that fills the
+/// disk would end RECORDING_FAILED.
+fn check_free_space(dir: &Path, config: &RecordingConfig) -> Result<(), DaemonError> {
+    let floor = config.min_free_bytes;
+    if floor == 0 {
+        return Ok(());
+    }
+    let existing = dir
+        .ancestors()
+        .find(|p| p.exists())
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let free = rustix::fs::statvfs(existing)
+        .map(|s| s.f_bavail.saturating_mul(s.f_frsize))
+        .map_err(|e| {
+            DaemonError::Internal(format!(
+                "cannot read the free space of `{}` for recording.min_free_bytes ({floor}; 0 disables the check): {e}",
+                existing.display()
+            ))
+        })?;
+    if config.too_little_free(free) {
+        return Err(DaemonError::ResourceExhausted(format!(
+            "the data dir `{}` has {free} bytes free, under recording.min_free_bytes ({floor}); free some space or lower the floor (0 disables the check)",
+            existing.display()
+        )));
+    }
+    Ok(())
+}
+
 impl Daemon {
     /// Validates a run, checks its whole path, and starts its threads.
     pub fn start_run(&self, request: StartRun) -> Result<RunView, DaemonError> {
@@ -192,13 +222,10 @@ impl Daemon {
     /// registers it. Called under the same registry lock as the resolve, so the state it
     /// was checked against still holds.
     fn launch(&self, reg: &mut Registry, plan: RunPlan) -> Result<RunView, DaemonError> {
+        let runs_dir = self.config.server.data_dir.join("runs");
+        check_free_space(&runs_dir, &self.config.recording)?;
         let run_id = self.new_id("run");
-        let recording_path = self
-            .config
-            .server
-            .data_dir
-            .join("runs")
-            .join(format!("{run_id}.jsonl"));
+        let recording_path = runs_dir.join(format!("{run_id}.jsonl"));
         let total_ticks = plan.engine.total_ticks();
         let period_s = plan.engine.period_s();
         let manifest = Manifest::new(
