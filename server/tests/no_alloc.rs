@@ -147,6 +147,30 @@ fn safety_checks_watchdogs_and_a_halt_allocate_nothing() {
 }
 
 #[test]
+fn a_recording_failure_halt_allocates_nothing() {
+    // The drain thread's request reaches the tick as an outside cause, like an e-stop.
+    let options = PaperOptions::default();
+    let mut engine = paper_engine(LawKind::SynTdeNftsmc, &options).expect("paper setup");
+    for _ in 0..500 {
+        engine.step().expect("running");
+    }
+    let failed = ExternalHalt {
+        rule: HaltRule::from_code(HaltRule::RecordingFailed.code()).expect("a code"),
+        trigger_tick: 499,
+        value: f64::NAN,
+        bound: f64::NAN,
+    };
+    let ops = heap_operations(|| {
+        engine.step_with(Some(failed)).expect("the halt tick");
+    });
+    assert_eq!(ops, 0, "the recording-failure halt allocated {ops} times");
+    assert!(matches!(
+        engine.state(),
+        EngineState::Halted(h) if (h.rule, h.tick, h.trigger_tick) == (HaltRule::RecordingFailed, 500, 499)
+    ));
+}
+
+#[test]
 fn a_hold_after_a_halt_allocates_nothing() {
     let mut limits = RunLimits::unsaturated(12.0);
     limits.safe_state = SafeState::Hold {
