@@ -14,7 +14,7 @@ use std::sync::{Arc, Mutex};
 
 use ckcm_proto::v1 as pb;
 use ckcm_testkit::grpc::{self, start_run as start, wait_run as wait};
-use ckcm_testkit::{Ckcmd, Connector, Setup};
+use ckcm_testkit::{Ckcmd, Connector, Daemon, Setup};
 use pb::{EndReason as Reason, HaltRule as Rule};
 use tonic::Code;
 use tonic_health::pb::health_check_response::ServingStatus;
@@ -233,23 +233,28 @@ fn free_bytes_named(message: &str) -> u64 {
     n.parse().unwrap_or_else(|e| panic!("{n:?}: {e}"))
 }
 
-#[tokio::test]
-async fn start_run_is_refused_below_the_free_space_floor() {
-    // Any disk: a floor of 9 EB is never met.
-    let d = Setup::new("disk-floor")
-        .toml(CONFIG)
-        .toml("[recording]\nmin_free_bytes = 9000000000000000000\n")
-        .start()
-        .await;
+/// A StartRun on `d`, refused RESOURCE_EXHAUSTED naming the floor `floor`, with nothing
+/// started; returns the refusal's message.
+async fn refused_below(d: &Daemon, floor: u64) -> String {
     let ch = d.channel().await;
     let id = controller(&ch, "sim0").await;
     let refused = start(&ch, realtime(&id, 1.0, 60.0)).await.unwrap_err();
-    assert_refused(
-        &refused,
-        Code::ResourceExhausted,
-        "under recording.min_free_bytes (9000000000000000000)",
-    );
+    let named = format!("under recording.min_free_bytes ({floor})");
+    assert_refused(&refused, Code::ResourceExhausted, &named);
     assert!(grpc::list_runs(&ch).await.is_empty(), "nothing was started");
+    refused.message().to_owned()
+}
+
+#[tokio::test]
+async fn start_run_is_refused_below_the_free_space_floor() {
+    // Any disk: a floor of 9 EB is never met.
+    let floor = 9_000_000_000_000_000_000;
+    let d = Setup::new("disk-floor")
+        .toml(CONFIG)
+        .toml(&format!("[recording]\nmin_free_bytes = {floor}\n"))
+        .start()
+        .await;
+    refused_below(&d, floor).await;
     drop(d);
 
     // A 2 MiB tmpfs under the default floor (256 MiB).
@@ -262,15 +267,7 @@ async fn start_run_is_refused_below_the_free_space_floor() {
         }
     };
     let d = setup.start().await;
-    let ch = d.channel().await;
-    let id = controller(&ch, "sim0").await;
-    let refused = start(&ch, realtime(&id, 1.0, 60.0)).await.unwrap_err();
-    assert_refused(
-        &refused,
-        Code::ResourceExhausted,
-        "under recording.min_free_bytes (268435456)",
-    );
-    let free = free_bytes_named(refused.message());
-    assert!(free <= 2 * 1024 * 1024 && free > 0, "{}", refused.message());
-    assert!(grpc::list_runs(&ch).await.is_empty(), "nothing was started");
+    let message = refused_below(&d, 268_435_456).await;
+    let free = free_bytes_named(&message);
+    assert!(free <= 2 * 1024 * 1024 && free > 0, "{message}");
 }
