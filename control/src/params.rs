@@ -339,7 +339,7 @@ impl ControllerConfig {
         if !(self.period_s.is_finite() && self.period_s > 0.0) {
             errs.push(
                 "period_s",
-                format!("must be finite and > 0, got {}", self.period_s),
+                format!("must be finite and > 0, got {}", short(self.period_s)),
             );
         }
         if let Some(preload) = &self.preload_n
@@ -349,7 +349,7 @@ impl ControllerConfig {
                 if !v.is_finite() {
                     errs.push(
                         format!("preload_n[{i}]"),
-                        format!("must be finite, got {v}"),
+                        format!("must be finite, got {}", short(*v)),
                     );
                 }
             }
@@ -464,7 +464,7 @@ impl Checker {
             if !(v.is_finite() && *v > 0.0) {
                 self.push(
                     format!("{field}[{i}]"),
-                    format!("must be finite and > 0, got {v}"),
+                    format!("must be finite and > 0, got {}", short(*v)),
                 );
             }
         }
@@ -512,8 +512,30 @@ impl Checker {
         {
             self.push(
                 "switching.phi",
-                format!("must be finite and > 0, got {phi}"),
+                format!("must be finite and > 0, got {}", short(phi)),
             );
+        }
+    }
+}
+
+/// A number for a message, in short form: as `{}` prints it for ordinary magnitudes
+/// (`18`, `0.5`), in exponent form for huge and tiny ones (`1e308`, not 309 digits).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Short(pub f64);
+
+/// `v` in short form, for messages that quote a value (`got {}`).
+pub fn short(v: f64) -> Short {
+    Short(v)
+}
+
+impl fmt::Display for Short {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let magnitude = self.0.abs();
+        // The bounds where `{:?}` of an f64 switches to exponent form, too.
+        if magnitude.is_finite() && magnitude != 0.0 && !(1e-4..1e16).contains(&magnitude) {
+            write!(f, "{:e}", self.0)
+        } else {
+            write!(f, "{}", self.0)
         }
     }
 }
@@ -533,4 +555,22 @@ pub(crate) fn coupling_for<const N: usize>(
     let coupling = coupling_matrix(&alpha, &c);
     debug_assert!(is_positive_definite(&coupling));
     (c, coupling)
+}
+
+#[cfg(test)]
+mod short_tests {
+    use super::short;
+
+    #[test]
+    fn numbers_in_messages_are_short() {
+        let shown = |v: f64| short(v).to_string();
+        assert_eq!(shown(18.0), "18");
+        assert_eq!(shown(-0.5), "-0.5");
+        assert_eq!(shown(0.0), "0");
+        assert_eq!(shown(f64::NAN), "NaN");
+        assert_eq!(shown(f64::NEG_INFINITY), "-inf");
+        assert_eq!(shown(1e308), "1e308");
+        assert_eq!(shown(-2.5e-300), "-2.5e-300");
+        assert_eq!(shown(f64::MAX).len(), "1.7976931348623157e308".len());
+    }
 }

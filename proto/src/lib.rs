@@ -3,6 +3,8 @@
 
 #![allow(missing_docs)]
 
+pub mod codec;
+
 /// Package `ckcm.v1`.
 pub mod v1 {
     #![allow(clippy::all, clippy::pedantic)]

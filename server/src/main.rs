@@ -4,6 +4,7 @@
 //! SIGTERM or SIGINT, when it stops every run safely, closes the recordings, reports
 //! NOT_SERVING and exits 0.
 
+use std::io::IsTerminal as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -66,19 +67,20 @@ fn main() -> ExitCode {
             return ExitCode::from(EXIT_CONFIG);
         }
     };
-    if let Err(e) = std::fs::create_dir_all(&config.server.data_dir) {
-        eprintln!(
-            "ckcmd: invalid configuration (1 error):\n  server.data_dir: cannot create {}: {e}",
-            config.server.data_dir.display()
-        );
-        return ExitCode::from(EXIT_CONFIG);
-    }
+    // A check creates nothing: the data dir is made only by a daemon that will serve.
     if args.check_config {
         println!(
             "{}",
             serde_json::to_string_pretty(&config).unwrap_or_default()
         );
         return ExitCode::SUCCESS;
+    }
+    if let Err(e) = std::fs::create_dir_all(&config.server.data_dir) {
+        eprintln!(
+            "ckcmd: invalid configuration (1 error):\n  server.data_dir: cannot create {}: {e}",
+            config.server.data_dir.display()
+        );
+        return ExitCode::from(EXIT_CONFIG);
     }
     init_tracing(config.server.log_format);
     let runtime = match tokio::runtime::Builder::new_multi_thread()
@@ -110,7 +112,9 @@ fn init_tracing(format: LogFormat) {
         tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into());
     let builder = tracing_subscriber::fmt()
         .with_env_filter(filter)
-        .with_writer(std::io::stderr);
+        .with_writer(std::io::stderr)
+        // Colour codes only for a person at a terminal, never into a file or a journal.
+        .with_ansi(std::io::stderr().is_terminal());
     match format {
         LogFormat::Text => builder.init(),
         LogFormat::Json => builder.json().init(),

@@ -1,6 +1,7 @@
 //! The one list of the ckcm.v1 services. It feeds the router (each service with the
 //! message-size limit), the health reporter (SERVING for each) and reflection (which
-//! advertises what is served), so a new service is added in one line here.
+//! advertises what is served, in reflection v1 and v1alpha), so a new service is added
+//! in one line here.
 
 use std::convert::Infallible;
 
@@ -81,14 +82,24 @@ pub async fn routes(
     health.set_service_status("", ServingStatus::Serving).await;
     list.add(health_service.max_decoding_message_size(max));
 
-    // Reflection advertises what is served: the list so far, and itself.
-    let mut reflection = tonic_reflection::server::Builder::configure()
-        .register_encoded_file_descriptor_set(ckcm_proto::FILE_DESCRIPTOR_SET)
-        .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
-        .with_service_name(tonic_reflection::pb::v1::server_reflection_server::SERVICE_NAME);
-    for name in &list.names {
-        reflection = reflection.with_service_name(*name);
-    }
-    list.add(reflection.build_v1()?.max_decoding_message_size(max));
+    // Reflection advertises what is served: the list so far, and itself in both
+    // versions (v1, and v1alpha for the stock Python client, Evans and Postman). Each
+    // build adds its own version's descriptors.
+    let names = list.names.clone();
+    let reflection = || {
+        let mut builder = tonic_reflection::server::Builder::configure()
+            .register_encoded_file_descriptor_set(ckcm_proto::FILE_DESCRIPTOR_SET)
+            .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
+            .with_service_name(tonic_reflection::pb::v1::server_reflection_server::SERVICE_NAME)
+            .with_service_name(
+                tonic_reflection::pb::v1alpha::server_reflection_server::SERVICE_NAME,
+            );
+        for name in &names {
+            builder = builder.with_service_name(*name);
+        }
+        builder
+    };
+    list.add(reflection().build_v1()?.max_decoding_message_size(max));
+    list.add(reflection().build_v1alpha()?.max_decoding_message_size(max));
     Ok((health, list.routes.routes()))
 }

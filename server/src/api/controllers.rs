@@ -3,8 +3,8 @@
 use ckcm_proto::v1 as pb;
 use tonic::Request;
 
-use super::convert::{CreateController, UpdateController};
-use super::{Api, Reply, given, reply};
+use super::convert::{CreateController, UpdateController, id, optional_id};
+use super::{Api, Reply, reply};
 
 #[tonic::async_trait]
 impl pb::controller_service_server::ControllerService for Api {
@@ -22,6 +22,7 @@ impl pb::controller_service_server::ControllerService for Api {
         request: Request<pb::GetControllerRequest>,
     ) -> Reply<pb::Controller> {
         let pb::GetControllerRequest { controller_id } = request.into_inner();
+        let controller_id = id("controller_id", controller_id)?;
         let view = self.daemon.get_controller(&controller_id)?;
         reply(&view)
     }
@@ -31,9 +32,10 @@ impl pb::controller_service_server::ControllerService for Api {
         request: Request<pb::ListControllersRequest>,
     ) -> Reply<pb::ListControllersResponse> {
         let pb::ListControllersRequest { rig_id } = request.into_inner();
+        let rig_id = optional_id("rig_id", rig_id)?;
         let controllers = self
             .daemon
-            .list_controllers(given(rig_id).as_deref())
+            .list_controllers(rig_id.as_deref())
             .iter()
             .map(pb::Controller::from)
             .collect();
@@ -65,6 +67,7 @@ impl pb::controller_service_server::ControllerService for Api {
         request: Request<pb::DeleteControllerRequest>,
     ) -> Reply<pb::DeleteControllerResponse> {
         let pb::DeleteControllerRequest { controller_id } = request.into_inner();
+        let controller_id = id("controller_id", controller_id)?;
         self.daemon.delete_controller(&controller_id)?;
         reply(pb::DeleteControllerResponse {})
     }

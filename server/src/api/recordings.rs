@@ -5,7 +5,7 @@ use tokio::sync::mpsc;
 use tokio_stream::wrappers::ReceiverStream;
 use tonic::{Request, Response, Status};
 
-use super::convert::FieldMask;
+use super::convert::{FieldMask, id};
 use super::{Api, Reply};
 
 /// Sends every item of `items`, converted, until the client goes away.
@@ -39,6 +39,7 @@ impl pb::recording_service_server::RecordingService for Api {
         request: Request<pb::ReadRecordingRequest>,
     ) -> Reply<Self::ReadRecordingStream> {
         let pb::ReadRecordingRequest { run_id } = request.into_inner();
+        let run_id = id("run_id", run_id)?;
         let batches = self.daemon.recorded_batches(&run_id).await?;
         Ok(Response::new(stream(batches, |b| FieldMask::ALL.batch(&b))))
     }
@@ -48,6 +49,7 @@ impl pb::recording_service_server::RecordingService for Api {
         request: Request<pb::ExportCsvRequest>,
     ) -> Reply<Self::ExportCsvStream> {
         let pb::ExportCsvRequest { run_id } = request.into_inner();
+        let run_id = id("run_id", run_id)?;
         let chunks = self.daemon.export_csv(&run_id).await?;
         Ok(Response::new(stream(chunks, |text| pb::CsvChunk {
             data: text.into_bytes(),

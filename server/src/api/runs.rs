@@ -5,7 +5,8 @@ use std::sync::Arc;
 use ckcm_proto::v1 as pb;
 use tonic::{Request, Status};
 
-use super::{Api, Reply, given, reply};
+use super::convert::{id, optional_id};
+use super::{Api, Reply, reply};
 use crate::daemon::StartRun;
 
 #[tonic::async_trait]
@@ -22,7 +23,9 @@ impl pb::run_service_server::RunService for Api {
 
     async fn stop_run(&self, request: Request<pb::StopRunRequest>) -> Reply<pb::Run> {
         let pb::StopRunRequest { run_id, lease_id } = request.into_inner();
-        let view = self.daemon.stop_run(&run_id, given(lease_id).as_deref())?;
+        let run_id = id("run_id", run_id)?;
+        let lease_id = optional_id("lease_id", lease_id)?;
+        let view = self.daemon.stop_run(&run_id, lease_id.as_deref())?;
         reply(&view)
     }
 
@@ -31,6 +34,7 @@ impl pb::run_service_server::RunService for Api {
         request: Request<pb::HeartbeatRequest>,
     ) -> Reply<pb::HeartbeatResponse> {
         let pb::HeartbeatRequest { run_id } = request.into_inner();
+        let run_id = id("run_id", run_id)?;
         let (view, window) = self.daemon.heartbeat(&run_id)?;
         reply(pb::HeartbeatResponse {
             window_s: window.unwrap_or(0.0),
@@ -40,6 +44,7 @@ impl pb::run_service_server::RunService for Api {
 
     async fn get_run(&self, request: Request<pb::GetRunRequest>) -> Reply<pb::Run> {
         let pb::GetRunRequest { run_id } = request.into_inner();
+        let run_id = id("run_id", run_id)?;
         let view = self.daemon.get_run(&run_id)?;
         reply(&view)
     }
@@ -55,6 +60,7 @@ impl pb::run_service_server::RunService for Api {
 
     async fn wait_run(&self, request: Request<pb::WaitRunRequest>) -> Reply<pb::Run> {
         let pb::WaitRunRequest { run_id } = request.into_inner();
+        let run_id = id("run_id", run_id)?;
         let view = self.daemon.wait_run(&run_id).await?;
         reply(&view)
     }

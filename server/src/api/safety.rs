@@ -4,16 +4,18 @@
 use ckcm_proto::v1 as pb;
 use tonic::Request;
 
-use super::{Api, Reply, caller_name, given, or_default, reply};
+use super::convert::{id, optional_id};
+use super::{Api, Reply, caller_name, or_default, reply};
 
 #[tonic::async_trait]
 impl pb::safety_service_server::SafetyService for Api {
     async fn e_stop(&self, request: Request<pb::EStopRequest>) -> Reply<pb::EStopResponse> {
         let (_, extensions, pb::EStopRequest { rig_id, by }) = request.into_parts();
+        let rig_id = optional_id("rig_id", rig_id)?;
         let by = caller_name(&extensions, &by);
         let rigs = self
             .daemon
-            .estop(given(rig_id).as_deref(), &by)
+            .estop(rig_id.as_deref(), &by)
             .await?
             .iter()
             .map(pb::Rig::from)
@@ -23,6 +25,7 @@ impl pb::safety_service_server::SafetyService for Api {
 
     async fn reset_rig(&self, request: Request<pb::ResetRigRequest>) -> Reply<pb::Rig> {
         let (_, extensions, pb::ResetRigRequest { rig_id, by }) = request.into_parts();
+        let rig_id = id("rig_id", rig_id)?;
         let by = caller_name(&extensions, &by);
         let view = self.daemon.reset_rig(&rig_id, &by)?;
         reply(&view)
@@ -36,6 +39,7 @@ impl pb::safety_service_server::SafetyService for Api {
             timeout_s,
             take_over,
         } = message;
+        let rig_id = id("rig_id", rig_id)?;
         let holder = caller_name(&extensions, &holder);
         let view = self
             .daemon
@@ -45,6 +49,7 @@ impl pb::safety_service_server::SafetyService for Api {
 
     async fn retain_lease(&self, request: Request<pb::RetainLeaseRequest>) -> Reply<pb::Lease> {
         let pb::RetainLeaseRequest { lease_id } = request.into_inner();
+        let lease_id = id("lease_id", lease_id)?;
         let view = self.daemon.retain_lease(&lease_id)?;
         reply(&view)
     }
@@ -54,6 +59,7 @@ impl pb::safety_service_server::SafetyService for Api {
         request: Request<pb::ReleaseLeaseRequest>,
     ) -> Reply<pb::ReleaseLeaseResponse> {
         let pb::ReleaseLeaseRequest { lease_id } = request.into_inner();
+        let lease_id = id("lease_id", lease_id)?;
         self.daemon.release_lease(&lease_id)?;
         reply(pb::ReleaseLeaseResponse {})
     }

@@ -11,6 +11,7 @@ pub mod rig;
 pub mod server;
 pub mod tls;
 
+use ckcm_control::params::short;
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
@@ -287,7 +288,8 @@ impl DaemonConfig {
         ] {
             if !(v.is_finite() && v >= lo && v <= hi) {
                 errors.push(format!(
-                    "safety.{key}: must be between {lo} and {hi} s, got {v}"
+                    "safety.{key}: must be between {lo} and {hi} s, got {}",
+                    short(v)
                 ));
             }
         }

@@ -2,6 +2,7 @@
 //! their conversions into what the engine runs (`SimConfig`, `SafetyLimits`,
 //! `SafeState`).
 
+use ckcm_control::params::short;
 use ckcm_plant_sim::{LegLimits, ModelParams, SimConfig};
 use serde::{Deserialize, Serialize};
 
@@ -29,8 +30,10 @@ pub struct RigConfig {
     /// RK4 substeps per control period.
     #[serde(default = "sim_default_substeps")]
     pub substeps: u32,
-    /// Actuator force limit per joint, N (absent: no saturation).
-    #[serde(default)]
+    /// Actuator force limit per joint, N: always finite (a rig that names none gets
+    /// [`DEFAULT_FORCE_LIMIT_N`]; `None` is refused by validation). Forces beyond it are
+    /// clipped and the tick counted saturated.
+    #[serde(default = "default_force_limit_n")]
     pub force_limit_n: Option<[f64; 2]>,
     /// Per-tick safety limits.
     #[serde(default)]
@@ -41,6 +44,15 @@ pub struct RigConfig {
     /// What a halted run applies.
     #[serde(default)]
     pub safe_state: SafeStateConfig,
+}
+
+/// The force limit of a rig that names none, N per joint: far above the 26 N peak of the
+/// paper's runs on the Table 1 rig (Tables 3-5 do not change), and finite, so that a
+/// law with an absurd gain commands at most this much at its first tick.
+pub const DEFAULT_FORCE_LIMIT_N: [f64; 2] = [100.0, 100.0];
+
+fn default_force_limit_n() -> Option<[f64; 2]> {
+    Some(DEFAULT_FORCE_LIMIT_N)
 }
 
 // A rig's plant is a `SimConfig` without disturbance or sensor model: its defaults are
@@ -195,14 +207,20 @@ impl RigConfig {
         for (field, rule) in self.sim_config().validate() {
             errors.push(format!("rigs.{id}.{field}: {rule}"));
         }
-        if let Some(limits) = self.force_limit_n {
-            for (i, v) in limits.iter().enumerate() {
-                if !(*v > 0.0) {
-                    errors.push(format!(
-                        "rigs.{id}.force_limit_n[{i}]: must be > 0, got {v}"
-                    ));
+        match self.force_limit_n {
+            Some(limits) => {
+                for (i, v) in limits.iter().enumerate() {
+                    if !(v.is_finite() && *v > 0.0) {
+                        errors.push(format!(
+                            "rigs.{id}.force_limit_n[{i}]: must be finite and > 0 (every rig has a force limit), got {}",
+                            short(*v)
+                        ));
+                    }
                 }
             }
+            None => errors.push(format!(
+                "rigs.{id}.force_limit_n: is required (a finite force limit per joint, N)"
+            )),
         }
         self.limits.validate(id, errors);
         self.safe_state.validate(id, errors);
@@ -220,14 +238,15 @@ impl LimitsConfig {
             // ∞ turns a check off; NaN or a bound ≤ 0 would trip every tick.
             if !(v > 0.0) {
                 errors.push(format!(
-                    "rigs.{id}.limits.{key}: must be > 0 (inf: off), got {v}"
+                    "rigs.{id}.limits.{key}: must be > 0 (inf: off), got {}",
+                    short(v)
                 ));
             }
         }
         if self.condition_number_max > 0.0 && self.condition_number_max < 1.0 {
             errors.push(format!(
                 "rigs.{id}.limits.condition_number_max: a condition number is ≥ 1, got {}",
-                self.condition_number_max
+                short(self.condition_number_max)
             ));
         }
         if let Some(b) = self.workspace_m {
@@ -239,14 +258,18 @@ impl LimitsConfig {
             ] {
                 if !v.is_finite() {
                     errors.push(format!(
-                        "rigs.{id}.limits.workspace_m.{key}: must be finite, got {v}"
+                        "rigs.{id}.limits.workspace_m.{key}: must be finite, got {}",
+                        short(v)
                     ));
                 }
             }
             if !(b.x_min < b.x_max && b.y_min < b.y_max) {
                 errors.push(format!(
                     "rigs.{id}.limits.workspace_m: needs x_min < x_max and y_min < y_max, got x {}..{}, y {}..{}",
-                    b.x_min, b.x_max, b.y_min, b.y_max
+                    short(b.x_min),
+                    short(b.x_max),
+                    short(b.y_min),
+                    short(b.y_max)
                 ));
             }
         }
@@ -259,7 +282,7 @@ impl SafeStateConfig {
         if !(self.hold_s.is_finite() && (lo..=hi).contains(&self.hold_s)) {
             errors.push(format!(
                 "rigs.{id}.safe_state.hold_s: must be between {lo} and {hi} s, got {}",
-                self.hold_s
+                short(self.hold_s)
             ));
         }
         for (key, v) in [
@@ -268,7 +291,8 @@ impl SafeStateConfig {
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 errors.push(format!(
-                    "rigs.{id}.safe_state.{key}: must be finite and ≥ 0, got {v}"
+                    "rigs.{id}.safe_state.{key}: must be finite and ≥ 0, got {}",
+                    short(v)
                 ));
             }
         }

@@ -1,6 +1,7 @@
 //! `[server]`: where ckcmd listens, where recordings go, and the daemon-wide caps and
 //! message-size limits; the address is a `SocketAddr` from the moment it is read.
 
+use ckcm_control::params::short;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 
@@ -87,7 +88,7 @@ impl ServerConfig {
         if !(self.max_duration_s.is_finite() && self.max_duration_s > 0.0) {
             errors.push(format!(
                 "server.max_duration_s: must be finite and > 0, got {}",
-                self.max_duration_s
+                short(self.max_duration_s)
             ));
         }
         if self.realtime_priority > MAX_REALTIME_PRIORITY {

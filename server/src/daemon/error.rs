@@ -1,7 +1,31 @@
 //! The daemon's one error type: everything a request can get wrong, in the domain's
 //! words. The API maps each variant onto one gRPC code.
 
+use std::fmt;
+
 use ckcm_control::FieldError;
+
+/// The most characters of one client-given value (an id, a name) a message quotes.
+pub const MAX_ECHO_CHARS: usize = 128;
+
+/// Client-given `text` as a message quotes it: whole up to [`MAX_ECHO_CHARS`]
+/// characters; longer, its first ones and `…`, so that no message grows with a request.
+pub fn echo(text: &str) -> Echo<'_> {
+    Echo(text)
+}
+
+/// See [`echo`].
+#[derive(Clone, Copy, Debug)]
+pub struct Echo<'a>(&'a str);
+
+impl fmt::Display for Echo<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.0.char_indices().nth(MAX_ECHO_CHARS) {
+            None => f.write_str(self.0),
+            Some((cut, _)) => write!(f, "{}…", &self.0[..cut]),
+        }
+    }
+}
 
 /// Everything a request can get wrong, mapped one to one onto gRPC codes.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -10,7 +34,7 @@ pub enum DaemonError {
     #[error("{0}")]
     InvalidArgument(String),
     /// No such id.
-    #[error("{kind} `{id}` not found")]
+    #[error("{kind} `{}` not found", echo(.id))]
     NotFound {
         /// rig, controller, run or lease.
         kind: &'static str,
@@ -49,5 +73,24 @@ impl DaemonError {
                 .collect::<Vec<_>>()
                 .join("; "),
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn messages_quote_at_most_128_characters_of_client_text() {
+        assert_eq!(echo("run-404").to_string(), "run-404");
+        let exact = "é".repeat(MAX_ECHO_CHARS);
+        assert_eq!(echo(&exact).to_string(), exact);
+        let long = "r".repeat(10_240);
+        assert_eq!(
+            echo(&long).to_string(),
+            format!("{}…", "r".repeat(MAX_ECHO_CHARS))
+        );
+        let message = DaemonError::not_found("run", &long).to_string();
+        assert_eq!(message, format!("run `{}…` not found", "r".repeat(128)));
     }
 }

@@ -12,7 +12,7 @@ use std::time::Instant;
 
 use ckcm_control::{ControllerConfig, LawKind};
 
-use super::error::DaemonError;
+use super::error::{DaemonError, echo};
 use super::views::{ControllerView, EstopRecord, Latch, LeaseView, RigView, RunView};
 use crate::config::{DaemonConfig, RigConfig};
 use crate::run::{ClockMode, Deadman, RunHandle};
@@ -222,8 +222,10 @@ impl Registry {
                 l.id,
                 l.timer.window().as_secs_f64()
             ))),
+            // The one id quoted here that no lookup has matched: bounded.
             (None, Some(id)) => Err(DaemonError::FailedPrecondition(format!(
-                "lease_id: `{id}` is not the current lease of rig `{rig_id}` (it went stale, was released or taken over); acquire the lease again"
+                "lease_id: `{}` is not the current lease of rig `{rig_id}` (it went stale, was released or taken over); acquire the lease again",
+                echo(id)
             ))),
             (None, None) => Ok(None),
         }

@@ -3,6 +3,7 @@
 //! listing, stopping, heartbeats, waiting for the end, and the ways to its telemetry and
 //! recording.
 
+use ckcm_control::params::short;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
@@ -54,8 +55,9 @@ impl RunPlan {
             && request.duration_s <= max)
         {
             return Err(DaemonError::InvalidArgument(format!(
-                "duration_s: must be finite, > 0 and ≤ {max} s (server.max_duration_s), got {}",
-                request.duration_s
+                "duration_s: must be finite, > 0 and ≤ {} s (server.max_duration_s), got {}",
+                short(max),
+                short(request.duration_s)
             )));
         }
         let controller = reg.controller(&request.controller_id)?;
@@ -100,8 +102,9 @@ impl RunPlan {
         let (lo, hi) = HEARTBEAT_WINDOW_RANGE_S;
         if !(heartbeat_window_s >= lo && heartbeat_window_s <= hi) {
             return Err(DaemonError::InvalidArgument(format!(
-                "heartbeat_window_s: must be between {lo} and {hi} s (0: the configured {} s), got {heartbeat_window_s}",
-                config.safety.heartbeat_window_s
+                "heartbeat_window_s: must be between {lo} and {hi} s (0: the configured {} s), got {}",
+                config.safety.heartbeat_window_s,
+                short(heartbeat_window_s)
             )));
         }
         if request.clock == ClockMode::Accelerated {

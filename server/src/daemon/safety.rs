@@ -4,6 +4,7 @@
 //! A halt is asked through the run's lock-free halt cell; the e-stop then waits for the
 //! run's end outside the registry lock.
 
+use ckcm_control::params::short;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -86,8 +87,9 @@ impl Daemon {
         let (lo, hi) = LEASE_TIMEOUT_RANGE_S;
         if !(timeout_s >= lo && timeout_s <= hi) {
             return Err(DaemonError::InvalidArgument(format!(
-                "timeout_s: must be between {lo} and {hi} s (0: the configured {} s), got {timeout_s}",
-                self.config.safety.lease_timeout_s
+                "timeout_s: must be between {lo} and {hi} s (0: the configured {} s), got {}",
+                self.config.safety.lease_timeout_s,
+                short(timeout_s)
             )));
         }
         if holder.is_empty() || holder.len() > 128 || holder.chars().any(char::is_control) {

@@ -6,6 +6,7 @@
 //! and every rule is reported under its request field. The daemon builds it again from
 //! the same configuration: that check cannot disagree with this one.
 
+use ckcm_control::params::short;
 use ckcm_control::{
     Controller, ControllerConfig, LawKind, LawParams, LinearParams, NftsmcParams, SmcParams,
     Switching, SynLinearParams, SyncKind, VelocitySource,
@@ -14,8 +15,7 @@ use ckcm_proto::v1 as pb;
 use pb::law_gains::Gains;
 
 use super::enums::known;
-use super::{AtField, FieldError, FromProto, ToProto, required};
-use crate::api::given;
+use super::{AtField, FieldError, FromProto, ToProto, id, optional_id, required};
 use crate::daemon::ControllerView;
 
 /// Absent: sign. `phi` must be finite, and > 0 for SAT and TANH.
@@ -36,7 +36,7 @@ impl FromProto<Option<pb::Switching>> for Switching {
             } else {
                 "must be finite (it is unused with KIND_SIGN)"
             };
-            return Err(FieldError::new("phi", format!("{rule}, got {phi}")));
+            return Err(FieldError::new("phi", format!("{rule}, got {}", short(phi))));
         }
         Ok(switching)
     }
@@ -270,6 +270,7 @@ impl TryFrom<pb::CreateControllerRequest> for CreateController {
             source,
             preset_switching,
         } = req;
+        let rig_id = id("rig_id", rig_id)?;
         // Checked whenever given, so that no bad value is taken silently.
         let preset_switching = Switching::from_proto(preset_switching).at("preset_switching")?;
         let config = match source {
@@ -312,13 +313,15 @@ impl TryFrom<pb::UpdateControllerRequest> for UpdateController {
             spec,
             lease_id,
         } = req;
+        let controller_id = id("controller_id", controller_id)?;
+        let lease_id = optional_id("lease_id", lease_id)?;
         let config = required(spec)
             .and_then(ControllerConfig::from_proto)
             .at("spec")?;
         Ok(UpdateController {
             controller_id,
             config,
-            lease_id: given(lease_id),
+            lease_id,
         })
     }
 }

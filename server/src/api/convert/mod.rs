@@ -8,6 +8,7 @@
 
 mod controller;
 mod enums;
+mod ids;
 mod run;
 mod sample;
 mod simulation;
@@ -17,6 +18,7 @@ mod views;
 use std::fmt;
 
 pub use controller::{CreateController, UpdateController};
+pub use ids::{MAX_ID_BYTES, id, optional_id};
 pub use sample::{FieldMask, SubscribeArgs};
 
 use crate::daemon::DaemonError;

@@ -3,8 +3,8 @@
 use ckcm_plant_sim::TrajectorySpec;
 use ckcm_proto::v1 as pb;
 
-use super::{AtField, FieldError, FromProto};
-use crate::api::{given, or_default};
+use super::{AtField, FieldError, FromProto, id, optional_id};
+use crate::api::or_default;
 use crate::daemon::{SimulationOverrides, StartRun};
 use crate::run::ClockMode;
 
@@ -24,7 +24,7 @@ impl TryFrom<pb::StartRunRequest> for StartRun {
             lease_id,
         } = req;
         Ok(StartRun {
-            controller_id,
+            controller_id: id("controller_id", controller_id)?,
             // An absent trajectory and one without a kind break the same rule.
             trajectory: TrajectorySpec::from_proto(trajectory.unwrap_or_default())
                 .at("trajectory")?,
@@ -36,7 +36,7 @@ impl TryFrom<pb::StartRunRequest> for StartRun {
                 .at("simulation")?
                 .unwrap_or_default(),
             heartbeat_window_s: or_default(heartbeat_window_s),
-            lease_id: given(lease_id),
+            lease_id: optional_id("lease_id", lease_id)?,
         })
     }
 }

@@ -5,7 +5,7 @@ use ckcm_control::Vector;
 use ckcm_engine::Sample;
 use ckcm_proto::v1 as pb;
 
-use super::{AtField, FieldError};
+use super::{AtField, FieldError, id};
 use crate::daemon::ReplayRequest;
 use crate::telemetry::LiveBatch;
 
@@ -112,6 +112,7 @@ impl TryFrom<pb::SubscribeRequest> for SubscribeArgs {
             fields,
             from_start,
         } = req;
+        let run_id = id("run_id", run_id)?;
         Ok(SubscribeArgs {
             mask: FieldMask::try_from(fields.as_slice()).at("fields")?,
             replay: ReplayRequest {

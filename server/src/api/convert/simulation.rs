@@ -1,6 +1,7 @@
 //! A StartRun request's simulation options: disturbance, sensor, mass scale and
 //! substeps over the rig's configuration.
 
+use ckcm_control::params::short;
 use ckcm_plant_sim::disturbance::{NoiseDisturbance, SineDisturbance, StepDisturbance};
 use ckcm_plant_sim::{DisturbanceSpec, SensorSpec};
 use ckcm_proto::v1 as pb;
@@ -34,7 +35,7 @@ fn check(o: &pb::SimulationOptions, substeps: Option<u32>) -> Result<(), FieldEr
             } else {
                 "must be finite"
             };
-            errors.push((field, format!("{rule}, got {v}")));
+            errors.push((field, format!("{rule}, got {}", short(v))));
         }
     };
     for (name, values, nonneg) in [
@@ -64,7 +65,7 @@ fn check(o: &pb::SimulationOptions, substeps: Option<u32>) -> Result<(), FieldEr
             "mass_scale".into(),
             format!(
                 "must be finite and > 0 (0: the nominal masses), got {}",
-                o.mass_scale
+                short(o.mass_scale)
             ),
         ));
     }
