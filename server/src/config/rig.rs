@@ -346,4 +346,30 @@ mod tests {
             ]
         );
     }
+
+    #[test]
+    fn every_rig_has_a_finite_force_limit() {
+        let c = load(None, &[], &Overrides::default()).unwrap();
+        assert_eq!(c.rigs["sim0"].force_limit_n, Some(DEFAULT_FORCE_LIMIT_N));
+        assert_eq!(DEFAULT_FORCE_LIMIT_N, [100.0, 100.0]);
+        let errors = errors_of(
+            "[rigs.sim0]\nkind = \"simulated\"\nforce_limit_n = [inf, -1e308]\n",
+            &[],
+        );
+        assert_eq!(
+            errors,
+            [
+                "rigs.sim0.force_limit_n[0]: must be finite and > 0 (every rig has a force limit), got inf",
+                "rigs.sim0.force_limit_n[1]: must be finite and > 0 (every rig has a force limit), got -1e308",
+            ]
+        );
+        let mut rig = c.rigs["sim0"].clone();
+        rig.force_limit_n = None;
+        let mut errors = Vec::new();
+        rig.validate("sim0", &mut errors);
+        assert_eq!(
+            errors,
+            ["rigs.sim0.force_limit_n: is required (a finite force limit per joint, N)"]
+        );
+    }
 }

@@ -128,6 +128,9 @@ pub fn spawn(
     let loop_status = Arc::clone(&status);
     let loop_queue = Arc::clone(&queue);
     let loop_span = span.clone();
+    // The loop thread says once it has tried SCHED_FIFO, so that the run StartRun
+    // returns already tells whether it got it (as GetRun does later).
+    let (tried_tx, tried_rx) = std::sync::mpsc::sync_channel::<()>(1);
     std::thread::Builder::new()
         .name(format!("ckcm-run-{run_id}"))
         .spawn(move || {
@@ -142,6 +145,7 @@ pub fn spawn(
                     ),
                 }
             }
+            let _ = tried_tx.send(());
             tracing::info!(
                 ticks = engine.total_ticks(),
                 period_s = engine.period_s(),
@@ -156,6 +160,8 @@ pub fn spawn(
             let _ = outcome_tx.send(outcome);
         })?;
 
+    // Bounded: a thread that cannot be scheduled for a second reports false, not a hang.
+    let _ = tried_rx.recv_timeout(std::time::Duration::from_secs(1));
     let drain_status = Arc::clone(&status);
     let drain_hub = Arc::clone(&hub);
     std::thread::Builder::new()
