@@ -41,7 +41,10 @@ impl<U: Message + Default> Decoder for CheckedDecoder<U> {
     fn decode(&mut self, buf: &mut DecodeBuf<'_>) -> Result<Option<U>, Status> {
         self.0.decode(buf).map_err(|e| {
             // prost's text names the field and the wire rule, never the bytes sent.
-            Status::invalid_argument(format!("the message is not valid protobuf: {}", e.message()))
+            Status::invalid_argument(format!(
+                "the message is not valid protobuf: {}",
+                e.message()
+            ))
         })
     }
 

@@ -10,6 +10,7 @@ use ckcm_testkit::grpc;
 use tonic::Code;
 use tonic::transport::Channel;
 
+mod errors;
 mod process;
 mod requests;
 mod runs;

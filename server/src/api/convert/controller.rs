@@ -36,7 +36,10 @@ impl FromProto<Option<pb::Switching>> for Switching {
             } else {
                 "must be finite (it is unused with KIND_SIGN)"
             };
-            return Err(FieldError::new("phi", format!("{rule}, got {}", short(phi))));
+            return Err(FieldError::new(
+                "phi",
+                format!("{rule}, got {}", short(phi)),
+            ));
         }
         Ok(switching)
     }
