@@ -265,7 +265,8 @@ impl Authenticator {
             return Err(Denied::Role {
                 caller: caller.name,
                 role: caller.role,
-                method: path.to_owned(),
+                // The path is the client's: quoted at most 128 characters.
+                method: path.chars().take(128).collect(),
             });
         }
         Ok(caller)

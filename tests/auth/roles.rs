@@ -145,8 +145,10 @@ async fn oversized_requests_are_refused_by_max_message_bytes() {
                 .map(drop)
         }
     };
+    // Under the limit the handler answers: a 900-byte id breaks the id rule (≤ 128 bytes).
     let small = get(900).await.unwrap_err();
-    assert_eq!(small.code(), Code::NotFound, "{small:?}");
+    assert_eq!(small.code(), Code::InvalidArgument, "{small:?}");
+    assert!(small.message().starts_with("rig_id: "), "{small:?}");
     let big = get(2000).await.unwrap_err();
     assert!(
         matches!(big.code(), Code::ResourceExhausted | Code::OutOfRange),
