@@ -209,53 +209,44 @@ async fn a_body_that_is_not_protobuf_is_invalid_argument() {
     assert_eq!(status.code(), Code::NotFound);
 }
 
+/// The services a ListServices request to reflection version `$v` (`v1`, `v1alpha`:
+/// two generated modules of the same shape) names.
+macro_rules! listed_services {
+    ($v:ident, $channel:expr) => {{
+        use tonic_reflection::pb::$v::ServerReflectionRequest;
+        use tonic_reflection::pb::$v::server_reflection_client::ServerReflectionClient;
+        use tonic_reflection::pb::$v::server_reflection_request::MessageRequest;
+        use tonic_reflection::pb::$v::server_reflection_response::MessageResponse;
+        let request = ServerReflectionRequest {
+            host: String::new(),
+            message_request: Some(MessageRequest::ListServices(String::new())),
+        };
+        let mut stream = ServerReflectionClient::new($channel)
+            .server_reflection_info(tokio_stream::iter(vec![request]))
+            .await
+            .unwrap()
+            .into_inner();
+        let response = stream.message().await.unwrap().unwrap();
+        let Some(MessageResponse::ListServicesResponse(list)) = response.message_response else {
+            panic!("unexpected {} answer", stringify!($v));
+        };
+        list.service
+            .into_iter()
+            .map(|s| s.name)
+            .collect::<Vec<String>>()
+    }};
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn reflection_v1alpha_lists_the_same_services_as_v1() {
-    let daemon = Daemon::in_process("reflection-v1alpha").await;
+async fn reflection_v1_and_v1alpha_list_the_api_health_and_themselves() {
+    let daemon = Daemon::in_process("reflection").await;
     let channel = daemon.channel().await;
-    let v1 = {
-        use tonic_reflection::pb::v1::ServerReflectionRequest;
-        use tonic_reflection::pb::v1::server_reflection_client::ServerReflectionClient;
-        use tonic_reflection::pb::v1::server_reflection_request::MessageRequest;
-        use tonic_reflection::pb::v1::server_reflection_response::MessageResponse;
-        let request = ServerReflectionRequest {
-            host: String::new(),
-            message_request: Some(MessageRequest::ListServices(String::new())),
-        };
-        let mut stream = ServerReflectionClient::new(channel.clone())
-            .server_reflection_info(tokio_stream::iter(vec![request]))
-            .await
-            .unwrap()
-            .into_inner();
-        let response = stream.message().await.unwrap().unwrap();
-        let Some(MessageResponse::ListServicesResponse(list)) = response.message_response else {
-            panic!("unexpected v1 answer");
-        };
-        list.service.into_iter().map(|s| s.name).collect::<Vec<_>>()
-    };
-    let v1alpha = {
-        use tonic_reflection::pb::v1alpha::ServerReflectionRequest;
-        use tonic_reflection::pb::v1alpha::server_reflection_client::ServerReflectionClient;
-        use tonic_reflection::pb::v1alpha::server_reflection_request::MessageRequest;
-        use tonic_reflection::pb::v1alpha::server_reflection_response::MessageResponse;
-        let request = ServerReflectionRequest {
-            host: String::new(),
-            message_request: Some(MessageRequest::ListServices(String::new())),
-        };
-        let mut stream = ServerReflectionClient::new(channel.clone())
-            .server_reflection_info(tokio_stream::iter(vec![request]))
-            .await
-            .unwrap()
-            .into_inner();
-        let response = stream.message().await.unwrap().unwrap();
-        let Some(MessageResponse::ListServicesResponse(list)) = response.message_response else {
-            panic!("unexpected v1alpha answer");
-        };
-        list.service.into_iter().map(|s| s.name).collect::<Vec<_>>()
-    };
+    let v1 = listed_services!(v1, channel.clone());
+    let v1alpha = listed_services!(v1alpha, channel.clone());
     assert_eq!(v1, v1alpha);
     for want in [
         "ckcm.v1.RunService",
+        "ckcm.v1.TelemetryService",
         "grpc.health.v1.Health",
         "grpc.reflection.v1.ServerReflection",
         "grpc.reflection.v1alpha.ServerReflection",
@@ -353,19 +344,14 @@ fn logs_into_a_pipe_carry_no_colour_codes() {
 fn check_config_creates_nothing() {
     let dir = ScratchDir::new("check-config");
     let data_dir = dir.join("not-yet").join("data");
-    let out = Command::new(env!("CARGO_BIN_EXE_ckcmd"))
-        .arg("--check-config")
-        .arg("--data-dir")
+    // Stdout (the configuration printed) is not the point here: what is left on disk is.
+    let status = Command::new(env!("CARGO_BIN_EXE_ckcmd"))
+        .args(["--check-config", "--data-dir"])
         .arg(&data_dir)
-        .output()
+        .stdout(Stdio::null())
+        .status()
         .unwrap();
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(String::from_utf8_lossy(&out.stdout).contains("\"data_dir\""));
+    assert!(status.success(), "{status:?}");
     assert!(
         !data_dir.exists(),
         "--check-config created {}",

@@ -1,5 +1,5 @@
 //! Requests the daemon refuses (each with its code, naming the field, changing nothing),
-//! reflection, and the cap on accelerated runs.
+//! and the cap on accelerated runs (reflection: `errors.rs`).
 
 use ckcm_control::LawKind;
 use ckcm_proto::v1 as pb;
@@ -145,40 +145,6 @@ async fn bad_requests_get_the_right_code_and_name_the_field_and_change_nothing()
         })
         .await
         .unwrap();
-}
-
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn reflection_lists_the_api_and_health() {
-    use tonic_reflection::pb::v1::ServerReflectionRequest;
-    use tonic_reflection::pb::v1::server_reflection_client::ServerReflectionClient;
-    use tonic_reflection::pb::v1::server_reflection_request::MessageRequest;
-    use tonic_reflection::pb::v1::server_reflection_response::MessageResponse;
-    let daemon = Daemon::in_process("reflection").await;
-    let mut client = ServerReflectionClient::new(daemon.channel().await);
-    let request = ServerReflectionRequest {
-        host: String::new(),
-        message_request: Some(MessageRequest::ListServices(String::new())),
-    };
-    let mut stream = client
-        .server_reflection_info(tokio_stream::iter(vec![request]))
-        .await
-        .unwrap()
-        .into_inner();
-    let response = stream.message().await.unwrap().unwrap();
-    let Some(MessageResponse::ListServicesResponse(list)) = response.message_response else {
-        panic!("unexpected reflection answer");
-    };
-    let names: Vec<String> = list.service.into_iter().map(|s| s.name).collect();
-    for want in [
-        "ckcm.v1.RunService",
-        "ckcm.v1.TelemetryService",
-        "grpc.health.v1.Health",
-    ] {
-        assert!(
-            names.iter().any(|n| n == want),
-            "{want} missing from {names:?}"
-        );
-    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
