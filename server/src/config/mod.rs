@@ -13,6 +13,7 @@ pub mod rig;
 pub mod server;
 pub mod tls;
 
+use ckcm_control::params::short;
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
@@ -296,7 +297,8 @@ impl DaemonConfig {
         ] {
             if !(v.is_finite() && v >= lo && v <= hi) {
                 errors.push(format!(
-                    "safety.{key}: must be between {lo} and {hi} s, got {v}"
+                    "safety.{key}: must be between {lo} and {hi} s, got {}",
+                    short(v)
                 ));
             }
         }
