@@ -33,8 +33,10 @@ ALLOWED = {
     "auth": set(),
     "wall_clock": set(),
 }
-# Modules that may speak proto.
-PROTO_OK = {"main", "lib", "serve", "router", "api"}
+# Modules that may speak proto. The recorder too, for one purpose: the recording format
+# IS the proto message (`/samples` carries ckcm.v1.Sample with the proto's descriptor set
+# as schema), and recorder/proto.rs holds the one Sample <-> pb::Sample mapping.
+PROTO_OK = {"main", "lib", "serve", "router", "api", "recorder"}
 
 USE_RE = re.compile(r"\bcrate::([a-z_][a-z0-9_]*)")
 PROTO_RE = re.compile(r"\bckcm_proto\b")

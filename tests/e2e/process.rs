@@ -45,7 +45,7 @@ async fn sigterm_mid_run_exits_zero_with_a_complete_recording_ending_in_shutdown
     let path = daemon
         .data_dir()
         .join("runs")
-        .join(format!("{}.jsonl", run.id));
+        .join(format!("{}.mcap", run.id));
     let rec = recording_file::read(&path).unwrap();
     let end = rec.end.expect("the recording is closed with its end line");
     assert_eq!(end.reason, recording_file::EndReason::Shutdown);

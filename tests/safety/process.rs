@@ -19,7 +19,7 @@ async fn sigterm_applies_the_safe_state_and_nothing_restarts() {
     let run = start(&ch, realtime(&id, 20.0, 60.0)).await.unwrap();
     let _live = follow_until_tick(&ch, &run.id, 200).await;
     assert!(d.terminate().success(), "exit 0 on SIGTERM");
-    let path = d.data_dir().join("runs").join(format!("{}.jsonl", run.id));
+    let path = d.data_dir().join("runs").join(format!("{}.mcap", run.id));
     let rec = recording_file::read(&path).unwrap();
     let end = rec.end.expect("end line written");
     assert_eq!(end.reason, recording_file::EndReason::Shutdown);

@@ -14,7 +14,7 @@ use tokio::sync::watch;
 use super::registry::{Registry, RunEntry, creation_order};
 use super::{Daemon, DaemonError, RunView, StartRun};
 use crate::config::{DaemonConfig, HEARTBEAT_WINDOW_RANGE_S};
-use crate::recorder::{Manifest, RecordingWriter};
+use crate::recorder::{self, Manifest, RecordingWriter};
 use crate::run::{self, ClockMode, Deadman, FinalReport, Watchdogs};
 use crate::telemetry::Hub;
 use crate::wall_clock::unix_now;
@@ -192,13 +192,16 @@ impl Daemon {
     /// registers it. Called under the same registry lock as the resolve, so the state it
     /// was checked against still holds.
     fn launch(&self, reg: &mut Registry, plan: RunPlan) -> Result<RunView, DaemonError> {
-        let run_id = self.new_id("run");
-        let recording_path = self
-            .config
-            .server
-            .data_dir
-            .join("runs")
-            .join(format!("{run_id}.jsonl"));
+        let runs_dir = self.config.server.data_dir.join("runs");
+        // Recordings are created new, never over a file: skip the ids an earlier daemon
+        // on this data dir used (until the run catalog keeps the counter).
+        let (run_id, recording_path) = loop {
+            let id = self.new_id("run");
+            let path = runs_dir.join(format!("{id}.{}", recorder::FILE_EXTENSION));
+            if !path.exists() {
+                break (id, path);
+            }
+        };
         let total_ticks = plan.engine.total_ticks();
         let period_s = plan.engine.period_s();
         let manifest = Manifest::new(

@@ -1,7 +1,6 @@
 //! Samples on the wire: the field selection of a subscription, and samples and batches
 //! with only the selected fields.
 
-use ckcm_control::Vector;
 use ckcm_engine::Sample;
 use ckcm_proto::v1 as pb;
 
@@ -24,32 +23,25 @@ impl FieldMask {
     /// The proto form of a sample, with only the fields in this mask.
     pub fn sample(self, s: &Sample<2>) -> pb::Sample {
         use pb::SampleField as F;
-        let v = |field: F, x: &Vector<2>| {
-            if self.has(field) {
-                vec![x[0], x[1]]
-            } else {
-                Vec::new()
+        let mut p = crate::recorder::sample_to_proto(s);
+        for (field, values) in [
+            (F::QD, &mut p.q_d_m),
+            (F::Q, &mut p.q_m),
+            (F::E, &mut p.e_m),
+            (F::ES, &mut p.e_s_m),
+            (F::EC, &mut p.e_c_m),
+            (F::S, &mut p.s),
+            (F::Force, &mut p.force_n),
+            (F::HHat, &mut p.h_hat_n),
+            (F::EstimationError, &mut p.estimation_error_n),
+            (F::X, &mut p.x_m),
+            (F::XD, &mut p.x_d_m),
+        ] {
+            if !self.has(field) {
+                *values = Vec::new();
             }
-        };
-        let o = |field: F, x: &Option<Vector<2>>| match x {
-            Some(x) if self.has(field) => vec![x[0], x[1]],
-            _ => Vec::new(),
-        };
-        pb::Sample {
-            tick: s.tick,
-            t_s: s.t_s,
-            q_d_m: v(F::QD, &s.q_d),
-            q_m: v(F::Q, &s.q),
-            e_m: v(F::E, &s.e),
-            e_s_m: v(F::ES, &s.e_s),
-            e_c_m: v(F::EC, &s.e_c),
-            s: o(F::S, &s.s),
-            force_n: v(F::Force, &s.force),
-            h_hat_n: o(F::HHat, &s.h_hat),
-            estimation_error_n: o(F::EstimationError, &s.estimation_error),
-            x_m: v(F::X, &s.x),
-            x_d_m: v(F::XD, &s.x_d),
         }
+        p
     }
 
     /// The proto form of a batch, with only the fields in this mask.

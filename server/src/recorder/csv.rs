@@ -1,0 +1,65 @@
+//! A recording's samples as CSV text: the header and one line per sample.
+
+use ckcm_control::Vector;
+use ckcm_engine::Sample;
+
+/// The CSV header of [`csv_line`].
+pub const CSV_HEADER: &str = "tick,t_s,q_d1_m,q_d2_m,q1_m,q2_m,e1_m,e2_m,e_s1_m,e_s2_m,e_c1_m,e_c2_m,s1,s2,force1_n,force2_n,h_hat1_n,h_hat2_n,estimation_error1_n,estimation_error2_n,x_m,y_m,x_d_m,y_d_m\n";
+
+/// One CSV line (empty cells where a law has no s, Ĥ or estimation error).
+pub fn csv_line(s: &Sample<2>) -> String {
+    use std::fmt::Write as _;
+    fn pair(out: &mut String, v: Option<&Vector<2>>) {
+        match v {
+            Some(v) => {
+                let _ = write!(out, ",{},{}", v[0], v[1]);
+            }
+            None => out.push_str(",,"),
+        }
+    }
+    let mut out = String::with_capacity(320);
+    let _ = write!(out, "{},{}", s.tick, s.t_s);
+    for v in [&s.q_d, &s.q, &s.e, &s.e_s, &s.e_c] {
+        pair(&mut out, Some(v));
+    }
+    pair(&mut out, s.s.as_ref());
+    pair(&mut out, Some(&s.force));
+    pair(&mut out, s.h_hat.as_ref());
+    pair(&mut out, s.estimation_error.as_ref());
+    pair(&mut out, Some(&s.x));
+    pair(&mut out, Some(&s.x_d));
+    out.push('\n');
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ckcm_control::LawKind;
+    use ckcm_engine::reproduction::{PaperOptions, paper_engine};
+
+    #[test]
+    fn csv_leaves_cells_empty_for_missing_signals() {
+        let mut engine = paper_engine(
+            LawKind::Linear,
+            &PaperOptions {
+                duration_s: 0.01,
+                ..PaperOptions::default()
+            },
+        )
+        .unwrap();
+        let line = csv_line(&engine.step().unwrap());
+        let cells: Vec<&str> = line.trim_end().split(',').collect();
+        assert_eq!(cells.len(), 24);
+        assert_eq!(
+            CSV_HEADER.trim_end().split(',').count(),
+            24,
+            "one header per cell"
+        );
+        // s, Ĥ and H − Ĥ are empty for LINEAR; the force is not.
+        assert_eq!(&cells[12..14], ["", ""]);
+        assert!(!cells[14].is_empty());
+        assert_eq!(&cells[16..20], ["", "", "", ""]);
+        assert_eq!(cells[0], "0");
+    }
+}

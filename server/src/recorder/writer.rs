@@ -1,0 +1,245 @@
+//! Writes one run's MCAP file: created new (never over an existing file), the schemas,
+//! channels, manifest event and metadata first and flushed, then zstd chunks of samples,
+//! each chunk ended and written whole at least every flush interval, so a killed daemon
+//! leaves a file whose every complete chunk reads back; then the end event, the summary
+//! and a sync.
+
+use std::collections::BTreeMap;
+use std::fs::{File, OpenOptions};
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use mcap::records::{MessageHeader, Metadata};
+use prost::Message as _;
+
+use super::{
+    EVENT_JSON_SCHEMA, EVENT_SCHEMA, EVENTS_TOPIC, Event, MANIFEST_METADATA, Manifest,
+    RecordingError, SAMPLE_SCHEMA, SAMPLES_TOPIC, fill_proto,
+};
+use crate::outcome::EndRecord;
+use ckcm_engine::Sample;
+
+/// How long samples may wait in memory before their chunk is written, unless the
+/// daemon's `recording.flush_interval_ms` says otherwise.
+pub const DEFAULT_FLUSH_INTERVAL: Duration = Duration::from_millis(100);
+
+/// Largest uncompressed chunk: a chunk also ends when it reaches this size (an
+/// accelerated run fills one in a few milliseconds).
+const CHUNK_BYTES: u64 = 1 << 20;
+
+/// Writes one run's recording.
+pub struct RecordingWriter {
+    path: PathBuf,
+    out: mcap::Writer<BufWriter<File>>,
+    samples_channel: u16,
+    events_channel: u16,
+    /// The first tick's log time, ns since the Unix epoch.
+    start_ns: u64,
+    flush_interval: Duration,
+    last_flush: Instant,
+    /// The last sample's run time, s: the end event's time.
+    last_t_s: f64,
+    /// Reused for every sample's encoding: the message and its bytes.
+    message: ckcm_proto::v1::Sample,
+    buffer: Vec<u8>,
+    written: u64,
+}
+
+impl RecordingWriter {
+    /// Creates `path` (refusing one that exists) with the manifest, flushing a chunk at
+    /// least every [`DEFAULT_FLUSH_INTERVAL`].
+    pub fn create(path: &Path, manifest: &Manifest) -> Result<Self, RecordingError> {
+        Self::create_with_flush_interval(path, manifest, DEFAULT_FLUSH_INTERVAL)
+    }
+
+    /// Creates `path` (refusing one that exists: a recording is never overwritten) and
+    /// writes the schemas, the channels, the manifest event and metadata, flushed to the
+    /// file before any sample; samples then reach the file at least every
+    /// `flush_interval`.
+    pub fn create_with_flush_interval(
+        path: &Path,
+        manifest: &Manifest,
+        flush_interval: Duration,
+    ) -> Result<Self, RecordingError> {
+        let io = |source| RecordingError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let mcap_error = |e| RecordingError::mcap(path, e);
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).map_err(io)?;
+        }
+        let file = OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(path)
+            .map_err(io)?;
+        let options = mcap::WriteOptions::new()
+            .profile("")
+            .library(format!("ckcmd {}", env!("CARGO_PKG_VERSION")))
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_level(COMPRESSION_LEVEL)
+            // One thread: the drain thread's own; compression must not take the run's cores.
+            .compression_threads(0)
+            .chunk_size(Some(CHUNK_BYTES))
+            // Chunks built in memory and written whole: a kill leaves no half chunk.
+            .disable_seeking(true);
+        let mut out = options
+            .create(BufWriter::with_capacity(1 << 16, file))
+            .map_err(mcap_error)?;
+        let sample_schema = out
+            .add_schema(SAMPLE_SCHEMA, "protobuf", ckcm_proto::FILE_DESCRIPTOR_SET)
+            .map_err(mcap_error)?;
+        let event_schema = out
+            .add_schema(EVENT_SCHEMA, "jsonschema", EVENT_JSON_SCHEMA.as_bytes())
+            .map_err(mcap_error)?;
+        let samples_channel = out
+            .add_channel(sample_schema, SAMPLES_TOPIC, "protobuf", &BTreeMap::new())
+            .map_err(mcap_error)?;
+        let events_channel = out
+            .add_channel(event_schema, EVENTS_TOPIC, "json", &BTreeMap::new())
+            .map_err(mcap_error)?;
+        let manifest_json = serde_json::to_string(manifest).map_err(|e| io(e.into()))?;
+        out.write_metadata(&Metadata {
+            name: MANIFEST_METADATA.into(),
+            metadata: BTreeMap::from([
+                ("run_id".into(), manifest.run_id.clone()),
+                ("rig_id".into(), manifest.rig_id.clone()),
+                ("controller_id".into(), manifest.controller_id.clone()),
+                ("clock".into(), manifest.clock.clone()),
+                ("software".into(), manifest.software.clone()),
+                ("format".into(), manifest.format.clone()),
+                ("version".into(), manifest.version.to_string()),
+                ("manifest_json".into(), manifest_json),
+            ]),
+        })
+        .map_err(mcap_error)?;
+        let mut writer = RecordingWriter {
+            path: path.to_path_buf(),
+            out,
+            samples_channel,
+            events_channel,
+            start_ns: seconds_to_ns(manifest.started_unix_s),
+            flush_interval,
+            last_flush: Instant::now(),
+            last_t_s: 0.0,
+            message: ckcm_proto::v1::Sample::default(),
+            buffer: Vec::with_capacity(256),
+            written: 0,
+        };
+        writer.event(
+            0,
+            0.0,
+            &Event::Manifest {
+                tick: 0,
+                manifest: Box::new(manifest.clone()),
+            },
+        )?;
+        writer.flush()?;
+        Ok(writer)
+    }
+
+    /// Log time of run time `t_s`: the run's wall-clock start plus `t_s` (simulated time
+    /// for an accelerated run, so its timeline reads in run seconds too).
+    fn log_time(&self, t_s: f64) -> u64 {
+        self.start_ns.saturating_add(seconds_to_ns(t_s))
+    }
+
+    fn event(&mut self, tick: u64, t_s: f64, event: &Event) -> Result<(), RecordingError> {
+        let json = serde_json::to_vec(event).map_err(|e| RecordingError::Io {
+            path: self.path.clone(),
+            source: e.into(),
+        })?;
+        let time = self.log_time(t_s);
+        self.out
+            .write_to_known_channel(
+                &MessageHeader {
+                    channel_id: self.events_channel,
+                    // The sequence is a u32 in MCAP: ticks wrap after 49 days at 1 kHz.
+                    sequence: tick as u32,
+                    log_time: time,
+                    publish_time: time,
+                },
+                &json,
+            )
+            .map_err(|e| RecordingError::mcap(&self.path, e))
+    }
+
+    /// Ends the current chunk and hands it to the file.
+    fn flush(&mut self) -> Result<(), RecordingError> {
+        self.last_flush = Instant::now();
+        self.out
+            .flush()
+            .map_err(|e| RecordingError::mcap(&self.path, e))
+    }
+
+    /// Appends one sample; ends the chunk when the flush interval has passed since the
+    /// last one was written (the drain thread calls this for every sample it moves).
+    pub fn sample(&mut self, sample: &Sample<2>) -> Result<(), RecordingError> {
+        fill_proto(sample, &mut self.message);
+        self.buffer.clear();
+        self.message
+            .encode(&mut self.buffer)
+            .expect("a Vec grows to fit");
+        let time = self.log_time(sample.t_s);
+        self.out
+            .write_to_known_channel(
+                &MessageHeader {
+                    channel_id: self.samples_channel,
+                    sequence: sample.tick as u32,
+                    log_time: time,
+                    publish_time: time,
+                },
+                &self.buffer,
+            )
+            .map_err(|e| RecordingError::mcap(&self.path, e))?;
+        self.written += 1;
+        self.last_t_s = sample.t_s;
+        if self.last_flush.elapsed() >= self.flush_interval {
+            self.flush()?;
+        }
+        Ok(())
+    }
+
+    /// Samples written so far.
+    pub fn written(&self) -> u64 {
+        self.written
+    }
+
+    /// Writes the end event and the summary, then syncs the file to disk.
+    pub fn finish(mut self, end: &EndRecord) -> Result<PathBuf, RecordingError> {
+        self.event(
+            end.ticks,
+            self.last_t_s,
+            &Event::End {
+                tick: end.ticks,
+                end: Box::new(end.clone()),
+            },
+        )?;
+        self.out
+            .finish()
+            .map_err(|e| RecordingError::mcap(&self.path, e))?;
+        let io = |source| RecordingError::Io {
+            path: self.path.clone(),
+            source,
+        };
+        let file = self
+            .out
+            .into_inner()
+            .into_inner()
+            .map_err(|e| io(e.into_error()))?;
+        file.sync_all().map_err(io)?;
+        Ok(self.path)
+    }
+}
+
+/// zstd level: 3 is zstd's default; chunks are small enough that higher levels cost the
+/// drain thread more than they save on doubles.
+const COMPRESSION_LEVEL: u32 = 3;
+
+/// Seconds as whole nanoseconds (0 for a negative or non-finite value).
+fn seconds_to_ns(s: f64) -> u64 {
+    // `as` saturates: NaN and negatives become 0, huge values u64::MAX.
+    (s * 1e9) as u64
+}
