@@ -93,7 +93,7 @@ def main():
     for figures in ("figures/run-2", "figures/paper"):
         files = sorted(p.name for p in (ROOT / figures).iterdir())
         assert len(files) == 10 and all((ROOT / figures / f).stat().st_size > 0 for f in files), files
-    recordings = list((ROOT / "ckcm-data" / "runs").glob("*.jsonl"))
+    recordings = list((ROOT / "ckcm-data" / "runs").glob("*.mcap"))
     assert len(recordings) == 6, recordings
     for path in created:
         shutil.rmtree(path) if path.is_dir() else path.unlink()

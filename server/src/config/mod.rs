@@ -7,6 +7,7 @@
 //! (`[auth]`), [`tls`] (`[tls]`); this module layers them and holds `[safety]`.
 
 pub mod auth;
+pub mod recording;
 pub mod rig;
 pub mod server;
 pub mod tls;
