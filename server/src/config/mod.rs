@@ -51,6 +51,7 @@ lease_timeout_s = 5.0
 
 [recording]
 min_free_bytes = 268435456
+flush_interval_ms = 100
 
 [rigs.sim0]
 kind = "simulated"
@@ -282,6 +283,7 @@ impl DaemonConfig {
         }
         self.server.validate(&mut errors);
         self.auth.validate(&mut errors);
+        self.recording.validate(&mut errors);
         errors.extend(self.tls.validate());
         for (key, v, (lo, hi)) in [
             (

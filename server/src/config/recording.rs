@@ -1,12 +1,18 @@
-//! `[recording]`: what the daemon asks of the disk its recordings go to. A run whose
-//! recording cannot be written ends RECORDING_FAILED, so StartRun refuses to begin one
-//! when the data dir is already nearly full.
+//! `[recording]`: how the run recordings are written and what the daemon asks of the disk
+//! they go to. A run whose recording cannot be written ends RECORDING_FAILED, so StartRun
+//! refuses to begin one when the data dir is already nearly full.
+
+use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
 
-/// `recording.min_free_bytes` by default: 256 MiB, about 7 minutes of a 1 kHz run at
-/// today's 590 bytes a sample, and far more in a compressed file.
+/// `recording.min_free_bytes` by default: 256 MiB, about 20 minutes of a 1 kHz run at
+/// the MCAP recording's 205 bytes a sample.
 pub const DEFAULT_MIN_FREE_BYTES: u64 = 256 * 1024 * 1024;
+/// Default `recording.flush_interval_ms`: a `kill -9` loses at most this much of a run.
+pub const DEFAULT_FLUSH_INTERVAL_MS: u64 = 100;
+/// Allowed `recording.flush_interval_ms` (a chunk per 1 ms is already a chunk a tick).
+pub const FLUSH_INTERVAL_RANGE_MS: std::ops::RangeInclusive<u64> = 1..=60_000;
 
 /// `[recording]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -15,12 +21,15 @@ pub struct RecordingConfig {
     /// Free space the data dir's file system must have for StartRun to start a run,
     /// bytes (RESOURCE_EXHAUSTED below it); 0 disables the check.
     pub min_free_bytes: u64,
+    /// Longest time recorded samples wait in memory before their chunk is written, ms.
+    pub flush_interval_ms: u64,
 }
 
 impl Default for RecordingConfig {
     fn default() -> Self {
         RecordingConfig {
             min_free_bytes: DEFAULT_MIN_FREE_BYTES,
+            flush_interval_ms: DEFAULT_FLUSH_INTERVAL_MS,
         }
     }
 }
@@ -29,6 +38,23 @@ impl RecordingConfig {
     /// Whether `free` bytes are too few to start a run.
     pub fn too_little_free(&self, free: u64) -> bool {
         free < self.min_free_bytes
+    }
+
+    /// The flush interval as a duration, for the recording writer.
+    pub fn flush_interval(&self) -> Duration {
+        Duration::from_millis(self.flush_interval_ms)
+    }
+
+    /// Records every rule `[recording]` breaks.
+    pub fn validate(&self, errors: &mut Vec<String>) {
+        if !FLUSH_INTERVAL_RANGE_MS.contains(&self.flush_interval_ms) {
+            errors.push(format!(
+                "recording.flush_interval_ms: must be {} to {} ms, got {}",
+                FLUSH_INTERVAL_RANGE_MS.start(),
+                FLUSH_INTERVAL_RANGE_MS.end(),
+                self.flush_interval_ms
+            ));
+        }
     }
 }
 
@@ -42,8 +68,34 @@ mod tests {
         assert_eq!(c.min_free_bytes, 268_435_456);
         assert!(c.too_little_free(268_435_455));
         assert!(!c.too_little_free(268_435_456));
-        let off = RecordingConfig { min_free_bytes: 0 };
+        let off = RecordingConfig {
+            min_free_bytes: 0,
+            ..RecordingConfig::default()
+        };
         assert!(!off.too_little_free(0));
+    }
+
+    #[test]
+    fn the_flush_interval_defaults_to_100_ms_and_must_be_1_ms_to_a_minute() {
+        let config = RecordingConfig::default();
+        assert_eq!(config.flush_interval(), Duration::from_millis(100));
+        let mut errors = Vec::new();
+        config.validate(&mut errors);
+        assert!(errors.is_empty());
+        for bad in [0, 60_001] {
+            RecordingConfig {
+                flush_interval_ms: bad,
+                ..RecordingConfig::default()
+            }
+            .validate(&mut errors);
+        }
+        assert_eq!(
+            errors,
+            [
+                "recording.flush_interval_ms: must be 1 to 60000 ms, got 0",
+                "recording.flush_interval_ms: must be 1 to 60000 ms, got 60001"
+            ]
+        );
     }
 
     #[test]
@@ -52,15 +104,22 @@ mod tests {
         use crate::config::tests::load as load_with;
         let load =
             |toml: &str, env: &[(&str, &str)]| load_with(Some(toml), env, &Overrides::default());
-        assert_eq!(
-            load("", &[]).unwrap().recording.min_free_bytes,
-            DEFAULT_MIN_FREE_BYTES
-        );
+        let defaults = load("", &[]).unwrap().recording;
+        assert_eq!(defaults, RecordingConfig::default());
         let off = load("[recording]\nmin_free_bytes = 0\n", &[]).unwrap();
         assert_eq!(off.recording.min_free_bytes, 0);
         let env = load("", &[("CKCM__RECORDING__MIN_FREE_BYTES", "4096")]).unwrap();
         assert_eq!(env.recording.min_free_bytes, 4096);
+        let flush = load("[recording]\nflush_interval_ms = 250\n", &[]).unwrap();
+        assert_eq!(flush.recording.flush_interval(), Duration::from_millis(250));
         let errors = load("[recording]\nmin_free_byte = 1\n", &[]).unwrap_err();
         assert!(errors.join("\n").contains("min_free_byte"), "{errors:?}");
+        let errors = load("[recording]\nflush_interval_ms = 0\n", &[]).unwrap_err();
+        assert!(
+            errors
+                .iter()
+                .any(|e| e == "recording.flush_interval_ms: must be 1 to 60000 ms, got 0"),
+            "{errors:?}"
+        );
     }
 }

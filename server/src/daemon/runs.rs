@@ -15,7 +15,7 @@ use tokio::sync::watch;
 use super::registry::{Registry, RunEntry, creation_order};
 use super::{Daemon, DaemonError, RunView, StartRun};
 use crate::config::{DaemonConfig, HEARTBEAT_WINDOW_RANGE_S, RecordingConfig};
-use crate::recorder::{Manifest, RecordingWriter};
+use crate::recorder::{self, Manifest, RecordingWriter};
 use crate::run::{self, ClockMode, Deadman, FinalReport, Watchdogs};
 use crate::telemetry::Hub;
 use crate::wall_clock::unix_now;
@@ -227,8 +227,15 @@ impl Daemon {
     fn launch(&self, reg: &mut Registry, plan: RunPlan) -> Result<RunView, DaemonError> {
         let runs_dir = self.config.server.data_dir.join("runs");
         check_free_space(&runs_dir, &self.config.recording)?;
-        let run_id = self.new_id("run");
-        let recording_path = runs_dir.join(format!("{run_id}.jsonl"));
+        // Recordings are created new, never over a file: skip the ids an earlier daemon
+        // on this data dir used (until the run catalog keeps the counter).
+        let (run_id, recording_path) = loop {
+            let id = self.new_id("run");
+            let path = runs_dir.join(format!("{id}.{}", recorder::FILE_EXTENSION));
+            if !path.exists() {
+                break (id, path);
+            }
+        };
         let total_ticks = plan.engine.total_ticks();
         let period_s = plan.engine.period_s();
         let manifest = Manifest::new(
@@ -245,8 +252,12 @@ impl Daemon {
             plan.force_limit_n,
             unix_now(),
         );
-        let writer = RecordingWriter::create(&recording_path, &manifest)
-            .map_err(|e| DaemonError::Internal(e.to_string()))?;
+        let writer = RecordingWriter::create_with_flush_interval(
+            &recording_path,
+            &manifest,
+            self.config.recording.flush_interval(),
+        )
+        .map_err(|e| DaemonError::Internal(e.to_string()))?;
         let heartbeat = plan
             .heartbeat_window_s
             .map(|window_s| Arc::new(Deadman::new(Duration::from_secs_f64(window_s))));
