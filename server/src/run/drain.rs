@@ -173,13 +173,13 @@ mod tests {
 
     #[test]
     fn a_recording_error_fails_only_what_would_have_completed() {
-        let e = Some("recording r.jsonl: No space left on device (os error 28)");
+        let e = Some("recording run-7.mcap: No space left on device (os error 28)");
         assert_eq!(
             blame(EndReason::Completed, None, e),
             (
                 EndReason::RecordingFailed,
                 Some(
-                    "recording failed: recording r.jsonl: No space left on device (os error 28)"
+                    "recording failed: recording run-7.mcap: No space left on device (os error 28)"
                         .into()
                 )
             )
@@ -193,7 +193,7 @@ mod tests {
             (
                 EndReason::RecordingFailed,
                 Some(
-                    "halted at tick 7: recording r.jsonl: No space left on device (os error 28)"
+                    "halted at tick 7: recording run-7.mcap: No space left on device (os error 28)"
                         .into()
                 )
             )

@@ -20,7 +20,7 @@ struct FailingSink {
     fail_finish: bool,
 }
 
-const ENOSPC: &str = "recording run.jsonl: No space left on device (os error 28)";
+const ENOSPC: &str = "recording run-7.mcap: No space left on device (os error 28)";
 
 impl SampleSink for FailingSink {
     fn sample(&mut self, _sample: &ckcm_engine::Sample<2>) -> Result<(), String> {
@@ -33,7 +33,7 @@ impl SampleSink for FailingSink {
 
     fn finish(self, _end: &EndRecord) -> Result<(), String> {
         if self.fail_finish {
-            Err("recording run.jsonl: Input/output error (os error 5)".into())
+            Err("recording run-7.mcap: Input/output error (os error 5)".into())
         } else {
             Ok(())
         }
@@ -118,6 +118,6 @@ fn a_failed_close_fails_a_run_that_would_have_completed() {
     assert_eq!((end.ticks, end.halt), (500, None));
     assert_eq!(
         end.fault.as_deref(),
-        Some("recording failed: recording run.jsonl: Input/output error (os error 5)")
+        Some("recording failed: recording run-7.mcap: Input/output error (os error 5)")
     );
 }
