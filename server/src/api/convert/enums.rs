@@ -135,9 +135,11 @@ impl ToProto for HaltRule {
     }
 }
 
-impl From<EndReason> for pb::EndReason {
-    fn from(r: EndReason) -> Self {
-        match r {
+impl ToProto for EndReason {
+    type Proto = pb::EndReason;
+
+    fn to_proto(&self) -> pb::EndReason {
+        match self {
             EndReason::Completed => pb::EndReason::Completed,
             EndReason::Stopped => pb::EndReason::Stopped,
             EndReason::Fault => pb::EndReason::Fault,

@@ -56,7 +56,7 @@ impl From<&RigView> for pb::Rig {
             }),
             latched: latch.as_ref().map(|l| pb::LatchedFault {
                 run_id: l.run_id.clone(),
-                end_reason: pb::EndReason::from(l.reason).into(),
+                end_reason: l.reason.to_proto().into(),
                 halt: l.halt.as_ref().map(Halt::to_proto),
                 fault: l.fault.clone().unwrap_or_default(),
             }),
@@ -139,8 +139,11 @@ fn metrics(m: &MetricsSummary, ticks: u64) -> pb::Metrics {
     }
 }
 
-impl From<&TimingStats> for pb::LoopTiming {
-    fn from(t: &TimingStats) -> Self {
+impl ToProto for TimingStats {
+    type Proto = pb::LoopTiming;
+
+    fn to_proto(&self) -> pb::LoopTiming {
+        let t = self;
         pb::LoopTiming {
             samples: t.samples,
             period_error_p50_s: t.p50_s,
@@ -159,7 +162,7 @@ impl From<&RunView> for pb::Run {
         let (state, reason, fault, summary, timing, ticks) = match &r.ended {
             Some(end) => (
                 pb::RunState::Ended,
-                pb::EndReason::from(end.reason),
+                end.reason.to_proto(),
                 end.fault.clone().unwrap_or_default(),
                 end.metrics.clone(),
                 end.timing,
@@ -193,7 +196,7 @@ impl From<&RunView> for pb::Run {
                 done as f64 / r.total_ticks as f64
             },
             metrics: Some(metrics(&summary, ticks)),
-            timing: Some((&timing).into()),
+            timing: Some(timing.to_proto()),
             telemetry_dropped: r.telemetry_dropped,
             recording_path: r.recording_path.display().to_string(),
             started_unix_s: r.started_unix_s,

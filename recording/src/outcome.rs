@@ -1,0 +1,165 @@
+//! How a run ended: the types the run threads produce at the end of a run, the recorder
+//! stores as a recording's end line, and the API reports.
+//!
+//! It depends only on the engine's halt and metrics types. The daemon's `outcome` module
+//! re-exports it for the run threads; the recording's end event stores it.
+
+use serde::{Deserialize, Deserializer, Serialize};
+
+use ckcm_engine::{Halt, HaltRule, MetricsSummary};
+
+/// Metrics whose floats serde_json wrote as `null` (NaN, ±∞) read back as NaN (the
+/// samples' floats go through [`ckcm_engine::json_float`]).
+mod lenient {
+    use super::*;
+
+    fn nan(v: Option<f64>) -> f64 {
+        v.unwrap_or(f64::NAN)
+    }
+
+    fn nans(v: Vec<Option<f64>>) -> Vec<f64> {
+        v.into_iter().map(nan).collect()
+    }
+
+    #[derive(Deserialize)]
+    struct Metrics {
+        aate_mm: Vec<Option<f64>>,
+        aase_mm: Vec<Option<f64>>,
+        aace_mm: Vec<Option<f64>>,
+        aaee_n: Option<Vec<Option<f64>>>,
+        rms_e_mm: Vec<Option<f64>>,
+        max_abs_e_mm: Vec<Option<f64>>,
+        max_abs_force_n: Option<f64>,
+        chattering_n: Vec<Option<f64>>,
+    }
+
+    pub fn metrics<'de, D: Deserializer<'de>>(d: D) -> Result<MetricsSummary, D::Error> {
+        let m = Metrics::deserialize(d)?;
+        Ok(MetricsSummary {
+            aate_mm: nans(m.aate_mm),
+            aase_mm: nans(m.aase_mm),
+            aace_mm: nans(m.aace_mm),
+            aaee_n: m.aaee_n.map(nans),
+            rms_e_mm: nans(m.rms_e_mm),
+            max_abs_e_mm: nans(m.max_abs_e_mm),
+            max_abs_force_n: nan(m.max_abs_force_n),
+            chattering_n: nans(m.chattering_n),
+        })
+    }
+}
+
+/// Loop timing statistics of a run (REALTIME; zeros for ACCELERATED).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TimingStats {
+    /// Ticks measured.
+    pub samples: u64,
+    /// Period error percentiles and maximum, s.
+    pub p50_s: f64,
+    /// 99th percentile, s.
+    pub p99_s: f64,
+    /// 99.9th percentile, s.
+    pub p999_s: f64,
+    /// Maximum, s.
+    pub max_s: f64,
+    /// Ticks that ended after the next deadline.
+    pub overruns: u64,
+    /// Ticks that started a whole period or more late.
+    pub missed_ticks: u64,
+}
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EndReason {
+    /// Every tick ran.
+    Completed,
+    /// A client stopped it.
+    Stopped,
+    /// The plant faulted.
+    Fault,
+    /// The daemon shut down.
+    Shutdown,
+    /// The telemetry queue overflowed (REALTIME).
+    Overflow,
+    /// An operator pressed the e-stop.
+    Estop,
+    /// The client session's heartbeat lapsed.
+    HeartbeatLost,
+    /// The lease the run was started under was not retained.
+    LeaseLost,
+    /// Another operator took the lease over.
+    LeaseRevoked,
+    /// A safety limit tripped (see `halt`).
+    LimitTrip,
+    /// The recording could not be written or closed (`fault` names the error).
+    RecordingFailed,
+}
+
+impl EndReason {
+    /// Whether the rig stays latched after this end until an explicit reset.
+    pub fn latches(self) -> bool {
+        !matches!(
+            self,
+            EndReason::Completed | EndReason::Stopped | EndReason::Shutdown
+        )
+    }
+}
+
+/// The end of a run as a recording's last line stores it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EndRecord {
+    /// Why the run ended.
+    pub reason: EndReason,
+    /// The fault, for `fault`.
+    pub fault: Option<String>,
+    /// Ticks run (= sample lines written).
+    pub ticks: u64,
+    /// Final metrics.
+    #[serde(deserialize_with = "lenient::metrics")]
+    pub metrics: MetricsSummary,
+    /// Loop timing.
+    pub timing: TimingStats,
+    /// Why the safe state was applied: rule, tick, trigger tick, values.
+    #[serde(default)]
+    pub halt: Option<Halt>,
+    /// Ticks with a saturated force, per joint.
+    #[serde(default)]
+    pub saturated_ticks: [u64; 2],
+}
+
+/// The end reason of a halt rule.
+pub fn end_reason(rule: HaltRule) -> EndReason {
+    match rule {
+        HaltRule::EStop => EndReason::Estop,
+        HaltRule::HeartbeatLost => EndReason::HeartbeatLost,
+        HaltRule::LeaseLost => EndReason::LeaseLost,
+        HaltRule::LeaseRevoked => EndReason::LeaseRevoked,
+        HaltRule::Stopped => EndReason::Stopped,
+        HaltRule::Shutdown => EndReason::Shutdown,
+        HaltRule::RecordingFailed => EndReason::RecordingFailed,
+        _ => EndReason::LimitTrip,
+    }
+}
+
+/// A halt in words: the rule, where, and the values.
+pub fn describe_halt(halt: &Halt) -> String {
+    let joint = halt
+        .joint
+        .map(|j| format!(" joint {}", j + 1))
+        .unwrap_or_default();
+    let values = match halt.rule {
+        HaltRule::HeartbeatLost | HaltRule::LeaseLost => format!(
+            ": noticed {:.6} s after its {:.3} s window",
+            halt.value, halt.bound
+        ),
+        HaltRule::NonFinite => format!(": value {}", halt.value),
+        r if r.is_trip() => format!(": value {}, bound {}", halt.value, halt.bound),
+        _ => String::new(),
+    };
+    format!(
+        "{} at tick {} (triggered at tick {}){joint}{values}",
+        halt.rule.describe(),
+        halt.tick,
+        halt.trigger_tick
+    )
+}
