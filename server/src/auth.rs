@@ -5,7 +5,7 @@
 //! Classification is by the HTTP/2 path `/package.Service/Method`:
 //! `/grpc.health.v1.Health/*` is open to everyone (readiness probes);
 //! `/grpc.reflection.*` and every method whose name begins with the word `Get`, `List`,
-//! `Wait`, `Subscribe`, `Read` or `Export` need [`Role::Viewer`]; every other method needs
+//! `Wait`, `Subscribe`, `Read`, `Export` or `Download` need [`Role::Viewer`]; every other method needs
 //! [`Role::Operator`] (default deny). With no tokens configured, authentication is off and
 //! every call runs as the operator `anonymous`.
 
@@ -101,7 +101,15 @@ pub enum Access {
 }
 
 /// Method-name verbs that only read.
-const READ_VERBS: [&str; 6] = ["Get", "List", "Wait", "Subscribe", "Read", "Export"];
+const READ_VERBS: [&str; 7] = [
+    "Get",
+    "List",
+    "Wait",
+    "Subscribe",
+    "Read",
+    "Export",
+    "Download",
+];
 
 /// What the call on `path` (`/package.Service/Method`) needs.
 pub fn required_access(path: &str) -> Access {
@@ -384,6 +392,8 @@ mod tests {
             "/ckcm.v1.TelemetryService/Subscribe",
             "/ckcm.v1.RecordingService/ReadRecording",
             "/ckcm.v1.RecordingService/ExportCsv",
+            "/ckcm.v1.RecordingService/ExportJsonl",
+            "/ckcm.v1.RecordingService/DownloadRecording",
             "/grpc.reflection.v1.ServerReflection/ServerReflectionInfo",
             "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo",
         ] {
@@ -392,6 +402,7 @@ mod tests {
         for path in [
             "/ckcm.v1.RunService/StartRun",
             "/ckcm.v1.RunService/StopRun",
+            "/ckcm.v1.RunService/DeleteRun",
             "/ckcm.v1.ControllerService/CreateController",
             "/ckcm.v1.ControllerService/UpdateController",
             "/ckcm.v1.ControllerService/DeleteController",

@@ -102,7 +102,7 @@ pub async fn get_run(ch: &Channel, run_id: &str) -> Result<pb::Run, Status> {
 
 /// Every run the daemon knows.
 pub async fn list_runs(ch: &Channel) -> Vec<pb::Run> {
-    let request = pb::ListRunsRequest {};
+    let request = pb::ListRunsRequest::default();
     let listed = message(RunServiceClient::new(ch.clone()).list_runs(request)).await;
     listed.expect("ListRuns").runs
 }

@@ -93,7 +93,7 @@ pub async fn call(service: &str, method: &str, variant: usize, ch: Ch) -> Result
             send(ch, p, false, request).await
         }
         "GetRun" => send(ch, p, false, pb::GetRunRequest { run_id }).await,
-        "ListRuns" => send(ch, p, false, pb::ListRunsRequest {}).await,
+        "ListRuns" => send(ch, p, false, pb::ListRunsRequest::default()).await,
         "WaitRun" => send(ch, p, false, pb::WaitRunRequest { run_id }).await,
         "Subscribe" => {
             let request = pb::SubscribeRequest {

@@ -35,7 +35,7 @@ async fn sigterm_applies_the_safe_state_and_nothing_restarts() {
     let d2 = daemon("sigterm-restart").await;
     let ch2 = d2.channel().await;
     let runs = RunServiceClient::new(ch2)
-        .list_runs(pb::ListRunsRequest {})
+        .list_runs(pb::ListRunsRequest::default())
         .await
         .unwrap()
         .into_inner();

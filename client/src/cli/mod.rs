@@ -244,6 +244,15 @@ pub enum RecordingsCommand {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Downloads a run's MCAP recording file, byte for byte (open it in Foxglove, or read
+    /// it with Python's `mcap` package). The file appears at --out only when complete.
+    Download {
+        /// Run id.
+        run: String,
+        /// Output file (refused if it exists).
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 /// `ckcmctl paper`: the comparison's modelling choices, each applied to all five laws.

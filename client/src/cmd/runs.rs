@@ -62,7 +62,10 @@ pub async fn runs(s: &Session, command: &RunsCommand) -> Result<(), Failure> {
             show(&s.call(client.get_run(request)).await?, s.json);
         }
         RunsCommand::List => {
-            let list = s.call(client.list_runs(pb::ListRunsRequest {})).await?.runs;
+            let list = s
+                .call(client.list_runs(pb::ListRunsRequest::default()))
+                .await?
+                .runs;
             print_list(s.json, "runs", &list, output::run_json, output::run_rows);
         }
         // Not bounded by --timeout: a run takes as long as it takes.

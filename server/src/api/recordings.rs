@@ -33,6 +33,8 @@ where
 impl pb::recording_service_server::RecordingService for Api {
     type ReadRecordingStream = ReceiverStream<Result<pb::SampleBatch, Status>>;
     type ExportCsvStream = ReceiverStream<Result<pb::CsvChunk, Status>>;
+    type ExportJsonlStream = ReceiverStream<Result<pb::JsonlChunk, Status>>;
+    type DownloadRecordingStream = ReceiverStream<Result<pb::FileChunk, Status>>;
 
     async fn read_recording(
         &self,
@@ -53,6 +55,28 @@ impl pb::recording_service_server::RecordingService for Api {
         let chunks = self.daemon.export_csv(&run_id).await?;
         Ok(Response::new(stream(chunks, |text| pb::CsvChunk {
             data: text.into_bytes(),
+        })))
+    }
+
+    async fn export_jsonl(
+        &self,
+        _request: Request<pb::ExportJsonlRequest>,
+    ) -> Reply<Self::ExportJsonlStream> {
+        // PLACEHOLDER (issue 10, exports).
+        Err(Status::unimplemented("ExportJsonl is not built yet"))
+    }
+
+    async fn download_recording(
+        &self,
+        request: Request<pb::DownloadRecordingRequest>,
+    ) -> Reply<Self::DownloadRecordingStream> {
+        let pb::DownloadRecordingRequest { run_id } = request.into_inner();
+        let run_id = id("run_id", run_id)?;
+        let file = self.daemon.recording_file(&run_id)?;
+        Ok(Response::new(stream(file, |piece| pb::FileChunk {
+            offset: piece.offset,
+            data: piece.data,
+            total_bytes: piece.total_bytes,
         })))
     }
 }

@@ -53,9 +53,28 @@ impl pb::run_service_server::RunService for Api {
         &self,
         request: Request<pb::ListRunsRequest>,
     ) -> Reply<pb::ListRunsResponse> {
-        let pb::ListRunsRequest {} = request.into_inner();
-        let runs = self.daemon.list_runs().iter().map(pb::Run::from).collect();
-        reply(pb::ListRunsResponse { runs })
+        // PLACEHOLDER (issue 10, the catalog): paging and filters are being built.
+        let pb::ListRunsRequest {
+            page_size: _,
+            page_token: _,
+            rig_id: _,
+            states: _,
+            order: _,
+        } = request.into_inner();
+        let runs: Vec<pb::Run> = self.daemon.list_runs().iter().map(pb::Run::from).collect();
+        reply(pb::ListRunsResponse {
+            total_size: runs.len() as u64,
+            runs,
+            next_page_token: String::new(),
+        })
+    }
+
+    async fn delete_run(
+        &self,
+        _request: Request<pb::DeleteRunRequest>,
+    ) -> Reply<pb::DeleteRunResponse> {
+        // PLACEHOLDER (issue 10, the catalog).
+        Err(Status::unimplemented("DeleteRun is not built yet"))
     }
 
     async fn wait_run(&self, request: Request<pb::WaitRunRequest>) -> Reply<pb::Run> {

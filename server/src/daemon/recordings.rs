@@ -14,6 +14,9 @@ pub const REPLAY_BATCH: usize = 1024;
 /// CSV text is handed out in chunks of at least this many bytes (the last one excepted).
 const CSV_CHUNK: usize = 1 << 16;
 
+/// A recording file is handed out in pieces of this many bytes (the last one excepted).
+pub const FILE_PIECE: usize = 1 << 18;
+
 impl Daemon {
     /// The whole recording of an ended run.
     pub async fn read_recording(&self, run_id: &str) -> Result<Recording, DaemonError> {
@@ -35,6 +38,71 @@ impl Daemon {
             samples: self.read_recording(run_id).await?.samples.into_iter(),
             pending: Some(String::from(CSV_HEADER)),
         })
+    }
+}
+
+impl Daemon {
+    /// The recording file of an ended run, opened, to hand out byte for byte.
+    pub fn recording_file(&self, run_id: &str) -> Result<FilePieces, DaemonError> {
+        let path = self.recording_path(run_id)?;
+        let file = std::fs::File::open(&path).map_err(|e| {
+            DaemonError::Internal(format!(
+                "cannot open the recording of run `{run_id}` ({}): {e}",
+                path.display()
+            ))
+        })?;
+        let total_bytes = file
+            .metadata()
+            .map_err(|e| DaemonError::Internal(format!("recording {}: {e}", path.display())))?
+            .len();
+        Ok(FilePieces {
+            file,
+            offset: 0,
+            total_bytes,
+        })
+    }
+}
+
+/// One piece of a recording file.
+#[derive(Debug)]
+pub struct FilePiece {
+    /// Where it goes in the file, bytes from its start.
+    pub offset: u64,
+    /// Its bytes.
+    pub data: Vec<u8>,
+    /// The file's size when it was opened.
+    pub total_bytes: u64,
+}
+
+/// A recording file read [`FILE_PIECE`] bytes at a time, as the consumer asks: memory
+/// held is one piece, whatever the file's size. Stops at the size the file had when it
+/// was opened (an ended run's file no longer grows).
+pub struct FilePieces {
+    file: std::fs::File,
+    offset: u64,
+    total_bytes: u64,
+}
+
+impl Iterator for FilePieces {
+    type Item = FilePiece;
+
+    fn next(&mut self) -> Option<FilePiece> {
+        use std::io::Read as _;
+        let left = self.total_bytes.saturating_sub(self.offset);
+        if left == 0 {
+            return None;
+        }
+        let mut data = vec![0; left.min(FILE_PIECE as u64) as usize];
+        // A read error or a file that shrank ends the stream; the client sees fewer
+        // bytes than `total_bytes` and reports it.
+        self.file.read_exact(&mut data).ok()?;
+        let piece = FilePiece {
+            offset: self.offset,
+            data,
+            total_bytes: self.total_bytes,
+        };
+        self.offset += piece.data.len() as u64;
+        Some(piece)
     }
 }
 

@@ -97,7 +97,7 @@ impl Harness {
         let runs = self
             .call(RunService::list_runs(
                 &self.api,
-                Request::new(pb::ListRunsRequest {}),
+                Request::new(pb::ListRunsRequest::default()),
             ))
             .expect("list runs")
             .runs

@@ -152,7 +152,7 @@ fn malformed_requests_are_refused_by_name_and_change_nothing() {
     let runs = h
         .call(RunService::list_runs(
             &h.api,
-            Request::new(pb::ListRunsRequest {}),
+            Request::new(pb::ListRunsRequest::default()),
         ))
         .expect("list runs")
         .runs;

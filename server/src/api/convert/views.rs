@@ -213,6 +213,10 @@ impl From<&RunView> for pb::Run {
                 .to_vec(),
             heartbeat_window_s: r.heartbeat_window_s.unwrap_or(0.0),
             lease_id: r.lease_id.clone().unwrap_or_default(),
+            // PLACEHOLDER (issue 10): the spec in effect, updates, file size.
+            spec: None,
+            updates: 0,
+            recording_bytes: 0,
         }
     }
 }
