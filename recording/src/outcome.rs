@@ -125,6 +125,13 @@ pub struct EndRecord {
     /// Ticks with a saturated force, per joint.
     #[serde(default)]
     pub saturated_ticks: [u64; 2],
+    /// Mid-run controller updates the run took (each an `update` event of the recording).
+    #[serde(default)]
+    pub updates: u64,
+    /// The law, gains and options in effect at the end, when an update changed them
+    /// (`None`: the manifest's).
+    #[serde(default)]
+    pub controller: Option<ckcm_control::ControllerConfig>,
 }
 
 /// The end reason of a halt rule.

@@ -45,6 +45,8 @@ fn end_record(engine: &SimulatedEngine, ticks: u64) -> EndRecord {
         timing: TimingStats::default(),
         halt: None,
         saturated_ticks: [0, 0],
+        updates: 0,
+        controller: None,
     }
 }
 

@@ -88,15 +88,20 @@ impl Daemon {
                                 "run `{run_id}` is not taking commands; try again"
                             ))
                         })?;
-                    Some(answer)
+                    Some((run_id.to_owned(), answer))
                 }
                 None => None,
             }
         };
+        let mut run_id = None;
         let effective = match pending {
             None => None,
-            Some(answer) => match tokio::time::timeout(Duration::from_secs(5), answer).await {
-                Ok(Ok((Some(tick), _old))) => Some(tick),
+            Some((run, answer)) => match tokio::time::timeout(Duration::from_secs(5), answer).await
+            {
+                Ok(Ok((Some(tick), _old))) => {
+                    run_id = Some(run);
+                    Some(tick)
+                }
                 Ok(Ok((None, _))) => {
                     return Err(DaemonError::InvalidArgument(
                         "spec.period_s: cannot change while the controller runs".into(),
@@ -113,6 +118,9 @@ impl Daemon {
             },
         };
         let mut reg = self.registry();
+        if let Some(run_id) = &run_id {
+            reg.note_update(run_id, config.clone());
+        }
         reg.controller_mut(id)?.config = config;
         let view = reg.controller_view(id).expect("present");
         Ok((view, effective))

@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
-use ckcm_control::{ControllerConfig, LawKind};
+use ckcm_control::ControllerConfig;
 
 use super::error::{DaemonError, echo};
 use super::views::{ControllerView, EstopRecord, Latch, LeaseView, RigView, RunView};
@@ -96,7 +96,6 @@ pub(super) struct ControllerEntry {
 pub(super) struct RunEntry {
     pub(super) rig_id: String,
     pub(super) controller_id: String,
-    pub(super) law: LawKind,
     pub(super) clock: ClockMode,
     pub(super) period_s: f64,
     pub(super) total_ticks: u64,
@@ -104,6 +103,10 @@ pub(super) struct RunEntry {
     pub(super) handle: RunHandle,
     pub(super) heartbeat: Option<Arc<Deadman>>,
     pub(super) lease_id: Option<String>,
+    /// The law, gains and options in effect: the start's, then each accepted update's.
+    pub(super) spec: ControllerConfig,
+    /// Accepted mid-run updates.
+    pub(super) updates: u64,
 }
 
 impl RunEntry {
@@ -267,6 +270,14 @@ impl Registry {
         })
     }
 
+    /// Records an update run `run_id` took: its parameters are in effect from now on.
+    pub(super) fn note_update(&mut self, run_id: &str, spec: ControllerConfig) {
+        if let Some(run) = self.runs.get_mut(run_id) {
+            run.spec = spec;
+            run.updates += 1;
+        }
+    }
+
     /// The run `id` as handlers see it.
     pub(super) fn run_view(&self, id: &str) -> Result<RunView, DaemonError> {
         let r = self.run(id)?;
@@ -275,7 +286,9 @@ impl Registry {
             id: id.to_owned(),
             rig_id: r.rig_id.clone(),
             controller_id: r.controller_id.clone(),
-            law: r.law,
+            law: r.spec.law.kind(),
+            spec: r.spec.clone(),
+            updates: r.updates,
             clock: r.clock,
             period_s: r.period_s,
             total_ticks: r.total_ticks,

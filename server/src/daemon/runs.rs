@@ -280,7 +280,6 @@ impl Daemon {
             RunEntry {
                 rig_id: plan.rig_id,
                 controller_id: plan.controller_id,
-                law: plan.controller.law.kind(),
                 clock: plan.clock,
                 period_s,
                 total_ticks,
@@ -288,6 +287,8 @@ impl Daemon {
                 handle,
                 heartbeat,
                 lease_id: plan.lease_id,
+                spec: plan.controller.clone(),
+                updates: 0,
             },
         );
         reg.run_view(&run_id)

@@ -95,8 +95,12 @@ pub struct RunView {
     pub rig_id: String,
     /// Controller.
     pub controller_id: String,
-    /// Law.
+    /// Law in effect (the law of `spec`).
     pub law: LawKind,
+    /// Law, gains and options in effect now.
+    pub spec: ControllerConfig,
+    /// Accepted mid-run updates.
+    pub updates: u64,
     /// Pacing.
     pub clock: ClockMode,
     /// Period, s.

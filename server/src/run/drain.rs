@@ -76,6 +76,9 @@ pub(super) fn drain_and_finish<W: SampleSink>(
         timing: live.timing,
         halt,
         saturated_ticks: live.saturated_ticks,
+        // PLACEHOLDER (issue 10, updates): the drain counts the update events it writes.
+        updates: 0,
+        controller: None,
     };
     if let Some(w) = writer
         && let Err(e) = w.finish(&end)

@@ -213,9 +213,9 @@ impl From<&RunView> for pb::Run {
                 .to_vec(),
             heartbeat_window_s: r.heartbeat_window_s.unwrap_or(0.0),
             lease_id: r.lease_id.clone().unwrap_or_default(),
-            // PLACEHOLDER (issue 10): the spec in effect, updates, file size.
-            spec: None,
-            updates: 0,
+            spec: Some(r.spec.to_proto()),
+            updates: r.updates,
+            // PLACEHOLDER (issue 10, catalog): the file's size.
             recording_bytes: 0,
         }
     }
