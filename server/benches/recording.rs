@@ -149,6 +149,19 @@ fn in_process(reps: usize, scratch: &Path) -> (f64, f64) {
         })
         .collect();
     let baseline = line("(a) engine alone, no recording", &mut times);
+    // What StartRun does before the first tick, besides the file: the engine is built
+    // (it checks the whole desired path).
+    let mut times: Vec<Duration> = (0..reps)
+        .map(|_| {
+            let t0 = Instant::now();
+            black_box(engine());
+            t0.elapsed()
+        })
+        .collect();
+    line(
+        "    building the engine (paper_engine), not in (a)",
+        &mut times,
+    );
 
     // (b) engine + writer on the same thread.
     let path = scratch.join("b.mcap");
