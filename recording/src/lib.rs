@@ -8,6 +8,7 @@
 //! shortest round-trip form; a non-finite metric is `null` and reads back as NaN.
 
 mod csv;
+mod jsonl;
 pub mod outcome;
 mod proto;
 mod reader;
@@ -21,8 +22,9 @@ use crate::outcome::EndRecord;
 use ckcm_engine::Sample;
 
 pub use self::csv::{CSV_HEADER, csv_line};
+pub use self::jsonl::{push_jsonl_event, push_jsonl_item, push_jsonl_sample};
 pub use self::proto::{SampleDecodeError, fill_proto, sample_from_proto, sample_to_proto};
-pub use self::reader::read;
+pub use self::reader::{RecordedEvent, RecordingItem, RecordingReader, read};
 pub use self::writer::{DEFAULT_FLUSH_INTERVAL, RecordingWriter};
 
 /// The file name extension of a recording.

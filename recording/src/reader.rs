@@ -1,19 +1,32 @@
-//! Reads a recording back: the file is read front to back with MCAP's linear reader, so
-//! neither the summary nor the footer is needed, and a file cut short (a killed daemon,
-//! a full disk) yields every sample of every complete chunk and no end record.
+//! Reads a recording back incrementally: [`RecordingReader`] walks the file front to
+//! back, one record at a time, so neither the summary nor the footer is needed, and
+//! holds at most one chunk (its compressed bytes and its decompressed records, each
+//! ≤ about 1 MiB) whatever the file's size. A file cut short (a killed daemon, a full
+//! disk) yields every item of every complete chunk; a chunk is checked against its CRC
+//! before any of its messages is handed out. A file that is still being written can be
+//! followed with [`RecordingReader::resume`]. [`read`] loads a whole recording.
 
 use std::collections::HashMap;
 use std::fs::File;
-use std::io::Read;
-use std::path::Path;
+use std::io::{BufReader, Read, Seek, SeekFrom};
+use std::path::{Path, PathBuf};
 
-use mcap::McapError;
-use mcap::records::Record;
-use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
+use mcap::records::{Record, op};
 use prost::Message as _;
+use serde::Deserialize;
 
-use super::{EVENTS_TOPIC, Event, Recording, RecordingError, SAMPLES_TOPIC, sample_from_proto};
+use super::sample_from_proto;
+use super::{EVENTS_TOPIC, Event, Manifest, Recording, RecordingError, SAMPLES_TOPIC};
+use ckcm_engine::Sample;
 use ckcm_proto::v1 as pb;
+
+/// The largest record (or decompressed chunk) the reader accepts: far above what the
+/// writer makes (its chunks end at 1 MiB), so a corrupt length cannot make it allocate
+/// gigabytes.
+const RECORD_LIMIT: u64 = 16 << 20;
+
+/// An MCAP record's opcode and length: 1 + 8 bytes.
+const RECORD_HEADER: usize = 9;
 
 /// What a channel of the file carries.
 #[derive(Clone, Copy)]
@@ -22,80 +35,577 @@ enum Topic {
     Events,
 }
 
-/// Reads a whole recording: its manifest, every sample of every complete chunk in file
-/// order, and the end record if the writer finished.
-pub fn read(path: &Path) -> Result<Recording, RecordingError> {
-    let io = |source| RecordingError::Io {
-        path: path.to_path_buf(),
-        source,
-    };
-    let format = |message: String| RecordingError::Format {
-        path: path.to_path_buf(),
-        message,
-    };
-    let mut file = File::open(path).map_err(io)?;
-    // A chunk's CRC is checked before any of its messages is handed out: a chunk the
-    // writer never finished is not read at all, rather than read in part.
-    let mut reader = LinearReader::new_with_options(
-        LinearReaderOptions::default().with_prevalidate_chunk_crcs(true),
-    );
-    let mut topics = HashMap::new();
-    let mut manifest = None;
-    let mut samples = Vec::new();
-    let mut end = None;
-    while let Some(event) = reader.next_event() {
-        let (opcode, data) = match event {
-            Ok(LinearReadEvent::ReadRequest(need)) => {
-                let read = file.read(reader.insert(need)).map_err(io)?;
-                reader.notify_read(read);
-                continue;
-            }
-            Ok(LinearReadEvent::Record { opcode, data }) => (opcode, data),
-            // The file ends inside a record: it was cut short; what came before stands.
-            Err(McapError::UnexpectedEof) => break,
-            Err(McapError::Io(e)) => return Err(io(e)),
-            Err(e) => return Err(format(e.to_string())),
+/// One event of the `/events` channel as the file has it: its kind and tick, and the
+/// JSON object itself, so kinds this build does not know pass through unchanged.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RecordedEvent {
+    /// `manifest`, `update`, `halt`, `end`, or a later kind.
+    pub kind: String,
+    /// The tick it takes effect at.
+    pub tick: u64,
+    /// The whole event, compact JSON on one line, as written.
+    pub json: String,
+}
+
+/// The part of an event the reader looks at.
+#[derive(Deserialize)]
+struct EventHead {
+    kind: String,
+    tick: u64,
+}
+
+/// One item of a recording, in file (and tick) order.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RecordingItem {
+    /// One tick's sample.
+    Sample(Sample<2>),
+    /// An event after the manifest (updates, halts, the end, later kinds).
+    Event(RecordedEvent),
+}
+
+/// Where the reader stands in the file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Position {
+    /// Records follow.
+    Reading,
+    /// The file ends inside a record (or between records, before the summary): cut
+    /// short, or still being written ([`RecordingReader::resume`] reads on).
+    Cut,
+    /// The data section ended: the writer finished the file.
+    Finished,
+    /// An error was returned; nothing more is read.
+    Failed,
+}
+
+/// Reads a recording one item at a time (see the module docs); an `Iterator` of
+/// [`RecordingItem`]s after the manifest.
+pub struct RecordingReader {
+    walker: Walker,
+    manifest: Manifest,
+}
+
+/// The file walked record by record, chunk by chunk.
+struct Walker {
+    path: PathBuf,
+    file: BufReader<File>,
+    /// Bytes from the file's start to the end of the last whole record consumed.
+    offset: u64,
+    /// One record's body as read from the file (a chunk: its compressed bytes).
+    record: Vec<u8>,
+    /// The current chunk's records, decompressed, and where the next one starts.
+    chunk: Vec<u8>,
+    chunk_pos: usize,
+    decompressor: zstd::bulk::Decompressor<'static>,
+    topics: HashMap<u16, Topic>,
+    position: Position,
+}
+
+impl RecordingReader {
+    /// Opens `path` and reads up to its manifest (the first event); the items after it
+    /// are read as [`Iterator::next`] asks.
+    pub fn open(path: &Path) -> Result<Self, RecordingError> {
+        let io = |source| RecordingError::Io {
+            path: path.to_path_buf(),
+            source,
         };
-        match mcap::parse_record(opcode, data).map_err(|e| format(e.to_string()))? {
+        let mut file = BufReader::with_capacity(1 << 16, File::open(path).map_err(io)?);
+        let mut magic = [0u8; 8];
+        // A file cut inside its magic has no chunk either: it has no manifest.
+        if file.read_exact(&mut magic).is_ok() && magic != mcap::MAGIC {
+            return Err(format_error(path, "not an MCAP file (bad magic)".into()));
+        }
+        let mut walker = Walker {
+            path: path.to_path_buf(),
+            file,
+            offset: magic.len() as u64,
+            record: Vec::new(),
+            chunk: Vec::new(),
+            chunk_pos: 0,
+            decompressor: zstd::bulk::Decompressor::new().map_err(io)?,
+            topics: HashMap::new(),
+            position: Position::Reading,
+        };
+        loop {
+            match walker.next_message()? {
+                Some(Message::Event(event)) if event.kind == "manifest" => {
+                    let Event::Manifest { manifest, .. } = serde_json::from_str(&event.json)
+                        .map_err(|e| format_error(path, format!("manifest event: {e}")))?
+                    else {
+                        return Err(format_error(path, "malformed manifest event".into()));
+                    };
+                    return Ok(RecordingReader {
+                        walker,
+                        manifest: *manifest,
+                    });
+                }
+                Some(_) => {
+                    return Err(format_error(path, "a message before the manifest".into()));
+                }
+                None => {
+                    return Err(format_error(
+                        path,
+                        "no manifest event (not a ckcm recording, or cut before its first chunk)"
+                            .into(),
+                    ));
+                }
+            }
+        }
+    }
+
+    /// The run's manifest.
+    pub fn manifest(&self) -> &Manifest {
+        &self.manifest
+    }
+
+    /// Whether the writer finished the file (its data section ended); `false` while
+    /// items remain, and at the end of a file cut short or still being written.
+    pub fn is_finished(&self) -> bool {
+        self.walker.position == Position::Finished
+    }
+
+    /// Bytes the reader's buffers hold (allocated capacity): one record and one
+    /// decompressed chunk, plus the file buffer; bounded by the largest chunk read,
+    /// never by the file's size.
+    pub fn buffer_bytes(&self) -> usize {
+        let w = &self.walker;
+        w.record.capacity() + w.chunk.capacity() + w.file.capacity()
+    }
+
+    /// Reads on after the end of a file that is still being written: goes back to the
+    /// end of the last whole record, so a record that was cut is read again whole.
+    pub fn resume(&mut self) -> Result<(), RecordingError> {
+        self.walker.resume()
+    }
+}
+
+impl Walker {
+    fn resume(&mut self) -> Result<(), RecordingError> {
+        if self.position == Position::Cut {
+            self.file
+                .seek(SeekFrom::Start(self.offset))
+                .map_err(|source| RecordingError::Io {
+                    path: self.path.clone(),
+                    source,
+                })?;
+            self.position = Position::Reading;
+        }
+        Ok(())
+    }
+
+    /// The next sample or event of the file, or `None` at its end (or its cut).
+    fn next_message(&mut self) -> Result<Option<Message>, RecordingError> {
+        loop {
+            if self.chunk_pos < self.chunk.len() {
+                let rest = &self.chunk[self.chunk_pos..];
+                let Some((opcode, len)) = record_header(rest) else {
+                    return Err(self.format("a chunk ends inside a record header".into()));
+                };
+                let end = RECORD_HEADER + len;
+                if rest.len() < end {
+                    return Err(self.format("a chunk ends inside a record".into()));
+                }
+                let (start, stop) = (self.chunk_pos + RECORD_HEADER, self.chunk_pos + end);
+                self.chunk_pos += end;
+                let body = std::mem::take(&mut self.chunk);
+                let message = self.inner_record(opcode, &body[start..stop]);
+                self.chunk = body;
+                match message? {
+                    Some(message) => return Ok(Some(message)),
+                    None => continue,
+                }
+            }
+            if self.position != Position::Reading {
+                return Ok(None);
+            }
+            let mut header = [0u8; RECORD_HEADER];
+            if self.file.read_exact(&mut header).is_err() {
+                self.position = Position::Cut;
+                return Ok(None);
+            }
+            let (opcode, len) = record_header(&header).expect("9 bytes");
+            if len as u64 > RECORD_LIMIT {
+                return Err(self.format(format!(
+                    "a record of {len} bytes (opcode {opcode:#04x}) is larger than any ckcm writes"
+                )));
+            }
+            if opcode == op::DATA_END || opcode == op::FOOTER {
+                self.position = Position::Finished;
+                return Ok(None);
+            }
+            self.record.clear();
+            self.record.reserve_exact(len);
+            let read = (&mut self.file)
+                .take(len as u64)
+                .read_to_end(&mut self.record)
+                .map_err(|source| RecordingError::Io {
+                    path: self.path.clone(),
+                    source,
+                })?;
+            if read < len {
+                // Cut inside this record: what came before stands.
+                self.position = Position::Cut;
+                return Ok(None);
+            }
+            self.offset += (RECORD_HEADER + len) as u64;
+            if opcode == op::CHUNK {
+                self.load_chunk()?;
+            } else {
+                let body = std::mem::take(&mut self.record);
+                let message = self.inner_record(opcode, &body);
+                self.record = body;
+                if let Some(message) = message? {
+                    return Ok(Some(message));
+                }
+            }
+        }
+    }
+
+    /// Decompresses the chunk in `record` into `chunk` and checks its CRC.
+    fn load_chunk(&mut self) -> Result<(), RecordingError> {
+        let Record::Chunk { header, data } = mcap::parse_record(op::CHUNK, &self.record)
+            .map_err(|e| self.format(format!("chunk at byte {}: {e}", self.offset)))?
+        else {
+            return Err(self.format("a chunk record that is not a chunk".into()));
+        };
+        if header.uncompressed_size > RECORD_LIMIT {
+            return Err(self.format(format!(
+                "a chunk of {} bytes is larger than any ckcm writes",
+                header.uncompressed_size
+            )));
+        }
+        self.chunk.clear();
+        self.chunk_pos = 0;
+        self.chunk.reserve_exact(header.uncompressed_size as usize);
+        match header.compression.as_str() {
+            "" => self.chunk.extend_from_slice(&data),
+            "zstd" => {
+                self.decompressor
+                    .decompress_to_buffer(&data, &mut self.chunk)
+                    .map_err(|e| RecordingError::Format {
+                        path: self.path.clone(),
+                        message: format!("chunk at byte {}: zstd: {e}", self.offset),
+                    })?;
+            }
+            other => {
+                return Err(self.format(format!("chunk compression `{other}` is not supported")));
+            }
+        }
+        let calculated = crc32fast::hash(&self.chunk);
+        if self.chunk.len() as u64 != header.uncompressed_size
+            || (header.uncompressed_crc != 0 && calculated != header.uncompressed_crc)
+        {
+            self.chunk.clear();
+            return Err(self.format(format!(
+                "chunk ending at byte {} fails its size or CRC check",
+                self.offset
+            )));
+        }
+        Ok(())
+    }
+
+    /// A channel is noted; a message of a known channel becomes a [`Message`].
+    fn inner_record(&mut self, opcode: u8, body: &[u8]) -> Result<Option<Message>, RecordingError> {
+        if opcode != op::CHANNEL && opcode != op::MESSAGE {
+            return Ok(None);
+        }
+        match mcap::parse_record(opcode, body).map_err(|e| self.format(e.to_string()))? {
             Record::Channel(channel) => {
                 let topic = match channel.topic.as_str() {
                     SAMPLES_TOPIC => Topic::Samples,
                     EVENTS_TOPIC => Topic::Events,
-                    _ => continue,
+                    _ => return Ok(None),
                 };
-                topics.insert(channel.id, topic);
+                self.topics.insert(channel.id, topic);
+                Ok(None)
             }
-            Record::Message { header, data } => match topics.get(&header.channel_id) {
+            Record::Message { header, data } => match self.topics.get(&header.channel_id) {
                 Some(Topic::Samples) => {
-                    let message = pb::Sample::decode(data.as_ref())
-                        .map_err(|e| format(format!("sample {}: {e}", samples.len())))?;
-                    let sample = sample_from_proto(&message)
-                        .map_err(|e| format(format!("sample {}: {e}", samples.len())))?;
-                    samples.push(sample);
+                    let sample = pb::Sample::decode(data.as_ref())
+                        .map_err(|e| e.to_string())
+                        .and_then(|m| sample_from_proto(&m).map_err(|e| e.to_string()))
+                        .map_err(|e| self.format(format!("sample {}: {e}", header.sequence)))?;
+                    Ok(Some(Message::Sample(sample)))
                 }
                 Some(Topic::Events) => {
-                    match serde_json::from_slice::<Event>(&data)
-                        .map_err(|e| format(format!("event: {e}")))?
-                    {
-                        Event::Manifest { manifest: m, .. } if manifest.is_none() => {
-                            manifest = Some(*m);
-                        }
-                        Event::Manifest { .. } => return Err(format("a second manifest".into())),
-                        Event::End { end: e, .. } => end = Some(*e),
-                        Event::Other => {}
-                    }
+                    let json = String::from_utf8(data.into_owned())
+                        .map_err(|e| self.format(format!("event: {e}")))?;
+                    let head: EventHead = serde_json::from_str(&json)
+                        .map_err(|e| self.format(format!("event: {e}")))?;
+                    Ok(Some(Message::Event(RecordedEvent {
+                        kind: head.kind,
+                        tick: head.tick,
+                        json,
+                    })))
                 }
-                None => {}
+                None => Ok(None),
             },
-            _ => {}
+            _ => Ok(None),
         }
     }
-    let manifest = manifest.ok_or_else(|| {
-        format("no manifest event (not a ckcm recording, or cut before its first chunk)".into())
-    })?;
+
+    fn format(&self, message: String) -> RecordingError {
+        format_error(&self.path, message)
+    }
+}
+
+/// A sample or an event, before the manifest is known.
+enum Message {
+    Sample(Sample<2>),
+    Event(RecordedEvent),
+}
+
+impl Iterator for RecordingReader {
+    type Item = Result<RecordingItem, RecordingError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        let w = &mut self.walker;
+        if w.position == Position::Failed {
+            return None;
+        }
+        let item = match w.next_message() {
+            Ok(None) => return None,
+            Ok(Some(Message::Sample(s))) => Ok(RecordingItem::Sample(s)),
+            Ok(Some(Message::Event(e))) if e.kind == "manifest" => {
+                Err(w.format("a second manifest".into()))
+            }
+            Ok(Some(Message::Event(e))) => Ok(RecordingItem::Event(e)),
+            Err(e) => Err(e),
+        };
+        if item.is_err() {
+            w.position = Position::Failed;
+            w.chunk = Vec::new();
+            w.chunk_pos = 0;
+        }
+        Some(item)
+    }
+}
+
+/// The opcode and body length at the start of `bytes`, if it holds a record header.
+fn record_header(bytes: &[u8]) -> Option<(u8, usize)> {
+    let header = bytes.get(..RECORD_HEADER)?;
+    let len = u64::from_le_bytes(header[1..].try_into().ok()?);
+    Some((header[0], usize::try_from(len).unwrap_or(usize::MAX)))
+}
+
+fn format_error(path: &Path, message: String) -> RecordingError {
+    RecordingError::Format {
+        path: path.to_path_buf(),
+        message,
+    }
+}
+
+/// Reads a whole recording: its manifest, every sample of every complete chunk in file
+/// order, and the end record if the writer finished. (It holds every sample: for long
+/// recordings iterate a [`RecordingReader`] instead.)
+pub fn read(path: &Path) -> Result<Recording, RecordingError> {
+    let mut reader = RecordingReader::open(path)?;
+    let mut samples = Vec::new();
+    let mut end = None;
+    for item in reader.by_ref() {
+        match item? {
+            RecordingItem::Sample(s) => samples.push(s),
+            RecordingItem::Event(e) if e.kind == "end" => {
+                if let Event::End { end: e, .. } = serde_json::from_str(&e.json)
+                    .map_err(|err| format_error(path, format!("end event: {err}")))?
+                {
+                    end = Some(*e);
+                }
+            }
+            RecordingItem::Event(_) => {}
+        }
+    }
     Ok(Recording {
-        manifest,
+        manifest: reader.manifest,
         samples,
         end,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::RecordingWriter;
+    use crate::outcome::{EndReason, EndRecord, TimingStats};
+    use ckcm_control::LawKind;
+    use ckcm_engine::SimulatedEngine;
+    use ckcm_engine::reproduction::{PaperOptions, paper_controller, paper_engine};
+    use std::time::Duration;
+
+    /// A paper run of `duration_s`, its manifest, and a fresh file path named after `test`.
+    fn run(duration_s: f64, test: &str) -> (SimulatedEngine, Manifest, PathBuf) {
+        let options = PaperOptions {
+            duration_s,
+            ..PaperOptions::default()
+        };
+        let engine = paper_engine(LawKind::SynTdeNftsmc, &options).unwrap();
+        let manifest = Manifest::new(
+            "r1",
+            "sim0",
+            "c1",
+            paper_controller(LawKind::SynTdeNftsmc, &options),
+            ckcm_plant_sim::SimConfig::default(),
+            ckcm_plant_sim::TrajectorySpec::Paper,
+            "accelerated",
+            duration_s,
+            options.period_s,
+            engine.total_ticks(),
+            None,
+            1_700_000_000.0,
+        );
+        let dir = std::env::temp_dir().join(format!("ckcm-reader-{test}-{}", std::process::id()));
+        std::fs::remove_dir_all(&dir).ok();
+        (engine, manifest, dir.join("run.mcap"))
+    }
+
+    fn end(engine: &SimulatedEngine, ticks: u64) -> EndRecord {
+        EndRecord {
+            reason: EndReason::Completed,
+            fault: None,
+            ticks,
+            metrics: engine.metrics().summary(),
+            timing: TimingStats::default(),
+            halt: None,
+            saturated_ticks: [0, 0],
+            updates: 0,
+            controller: None,
+        }
+    }
+
+    /// Writes a whole run (chunks end by size only) and returns its samples.
+    fn record(duration_s: f64, test: &str) -> (PathBuf, Vec<Sample<2>>) {
+        let (mut engine, manifest, path) = run(duration_s, test);
+        let mut writer =
+            RecordingWriter::create_with_flush_interval(&path, &manifest, Duration::MAX).unwrap();
+        let mut samples = Vec::new();
+        engine.run_to_end(|s| {
+            writer.sample(s).unwrap();
+            samples.push(*s);
+        });
+        writer.finish(&end(&engine, samples.len() as u64)).unwrap();
+        (path, samples)
+    }
+
+    fn samples_of(reader: RecordingReader) -> Vec<Sample<2>> {
+        reader
+            .filter_map(|item| match item.unwrap() {
+                RecordingItem::Sample(s) => Some(s),
+                RecordingItem::Event(_) => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_cut_file_yields_exactly_the_samples_of_its_complete_chunks() {
+        let (path, samples) = record(12.0, "cut");
+        let whole = std::fs::read(&path).unwrap();
+        // Where each chunk ends and how many samples it holds, from mcap's own summary.
+        let summary = mcap::Summary::read(&whole).unwrap().expect("a summary");
+        let mut chunks: Vec<(usize, usize)> = summary
+            .chunk_indexes
+            .iter()
+            .map(|index| {
+                let n = summary
+                    .stream_chunk(&whole, index)
+                    .unwrap()
+                    .filter(|m| m.as_ref().unwrap().channel.topic == SAMPLES_TOPIC)
+                    .count();
+                ((index.chunk_start_offset + index.chunk_length) as usize, n)
+            })
+            .collect();
+        chunks.sort();
+        assert!(chunks.len() >= 3, "{chunks:?}");
+        let cut = path.with_file_name("cut.mcap");
+        // The schemas' chunk, then the manifest's: a recording starts with the second.
+        let first_end = chunks[1].0;
+        let mut offsets: Vec<usize> = chunks
+            .iter()
+            .flat_map(|&(e, _)| [e - 1, e, e + 1])
+            .collect();
+        offsets.extend([first_end + 9, whole.len() / 3, whole.len() - 1, whole.len()]);
+        for offset in offsets
+            .into_iter()
+            .filter(|&o| o >= first_end && o <= whole.len())
+        {
+            std::fs::write(&cut, &whole[..offset]).unwrap();
+            let expected: usize = chunks
+                .iter()
+                .filter(|&&(e, _)| e <= offset)
+                .map(|&(_, n)| n)
+                .sum();
+            let got = samples_of(
+                RecordingReader::open(&cut)
+                    .unwrap_or_else(|e| panic!("cut at {offset} {chunks:?}: {e}")),
+            );
+            assert_eq!(got.len(), expected, "cut at byte {offset}");
+            assert_eq!(got[..], samples[..expected], "cut at byte {offset}");
+        }
+        std::fs::remove_dir_all(path.parent().unwrap()).ok();
+    }
+
+    #[test]
+    fn the_reader_holds_one_chunk_whatever_the_file_size() {
+        let (path, samples) = record(20.0, "memory");
+        assert!(
+            std::fs::metadata(&path).unwrap().len() > 3 << 20,
+            "several chunks"
+        );
+        let mut reader = RecordingReader::open(&path).unwrap();
+        let (mut n, mut most) = (0, 0);
+        while let Some(item) = reader.next() {
+            if let RecordingItem::Sample(s) = item.unwrap() {
+                assert_eq!(s, samples[n]);
+                n += 1;
+            }
+            most = most.max(reader.buffer_bytes());
+        }
+        assert_eq!(n, samples.len());
+        assert!(reader.is_finished());
+        // One compressed chunk and one decompressed chunk (each at most 1 MiB and one
+        // message), plus the 64 KiB file buffer.
+        let bound = 2 * ((1 << 20) + 4096) + (1 << 16);
+        assert!(most <= bound, "{most} bytes held, bound {bound}");
+        std::fs::remove_dir_all(path.parent().unwrap()).ok();
+    }
+
+    #[test]
+    fn a_file_being_written_is_followed_with_resume_without_a_hole_or_duplicate() {
+        let (mut engine, manifest, path) = run(0.3, "follow");
+        let mut writer =
+            RecordingWriter::create_with_flush_interval(&path, &manifest, Duration::ZERO).unwrap();
+        let mut reader = RecordingReader::open(&path).unwrap();
+        let mut written = Vec::new();
+        let mut got = Vec::new();
+        while let Some(s) = engine.step() {
+            writer.sample(&s).unwrap();
+            written.push(s);
+            if written.len() % 37 == 0 {
+                reader.resume().unwrap();
+                got.extend(samples_of_now(&mut reader));
+            }
+        }
+        writer.finish(&end(&engine, written.len() as u64)).unwrap();
+        reader.resume().unwrap();
+        let mut events = Vec::new();
+        for item in reader.by_ref() {
+            match item.unwrap() {
+                RecordingItem::Sample(s) => got.push(s),
+                RecordingItem::Event(e) => events.push(e),
+            }
+        }
+        assert_eq!(got, written);
+        assert_eq!(events.len(), 1);
+        assert_eq!((events[0].kind.as_str(), events[0].tick), ("end", 300));
+        assert!(reader.is_finished());
+        std::fs::remove_dir_all(path.parent().unwrap()).ok();
+    }
+
+    fn samples_of_now(reader: &mut RecordingReader) -> Vec<Sample<2>> {
+        let mut out = Vec::new();
+        for item in reader.by_ref() {
+            if let RecordingItem::Sample(s) = item.unwrap() {
+                out.push(s);
+            }
+        }
+        out
+    }
 }

@@ -1,0 +1,172 @@
+//! A recording as JSON Lines (docs/recordings.md): one JSON object per line, the
+//! events as the file holds them (`manifest`, `update`, `halt`, `end`, later kinds) and
+//! one `{"kind":"sample",…}` line per tick with the proto's field names, in file (tick)
+//! order. Floats are written in shortest round-trip form, so parsing a line gives the
+//! loop's doubles back bit for bit; a non-finite one is the string `"NaN"`, `"inf"` or
+//! `"-inf"` (JSON has no such numbers).
+
+use serde::{Serialize, Serializer};
+
+use super::{RecordedEvent, RecordingItem};
+use ckcm_control::Vector;
+use ckcm_engine::Sample;
+
+/// A double as JSON: a number if finite, else `"NaN"`, `"inf"` or `"-inf"`.
+#[derive(Clone, Copy)]
+struct Float(f64);
+
+impl Serialize for Float {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self.0 {
+            v if v.is_finite() => s.serialize_f64(v),
+            v if v.is_nan() => s.serialize_str("NaN"),
+            v if v > 0.0 => s.serialize_str("inf"),
+            _ => s.serialize_str("-inf"),
+        }
+    }
+}
+
+fn pair(v: &Vector<2>) -> [Float; 2] {
+    [Float(v[0]), Float(v[1])]
+}
+
+/// A signal a law may not compute: two values, or an empty list.
+fn optional(v: Option<&Vector<2>>) -> Vec<Float> {
+    v.map_or_else(Vec::new, |v| pair(v).to_vec())
+}
+
+/// One sample line's fields, in the proto's order and with its names.
+#[derive(Serialize)]
+struct SampleLine {
+    kind: &'static str,
+    tick: u64,
+    t_s: Float,
+    q_d_m: [Float; 2],
+    q_m: [Float; 2],
+    e_m: [Float; 2],
+    e_s_m: [Float; 2],
+    e_c_m: [Float; 2],
+    s: Vec<Float>,
+    force_n: [Float; 2],
+    h_hat_n: Vec<Float>,
+    estimation_error_n: Vec<Float>,
+    x_m: [Float; 2],
+    x_d_m: [Float; 2],
+}
+
+/// Appends one sample's line (with its `\n`) to `out`.
+pub fn push_jsonl_sample(out: &mut String, s: &Sample<2>) {
+    let line = SampleLine {
+        kind: "sample",
+        tick: s.tick,
+        t_s: Float(s.t_s),
+        q_d_m: pair(&s.q_d),
+        q_m: pair(&s.q),
+        e_m: pair(&s.e),
+        e_s_m: pair(&s.e_s),
+        e_c_m: pair(&s.e_c),
+        s: optional(s.s.as_ref()),
+        force_n: pair(&s.force),
+        h_hat_n: optional(s.h_hat.as_ref()),
+        estimation_error_n: optional(s.estimation_error.as_ref()),
+        x_m: pair(&s.x),
+        x_d_m: pair(&s.x_d),
+    };
+    // Serializing plain numbers, strings and lists cannot fail.
+    out.push_str(&serde_json::to_string(&line).expect("a sample serializes"));
+    out.push('\n');
+}
+
+/// Appends one event's line: the event's JSON as the recording holds it (compact, one
+/// line), so kinds this build does not know pass through unchanged.
+pub fn push_jsonl_event(out: &mut String, event: &RecordedEvent) {
+    out.push_str(event.json.trim_end());
+    out.push('\n');
+}
+
+/// Appends the line of one item of a recording.
+pub fn push_jsonl_item(out: &mut String, item: &RecordingItem) {
+    match item {
+        RecordingItem::Sample(s) => push_jsonl_sample(out, s),
+        RecordingItem::Event(e) => push_jsonl_event(out, e),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::Value;
+
+    /// A double read back from a line: a number, or one of the three strings.
+    fn float(v: &Value) -> f64 {
+        match v {
+            Value::String(s) if s == "NaN" => f64::NAN,
+            Value::String(s) if s == "inf" => f64::INFINITY,
+            Value::String(s) if s == "-inf" => f64::NEG_INFINITY,
+            v => v.as_f64().expect("a number"),
+        }
+    }
+
+    fn floats(v: &Value) -> Vec<f64> {
+        v.as_array().unwrap().iter().map(float).collect()
+    }
+
+    #[test]
+    fn sample_lines_give_every_double_back_bit_for_bit() {
+        let tricky = [
+            0.1,
+            1.0 / 3.0,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::MAX,
+            -0.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            123_456.789_012_345_68,
+        ];
+        for (k, &a) in tricky.iter().enumerate() {
+            let b = tricky[(k + 3) % tricky.len()];
+            let v = Vector::<2>::new(a, b);
+            let sample = Sample {
+                tick: k as u64,
+                t_s: a,
+                q_d: v,
+                q: v,
+                e: v,
+                e_s: v,
+                e_c: v,
+                s: (k % 2 == 0).then_some(v),
+                force: v,
+                h_hat: None,
+                estimation_error: Some(v),
+                x: v,
+                x_d: v,
+            };
+            let mut line = String::new();
+            push_jsonl_sample(&mut line, &sample);
+            assert!(line.ends_with('\n') && line.matches('\n').count() == 1);
+            let json: Value = serde_json::from_str(&line).unwrap();
+            assert_eq!(json["kind"], "sample");
+            assert_eq!(json["tick"], k as u64);
+            let same = |x: f64, y: f64| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan());
+            assert!(same(float(&json["t_s"]), a), "{line}");
+            for field in [
+                "q_d_m",
+                "q_m",
+                "e_m",
+                "e_s_m",
+                "e_c_m",
+                "force_n",
+                "x_m",
+                "x_d_m",
+                "estimation_error_n",
+            ] {
+                let got = floats(&json[field]);
+                assert!(same(got[0], a) && same(got[1], b), "{field}: {line}");
+            }
+            assert_eq!(floats(&json["s"]).len(), if k % 2 == 0 { 2 } else { 0 });
+            assert!(floats(&json["h_hat_n"]).is_empty());
+        }
+    }
+}
