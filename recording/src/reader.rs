@@ -82,6 +82,7 @@ enum Position {
 pub struct RecordingReader {
     walker: Walker,
     manifest: Manifest,
+    manifest_event: RecordedEvent,
 }
 
 /// The file walked record by record, chunk by chunk.
@@ -136,6 +137,7 @@ impl RecordingReader {
                     return Ok(RecordingReader {
                         walker,
                         manifest: *manifest,
+                        manifest_event: event,
                     });
                 }
                 Some(_) => {
@@ -155,6 +157,11 @@ impl RecordingReader {
     /// The run's manifest.
     pub fn manifest(&self) -> &Manifest {
         &self.manifest
+    }
+
+    /// The manifest event as the file holds it (the first line of a JSON Lines export).
+    pub fn manifest_event(&self) -> &RecordedEvent {
+        &self.manifest_event
     }
 
     /// Whether the writer finished the file (its data section ended); `false` while

@@ -1,40 +1,22 @@
-//! RecordingService: an ended run's recording, as sample batches or as CSV.
+//! RecordingService: a run's recording as sample batches, CSV or JSON Lines text, or
+//! the MCAP file itself. The daemon's producers read the file as the client consumes
+//! and convert each item with the function given here (`crate::daemon::Produced`).
 
 use ckcm_proto::v1 as pb;
-use tokio::sync::mpsc;
 use tokio_stream::wrappers::ReceiverStream;
 use tonic::{Request, Response, Status};
 
 use super::convert::{FieldMask, id};
 use super::{Api, Reply};
 
-/// Sends every item of `items`, converted, until the client goes away.
-fn stream<I, M>(
-    items: I,
-    convert: impl Fn(I::Item) -> M + Send + 'static,
-) -> ReceiverStream<Result<M, Status>>
-where
-    I: Iterator + Send + 'static,
-    I::Item: Send,
-    M: Send + 'static,
-{
-    let (tx, rx) = mpsc::channel(4);
-    tokio::spawn(async move {
-        for item in items {
-            if tx.send(Ok(convert(item))).await.is_err() {
-                return;
-            }
-        }
-    });
-    ReceiverStream::new(rx)
-}
+type Piped<M> = ReceiverStream<Result<M, Status>>;
 
 #[tonic::async_trait]
 impl pb::recording_service_server::RecordingService for Api {
-    type ReadRecordingStream = ReceiverStream<Result<pb::SampleBatch, Status>>;
-    type ExportCsvStream = ReceiverStream<Result<pb::CsvChunk, Status>>;
-    type ExportJsonlStream = ReceiverStream<Result<pb::JsonlChunk, Status>>;
-    type DownloadRecordingStream = ReceiverStream<Result<pb::FileChunk, Status>>;
+    type ReadRecordingStream = Piped<pb::SampleBatch>;
+    type ExportCsvStream = Piped<pb::CsvChunk>;
+    type ExportJsonlStream = Piped<pb::JsonlChunk>;
+    type DownloadRecordingStream = Piped<pb::FileChunk>;
 
     async fn read_recording(
         &self,
@@ -42,8 +24,11 @@ impl pb::recording_service_server::RecordingService for Api {
     ) -> Reply<Self::ReadRecordingStream> {
         let pb::ReadRecordingRequest { run_id } = request.into_inner();
         let run_id = id("run_id", run_id)?;
-        let batches = self.daemon.recorded_batches(&run_id).await?;
-        Ok(Response::new(stream(batches, |b| FieldMask::ALL.batch(&b))))
+        let batches = self
+            .daemon
+            .recorded_batches(&run_id, |b| FieldMask::ALL.batch(&b))
+            .await?;
+        Ok(Response::new(ReceiverStream::new(batches)))
     }
 
     async fn export_csv(
@@ -52,18 +37,28 @@ impl pb::recording_service_server::RecordingService for Api {
     ) -> Reply<Self::ExportCsvStream> {
         let pb::ExportCsvRequest { run_id } = request.into_inner();
         let run_id = id("run_id", run_id)?;
-        let chunks = self.daemon.export_csv(&run_id).await?;
-        Ok(Response::new(stream(chunks, |text| pb::CsvChunk {
-            data: text.into_bytes(),
-        })))
+        let chunks = self
+            .daemon
+            .export_csv(&run_id, |text| pb::CsvChunk {
+                data: text.into_bytes(),
+            })
+            .await?;
+        Ok(Response::new(ReceiverStream::new(chunks)))
     }
 
     async fn export_jsonl(
         &self,
-        _request: Request<pb::ExportJsonlRequest>,
+        request: Request<pb::ExportJsonlRequest>,
     ) -> Reply<Self::ExportJsonlStream> {
-        // PLACEHOLDER (issue 10, exports).
-        Err(Status::unimplemented("ExportJsonl is not built yet"))
+        let pb::ExportJsonlRequest { run_id } = request.into_inner();
+        let run_id = id("run_id", run_id)?;
+        let chunks = self
+            .daemon
+            .export_jsonl(&run_id, |text| pb::JsonlChunk {
+                data: text.into_bytes(),
+            })
+            .await?;
+        Ok(Response::new(ReceiverStream::new(chunks)))
     }
 
     async fn download_recording(
@@ -72,11 +67,14 @@ impl pb::recording_service_server::RecordingService for Api {
     ) -> Reply<Self::DownloadRecordingStream> {
         let pb::DownloadRecordingRequest { run_id } = request.into_inner();
         let run_id = id("run_id", run_id)?;
-        let file = self.daemon.recording_file(&run_id)?;
-        Ok(Response::new(stream(file, |piece| pb::FileChunk {
-            offset: piece.offset,
-            data: piece.data,
-            total_bytes: piece.total_bytes,
-        })))
+        let file = self
+            .daemon
+            .recording_file(&run_id, |piece| pb::FileChunk {
+                offset: piece.offset,
+                data: piece.data,
+                total_bytes: piece.total_bytes,
+            })
+            .await?;
+        Ok(Response::new(ReceiverStream::new(file)))
     }
 }

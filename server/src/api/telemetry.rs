@@ -44,7 +44,7 @@ impl pb::telemetry_service_server::TelemetryService for Api {
     ) -> Reply<Self::SubscribeStream> {
         let SubscribeArgs { replay, mask } = request.into_inner().try_into()?;
         let mut replay = Replay::open(Arc::clone(&self.daemon), replay)?;
-        let (tx, rx) = mpsc::channel(16);
+        let (tx, rx) = mpsc::channel(crate::daemon::STREAM_CAPACITY);
         tokio::spawn(async move {
             while let Some(item) = replay.next().await {
                 let item = item.map(|i| message(i, mask)).map_err(Status::from);

@@ -44,6 +44,7 @@ log_format = "text"
 realtime_priority = 80
 max_message_bytes = 4194304
 allow_unauthenticated_remote = false
+live_history_s = 10.0
 
 [safety]
 heartbeat_window_s = 1.0

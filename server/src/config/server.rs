@@ -42,12 +42,17 @@ pub struct ServerConfig {
     pub max_message_bytes: usize,
     /// Serve a non-loopback address without tokens (anyone reaching it may command).
     pub allow_unauthenticated_remote: bool,
+    /// Seconds of the most recent samples a live run's hub keeps for late subscribers
+    /// (up to [`MAX_LIVE_HISTORY_S`]); older history is read from the recording.
+    pub live_history_s: f64,
 }
 
 /// Smallest `server.max_message_bytes`.
 pub const MIN_MESSAGE_BYTES: usize = 1024;
 /// Largest `server.max_message_bytes`.
 pub const MAX_MESSAGE_BYTES: usize = 64 * 1024 * 1024;
+/// Longest `server.live_history_s`, s: ten minutes at 10 kHz is 6 M samples (1.3 GB).
+pub const MAX_LIVE_HISTORY_S: f64 = 600.0;
 /// Highest SCHED_FIFO priority (Linux allows 1-99).
 pub const MAX_REALTIME_PRIORITY: u8 = 99;
 
@@ -89,6 +94,16 @@ impl ServerConfig {
             errors.push(format!(
                 "server.max_duration_s: must be finite and > 0, got {}",
                 short(self.max_duration_s)
+            ));
+        }
+        if !(self.live_history_s.is_finite()
+            && self.live_history_s > 0.0
+            && self.live_history_s <= MAX_LIVE_HISTORY_S)
+        {
+            errors.push(format!(
+                "server.live_history_s: must be finite, > 0 and ≤ {} s, got {}",
+                short(MAX_LIVE_HISTORY_S),
+                short(self.live_history_s)
             ));
         }
         if self.realtime_priority > MAX_REALTIME_PRIORITY {
@@ -165,6 +180,28 @@ mod tests {
                 .is_ok()
             );
         }
+    }
+
+    #[test]
+    fn live_history_defaults_to_ten_seconds_and_must_be_finite_positive_and_capped() {
+        let c = load(None, &[], &Overrides::default()).unwrap();
+        assert_eq!(c.server.live_history_s, 10.0);
+        for bad in ["0.0", "-1.0", "601.0", "nan", "inf"] {
+            let errors = errors_of(&format!("[server]\nlive_history_s = {bad}\n"), &[]);
+            assert_eq!(errors.len(), 1, "{errors:?}");
+            assert!(
+                errors[0]
+                    .starts_with("server.live_history_s: must be finite, > 0 and ≤ 600 s, got"),
+                "{errors:?}"
+            );
+        }
+        let c = load(
+            Some("[server]\nlive_history_s = 0.5\n"),
+            &[],
+            &Overrides::default(),
+        )
+        .unwrap();
+        assert_eq!(c.server.live_history_s, 0.5);
     }
 
     #[test]

@@ -29,7 +29,7 @@ use ckcm_engine::HaltRule;
 use registry::Registry;
 
 pub use error::DaemonError;
-pub use recordings::{Batches, CsvChunks, FILE_PIECE, FilePiece, FilePieces, REPLAY_BATCH};
+pub use recordings::{FILE_PIECE, FilePiece, Produced, REPLAY_BATCH, STREAM_CAPACITY};
 pub use replay::{Replay, ReplayItem, ReplayRequest, RunEnd};
 pub use views::{
     ControllerView, EstopRecord, Latch, LeaseView, RigView, RunView, SimulationOverrides, StartRun,

@@ -1,65 +1,197 @@
-//! An ended run's recording as the services hand it out: its samples in replay batches
-//! (ReadRecording, and Subscribe once a run's samples are released) and as CSV text.
-//! The file is read off the async workers.
+//! A run's recording as the services hand it out, read from the file as the client
+//! consumes: sample batches (ReadRecording, and a subscriber's history), CSV and JSON
+//! Lines text, and the file itself. Each stream's producer runs on a blocking thread,
+//! pulling from an incremental [`RecordingReader`] and waiting to put each message into a
+//! channel of [`STREAM_CAPACITY`]: HTTP/2 flow control is the back-pressure, so an
+//! unread stream holds that many messages and one chunk, whatever the file's size, and a
+//! producer whose client went away stops at its next send.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
 
 use ckcm_engine::Sample;
+use tokio::sync::mpsc;
 
 use super::{Daemon, DaemonError};
-use crate::recorder::{self, CSV_HEADER, Recording, csv_line};
-use crate::telemetry::LiveBatch;
+use crate::recorder::{
+    CSV_HEADER, RecordingItem, RecordingReader, csv_line, push_jsonl_event, push_jsonl_item,
+};
+use crate::telemetry::{Hub, LiveBatch};
 
-/// Samples per batch when replaying history or a recording.
+/// Samples per batch when replaying history or a recording (≈ 220 KiB of samples, a
+/// little more as protobuf).
 pub const REPLAY_BATCH: usize = 1024;
 
-/// CSV text is handed out in chunks of at least this many bytes (the last one excepted).
-const CSV_CHUNK: usize = 1 << 16;
+/// Messages a stream's producer may have ready before the client takes them.
+pub const STREAM_CAPACITY: usize = 2;
+
+/// CSV and JSON Lines text is handed out in chunks of at least this many bytes (the
+/// last one excepted), whole lines each.
+const TEXT_CHUNK: usize = 1 << 16;
 
 /// A recording file is handed out in pieces of this many bytes (the last one excepted).
 pub const FILE_PIECE: usize = 1 << 18;
 
-impl Daemon {
-    /// The whole recording of an ended run.
-    pub async fn read_recording(&self, run_id: &str) -> Result<Recording, DaemonError> {
-        let path = self.recording_path(run_id)?;
-        tokio::task::spawn_blocking(move || recorder::read(&path))
-            .await
-            .map_err(|e| DaemonError::Internal(format!("recording reader failed: {e}")))?
-            .map_err(|e| DaemonError::Internal(e.to_string()))
-    }
+/// How often a producer following a recording that is still being written looks for
+/// its next chunk.
+const FOLLOW_POLL: Duration = Duration::from_millis(10);
 
-    /// Every recorded sample of an ended run, in batches of [`REPLAY_BATCH`].
-    pub async fn recorded_batches(&self, run_id: &str) -> Result<Batches, DaemonError> {
-        Ok(Batches::new(self.read_recording(run_id).await?.samples, 1))
-    }
+/// The messages of one stream, as its producer thread makes them (converted there by
+/// the caller's function, so the gRPC layer can hand the channel to tonic as it is); an
+/// error is the last.
+pub type Produced<M, E = DaemonError> = mpsc::Receiver<Result<M, E>>;
 
-    /// An ended run's recording as CSV: a header, then one line per sample.
-    pub async fn export_csv(&self, run_id: &str) -> Result<CsvChunks, DaemonError> {
-        Ok(CsvChunks {
-            samples: self.read_recording(run_id).await?.samples.into_iter(),
-            pending: Some(String::from(CSV_HEADER)),
-        })
+/// Why a producer stopped early.
+enum Stop {
+    /// The client went away (the receiver was dropped).
+    Gone,
+    /// Reading failed: the stream's last message.
+    Failed(DaemonError),
+}
+
+impl From<DaemonError> for Stop {
+    fn from(e: DaemonError) -> Self {
+        Stop::Failed(e)
     }
 }
 
+fn internal(e: impl std::fmt::Display) -> DaemonError {
+    DaemonError::Internal(e.to_string())
+}
+
+/// Runs `work` on a blocking thread, its items converted by `convert` and put into a
+/// channel of [`STREAM_CAPACITY`].
+fn produce<T, M, E>(
+    convert: fn(T) -> M,
+    work: impl FnOnce(&mut dyn FnMut(T) -> Result<(), Stop>) -> Result<(), Stop> + Send + 'static,
+) -> Produced<M, E>
+where
+    T: 'static,
+    M: Send + 'static,
+    E: From<DaemonError> + Send + 'static,
+{
+    let (tx, rx) = mpsc::channel(STREAM_CAPACITY);
+    tokio::task::spawn_blocking(move || {
+        let mut send = |item| tx.blocking_send(Ok(convert(item))).map_err(|_| Stop::Gone);
+        if let Err(Stop::Failed(e)) = work(&mut send) {
+            let _ = tx.blocking_send(Err(E::from(e)));
+        }
+    });
+    rx
+}
+
 impl Daemon {
-    /// The recording file of an ended run, opened, to hand out byte for byte.
-    pub fn recording_file(&self, run_id: &str) -> Result<FilePieces, DaemonError> {
+    /// The recording file of a run, ended or not.
+    fn recording_path_of(&self, run_id: &str) -> Result<PathBuf, DaemonError> {
+        Ok(self.get_run(run_id)?.recording_path)
+    }
+
+    /// Opens a recording off the async workers (up to its manifest).
+    async fn open_reader(path: PathBuf) -> Result<RecordingReader, DaemonError> {
+        tokio::task::spawn_blocking(move || RecordingReader::open(&path))
+            .await
+            .map_err(|e| internal(format!("recording reader failed: {e}")))?
+            .map_err(internal)
+    }
+
+    /// Every recorded sample of an ended run, in batches of [`REPLAY_BATCH`].
+    pub async fn recorded_batches<M, E>(
+        &self,
+        run_id: &str,
+        convert: fn(LiveBatch) -> M,
+    ) -> Result<Produced<M, E>, DaemonError>
+    where
+        M: Send + 'static,
+        E: From<DaemonError> + Send + 'static,
+    {
+        let reader = Self::open_reader(self.recording_path(run_id)?).await?;
+        Ok(produce(convert, move |send| {
+            send_batches(reader, 0, 1, None, send)
+        }))
+    }
+
+    /// The decimated samples of a run's recording from `from_tick` on, in batches; with
+    /// `follow` (the live run's hub) the producer follows the file as it is written
+    /// until the hub closes (the file is then final).
+    pub(super) async fn batches_from(
+        &self,
+        run_id: &str,
+        from_tick: u64,
+        decimation: u64,
+        follow: Option<Arc<Hub>>,
+    ) -> Result<Produced<LiveBatch>, DaemonError> {
+        let reader = Self::open_reader(self.recording_path_of(run_id)?).await?;
+        Ok(produce(std::convert::identity, move |send| {
+            send_batches(reader, from_tick, decimation, follow.as_deref(), send)
+        }))
+    }
+
+    /// An ended run's recording as CSV: a header, then one line per sample.
+    pub async fn export_csv<M, E>(
+        &self,
+        run_id: &str,
+        convert: fn(String) -> M,
+    ) -> Result<Produced<M, E>, DaemonError>
+    where
+        M: Send + 'static,
+        E: From<DaemonError> + Send + 'static,
+    {
+        let reader = Self::open_reader(self.recording_path(run_id)?).await?;
+        Ok(produce(convert, move |send| {
+            send_text(reader, CSV_HEADER.into(), send, |text, item| {
+                if let RecordingItem::Sample(s) = item {
+                    text.push_str(&csv_line(s));
+                }
+            })
+        }))
+    }
+
+    /// An ended run's recording as JSON Lines: the manifest, then every sample and
+    /// event in file order (docs/recordings.md).
+    pub async fn export_jsonl<M, E>(
+        &self,
+        run_id: &str,
+        convert: fn(String) -> M,
+    ) -> Result<Produced<M, E>, DaemonError>
+    where
+        M: Send + 'static,
+        E: From<DaemonError> + Send + 'static,
+    {
+        let reader = Self::open_reader(self.recording_path(run_id)?).await?;
+        let mut first = String::new();
+        push_jsonl_event(&mut first, reader.manifest_event());
+        Ok(produce(convert, move |send| {
+            send_text(reader, first, send, push_jsonl_item)
+        }))
+    }
+
+    /// The recording file of an ended run, byte for byte, in pieces of [`FILE_PIECE`].
+    pub async fn recording_file<M, E>(
+        &self,
+        run_id: &str,
+        convert: fn(FilePiece) -> M,
+    ) -> Result<Produced<M, E>, DaemonError>
+    where
+        M: Send + 'static,
+        E: From<DaemonError> + Send + 'static,
+    {
         let path = self.recording_path(run_id)?;
-        let file = std::fs::File::open(&path).map_err(|e| {
+        let shown = path.display().to_string();
+        let run = crate::daemon::error::echo(run_id);
+        let file = tokio::task::spawn_blocking(move || {
+            let file = std::fs::File::open(&path)?;
+            let total_bytes = file.metadata()?.len();
+            Ok::<_, std::io::Error>((file, total_bytes))
+        })
+        .await
+        .map_err(internal)?
+        .map_err(|e| {
             DaemonError::Internal(format!(
-                "cannot open the recording of run `{run_id}` ({}): {e}",
-                path.display()
+                "cannot open the recording of run `{run}` ({shown}): {e}"
             ))
         })?;
-        let total_bytes = file
-            .metadata()
-            .map_err(|e| DaemonError::Internal(format!("recording {}: {e}", path.display())))?
-            .len();
-        Ok(FilePieces {
-            file,
-            offset: 0,
-            total_bytes,
-        })
+        Ok(produce(convert, move |send| send_pieces(file, send)))
     }
 }
 
@@ -74,154 +206,105 @@ pub struct FilePiece {
     pub total_bytes: u64,
 }
 
-/// A recording file read [`FILE_PIECE`] bytes at a time, as the consumer asks: memory
-/// held is one piece, whatever the file's size. Stops at the size the file had when it
-/// was opened (an ended run's file no longer grows).
-pub struct FilePieces {
-    file: std::fs::File,
-    offset: u64,
-    total_bytes: u64,
-}
-
-impl Iterator for FilePieces {
-    type Item = FilePiece;
-
-    fn next(&mut self) -> Option<FilePiece> {
-        use std::io::Read as _;
-        let left = self.total_bytes.saturating_sub(self.offset);
-        if left == 0 {
-            return None;
+/// Sends a file [`FILE_PIECE`] bytes at a time, up to the size it had when opened (an
+/// ended run's file no longer grows). A read error or a file that shrank ends the
+/// stream; the client sees fewer bytes than `total_bytes` and reports it.
+fn send_pieces(
+    (mut file, total_bytes): (std::fs::File, u64),
+    send: &mut dyn FnMut(FilePiece) -> Result<(), Stop>,
+) -> Result<(), Stop> {
+    use std::io::Read as _;
+    let mut offset = 0;
+    while offset < total_bytes {
+        let mut data = vec![0; (total_bytes - offset).min(FILE_PIECE as u64) as usize];
+        if file.read_exact(&mut data).is_err() {
+            return Ok(());
         }
-        let mut data = vec![0; left.min(FILE_PIECE as u64) as usize];
-        // A read error or a file that shrank ends the stream; the client sees fewer
-        // bytes than `total_bytes` and reports it.
-        self.file.read_exact(&mut data).ok()?;
-        let piece = FilePiece {
-            offset: self.offset,
+        let len = data.len() as u64;
+        send(FilePiece {
+            offset,
             data,
-            total_bytes: self.total_bytes,
-        };
-        self.offset += piece.data.len() as u64;
-        Some(piece)
+            total_bytes,
+        })?;
+        offset += len;
     }
+    Ok(())
 }
 
-/// Samples in batches of [`REPLAY_BATCH`], numbered as a subscription of every
-/// `decimation`-th tick numbers them, with nothing lost.
-pub struct Batches {
-    rest: std::vec::IntoIter<Sample<2>>,
-    decimation: u64,
-}
-
-impl Batches {
-    /// `samples` (already decimated) in batches.
-    pub fn new(samples: Vec<Sample<2>>, decimation: u64) -> Self {
-        Batches {
-            rest: samples.into_iter(),
-            decimation: decimation.max(1),
+/// Sends `first`, then the text `line` makes of each item, in chunks of about
+/// [`TEXT_CHUNK`] bytes of whole lines.
+fn send_text(
+    reader: RecordingReader,
+    first: String,
+    send: &mut dyn FnMut(String) -> Result<(), Stop>,
+    line: impl Fn(&mut String, &RecordingItem),
+) -> Result<(), Stop> {
+    let mut text = first;
+    for item in reader {
+        line(&mut text, &item.map_err(internal)?);
+        if text.len() >= TEXT_CHUNK {
+            send(std::mem::replace(
+                &mut text,
+                String::with_capacity(TEXT_CHUNK + 512),
+            ))?;
         }
     }
-}
-
-impl Iterator for Batches {
-    type Item = LiveBatch;
-
-    fn next(&mut self) -> Option<LiveBatch> {
-        let samples: Vec<Sample<2>> = self.rest.by_ref().take(REPLAY_BATCH).collect();
-        Some(LiveBatch {
-            first_sequence: samples.first()?.tick / self.decimation,
-            samples,
-            lost_before: 0,
-            lost_total: 0,
-        })
+    if !text.is_empty() {
+        send(text)?;
     }
+    Ok(())
 }
 
-/// CSV text in chunks of about [`CSV_CHUNK`] bytes, whole lines each.
-pub struct CsvChunks {
-    samples: std::vec::IntoIter<Sample<2>>,
-    /// The text not handed out yet; `None` once everything was.
-    pending: Option<String>,
-}
-
-impl Iterator for CsvChunks {
-    type Item = String;
-
-    fn next(&mut self) -> Option<String> {
-        let mut text = self.pending.take()?;
-        for s in self.samples.by_ref() {
-            text.push_str(&csv_line(&s));
-            if text.len() >= CSV_CHUNK {
-                self.pending = Some(String::new());
-                return Some(text);
+/// Sends the samples of ticks ≥ `from_tick` that are multiples of `decimation`, in
+/// batches of up to [`REPLAY_BATCH`], numbered as a subscription of every
+/// `decimation`-th tick numbers them. With `follow`, the end of the file is waited on
+/// (it is still being written) until the hub is closed; a partial batch is sent before
+/// waiting.
+fn send_batches(
+    mut reader: RecordingReader,
+    from_tick: u64,
+    decimation: u64,
+    follow: Option<&Hub>,
+    send: &mut dyn FnMut(LiveBatch) -> Result<(), Stop>,
+) -> Result<(), Stop> {
+    let d = decimation.max(1);
+    let batch = |samples: Vec<Sample<2>>| LiveBatch {
+        first_sequence: samples[0].tick / d,
+        samples,
+        lost_before: 0,
+        lost_total: 0,
+    };
+    let mut samples = Vec::with_capacity(REPLAY_BATCH);
+    let mut closed_seen = false;
+    loop {
+        for item in reader.by_ref() {
+            let RecordingItem::Sample(s) = item.map_err(internal)? else {
+                continue;
+            };
+            if s.tick >= from_tick && s.tick.is_multiple_of(d) {
+                samples.push(s);
+                if samples.len() == REPLAY_BATCH {
+                    send(batch(std::mem::replace(
+                        &mut samples,
+                        Vec::with_capacity(REPLAY_BATCH),
+                    )))?;
+                }
             }
         }
-        (!text.is_empty()).then_some(text)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use ckcm_control::LawKind;
-    use ckcm_engine::reproduction::{PaperOptions, paper_engine};
-
-    fn samples(n: usize) -> Vec<Sample<2>> {
-        let mut engine = paper_engine(
-            LawKind::Linear,
-            &PaperOptions {
-                duration_s: 10.0,
-                ..Default::default()
-            },
-        )
-        .unwrap();
-        (0..n).map(|_| engine.step().unwrap()).collect()
-    }
-
-    #[test]
-    fn batches_are_full_but_the_last_and_numbered_by_decimation() {
-        let all = samples(3 * REPLAY_BATCH + 5);
-        let every_third: Vec<_> = all
-            .iter()
-            .filter(|s| s.tick.is_multiple_of(3))
-            .copied()
-            .collect();
-        let batches: Vec<_> = Batches::new(every_third.clone(), 3).collect();
-        assert_eq!(
-            batches.iter().map(|b| b.samples.len()).collect::<Vec<_>>(),
-            [REPLAY_BATCH, every_third.len() - REPLAY_BATCH]
-        );
-        assert_eq!(
-            batches[1].first_sequence,
-            every_third[REPLAY_BATCH].tick / 3
-        );
-        assert_eq!(Batches::new(Vec::new(), 1).count(), 0);
-    }
-
-    #[test]
-    fn csv_chunks_hold_whole_lines_and_join_to_the_whole_text() {
-        let all = samples(3000);
-        let chunks: Vec<String> = CsvChunks {
-            samples: all.clone().into_iter(),
-            pending: Some(CSV_HEADER.into()),
+        if !samples.is_empty() {
+            send(batch(std::mem::take(&mut samples)))?;
         }
-        .collect();
-        assert!(chunks.len() > 1, "{} chunks", chunks.len());
-        assert!(
-            chunks[..chunks.len() - 1]
-                .iter()
-                .all(|c| c.len() >= CSV_CHUNK)
-        );
-        assert!(chunks.iter().all(|c| c.ends_with('\n')));
-        let whole: String = std::iter::once(CSV_HEADER.to_owned())
-            .chain(all.iter().map(csv_line))
-            .collect();
-        assert_eq!(chunks.concat(), whole);
-        let empty: Vec<String> = CsvChunks {
-            samples: Vec::new().into_iter(),
-            pending: Some(CSV_HEADER.into()),
+        let Some(hub) = follow else {
+            return Ok(());
+        };
+        // Once the hub is closed the file is final: one more pass reads the rest.
+        if reader.is_finished() || closed_seen {
+            return Ok(());
         }
-        .collect();
-        assert_eq!(empty, [CSV_HEADER]);
+        closed_seen = hub.is_closed();
+        if !closed_seen {
+            std::thread::sleep(FOLLOW_POLL);
+        }
+        reader.resume().map_err(internal)?;
     }
 }

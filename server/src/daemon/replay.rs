@@ -1,19 +1,30 @@
-//! The telemetry one subscriber gets, in order: the history it asked for (copied from
-//! the run's hub, or read from the recording once the run's samples are released), the
-//! live batches, then the run's end with what was delivered and what was lost. Domain
-//! items only; the gRPC layer turns each into a message.
+//! The telemetry one subscriber gets, in order: the history it asked for, the live
+//! batches, then the run's end with what was delivered and what was lost. Domain items
+//! only; the gRPC layer turns each into a message.
+//!
+//! A `from_start` subscriber catches up from tick 0: ticks still in the hub's ring are
+//! copied from it a batch at a time, older ones are read from the recording (followed
+//! as it is written); once it reaches the newest tick it is registered for live batches
+//! under the hub's lock, so history plus live is every tick exactly once. Ticks the file
+//! does not reach in time (its writer failed) while the ring has moved past them are
+//! counted as lost, never repeated.
 
 use std::sync::Arc;
+use std::time::Duration;
 
 use tokio::sync::watch;
 
-use super::recordings::Batches;
-use super::{Daemon, DaemonError, RunView};
+use super::recordings::Produced;
+use super::{Daemon, DaemonError, REPLAY_BATCH, RunView};
 use crate::run::FinalReport;
-use crate::telemetry::{LiveBatch, Subscription};
+use crate::telemetry::{CatchUp, Hub, LiveBatch, Subscription};
 
 /// Batches a subscriber's live channel holds before it starts losing samples.
 const SUBSCRIBER_BATCHES: usize = 64;
+
+/// How long past the flush interval a catching-up subscriber waits for the recording to
+/// reach a tick the ring no longer holds before counting it lost.
+const FILE_GRACE: Duration = Duration::from_secs(1);
 
 /// What a subscriber asks for.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -48,10 +59,11 @@ pub struct RunEnd {
 }
 
 enum Stage {
-    /// History not fetched yet.
-    Opening,
-    History(Batches),
-    Live,
+    /// History from the ring or the recording, until live.
+    CatchUp,
+    /// The run's telemetry is over: the rest of the (final) recording.
+    FileRest,
+    Live(Subscription),
     Ending,
     Done,
 }
@@ -60,10 +72,18 @@ enum Stage {
 pub struct Replay {
     daemon: Arc<Daemon>,
     request: ReplayRequest,
-    subscription: Subscription,
+    hub: Arc<Hub>,
     end: watch::Receiver<Option<FinalReport>>,
     /// The first tick owed.
     start_tick: u64,
+    /// The next tick not yet offered while catching up.
+    cursor: u64,
+    /// The recording's samples from the cursor on, once needed.
+    file: Option<Produced<LiveBatch>>,
+    /// Samples skipped while catching up (the file never reached them): reported with
+    /// the next batch, and in every later batch's total.
+    lost_pending: u64,
+    history_lost: u64,
     delivered: u64,
     stage: Stage,
 }
@@ -80,27 +100,34 @@ fn owed_samples(start_tick: u64, last_tick: u64, decimation: u64) -> u64 {
 }
 
 impl Replay {
-    /// Registers the subscriber with the run's hub now, so that no live sample from
-    /// here on is missed.
+    /// Registers a live-only subscriber with the run's hub now, so that no live sample
+    /// from here on is missed; a `from_start` one catches up first.
     pub fn open(daemon: Arc<Daemon>, request: ReplayRequest) -> Result<Self, DaemonError> {
         let (hub, end) = daemon.telemetry(&request.run_id)?;
-        let subscription =
-            hub.subscribe(request.decimation, SUBSCRIBER_BATCHES, request.from_start);
-        drop(hub);
-        let start_tick = match (request.from_start, subscription.closed) {
-            (true, _) => 0,
-            (false, false) => subscription.live_from_tick,
+        let (start_tick, stage) = if request.from_start {
+            (0, Stage::CatchUp)
+        } else {
+            let subscription = hub.subscribe(request.decimation, SUBSCRIBER_BATCHES);
             // Live only, and the run is over: nothing is owed.
-            (false, true) => u64::MAX,
+            let start = if subscription.closed {
+                u64::MAX
+            } else {
+                subscription.live_from_tick
+            };
+            (start, Stage::Live(subscription))
         };
         Ok(Replay {
             daemon,
             request,
-            subscription,
+            hub,
             end,
             start_tick,
+            cursor: 0,
+            file: None,
+            lost_pending: 0,
+            history_lost: 0,
             delivered: 0,
-            stage: Stage::Opening,
+            stage,
         })
     }
 
@@ -108,26 +135,26 @@ impl Replay {
     /// daemon is going away). An error (the recording cannot be read) is the last item.
     pub async fn next(&mut self) -> Option<Result<ReplayItem, DaemonError>> {
         loop {
-            match &mut self.stage {
-                Stage::Opening => match self.history().await {
-                    Ok(Some(history)) => self.stage = Stage::History(history),
+            let step = match &mut self.stage {
+                Stage::CatchUp => self.catch_up().await,
+                Stage::FileRest => match self.file_batch(None).await {
+                    Ok(Some(batch)) => Ok(Some(batch)),
                     Ok(None) => {
-                        self.stage = Stage::Done;
-                        return None;
+                        self.file = None;
+                        self.stage = Stage::Ending;
+                        Ok(None)
                     }
-                    Err(e) => {
-                        self.stage = Stage::Done;
-                        return Some(Err(e));
+                    Err(e) => Err(e),
+                },
+                Stage::Live(subscription) => match subscription.live.recv().await {
+                    Some(mut batch) => {
+                        batch.lost_total += self.history_lost;
+                        Ok(Some(batch))
                     }
-                },
-                Stage::History(batches) => match batches.next() {
-                    Some(batch) => return Some(Ok(self.deliver(batch))),
-                    // Frees the history before the live part.
-                    None => self.stage = Stage::Live,
-                },
-                Stage::Live => match self.subscription.live.recv().await {
-                    Some(batch) => return Some(Ok(self.deliver(batch))),
-                    None => self.stage = Stage::Ending,
+                    None => {
+                        self.stage = Stage::Ending;
+                        Ok(None)
+                    }
                 },
                 Stage::Ending => {
                     self.stage = Stage::Done;
@@ -137,35 +164,119 @@ impl Replay {
                         .map(|end| Ok(ReplayItem::End(Box::new(end))));
                 }
                 Stage::Done => return None,
+            };
+            match step {
+                Ok(Some(batch)) if !batch.samples.is_empty() => {
+                    return Some(Ok(self.deliver(batch)));
+                }
+                Ok(_) => {}
+                Err(e) => {
+                    self.stage = Stage::Done;
+                    self.file = None;
+                    return Some(Err(e));
+                }
             }
         }
     }
 
-    /// The samples before the live part; `None` if the run's status is lost.
-    async fn history(&mut self) -> Result<Option<Batches>, DaemonError> {
-        let decimation = self.request.decimation;
-        let samples = if self.subscription.closed {
-            // The run is over and its samples are released: replay the recording.
-            if self.end.wait_for(Option::is_some).await.is_err() {
-                return Ok(None);
+    /// One step of catching up: a batch from the ring or the file, or a change of stage.
+    async fn catch_up(&mut self) -> Result<Option<LiveBatch>, DaemonError> {
+        let d = self.request.decimation.max(1);
+        match self
+            .hub
+            .catch_up(self.cursor, d, REPLAY_BATCH, SUBSCRIBER_BATCHES)
+        {
+            CatchUp::Live(subscription) => {
+                self.file = None;
+                self.stage = Stage::Live(subscription);
+                Ok(None)
             }
-            if self.request.from_start {
-                let recording = self.daemon.read_recording(&self.request.run_id).await?;
-                recording
-                    .samples
-                    .into_iter()
-                    .filter(|s| s.tick.is_multiple_of(decimation))
-                    .collect()
-            } else {
-                Vec::new()
+            CatchUp::Samples { samples, next_tick } => {
+                self.cursor = next_tick;
+                let first_sequence = samples.first().map(|first| first.tick / d);
+                Ok(first_sequence.map(|first_sequence| LiveBatch {
+                    first_sequence,
+                    samples,
+                    lost_before: 0,
+                    lost_total: 0,
+                }))
             }
-        } else {
-            std::mem::take(&mut self.subscription.history)
-        };
-        Ok(Some(Batches::new(samples, decimation)))
+            CatchUp::Closed => {
+                self.stage = Stage::FileRest;
+                Ok(None)
+            }
+            CatchUp::Older { ring_first } => {
+                let grace = self.daemon.config.recording.flush_interval() * 2 + FILE_GRACE;
+                match self.file_batch(Some(grace)).await {
+                    Ok(Some(batch)) => Ok(Some(batch)),
+                    // The producer ended: the run is over and the file read to its end.
+                    Ok(None) if self.file.is_none() => {
+                        self.stage = Stage::Ending;
+                        Ok(None)
+                    }
+                    // The file did not reach the ring in time: skip to the ring.
+                    Ok(None) => {
+                        self.file = None;
+                        let lost = owed_samples(self.cursor, ring_first, d);
+                        tracing::warn!(run_id = %crate::daemon::error::echo(&self.request.run_id), from = self.cursor, to = ring_first, lost, "a subscriber's history is missing from the recording");
+                        self.lost_pending += lost;
+                        self.history_lost += lost;
+                        self.cursor = ring_first;
+                        Ok(None)
+                    }
+                    Err(e) => Err(e),
+                }
+            }
+        }
     }
 
-    fn deliver(&mut self, batch: LiveBatch) -> ReplayItem {
+    /// The next batch of the recording from the cursor on (opening it if needed),
+    /// within `wait` if given. `Ok(None)` with `self.file` gone: the file has no more;
+    /// with it kept: nothing came in time.
+    async fn file_batch(
+        &mut self,
+        wait: Option<Duration>,
+    ) -> Result<Option<LiveBatch>, DaemonError> {
+        let d = self.request.decimation.max(1);
+        if self.file.is_none() {
+            let follow = Some(Arc::clone(&self.hub));
+            let file = self
+                .daemon
+                .batches_from(&self.request.run_id, self.cursor, d, follow)
+                .await?;
+            self.file = Some(file);
+        }
+        let file = self.file.as_mut().expect("opened above");
+        let received = match wait {
+            Some(wait) => match tokio::time::timeout(wait, file.recv()).await {
+                Ok(received) => received,
+                Err(_) => return Ok(None),
+            },
+            None => file.recv().await,
+        };
+        match received {
+            Some(Ok(mut batch)) => {
+                // A producer kept across a stretch read from the ring may be behind.
+                batch.samples.retain(|s| s.tick >= self.cursor);
+                if let Some(last) = batch.samples.last() {
+                    self.cursor = last.tick + 1;
+                    batch.first_sequence = batch.samples[0].tick / d;
+                }
+                Ok(Some(batch))
+            }
+            Some(Err(e)) => Err(e),
+            None => {
+                self.file = None;
+                Ok(None)
+            }
+        }
+    }
+
+    fn deliver(&mut self, mut batch: LiveBatch) -> ReplayItem {
+        if !matches!(self.stage, Stage::Live(_)) {
+            batch.lost_total = self.history_lost;
+        }
+        batch.lost_before += std::mem::take(&mut self.lost_pending);
         self.delivered += batch.samples.len() as u64;
         ReplayItem::Batch(batch)
     }

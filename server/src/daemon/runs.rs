@@ -272,6 +272,7 @@ impl Daemon {
             self.config.server.realtime_priority,
             writer,
             watchdogs,
+            crate::telemetry::ring_ticks(self.config.server.live_history_s, period_s, total_ticks),
         )
         .map_err(|e| DaemonError::Internal(format!("cannot start the run thread: {e}")))?;
         reg.rig_mut(&plan.rig_id)?.last_run = Some(run_id.clone());

@@ -110,7 +110,8 @@ impl Watchdogs {
 }
 
 /// Starts the loop and drain threads of a prepared run; `writer` gets every sample (the
-/// recording: [`crate::recorder::RecordingWriter`]).
+/// recording: [`crate::recorder::RecordingWriter`]); the hub keeps the last
+/// `ring_capacity` samples.
 pub fn spawn(
     run_id: &str,
     engine: SimulatedEngine,
@@ -118,10 +119,11 @@ pub fn spawn(
     realtime_priority: u8,
     writer: impl SampleSink,
     watchdogs: Watchdogs,
+    ring_capacity: usize,
 ) -> std::io::Result<RunHandle> {
     let (commands, rx) = std::sync::mpsc::sync_channel(16);
     let status = Arc::new(RunStatus::new());
-    let hub = Arc::new(Hub::new());
+    let hub = Arc::new(Hub::new(ring_capacity));
     let queue: SampleQueue = Arc::new(ArrayQueue::new(QUEUE_CAPACITY));
     let (outcome_tx, outcome_rx) = std::sync::mpsc::channel::<pacing::Outcome>();
 
