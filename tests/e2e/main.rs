@@ -11,6 +11,7 @@ use tonic::Code;
 use tonic::transport::Channel;
 
 mod errors;
+mod memory;
 mod process;
 mod requests;
 mod runs;
