@@ -126,31 +126,24 @@ impl RecordingReader {
             topics: HashMap::new(),
             position: Position::Reading,
         };
-        loop {
-            match walker.next_message()? {
-                Some(Message::Event(event)) if event.kind == "manifest" => {
-                    let Event::Manifest { manifest, .. } = serde_json::from_str(&event.json)
-                        .map_err(|e| format_error(path, format!("manifest event: {e}")))?
-                    else {
-                        return Err(format_error(path, "malformed manifest event".into()));
-                    };
-                    return Ok(RecordingReader {
-                        walker,
-                        manifest: *manifest,
-                        manifest_event: event,
-                    });
-                }
-                Some(_) => {
-                    return Err(format_error(path, "a message before the manifest".into()));
-                }
-                None => {
-                    return Err(format_error(
-                        path,
-                        "no manifest event (not a ckcm recording, or cut before its first chunk)"
-                            .into(),
-                    ));
-                }
+        match walker.next_message()? {
+            Some(Message::Event(event)) if event.kind == "manifest" => {
+                let Event::Manifest { manifest, .. } = serde_json::from_str(&event.json)
+                    .map_err(|e| format_error(path, format!("manifest event: {e}")))?
+                else {
+                    return Err(format_error(path, "malformed manifest event".into()));
+                };
+                Ok(RecordingReader {
+                    walker,
+                    manifest: *manifest,
+                    manifest_event: event,
+                })
             }
+            Some(_) => Err(format_error(path, "a message before the manifest".into())),
+            None => Err(format_error(
+                path,
+                "no manifest event (not a ckcm recording, or cut before its first chunk)".into(),
+            )),
         }
     }
 
@@ -256,6 +249,8 @@ impl Walker {
             self.offset += (RECORD_HEADER + len) as u64;
             if opcode == op::CHUNK {
                 self.load_chunk()?;
+                // A reader waiting on its consumer then holds one chunk, not two copies.
+                self.record = Vec::new();
             } else {
                 let body = std::mem::take(&mut self.record);
                 let message = self.inner_record(opcode, &body);
@@ -568,8 +563,16 @@ mod tests {
         assert_eq!(n, samples.len());
         assert!(reader.is_finished());
         // One compressed chunk and one decompressed chunk (each at most 1 MiB and one
-        // message), plus the 64 KiB file buffer.
+        // message; the compressed one only while it is decompressed), plus the 64 KiB
+        // file buffer.
         let bound = 2 * ((1 << 20) + 4096) + (1 << 16);
+        // Between chunks the compressed bytes are freed (what stays is at most the last
+        // message index record read, 16 bytes a message).
+        assert!(
+            reader.buffer_bytes() <= (1 << 20) + 4096 + (1 << 16) + (1 << 17),
+            "{} bytes held at the end",
+            reader.buffer_bytes()
+        );
         assert!(most <= bound, "{most} bytes held, bound {bound}");
         std::fs::remove_dir_all(path.parent().unwrap()).ok();
     }

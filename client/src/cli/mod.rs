@@ -234,12 +234,25 @@ pub enum RunsCommand {
     },
 }
 
+/// The text format of `ckcmctl recordings export`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ExportFormat {
+    /// CSV: a header, then one line per tick.
+    Csv,
+    /// JSON Lines: the manifest, every sample and event, the end.
+    Jsonl,
+}
+
 #[derive(Subcommand, Debug)]
 pub enum RecordingsCommand {
-    /// Writes a run's recording as CSV (to stdout, or --out FILE).
+    /// Writes a run's recording as CSV or JSON Lines (to stdout, or --out FILE), as it
+    /// arrives.
     Export {
         /// Run id.
         run: String,
+        /// `csv` (one line per tick) or `jsonl` (the events and samples, docs/recordings.md).
+        #[arg(long, value_enum, default_value_t = ExportFormat::Csv)]
+        format: ExportFormat,
         /// Output file.
         #[arg(long)]
         out: Option<PathBuf>,

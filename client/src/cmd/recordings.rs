@@ -1,5 +1,6 @@
-//! `ckcmctl recordings export` (a run's recording as CSV) and `ckcmctl recordings
-//! download` (its MCAP file), streamed from the daemon.
+//! `ckcmctl recordings export` (a run's recording as CSV or JSON Lines) and `ckcmctl
+//! recordings download` (its MCAP file), streamed from the daemon and written as each
+//! chunk arrives (nothing is held in memory).
 
 use std::io::Write as _;
 use std::path::Path;
@@ -9,37 +10,68 @@ use pb::recording_service_client::RecordingServiceClient;
 use serde_json::json;
 
 use super::session::Session;
-use crate::cli::RecordingsCommand;
+use crate::cli::{ExportFormat, RecordingsCommand};
 use crate::failure::Failure;
 use crate::output::print_json;
 
+/// The chunks of an export, whichever its format.
+enum Chunks {
+    Csv(tonic::Streaming<pb::CsvChunk>),
+    Jsonl(tonic::Streaming<pb::JsonlChunk>),
+}
+
+impl Chunks {
+    async fn next(&mut self) -> Result<Option<Vec<u8>>, tonic::Status> {
+        Ok(match self {
+            Chunks::Csv(s) => s.message().await?.map(|c| c.data),
+            Chunks::Jsonl(s) => s.message().await?.map(|c| c.data),
+        })
+    }
+}
+
 /// `ckcmctl recordings …`.
 pub async fn recordings(s: &Session, command: &RecordingsCommand) -> Result<(), Failure> {
-    let (run, out) = match command {
-        RecordingsCommand::Export { run, out } => (run, out),
+    let (run, format, out) = match command {
+        RecordingsCommand::Export { run, format, out } => (run, *format, out),
         RecordingsCommand::Download { run, out } => return download(s, run, out).await,
     };
-    let mut stream = RecordingServiceClient::new(s.channel.clone())
-        .export_csv(pb::ExportCsvRequest {
-            run_id: run.clone(),
-        })
-        .await?
-        .into_inner();
-    let mut data = Vec::new();
-    while let Some(chunk) = stream.message().await? {
-        data.extend(chunk.data);
-    }
-    let Some(path) = out else {
-        return std::io::stdout()
-            .write_all(&data)
-            .map_err(|e| Failure::Other(e.to_string()));
+    let mut client = RecordingServiceClient::new(s.channel.clone());
+    let run_id = run.clone();
+    let mut chunks = match format {
+        ExportFormat::Csv => Chunks::Csv(
+            client
+                .export_csv(pb::ExportCsvRequest { run_id })
+                .await?
+                .into_inner(),
+        ),
+        ExportFormat::Jsonl => Chunks::Jsonl(
+            client
+                .export_jsonl(pb::ExportJsonlRequest { run_id })
+                .await?
+                .into_inner(),
+        ),
     };
-    std::fs::write(path, &data)
-        .map_err(|e| Failure::Other(format!("--out {}: {e}", path.display())))?;
+    let Some(path) = out else {
+        let mut stdout = std::io::stdout().lock();
+        while let Some(data) = chunks.next().await? {
+            stdout
+                .write_all(&data)
+                .map_err(|e| Failure::Other(e.to_string()))?;
+        }
+        return Ok(());
+    };
+    let io = |e: std::io::Error| Failure::Other(format!("--out {}: {e}", path.display()));
+    let mut file = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
+    let mut written = 0usize;
+    while let Some(data) = chunks.next().await? {
+        file.write_all(&data).map_err(io)?;
+        written += data.len();
+    }
+    file.flush().map_err(io)?;
     if s.json {
-        print_json(&json!({"run_id": run, "path": path, "bytes": data.len()}));
+        print_json(&json!({"run_id": run, "path": path, "bytes": written}));
     } else {
-        println!("wrote {} bytes to {}", data.len(), path.display());
+        println!("wrote {written} bytes to {}", path.display());
     }
     Ok(())
 }

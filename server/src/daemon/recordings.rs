@@ -23,6 +23,10 @@ use crate::telemetry::{Hub, LiveBatch};
 /// little more as protobuf).
 pub const REPLAY_BATCH: usize = 1024;
 
+/// Samples per message of a stream read from a recording file (≈ 65 KiB as protobuf),
+/// small so that an unread stream holds little.
+pub const FILE_BATCH: usize = 256;
+
 /// Messages a stream's producer may have ready before the client takes them.
 pub const STREAM_CAPACITY: usize = 2;
 
@@ -95,7 +99,7 @@ impl Daemon {
             .map_err(internal)
     }
 
-    /// Every recorded sample of an ended run, in batches of [`REPLAY_BATCH`].
+    /// Every recorded sample of an ended run, in batches of [`FILE_BATCH`].
     pub async fn recorded_batches<M, E>(
         &self,
         run_id: &str,
@@ -256,7 +260,7 @@ fn send_text(
 }
 
 /// Sends the samples of ticks ≥ `from_tick` that are multiples of `decimation`, in
-/// batches of up to [`REPLAY_BATCH`], numbered as a subscription of every
+/// batches of up to [`FILE_BATCH`], numbered as a subscription of every
 /// `decimation`-th tick numbers them. With `follow`, the end of the file is waited on
 /// (it is still being written) until the hub is closed; a partial batch is sent before
 /// waiting.
@@ -274,7 +278,7 @@ fn send_batches(
         lost_before: 0,
         lost_total: 0,
     };
-    let mut samples = Vec::with_capacity(REPLAY_BATCH);
+    let mut samples = Vec::with_capacity(FILE_BATCH);
     let mut closed_seen = false;
     loop {
         for item in reader.by_ref() {
@@ -283,10 +287,10 @@ fn send_batches(
             };
             if s.tick >= from_tick && s.tick.is_multiple_of(d) {
                 samples.push(s);
-                if samples.len() == REPLAY_BATCH {
+                if samples.len() == FILE_BATCH {
                     send(batch(std::mem::replace(
                         &mut samples,
-                        Vec::with_capacity(REPLAY_BATCH),
+                        Vec::with_capacity(FILE_BATCH),
                     )))?;
                 }
             }
