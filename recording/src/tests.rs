@@ -11,7 +11,11 @@ use ckcm_engine::reproduction::{PaperOptions, paper_controller, paper_engine};
 
 /// A paper engine of `kind` for `duration_s`, its manifest (an accelerated run on a
 /// default plant), and a recording path in a fresh scratch folder named after `test`.
-fn paper_run(kind: LawKind, duration_s: f64, test: &str) -> (SimulatedEngine, Manifest, PathBuf) {
+pub(crate) fn paper_run(
+    kind: LawKind,
+    duration_s: f64,
+    test: &str,
+) -> (SimulatedEngine, Manifest, PathBuf) {
     let options = PaperOptions {
         duration_s,
         ..PaperOptions::default()
@@ -36,7 +40,7 @@ fn paper_run(kind: LawKind, duration_s: f64, test: &str) -> (SimulatedEngine, Ma
     (engine, manifest, dir.join("run.mcap"))
 }
 
-fn end_record(engine: &SimulatedEngine, ticks: u64) -> EndRecord {
+pub(crate) fn end_record(engine: &SimulatedEngine, ticks: u64) -> EndRecord {
     EndRecord {
         reason: EndReason::Completed,
         fault: None,
