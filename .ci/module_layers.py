@@ -23,7 +23,7 @@ ALLOWED = {
     "serve": {"*"},
     "router": {"*"},
     "api": {"daemon", "run", "telemetry", "recorder", "outcome", "config", "auth", "wall_clock"},
-    "daemon": {"run", "telemetry", "recorder", "outcome", "config", "wall_clock"},
+    "daemon": {"run", "telemetry", "recorder", "outcome", "config", "wall_clock", "memory"},
     "run": {"telemetry", "recorder", "outcome", "wall_clock"},
     "telemetry": {"wall_clock"},
     "recorder": {"outcome", "wall_clock"},
@@ -32,6 +32,7 @@ ALLOWED = {
     "config": {"auth"},
     "auth": set(),
     "wall_clock": set(),
+    "memory": set(),
 }
 # Modules that may speak proto. The recorder too, for one purpose: the recording format
 # IS the proto message (`/samples` carries ckcm.v1.Sample with the proto's descriptor set

@@ -46,6 +46,7 @@ struct Args {
 const EXIT_CONFIG: u8 = 64;
 
 fn main() -> ExitCode {
+    ckcm_server::memory::use_one_arena();
     let args = Args::parse();
     let overrides = Overrides {
         listen: args.listen.clone(),

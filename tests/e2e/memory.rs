@@ -290,7 +290,12 @@ async fn sixteen_unread_streams_on_a_one_hour_recording_hold_bounded_memory_and_
         "16 unread streams: {:.1} MiB above idle",
         (held - idle) as f64 / MIB
     );
-    // Not asserted yet: with glibc's malloc (and with mimalloc or jemalloc at their
-    // defaults, tried) the freed memory stays in the allocator's arenas for more than
-    // 2 s, so RSS does not return to idle; the figure above says where it stands.
+    // ckcmd allocates from one arena and trims it when the last stream ends
+    // (server/src/memory.rs): with glibc's arena per thread RSS stayed +35 to +47 MiB
+    // above idle (mimalloc and jemalloc at their defaults did no better).
+    assert!(
+        after <= idle + 8 * 1024 * 1024,
+        "2 s after closing 16 streams RSS is {:.1} MiB above idle",
+        (after as f64 - idle as f64) / MIB
+    );
 }

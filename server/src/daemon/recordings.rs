@@ -8,6 +8,7 @@
 
 use std::path::PathBuf;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
 use ckcm_engine::Sample;
@@ -76,14 +77,37 @@ where
     E: From<DaemonError> + Send + 'static,
 {
     let (tx, rx) = mpsc::channel(STREAM_CAPACITY);
+    PRODUCERS.fetch_add(1, Ordering::AcqRel);
+    let runtime = tokio::runtime::Handle::current();
     tokio::task::spawn_blocking(move || {
         let mut send = |item| tx.blocking_send(Ok(convert(item))).map_err(|_| Stop::Gone);
         if let Err(Stop::Failed(e)) = work(&mut send) {
             let _ = tx.blocking_send(Err(E::from(e)));
         }
+        drop(tx);
+        // The last stream is done: its chunks and batches were freed into this thread's
+        // arena, which glibc would otherwise keep. The connection's buffers go a moment
+        // later (when the client closes it), so trim again then.
+        if PRODUCERS.fetch_sub(1, Ordering::AcqRel) == 1 {
+            crate::memory::release_free_memory();
+            runtime.spawn(async {
+                for _ in 0..2 {
+                    tokio::time::sleep(TRIM_AGAIN_AFTER).await;
+                    if PRODUCERS.load(Ordering::Acquire) == 0 {
+                        crate::memory::release_free_memory();
+                    }
+                }
+            });
+        }
     });
     rx
 }
+
+/// How long after the last stream ended the heap is trimmed again (twice).
+const TRIM_AGAIN_AFTER: Duration = Duration::from_millis(300);
+
+/// Stream producers going, daemon-wide.
+static PRODUCERS: AtomicUsize = AtomicUsize::new(0);
 
 impl Daemon {
     /// The recording file of a run, ended or not.
