@@ -11,6 +11,7 @@ mod csv;
 pub mod outcome;
 mod proto;
 mod reader;
+mod summary;
 mod writer;
 
 use std::path::PathBuf;
@@ -23,6 +24,7 @@ use ckcm_engine::Sample;
 pub use self::csv::{CSV_HEADER, csv_line};
 pub use self::proto::{SampleDecodeError, fill_proto, sample_from_proto, sample_to_proto};
 pub use self::reader::read;
+pub use self::summary::{END_METADATA, RecordingSummary, summarize};
 pub use self::writer::{DEFAULT_FLUSH_INTERVAL, RecordingWriter};
 
 /// The file name extension of a recording.

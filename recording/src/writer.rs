@@ -18,6 +18,7 @@ use super::{
     RecordingError, SAMPLE_SCHEMA, SAMPLES_TOPIC, fill_proto,
 };
 use crate::outcome::EndRecord;
+use crate::summary::{END_KEY, END_METADATA};
 use ckcm_engine::Sample;
 
 /// How long samples may wait in memory before their chunk is written, unless the
@@ -207,7 +208,8 @@ impl RecordingWriter {
         self.written
     }
 
-    /// Writes the end event and the summary, then syncs the file to disk.
+    /// Writes the end event, the end as `ckcm.end` metadata, and the summary, then syncs
+    /// the file to disk.
     pub fn finish(mut self, end: &EndRecord) -> Result<PathBuf, RecordingError> {
         self.event(
             end.ticks,
@@ -217,6 +219,18 @@ impl RecordingWriter {
                 end: Box::new(end.clone()),
             },
         )?;
+        // The end again as metadata after the last chunk: the summary's metadata index
+        // points at it, so a catalog finds it with a few small reads at the file's end.
+        let end_json = serde_json::to_string(end).map_err(|e| RecordingError::Io {
+            path: self.path.clone(),
+            source: e.into(),
+        })?;
+        self.out
+            .write_metadata(&Metadata {
+                name: END_METADATA.into(),
+                metadata: BTreeMap::from([(END_KEY.into(), end_json)]),
+            })
+            .map_err(|e| RecordingError::mcap(&self.path, e))?;
         self.out
             .finish()
             .map_err(|e| RecordingError::mcap(&self.path, e))?;
