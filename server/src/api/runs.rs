@@ -1,4 +1,5 @@
-//! RunService: starting, stopping, watching and keeping runs alive.
+//! RunService: starting, stopping, watching and keeping runs alive; listing them in
+//! pages and deleting ended ones.
 
 use std::sync::Arc;
 
@@ -7,7 +8,7 @@ use tonic::{Request, Status};
 
 use super::convert::{id, optional_id};
 use super::{Api, Reply, reply};
-use crate::daemon::StartRun;
+use crate::daemon::{RunQuery, StartRun};
 
 #[tonic::async_trait]
 impl pb::run_service_server::RunService for Api {
@@ -53,28 +54,22 @@ impl pb::run_service_server::RunService for Api {
         &self,
         request: Request<pb::ListRunsRequest>,
     ) -> Reply<pb::ListRunsResponse> {
-        // PLACEHOLDER (issue 10, the catalog): paging and filters are being built.
-        let pb::ListRunsRequest {
-            page_size: _,
-            page_token: _,
-            rig_id: _,
-            states: _,
-            order: _,
-        } = request.into_inner();
-        let runs: Vec<pb::Run> = self.daemon.list_runs().iter().map(pb::Run::from).collect();
-        reply(pb::ListRunsResponse {
-            total_size: runs.len() as u64,
-            runs,
-            next_page_token: String::new(),
-        })
+        let query = RunQuery::try_from(request.into_inner())?;
+        reply(pb::ListRunsResponse::from(self.daemon.list_runs(&query)))
     }
 
     async fn delete_run(
         &self,
-        _request: Request<pb::DeleteRunRequest>,
+        request: Request<pb::DeleteRunRequest>,
     ) -> Reply<pb::DeleteRunResponse> {
-        // PLACEHOLDER (issue 10, the catalog).
-        Err(Status::unimplemented("DeleteRun is not built yet"))
+        let pb::DeleteRunRequest { run_id } = request.into_inner();
+        let run_id = id("run_id", run_id)?;
+        let daemon = Arc::clone(&self.daemon);
+        // Unlinking a file may wait on the disk: off the async workers.
+        let bytes_freed = tokio::task::spawn_blocking(move || daemon.delete_run(&run_id))
+            .await
+            .map_err(|e| Status::internal(format!("delete_run task failed: {e}")))??;
+        reply(pb::DeleteRunResponse { bytes_freed })
     }
 
     async fn wait_run(&self, request: Request<pb::WaitRunRequest>) -> Reply<pb::Run> {

@@ -1,6 +1,7 @@
-//! `[recording]`: how the run recordings are written and what the daemon asks of the disk
-//! they go to. A run whose recording cannot be written ends RECORDING_FAILED, so StartRun
-//! refuses to begin one when the data dir is already nearly full.
+//! `[recording]`: how the run recordings are written, what the daemon asks of the disk
+//! they go to, and how long it keeps them. A run whose recording cannot be written ends
+//! RECORDING_FAILED, so StartRun refuses to begin one when the data dir is already nearly
+//! full; the retention limits remove the oldest ended runs.
 
 use std::time::Duration;
 
@@ -14,6 +15,20 @@ pub const DEFAULT_FLUSH_INTERVAL_MS: u64 = 100;
 /// Allowed `recording.flush_interval_ms` (a chunk per 1 ms is already a chunk a tick).
 pub const FLUSH_INTERVAL_RANGE_MS: std::ops::RangeInclusive<u64> = 1..=60_000;
 
+/// Default `recording.max_runs`: a lab scripting 500 runs a day for five weeks
+/// (docs/daemon.md argues the three retention defaults).
+pub const DEFAULT_MAX_RUNS: u64 = 20_000;
+/// Default `recording.max_bytes`: 200 GiB, a month of 8 hours a day of 1 kHz REALTIME
+/// runs (≈ 5.9 GiB a day at 205 bytes a sample) with room to spare.
+pub const DEFAULT_MAX_BYTES: u64 = 200 * 1024 * 1024 * 1024;
+/// Default `recording.max_age_days`: three months, a month of work and its write-up.
+pub const DEFAULT_MAX_AGE_DAYS: u64 = 90;
+/// Largest `recording.max_runs`: the catalog keeps every run in memory (about 1 KiB
+/// each, docs/daemon.md), so a million runs is a GiB.
+pub const MAX_RUNS_CAP: u64 = 1_000_000;
+/// Largest `recording.max_age_days`: a century (and no overflow in seconds).
+pub const MAX_AGE_DAYS_CAP: u64 = 36_500;
+
 /// `[recording]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -23,6 +38,13 @@ pub struct RecordingConfig {
     pub min_free_bytes: u64,
     /// Longest time recorded samples wait in memory before their chunk is written, ms.
     pub flush_interval_ms: u64,
+    /// Most ended runs kept; the oldest beyond it are deleted (0: no limit).
+    pub max_runs: u64,
+    /// Most bytes of ended runs' recordings kept; the oldest beyond it are deleted (0: no
+    /// limit).
+    pub max_bytes: u64,
+    /// Ended runs started longer ago than this many days are deleted (0: no limit).
+    pub max_age_days: u64,
 }
 
 impl Default for RecordingConfig {
@@ -30,6 +52,9 @@ impl Default for RecordingConfig {
         RecordingConfig {
             min_free_bytes: DEFAULT_MIN_FREE_BYTES,
             flush_interval_ms: DEFAULT_FLUSH_INTERVAL_MS,
+            max_runs: DEFAULT_MAX_RUNS,
+            max_bytes: DEFAULT_MAX_BYTES,
+            max_age_days: DEFAULT_MAX_AGE_DAYS,
         }
     }
 }
@@ -55,6 +80,23 @@ impl RecordingConfig {
                 self.flush_interval_ms
             ));
         }
+        if self.max_runs > MAX_RUNS_CAP {
+            errors.push(format!(
+                "recording.max_runs: must be ≤ {MAX_RUNS_CAP} (0: no limit), got {}",
+                self.max_runs
+            ));
+        }
+        if self.max_age_days > MAX_AGE_DAYS_CAP {
+            errors.push(format!(
+                "recording.max_age_days: must be ≤ {MAX_AGE_DAYS_CAP} (0: no limit), got {}",
+                self.max_age_days
+            ));
+        }
+    }
+
+    /// The age limit in seconds (`None`: no limit).
+    pub fn max_age_s(&self) -> Option<f64> {
+        (self.max_age_days > 0).then(|| self.max_age_days as f64 * 86_400.0)
     }
 }
 
@@ -112,6 +154,30 @@ mod tests {
         assert_eq!(env.recording.min_free_bytes, 4096);
         let flush = load("[recording]\nflush_interval_ms = 250\n", &[]).unwrap();
         assert_eq!(flush.recording.flush_interval(), Duration::from_millis(250));
+        let kept = load(
+            "[recording]\nmax_runs = 5\nmax_bytes = 0\nmax_age_days = 7\n",
+            &[("CKCM__RECORDING__MAX_BYTES", "1000")],
+        )
+        .unwrap()
+        .recording;
+        assert_eq!((kept.max_runs, kept.max_bytes), (5, 1000));
+        assert_eq!(kept.max_age_s(), Some(7.0 * 86_400.0));
+        assert_eq!((defaults.max_runs, defaults.max_age_days), (20_000, 90));
+        assert_eq!(defaults.max_bytes, 200 << 30);
+        let errors = load(
+            "[recording]\nmax_runs = 1000001\nmax_age_days = 36501\n",
+            &[],
+        )
+        .unwrap_err();
+        assert_eq!(
+            errors,
+            [
+                "recording.max_runs: must be ≤ 1000000 (0: no limit), got 1000001",
+                "recording.max_age_days: must be ≤ 36500 (0: no limit), got 36501"
+            ]
+        );
+        let errors = load("[recording]\nmax_bytes = -1\n", &[]).unwrap_err();
+        assert!(errors.join("\n").contains("max_bytes"), "{errors:?}");
         let errors = load("[recording]\nmin_free_byte = 1\n", &[]).unwrap_err();
         assert!(errors.join("\n").contains("min_free_byte"), "{errors:?}");
         let errors = load("[recording]\nflush_interval_ms = 0\n", &[]).unwrap_err();

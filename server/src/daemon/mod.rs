@@ -3,8 +3,10 @@
 //! one method, and convert back.
 //!
 //! The operations are grouped by concern: `controllers`, `runs` (a pure run plan,
-//! then its launch) and `safety` (e-stop, reset, leases), all methods of [`Daemon`]
-//! over the `registry`; the types handlers see are in `views` and `error`.
+//! then its launch; listing, deleting) and `safety` (e-stop, reset, leases), all methods
+//! of [`Daemon`] over the `registry`, whose ended runs are the `catalog` (rebuilt from
+//! the data dir at start, trimmed by retention); the types handlers see are in `views`
+//! and `error`.
 //!
 //! Locking: one `std::sync::Mutex` around the registry, held only for short, non-async
 //! critical sections (never across an `.await`). Run threads never take it: they talk
@@ -12,6 +14,7 @@
 //! [`crate::run`]). Lease and heartbeat timers are lock-free [`crate::run::Deadman`]s,
 //! shared with the run loops that read them.
 
+mod catalog;
 mod controllers;
 mod error;
 mod recordings;
@@ -25,6 +28,8 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 
 use crate::config::DaemonConfig;
+use crate::wall_clock::unix_now;
+use catalog::Catalog;
 use ckcm_engine::HaltRule;
 use registry::Registry;
 
@@ -32,7 +37,8 @@ pub use error::DaemonError;
 pub use recordings::{Batches, CsvChunks, FILE_PIECE, FilePiece, FilePieces, REPLAY_BATCH};
 pub use replay::{Replay, ReplayItem, ReplayRequest, RunEnd};
 pub use views::{
-    ControllerView, EstopRecord, Latch, LeaseView, RigView, RunView, SimulationOverrides, StartRun,
+    ControllerView, EstopRecord, Latch, LeaseView, RigView, RunPage, RunPhase, RunQuery, RunView,
+    SimulationOverrides, StartRun,
 };
 
 /// The daemon.
@@ -44,22 +50,31 @@ pub struct Daemon {
 }
 
 impl Daemon {
-    /// A daemon serving the rigs of `config`.
+    /// A daemon serving the rigs of `config`, with every earlier run of its data dir in
+    /// its catalog (read before it returns), trimmed to the retention limits.
     pub fn new(config: DaemonConfig) -> Arc<Self> {
+        let catalog = Catalog::scan(config.server.data_dir.join("runs"));
+        let mut registry = Registry::with_catalog(&config, catalog);
+        apply_retention(&mut registry, &config);
         Arc::new(Daemon {
-            registry: Mutex::new(Registry::new(&config)),
+            registry: Mutex::new(registry),
             config,
             next_id: AtomicU64::new(1),
             shutting_down: AtomicBool::new(false),
         })
     }
 
-    /// The registry, locked (a poisoned lock is taken as is).
+    /// The registry, locked (a poisoned lock is taken as is), its ended runs moved to
+    /// the catalog first (and the retention applied when one was).
     fn registry(&self) -> MutexGuard<'_, Registry> {
-        self.registry.lock().unwrap_or_else(|p| p.into_inner())
+        let mut reg = self.registry.lock().unwrap_or_else(|p| p.into_inner());
+        if reg.reap() > 0 {
+            apply_retention(&mut reg, &self.config);
+        }
+        reg
     }
 
-    /// A new id `{prefix}-{n}`, from one counter for every kind of id.
+    /// A new id `{prefix}-{n}` (controllers, leases: not persisted), from one counter.
     fn new_id(&self, prefix: &str) -> String {
         format!("{prefix}-{}", self.next_id.fetch_add(1, Ordering::Relaxed))
     }
@@ -106,18 +121,33 @@ impl Daemon {
             let _ = w.wait_for(Option::is_some).await;
         }
         let reg = self.registry();
-        let mut unrecorded: Vec<String> = reg
-            .runs
-            .iter()
-            .filter(|(_, r)| {
-                r.handle
-                    .status
-                    .ended()
-                    .is_some_and(|e| e.recording_error.is_some())
-            })
+        let going = reg.runs.iter().filter(|(_, r)| {
+            r.handle
+                .status
+                .ended()
+                .is_some_and(|e| e.recording_error.is_some())
+        });
+        let ended = reg.catalog.runs().iter().filter(
+            |(_, r)| matches!(&r.ending, catalog::Ending::Ended(e) if e.recording_error.is_some()),
+        );
+        let mut unrecorded: Vec<String> = going
             .map(|(id, _)| id.clone())
+            .chain(ended.map(|(id, _)| id.clone()))
             .collect();
-        unrecorded.sort_by_key(|id| registry::creation_order(id));
+        unrecorded.sort();
         unrecorded
     }
+}
+
+/// Deletes the oldest ended runs beyond `recording.max_*` (never a going run, nor one
+/// that latches a rig).
+fn apply_retention(reg: &mut Registry, config: &DaemonConfig) {
+    let latching: Vec<String> = reg
+        .rigs
+        .keys()
+        .filter_map(|rig| reg.latch_of_rig(rig).map(|l| l.run_id))
+        .collect();
+    reg.catalog.retain(&config.recording, unix_now(), |id| {
+        latching.iter().any(|l| l == id)
+    });
 }

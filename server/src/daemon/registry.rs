@@ -1,5 +1,6 @@
-//! The registry: every rig, controller and run the daemon knows, the lookups that turn
-//! an unknown id into NOT_FOUND, the rules that derive a rig's state (its going run, its
+//! The registry: every rig, controller and run the daemon knows (going runs with their
+//! threads' handles; ended ones, compact, in the [`Catalog`]), the lookups that turn an
+//! unknown id into NOT_FOUND, the rules that derive a rig's state (its going run, its
 //! latch, its lease), and the views handlers get.
 //!
 //! It is plain data behind the daemon's one mutex (see the locking note in
@@ -12,13 +13,17 @@ use std::time::Instant;
 
 use ckcm_control::ControllerConfig;
 
+use super::catalog::{Catalog, EndedRun, Ending, run_id};
 use super::error::{DaemonError, echo};
 use super::views::{ControllerView, EstopRecord, Latch, LeaseView, RigView, RunView};
 use crate::config::{DaemonConfig, RigConfig};
-use crate::run::{ClockMode, Deadman, RunHandle};
+use crate::run::{ClockMode, Deadman, FinalReport, LiveSnapshot, RunHandle};
+use crate::wall_clock::unix_now;
+use ckcm_engine::MetricsAccumulator;
 
-/// Ids end in a number from one daemon-wide counter: sorting by it lists oldest first
-/// (the map's string order would put `run-10` before `run-2`).
+/// Controller (and lease) ids end in a number from one in-memory counter: sorting by it
+/// lists oldest first (the map's string order would put `ctl-10` before `ctl-2`). Run
+/// ids need none: they are fixed-width times, whose string order is creation order.
 pub(super) fn creation_order(id: &str) -> u64 {
     id.rsplit('-')
         .next()
@@ -92,7 +97,8 @@ pub(super) struct ControllerEntry {
     pub(super) config: ControllerConfig,
 }
 
-/// A started run (going or ended) and the handle to its threads.
+/// A going run (or one that just ended and is not yet moved to the catalog) and the
+/// handle to its threads.
 pub(super) struct RunEntry {
     pub(super) rig_id: String,
     pub(super) controller_id: String,
@@ -113,18 +119,61 @@ impl RunEntry {
     pub(super) fn running(&self) -> bool {
         self.handle.status.ended().is_none()
     }
+
+    /// The compact record of this run, ended with `end`: its threads, hub and timers go.
+    fn into_ended(self, end: FinalReport) -> EndedRun {
+        let status = &self.handle.status;
+        EndedRun {
+            recording_bytes: file_bytes(&self.recording_path),
+            started_unix_s: status.started_unix_s(),
+            realtime_elevated: status.elevated(),
+            telemetry_dropped: self.handle.hub.dropped(),
+            heartbeat_window_s: self.heartbeat.as_ref().map(|h| h.window().as_secs_f64()),
+            ending: Ending::Ended(Box::new(end)),
+            rig_id: self.rig_id,
+            controller_id: self.controller_id,
+            clock: self.clock,
+            period_s: self.period_s,
+            total_ticks: self.total_ticks,
+            spec: self.spec,
+            updates: self.updates,
+            lease_id: self.lease_id,
+        }
+    }
+}
+
+/// The size of a file, bytes (0 if it cannot be read).
+fn file_bytes(path: &std::path::Path) -> u64 {
+    std::fs::metadata(path).map_or(0, |m| m.len())
+}
+
+/// A run, going or ended.
+pub(super) enum RunRef<'a> {
+    Going(&'a RunEntry),
+    Ended(&'a EndedRun),
 }
 
 /// Every rig, controller and run, by id.
 pub(super) struct Registry {
     pub(super) rigs: BTreeMap<String, RigEntry>,
     pub(super) controllers: BTreeMap<String, ControllerEntry>,
+    /// Going runs (and just-ended ones until [`Registry::reap`] moves them).
     pub(super) runs: BTreeMap<String, RunEntry>,
+    /// Ended runs, of this life and earlier ones.
+    pub(super) catalog: Catalog,
+    /// The millisecond of the last run id issued (or the catalog's newest).
+    last_run_ms: Option<u64>,
 }
 
 impl Registry {
     /// The rigs of `config`, idle, with no controllers or runs.
+    #[cfg(test)]
     pub(super) fn new(config: &DaemonConfig) -> Self {
+        Self::with_catalog(config, Catalog::empty(config.server.data_dir.join("runs")))
+    }
+
+    /// The rigs of `config`, idle, no controllers, and the ended runs of `catalog`.
+    pub(super) fn with_catalog(config: &DaemonConfig, catalog: Catalog) -> Self {
         let rigs = config
             .rigs
             .iter()
@@ -139,11 +188,57 @@ impl Registry {
                 (id.clone(), entry)
             })
             .collect();
+        // The newest id of this format decides; older builds' ids (`run-2`) cannot clash.
+        let last_run_ms = catalog.runs().keys().rev().find_map(|id| run_id::parse(id));
         Registry {
             rigs,
             controllers: BTreeMap::new(),
             runs: BTreeMap::new(),
+            catalog,
+            last_run_ms,
         }
+    }
+
+    /// A new run id: the wall clock's millisecond, or one past the last id issued or
+    /// listed if the clock says otherwise.
+    pub(super) fn new_run_id(&mut self) -> String {
+        let now_ms = (unix_now() * 1000.0) as u64;
+        let ms = run_id::next_ms(now_ms, self.last_run_ms);
+        self.last_run_ms = Some(ms);
+        run_id::format(ms)
+    }
+
+    /// Moves every going run that has ended (its recording closed) to the catalog as a
+    /// compact record; returns how many.
+    pub(super) fn reap(&mut self) -> usize {
+        let ended: Vec<(String, FinalReport)> = self
+            .runs
+            .iter()
+            .filter_map(|(id, r)| Some((id.clone(), r.handle.status.ended()?)))
+            .collect();
+        for (id, end) in &ended {
+            let entry = self.runs.remove(id).expect("listed above");
+            self.catalog
+                .insert(id.clone(), entry.into_ended(end.clone()));
+        }
+        ended.len()
+    }
+
+    /// The run `id`, going or ended, or NOT_FOUND.
+    pub(super) fn lookup(&self, id: &str) -> Result<RunRef<'_>, DaemonError> {
+        match (self.runs.get(id), self.catalog.get(id)) {
+            (Some(going), _) => Ok(RunRef::Going(going)),
+            (None, Some(ended)) => Ok(RunRef::Ended(ended)),
+            (None, None) => Err(DaemonError::not_found("run", id)),
+        }
+    }
+
+    /// Whether run `id` latches its rig now (so retention and DeleteRun keep it).
+    pub(super) fn latches_a_rig(&self, id: &str) -> bool {
+        self.catalog.get(id).is_some_and(|r| {
+            self.latch_of_rig(&r.rig_id)
+                .is_some_and(|latch| latch.run_id == id)
+        })
     }
 
     /// The rig `id`, or NOT_FOUND.
@@ -166,11 +261,6 @@ impl Registry {
         entry_mut(&mut self.controllers, "controller", id)
     }
 
-    /// The run `id`, or NOT_FOUND.
-    pub(super) fn run(&self, id: &str) -> Result<&RunEntry, DaemonError> {
-        entry(&self.runs, "run", id)
-    }
-
     /// The rig whose current lease is `lease_id`, or NOT_FOUND.
     pub(super) fn rig_of_lease(&self, lease_id: &str) -> Result<String, DaemonError> {
         self.rigs
@@ -189,14 +279,22 @@ impl Registry {
             .map(|_| run_id)
     }
 
-    /// The latched end of the rig's last run, unless a reset acknowledged it.
+    /// The latched end of the rig's last run, unless a reset acknowledged it. Only runs
+    /// of this daemon's life latch (`last_run` starts empty): an earlier run's end never
+    /// does.
     pub(super) fn latch_of_rig(&self, rig_id: &str) -> Option<Latch> {
         let rig = self.rigs.get(rig_id)?;
         let run_id = rig.last_run.as_ref()?;
         if rig.reset_run.as_ref() == Some(run_id) {
             return None;
         }
-        let end = self.runs.get(run_id)?.handle.status.ended()?;
+        let end = match self.lookup(run_id).ok()? {
+            RunRef::Going(r) => r.handle.status.ended()?,
+            RunRef::Ended(r) => match &r.ending {
+                Ending::Ended(end) => (**end).clone(),
+                Ending::Interrupted { .. } => return None,
+            },
+        };
         end.reason.latches().then(|| Latch {
             run_id: run_id.clone(),
             reason: end.reason,
@@ -280,7 +378,10 @@ impl Registry {
 
     /// The run `id` as handlers see it.
     pub(super) fn run_view(&self, id: &str) -> Result<RunView, DaemonError> {
-        let r = self.run(id)?;
+        let r = match self.lookup(id)? {
+            RunRef::Going(r) => r,
+            RunRef::Ended(r) => return Ok(ended_view(id, r, self.catalog.path(id))),
+        };
         let status = &r.handle.status;
         Ok(RunView {
             id: id.to_owned(),
@@ -295,12 +396,52 @@ impl Registry {
             ticks_done: status.ticks_done(),
             live: status.live(),
             ended: status.ended(),
+            interrupted: false,
             telemetry_dropped: r.handle.hub.dropped(),
+            recording_bytes: file_bytes(&r.recording_path),
             recording_path: r.recording_path.clone(),
             started_unix_s: status.started_unix_s(),
             realtime_elevated: status.elevated(),
             heartbeat_window_s: r.heartbeat.as_ref().map(|h| h.window().as_secs_f64()),
             lease_id: r.lease_id.clone(),
         })
+    }
+}
+
+/// The view of the ended run `id`, whose file is `recording_path`.
+pub(super) fn ended_view(id: &str, r: &EndedRun, recording_path: PathBuf) -> RunView {
+    let (ended, metrics, saturated_ticks) = match &r.ending {
+        Ending::Ended(end) => (
+            Some((**end).clone()),
+            MetricsAccumulator::new(),
+            end.saturated_ticks,
+        ),
+        Ending::Interrupted { metrics, .. } => (None, **metrics, [0; 2]),
+    };
+    RunView {
+        id: id.to_owned(),
+        rig_id: r.rig_id.clone(),
+        controller_id: r.controller_id.clone(),
+        law: r.spec.law.kind(),
+        spec: r.spec.clone(),
+        updates: r.updates,
+        clock: r.clock,
+        period_s: r.period_s,
+        total_ticks: r.total_ticks,
+        ticks_done: r.ticks(),
+        live: LiveSnapshot {
+            metrics,
+            timing: Default::default(),
+            saturated_ticks,
+        },
+        ended,
+        interrupted: r.interrupted(),
+        telemetry_dropped: r.telemetry_dropped,
+        recording_path,
+        recording_bytes: r.recording_bytes,
+        started_unix_s: r.started_unix_s,
+        realtime_elevated: r.realtime_elevated,
+        heartbeat_window_s: r.heartbeat_window_s,
+        lease_id: r.lease_id.clone(),
     }
 }

@@ -1,7 +1,7 @@
 //! Runs: starting one (a pure `RunPlan::resolve` that checks and prepares everything,
 //! then `Daemon::launch` that creates the recording and spawns the threads), reading,
-//! listing, stopping, heartbeats, waiting for the end, and the ways to its telemetry and
-//! recording.
+//! listing (in pages), deleting, stopping, heartbeats, waiting for the end, and the ways
+//! to its telemetry and recording.
 
 use ckcm_control::params::short;
 use std::path::{Path, PathBuf};
@@ -12,10 +12,11 @@ use ckcm_control::ControllerConfig;
 use ckcm_plant_sim::{SimConfig, TrajectorySpec};
 use tokio::sync::watch;
 
-use super::registry::{Registry, RunEntry, creation_order};
-use super::{Daemon, DaemonError, RunView, StartRun};
+use super::catalog::{Ending, recording_file};
+use super::registry::{Registry, RunEntry, RunRef};
+use super::{Daemon, DaemonError, RunPage, RunPhase, RunQuery, RunView, StartRun};
 use crate::config::{DaemonConfig, HEARTBEAT_WINDOW_RANGE_S, RecordingConfig};
-use crate::recorder::{self, Manifest, RecordingWriter};
+use crate::recorder::{Manifest, RecordingWriter};
 use crate::run::{self, ClockMode, Deadman, FinalReport, Watchdogs};
 use crate::telemetry::Hub;
 use crate::wall_clock::unix_now;
@@ -227,11 +228,11 @@ impl Daemon {
     fn launch(&self, reg: &mut Registry, plan: RunPlan) -> Result<RunView, DaemonError> {
         let runs_dir = self.config.server.data_dir.join("runs");
         check_free_space(&runs_dir, &self.config.recording)?;
-        // Recordings are created new, never over a file: skip the ids an earlier daemon
-        // on this data dir used (until the run catalog keeps the counter).
+        // Ids come after every id in the catalog; a file of the same name that the
+        // catalog skipped (unreadable) is not overwritten either: the next id is taken.
         let (run_id, recording_path) = loop {
-            let id = self.new_id("run");
-            let path = runs_dir.join(format!("{id}.{}", recorder::FILE_EXTENSION));
+            let id = reg.new_run_id();
+            let path = recording_file(&runs_dir, &id);
             if !path.exists() {
                 break (id, path);
             }
@@ -299,23 +300,96 @@ impl Daemon {
         self.registry().run_view(id)
     }
 
-    /// Every run since start, oldest first.
-    pub fn list_runs(&self) -> Vec<RunView> {
+    /// One page of the runs `query` asks for: going ones and the catalog's, in id
+    /// (creation) order or its reverse, after `query.after`.
+    pub fn list_runs(&self, query: &RunQuery) -> RunPage {
+        use std::ops::Bound::{Excluded, Unbounded};
         let reg = self.registry();
-        let mut runs: Vec<RunView> = reg
+        let wanted = |rig: &str, phase: RunPhase| {
+            query.rig_id.as_deref().is_none_or(|r| r == rig)
+                && (query.phases.is_empty() || query.phases.contains(&phase))
+        };
+        let going_phase = |r: &RunEntry| match r.running() {
+            true => RunPhase::Running,
+            false => RunPhase::Ended,
+        };
+        let going = reg
             .runs
-            .keys()
-            .filter_map(|id| reg.run_view(id).ok())
-            .collect();
-        runs.sort_by_key(|r| creation_order(&r.id));
-        runs
+            .iter()
+            .filter(|(_, r)| wanted(&r.rig_id, going_phase(r)))
+            .map(|(id, _)| id);
+        let ended = reg
+            .catalog
+            .runs()
+            .iter()
+            .filter(|(_, r)| wanted(&r.rig_id, ended_phase(&r.ending)))
+            .map(|(id, _)| id);
+        let total_size = (going.clone().count() + ended.clone().count()) as u64;
+        let range = match (&query.after, query.newest_first) {
+            (None, _) => (Unbounded, Unbounded),
+            (Some(a), false) => (Excluded(a.as_str()), Unbounded),
+            (Some(a), true) => (Unbounded, Excluded(a.as_str())),
+        };
+        let in_range = |id: &&String| std::ops::RangeBounds::<str>::contains(&range, id.as_str());
+        // Going runs are few: sorted beside the catalog's page, not merged key by key.
+        let mut ids: Vec<&String> = going.filter(in_range).collect();
+        let page = query.page_size + 1;
+        let catalog_ids = reg.catalog.runs().range::<str, _>(range);
+        let catalog_ids = catalog_ids
+            .filter(|(_, r)| wanted(&r.rig_id, ended_phase(&r.ending)))
+            .map(|(id, _)| id);
+        if query.newest_first {
+            ids.extend(catalog_ids.rev().take(page));
+            ids.sort_by(|a, b| b.cmp(a));
+        } else {
+            ids.extend(catalog_ids.take(page));
+            ids.sort();
+        }
+        ids.truncate(page);
+        let more = ids.len() > query.page_size;
+        ids.truncate(query.page_size);
+        RunPage {
+            query: query.clone(),
+            more_after: more.then(|| ids.last().map(|id| (*id).clone())).flatten(),
+            runs: ids.iter().filter_map(|id| reg.run_view(id).ok()).collect(),
+            total_size,
+        }
     }
 
-    /// Asks a run to stop: its next tick applies zero force and it ends STOPPED.
+    /// Deletes an ended or interrupted run: its recording, then its catalog entry;
+    /// returns the bytes freed. A going run, or one whose end latches its rig, is kept.
+    pub fn delete_run(&self, id: &str) -> Result<u64, DaemonError> {
+        let mut reg = self.registry();
+        let rig_id = match reg.lookup(id)? {
+            RunRef::Going(_) => {
+                return Err(DaemonError::FailedPrecondition(format!(
+                    "run `{id}` is going; stop it (StopRun) and delete it once it has ended"
+                )));
+            }
+            RunRef::Ended(r) => r.rig_id.clone(),
+        };
+        if reg.latches_a_rig(id) {
+            return Err(DaemonError::FailedPrecondition(format!(
+                "run `{id}` latches rig `{rig_id}` (its end is not acknowledged); ResetRig first"
+            )));
+        }
+        let bytes = reg.catalog.delete(id).map_err(|e| {
+            DaemonError::Internal(format!(
+                "cannot delete the recording of run `{id}` ({}): {e}",
+                reg.catalog.path(id).display()
+            ))
+        })?;
+        tracing::info!(run = %id, bytes, "run deleted");
+        Ok(bytes)
+    }
+
+    /// Asks a run to stop: its next tick applies zero force and it ends STOPPED (an
+    /// ended run is left as it is).
     pub fn stop_run(&self, id: &str, lease_id: Option<&str>) -> Result<RunView, DaemonError> {
         let reg = self.registry();
-        let run = reg.run(id)?;
-        if run.running() {
+        if let RunRef::Going(run) = reg.lookup(id)?
+            && run.running()
+        {
             reg.check_lease(&run.rig_id, lease_id)?;
             run.handle.status.request_halt(HaltRule::Stopped);
         }
@@ -326,7 +400,20 @@ impl Daemon {
     /// the run needs none).
     pub fn heartbeat(&self, id: &str) -> Result<(RunView, Option<f64>), DaemonError> {
         let reg = self.registry();
-        let run = reg.run(id)?;
+        let run = match reg.lookup(id)? {
+            RunRef::Going(run) => run,
+            RunRef::Ended(r) => {
+                return Err(DaemonError::FailedPrecondition(match &r.ending {
+                    Ending::Ended(end) => format!(
+                        "run `{id}` has ended ({:?}); nothing to keep alive",
+                        end.reason
+                    ),
+                    Ending::Interrupted { .. } => format!(
+                        "run `{id}` was interrupted (an earlier daemon was killed); nothing to keep alive"
+                    ),
+                }));
+            }
+        };
         if let Some(end) = run.handle.status.ended() {
             return Err(DaemonError::FailedPrecondition(format!(
                 "run `{id}` has ended ({:?}); nothing to keep alive",
@@ -348,9 +435,9 @@ impl Daemon {
         Ok((reg.run_view(id)?, window))
     }
 
-    /// Waits until a run has ended.
+    /// Waits until a run has ended (an ended or interrupted one: at once).
     pub async fn wait_run(&self, id: &str) -> Result<RunView, DaemonError> {
-        let mut watch = self.registry().run(id)?.handle.status.watch_end();
+        let (mut watch, _) = self.end_watch(id)?;
         watch
             .wait_for(Option::is_some)
             .await
@@ -358,25 +445,65 @@ impl Daemon {
         self.get_run(id)
     }
 
-    /// The telemetry hub and end watch of a run.
+    /// The telemetry hub and end watch of a run (an ended run's hub is closed: its
+    /// samples come from the recording).
     pub fn telemetry(
         &self,
         id: &str,
     ) -> Result<(Arc<Hub>, watch::Receiver<Option<FinalReport>>), DaemonError> {
-        let reg = self.registry();
-        let run = reg.run(id)?;
-        Ok((Arc::clone(&run.handle.hub), run.handle.status.watch_end()))
+        let (end, hub) = self.end_watch(id)?;
+        Ok((hub, end))
     }
 
-    /// The recording file of an ended run.
+    /// A run's end watch and hub; for an ended run, a watch that already holds its end
+    /// and a closed hub.
+    fn end_watch(
+        &self,
+        id: &str,
+    ) -> Result<(watch::Receiver<Option<FinalReport>>, Arc<Hub>), DaemonError> {
+        let reg = self.registry();
+        let ended = match reg.lookup(id)? {
+            RunRef::Going(run) => {
+                return Ok((run.handle.status.watch_end(), Arc::clone(&run.handle.hub)));
+            }
+            RunRef::Ended(r) => match &r.ending {
+                Ending::Ended(end) => (**end).clone(),
+                // Only the watch's "ended" matters to readers (they take the run's
+                // state from GetRun, INTERRUPTED): a report of what was recovered.
+                Ending::Interrupted { ticks, metrics } => FinalReport {
+                    reason: crate::run::EndReason::Shutdown,
+                    fault: Some("interrupted: an earlier daemon was killed mid-run".into()),
+                    ticks: *ticks,
+                    metrics: metrics.summary(),
+                    timing: Default::default(),
+                    recording_error: None,
+                    halt: None,
+                    saturated_ticks: [0; 2],
+                },
+            },
+        };
+        let hub = Hub::new();
+        hub.close();
+        Ok((watch::channel(Some(ended)).1, Arc::new(hub)))
+    }
+
+    /// The recording file of an ended or interrupted run: the one way to a run's file.
     pub fn recording_path(&self, id: &str) -> Result<PathBuf, DaemonError> {
         let view = self.get_run(id)?;
-        if view.ended.is_none() {
+        if view.ended.is_none() && !view.interrupted {
             return Err(DaemonError::FailedPrecondition(format!(
                 "run `{id}` is still going; its recording is complete when it ends (subscribe with from_start for the samples so far)"
             )));
         }
         Ok(view.recording_path)
+    }
+}
+
+/// The phase of an ended run.
+fn ended_phase(ending: &Ending) -> RunPhase {
+    match ending {
+        Ending::Ended(_) => RunPhase::Ended,
+        Ending::Interrupted { .. } => RunPhase::Interrupted,
     }
 }
 

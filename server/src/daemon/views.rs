@@ -111,12 +111,17 @@ pub struct RunView {
     pub ticks_done: u64,
     /// Live metrics and timing.
     pub live: LiveSnapshot,
-    /// Set once ended.
+    /// Set once ended (`None` for an interrupted run too).
     pub ended: Option<FinalReport>,
+    /// Its daemon was killed: the recording has no end; `ticks_done` and `live.metrics`
+    /// are those of the samples recovered.
+    pub interrupted: bool,
     /// Samples lost by slow subscribers.
     pub telemetry_dropped: u64,
     /// Recording file.
     pub recording_path: PathBuf,
+    /// Its size now, bytes.
+    pub recording_bytes: u64,
     /// Wall-clock time of tick 0's deadline, s since the Unix epoch.
     pub started_unix_s: f64,
     /// Whether the run thread runs with SCHED_FIFO priority.
@@ -176,4 +181,44 @@ impl SimulationOverrides {
             _ => Vec::new(),
         }
     }
+}
+
+/// Where a run is in its life, as ListRuns filters it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum RunPhase {
+    /// Going.
+    Running,
+    /// Ended, with an end record.
+    Ended,
+    /// Its daemon was killed mid-run: no end record.
+    Interrupted,
+}
+
+/// Which runs a ListRuns page holds.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct RunQuery {
+    /// Most runs in the page (≥ 1).
+    pub page_size: usize,
+    /// The last id of the previous page: this page starts after it in `newest_first`
+    /// order (a key, not an offset, so runs added or deleted meanwhile shift nothing).
+    pub after: Option<String>,
+    /// Only this rig's runs.
+    pub rig_id: Option<String>,
+    /// Only runs in one of these phases (empty: every phase).
+    pub phases: Vec<RunPhase>,
+    /// Newest first (else oldest first).
+    pub newest_first: bool,
+}
+
+/// One ListRuns page.
+#[derive(Clone, Debug)]
+pub struct RunPage {
+    /// The query it answers (its filter and order frame the next page's token).
+    pub query: RunQuery,
+    /// The runs, in the query's order.
+    pub runs: Vec<RunView>,
+    /// The last id of this page, when more runs follow it.
+    pub more_after: Option<String>,
+    /// Runs matching the filter, on every page together.
+    pub total_size: u64,
 }

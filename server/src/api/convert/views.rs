@@ -156,7 +156,8 @@ impl ToProto for TimingStats {
     }
 }
 
-/// A going run reports its live figures, an ended one its final report.
+/// A going run reports its live figures, an ended one its final report, an interrupted
+/// one the figures of the samples recovered.
 impl From<&RunView> for pb::Run {
     fn from(r: &RunView) -> Self {
         let (state, reason, fault, summary, timing, ticks) = match &r.ended {
@@ -168,8 +169,13 @@ impl From<&RunView> for pb::Run {
                 end.timing,
                 end.ticks,
             ),
+            // Interrupted: the metrics of the samples recovered; no reason, no timing.
             None => (
-                pb::RunState::Running,
+                if r.interrupted {
+                    pb::RunState::Interrupted
+                } else {
+                    pb::RunState::Running
+                },
                 pb::EndReason::Unspecified,
                 String::new(),
                 r.live.metrics.summary(),
@@ -215,8 +221,7 @@ impl From<&RunView> for pb::Run {
             lease_id: r.lease_id.clone().unwrap_or_default(),
             spec: Some(r.spec.to_proto()),
             updates: r.updates,
-            // PLACEHOLDER (issue 10, catalog): the file's size.
-            recording_bytes: 0,
+            recording_bytes: r.recording_bytes,
         }
     }
 }
