@@ -101,7 +101,7 @@ pub enum Command {
     Paper(Box<PaperArgs>),
     /// Draws Figures 5-9 of ended runs (one or more, as in the paper) as SVG and PNG.
     Plot {
-        /// Run ids; each becomes one line on every figure.
+        /// Run ids (`latest`: the newest run); each becomes one line on every figure.
         #[arg(required = true)]
         runs: Vec<String>,
         /// Directory for the ten files (created if missing).
@@ -205,25 +205,43 @@ pub enum RunsCommand {
     },
     /// Stops a run.
     Stop {
-        /// Run id.
+        /// Run id (`latest`: the newest run).
         run: String,
     },
     /// One run.
     Get {
-        /// Run id.
+        /// Run id (`latest`: the newest run).
         run: String,
     },
-    /// Every run.
-    List,
+    /// Runs, oldest first, every page (or the first --limit).
+    List {
+        /// At most this many runs.
+        #[arg(long)]
+        limit: Option<u64>,
+        /// Only this rig's runs.
+        #[arg(long)]
+        rig: Option<String>,
+        /// Only runs in this state.
+        #[arg(long, value_enum)]
+        state: Option<RunStateArg>,
+        /// Newest first.
+        #[arg(long)]
+        newest: bool,
+    },
+    /// Deletes an ended or interrupted run: its recording and its entry.
+    Delete {
+        /// Run id (`latest`: the newest run).
+        run: String,
+    },
     /// Waits until a run has ended.
     Wait {
-        /// Run id.
+        /// Run id (`latest`: the newest run).
         run: String,
     },
     /// Shows a run live — a progress bar (ACCELERATED) or live error figures (REALTIME)
     /// on a terminal, one line per batch otherwise — and its final metrics at the end.
     Follow {
-        /// Run id.
+        /// Run id (`latest`: the newest run).
         run: String,
         /// Every k-th tick.
         #[arg(long, default_value_t = 100)]
@@ -232,6 +250,17 @@ pub enum RunsCommand {
         #[arg(long)]
         from_start: bool,
     },
+}
+
+/// `runs list --state`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RunStateArg {
+    /// Going.
+    Running,
+    /// Ended (with an end record).
+    Ended,
+    /// Its daemon was killed mid-run.
+    Interrupted,
 }
 
 #[derive(Subcommand, Debug)]

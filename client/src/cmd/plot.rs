@@ -16,7 +16,11 @@ use crate::output::{self, print_json};
 
 /// `ckcmctl plot RUN… --out DIR`.
 pub async fn plot(s: &Session, ids: &[String], out: &Path) -> Result<(), Failure> {
-    let runs = get_runs(&s.channel, ids).await?;
+    let mut resolved = Vec::with_capacity(ids.len());
+    for id in ids {
+        resolved.push(s.resolve_run(id).await?);
+    }
+    let runs = get_runs(&s.channel, &resolved).await?;
     let files = plot_runs(&s.channel, &runs, out).await?;
     if s.json {
         print_json(&json!({"files": files_json(&files)}));

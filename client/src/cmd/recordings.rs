@@ -16,8 +16,10 @@ use crate::output::print_json;
 /// `ckcmctl recordings …`.
 pub async fn recordings(s: &Session, command: &RecordingsCommand) -> Result<(), Failure> {
     let (run, out) = match command {
-        RecordingsCommand::Export { run, out } => (run, out),
-        RecordingsCommand::Download { run, out } => return download(s, run, out).await,
+        RecordingsCommand::Export { run, out } => (&s.resolve_run(run).await?, out),
+        RecordingsCommand::Download { run, out } => {
+            return download(s, &s.resolve_run(run).await?, out).await;
+        }
     };
     let mut stream = RecordingServiceClient::new(s.channel.clone())
         .export_csv(pb::ExportCsvRequest {

@@ -1,7 +1,10 @@
 //! What a connected command's handler is given: the channel, the call timeout, the
-//! lease and the output form.
+//! lease and the output form; and the run reference `latest`.
 
 use std::time::Duration;
+
+use ckcm_proto::v1 as pb;
+use pb::run_service_client::RunServiceClient;
 
 use crate::connect::Ch;
 use crate::failure::Failure;
@@ -33,7 +36,31 @@ impl Session {
     pub fn lease_id(&self) -> String {
         self.lease.clone().unwrap_or_default()
     }
+
+    /// The run id `run` names: `latest` is the newest run the daemon lists (NOT_FOUND
+    /// if it lists none); anything else is an id, passed through.
+    pub async fn resolve_run(&self, run: &str) -> Result<String, Failure> {
+        if run != LATEST_RUN {
+            return Ok(run.to_owned());
+        }
+        let mut client = RunServiceClient::new(self.channel.clone());
+        let request = pb::ListRunsRequest {
+            page_size: 1,
+            order: pb::RunOrder::NewestFirst.into(),
+            ..Default::default()
+        };
+        let page = self.call(client.list_runs(request)).await?;
+        match page.runs.into_iter().next() {
+            Some(newest) => Ok(newest.id),
+            None => Err(Failure::Server(tonic::Status::not_found(
+                "run `latest`: the daemon lists no run yet",
+            ))),
+        }
+    }
 }
+
+/// The run reference that stands for the newest run.
+pub const LATEST_RUN: &str = "latest";
 
 /// The reply of `fut`, or DEADLINE_EXCEEDED naming --timeout after `timeout_s` (at least
 /// 1 ms).
