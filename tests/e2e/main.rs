@@ -10,6 +10,8 @@ use ckcm_testkit::grpc;
 use tonic::Code;
 use tonic::transport::Channel;
 
+mod catalog;
+mod crash;
 mod errors;
 mod process;
 mod requests;
