@@ -132,7 +132,9 @@ async fn a_restarted_daemon_lists_earlier_runs_and_never_reuses_their_ids() {
             (new.clock, new.period_s, new.total_ticks),
             (old.clock, old.period_s, old.total_ticks)
         );
-        assert_eq!(new.started_unix_s, old.started_unix_s);
+        // The manifest's start (at launch) is the catalog's; GetRun said tick 0's
+        // deadline, moments later.
+        assert!((new.started_unix_s - old.started_unix_s).abs() < 1.0);
         let bytes = std::fs::metadata(runs.join(format!("{}.mcap", old.id)))
             .unwrap()
             .len();
@@ -176,7 +178,12 @@ fn template(dir: &Path, id: &str, rig: &str, samples: usize, finished: bool) -> 
         options.period_s,
         engine.total_ticks(),
         None,
-        1_735_689_600.0,
+        // Started an hour ago: well within the default `max_age_days`.
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_secs_f64()
+            - 3600.0,
     );
     let path = dir.join(format!("{id}.mcap"));
     let written = dir.join(format!("{id}.writing"));
@@ -264,6 +271,7 @@ async fn list_runs_pages_20000_runs_in_both_orders_with_filters_and_stays_stable
     let daemon = setup.start().await;
     let ch = daemon.channel().await;
     let oldest = all_pages(&ch, list(1000, "", &[], false)).await;
+    assert_eq!(oldest.len(), 20_000);
     assert_eq!(
         oldest.iter().map(|r| &r.id).collect::<Vec<_>>(),
         ids.iter().collect::<Vec<_>>()
