@@ -2,17 +2,15 @@
 //! back, ListRuns pages over 20,000 runs, retention, DeleteRun.
 
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
 use ckcm_control::LawKind;
-use ckcm_engine::reproduction::{PaperOptions, paper_controller, paper_engine};
 use ckcm_proto::v1 as pb;
-use ckcm_recording::{Manifest, RecordingWriter};
 use ckcm_testkit::{ScratchDir, Setup, grpc};
 use pb::run_service_client::RunServiceClient;
 use tonic::Code;
 use tonic::transport::Channel;
 
+use super::generated::{Layout, generate};
 use super::{code_and_message, start, start_preset};
 
 /// `setup` with its data dir pointing at `shared` (a symlink), so daemons one after
@@ -158,97 +156,6 @@ async fn a_restarted_daemon_lists_earlier_runs_and_never_reuses_their_ids() {
     assert_eq!(after.len(), before.len() + 1);
 }
 
-/// A recording of `samples` ticks of a paper run on `rig`, named `id`, finished or (with
-/// `finished` false) cut as a kill leaves it: every sample in a complete chunk, no end.
-fn template(dir: &Path, id: &str, rig: &str, samples: usize, finished: bool) -> PathBuf {
-    let options = PaperOptions {
-        duration_s: 1.0,
-        ..PaperOptions::default()
-    };
-    let mut engine = paper_engine(LawKind::Linear, &options).unwrap();
-    let manifest = Manifest::new(
-        id,
-        rig,
-        "ctl-1",
-        paper_controller(LawKind::Linear, &options),
-        ckcm_plant_sim::SimConfig::default(),
-        ckcm_plant_sim::TrajectorySpec::Paper,
-        "accelerated",
-        options.duration_s,
-        options.period_s,
-        engine.total_ticks(),
-        None,
-        // Started an hour ago: well within the default `max_age_days`.
-        std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .unwrap()
-            .as_secs_f64()
-            - 3600.0,
-    );
-    let path = dir.join(format!("{id}.mcap"));
-    let written = dir.join(format!("{id}.writing"));
-    // A zero flush interval writes each sample's chunk at once.
-    let mut writer =
-        RecordingWriter::create_with_flush_interval(&written, &manifest, Duration::ZERO).unwrap();
-    for _ in 0..samples {
-        writer.sample(&engine.step().unwrap()).unwrap();
-    }
-    if finished {
-        let end = ckcm_recording::outcome::EndRecord {
-            reason: ckcm_recording::outcome::EndReason::Completed,
-            fault: None,
-            ticks: samples as u64,
-            metrics: engine.metrics().summary(),
-            timing: Default::default(),
-            halt: None,
-            saturated_ticks: [0; 2],
-            updates: 0,
-            controller: None,
-        };
-        writer.finish(&end).unwrap();
-    } else {
-        std::fs::copy(&written, &path).unwrap();
-        drop(writer);
-        std::fs::remove_file(&written).unwrap();
-        return path;
-    }
-    std::fs::rename(&written, &path).unwrap();
-    path
-}
-
-/// The id of run `i` of a generated data dir: 2025-01-01 plus `i` ms (i < 60,000).
-fn generated_id(i: usize) -> String {
-    format!("run-20250101-0000{:02}-{:03}", i / 1000, i % 1000)
-}
-
-/// A data dir of `n` runs: four templates (rig sim0 or lab1, ended or interrupted, by
-/// `i % 4`), each file a hard link to its template, so 20,000 runs take no disk. Returns
-/// the ids in order.
-fn generate(data_dir: &Path, n: usize) -> Vec<String> {
-    let runs = runs_dir(data_dir);
-    std::fs::create_dir_all(&runs).unwrap();
-    let templates = data_dir.join("templates");
-    std::fs::create_dir_all(&templates).unwrap();
-    let kinds = [
-        ("sim0", true),
-        ("lab1", true),
-        ("sim0", false),
-        ("lab1", false),
-    ];
-    let paths: Vec<PathBuf> = kinds
-        .iter()
-        .enumerate()
-        .map(|(k, (rig, finished))| template(&templates, &generated_id(k), rig, 5, *finished))
-        .collect();
-    (0..n)
-        .map(|i| {
-            let id = generated_id(i);
-            std::fs::hard_link(&paths[i % 4], runs.join(format!("{id}.mcap"))).unwrap();
-            id
-        })
-        .collect()
-}
-
 fn list(page_size: u32, rig: &str, states: &[pb::RunState], newest: bool) -> pb::ListRunsRequest {
     pb::ListRunsRequest {
         page_size,
@@ -267,7 +174,7 @@ fn list(page_size: u32, rig: &str, states: &[pb::RunState], newest: bool) -> pb:
 #[tokio::test]
 async fn list_runs_pages_20000_runs_in_both_orders_with_filters_and_stays_stable() {
     let setup = Setup::new("catalog-20000").toml("[recording]\nmin_free_bytes = 0\n");
-    let ids = generate(&setup.data_dir(), 20_000);
+    let ids = generate(&runs_dir(&setup.data_dir()), 20_000, Layout::Linked);
     let daemon = setup.start().await;
     let ch = daemon.channel().await;
     let oldest = all_pages(&ch, list(1000, "", &[], false)).await;
@@ -369,7 +276,7 @@ async fn list_runs_pages_20000_runs_in_both_orders_with_filters_and_stays_stable
 async fn retention_removes_the_oldest_runs_file_and_entry_together() {
     let by_count =
         Setup::new("retention-runs").toml("[recording]\nmax_runs = 3\nmin_free_bytes = 0\n");
-    let ids = generate(&by_count.data_dir(), 5);
+    let ids = generate(&runs_dir(&by_count.data_dir()), 5, Layout::Linked);
     let runs = runs_dir(&by_count.data_dir());
     let daemon = by_count.start().await;
     let ch = daemon.channel().await;
@@ -400,9 +307,9 @@ async fn retention_removes_the_oldest_runs_file_and_entry_together() {
     assert_eq!(std::fs::read_dir(&runs).unwrap().count(), 3);
     drop(daemon);
 
-    // By bytes: room for the two newest (interrupted, the smaller files) and half another.
+    // By bytes: room for the two newest and half another (distinct files of about one size).
     let by_bytes = Setup::new("retention-bytes");
-    let ids = generate(&by_bytes.data_dir(), 4);
+    let ids = generate(&runs_dir(&by_bytes.data_dir()), 4, Layout::Distinct);
     let runs = runs_dir(&by_bytes.data_dir());
     let sizes: Vec<u64> = ids
         .iter()

@@ -13,6 +13,7 @@ use tonic::transport::Channel;
 mod catalog;
 mod crash;
 mod errors;
+mod generated;
 mod process;
 mod requests;
 mod runs;
