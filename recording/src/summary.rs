@@ -188,27 +188,24 @@ mod tests {
     use crate::outcome::{EndReason, TimingStats};
     use ckcm_control::LawKind;
     use ckcm_engine::reproduction::{PaperOptions, paper_controller, paper_engine};
+    use ckcm_plant_sim::{SimConfig, TrajectorySpec};
 
     #[test]
     fn a_finished_file_is_summarized_from_its_metadata_and_a_cut_one_by_its_chunks() {
+        let (law, duration_s) = (LawKind::TdeLinear, 0.5);
         let options = PaperOptions {
-            duration_s: 0.5,
+            duration_s,
             ..PaperOptions::default()
         };
-        let mut engine = paper_engine(LawKind::Linear, &options).unwrap();
+        let mut engine = paper_engine(law, &options).unwrap();
+        let (plant, path_spec) = (SimConfig::default(), TrajectorySpec::Paper);
+        let ticks = engine.total_ticks();
+        let limit = Some([50.0; 2]);
+        let ids = ("run-20260101-000000-000", "lab1", "ctl-7");
+        let (gains, period_s) = (paper_controller(law, &options), options.period_s);
         let manifest = Manifest::new(
-            "run-20260101-000000-000",
-            "sim0",
-            "ctl-1",
-            paper_controller(LawKind::Linear, &options),
-            ckcm_plant_sim::SimConfig::default(),
-            ckcm_plant_sim::TrajectorySpec::Paper,
-            "accelerated",
-            options.duration_s,
-            options.period_s,
-            engine.total_ticks(),
-            None,
-            1_700_000_000.0,
+            ids.0, ids.1, ids.2, gains, plant, path_spec, "realtime", duration_s, period_s, ticks,
+            limit, 1.8e9,
         );
         let dir = std::env::temp_dir().join(format!("ckcm-summary-{}", std::process::id()));
         std::fs::remove_dir_all(&dir).ok();

@@ -372,6 +372,22 @@ async fn delete_run_removes_an_ended_run_and_refuses_a_going_or_unknown_one() {
         Code::NotFound
     );
     assert!(grpc::list_runs(&ch).await.is_empty());
+    // The run whose end latches its rig stays until ResetRig acknowledges it.
+    let latching = start(&ch, &controller.id, 30.0, pb::Clock::Realtime)
+        .await
+        .unwrap();
+    drop(grpc::follow_until_tick(&ch, &latching.id, 10).await);
+    grpc::e_stop(&ch, "sim0", "tester").await.unwrap();
+    let latching = grpc::wait_run(&ch, &latching.id).await;
+    assert_eq!(latching.end_reason(), pb::EndReason::Estop);
+    let (code, message) = code_and_message(delete(&ch, &latching.id).await);
+    assert_eq!(code, Code::FailedPrecondition);
+    assert!(message.contains("latches rig `sim0`"), "{message}");
+    grpc::reset_rig(&ch, "sim0", "tester").await.unwrap();
+    assert_eq!(
+        delete(&ch, &latching.id).await.unwrap(),
+        latching.recording_bytes
+    );
     let (code, message) = code_and_message(delete(&ch, "run-20250101-000000-000").await);
     assert_eq!(
         (code, message.as_str()),

@@ -93,7 +93,7 @@ pub fn generated_id(i: usize) -> String {
 /// order.
 pub fn generate(runs: &Path, n: usize, layout: Layout) -> Vec<String> {
     std::fs::create_dir_all(runs).unwrap();
-    let rig = |i: usize| if i % 2 == 0 { "sim0" } else { "lab1" };
+    let rig = |i: usize| if i.is_multiple_of(2) { "sim0" } else { "lab1" };
     let ids: Vec<String> = (0..n).map(generated_id).collect();
     match layout {
         Layout::Linked => {

@@ -96,7 +96,7 @@ impl RecordingConfig {
 
     /// The age limit in seconds (`None`: no limit).
     pub fn max_age_s(&self) -> Option<f64> {
-        (self.max_age_days > 0).then(|| self.max_age_days as f64 * 86_400.0)
+        (self.max_age_days > 0).then_some(self.max_age_days as f64 * 86_400.0)
     }
 }
 

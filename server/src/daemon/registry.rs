@@ -383,13 +383,8 @@ impl Registry {
             RunRef::Ended(r) => return Ok(ended_view(id, r, self.catalog.path(id))),
         };
         let status = &r.handle.status;
+        let base = base_view(id, &r.rig_id, &r.controller_id, &r.spec, r.updates);
         Ok(RunView {
-            id: id.to_owned(),
-            rig_id: r.rig_id.clone(),
-            controller_id: r.controller_id.clone(),
-            law: r.spec.law.kind(),
-            spec: r.spec.clone(),
-            updates: r.updates,
             clock: r.clock,
             period_s: r.period_s,
             total_ticks: r.total_ticks,
@@ -404,7 +399,44 @@ impl Registry {
             realtime_elevated: status.elevated(),
             heartbeat_window_s: r.heartbeat.as_ref().map(|h| h.window().as_secs_f64()),
             lease_id: r.lease_id.clone(),
+            ..base
         })
+    }
+}
+
+/// What a going and an ended run's views share, the rest zero.
+fn base_view(
+    id: &str,
+    rig_id: &str,
+    controller_id: &str,
+    spec: &ControllerConfig,
+    updates: u64,
+) -> RunView {
+    RunView {
+        id: id.to_owned(),
+        rig_id: rig_id.to_owned(),
+        controller_id: controller_id.to_owned(),
+        law: spec.law.kind(),
+        spec: spec.clone(),
+        updates,
+        clock: ClockMode::Accelerated,
+        period_s: 0.0,
+        total_ticks: 0,
+        ticks_done: 0,
+        live: LiveSnapshot {
+            metrics: MetricsAccumulator::new(),
+            timing: Default::default(),
+            saturated_ticks: [0; 2],
+        },
+        ended: None,
+        interrupted: false,
+        telemetry_dropped: 0,
+        recording_path: PathBuf::new(),
+        recording_bytes: 0,
+        started_unix_s: 0.0,
+        realtime_elevated: false,
+        heartbeat_window_s: None,
+        lease_id: None,
     }
 }
 
@@ -419,12 +451,6 @@ pub(super) fn ended_view(id: &str, r: &EndedRun, recording_path: PathBuf) -> Run
         Ending::Interrupted { metrics, .. } => (None, **metrics, [0; 2]),
     };
     RunView {
-        id: id.to_owned(),
-        rig_id: r.rig_id.clone(),
-        controller_id: r.controller_id.clone(),
-        law: r.spec.law.kind(),
-        spec: r.spec.clone(),
-        updates: r.updates,
         clock: r.clock,
         period_s: r.period_s,
         total_ticks: r.total_ticks,
@@ -443,5 +469,6 @@ pub(super) fn ended_view(id: &str, r: &EndedRun, recording_path: PathBuf) -> Run
         realtime_elevated: r.realtime_elevated,
         heartbeat_window_s: r.heartbeat_window_s,
         lease_id: r.lease_id.clone(),
+        ..base_view(id, &r.rig_id, &r.controller_id, &r.spec, r.updates)
     }
 }
