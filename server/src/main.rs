@@ -121,21 +121,28 @@ fn init_tracing(format: LogFormat) {
     }
 }
 
-async fn shutdown_signal(exit_on_stdin_eof: bool) -> anyhow::Result<&'static str> {
+/// Watches SIGTERM and SIGINT from now on (registered before the readiness line, so a
+/// signal sent right after it is not met by the default action) and resolves with the
+/// first of them, or the end of standard input.
+fn shutdown_signal(
+    exit_on_stdin_eof: bool,
+) -> anyhow::Result<impl Future<Output = &'static str> + Send + 'static> {
     use tokio::signal::unix::{SignalKind, signal};
     let mut term = signal(SignalKind::terminate()).context("cannot watch SIGTERM")?;
     let mut int = signal(SignalKind::interrupt()).context("cannot watch SIGINT")?;
-    let stdin_closed = async {
-        if exit_on_stdin_eof {
-            stdin_eof().await
-        } else {
-            std::future::pending().await
+    Ok(async move {
+        let stdin_closed = async {
+            if exit_on_stdin_eof {
+                stdin_eof().await
+            } else {
+                std::future::pending().await
+            }
+        };
+        tokio::select! {
+            _ = term.recv() => "SIGTERM",
+            _ = int.recv() => "SIGINT",
+            () = stdin_closed => "end of standard input",
         }
-    };
-    Ok(tokio::select! {
-        _ = term.recv() => "SIGTERM",
-        _ = int.recv() => "SIGINT",
-        () = stdin_closed => "end of standard input",
     })
 }
 
@@ -156,9 +163,11 @@ async fn bind_and_serve(config: DaemonConfig, exit_on_stdin_eof: bool) -> anyhow
     let listener = TcpListener::bind(config.server.listen)
         .await
         .with_context(|| format!("cannot listen on {}", config.server.listen))?;
+    let signals = shutdown_signal(exit_on_stdin_eof);
     let shutdown = async move {
-        match shutdown_signal(exit_on_stdin_eof).await {
+        match signals {
             Ok(signal) => {
+                let signal = signal.await;
                 tracing::info!(signal, "shutting down: stopping runs, closing recordings")
             }
             Err(e) => tracing::error!(error = %e, "signal handling failed; shutting down"),
