@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use ckcm_proto::v1 as pb;
 use ckcm_server::config::{DaemonConfig, Overrides};
-use ckcm_server::daemon::Daemon;
+use ckcm_server::daemon::{Daemon, RunQuery};
 use ckcm_testkit::{ScratchDir, Setup, grpc};
 use pb::run_service_client::RunServiceClient;
 use tonic::transport::Channel;
@@ -86,6 +86,38 @@ fn scan_figures(data_dir: &Path) {
         grown as f64 / (1 << 20) as f64,
         grown / RUNS as u64
     );
+    // The daemon's own cost, without gRPC: the first page, the last, one run.
+    let query = |after: Option<String>| RunQuery {
+        page_size: 100,
+        after,
+        rig_id: None,
+        phases: Vec::new(),
+        newest_first: false,
+    };
+    let last_after = Some(generated::generated_id(RUNS - 101));
+    for (what, q) in [("first", query(None)), ("last", query(last_after))] {
+        let mut times: Vec<Duration> = (0..CALLS)
+            .map(|_| {
+                let t = Instant::now();
+                assert!(!daemon.list_runs(&q).runs.is_empty());
+                t.elapsed()
+            })
+            .collect();
+        let (p50, p99) = percentiles(&mut times);
+        println!(
+            "Daemon::list_runs page_size 100, {what} page (in-process): p50 {p50:.0} µs, p99 {p99:.0} µs"
+        );
+    }
+    let id = generated::generated_id(RUNS / 2);
+    let mut times: Vec<Duration> = (0..CALLS)
+        .map(|_| {
+            let t = Instant::now();
+            daemon.get_run(&id).unwrap();
+            t.elapsed()
+        })
+        .collect();
+    let (p50, p99) = percentiles(&mut times);
+    println!("Daemon::get_run (in-process): p50 {p50:.1} µs, p99 {p99:.1} µs");
     drop(daemon);
 }
 
