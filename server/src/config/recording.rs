@@ -15,7 +15,7 @@ pub const DEFAULT_FLUSH_INTERVAL_MS: u64 = 100;
 /// Allowed `recording.flush_interval_ms` (a chunk per 1 ms is already a chunk a tick).
 pub const FLUSH_INTERVAL_RANGE_MS: std::ops::RangeInclusive<u64> = 1..=60_000;
 
-/// Default `recording.max_runs`: a lab scripting 500 runs a day for five weeks
+/// Default `recording.max_runs`: a lab scripting 500 runs a day, for about six weeks
 /// (docs/daemon.md argues the three retention defaults).
 pub const DEFAULT_MAX_RUNS: u64 = 20_000;
 /// Default `recording.max_bytes`: 200 GiB, a month of 8 hours a day of 1 kHz REALTIME
@@ -23,8 +23,8 @@ pub const DEFAULT_MAX_RUNS: u64 = 20_000;
 pub const DEFAULT_MAX_BYTES: u64 = 200 * 1024 * 1024 * 1024;
 /// Default `recording.max_age_days`: three months, a month of work and its write-up.
 pub const DEFAULT_MAX_AGE_DAYS: u64 = 90;
-/// Largest `recording.max_runs`: the catalog keeps every run in memory (about 1 KiB
-/// each, docs/daemon.md), so a million runs is a GiB.
+/// Largest `recording.max_runs`: the catalog keeps every run in memory (about 2 KB
+/// each, docs/daemon.md), so a million runs is 2 GB.
 pub const MAX_RUNS_CAP: u64 = 1_000_000;
 /// Largest `recording.max_age_days`: a century (and no overflow in seconds).
 pub const MAX_AGE_DAYS_CAP: u64 = 36_500;
