@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 use ckcm_control::ControllerConfig;
 use ckcm_engine::MetricsAccumulator;
 
+use super::views::RunPhase;
 use crate::config::RecordingConfig;
 use crate::recorder::{self, RecordingSummary};
 use crate::run::{ClockMode, FinalReport};
@@ -28,6 +29,16 @@ pub(super) enum Ending {
         ticks: u64,
         metrics: Box<MetricsAccumulator<2>>,
     },
+}
+
+impl Ending {
+    /// The phase ListRuns filters on.
+    pub(super) fn phase(&self) -> RunPhase {
+        match self {
+            Ending::Ended(_) => RunPhase::Ended,
+            Ending::Interrupted { .. } => RunPhase::Interrupted,
+        }
+    }
 }
 
 /// What the catalog keeps of an ended run: what `Run` reports, nothing more (the file

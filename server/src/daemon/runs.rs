@@ -322,7 +322,7 @@ impl Daemon {
             .catalog
             .runs()
             .iter()
-            .filter(|(_, r)| wanted(&r.rig_id, ended_phase(&r.ending)))
+            .filter(|(_, r)| wanted(&r.rig_id, r.ending.phase()))
             .map(|(id, _)| id);
         let total_size = (going.clone().count() + ended.clone().count()) as u64;
         let range = match (&query.after, query.newest_first) {
@@ -336,7 +336,7 @@ impl Daemon {
         let page = query.page_size + 1;
         let catalog_ids = reg.catalog.runs().range::<str, _>(range);
         let catalog_ids = catalog_ids
-            .filter(|(_, r)| wanted(&r.rig_id, ended_phase(&r.ending)))
+            .filter(|(_, r)| wanted(&r.rig_id, r.ending.phase()))
             .map(|(id, _)| id);
         if query.newest_first {
             ids.extend(catalog_ids.rev().take(page));
@@ -496,14 +496,6 @@ impl Daemon {
             )));
         }
         Ok(view.recording_path)
-    }
-}
-
-/// The phase of an ended run.
-fn ended_phase(ending: &Ending) -> RunPhase {
-    match ending {
-        Ending::Ended(_) => RunPhase::Ended,
-        Ending::Interrupted { .. } => RunPhase::Interrupted,
     }
 }
 
