@@ -12,6 +12,7 @@ mod jsonl;
 pub mod outcome;
 mod proto;
 mod reader;
+mod summary;
 mod writer;
 
 use std::path::PathBuf;
@@ -25,6 +26,7 @@ pub use self::csv::{CSV_HEADER, csv_line};
 pub use self::jsonl::{push_jsonl_event, push_jsonl_item, push_jsonl_sample};
 pub use self::proto::{SampleDecodeError, fill_proto, sample_from_proto, sample_to_proto};
 pub use self::reader::{RecordedEvent, RecordingItem, RecordingReader, read};
+pub use self::summary::{END_METADATA, RecordingSummary, summarize};
 pub use self::writer::{DEFAULT_FLUSH_INTERVAL, RecordingWriter};
 
 /// The file name extension of a recording.

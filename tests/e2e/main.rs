@@ -10,7 +10,10 @@ use ckcm_testkit::grpc;
 use tonic::Code;
 use tonic::transport::Channel;
 
+mod catalog;
+mod crash;
 mod errors;
+mod generated;
 mod memory;
 mod process;
 mod requests;

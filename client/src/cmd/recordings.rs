@@ -32,8 +32,10 @@ impl Chunks {
 /// `ckcmctl recordings …`.
 pub async fn recordings(s: &Session, command: &RecordingsCommand) -> Result<(), Failure> {
     let (run, format, out) = match command {
-        RecordingsCommand::Export { run, format, out } => (run, *format, out),
-        RecordingsCommand::Download { run, out } => return download(s, run, out).await,
+        RecordingsCommand::Export { run, format, out } => (&s.resolve_run(run).await?, *format, out),
+        RecordingsCommand::Download { run, out } => {
+            return download(s, &s.resolve_run(run).await?, out).await;
+        }
     };
     let mut client = RecordingServiceClient::new(s.channel.clone());
     let run_id = run.clone();
