@@ -1,6 +1,7 @@
 //! JSON has no NaN or ∞: serde_json writes a non-finite float as `null`. These read a
 //! `null` back as NaN, so a recording whose last tick saw a non-finite value (the tick
-//! that tripped the non-finite rule) still reads back whole.
+//! that tripped the non-finite rule) still reads back whole. A limit, where ∞ means
+//! "none", is written through [`bound`] instead, which keeps ±∞ (as `"inf"`, `"-inf"`).
 
 use serde::{Deserialize, Deserializer};
 
@@ -19,6 +20,62 @@ pub fn pair_or_nan<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error
 pub fn opt_pair_or_nan<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 2]>, D::Error> {
     Ok(Option::<[Option<f64>; 2]>::deserialize(d)?
         .map(|[a, b]| [a.unwrap_or(f64::NAN), b.unwrap_or(f64::NAN)]))
+}
+
+/// A float that must read back exactly, infinities included: finite values as JSON
+/// numbers, `"inf"`, `"-inf"` and `"nan"` otherwise (for `#[serde(with = …)]`).
+pub mod bound {
+    use serde::{Deserialize, Deserializer, Serializer, de::Error as _};
+
+    /// Writes `v` as a number, or as `"inf"`, `"-inf"`, `"nan"`.
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        match *v {
+            v if v.is_finite() => s.serialize_f64(v),
+            v if v.is_nan() => s.serialize_str("nan"),
+            v if v > 0.0 => s.serialize_str("inf"),
+            _ => s.serialize_str("-inf"),
+        }
+    }
+
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Written {
+        Number(f64),
+        Word(String),
+    }
+
+    /// Reads what [`serialize`] wrote.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        match Written::deserialize(d)? {
+            Written::Number(v) => Ok(v),
+            Written::Word(w) => match w.as_str() {
+                "inf" => Ok(f64::INFINITY),
+                "-inf" => Ok(f64::NEG_INFINITY),
+                "nan" => Ok(f64::NAN),
+                other => Err(D::Error::custom(format!(
+                    "expected a number, \"inf\", \"-inf\" or \"nan\", got \"{other}\""
+                ))),
+            },
+        }
+    }
+}
+
+/// Four floats through [`bound`] (a workspace box).
+pub mod bounds4 {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    #[derive(Serialize, Deserialize)]
+    struct Bound(#[serde(with = "super::bound")] f64);
+
+    /// Writes each of `v` as [`super::bound`] does.
+    pub fn serialize<S: Serializer>(v: &[f64; 4], s: S) -> Result<S::Ok, S::Error> {
+        v.map(Bound).serialize(s)
+    }
+
+    /// Reads what [`serialize`] wrote.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 4], D::Error> {
+        Ok(<[Bound; 4]>::deserialize(d)?.map(|b| b.0))
+    }
 }
 
 #[cfg(test)]
@@ -47,5 +104,32 @@ mod tests {
         assert_eq!(back.o.map(|o| o[1]), Some(2.0));
         let none: Row = serde_json::from_str(r#"{"v":1.0,"p":[1.0,2.0],"o":null}"#).unwrap();
         assert_eq!(none.o, None);
+    }
+
+    #[derive(serde::Serialize, serde::Deserialize, Debug)]
+    struct Limits {
+        #[serde(with = "super::bound")]
+        v: f64,
+        #[serde(with = "super::bounds4")]
+        b: [f64; 4],
+    }
+
+    #[test]
+    fn bounds_keep_their_infinities_and_bits() {
+        let limits = Limits {
+            v: 0.1 + 0.2,
+            b: [f64::NEG_INFINITY, f64::INFINITY, -0.25, f64::NAN],
+        };
+        let text = serde_json::to_string(&limits).unwrap();
+        assert_eq!(
+            text,
+            r#"{"v":0.30000000000000004,"b":["-inf","inf",-0.25,"nan"]}"#
+        );
+        let back: Limits = serde_json::from_str(&text).unwrap();
+        assert_eq!(back.v.to_bits(), limits.v.to_bits());
+        assert_eq!(back.b[..3], limits.b[..3]);
+        assert!(back.b[3].is_nan());
+        let wrong = serde_json::from_str::<Limits>(r#"{"v":"big","b":[1,2,3,4]}"#);
+        assert!(wrong.unwrap_err().to_string().contains(r#"got "big""#));
     }
 }

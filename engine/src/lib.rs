@@ -35,10 +35,13 @@ pub struct RunLimits<const N: usize> {
     pub safe_state: SafeState,
 }
 
-/// The safe state a halt applies, from the halt tick on.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// The safe state a halt applies, from the halt tick on (serialized as
+/// `{"policy": "zero_force"}` or `{"policy": "hold", "kp_n_per_m": …}`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "policy", rename_all = "snake_case")]
 pub enum SafeState {
     /// Zero force; the run ends at the halt tick.
+    #[default]
     ZeroForce,
     /// Hold the position measured at the halt with a PD law, τ = kp (q_hold − q) − kd q̇
     /// (clipped to the force limit), for `ticks` ticks after the halt, then end. The halt
@@ -54,6 +57,23 @@ pub enum SafeState {
 }
 
 impl<const N: usize> RunLimits<N> {
+    /// The limits of a run of `duration_s` seconds on a rig: its force limit per joint
+    /// (`None`: no saturation), its per-tick limits and its safe state. The daemon and a
+    /// replay of a recording both build a run's limits with this, from the same values.
+    pub fn new(
+        duration_s: f64,
+        force_limit_n: Option<[f64; N]>,
+        safety: SafetyLimits,
+        safe_state: SafeState,
+    ) -> Self {
+        RunLimits {
+            duration_s,
+            force_limit_n: force_limit_n.map_or(Vector::<N>::repeat(f64::INFINITY), Vector::<N>::from),
+            safety,
+            safe_state,
+        }
+    }
+
     /// A run of `duration_s` seconds without force saturation.
     pub fn unsaturated(duration_s: f64) -> Self {
         RunLimits {

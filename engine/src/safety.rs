@@ -7,21 +7,29 @@ use ckcm_control::{ControlOutput, Vector};
 use serde::{Deserialize, Serialize};
 
 /// Per-tick limits of a rig. Infinite bounds disable a check; non-finite values always trip.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Serialized (a recording's manifest) with ±∞ kept, as `"inf"` and `"-inf"`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SafetyLimits {
     /// Shortest allowed measured leg length, m.
+    #[serde(with = "crate::json_float::bound")]
     pub leg_min_m: f64,
     /// Longest allowed measured leg length, m.
+    #[serde(with = "crate::json_float::bound")]
     pub leg_max_m: f64,
     /// Largest allowed |q̇_i|, m/s.
+    #[serde(with = "crate::json_float::bound")]
     pub velocity_max_m_s: f64,
     /// Allowed task-space box of the measured end effector, m: x_min, x_max, y_min, y_max.
+    #[serde(with = "crate::json_float::bounds4")]
     pub workspace_m: [f64; 4],
     /// Largest allowed condition number of the Jacobian at the measured position.
+    #[serde(with = "crate::json_float::bound")]
     pub condition_number_max: f64,
     /// Largest allowed |e_i|, m.
+    #[serde(with = "crate::json_float::bound")]
     pub tracking_error_max_m: f64,
     /// Largest allowed |s_i| of a sliding-mode law.
+    #[serde(with = "crate::json_float::bound")]
     pub surface_max: f64,
 }
 

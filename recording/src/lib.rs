@@ -1,7 +1,8 @@
 //! ckcm's run recordings (the `ckcm-recording` crate): one MCAP file per run (`runs/RUN.mcap`) — protobuf `ckcm.v1.Sample`
-//! messages on `/samples`, JSON events (the start manifest, the end record) on
-//! `/events`, the manifest also as `ckcm.manifest` metadata — plus reading them back and
-//! CSV export. docs/recordings.md describes the layout for readers outside ckcm.
+//! messages on `/samples`, JSON events (the start manifest, every accepted controller
+//! update, a halt, the end record) on `/events`, the manifest also as `ckcm.manifest`
+//! metadata — plus reading them back, CSV export and the replay of a simulated run
+//! ([`replay`]). docs/recordings.md describes the layout for readers outside ckcm.
 //!
 //! Samples are protobuf doubles, so a sample read back equals the sample the loop
 //! produced, bit for bit, NaN and infinities included. The JSON events write floats in
@@ -11,6 +12,7 @@ mod csv;
 pub mod outcome;
 mod proto;
 mod reader;
+pub mod replay;
 mod writer;
 
 use std::path::PathBuf;
@@ -18,7 +20,10 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 
 use crate::outcome::EndRecord;
-use ckcm_engine::Sample;
+use ckcm_engine::{
+    Halt, RunLimits, SafeState, SafetyLimits, Sample, SetupError, SimulatedEngine,
+    simulated_engine,
+};
 
 pub use self::csv::{CSV_HEADER, csv_line};
 pub use self::proto::{SampleDecodeError, fill_proto, sample_from_proto, sample_to_proto};
@@ -39,7 +44,8 @@ pub const EVENT_SCHEMA: &str = "ckcm.v1.RecordingEvent";
 pub const MANIFEST_METADATA: &str = "ckcm.manifest";
 
 /// What a run was started with: the first event of a recording and its `ckcm.manifest`
-/// metadata.
+/// metadata. It holds everything the run's engine was built from ([`Manifest::engine`]
+/// rebuilds it), so a simulated run can be re-simulated from its recording.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
     /// Always [`FORMAT`].
@@ -52,6 +58,10 @@ pub struct Manifest {
     pub run_id: String,
     /// Rig id.
     pub rig_id: String,
+    /// What drives the rig: `simulated` (the only kind so far; a version-2 file reads as
+    /// that). Only a simulated rig's run can be re-simulated.
+    #[serde(default = "simulated_rig")]
+    pub rig_kind: String,
     /// Controller id.
     pub controller_id: String,
     /// Law, gains and options.
@@ -72,12 +82,27 @@ pub struct Manifest {
     pub force_limit_n: Option<[f64; 2]>,
     /// Wall-clock start, seconds since the Unix epoch.
     pub started_unix_s: f64,
+    /// The rig's per-tick safety limits (version 3; a version-2 file reads as no limit
+    /// but finiteness).
+    #[serde(default = "SafetyLimits::unlimited")]
+    pub safety: SafetyLimits,
+    /// What a halt applies (version 3; a version-2 file reads as zero force).
+    #[serde(default)]
+    pub safe_state: SafeState,
+}
+
+/// The rig kind of a run on the in-process simulated CKCM.
+pub const RIG_KIND_SIMULATED: &str = "simulated";
+
+fn simulated_rig() -> String {
+    RIG_KIND_SIMULATED.to_owned()
 }
 
 /// The format name every manifest carries.
 pub const FORMAT: &str = "ckcm-recording";
-/// The format version this build writes.
-pub const FORMAT_VERSION: u32 = 2;
+/// The format version this build writes: 3 added the safety limits and the safe state
+/// to the manifest, and the `update` and `halt` events (version 2 is read too).
+pub const FORMAT_VERSION: u32 = 3;
 
 impl Manifest {
     /// The manifest of one run in this build's format and version, naming this build as
@@ -98,6 +123,8 @@ impl Manifest {
         total_ticks: u64,
         force_limit_n: Option<[f64; 2]>,
         started_unix_s: f64,
+        safety: SafetyLimits,
+        safe_state: SafeState,
     ) -> Self {
         Manifest {
             format: FORMAT.into(),
@@ -105,6 +132,8 @@ impl Manifest {
             software: format!("ckcmd {}", env!("CARGO_PKG_VERSION")),
             run_id: run_id.to_owned(),
             rig_id: rig_id.to_owned(),
+            // The daemon builds only simulated engines so far.
+            rig_kind: RIG_KIND_SIMULATED.to_owned(),
             controller_id: controller_id.to_owned(),
             controller,
             plant,
@@ -115,23 +144,70 @@ impl Manifest {
             total_ticks,
             force_limit_n,
             started_unix_s,
+            safety,
+            safe_state,
         }
+    }
+
+    /// The run's limits: its duration, force limit, safety limits and safe state.
+    pub fn limits(&self) -> RunLimits<2> {
+        RunLimits::new(
+            self.duration_s,
+            self.force_limit_n,
+            self.safety,
+            self.safe_state,
+        )
+    }
+
+    /// A fresh engine of the run, built the way the daemon built it (same plant,
+    /// controller, trajectory and limits, through [`simulated_engine`]).
+    pub fn engine(&self) -> Result<SimulatedEngine, SetupError> {
+        simulated_engine(
+            self.plant,
+            &self.controller,
+            self.trajectory.clone(),
+            self.limits(),
+        )
     }
 }
 
+/// An accepted mid-run controller update, as the `/events` channel records it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct UpdateEvent {
+    /// The first tick computed with the new parameters.
+    pub tick: u64,
+    /// Who asked: the token's name, or `anonymous`.
+    pub caller: String,
+    /// The whole new law, gains and options.
+    pub controller: ckcm_control::ControllerConfig,
+    /// 1 for the run's first update, 2 for the next, …
+    pub sequence: u64,
+}
+
 /// One message of the `/events` channel, as JSON: `{"kind": "manifest", "tick": 0,
-/// "manifest": {…}}`, `{"kind": "end", "tick": N, "end": {…}}`. Built and dropped one at
-/// a time, so variant sizes don't matter.
+/// "manifest": {…}}`, `{"kind": "update", "tick": T, "caller": …, "controller": {…},
+/// "sequence": n}`, `{"kind": "halt", "tick": T, "halt": {…}}`, `{"kind": "end", "tick":
+/// N, "end": {…}}`. Built and dropped one at a time, so variant sizes don't matter.
 #[allow(clippy::large_enum_variant)]
-#[derive(Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
-enum Event {
+pub enum Event {
     /// What the run was started with.
     Manifest {
         /// Always 0.
         tick: u64,
         /// The manifest.
         manifest: Box<Manifest>,
+    },
+    /// A controller update the loop took at `tick`.
+    Update(UpdateEvent),
+    /// The safe state was applied at `tick` (a limit trip, or a cause from outside: a
+    /// stop, an e-stop, a lapsed heartbeat…); written before the end event.
+    Halt {
+        /// The halt tick (= `halt.tick`).
+        tick: u64,
+        /// The halt record.
+        halt: Halt,
     },
     /// How the run ended.
     End {
@@ -146,7 +222,7 @@ enum Event {
 }
 
 /// The JSON Schema of [`Event`], the `/events` channel's schema data.
-const EVENT_JSON_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"ckcm.v1.RecordingEvent","type":"object","properties":{"kind":{"type":"string","description":"manifest | end (later builds add more)"},"tick":{"type":"integer","description":"the tick the event takes effect at"},"manifest":{"type":"object","description":"kind manifest: what the run was started with"},"end":{"type":"object","description":"kind end: reason, fault, ticks, metrics, timing, halt"}},"required":["kind","tick"]}"#;
+const EVENT_JSON_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"ckcm.v1.RecordingEvent","type":"object","properties":{"kind":{"type":"string","description":"manifest | update | halt | end (later builds add more)"},"tick":{"type":"integer","description":"the tick the event takes effect at"},"manifest":{"type":"object","description":"kind manifest: what the run was started with"},"caller":{"type":"string","description":"kind update: who asked (token name or anonymous)"},"controller":{"type":"object","description":"kind update: the whole new law, gains and options"},"sequence":{"type":"integer","description":"kind update: 1, 2, … in the run"},"halt":{"type":"object","description":"kind halt: rule, tick, trigger_tick, joint, value, bound"},"end":{"type":"object","description":"kind end: reason, fault, ticks, metrics, timing, halt"}},"required":["kind","tick"]}"#;
 
 /// Recording I/O failed.
 #[derive(Debug, thiserror::Error)]
@@ -193,6 +269,9 @@ pub struct Recording {
     pub manifest: Manifest,
     /// Every sample, in tick order.
     pub samples: Vec<Sample<2>>,
+    /// The `update` and `halt` events, in file order (the manifest and the end have
+    /// their own fields).
+    pub events: Vec<Event>,
     /// The end event; `None` if the writer never finished (the daemon was killed).
     pub end: Option<EndRecord>,
 }

@@ -43,6 +43,7 @@ pub fn read(path: &Path) -> Result<Recording, RecordingError> {
     let mut manifest = None;
     let mut samples = Vec::new();
     let mut end = None;
+    let mut events = Vec::new();
     while let Some(event) = reader.next_event() {
         let (opcode, data) = match event {
             Ok(LinearReadEvent::ReadRequest(need)) => {
@@ -83,6 +84,7 @@ pub fn read(path: &Path) -> Result<Recording, RecordingError> {
                         Event::Manifest { .. } => return Err(format("a second manifest".into())),
                         Event::End { end: e, .. } => end = Some(*e),
                         Event::Other => {}
+                        event => events.push(event),
                     }
                 }
                 None => {}
@@ -96,6 +98,7 @@ pub fn read(path: &Path) -> Result<Recording, RecordingError> {
     Ok(Recording {
         manifest,
         samples,
+        events,
         end,
     })
 }

@@ -30,6 +30,8 @@ fn paper_run(kind: LawKind, duration_s: f64, test: &str) -> (SimulatedEngine, Ma
         engine.total_ticks(),
         None,
         1_700_000_000.25,
+        ckcm_engine::SafetyLimits::unlimited(),
+        ckcm_engine::SafeState::ZeroForce,
     );
     let dir = std::env::temp_dir().join(format!("ckcm-recorder-{test}-{}", std::process::id()));
     std::fs::remove_dir_all(&dir).ok();
@@ -93,7 +95,7 @@ fn a_recording_reads_back_bit_for_bit_with_its_manifest_and_end() {
     assert_eq!(writer.finish(&end).unwrap(), path);
     let back = read(&path).unwrap();
     assert_eq!(back.manifest, manifest);
-    assert_eq!(back.manifest.version, 2);
+    assert_eq!(back.manifest.version, FORMAT_VERSION);
     assert_eq!(back.samples, samples, "bit-for-bit");
     assert_eq!(bits(&back.samples), bits(&samples));
     assert_eq!(back.end, Some(end));

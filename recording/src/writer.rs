@@ -1,8 +1,8 @@
 //! Writes one run's MCAP file: created new (never over an existing file), the schemas,
 //! channels, manifest event and metadata first and flushed, then zstd chunks of samples,
 //! each chunk ended and written whole at least every flush interval, so a killed daemon
-//! leaves a file whose every complete chunk reads back; then the end event, the summary
-//! and a sync.
+//! leaves a file whose every complete chunk reads back, with the update and halt events
+//! between them; then the end event, the summary and a sync.
 
 use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
@@ -15,10 +15,10 @@ use prost::Message as _;
 
 use super::{
     EVENT_JSON_SCHEMA, EVENT_SCHEMA, EVENTS_TOPIC, Event, MANIFEST_METADATA, Manifest,
-    RecordingError, SAMPLE_SCHEMA, SAMPLES_TOPIC, fill_proto,
+    RecordingError, SAMPLE_SCHEMA, SAMPLES_TOPIC, UpdateEvent, fill_proto,
 };
 use crate::outcome::EndRecord;
-use ckcm_engine::Sample;
+use ckcm_engine::{Halt, Sample};
 
 /// How long samples may wait in memory before their chunk is written, unless the
 /// daemon's `recording.flush_interval_ms` says otherwise.
@@ -36,6 +36,8 @@ pub struct RecordingWriter {
     events_channel: u16,
     /// The first tick's log time, ns since the Unix epoch.
     start_ns: u64,
+    /// The control period, s: an event's time is its tick's.
+    period_s: f64,
     flush_interval: Duration,
     last_flush: Instant,
     /// The last sample's run time, s: the end event's time.
@@ -121,6 +123,7 @@ impl RecordingWriter {
             samples_channel,
             events_channel,
             start_ns: seconds_to_ns(manifest.started_unix_s),
+            period_s: manifest.period_s,
             flush_interval,
             last_flush: Instant::now(),
             last_t_s: 0.0,
@@ -164,6 +167,34 @@ impl RecordingWriter {
                 &json,
             )
             .map_err(|e| RecordingError::mcap(&self.path, e))
+    }
+
+    /// The run time of `tick`, s, computed as the engine computes a sample's `t_s`, so
+    /// an event's log time equals its tick's sample's.
+    fn tick_time(&self, tick: u64) -> f64 {
+        tick as f64 * self.period_s
+    }
+
+    /// Records a controller update the loop took; the drain writes it before its tick's
+    /// sample.
+    pub fn event_update(&mut self, update: &UpdateEvent) -> Result<(), RecordingError> {
+        self.event(
+            update.tick,
+            self.tick_time(update.tick),
+            &Event::Update(update.clone()),
+        )
+    }
+
+    /// Records a halt (the safe state applied at `halt.tick`); written before the end.
+    pub fn event_halt(&mut self, halt: &Halt) -> Result<(), RecordingError> {
+        self.event(
+            halt.tick,
+            self.tick_time(halt.tick),
+            &Event::Halt {
+                tick: halt.tick,
+                halt: *halt,
+            },
+        )
     }
 
     /// Ends the current chunk and hands it to the file.
