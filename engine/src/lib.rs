@@ -68,7 +68,8 @@ impl<const N: usize> RunLimits<N> {
     ) -> Self {
         RunLimits {
             duration_s,
-            force_limit_n: force_limit_n.map_or(Vector::<N>::repeat(f64::INFINITY), Vector::<N>::from),
+            force_limit_n: force_limit_n
+                .map_or(Vector::<N>::repeat(f64::INFINITY), Vector::<N>::from),
             safety,
             safe_state,
         }

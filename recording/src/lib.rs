@@ -21,8 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::outcome::EndRecord;
 use ckcm_engine::{
-    Halt, RunLimits, SafeState, SafetyLimits, Sample, SetupError, SimulatedEngine,
-    simulated_engine,
+    Halt, RunLimits, SafeState, SafetyLimits, Sample, SetupError, SimulatedEngine, simulated_engine,
 };
 
 pub use self::csv::{CSV_HEADER, csv_line};

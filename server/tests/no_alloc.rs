@@ -1,5 +1,6 @@
 //! Proves that a tick never touches the heap: a counting global allocator around 10,000
-//! ticks of each law.
+//! ticks of each law, the safety checks and halts, and a controller update taken at a
+//! tick boundary (the loop's own `apply_command`, recorded through the event queue).
 #![allow(unsafe_code)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -10,7 +11,11 @@ use ckcm_engine::reproduction::{PaperOptions, paper_controller, paper_engine};
 use ckcm_engine::{EngineState, ExternalHalt, HaltRule, RunLimits, SafeState, simulated_engine};
 use ckcm_plant_sim::{SimConfig, TrajectorySpec};
 use ckcm_server::config::RigConfig;
-use ckcm_server::run::Deadman;
+use ckcm_server::recorder::UpdateEvent;
+use ckcm_server::run::{
+    Deadman, EVENT_QUEUE_CAPACITY, EventQueue, RunCommand, UpdateRefused, UpdateReply,
+    apply_command,
+};
 
 struct CountingAllocator;
 
@@ -205,6 +210,75 @@ fn a_hold_after_a_halt_allocates_nothing() {
     assert_eq!(ops, 0, "the halt and its hold allocated {ops} times");
     assert_eq!(held, 1000);
     assert!(matches!(engine.state(), EngineState::Halted(h) if h.tick == 500));
+}
+
+/// An update to `kind`'s paper gains as the handler builds it (off the loop), and where
+/// the loop's answer arrives.
+fn update_to(kind: LawKind) -> (RunCommand, tokio::sync::oneshot::Receiver<UpdateReply>) {
+    let config = paper_controller(kind, &PaperOptions::default());
+    let (reply, answer) = tokio::sync::oneshot::channel();
+    let command = RunCommand::Update {
+        controller: Box::new(ckcm_control::Controller::<2>::new(&config).expect("valid")),
+        event: Box::new(UpdateEvent {
+            tick: 0,
+            caller: "alice".into(),
+            controller: config,
+            sequence: 0,
+        }),
+        reply,
+    };
+    (command, answer)
+}
+
+#[test]
+fn an_update_at_a_tick_boundary_allocates_nothing_and_a_full_event_queue_refuses_it() {
+    let options = PaperOptions::default();
+    let mut engine = paper_engine(LawKind::SynTdeNftsmc, &options).expect("paper setup");
+    for _ in 0..500 {
+        engine.step().expect("running");
+    }
+    // The run's command channel and event queue, as `run::spawn` makes them.
+    let (commands, received) = std::sync::mpsc::sync_channel(16);
+    let events = EventQueue::new(EVENT_QUEUE_CAPACITY);
+    let mut taken = 0;
+    let (command, mut answer) = update_to(LawKind::TdeLinear);
+    commands.send(command).expect("room");
+    let ops = heap_operations(|| {
+        while let Ok(command) = received.try_recv() {
+            apply_command(&mut engine, &events, &mut taken, command);
+        }
+        for _ in 0..1000 {
+            engine.step().expect("running");
+        }
+    });
+    assert_eq!(
+        ops, 0,
+        "the update and 1,000 ticks after it allocated {ops} times"
+    );
+    let reply = answer.try_recv().expect("answered");
+    assert_eq!(reply.effective, Ok(500));
+    assert!(reply.event.is_none(), "the event went to the drain");
+    let event = events.pop().expect("queued for the recording");
+    assert_eq!((event.tick, event.sequence, taken), (500, 1, 1));
+    assert_eq!(engine.controller().kind(), LawKind::TdeLinear);
+
+    // A full event queue: the update is refused before the swap, nothing changes.
+    let filler = || {
+        Box::new(UpdateEvent {
+            tick: 0,
+            caller: String::new(),
+            controller: paper_controller(LawKind::Linear, &options),
+            sequence: 0,
+        })
+    };
+    while events.push(filler()).is_ok() {}
+    let (command, mut answer) = update_to(LawKind::SynTdeSmc);
+    let ops = heap_operations(|| apply_command(&mut engine, &events, &mut taken, command));
+    assert_eq!(ops, 0, "a refused update allocated {ops} times");
+    let reply = answer.try_recv().expect("answered");
+    assert_eq!(reply.effective, Err(UpdateRefused::EventQueueFull));
+    assert!(reply.event.is_some(), "the refused event comes back");
+    assert_eq!((engine.controller().kind(), taken), (LawKind::TdeLinear, 1));
 }
 
 fn toml_rig() -> RigConfig {

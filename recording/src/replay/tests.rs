@@ -118,7 +118,10 @@ fn a_run_with_three_updates_replays_bit_for_bit() {
     let report = replay(&recording).unwrap();
     assert_eq!(report.mismatch, None);
     assert!(report.matches() && report.complete);
-    assert_eq!((report.recorded, report.compared, report.updates), (2000, 2000, 3));
+    assert_eq!(
+        (report.recorded, report.compared, report.updates),
+        (2000, 2000, 3)
+    );
 }
 
 #[test]
@@ -128,10 +131,17 @@ fn a_flipped_bit_is_a_mismatch_at_its_tick_and_field() {
     *force = f64::from_bits(force.to_bits() ^ 1);
     let report = replay(&recording).unwrap();
     let mismatch = report.mismatch.expect("a mismatch");
-    assert_eq!((mismatch.tick, mismatch.field.as_str()), (1234, "force_n[1]"));
+    assert_eq!(
+        (mismatch.tick, mismatch.field.as_str()),
+        (1234, "force_n[1]")
+    );
     assert_eq!(report.compared, 1234);
     assert_ne!(mismatch.recorded, mismatch.replayed);
-    assert!(mismatch.to_string().starts_with("tick 1234: force_n[1] recorded "));
+    assert!(
+        mismatch
+            .to_string()
+            .starts_with("tick 1234: force_n[1] recorded ")
+    );
 }
 
 #[test]
@@ -203,8 +213,12 @@ fn updates_and_halts_written_to_a_file_read_back_and_replay() {
     let mut writer = RecordingWriter::create(&path, &simulated.manifest).unwrap();
     let mut pending = simulated.events.iter().peekable();
     for sample in &simulated.samples {
-        while let Some(event) = pending.next_if(|e| matches!(e, Event::Update(u) if u.tick <= sample.tick)) {
-            let Event::Update(update) = event else { unreachable!() };
+        while let Some(event) =
+            pending.next_if(|e| matches!(e, Event::Update(u) if u.tick <= sample.tick))
+        {
+            let Event::Update(update) = event else {
+                unreachable!()
+            };
             writer.event_update(update).unwrap();
         }
         writer.sample(sample).unwrap();

@@ -4,7 +4,7 @@ use ckcm_proto::v1 as pb;
 use tonic::Request;
 
 use super::convert::{CreateController, UpdateController, id, optional_id};
-use super::{Api, Reply, reply};
+use super::{Api, Reply, caller_name, reply};
 
 #[tonic::async_trait]
 impl pb::controller_service_server::ControllerService for Api {
@@ -46,14 +46,17 @@ impl pb::controller_service_server::ControllerService for Api {
         &self,
         request: Request<pb::UpdateControllerRequest>,
     ) -> Reply<pb::UpdateControllerResponse> {
+        let (_, extensions, request) = request.into_parts();
         let UpdateController {
             controller_id,
             config,
             lease_id,
-        } = request.into_inner().try_into()?;
+        } = request.try_into()?;
+        // The recording's update event names the token; without auth, `anonymous`.
+        let caller = caller_name(&extensions, "");
         let (view, effective) = self
             .daemon
-            .update_controller(&controller_id, config, lease_id.as_deref())
+            .update_controller(&controller_id, config, lease_id.as_deref(), &caller)
             .await?;
         reply(pb::UpdateControllerResponse {
             controller: Some((&view).into()),

@@ -7,7 +7,8 @@ use ckcm_control::{Controller, ControllerConfig};
 
 use super::registry::{ControllerEntry, creation_order};
 use super::{ControllerView, Daemon, DaemonError};
-use crate::run::RunCommand;
+use crate::recorder::UpdateEvent;
+use crate::run::{RunCommand, UpdateRefused, UpdateReply};
 
 impl Daemon {
     /// Creates a controller on `rig_id` after validating `config` for the rig's joints.
@@ -54,12 +55,14 @@ impl Daemon {
     }
 
     /// Replaces a controller's parameters. While it runs, the new ones reach the loop at
-    /// a tick boundary; the result names that tick. A rejected update changes nothing.
+    /// a tick boundary, and the run's recording gets an `update` event naming `caller`;
+    /// the result names that tick. A rejected update changes nothing.
     pub async fn update_controller(
         &self,
         id: &str,
         config: ControllerConfig,
         lease_id: Option<&str>,
+        caller: &str,
     ) -> Result<(ControllerView, Option<u64>), DaemonError> {
         let built =
             Controller::<2>::new(&config).map_err(|e| DaemonError::fields("spec.", &e.0))?;
@@ -76,11 +79,19 @@ impl Daemon {
                         )));
                     }
                     let (reply, answer) = tokio::sync::oneshot::channel();
+                    // Built here, off the loop; the loop fills in the tick and sequence.
+                    let event = Box::new(UpdateEvent {
+                        tick: 0,
+                        caller: caller.to_owned(),
+                        controller: config.clone(),
+                        sequence: 0,
+                    });
                     reg.runs[run_id]
                         .handle
                         .commands
                         .try_send(RunCommand::Update {
                             controller: Box::new(built),
+                            event,
                             reply,
                         })
                         .map_err(|_| {
@@ -96,16 +107,33 @@ impl Daemon {
         let mut run_id = None;
         let effective = match pending {
             None => None,
+            // The boxes the loop hands back (old parameters, a refused event) are freed
+            // here, off the loop.
             Some((run, answer)) => match tokio::time::timeout(Duration::from_secs(5), answer).await
             {
-                Ok(Ok((Some(tick), _old))) => {
+                Ok(Ok(UpdateReply {
+                    effective: Ok(tick),
+                    ..
+                })) => {
                     run_id = Some(run);
                     Some(tick)
                 }
-                Ok(Ok((None, _))) => {
+                Ok(Ok(UpdateReply {
+                    effective: Err(UpdateRefused::PeriodDiffers),
+                    ..
+                })) => {
                     return Err(DaemonError::InvalidArgument(
                         "spec.period_s: cannot change while the controller runs".into(),
                     ));
+                }
+                Ok(Ok(UpdateReply {
+                    effective: Err(UpdateRefused::EventQueueFull),
+                    ..
+                })) => {
+                    return Err(DaemonError::FailedPrecondition(format!(
+                        "run `{run}` has {} updates waiting to be recorded; nothing changed, try again",
+                        crate::run::EVENT_QUEUE_CAPACITY
+                    )));
                 }
                 // The run ended before its next tick: the update applies to the stored
                 // configuration only.

@@ -19,7 +19,9 @@ use crate::recorder::{self, Manifest, RecordingWriter};
 use crate::run::{self, ClockMode, Deadman, FinalReport, Watchdogs};
 use crate::telemetry::Hub;
 use crate::wall_clock::unix_now;
-use ckcm_engine::{HaltRule, RunLimits, SetupError, SimulatedEngine, simulated_engine};
+use ckcm_engine::{
+    HaltRule, RunLimits, SafeState, SafetyLimits, SetupError, SimulatedEngine, simulated_engine,
+};
 
 /// A run that passed every check, with its engine built: all that is left is to give
 /// it an id, create its recording and spawn its threads.
@@ -32,6 +34,8 @@ pub(super) struct RunPlan {
     clock: ClockMode,
     duration_s: f64,
     force_limit_n: Option<[f64; 2]>,
+    safety: SafetyLimits,
+    safe_state: SafeState,
     engine: SimulatedEngine,
     /// The heartbeat window, s, when the run needs one.
     heartbeat_window_s: Option<f64>,
@@ -137,12 +141,12 @@ impl RunPlan {
         if let Some(substeps) = o.substeps {
             plant.substeps = substeps;
         }
-        let mut limits = RunLimits::unsaturated(request.duration_s);
-        if let Some(f) = rig.force_limit_n {
-            limits.force_limit_n = f.into();
-        }
-        limits.safety = rig.safety_limits();
-        limits.safe_state = rig.safe_state.engine(controller_config.period_s);
+        let limits = RunLimits::new(
+            request.duration_s,
+            rig.force_limit_n,
+            rig.safety_limits(),
+            rig.safe_state.engine(controller_config.period_s),
+        );
         let needs_heartbeat = request.clock == ClockMode::Realtime || rig.deadman_accelerated;
         let engine = simulated_engine(
             plant,
@@ -170,6 +174,8 @@ impl RunPlan {
             clock: request.clock,
             duration_s: request.duration_s,
             force_limit_n: rig.force_limit_n,
+            safety: limits.safety,
+            safe_state: limits.safe_state,
             engine,
             heartbeat_window_s: needs_heartbeat.then_some(heartbeat_window_s),
             lease_timer,
@@ -251,6 +257,8 @@ impl Daemon {
             total_ticks,
             plan.force_limit_n,
             unix_now(),
+            plan.safety,
+            plan.safe_state,
         );
         let writer = RecordingWriter::create_with_flush_interval(
             &recording_path,

@@ -1,6 +1,8 @@
 //! The drain thread of a run: moves samples from the loop's lock-free queue to the
-//! recording (every sample) and the telemetry hub, then, once the loop has finished,
-//! writes the recording's end line, closes the hub and publishes the final report.
+//! recording (every sample) and the telemetry hub, and the updates the loop took from
+//! its event queue to the recording, each just before the sample of its effective tick;
+//! then, once the loop has finished, writes the halt (if any) and the end event, closes
+//! the hub and publishes the final report.
 //!
 //! It wires the recorder and the telemetry hub together, so neither knows the other (nor
 //! the run threads). It takes the hub's lock once per chunk and never the registry's.
@@ -10,17 +12,20 @@
 //! and keeps feeding the hub. The error's text joins the run's fault at the end (the
 //! loop never sees a string).
 
+use std::collections::VecDeque;
 use std::sync::mpsc::Receiver;
 use std::time::Duration;
 
 use crossbeam_queue::ArrayQueue;
 
+use super::EventQueue;
 use super::pacing::Outcome;
 use super::status::{FinalReport, RunStatus};
 use crate::outcome::{EndReason, EndRecord};
-use crate::recorder::RecordingWriter;
+use crate::recorder::{RecordingWriter, UpdateEvent};
 use crate::telemetry::Hub;
-use ckcm_engine::{HaltRule, Sample};
+use ckcm_control::ControllerConfig;
+use ckcm_engine::{Halt, HaltRule, Sample};
 
 /// Samples the drain thread moves per cycle at most.
 const DRAIN_CHUNK: usize = 4096;
@@ -30,6 +35,10 @@ const DRAIN_CHUNK: usize = 4096;
 pub trait SampleSink: Send + 'static {
     /// Appends one sample.
     fn sample(&mut self, sample: &Sample<2>) -> Result<(), String>;
+    /// Appends a controller update the loop took (before its tick's sample).
+    fn update(&mut self, update: &UpdateEvent) -> Result<(), String>;
+    /// Appends the run's halt (after its last sample, before the end).
+    fn halt(&mut self, halt: &Halt) -> Result<(), String>;
     /// Writes the end record and closes the sink (flushed and synced).
     fn finish(self, end: &EndRecord) -> Result<(), String>;
 }
@@ -37,6 +46,14 @@ pub trait SampleSink: Send + 'static {
 impl SampleSink for RecordingWriter {
     fn sample(&mut self, sample: &Sample<2>) -> Result<(), String> {
         RecordingWriter::sample(self, sample).map_err(|e| e.to_string())
+    }
+
+    fn update(&mut self, update: &UpdateEvent) -> Result<(), String> {
+        self.event_update(update).map_err(|e| e.to_string())
+    }
+
+    fn halt(&mut self, halt: &Halt) -> Result<(), String> {
+        self.event_halt(halt).map_err(|e| e.to_string())
     }
 
     fn finish(self, end: &EndRecord) -> Result<(), String> {
@@ -50,13 +67,13 @@ impl SampleSink for RecordingWriter {
 /// the loop's outcome (a loop thread that died without one ends it as a fault), made
 /// RECORDING_FAILED by a recording error where the run would otherwise have completed.
 pub(super) fn drain_and_finish<W: SampleSink>(
-    queue: &ArrayQueue<Sample<2>>,
+    queues: (&ArrayQueue<Sample<2>>, &EventQueue),
     status: &RunStatus,
     hub: &Hub,
     writer: W,
     outcome: &Receiver<Outcome>,
 ) {
-    let (writer, mut recording_error) = drain(queue, status, hub, Some(writer));
+    let mut drained = drain(queues, status, hub, Some(writer));
     let Outcome {
         reason,
         fault,
@@ -66,6 +83,15 @@ pub(super) fn drain_and_finish<W: SampleSink>(
         fault: Some("run thread ended without an outcome".into()),
         halt: None,
     });
+    if let Some(halt) = &halt {
+        drained.write(halt.tick, status, |w| w.halt(halt));
+    }
+    let Drained {
+        writer,
+        mut recording_error,
+        updates,
+        controller,
+    } = drained;
     let (mut reason, mut fault) = blame(reason, fault, recording_error.as_deref());
     let live = status.live();
     let end = EndRecord {
@@ -76,9 +102,8 @@ pub(super) fn drain_and_finish<W: SampleSink>(
         timing: live.timing,
         halt,
         saturated_ticks: live.saturated_ticks,
-        // PLACEHOLDER (issue 10, updates): the drain counts the update events it writes.
-        updates: 0,
-        controller: None,
+        updates,
+        controller,
     };
     if let Some(w) = writer
         && let Err(e) = w.finish(&end)
@@ -123,27 +148,79 @@ fn blame(
     }
 }
 
-/// Moves samples from the loop's queue to the recording and the hub until the loop has
-/// finished and the queue is empty; returns the writer (for its end line) and the first
-/// recording error, if any (the hub still gets every sample). On that error it asks the
-/// loop to halt and drops the writer.
+/// What the drain leaves for the run's end: the writer (for the halt and end events,
+/// `None` once a write failed), the first recording error, and the updates the run took.
+struct Drained<W> {
+    writer: Option<W>,
+    recording_error: Option<String>,
+    /// Updates the loop took (each recorded, unless the recording had failed before).
+    updates: u64,
+    /// The parameters of the last one.
+    controller: Option<ControllerConfig>,
+}
+
+impl<W: SampleSink> Drained<W> {
+    /// Writes one record at `tick` with `write`; on the first failure asks the loop to
+    /// halt and drops the writer (the hub still gets every sample).
+    fn write(
+        &mut self,
+        tick: u64,
+        status: &RunStatus,
+        write: impl FnOnce(&mut W) -> Result<(), String>,
+    ) {
+        let Some(w) = self.writer.as_mut() else {
+            return;
+        };
+        if let Err(e) = write(w) {
+            // The loop reads the cell at the start of its next tick; a cause asked
+            // before (a stop, an e-stop) keeps its place.
+            let halting = status.request_halt(HaltRule::RecordingFailed);
+            tracing::error!(error = %e, tick, halting, "recording failed: the run halts; telemetry continues");
+            self.recording_error = Some(e);
+            self.writer = None;
+        }
+    }
+
+    /// Records an update the loop took and counts it; its box is freed here, off the loop.
+    fn update(&mut self, update: Box<UpdateEvent>, status: &RunStatus) {
+        self.write(update.tick, status, |w| w.update(&update));
+        self.updates += 1;
+        self.controller = Some(update.controller);
+    }
+}
+
+/// Moves samples from the loop's queue to the recording and the hub, and the updates
+/// from the event queue to the recording (each before the first sample at or after its
+/// tick), until the loop has finished and both queues are empty.
 fn drain<W: SampleSink>(
-    queue: &ArrayQueue<Sample<2>>,
+    (queue, events): (&ArrayQueue<Sample<2>>, &EventQueue),
     status: &RunStatus,
     hub: &Hub,
-    mut writer: Option<W>,
-) -> (Option<W>, Option<String>) {
+    writer: Option<W>,
+) -> Drained<W> {
     let mut chunk = Vec::with_capacity(DRAIN_CHUNK);
-    let mut recording_error = None;
+    // Updates popped whose tick's sample has not been popped yet.
+    let mut pending: VecDeque<Box<UpdateEvent>> = VecDeque::new();
+    let mut drained = Drained {
+        writer,
+        recording_error: None,
+        updates: 0,
+        controller: None,
+    };
     loop {
         // Read the flag before popping: if it was set, every push happened before, so
-        // an empty queue after it means the run's samples are all out.
+        // empty queues after it mean the run's samples and updates are all out.
         let finished = status.loop_finished();
         while chunk.len() < DRAIN_CHUNK {
             match queue.pop() {
                 Some(s) => chunk.push(s),
                 None => break,
             }
+        }
+        // After the samples: the loop queues an update before its tick's sample, so every
+        // update due up to the last sample popped is in the event queue by now.
+        while let Some(update) = events.pop() {
+            pending.push_back(update);
         }
         if chunk.is_empty() {
             if finished {
@@ -152,22 +229,24 @@ fn drain<W: SampleSink>(
             std::thread::sleep(Duration::from_micros(500));
             continue;
         }
-        if let Some(w) = writer.as_mut()
-            && let Some((tick, e)) = chunk
-                .iter()
-                .find_map(|s| w.sample(s).err().map(|e| (s.tick, e)))
-        {
-            // The loop reads the cell at the start of its next tick; a cause asked
-            // before (a stop, an e-stop) keeps its place.
-            let halting = status.request_halt(HaltRule::RecordingFailed);
-            tracing::error!(error = %e, tick, halting, "recording failed: the run halts; telemetry continues");
-            recording_error = Some(e);
-            writer = None;
+        for sample in &chunk {
+            while let Some(update) = pending.pop_front() {
+                if update.tick > sample.tick {
+                    pending.push_front(update);
+                    break;
+                }
+                drained.update(update, status);
+            }
+            drained.write(sample.tick, status, |w| w.sample(sample));
         }
         hub.publish(&chunk);
         chunk.clear();
     }
-    (writer, recording_error)
+    // Taken at a tick whose sample never came (the run ended right there).
+    for update in pending {
+        drained.update(update, status);
+    }
+    drained
 }
 
 #[cfg(test)]

@@ -2,7 +2,9 @@
 //! drains its command channel once per tick, paces REALTIME runs with absolute
 //! deadlines, and pushes every sample into the lock-free queue without waiting (an
 //! ACCELERATED run waits for room instead, since its time can pause). A second thread
-//! per run drains the queue into the recording and the telemetry hub.
+//! per run drains the queue into the recording and the telemetry hub; the updates the
+//! loop takes reach it through a second lock-free queue, as pre-built events whose
+//! effective tick the loop fills in.
 //!
 //! Threads and locks: the loop thread (`pacing`) takes no lock it could wait on while
 //! ticking; the drain thread (`drain`) takes the hub's lock once per chunk; handlers
@@ -23,6 +25,7 @@ use ckcm_control::Controller;
 use crossbeam_queue::ArrayQueue;
 use tokio::sync::oneshot;
 
+use crate::recorder::UpdateEvent;
 use crate::telemetry::{Hub, SampleQueue};
 use ckcm_engine::{ExternalHalt, HaltRule, SimulatedEngine};
 
@@ -53,18 +56,96 @@ impl ClockMode {
 /// Capacity of the loop → drain queue: 32 s of samples at 1 kHz.
 pub const QUEUE_CAPACITY: usize = 1 << 15;
 
+/// Capacity of the loop → drain queue of update events: updates taken but not yet
+/// written. A loop whose queue is full refuses the next update (before swapping it in),
+/// so no update is ever taken without being recorded.
+pub const EVENT_QUEUE_CAPACITY: usize = 64;
+
+/// The loop → drain queue of the updates the loop took, each with its effective tick.
+pub type EventQueue = ArrayQueue<Box<UpdateEvent>>;
+
 /// A message to a running loop, handled at the next tick boundary. (Stopping goes through
 /// [`RunStatus::request_halt`], which cannot be full.)
 pub enum RunCommand {
-    /// Swap in a validated controller; the reply gives the effective tick (or `None` if
-    /// the period differs) and hands back the box with the old parameters, so the loop
-    /// never frees memory.
+    /// Swap in a validated controller and record it; see [`apply_command`].
     Update {
         /// The new parameters, built off the loop.
         controller: Box<Controller<2>>,
+        /// Its event (caller and the whole spec), built off the loop; the loop fills in
+        /// the tick and the sequence number.
+        event: Box<UpdateEvent>,
         /// Where the answer goes.
-        reply: oneshot::Sender<(Option<u64>, Box<Controller<2>>)>,
+        reply: oneshot::Sender<UpdateReply>,
     },
+}
+
+/// Why a loop did not take an update (nothing changed).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum UpdateRefused {
+    /// The new period is not the run's.
+    PeriodDiffers,
+    /// [`EVENT_QUEUE_CAPACITY`] updates wait to be recorded.
+    EventQueueFull,
+}
+
+/// The loop's answer to an update: every box goes back to the handler, so the loop
+/// never frees memory.
+pub struct UpdateReply {
+    /// The first tick computed with the new parameters, or why they were refused.
+    pub effective: Result<u64, UpdateRefused>,
+    /// The old parameters (taken), or the refused new ones.
+    pub controller: Box<Controller<2>>,
+    /// The event, when refused (taken: it went to the drain thread).
+    pub event: Option<Box<UpdateEvent>>,
+}
+
+/// Handles one command at a tick boundary, before the tick is computed: an update whose
+/// period is the run's is dated (the engine's next tick, the run's `taken + 1`-th
+/// update), queued for the recording, then swapped in; refused if the event queue is
+/// full. Allocation-free (pointer moves and field writes), for the run thread.
+#[inline]
+pub fn apply_command(
+    engine: &mut SimulatedEngine,
+    events: &EventQueue,
+    taken: &mut u64,
+    command: RunCommand,
+) {
+    let RunCommand::Update {
+        mut controller,
+        mut event,
+        reply,
+    } = command;
+    let answer = if controller.period_s() != engine.period_s() {
+        UpdateReply {
+            effective: Err(UpdateRefused::PeriodDiffers),
+            controller,
+            event: Some(event),
+        }
+    } else {
+        event.tick = engine.tick();
+        event.sequence = *taken + 1;
+        // Queued before the swap: if there is no room the update is refused unchanged.
+        match events.push(event) {
+            Err(event) => UpdateReply {
+                effective: Err(UpdateRefused::EventQueueFull),
+                controller,
+                event: Some(event),
+            },
+            Ok(()) => {
+                // Same period, so the swap happens; the tick is the event's.
+                let effective = engine
+                    .swap_controller_parameters(&mut controller)
+                    .ok_or(UpdateRefused::PeriodDiffers);
+                *taken += 1;
+                UpdateReply {
+                    effective,
+                    controller,
+                    event: None,
+                }
+            }
+        }
+    };
+    let _ = reply.send(answer);
 }
 
 /// What the daemon keeps of a started run.
@@ -123,11 +204,13 @@ pub fn spawn(
     let status = Arc::new(RunStatus::new());
     let hub = Arc::new(Hub::new());
     let queue: SampleQueue = Arc::new(ArrayQueue::new(QUEUE_CAPACITY));
+    let events: Arc<EventQueue> = Arc::new(ArrayQueue::new(EVENT_QUEUE_CAPACITY));
     let (outcome_tx, outcome_rx) = std::sync::mpsc::channel::<pacing::Outcome>();
 
     let span = tracing::info_span!("run", run_id = %run_id, law = %engine.controller().kind(), clock = clock.name());
     let loop_status = Arc::clone(&status);
     let loop_queue = Arc::clone(&queue);
+    let loop_events = Arc::clone(&events);
     let loop_span = span.clone();
     // The loop thread says once it has tried SCHED_FIFO, so that the run StartRun
     // returns already tells whether it got it (as GetRun does later).
@@ -152,8 +235,14 @@ pub fn spawn(
                 period_s = engine.period_s(),
                 "run started"
             );
-            let outcome =
-                pacing::run_loop(engine, clock, &rx, &loop_queue, &loop_status, &watchdogs);
+            let outcome = pacing::run_loop(
+                engine,
+                clock,
+                &rx,
+                (&loop_queue, &loop_events),
+                &loop_status,
+                &watchdogs,
+            );
             if let Some(halt) = &outcome.halt {
                 tracing::warn!(rule = ?halt.rule, tick = halt.tick, trigger_tick = halt.trigger_tick, value = halt.value, bound = halt.bound, "run halted: safe state applied");
             }
@@ -169,7 +258,13 @@ pub fn spawn(
         .name(format!("ckcm-drain-{run_id}"))
         .spawn(move || {
             let _enter = span.enter();
-            drain::drain_and_finish(&queue, &drain_status, &drain_hub, writer, &outcome_rx);
+            drain::drain_and_finish(
+                (&queue, &events),
+                &drain_status,
+                &drain_hub,
+                writer,
+                &outcome_rx,
+            );
         })?;
     Ok(RunHandle {
         commands,

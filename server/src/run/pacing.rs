@@ -15,7 +15,7 @@ use crossbeam_queue::ArrayQueue;
 use hdrhistogram::Histogram;
 
 use super::status::RunStatus;
-use super::{ClockMode, RunCommand, Watchdogs};
+use super::{ClockMode, EventQueue, Watchdogs, apply_command};
 use crate::outcome::{EndReason, TimingStats, describe_halt, end_reason};
 use crate::wall_clock::unix_now;
 use ckcm_engine::{EngineState, ExternalHalt, Halt, HaltRule, Sample, SimulatedEngine};
@@ -84,13 +84,14 @@ impl Outcome {
     }
 }
 
-/// Runs `engine` to its end, pushing every sample into `queue`; applies the safe state
-/// last and publishes the final snapshot.
+/// Runs `engine` to its end, pushing every sample into `queue` and every update it takes
+/// into `events` (before its tick's sample); applies the safe state last and publishes
+/// the final snapshot.
 pub(super) fn run_loop(
     mut engine: SimulatedEngine,
     clock: ClockMode,
-    commands: &Receiver<RunCommand>,
-    queue: &ArrayQueue<Sample<2>>,
+    commands: &Receiver<super::RunCommand>,
+    (queue, events): (&ArrayQueue<Sample<2>>, &EventQueue),
     status: &RunStatus,
     watchdogs: &Watchdogs,
 ) -> Outcome {
@@ -113,6 +114,7 @@ pub(super) fn run_loop(
         }
     };
     let watched = watchdogs.any();
+    let mut updates_taken = 0;
     let outcome = 'ticks: loop {
         let tick = engine.tick();
         if clock == ClockMode::Realtime {
@@ -130,13 +132,10 @@ pub(super) fn run_loop(
                 timing.missed += 1;
             }
         }
-        while let Ok(RunCommand::Update {
-            mut controller,
-            reply,
-        }) = commands.try_recv()
-        {
-            let effective = engine.swap_controller_parameters(&mut controller);
-            let _ = reply.send((effective, controller));
+        // Updates swap in here, before the tick is computed: the replay of a recording
+        // swaps them in at the same point.
+        while let Ok(command) = commands.try_recv() {
+            apply_command(&mut engine, events, &mut updates_taken, command);
         }
         // Outside causes first (an e-stop, a stop), then the timers: one atomic load,
         // and a clock read when a timer is armed.

@@ -31,6 +31,14 @@ impl SampleSink for FailingSink {
         Ok(())
     }
 
+    fn update(&mut self, _update: &crate::recorder::UpdateEvent) -> Result<(), String> {
+        Ok(())
+    }
+
+    fn halt(&mut self, _halt: &ckcm_engine::Halt) -> Result<(), String> {
+        Ok(())
+    }
+
     fn finish(self, _end: &EndRecord) -> Result<(), String> {
         if self.fail_finish {
             Err("recording run-7.mcap: Input/output error (os error 5)".into())
