@@ -95,6 +95,10 @@ pub enum Command {
     /// Recordings of ended runs.
     #[command(subcommand)]
     Recordings(RecordingsCommand),
+    /// Re-simulates a simulated-rig run offline from its recording (the manifest and the
+    /// update and halt events) and compares every sample bit for bit; exit 0 if all
+    /// match, 1 at the first mismatch.
+    Replay(ReplayArgs),
     /// The paper's comparison through the daemon: five laws, Table 2 gains, (52). With
     /// no --server given and no daemon answering, starts a private ckcmd (the one next
     /// to ckcmctl) on an ephemeral loopback port for the command.
@@ -253,6 +257,17 @@ pub enum RecordingsCommand {
         #[arg(long)]
         out: PathBuf,
     },
+}
+
+/// `ckcmctl replay RUN`.
+#[derive(clap::Args, Debug)]
+pub struct ReplayArgs {
+    /// Run id.
+    pub run: String,
+    /// Replay this MCAP file (from `recordings download`) instead of downloading the
+    /// run's recording; no daemon is contacted.
+    #[arg(long)]
+    pub file: Option<PathBuf>,
 }
 
 /// `ckcmctl paper`: the comparison's modelling choices, each applied to all five laws.

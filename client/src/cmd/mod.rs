@@ -7,6 +7,7 @@ pub mod health;
 pub mod paper;
 pub mod plot;
 pub mod recordings;
+pub mod replay;
 pub mod rigs;
 pub mod runs;
 pub mod safety;
@@ -37,6 +38,8 @@ pub async fn run(cli: Cli, server_named: bool) -> Result<(), Failure> {
         Command::Paper(args) => {
             paper::paper(&cli.connection, cli.timeout, server_named, &args, json).await
         }
+        // `replay --file` reads a local file: no daemon needed.
+        Command::Replay(args) if args.file.is_some() => replay::replay(None, &args, json).await,
         command => {
             let channel = connect_to(&cli.connection, &cli.connection.server, cli.timeout).await?;
             let session = Session {
@@ -58,6 +61,7 @@ async fn dispatch(session: &Session, command: Command) -> Result<(), Failure> {
         Command::Controllers(c) => controllers::controllers(session, &c).await,
         Command::Runs(c) => runs::runs(session, &c).await,
         Command::Recordings(c) => recordings::recordings(session, &c).await,
+        Command::Replay(args) => replay::replay(Some(session), &args, session.json).await,
         Command::Plot { runs, out } => plot::plot(session, &runs, &out).await,
         Command::Estop(a) => safety::estop(session, &a).await,
         Command::Reset(a) => safety::reset(session, &a).await,

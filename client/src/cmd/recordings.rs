@@ -44,10 +44,21 @@ pub async fn recordings(s: &Session, command: &RecordingsCommand) -> Result<(), 
     Ok(())
 }
 
+/// `recordings download`: the MCAP file of `run` to `out`, and what was written.
+async fn download(s: &Session, run: &str, out: &Path) -> Result<(), Failure> {
+    let written = download_to(s, run, out).await?;
+    if s.json {
+        print_json(&json!({"run_id": run, "path": out, "bytes": written}));
+    } else {
+        println!("wrote {written} bytes to {}", out.display());
+    }
+    Ok(())
+}
+
 /// Writes the MCAP file of `run` to `out`: into `out.part` first (created new), renamed
 /// once every byte the daemon announced has arrived in order, so a cut transfer never
-/// leaves a file that looks whole.
-async fn download(s: &Session, run: &str, out: &Path) -> Result<(), Failure> {
+/// leaves a file that looks whole. Returns the bytes written.
+pub(crate) async fn download_to(s: &Session, run: &str, out: &Path) -> Result<u64, Failure> {
     if out.exists() {
         return Err(Failure::Other(format!(
             "--out {}: exists; choose a new file name",
@@ -95,10 +106,5 @@ async fn download(s: &Session, run: &str, out: &Path) -> Result<(), Failure> {
         let _ = std::fs::remove_file(&part);
     }
     result?;
-    if s.json {
-        print_json(&json!({"run_id": run, "path": out, "bytes": written}));
-    } else {
-        println!("wrote {written} bytes to {}", out.display());
-    }
-    Ok(())
+    Ok(written)
 }
