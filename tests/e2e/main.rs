@@ -12,6 +12,7 @@ use tonic::transport::Channel;
 
 mod errors;
 mod process;
+mod replay;
 mod requests;
 mod runs;
 
