@@ -27,7 +27,7 @@ use ckcm_engine::{
 pub use self::csv::{CSV_HEADER, csv_line};
 pub use self::proto::{SampleDecodeError, fill_proto, sample_from_proto, sample_to_proto};
 pub use self::reader::read;
-pub use self::writer::{DEFAULT_FLUSH_INTERVAL, RecordingWriter};
+pub use self::writer::{DEFAULT_FLUSH_INTERVAL, RecordingWriter, write};
 
 /// The file name extension of a recording.
 pub const FILE_EXTENSION: &str = "mcap";

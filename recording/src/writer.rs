@@ -14,7 +14,7 @@ use mcap::records::{MessageHeader, Metadata};
 use prost::Message as _;
 
 use super::{
-    EVENT_JSON_SCHEMA, EVENT_SCHEMA, EVENTS_TOPIC, Event, MANIFEST_METADATA, Manifest,
+    EVENT_JSON_SCHEMA, EVENT_SCHEMA, EVENTS_TOPIC, Event, MANIFEST_METADATA, Manifest, Recording,
     RecordingError, SAMPLE_SCHEMA, SAMPLES_TOPIC, UpdateEvent, fill_proto,
 };
 use crate::outcome::EndRecord;
@@ -262,6 +262,40 @@ impl RecordingWriter {
             .map_err(|e| io(e.into_error()))?;
         file.sync_all().map_err(io)?;
         Ok(self.path)
+    }
+}
+
+/// Writes a whole recording (one read back, or built in memory) to the new file `path`
+/// as the daemon would have: the manifest, each update just before the first sample at
+/// or after its tick, the halt, and the end event if it has one (without one the file is
+/// left as a killed daemon leaves it: every chunk written, no summary).
+pub fn write(path: &Path, recording: &Recording) -> Result<(), RecordingError> {
+    let mut writer = RecordingWriter::create(path, &recording.manifest)?;
+    let mut updates = recording
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Update(u) => Some(u),
+            _ => None,
+        })
+        .peekable();
+    for sample in &recording.samples {
+        while let Some(update) = updates.next_if(|u| u.tick <= sample.tick) {
+            writer.event_update(update)?;
+        }
+        writer.sample(sample)?;
+    }
+    for update in updates {
+        writer.event_update(update)?;
+    }
+    for event in &recording.events {
+        if let Event::Halt { halt, .. } = event {
+            writer.event_halt(halt)?;
+        }
+    }
+    match &recording.end {
+        Some(end) => writer.finish(end).map(drop),
+        None => writer.flush(),
     }
 }
 

@@ -9,6 +9,7 @@ use serde_json::Value;
 mod access;
 mod commands;
 mod figures;
+mod replay;
 mod runs;
 
 fn ctl(url: &str, args: &[&str]) -> Output {

@@ -5,7 +5,7 @@
 
 use super::*;
 use crate::outcome::{EndRecord, TimingStats};
-use crate::{Manifest, RecordingWriter, read};
+use crate::{Manifest, RecordingError, read, write};
 use ckcm_control::LawKind;
 use ckcm_engine::reproduction::{PaperOptions, paper_controller};
 use ckcm_engine::{EngineState, HaltRule, SafeState, SafetyLimits};
@@ -210,22 +210,11 @@ fn updates_and_halts_written_to_a_file_read_back_and_replay() {
     let dir = std::env::temp_dir().join(format!("ckcm-replay-file-{}", std::process::id()));
     std::fs::remove_dir_all(&dir).ok();
     let path = dir.join("run-9.mcap");
-    let mut writer = RecordingWriter::create(&path, &simulated.manifest).unwrap();
-    let mut pending = simulated.events.iter().peekable();
-    for sample in &simulated.samples {
-        while let Some(event) =
-            pending.next_if(|e| matches!(e, Event::Update(u) if u.tick <= sample.tick))
-        {
-            let Event::Update(update) = event else {
-                unreachable!()
-            };
-            writer.event_update(update).unwrap();
-        }
-        writer.sample(sample).unwrap();
-    }
-    let end = simulated.end.clone().unwrap();
-    writer.event_halt(&end.halt.unwrap()).unwrap();
-    writer.finish(&end).unwrap();
+    write(&path, &simulated).unwrap();
+    assert!(
+        matches!(write(&path, &simulated), Err(RecordingError::Io { .. })),
+        "never over a file"
+    );
     let read_back = read(&path).unwrap();
     std::fs::remove_dir_all(&dir).ok();
     // Debug text: the halt's NaN value never equals itself.
