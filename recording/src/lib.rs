@@ -275,5 +275,23 @@ pub struct Recording {
     pub end: Option<EndRecord>,
 }
 
+impl Recording {
+    /// The controller updates the run took, in file order.
+    pub fn updates(&self) -> impl Iterator<Item = &UpdateEvent> {
+        self.events.iter().filter_map(|e| match e {
+            Event::Update(u) => Some(u),
+            _ => None,
+        })
+    }
+
+    /// The halt event, if the run had one.
+    pub fn halt(&self) -> Option<Halt> {
+        self.events.iter().find_map(|e| match e {
+            Event::Halt { halt, .. } => Some(*halt),
+            _ => None,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests;

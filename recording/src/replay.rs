@@ -12,7 +12,7 @@
 use ckcm_control::Controller;
 use ckcm_engine::{ExternalHalt, Halt, Sample, SetupError};
 
-use super::{Event, RIG_KIND_SIMULATED, Recording, UpdateEvent};
+use super::{RIG_KIND_SIMULATED, Recording, UpdateEvent};
 use crate::outcome::EndReason;
 
 /// The first place where the replay and the recording differ.
@@ -117,21 +117,11 @@ pub fn replay(recording: &Recording) -> Result<ReplayReport, ReplayError> {
         run_id: run_id.clone(),
         source,
     })?;
-    let mut updates: Vec<&UpdateEvent> = recording
-        .events
-        .iter()
-        .filter_map(|e| match e {
-            Event::Update(u) => Some(u),
-            _ => None,
-        })
-        .collect();
+    let mut updates: Vec<&UpdateEvent> = recording.updates().collect();
     // Stable: updates at one tick keep the order the loop took them in.
     updates.sort_by_key(|u| u.tick);
     let mut updates = updates.into_iter().peekable();
-    let halt = recording.events.iter().find_map(|e| match e {
-        Event::Halt { halt, .. } => Some(*halt),
-        _ => None,
-    });
+    let halt = recording.halt();
     let mut report = ReplayReport {
         run_id,
         recorded: recording.samples.len() as u64,

@@ -271,14 +271,7 @@ impl RecordingWriter {
 /// left as a killed daemon leaves it: every chunk written, no summary).
 pub fn write(path: &Path, recording: &Recording) -> Result<(), RecordingError> {
     let mut writer = RecordingWriter::create(path, &recording.manifest)?;
-    let mut updates = recording
-        .events
-        .iter()
-        .filter_map(|e| match e {
-            Event::Update(u) => Some(u),
-            _ => None,
-        })
-        .peekable();
+    let mut updates = recording.updates().peekable();
     for sample in &recording.samples {
         while let Some(update) = updates.next_if(|u| u.tick <= sample.tick) {
             writer.event_update(update)?;
@@ -288,10 +281,8 @@ pub fn write(path: &Path, recording: &Recording) -> Result<(), RecordingError> {
     for update in updates {
         writer.event_update(update)?;
     }
-    for event in &recording.events {
-        if let Event::Halt { halt, .. } = event {
-            writer.event_halt(halt)?;
-        }
+    if let Some(halt) = recording.halt() {
+        writer.event_halt(&halt)?;
     }
     match &recording.end {
         Some(end) => writer.finish(end).map(drop),

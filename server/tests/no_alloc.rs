@@ -151,14 +151,20 @@ fn safety_checks_watchdogs_and_a_halt_allocate_nothing() {
     }
 }
 
-#[test]
-fn a_recording_failure_halt_allocates_nothing() {
-    // The drain thread's request reaches the tick as an outside cause, like an e-stop.
-    let options = PaperOptions::default();
-    let mut engine = paper_engine(LawKind::SynTdeNftsmc, &options).expect("paper setup");
+/// A paper Syn-TDE-NFTSMC run 500 ticks in.
+fn engine_500_ticks_in() -> ckcm_engine::SimulatedEngine {
+    let mut engine =
+        paper_engine(LawKind::SynTdeNftsmc, &PaperOptions::default()).expect("paper setup");
     for _ in 0..500 {
         engine.step().expect("running");
     }
+    engine
+}
+
+#[test]
+fn a_recording_failure_halt_allocates_nothing() {
+    // The drain thread's request reaches the tick as an outside cause, like an e-stop.
+    let mut engine = engine_500_ticks_in();
     let failed = ExternalHalt {
         rule: HaltRule::from_code(HaltRule::RecordingFailed.code()).expect("a code"),
         trigger_tick: 499,
@@ -233,10 +239,7 @@ fn update_to(kind: LawKind) -> (RunCommand, tokio::sync::oneshot::Receiver<Updat
 #[test]
 fn an_update_at_a_tick_boundary_allocates_nothing_and_a_full_event_queue_refuses_it() {
     let options = PaperOptions::default();
-    let mut engine = paper_engine(LawKind::SynTdeNftsmc, &options).expect("paper setup");
-    for _ in 0..500 {
-        engine.step().expect("running");
-    }
+    let mut engine = engine_500_ticks_in();
     // The run's command channel and event queue, as `run::spawn` makes them.
     let (commands, received) = std::sync::mpsc::sync_channel(16);
     let events = EventQueue::new(EVENT_QUEUE_CAPACITY);

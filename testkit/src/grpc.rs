@@ -78,6 +78,28 @@ pub fn paper_run(
     }
 }
 
+/// Replaces the spec of controller `controller_id` (as `bearer`, a whole `authorization`
+/// value such as `Bearer …`, when given); the reply names the effective tick.
+pub async fn update_controller(
+    ch: &Channel,
+    bearer: Option<&str>,
+    controller_id: &str,
+    spec: pb::ControllerSpec,
+) -> Result<pb::UpdateControllerResponse, Status> {
+    let mut request = tonic::Request::new(pb::UpdateControllerRequest {
+        controller_id: controller_id.into(),
+        spec: Some(spec),
+        ..Default::default()
+    });
+    if let Some(bearer) = bearer {
+        let value = bearer
+            .parse()
+            .map_err(|_| Status::invalid_argument("a bearer value is ASCII"))?;
+        request.metadata_mut().insert("authorization", value);
+    }
+    message(ControllerServiceClient::new(ch.clone()).update_controller(request)).await
+}
+
 /// Starts a run.
 pub async fn start_run(ch: &Channel, request: pb::StartRunRequest) -> Result<pb::Run, Status> {
     RunServiceClient::new(ch.clone())

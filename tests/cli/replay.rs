@@ -6,7 +6,6 @@ use ckcm_control::LawKind;
 use ckcm_proto::v1 as pb;
 use ckcm_recording::Event;
 use ckcm_testkit::grpc;
-use pb::controller_service_client::ControllerServiceClient;
 
 use crate::{ctl, failing, json, start};
 
@@ -36,15 +35,9 @@ async fn run_with_three_updates(url: &str) -> (String, Vec<u64>) {
     let run = grpc::start_run(&channel, start).await.unwrap();
     let mut ticks = Vec::new();
     for spec in specs {
-        let reply = ControllerServiceClient::new(channel.clone())
-            .update_controller(pb::UpdateControllerRequest {
-                controller_id: controller.id.clone(),
-                spec: Some(spec),
-                ..Default::default()
-            })
+        let reply = grpc::update_controller(&channel, None, &controller.id, spec)
             .await
-            .unwrap()
-            .into_inner();
+            .unwrap();
         assert!(reply.applied_to_run);
         ticks.push(reply.effective_tick);
     }

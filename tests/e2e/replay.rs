@@ -17,12 +17,8 @@ use tonic::{Request, Status};
 
 const OPERATOR_TOKEN: &str = "Bearer operator-token-0123456789abcdef";
 
-const AUTH: &str = r#"
-[[auth.tokens]]
-name = "alice"
-role = "operator"
-token = "operator-token-0123456789abcdef"
-"#;
+/// One operator token, alice's.
+const AUTH: &str = "[[auth.tokens]]\nname = \"alice\"\nrole = \"operator\"\ntoken = \"operator-token-0123456789abcdef\"\n";
 
 type Bearer = fn(Request<()>) -> Result<Request<()>, Status>;
 
@@ -96,15 +92,9 @@ async fn an_accelerated_run_with_three_updates_replays_bit_for_bit() {
     let run = runs(&channel).start_run(start).await.unwrap().into_inner();
     let mut ticks = Vec::new();
     for spec in specs {
-        let reply = controllers(&channel)
-            .update_controller(pb::UpdateControllerRequest {
-                controller_id: controller.id.clone(),
-                spec: Some(spec),
-                ..Default::default()
-            })
+        let reply = grpc::update_controller(&channel, Some(OPERATOR_TOKEN), &controller.id, spec)
             .await
-            .unwrap()
-            .into_inner();
+            .unwrap();
         assert!(
             reply.applied_to_run,
             "the run ended before update {}",
@@ -127,14 +117,7 @@ async fn an_accelerated_run_with_three_updates_replays_bit_for_bit() {
     );
 
     let recording = recording_of(&daemon, &run.id);
-    let updates: Vec<_> = recording
-        .events
-        .iter()
-        .filter_map(|e| match e {
-            Event::Update(u) => Some(u),
-            _ => None,
-        })
-        .collect();
+    let updates: Vec<_> = recording.updates().collect();
     assert_eq!(updates.len(), 3);
     for (i, update) in updates.iter().enumerate() {
         assert_eq!(update.tick, ticks[i], "update {}", i + 1);
@@ -179,21 +162,18 @@ async fn a_stopped_realtime_run_has_its_halt_event_and_replays() {
     assert_eq!(ended.end_reason(), pb::EndReason::Stopped);
 
     let recording = recording_of(&daemon, &run.id);
-    let halts: Vec<_> = recording
+    let halt_events = recording
         .events
         .iter()
-        .filter_map(|e| match e {
-            Event::Halt { tick, halt } => Some((*tick, *halt)),
-            _ => None,
-        })
-        .collect();
+        .filter(|e| matches!(e, Event::Halt { .. }))
+        .count();
     let end = recording.end.as_ref().expect("an end event");
     let halt = end.halt.expect("a stopped run has a halt");
-    assert_eq!(halts.len(), 1);
-    assert_eq!(halts[0].0, halt.tick);
+    assert_eq!(halt_events, 1);
+    let recorded = recording.halt().expect("a halt event");
     assert_eq!(
-        (halts[0].1.rule, halts[0].1.tick),
-        (ckcm_engine::HaltRule::Stopped, halt.tick)
+        (recorded.rule, recorded.tick, recorded.trigger_tick),
+        (ckcm_engine::HaltRule::Stopped, halt.tick, halt.trigger_tick)
     );
     assert_eq!(recording.samples.last().map(|s| s.tick), Some(halt.tick));
 

@@ -5,7 +5,7 @@
 
 use super::*;
 use crate::outcome::{EndRecord, TimingStats};
-use crate::{Manifest, RecordingError, read, write};
+use crate::{Event, Manifest, RecordingError, read, write};
 use ckcm_control::LawKind;
 use ckcm_engine::reproduction::{PaperOptions, paper_controller};
 use ckcm_engine::{EngineState, HaltRule, SafeState, SafetyLimits};
