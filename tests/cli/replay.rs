@@ -88,11 +88,13 @@ fn replay_reproduces_a_run_with_three_updates_and_names_a_tampered_tick() {
         "{stderr}"
     );
 
-    // The first update moved one tick later: the samples differ from its recorded tick.
+    // The last update moved one tick later: the samples differ from its recorded tick
+    // (the last: on a loaded machine the loop may take all three at one tick, and then
+    // moving an earlier one changes nothing there).
     let mut tampered = ckcm_recording::read(&file).unwrap();
     for event in &mut tampered.events {
         if let Event::Update(u) = event
-            && u.sequence == 1
+            && u.sequence == 3
         {
             u.tick += 1;
         }
@@ -104,7 +106,7 @@ fn replay_reproduces_a_run_with_three_updates_and_names_a_tampered_tick() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(1), "{stdout}");
     assert!(
-        stdout.starts_with(&format!("replay {run}: mismatch at tick {}, ", ticks[0])),
+        stdout.starts_with(&format!("replay {run}: mismatch at tick {}, ", ticks[2])),
         "{stdout}"
     );
     let stderr = String::from_utf8_lossy(&out.stderr);
@@ -116,7 +118,7 @@ fn replay_reproduces_a_run_with_three_updates_and_names_a_tampered_tick() {
     assert_eq!(out.status.code(), Some(1));
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(report["match"], false);
-    assert_eq!(report["mismatch"]["tick"].as_u64(), Some(ticks[0]));
-    assert_eq!(report["compared"].as_u64(), Some(ticks[0]));
+    assert_eq!(report["mismatch"]["tick"].as_u64(), Some(ticks[2]));
+    assert_eq!(report["compared"].as_u64(), Some(ticks[2]));
     std::fs::remove_dir_all(&dir).ok();
 }
