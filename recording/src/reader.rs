@@ -402,23 +402,27 @@ fn format_error(path: &Path, message: String) -> RecordingError {
 pub fn read(path: &Path) -> Result<Recording, RecordingError> {
     let mut reader = RecordingReader::open(path)?;
     let mut samples = Vec::new();
+    let mut events = Vec::new();
     let mut end = None;
     for item in reader.by_ref() {
         match item? {
             RecordingItem::Sample(s) => samples.push(s),
-            RecordingItem::Event(e) if e.kind == "end" => {
-                if let Event::End { end: e, .. } = serde_json::from_str(&e.json)
-                    .map_err(|err| format_error(path, format!("end event: {err}")))?
-                {
-                    end = Some(*e);
+            RecordingItem::Event(e) => match serde_json::from_str(&e.json)
+                .map_err(|err| format_error(path, format!("{} event: {err}", e.kind)))?
+            {
+                Event::End { end: e, .. } => end = Some(*e),
+                Event::Manifest { .. } => {
+                    return Err(format_error(path, "a second manifest".into()));
                 }
-            }
-            RecordingItem::Event(_) => {}
+                Event::Other => {}
+                event => events.push(event),
+            },
         }
     }
     Ok(Recording {
         manifest: reader.manifest,
         samples,
+        events,
         end,
     })
 }

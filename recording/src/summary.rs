@@ -204,8 +204,20 @@ mod tests {
         let ids = ("run-20260101-000000-000", "lab1", "ctl-7");
         let (gains, period_s) = (paper_controller(law, &options), options.period_s);
         let manifest = Manifest::new(
-            ids.0, ids.1, ids.2, gains, plant, path_spec, "realtime", duration_s, period_s, ticks,
-            limit, 1.8e9,
+            ids.0,
+            ids.1,
+            ids.2,
+            gains,
+            plant,
+            path_spec,
+            "realtime",
+            duration_s,
+            period_s,
+            ticks,
+            limit,
+            1.8e9,
+            ckcm_engine::SafetyLimits::unlimited(),
+            ckcm_engine::SafeState::ZeroForce,
         );
         let dir = std::env::temp_dir().join(format!("ckcm-summary-{}", std::process::id()));
         std::fs::remove_dir_all(&dir).ok();

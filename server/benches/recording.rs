@@ -47,6 +47,8 @@ fn manifest(engine: &SimulatedEngine) -> Manifest {
         engine.total_ticks(),
         None,
         1_700_000_000.25,
+        ckcm_engine::SafetyLimits::unlimited(),
+        ckcm_engine::SafeState::ZeroForce,
     )
 }
 

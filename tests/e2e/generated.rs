@@ -52,6 +52,8 @@ pub fn recording(dir: &Path, id: &str, rig: &str, finished: bool) -> PathBuf {
         engine.total_ticks(),
         None,
         an_hour_ago,
+        ckcm_engine::SafetyLimits::unlimited(),
+        ckcm_engine::SafeState::ZeroForce,
     );
     let path = dir.join(format!("{id}.mcap"));
     let writing = dir.join(format!("{id}.writing"));

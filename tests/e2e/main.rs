@@ -16,6 +16,7 @@ mod errors;
 mod generated;
 mod memory;
 mod process;
+mod replay;
 mod requests;
 mod runs;
 
