@@ -178,8 +178,16 @@ pub fn documented_needs(path: &str) -> Option<Needs> {
         return Some(Needs::Viewer);
     }
     let method = path.rsplit('/').next().unwrap();
-    let read = ["Get", "List", "Wait", "Subscribe", "Read", "Export"]
-        .iter()
-        .any(|v| method.starts_with(v));
+    let read = [
+        "Get",
+        "List",
+        "Wait",
+        "Subscribe",
+        "Read",
+        "Export",
+        "Download",
+    ]
+    .iter()
+    .any(|v| method.starts_with(v));
     Some(if read { Needs::Viewer } else { Needs::Operator })
 }
