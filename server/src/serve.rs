@@ -8,7 +8,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use tokio::net::TcpListener;
-use tokio_stream::wrappers::TcpListenerStream;
+use tonic::transport::server::TcpIncoming;
 use tonic_health::ServingStatus;
 
 use crate::auth::{AuthLayer, Authenticator};
@@ -121,7 +121,13 @@ pub async fn serve_with_ready(
     let server = builder
         .layer(AuthLayer::new(auth))
         .add_routes(routes)
-        .serve_with_incoming_shutdown(TcpListenerStream::new(listener), shutdown);
+        // TCP_NODELAY on every accepted connection: tonic sets it only on listeners it
+        // binds itself, and without it each unary reply waited on the client's delayed
+        // ACK (about 40 ms a call: GetRun took 44 ms over loopback, 0.4 µs in-process).
+        .serve_with_incoming_shutdown(
+            TcpIncoming::from(listener).with_nodelay(Some(true)),
+            shutdown,
+        );
     tokio::select! {
         served = server => served.map_err(ServeError::Server)?,
         () = deadline => {}
