@@ -48,7 +48,7 @@ def wait_serving(process):
 
 
 def main():
-    created = [ROOT / "ckcm-data", ROOT / "run-2.csv", ROOT / "figures"]
+    created = [ROOT / "ckcm-data", ROOT / "latest.csv", ROOT / "latest.mcap", ROOT / "figures"]
     for path in created:
         if path.exists():
             sys.exit(f"{path} exists already; run this on a clean clone")
@@ -88,13 +88,15 @@ def main():
     if background is not None:
         background.kill()
         sys.exit("a background command was left running")
-    csv = (ROOT / "run-2.csv").read_text().splitlines()
+    csv = (ROOT / "latest.csv").read_text().splitlines()
     assert csv[0].startswith("tick,t_s,") and len(csv) == 1 + 5001, (csv[0], len(csv))
-    for figures in ("figures/run-2", "figures/paper"):
+    for figures in ("figures/latest", "figures/paper"):
         files = sorted(p.name for p in (ROOT / figures).iterdir())
         assert len(files) == 10 and all((ROOT / figures / f).stat().st_size > 0 for f in files), files
-    recordings = list((ROOT / "ckcm-data" / "runs").glob("*.mcap"))
+    recordings = sorted((ROOT / "ckcm-data" / "runs").glob("*.mcap"))
     assert len(recordings) == 6, recordings
+    # The download is the quickstart run's file byte for byte (ids sort by start time).
+    assert (ROOT / "latest.mcap").read_bytes() == recordings[0].read_bytes(), recordings[0]
     for path in created:
         shutil.rmtree(path) if path.is_dir() else path.unlink()
     print(f"README commands ok: {ran} run")

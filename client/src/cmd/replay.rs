@@ -24,9 +24,10 @@ pub async fn replay(
     let report = match (&args.file, session) {
         (Some(file), _) => replay_file(&args.run, file, "--file")?,
         (None, Some(session)) => {
-            let temporary = TemporaryFile::for_run(&args.run);
-            download_to(session, &args.run, &temporary.0).await?;
-            replay_file(&args.run, &temporary.0, "the downloaded recording")?
+            let run = session.resolve_run(&args.run).await?;
+            let temporary = TemporaryFile::for_run(&run);
+            download_to(session, &run, &temporary.0).await?;
+            replay_file(&run, &temporary.0, "the downloaded recording")?
         }
         (None, None) => unreachable!("`run` gives a session to a replay without --file"),
     };
