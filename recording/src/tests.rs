@@ -237,10 +237,11 @@ fn a_file_that_is_not_mcap_is_a_format_error() {
 }
 
 #[test]
-fn a_twenty_second_paper_run_costs_at_most_210_bytes_a_sample() {
+fn a_twenty_second_paper_run_costs_at_most_220_bytes_a_sample() {
     // JSON Lines cost about 590 B a sample. Protobuf doubles are exact and barely
-    // compress: 22 doubles are 176 of a sample's ~260 bytes before zstd (with the MCAP
-    // message header and index entry); 204.5 B is what this run measures.
+    // compress: 23 doubles are 184 of a sample's ~260 bytes before zstd (with the MCAP
+    // message header and index entry); 213.3 B is what this run measures at zstd level 1
+    // (205.0 at level 3).
     let (mut engine, manifest, path) = paper_run(LawKind::SynTdeNftsmc, 20.0, "size");
     let mut writer = RecordingWriter::create(&path, &manifest).unwrap();
     let mut n = 0u64;
@@ -253,7 +254,7 @@ fn a_twenty_second_paper_run_costs_at_most_210_bytes_a_sample() {
     assert_eq!(n, engine.total_ticks());
     let per_sample = bytes as f64 / n as f64;
     assert!(
-        per_sample <= 210.0,
+        per_sample <= 220.0,
         "{per_sample:.1} B a sample ({bytes} B)"
     );
     assert_eq!(read(&path).unwrap().samples.len() as u64, n);

@@ -304,10 +304,12 @@ pub fn write(path: &Path, recording: &Recording) -> Result<(), RecordingError> {
     }
 }
 
-/// zstd level 3 (zstd's default). Measured on a 20 s paper run (20,002 samples): level 3
-/// 204 B/sample in 62 ms of writing, level 9 203 B in 187 ms, level 19 187 B in 1.2 s;
-/// full-precision doubles barely compress, and the drain thread's time is the run's.
-const COMPRESSION_LEVEL: u32 = 3;
+/// zstd level 1. Full-precision doubles barely compress, and the writer is the slow side of
+/// an accelerated run (the drain thread's time is the run's): `cargo bench --bench
+/// recording`, 20 s paper run, same machine and hour: level 1 213.3 B/sample, writer
+/// 28.0 ms, API run 40.9 ms; level 3 205.0 B/sample, writer 33.0 ms, API run 54.3 ms.
+/// Level 19 would save 18 B more at 2 s a run (docs/recordings.md, "Size and cost").
+const COMPRESSION_LEVEL: u32 = 1;
 
 /// Seconds as whole nanoseconds (0 for a negative or non-finite value).
 fn seconds_to_ns(s: f64) -> u64 {

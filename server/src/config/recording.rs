@@ -8,7 +8,7 @@ use std::time::Duration;
 use serde::{Deserialize, Serialize};
 
 /// `recording.min_free_bytes` by default: 256 MiB, about 20 minutes of a 1 kHz run at
-/// the MCAP recording's 205 bytes a sample.
+/// the MCAP recording's 213 bytes a sample.
 pub const DEFAULT_MIN_FREE_BYTES: u64 = 256 * 1024 * 1024;
 /// Default `recording.flush_interval_ms`: a `kill -9` loses at most this much of a run.
 pub const DEFAULT_FLUSH_INTERVAL_MS: u64 = 100;
@@ -19,7 +19,7 @@ pub const FLUSH_INTERVAL_RANGE_MS: std::ops::RangeInclusive<u64> = 1..=60_000;
 /// (docs/daemon.md argues the three retention defaults).
 pub const DEFAULT_MAX_RUNS: u64 = 20_000;
 /// Default `recording.max_bytes`: 200 GiB, a month of 8 hours a day of 1 kHz REALTIME
-/// runs (≈ 5.9 GiB a day at 205 bytes a sample) with room to spare.
+/// runs (≈ 6.1 GiB a day at 213 bytes a sample) with room to spare.
 pub const DEFAULT_MAX_BYTES: u64 = 200 * 1024 * 1024 * 1024;
 /// Default `recording.max_age_days`: three months, a month of work and its write-up.
 pub const DEFAULT_MAX_AGE_DAYS: u64 = 90;
