@@ -1,25 +1,9 @@
 //! The incremental reader: cut files, its buffers, a file followed as it is written.
 use super::*;
 use crate::RecordingWriter;
-use crate::tests::{end_record, paper_run};
+use crate::tests::{end_record, paper_run, record};
 use ckcm_control::LawKind;
 use std::time::Duration;
-
-/// Writes a whole run (chunks end by size only) and returns its samples.
-fn record(duration_s: f64, test: &str) -> (PathBuf, Vec<Sample<2>>) {
-    let (mut engine, manifest, path) = paper_run(LawKind::SynTdeNftsmc, duration_s, test);
-    let mut writer =
-        RecordingWriter::create_with_flush_interval(&path, &manifest, Duration::MAX).unwrap();
-    let mut samples = Vec::new();
-    engine.run_to_end(|s| {
-        writer.sample(s).unwrap();
-        samples.push(*s);
-    });
-    writer
-        .finish(&end_record(&engine, samples.len() as u64))
-        .unwrap();
-    (path, samples)
-}
 
 fn samples_of(reader: RecordingReader) -> Vec<Sample<2>> {
     reader
@@ -32,7 +16,7 @@ fn samples_of(reader: RecordingReader) -> Vec<Sample<2>> {
 
 #[test]
 fn a_cut_file_yields_exactly_the_samples_of_its_complete_chunks() {
-    let (path, samples) = record(12.0, "reader-cut");
+    let (path, samples, _) = record(12.0, "reader-cut", Duration::MAX);
     let whole = std::fs::read(&path).unwrap();
     // Where each chunk ends and how many samples it holds, from mcap's own summary.
     let summary = mcap::Summary::read(&whole).unwrap().expect("a summary");
@@ -80,7 +64,7 @@ fn a_cut_file_yields_exactly_the_samples_of_its_complete_chunks() {
 
 #[test]
 fn the_reader_holds_one_chunk_whatever_the_file_size() {
-    let (path, samples) = record(20.0, "reader-memory");
+    let (path, samples, _) = record(20.0, "reader-memory", Duration::MAX);
     assert!(
         std::fs::metadata(&path).unwrap().len() > 3 << 20,
         "several chunks"

@@ -42,6 +42,27 @@ pub(crate) fn paper_run(
     (engine, manifest, dir.join("run.mcap"))
 }
 
+/// Writes a whole paper run (Syn-TDE-NFTSMC, `duration_s`) ending a chunk at least every
+/// `flush`; returns the file, its samples and the file's length before the first sample.
+pub(crate) fn record(
+    duration_s: f64,
+    test: &str,
+    flush: Duration,
+) -> (PathBuf, Vec<Sample<2>>, usize) {
+    let (mut engine, manifest, path) = paper_run(LawKind::SynTdeNftsmc, duration_s, test);
+    let mut writer = RecordingWriter::create_with_flush_interval(&path, &manifest, flush).unwrap();
+    let header_len = std::fs::metadata(&path).unwrap().len() as usize;
+    let mut samples = Vec::new();
+    engine.run_to_end(|s| {
+        writer.sample(s).unwrap();
+        samples.push(*s);
+    });
+    writer
+        .finish(&end_record(&engine, samples.len() as u64))
+        .unwrap();
+    (path, samples, header_len)
+}
+
 pub(crate) fn end_record(engine: &SimulatedEngine, ticks: u64) -> EndRecord {
     EndRecord {
         reason: EndReason::Completed,
@@ -140,19 +161,9 @@ fn non_finite_values_read_back_exactly_and_non_finite_metrics_as_nan() {
 fn a_file_cut_at_any_offset_reads_as_a_prefix_of_whole_chunks_without_an_end() {
     // A writer that flushes after every sample: each sample is its own chunk, so every
     // cut is a chunk boundary or inside one, and each whole chunk must come back.
-    let (mut engine, manifest, path) = paper_run(LawKind::SynTdeNftsmc, 0.2, "cut");
-    let mut writer =
-        RecordingWriter::create_with_flush_interval(&path, &manifest, Duration::ZERO).unwrap();
     // The smallest cut that still holds the manifest: the file before any sample.
-    let header_len = std::fs::metadata(&path).unwrap().len() as usize;
-    let mut samples = Vec::new();
-    engine.run_to_end(|s| {
-        writer.sample(s).unwrap();
-        samples.push(*s);
-    });
-    writer
-        .finish(&end_record(&engine, samples.len() as u64))
-        .unwrap();
+    let (path, samples, header_len) = record(0.2, "cut", Duration::ZERO);
+    let manifest = read(&path).unwrap().manifest;
     let whole = std::fs::read(&path).unwrap();
     let cut = path.with_file_name("cut.mcap");
     let mut counts = Vec::new();
