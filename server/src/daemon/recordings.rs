@@ -235,8 +235,9 @@ pub struct FilePiece {
 }
 
 /// Sends a file [`FILE_PIECE`] bytes at a time, up to the size it had when opened (an
-/// ended run's file no longer grows). A read error or a file that shrank ends the
-/// stream; the client sees fewer bytes than `total_bytes` and reports it.
+/// ended run's file no longer grows). A read error or a file that shrank (deleted by
+/// retention mid-download, say) ends the stream with an INTERNAL status naming the
+/// offset, so the client never takes a short file for a whole one.
 fn send_pieces(
     (mut file, total_bytes): (std::fs::File, u64),
     send: &mut dyn FnMut(FilePiece) -> Result<(), Stop>,
@@ -245,8 +246,10 @@ fn send_pieces(
     let mut offset = 0;
     while offset < total_bytes {
         let mut data = vec![0; (total_bytes - offset).min(FILE_PIECE as u64) as usize];
-        if file.read_exact(&mut data).is_err() {
-            return Ok(());
+        if let Err(e) = file.read_exact(&mut data) {
+            return Err(Stop::Failed(DaemonError::Internal(format!(
+                "the recording could not be read at byte {offset} of {total_bytes}: {e}"
+            ))));
         }
         let len = data.len() as u64;
         send(FilePiece {
@@ -334,5 +337,34 @@ fn send_batches(
             std::thread::sleep(FOLLOW_POLL);
         }
         reader.resume().map_err(internal)?;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_file_shorter_than_announced_ends_the_download_with_an_error_naming_the_offset() {
+        let path = std::env::temp_dir().join(format!("ckcm-pieces-{}", std::process::id()));
+        std::fs::write(&path, vec![7u8; FILE_PIECE + 10]).unwrap();
+        let file = std::fs::File::open(&path).unwrap();
+        let mut got = Vec::new();
+        // Announce one piece more than the file holds, as if it shrank after opening.
+        let total = (FILE_PIECE * 2 + 10) as u64;
+        let result = send_pieces((file, total), &mut |piece| {
+            got.push((piece.offset, piece.data.len()));
+            Ok(())
+        });
+        std::fs::remove_file(&path).ok();
+        assert_eq!(got, [(0, FILE_PIECE)]);
+        match result {
+            Err(Stop::Failed(DaemonError::Internal(m))) => {
+                assert!(m.contains(&format!("byte {FILE_PIECE} of {total}")), "{m}")
+            }
+            Err(Stop::Failed(e)) => panic!("expected INTERNAL, got {e:?}"),
+            Err(Stop::Gone) => panic!("expected an error, got Gone"),
+            Ok(()) => panic!("a short file must not end as a whole one"),
+        }
     }
 }
