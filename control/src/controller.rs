@@ -176,11 +176,33 @@ impl<const N: usize> Controller<N> {
         measurement: &JointMeasurement<N>,
         reference: &JointReference<N>,
     ) -> ControlOutput<N> {
+        self.step_over(measurement, reference, self.config.period_s)
+    }
+
+    /// One period as [`Controller::step`], with the measurement taken `interval_s` after
+    /// the previous one (a rig's own clock): the finite-difference velocity and the TDE's
+    /// second difference use the measured intervals instead of L. An interval outside
+    /// (L/4, 4L), or not finite, is not believed and L is used. With `interval_s` = L this
+    /// is [`Controller::step`], bit for bit.
+    #[inline]
+    pub fn step_over(
+        &mut self,
+        measurement: &JointMeasurement<N>,
+        reference: &JointReference<N>,
+        interval_s: f64,
+    ) -> ControlOutput<N> {
+        let period = self.config.period_s;
+        let interval_s = if interval_s > 0.25 * period && interval_s < 4.0 * period {
+            interval_s
+        } else {
+            period
+        };
         let q = &measurement.q;
         self.tde.prime(q);
         let q_dot = match (self.velocity, measurement.q_dot) {
             (VelocitySource::Measured, Some(v)) => v,
-            _ => (q - self.tde.previous_position()) * self.inv_period,
+            _ if interval_s == period => (q - self.tde.previous_position()) * self.inv_period,
+            _ => (q - self.tde.previous_position()) / interval_s,
         };
         let e = reference.q - q;
         let e_dot = reference.q_dot - q_dot;
@@ -194,9 +216,12 @@ impl<const N: usize> Controller<N> {
             e_c: &e_c,
             e_c_dot: &e_c_dot,
         });
-        let h_hat = self.kind.uses_tde().then(|| self.tde.estimate(q));
+        let h_hat = self
+            .kind
+            .uses_tde()
+            .then(|| self.tde.estimate_over(q, interval_s));
         let force = h_hat.unwrap_or_else(Vector::<N>::zeros) + self.mbar.component_mul(&u);
-        self.tde.advance(q, &force);
+        self.tde.advance_over(q, &force, interval_s);
         ControlOutput {
             force,
             e,

@@ -1,5 +1,6 @@
 //! Time-delay estimation (16)-(18): Ĥ = τ(t−L) − M̄ q̈(t−L), with q̈(t−L) from the
-//! second difference (17) of measured positions.
+//! second difference (17) of measured positions — over the nominal period L, or over the
+//! intervals a rig's own clock measured between its samples.
 
 use crate::Vector;
 
@@ -10,7 +11,10 @@ use crate::Vector;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TimeDelayEstimator<const N: usize> {
     mbar: Vector<N>,
+    period_s: f64,
     inv_period_sq: f64,
+    /// The interval that ended at q(t−L): L, or what the rig measured.
+    interval_prev_s: f64,
     q_prev: Vector<N>,
     q_prev2: Vector<N>,
     tau_prev: Vector<N>,
@@ -23,7 +27,9 @@ impl<const N: usize> TimeDelayEstimator<N> {
     pub fn new(mbar: Vector<N>, period_s: f64, preload: Vector<N>) -> Self {
         TimeDelayEstimator {
             mbar,
+            period_s,
             inv_period_sq: 1.0 / (period_s * period_s),
+            interval_prev_s: period_s,
             q_prev: Vector::<N>::zeros(),
             q_prev2: Vector::<N>::zeros(),
             tau_prev: preload,
@@ -49,6 +55,7 @@ impl<const N: usize> TimeDelayEstimator<N> {
         if !self.primed {
             self.q_prev = *q;
             self.q_prev2 = *q;
+            self.interval_prev_s = self.period_s;
             self.primed = true;
         }
     }
@@ -65,18 +72,48 @@ impl<const N: usize> TimeDelayEstimator<N> {
         (q - 2.0 * self.q_prev + self.q_prev2) * self.inv_period_sq
     }
 
+    /// q̈(t−L) given q(t) measured `interval_s` after q(t−L): the second difference over
+    /// unequal steps h₁ = `interval_s` and h₂ (the interval before),
+    /// 2 ((q − q₁)/h₁ − (q₁ − q₂)/h₂) / (h₁ + h₂), exact for a parabola. Where both steps
+    /// are L it is (17) itself, computed as (17) is (so a rig whose clock keeps L exactly
+    /// gives the in-process run bit for bit).
+    #[inline]
+    pub fn delayed_acceleration_over(&self, q: &Vector<N>, interval_s: f64) -> Vector<N> {
+        let (h1, h2) = (interval_s, self.interval_prev_s);
+        if h1 == self.period_s && h2 == self.period_s {
+            return self.delayed_acceleration(q);
+        }
+        ((q - self.q_prev) / h1 - (self.q_prev - self.q_prev2) / h2) * (2.0 / (h1 + h2))
+    }
+
     /// Ĥ of (18) given the current measurement q(t).
     #[inline]
     pub fn estimate(&self, q: &Vector<N>) -> Vector<N> {
-        self.tau_prev - self.mbar.component_mul(&self.delayed_acceleration(q))
+        self.estimate_over(q, self.period_s)
+    }
+
+    /// Ĥ of (18) given q(t) measured `interval_s` after q(t−L).
+    #[inline]
+    pub fn estimate_over(&self, q: &Vector<N>, interval_s: f64) -> Vector<N> {
+        self.tau_prev
+            - self
+                .mbar
+                .component_mul(&self.delayed_acceleration_over(q, interval_s))
     }
 
     /// Shifts the history by one period: q(t) and the force τ(t) actually applied.
     #[inline]
     pub fn advance(&mut self, q: &Vector<N>, applied_force: &Vector<N>) {
+        self.advance_over(q, applied_force, self.period_s);
+    }
+
+    /// Shifts the history by one step of `interval_s`, the time from q(t−L) to q(t).
+    #[inline]
+    pub fn advance_over(&mut self, q: &Vector<N>, applied_force: &Vector<N>, interval_s: f64) {
         self.q_prev2 = self.q_prev;
         self.q_prev = *q;
         self.tau_prev = *applied_force;
+        self.interval_prev_s = interval_s;
     }
 
     /// Overrides τ(t−L) with the force actually applied (after saturation).
@@ -103,6 +140,39 @@ mod tests {
         est.advance(&Vector::<2>::repeat(q(-l)), &Vector::<2>::repeat(tau));
         let h_hat = est.estimate(&Vector::<2>::repeat(q(0.0)));
         assert!((h_hat[0] - h).abs() < 1e-6, "{h_hat}");
+    }
+
+    #[test]
+    fn unequal_steps_recover_the_acceleration_of_a_parabola() {
+        let (a, l) = (-3.7, 1e-3);
+        let q = |t: f64| Vector::<2>::repeat(0.4 + 0.2 * t + 0.5 * a * t * t);
+        let mut est =
+            TimeDelayEstimator::<2>::new(Vector::<2>::repeat(1.0), l, Vector::<2>::zeros());
+        // Samples at −2.1 L, −L (a late one) and +0.8 L (an early one).
+        est.prime(&q(-2.1 * l));
+        est.advance_over(&q(-l), &Vector::<2>::zeros(), 1.1 * l);
+        let qdd = est.delayed_acceleration_over(&q(0.8 * l), 1.8 * l);
+        assert!((qdd[0] - a).abs() < 1e-6 * a.abs(), "{qdd}");
+        // The nominal formula on the same samples is off by a lot.
+        let nominal = est.delayed_acceleration(&q(0.8 * l));
+        assert!((nominal[0] - a).abs() > 10.0 * a.abs(), "{nominal}");
+    }
+
+    #[test]
+    fn nominal_steps_are_bit_for_bit_the_printed_formula() {
+        let l = 0.0009999;
+        let mut est =
+            TimeDelayEstimator::<2>::new(Vector::<2>::repeat(0.3), l, Vector::<2>::zeros());
+        est.prime(&Vector::<2>::new(0.41, 0.52));
+        est.advance(
+            &Vector::<2>::new(0.4101, 0.5199),
+            &Vector::<2>::new(1.0, 2.0),
+        );
+        let q = Vector::<2>::new(0.41023, 0.51977);
+        assert_eq!(est.estimate_over(&q, l), est.estimate(&q));
+        let expected = (q - 2.0 * Vector::<2>::new(0.4101, 0.5199) + Vector::<2>::new(0.41, 0.52))
+            * (1.0 / (l * l));
+        assert_eq!(est.delayed_acceleration_over(&q, l), expected);
     }
 
     #[test]
