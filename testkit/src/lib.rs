@@ -15,6 +15,7 @@ pub mod certs;
 mod connect;
 pub mod grpc;
 mod launch;
+pub mod netns;
 mod scratch;
 
 pub use connect::Connector;
