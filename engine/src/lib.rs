@@ -373,6 +373,7 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
             estimation_error,
             x,
             x_d: desired.task,
+            link: self.plant.link_tick(),
         };
         // A non-finite tick would turn every average into NaN; its sample is recorded,
         // its values stay out of the metrics.
@@ -436,6 +437,7 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
             estimation_error: None,
             x: self.reference.task_position(&measured.q),
             x_d: self.reference.task_position(&q_hold),
+            link: self.plant.link_tick(),
         };
         self.tick += 1;
         self.hold.1 = remaining.saturating_sub(1);

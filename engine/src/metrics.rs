@@ -135,6 +135,7 @@ mod tests {
             estimation_error: est.map(v),
             x: Vector::<2>::zeros(),
             x_d: Vector::<2>::zeros(),
+            link: None,
         }
     }
 

@@ -1,6 +1,7 @@
 //! The one record a tick emits: every signal of the loop at t_k.
 
 use ckcm_control::Vector;
+use ckcm_plant_sim::LinkTick;
 
 /// Everything the loop saw and did at one tick (`Copy`: emitting it never allocates).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -31,4 +32,7 @@ pub struct Sample<const N: usize> {
     pub x: Vector<N>,
     /// Desired task-space position, m.
     pub x_d: Vector<N>,
+    /// What a remote plant's link did for this tick (round trip, missing state, rig
+    /// time); `None` for a plant in the process.
+    pub link: Option<LinkTick>,
 }

@@ -17,7 +17,7 @@ pub mod trajectory;
 pub use disturbance::DisturbanceSpec;
 pub use dynamics::{Dynamics, ModelParams};
 pub use kinematics::{CartesianState, JointState, Kinematics, LegLimits, WorkspaceRule};
-pub use plant::{Measurement, Plant, PlantError};
+pub use plant::{LinkTick, Measurement, Plant, PlantError};
 pub use sensor::SensorSpec;
 pub use sim::{SimConfig, SimulatedCkcm};
 pub use trajectory::{Trajectory, TrajectoryError, TrajectorySpec, WorkspaceViolation};

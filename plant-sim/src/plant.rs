@@ -43,6 +43,49 @@ pub enum PlantError {
         /// Why.
         reason: &'static str,
     },
+    /// A remote plant's link is lost: `missing` states in a row did not arrive
+    /// (rig-clocked), or none within the lockstep timeout, or the rig latched its safe
+    /// state for missed commands (`rig_latched`).
+    #[error(
+        "rig link lost at t = {time_s} s: {missing} states in a row missing (rig latched: {rig_latched})"
+    )]
+    LinkLost {
+        /// Plant time, s.
+        time_s: f64,
+        /// Consecutive ticks without a new state when the link was declared lost.
+        missing: u32,
+        /// Whether the rig reported its own latch for missed commands.
+        rig_latched: bool,
+    },
+    /// A remote rig reported its own emergency stop.
+    #[error("rig e-stop pressed at rig time {rig_time_s} s")]
+    RigEstop {
+        /// The rig's clock, s.
+        rig_time_s: f64,
+    },
+    /// A remote rig reported a fault of its own.
+    #[error("rig fault at rig time {rig_time_s} s")]
+    RigFault {
+        /// The rig's clock, s.
+        rig_time_s: f64,
+    },
+    /// A remote rig did not answer START as the protocol says.
+    #[error("rig did not start: {reason}")]
+    RigStart {
+        /// Why.
+        reason: &'static str,
+    },
+}
+
+/// What a remote plant's link did for one tick (the STATE the tick was computed on).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkTick {
+    /// The round trip measured from that STATE's echo, s (NaN when it echoed nothing new).
+    pub rtt_s: f64,
+    /// No new STATE arrived for this tick: the last one was reused.
+    pub state_missing: bool,
+    /// The rig's time of that STATE, s (the rig's own clock).
+    pub rig_time_s: f64,
 }
 
 /// A plant the engine can drive: force in, time step, measurement out.
@@ -72,4 +115,10 @@ pub trait Plant<const N: usize> {
 
     /// Simulated (or plant) time since the start, s.
     fn time_s(&self) -> f64;
+
+    /// What the link did for the state [`Plant::measure`] returns now; `None` for a
+    /// plant in the same process (the default).
+    fn link_tick(&self) -> Option<LinkTick> {
+        None
+    }
 }

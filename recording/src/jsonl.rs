@@ -142,6 +142,7 @@ mod tests {
                 estimation_error: Some(v),
                 x: v,
                 x_d: v,
+                link: None,
             };
             let mut line = String::new();
             push_jsonl_sample(&mut line, &sample);

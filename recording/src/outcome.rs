@@ -93,6 +93,13 @@ pub enum EndReason {
     LimitTrip,
     /// The recording could not be written or closed (`fault` names the error).
     RecordingFailed,
+    /// A remote rig's link was lost (missing states, lockstep timeout, or the rig latched
+    /// for missed commands); the daemon sent STOP.
+    PlantLinkLost,
+    /// A remote rig reported its own e-stop.
+    RigEstop,
+    /// A remote rig reported a fault of its own.
+    RigFault,
 }
 
 impl EndReason {
@@ -132,6 +139,86 @@ pub struct EndRecord {
     /// (`None`: the manifest's).
     #[serde(default)]
     pub controller: Option<ckcm_control::ControllerConfig>,
+    /// The link statistics of a run on a remote rig (`None`: a simulated rig).
+    #[serde(default)]
+    pub link: Option<LinkSummary>,
+}
+
+/// Who keeps time on a remote rig's link.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LinkMode {
+    /// The rig sends a STATE every period on its own clock.
+    RigClocked,
+    /// The rig advances on each COMMAND.
+    Lockstep,
+}
+
+/// Datagrams the daemon dropped by the checks of docs/rig-protocol.md §3, by kind.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MalformedCounts {
+    /// Shorter than 20 or longer than 512 bytes.
+    pub size: u64,
+    /// Not "CKCM".
+    pub magic: u64,
+    /// Another protocol version.
+    pub version: u64,
+    /// Wrong CRC-32.
+    pub crc: u64,
+    /// Length field, type, dof, body length, or a field's value.
+    pub layout: u64,
+    /// Valid, but of another session, another sender, or a type the daemon does not
+    /// take here.
+    pub stale: u64,
+}
+
+impl MalformedCounts {
+    /// All kinds together.
+    pub fn total(&self) -> u64 {
+        self.size + self.magic + self.version + self.crc + self.layout + self.stale
+    }
+}
+
+/// A run's link statistics on a remote rig (`Copy`: the run loop publishes it without
+/// allocating).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LinkSummary {
+    /// The link's mode.
+    pub mode: LinkMode,
+    /// Round trips measured.
+    pub rtt_samples: u64,
+    /// Round-trip median, s.
+    #[serde(with = "ckcm_engine::json_float::bound")]
+    pub rtt_p50_s: f64,
+    /// 99th percentile, s.
+    #[serde(with = "ckcm_engine::json_float::bound")]
+    pub rtt_p99_s: f64,
+    /// Maximum, s.
+    #[serde(with = "ckcm_engine::json_float::bound")]
+    pub rtt_max_s: f64,
+    /// STATEs used.
+    pub states_received: u64,
+    /// Ticks with no new STATE by their deadline.
+    pub missing_states: u64,
+    /// Sequences skipped.
+    pub lost: u64,
+    /// STATEs repeating the last sequence.
+    pub duplicates: u64,
+    /// STATEs older than the last one used.
+    pub reordered: u64,
+    /// Dropped datagrams, by kind.
+    pub malformed: MalformedCounts,
+    /// The rig's `missed_total` in its last STATE.
+    pub rig_missed_total: u64,
+    /// The rig's `late_total`.
+    pub rig_late_total: u64,
+    /// The rig's `malformed_total`.
+    pub rig_malformed_total: u64,
+    /// Share of the last 100 ticks whose COMMAND the rig applied.
+    #[serde(with = "ckcm_engine::json_float::bound")]
+    pub success_rate: f64,
+    /// Lockstep COMMANDs sent again.
+    pub resent_commands: u64,
 }
 
 /// The end reason of a halt rule.

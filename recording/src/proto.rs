@@ -34,6 +34,7 @@ pub fn fill_proto(s: &Sample<2>, p: &mut pb::Sample) {
         estimation_error,
         x,
         x_d,
+        link,
     } = s;
     let pb::Sample {
         tick: p_tick,
@@ -49,8 +50,15 @@ pub fn fill_proto(s: &Sample<2>, p: &mut pb::Sample) {
         estimation_error_n,
         x_m,
         x_d_m,
+        rtt_s,
+        state_missing,
+        rig_time_s,
     } = p;
     *p_tick = *tick;
+    // A tick of a simulated rig has no link: both times absent, no missing state.
+    *rtt_s = link.map(|l| l.rtt_s).filter(|r| !r.is_nan());
+    *state_missing = link.is_some_and(|l| l.state_missing);
+    *rig_time_s = link.map(|l| l.rig_time_s);
     *p_t_s = *t_s;
     let set = |out: &mut Vec<f64>, x: Option<&Vector<2>>| {
         out.clear();
@@ -99,7 +107,16 @@ pub fn sample_from_proto(p: &pb::Sample) -> Result<Sample<2>, SampleDecodeError>
         estimation_error_n,
         x_m,
         x_d_m,
+        rtt_s,
+        state_missing,
+        rig_time_s,
     } = p;
+    // The rig time is present exactly on the ticks of a remote rig.
+    let link = rig_time_s.map(|rig_time_s| ckcm_plant_sim::LinkTick {
+        rtt_s: rtt_s.unwrap_or(f64::NAN),
+        state_missing: *state_missing,
+        rig_time_s,
+    });
     let v = |field: &'static str, x: &[f64]| match x {
         [a, b] => Ok(Vector::<2>::new(*a, *b)),
         _ => Err(SampleDecodeError {
@@ -131,6 +148,7 @@ pub fn sample_from_proto(p: &pb::Sample) -> Result<Sample<2>, SampleDecodeError>
         estimation_error: o("estimation_error_n", estimation_error_n)?,
         x: v("x_m", x_m)?,
         x_d: v("x_d_m", x_d_m)?,
+        link,
     })
 }
 

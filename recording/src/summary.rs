@@ -237,6 +237,7 @@ mod tests {
             saturated_ticks: [1, 2],
             updates: 3,
             controller: None,
+            link: None,
         };
         writer.finish(&end).unwrap();
         // The fast path answers: the same as reading the whole file.

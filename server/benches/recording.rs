@@ -63,6 +63,7 @@ fn end_record(engine: &SimulatedEngine, ticks: u64) -> EndRecord {
         saturated_ticks: [0, 0],
         updates: 0,
         controller: None,
+        link: None,
     }
 }
 

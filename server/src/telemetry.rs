@@ -275,6 +275,7 @@ mod tests {
             estimation_error: None,
             x: Vector::<2>::zeros(),
             x_d: Vector::<2>::zeros(),
+            link: None,
         }
     }
 

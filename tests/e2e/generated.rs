@@ -74,6 +74,7 @@ pub fn recording(dir: &Path, id: &str, rig: &str, finished: bool) -> PathBuf {
             saturated_ticks: [0; 2],
             updates: 0,
             controller: None,
+            link: None,
         };
         writer.finish(&end).unwrap();
         std::fs::rename(&writing, &path).unwrap();

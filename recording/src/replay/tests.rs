@@ -102,6 +102,7 @@ fn simulate(manifest: Manifest, updates: &[UpdateEvent], stop_at: Option<u64>) -
         saturated_ticks: engine.saturated_ticks(),
         updates: updates.len() as u64,
         controller: updates.last().map(|u| u.controller.clone()),
+        link: None,
     };
     Recording {
         manifest,

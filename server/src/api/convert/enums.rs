@@ -151,6 +151,9 @@ impl ToProto for EndReason {
             EndReason::LeaseRevoked => pb::EndReason::LeaseRevoked,
             EndReason::LimitTrip => pb::EndReason::LimitTrip,
             EndReason::RecordingFailed => pb::EndReason::RecordingFailed,
+            EndReason::PlantLinkLost => pb::EndReason::PlantLinkLost,
+            EndReason::RigEstop => pb::EndReason::RigEstop,
+            EndReason::RigFault => pb::EndReason::RigFault,
         }
     }
 }
