@@ -2,7 +2,7 @@
 """Checks the server's module layering: reads every `crate::…` and `super::…` path in
 server/src/**/*.rs, maps each file to its top-level module, draws the graph of which
 top-level module names which, and fails on an edge against the agreed order
-(api → daemon → run → {telemetry, recorder} → outcome → ckcm-engine) or on any cycle. Also checks
+(api → daemon → run → link → {telemetry, recorder} → outcome → ckcm-engine) or on any cycle. Also checks
 that ckcm-engine depends on neither tokio nor tonic, and that proto types (`pb::`,
 `ckcm_proto`) stop at api/ and the router.
 
@@ -22,9 +22,12 @@ ALLOWED = {
     "lib": {"*"},
     "serve": {"*"},
     "router": {"*"},
-    "api": {"daemon", "run", "telemetry", "recorder", "outcome", "config", "auth", "wall_clock"},
-    "daemon": {"run", "telemetry", "recorder", "outcome", "config", "wall_clock", "memory"},
-    "run": {"telemetry", "recorder", "outcome", "wall_clock"},
+    "api": {"daemon", "run", "link", "telemetry", "recorder", "outcome", "config", "auth", "wall_clock"},
+    "daemon": {"run", "link", "telemetry", "recorder", "outcome", "config", "wall_clock", "memory"},
+    "run": {"link", "telemetry", "recorder", "outcome", "wall_clock"},
+    # Remote rigs: the UDP session, the remote plant and its statistics, below the run
+    # threads (whose plant it is) and beside the engine.
+    "link": {"outcome", "config"},
     "telemetry": {"wall_clock"},
     "recorder": {"outcome", "wall_clock"},
     # The run's end types, below both the run threads and the recording's end line.

@@ -516,6 +516,26 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
         &self.plant
     }
 
+    /// The same engine on its plant wrapped by `wrap` (the daemon runs every rig's
+    /// plant behind one enum). The plant's state is untouched.
+    pub fn map_plant<Q: Plant<N>>(self, wrap: impl FnOnce(P) -> Q) -> Engine<N, Q, R> {
+        Engine {
+            plant: wrap(self.plant),
+            controller: self.controller,
+            reference: self.reference,
+            period_s: self.period_s,
+            ticks: self.ticks,
+            tick: self.tick,
+            force_limit: self.force_limit,
+            safety: self.safety,
+            safe_state: self.safe_state,
+            hold: self.hold,
+            saturated_ticks: self.saturated_ticks,
+            metrics: self.metrics,
+            state: self.state,
+        }
+    }
+
     /// The controller.
     pub fn controller(&self) -> &Controller<N> {
         &self.controller

@@ -6,6 +6,7 @@ pub mod api;
 pub mod auth;
 pub mod config;
 pub mod daemon;
+pub mod link;
 pub mod memory;
 mod outcome;
 pub mod recorder;

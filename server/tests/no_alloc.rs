@@ -294,5 +294,6 @@ fn toml_rig() -> RigConfig {
         limits: Default::default(),
         deadman_accelerated: false,
         safe_state: Default::default(),
+        remote: None,
     }
 }

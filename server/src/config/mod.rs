@@ -9,6 +9,7 @@
 
 pub mod auth;
 pub mod recording;
+pub mod remote;
 pub mod rig;
 pub mod server;
 pub mod tls;
@@ -24,6 +25,7 @@ use crate::auth::Role;
 
 pub use self::auth::{AuthConfig, MIN_TOKEN_CHARS, Secret, TokenConfig};
 pub use self::recording::{DEFAULT_MIN_FREE_BYTES, RecordingConfig};
+pub use self::remote::{MAX_MISSED_RANGE, RemoteConfig, RemoteMode, TIMEOUT_MS_RANGE};
 pub use self::rig::{
     HOLD_S_RANGE, LimitsConfig, RigConfig, RigKindConfig, SafePolicy, SafeStateConfig, WorkspaceBox,
 };
@@ -153,6 +155,11 @@ fn typed_strings(layered: &config::Config) -> Vec<TypedString> {
             format!("rigs.{id}.kind"),
             serde_rule::<RigKindConfig>,
             "simulated",
+        ));
+        keys.push(typed(
+            format!("rigs.{id}.remote.mode"),
+            serde_rule::<RemoteMode>,
+            "lockstep",
         ));
         keys.push(typed(
             format!("rigs.{id}.safe_state.policy"),

@@ -6,12 +6,17 @@ use ckcm_control::params::short;
 use ckcm_plant_sim::{LegLimits, ModelParams, SimConfig};
 use serde::{Deserialize, Serialize};
 
+use super::remote::RemoteConfig;
+
 /// Kinds of rig.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RigKindConfig {
     /// The in-process simulated 2-DOF CKCM.
     Simulated,
+    /// A rig behind the UDP rig protocol (`[rigs.ID.remote]`); `model` and `legs` still
+    /// describe its kinematics, for the reference and the limits.
+    Remote,
 }
 
 /// `[rigs.ID]`: one rig. Every field but `kind` defaults: the plant as `SimConfig`'s
@@ -44,6 +49,9 @@ pub struct RigConfig {
     /// What a halted run applies.
     #[serde(default)]
     pub safe_state: SafeStateConfig,
+    /// Where a remote rig is and how its link behaves (only with `kind = "remote"`).
+    #[serde(default)]
+    pub remote: Option<RemoteConfig>,
 }
 
 /// The force limit of a rig that names none, N per joint: far above the 26 N peak of the
@@ -224,6 +232,16 @@ impl RigConfig {
         }
         self.limits.validate(id, errors);
         self.safe_state.validate(id, errors);
+        match (self.kind, &self.remote) {
+            (RigKindConfig::Remote, Some(remote)) => remote.validate(id, errors),
+            (RigKindConfig::Remote, None) => errors.push(format!(
+                "rigs.{id}.remote: is required for kind = \"remote\" (address, mode)"
+            )),
+            (RigKindConfig::Simulated, Some(_)) => errors.push(format!(
+                "rigs.{id}.remote: only a rig of kind = \"remote\" has a [remote] section"
+            )),
+            (RigKindConfig::Simulated, None) => {}
+        }
     }
 }
 

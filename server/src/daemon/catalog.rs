@@ -97,6 +97,7 @@ impl EndedRun {
                     recording_error: None,
                     halt: end.halt,
                     saturated_ticks: end.saturated_ticks,
+                    link: end.link,
                 };
                 (Ending::Ended(Box::new(report)), spec, updates)
             }

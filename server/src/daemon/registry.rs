@@ -16,7 +16,8 @@ use ckcm_control::ControllerConfig;
 use super::catalog::{Catalog, EndedRun, Ending, run_id};
 use super::error::{DaemonError, echo};
 use super::views::{ControllerView, EstopRecord, Latch, LeaseView, RigView, RunView};
-use crate::config::{DaemonConfig, RigConfig};
+use crate::config::{DaemonConfig, RigConfig, RigKindConfig};
+use crate::link::RigLink;
 use crate::run::{ClockMode, Deadman, FinalReport, LiveSnapshot, RunHandle};
 use crate::wall_clock::unix_now;
 use ckcm_engine::MetricsAccumulator;
@@ -59,6 +60,10 @@ pub(super) struct RigEntry {
     /// The run whose latched end a reset acknowledged.
     pub(super) reset_run: Option<String>,
     pub(super) lease: Option<LeaseEntry>,
+    /// The link of a remote rig (`None`: simulated, or its socket could not be opened,
+    /// see `link_error`).
+    pub(super) link: Option<Arc<RigLink>>,
+    pub(super) link_error: Option<String>,
 }
 
 /// A rig's lease: who holds it and the timer its retains reset.
@@ -178,12 +183,27 @@ impl Registry {
             .rigs
             .iter()
             .map(|(id, rig)| {
+                let (link, link_error) = match &rig.remote {
+                    Some(remote) if rig.kind == RigKindConfig::Remote => {
+                        let limits = rig.force_limit_n.unwrap_or(crate::config::rig::DEFAULT_FORCE_LIMIT_N);
+                        match RigLink::start(id, remote, limits) {
+                            Ok(link) => (Some(Arc::new(link)), None),
+                            Err(e) => {
+                                tracing::error!(rig = %id, error = %e, "cannot open the rig's link socket");
+                                (None, Some(format!("its link socket could not be opened: {e}")))
+                            }
+                        }
+                    }
+                    _ => (None, None),
+                };
                 let entry = RigEntry {
                     config: rig.clone(),
                     last_run: None,
                     estop: None,
                     reset_run: None,
                     lease: None,
+                    link,
+                    link_error,
                 };
                 (id.clone(), entry)
             })
@@ -354,6 +374,7 @@ impl Registry {
             active_run,
             estop: rig.estop.clone(),
             lease: rig.lease.as_ref().map(|l| l.view(id)),
+            link: rig.link.as_ref().map(|l| l.view()),
         })
     }
 
@@ -399,6 +420,11 @@ impl Registry {
             realtime_elevated: status.elevated(),
             heartbeat_window_s: r.heartbeat.as_ref().map(|h| h.window().as_secs_f64()),
             lease_id: r.lease_id.clone(),
+            link_local_address: self
+                .rigs
+                .get(&r.rig_id)
+                .and_then(|rig| rig.link.as_ref())
+                .and_then(|l| l.view().local_address),
             ..base
         })
     }
@@ -427,6 +453,7 @@ fn base_view(
             metrics: MetricsAccumulator::new(),
             timing: Default::default(),
             saturated_ticks: [0; 2],
+            link: None,
         },
         ended: None,
         interrupted: false,
@@ -437,6 +464,7 @@ fn base_view(
         realtime_elevated: false,
         heartbeat_window_s: None,
         lease_id: None,
+        link_local_address: None,
     }
 }
 
@@ -459,6 +487,7 @@ pub(super) fn ended_view(id: &str, r: &EndedRun, recording_path: PathBuf) -> Run
             metrics,
             timing: Default::default(),
             saturated_ticks,
+            link: None,
         },
         ended,
         interrupted: r.interrupted(),

@@ -16,13 +16,13 @@ use super::catalog::{Ending, recording_file};
 use super::registry::{Registry, RunEntry, RunRef};
 use super::{Daemon, DaemonError, RunPage, RunPhase, RunQuery, RunView, StartRun};
 use crate::config::{DaemonConfig, HEARTBEAT_WINDOW_RANGE_S, RecordingConfig};
+use crate::link::{PlantChoice, RigEngine, rig_engine};
 use crate::recorder::{Manifest, RecordingWriter};
 use crate::run::{self, ClockMode, Deadman, FinalReport, Watchdogs};
 use crate::telemetry::Hub;
 use crate::wall_clock::unix_now;
-use ckcm_engine::{
-    HaltRule, RunLimits, SafeState, SafetyLimits, SetupError, SimulatedEngine, simulated_engine,
-};
+use ckcm_engine::{EngineError, HaltRule, RunLimits, SafeState, SafetyLimits, SetupError};
+use ckcm_plant_sim::PlantError;
 
 /// A run that passed every check, with its engine built: all that is left is to give
 /// it an id, create its recording and spawn its threads.
@@ -37,7 +37,7 @@ pub(super) struct RunPlan {
     force_limit_n: Option<[f64; 2]>,
     safety: SafetyLimits,
     safe_state: SafeState,
-    engine: SimulatedEngine,
+    engine: RigEngine,
     /// The heartbeat window, s, when the run needs one.
     heartbeat_window_s: Option<f64>,
     /// The timer of the live lease the run starts under.
@@ -92,6 +92,15 @@ impl RunPlan {
                     .unwrap_or_default()
             )));
         }
+        if let Some(link) = &rig_entry.link
+            && link.state() == crate::link::LinkState::Faulted
+        {
+            let v = link.view();
+            return Err(DaemonError::FailedPrecondition(format!(
+                "rig `{rig_id}`: its link is FAULTED (rig status bits {:#x}, latch reason {}); nothing starts on it until ResetRig",
+                v.status_bits, v.latch_reason
+            )));
+        }
         if let Some(latch) = reg.latch_of_rig(&rig_id) {
             return Err(DaemonError::FailedPrecondition(format!(
                 "rig `{rig_id}` is latched by the end of run `{}` ({:?}: {}); nothing starts on it until ResetRig",
@@ -128,6 +137,7 @@ impl RunPlan {
         let rig = &rig_entry.config;
         let mut plant: SimConfig = rig.sim_config();
         let o = request.simulation;
+        let remote = remote_plant(rig_entry, &rig_id, &request, &o, controller_config.period_s)?;
         let override_errors = o.validate();
         if !override_errors.is_empty() {
             return Err(DaemonError::fields("simulation.", &override_errors));
@@ -149,7 +159,12 @@ impl RunPlan {
             rig.safe_state.engine(controller_config.period_s),
         );
         let needs_heartbeat = request.clock == ClockMode::Realtime || rig.deadman_accelerated;
-        let engine = simulated_engine(
+        let choice = match remote {
+            Some(p) => PlantChoice::Remote(p),
+            None => PlantChoice::Simulated(plant),
+        };
+        let engine = rig_engine(
+            choice,
             plant,
             &controller_config,
             request.trajectory.clone(),
@@ -164,6 +179,14 @@ impl RunPlan {
                     .join("; "),
             ),
             SetupError::Controller(errors) => DaemonError::fields("controller.", &errors.0),
+            SetupError::Engine(EngineError::Plant(e @ PlantError::RigStart { .. })) => {
+                DaemonError::Unavailable(format!("rig `{rig_id}`: {e}"))
+            }
+            SetupError::Engine(EngineError::Plant(
+                e @ (PlantError::RigEstop { .. }
+                | PlantError::RigFault { .. }
+                | PlantError::LinkLost { .. }),
+            )) => DaemonError::FailedPrecondition(format!("rig `{rig_id}`: {e}")),
             other => DaemonError::InvalidArgument(other.to_string()),
         })?;
         Ok(RunPlan {
@@ -183,6 +206,51 @@ impl RunPlan {
             lease_id: request.lease_id,
         })
     }
+}
+
+/// The plant of a run on a remote rig (`None` for a simulated rig): refuses simulation
+/// overrides (the rig is not simulated here), ACCELERATED on a rig-clocked rig, and a
+/// link that is not CONNECTED; then takes the session.
+fn remote_plant(
+    rig: &super::registry::RigEntry,
+    rig_id: &str,
+    request: &StartRun,
+    o: &super::SimulationOverrides,
+    period_s: f64,
+) -> Result<Option<crate::link::RemotePlant>, DaemonError> {
+    if rig.config.kind != crate::config::RigKindConfig::Remote {
+        return Ok(None);
+    }
+    let overridden = [
+        ("simulation.mass_scale", o.mass_scale.is_some()),
+        (
+            "simulation.disturbance",
+            o.disturbance != ckcm_plant_sim::DisturbanceSpec::default(),
+        ),
+        ("simulation.sensor", o.sensor.is_some()),
+        ("simulation.substeps", o.substeps.is_some()),
+    ];
+    if let Some((field, _)) = overridden.iter().find(|(_, set)| *set) {
+        return Err(DaemonError::InvalidArgument(format!(
+            "{field}: rig `{rig_id}` is a remote rig; simulation overrides apply only to a simulated rig"
+        )));
+    }
+    let Some(link) = &rig.link else {
+        return Err(DaemonError::Unavailable(format!(
+            "rig `{rig_id}`: {}",
+            rig.link_error.as_deref().unwrap_or("it has no link")
+        )));
+    };
+    if link.rig_clocked() && request.clock == ClockMode::Accelerated {
+        return Err(DaemonError::FailedPrecondition(format!(
+            "rig `{rig_id}` is rig-clocked (rigs.{rig_id}.remote.mode): the rig keeps time, so only REALTIME runs; ACCELERATED needs a lockstep rig"
+        )));
+    }
+    link.plant(period_s).map(Some).map_err(|e| {
+        DaemonError::FailedPrecondition(format!(
+            "rig `{rig_id}`: {e}; nothing starts on it until it is CONNECTED"
+        ))
+    })
 }
 
 /// Refuses a run when the file system `dir` is on (or would be, as its nearest existing
@@ -488,6 +556,7 @@ impl Daemon {
                     recording_error: None,
                     halt: None,
                     saturated_ticks: [0; 2],
+                    link: None,
                 },
             },
         };

@@ -59,13 +59,25 @@ impl Daemon {
     /// Clears a rig's e-stop and the latched end of its last run, so runs may start
     /// again. Refused while a run is going.
     pub fn reset_rig(&self, rig_id: &str, by: &str) -> Result<RigView, DaemonError> {
-        let mut reg = self.registry();
-        reg.rig(rig_id)?;
-        if let Some(run) = reg.active_run_of_rig(rig_id) {
+        let link = {
+            let reg = self.registry();
+            reg.rig(rig_id)?;
+            if let Some(run) = reg.active_run_of_rig(rig_id) {
+                return Err(DaemonError::FailedPrecondition(format!(
+                    "rig `{rig_id}` has run `{run}` going; stop it before a reset"
+                )));
+            }
+            reg.rig(rig_id)?.link.clone()
+        };
+        // A remote rig gets RESET and is waited for (bounded) outside the registry lock.
+        if let Some(link) = link
+            && let Err(e) = link.reset()
+        {
             return Err(DaemonError::FailedPrecondition(format!(
-                "rig `{rig_id}` has run `{run}` going; stop it before a reset"
+                "rig `{rig_id}`: {e}"
             )));
         }
+        let mut reg = self.registry();
         let rig = reg.rig_mut(rig_id)?;
         let cleared_estop = rig.estop.take();
         rig.reset_run = rig.last_run.clone();

@@ -8,6 +8,7 @@ use ckcm_control::{ControllerConfig, FieldError, LawKind};
 use ckcm_plant_sim::{DisturbanceSpec, SensorSpec, TrajectorySpec};
 
 use crate::config::RigConfig;
+use crate::link::LinkView;
 use crate::run::{ClockMode, EndReason, FinalReport, LiveSnapshot};
 use ckcm_engine::Halt;
 
@@ -26,6 +27,8 @@ pub struct RigView {
     pub latch: Option<Latch>,
     /// Its lease, if one was acquired and not released.
     pub lease: Option<LeaseView>,
+    /// The link of a remote rig.
+    pub link: Option<LinkView>,
 }
 
 /// An e-stop, latched on a rig until an explicit reset.
@@ -130,6 +133,8 @@ pub struct RunView {
     pub heartbeat_window_s: Option<f64>,
     /// The lease it was started under.
     pub lease_id: Option<String>,
+    /// The daemon's link socket of a going run on a remote rig.
+    pub link_local_address: Option<std::net::SocketAddr>,
 }
 
 /// A run's inputs after conversion from the request.

@@ -104,6 +104,7 @@ pub(super) fn drain_and_finish<W: SampleSink>(
         saturated_ticks: live.saturated_ticks,
         updates,
         controller,
+        link: live.link,
     };
     if let Some(w) = writer
         && let Err(e) = w.finish(&end)
@@ -123,6 +124,7 @@ pub(super) fn drain_and_finish<W: SampleSink>(
         recording_error,
         halt,
         saturated_ticks: live.saturated_ticks,
+        link: live.link,
     }));
 }
 

@@ -25,9 +25,11 @@ use ckcm_control::Controller;
 use crossbeam_queue::ArrayQueue;
 use tokio::sync::oneshot;
 
+use crate::link::RigEngine;
 use crate::recorder::UpdateEvent;
 use crate::telemetry::{Hub, SampleQueue};
-use ckcm_engine::{ExternalHalt, HaltRule, SimulatedEngine};
+use ckcm_engine::{Engine, ExternalHalt, HaltRule, PlanarReference};
+use ckcm_plant_sim::Plant;
 
 pub use crate::outcome::{EndReason, EndRecord, TimingStats, describe_halt, end_reason};
 pub use deadman::Deadman;
@@ -104,8 +106,8 @@ pub struct UpdateReply {
 /// update), queued for the recording, then swapped in; refused if the event queue is
 /// full. Allocation-free (pointer moves and field writes), for the run thread.
 #[inline]
-pub fn apply_command(
-    engine: &mut SimulatedEngine,
+pub fn apply_command<P: Plant<2>>(
+    engine: &mut Engine<2, P, PlanarReference>,
     events: &EventQueue,
     taken: &mut u64,
     command: RunCommand,
@@ -195,7 +197,7 @@ impl Watchdogs {
 /// `ring_capacity` samples.
 pub fn spawn(
     run_id: &str,
-    engine: SimulatedEngine,
+    engine: RigEngine,
     clock: ClockMode,
     realtime_priority: u8,
     writer: impl SampleSink,

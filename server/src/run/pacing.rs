@@ -16,9 +16,11 @@ use hdrhistogram::Histogram;
 
 use super::status::RunStatus;
 use super::{ClockMode, EventQueue, Watchdogs, apply_command};
+use crate::link::RigEngine;
 use crate::outcome::{EndReason, TimingStats, describe_halt, end_reason};
 use crate::wall_clock::unix_now;
-use ckcm_engine::{EngineState, ExternalHalt, Halt, HaltRule, Sample, SimulatedEngine};
+use ckcm_engine::{EngineState, ExternalHalt, Halt, HaltRule, Sample};
+use ckcm_plant_sim::PlantError;
 
 /// Ticks between two publications of live metrics and timing.
 const PUBLISH_EVERY: u64 = 64;
@@ -88,7 +90,7 @@ impl Outcome {
 /// into `events` (before its tick's sample); applies the safe state last and publishes
 /// the final snapshot.
 pub(super) fn run_loop(
-    mut engine: SimulatedEngine,
+    mut engine: RigEngine,
     clock: ClockMode,
     commands: &Receiver<super::RunCommand>,
     (queue, events): (&ArrayQueue<Sample<2>>, &EventQueue),
@@ -103,21 +105,29 @@ pub(super) fn run_loop(
         *started = now_unix_s + (start - Instant::now()).as_secs_f64();
     }
     let mut timing_snapshot = TimingStats::default();
-    let mut publish = |engine: &SimulatedEngine, timing: &Timing| {
+    let mut link_snapshot = engine.plant().remote().map(|p| p.summary());
+    let mut publish = |engine: &RigEngine, timing: &Timing| {
         if engine.tick().is_multiple_of(TIMING_EVERY) {
             timing_snapshot = timing.stats();
+            link_snapshot = engine.plant().remote().map(|p| p.summary());
         }
         if let Ok(mut live) = status.live.try_lock() {
             live.metrics = *engine.metrics();
             live.timing = timing_snapshot;
             live.saturated_ticks = engine.saturated_ticks();
+            live.link = link_snapshot;
         }
     };
+    // A rig-clocked rig paces the run: the loop waits on its STATEs (in the plant's
+    // advance), not on its own deadlines, and its period error is the STATE
+    // inter-arrival's distance from the period.
+    let rig_paced = engine.plant().remote().is_some_and(|p| p.rig_clocked());
+    let period_ns = period.as_nanos() as u64;
     let watched = watchdogs.any();
     let mut updates_taken = 0;
     let outcome = 'ticks: loop {
         let tick = engine.tick();
-        if clock == ClockMode::Realtime {
+        if clock == ClockMode::Realtime && !rig_paced {
             let deadline = start + period.mul_f64(tick as f64);
             let now = Instant::now();
             if now + SPIN_WINDOW < deadline {
@@ -169,7 +179,12 @@ pub(super) fn run_loop(
             }
         }
         status.ticks_done.store(engine.tick(), Ordering::Relaxed);
-        if clock == ClockMode::Realtime
+        if rig_paced && let Some(plant) = engine.plant().remote() {
+            match plant.interarrival_ns() {
+                Some(ns) => timing.record(ns.abs_diff(period_ns)),
+                None => timing.missed += 1,
+            }
+        } else if clock == ClockMode::Realtime
             && Instant::now() > start + period.mul_f64(engine.tick() as f64)
         {
             timing.overruns += 1;
@@ -188,6 +203,7 @@ pub(super) fn run_loop(
         live.metrics = *engine.metrics();
         live.timing = timing.stats();
         live.saturated_ticks = engine.saturated_ticks();
+        live.link = engine.plant().remote().map(|p| p.summary());
     }
     outcome
 }
@@ -195,7 +211,17 @@ pub(super) fn run_loop(
 /// The outcome of an engine that stopped running.
 fn ending(state: EngineState) -> Outcome {
     match state {
-        EngineState::Faulted(fault) => Outcome::plain(EndReason::Fault, Some(fault.to_string())),
+        EngineState::Faulted(fault) => {
+            let reason = match fault {
+                PlantError::LinkLost { .. } | PlantError::RigStart { .. } => {
+                    EndReason::PlantLinkLost
+                }
+                PlantError::RigEstop { .. } => EndReason::RigEstop,
+                PlantError::RigFault { .. } => EndReason::RigFault,
+                _ => EndReason::Fault,
+            };
+            Outcome::plain(reason, Some(fault.to_string()))
+        }
         EngineState::Halted(halt) | EngineState::Holding(halt) => Outcome {
             reason: end_reason(halt.rule),
             fault: (halt.rule != HaltRule::Stopped && halt.rule != HaltRule::Shutdown)

@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicBool, AtomicU8, AtomicU64, Ordering};
 
 use tokio::sync::watch;
 
-use crate::outcome::{EndReason, TimingStats};
+use crate::outcome::{EndReason, LinkSummary, TimingStats};
 use ckcm_engine::{Halt, HaltRule, MetricsAccumulator, MetricsSummary};
 
 /// What the loop publishes while it runs (`Copy`: published with `try_lock`, no
@@ -24,6 +24,8 @@ pub struct LiveSnapshot {
     pub timing: TimingStats,
     /// Ticks with a saturated force, per joint.
     pub saturated_ticks: [u64; 2],
+    /// Link statistics on a remote rig.
+    pub link: Option<LinkSummary>,
 }
 
 /// The end of a run, once its recording is closed.
@@ -45,6 +47,8 @@ pub struct FinalReport {
     pub halt: Option<Halt>,
     /// Ticks with a saturated force, per joint.
     pub saturated_ticks: [u64; 2],
+    /// Link statistics on a remote rig.
+    pub link: Option<LinkSummary>,
 }
 
 /// State shared by the loop, the drain thread and the handlers.
@@ -74,6 +78,7 @@ impl RunStatus {
                 metrics: MetricsAccumulator::new(),
                 timing: TimingStats::default(),
                 saturated_ticks: [0; 2],
+                link: None,
             }),
             ended,
             halt_request: AtomicU8::new(0),

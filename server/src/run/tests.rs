@@ -55,6 +55,7 @@ fn run_with(clock: ClockMode, duration_s: f64, sink: FailingSink) -> FinalReport
         ..PaperOptions::default()
     };
     let engine = paper_engine(LawKind::SynTdeNftsmc, &options).expect("paper setup");
+    let engine = engine.map_plant(crate::link::RigPlant::from);
     let handle = spawn("t", engine, clock, 0, sink, Watchdogs::default(), 1024).expect("threads");
     let deadline = Instant::now() + Duration::from_secs(60);
     loop {

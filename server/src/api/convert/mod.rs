@@ -9,6 +9,7 @@
 mod controller;
 mod enums;
 mod ids;
+mod link;
 mod run;
 mod sample;
 mod simulation;

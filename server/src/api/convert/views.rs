@@ -18,12 +18,17 @@ impl From<&RigView> for pb::Rig {
             estop,
             latch,
             lease,
+            link,
         } = r;
         let m = &config.model;
         let limits = &config.limits;
         pb::Rig {
             id: id.clone(),
-            kind: pb::RigKind::Simulated.into(),
+            kind: match link {
+                Some(_) => pb::RigKind::Remote,
+                None => pb::RigKind::Simulated,
+            }
+            .into(),
             dof: 2,
             model: Some(pb::PlantModel {
                 m_kg: m.m_kg,
@@ -42,7 +47,11 @@ impl From<&RigView> for pb::Rig {
                 pb::RigState::Running
             } else if estop.is_some() {
                 pb::RigState::Estopped
-            } else if latch.is_some() {
+            } else if latch.is_some()
+                || link
+                    .as_ref()
+                    .is_some_and(|l| l.state == crate::link::LinkState::Faulted)
+            {
                 pb::RigState::Faulted
             } else {
                 pb::RigState::Idle
@@ -78,6 +87,7 @@ impl From<&RigView> for pb::Rig {
                 SafePolicy::ZeroForce => 0.0,
                 SafePolicy::Hold => config.safe_state.hold_s,
             },
+            link: link.as_ref().map(pb::RigLink::from),
         }
     }
 }
@@ -222,6 +232,11 @@ impl From<&RunView> for pb::Run {
             spec: Some(r.spec.to_proto()),
             updates: r.updates,
             recording_bytes: r.recording_bytes,
+            link: r
+                .ended
+                .as_ref()
+                .map_or(r.live.link, |e| e.link)
+                .map(|l| super::link::run_link(&l, r.link_local_address)),
         }
     }
 }

@@ -1,0 +1,555 @@
+//! Remote rigs: the link to a rig behind the UDP rig protocol (docs/rig-protocol.md).
+//! Per remote rig a [`RigLink`] owns one [`Session`] and a background std thread that
+//! keeps it while no run is on (HELLO until WELCOME, KEEPALIVE every 100 ms, idle STATEs
+//! read so GetRig shows the rig live); a run takes the session for its run thread as a
+//! [`RemotePlant`] and gives it back when the plant is dropped (STOP sent, drained).
+//! [`RigPlant`] is the engine's plant on any rig, simulated or remote. No tokio here:
+//! the per-tick path is std sockets and fixed buffers.
+
+mod plant;
+mod session;
+mod stats;
+
+use std::net::SocketAddr;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
+
+use ckcm_control::Controller;
+use ckcm_engine::{Engine, PlanarReference, RunLimits, SetupError};
+use ckcm_plant_sim::{
+    Kinematics, LinkTick, Measurement, Plant, PlantError, SimConfig, SimulatedCkcm, Trajectory,
+    TrajectorySpec,
+};
+use ckcm_rig_protocol::{Message, Mode, State, Status};
+use nalgebra::SVector;
+
+use crate::config::{RemoteConfig, RemoteMode};
+use crate::outcome::LinkMode;
+
+pub use plant::RemotePlant;
+pub use session::Session;
+pub use stats::{LinkStats, SUCCESS_WINDOW};
+
+/// How often the idle session sends KEEPALIVE (docs/rig-protocol.md §4).
+const KEEPALIVE_EVERY: Duration = Duration::from_millis(100);
+/// An idle session with no datagram from the rig this long is probed with a HELLO of
+/// the same session id (a lockstep rig is silent while idle).
+const PROBE_AFTER: Duration = Duration::from_secs(1);
+/// One slice of the idle thread's reading, so a run waits at most this for the session.
+const IDLE_SLICE: Duration = Duration::from_millis(20);
+
+/// The link rules a plant applies.
+#[derive(Clone, Copy, Debug)]
+pub struct Timeouts {
+    max_missed: u16,
+    lockstep_timeout: Duration,
+    lockstep_retry: Duration,
+}
+
+/// Where a remote rig's link is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LinkState {
+    /// No session.
+    Disconnected,
+    /// Handshake done, STATEs read, no commands.
+    Connected,
+    /// A run holds it.
+    Running,
+    /// Latched (the rig's latch, or a run's link end) until ResetRig.
+    Faulted,
+}
+
+impl LinkState {
+    /// In capitals, for messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            LinkState::Disconnected => "DISCONNECTED",
+            LinkState::Connected => "CONNECTED",
+            LinkState::Running => "RUNNING",
+            LinkState::Faulted => "FAULTED",
+        }
+    }
+}
+
+/// What GetRig shows of a remote rig's link.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinkView {
+    /// The configured address.
+    pub address: String,
+    /// Its mode.
+    pub mode: LinkMode,
+    /// Its state.
+    pub state: LinkState,
+    /// The rig's time of the last STATE, s (NaN before one).
+    pub rig_time_s: f64,
+    /// That STATE's status bits.
+    pub status_bits: u16,
+    /// Its latch reason code.
+    pub latch_reason: u8,
+    /// Its positions, m.
+    pub q: [f64; 2],
+    /// The daemon's socket.
+    pub local_address: Option<SocketAddr>,
+    /// Why the last handshake failed.
+    pub last_error: Option<String>,
+    /// WELCOMEs so far.
+    pub sessions: u64,
+}
+
+/// What the link shares between its idle thread, a run's plant and the handlers.
+pub struct Shared {
+    slot: Mutex<Option<Session>>,
+    returned: Condvar,
+    view: Mutex<LinkView>,
+    /// A run holds the session.
+    running: AtomicBool,
+    /// Latched until ResetRig.
+    faulted: AtomicBool,
+    stop: AtomicBool,
+}
+
+impl Shared {
+    fn view_mut(&self) -> std::sync::MutexGuard<'_, LinkView> {
+        self.view.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    fn slot(&self) -> std::sync::MutexGuard<'_, Option<Session>> {
+        self.slot.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    fn note_state(&self, s: &State) {
+        let mut v = self.view_mut();
+        v.rig_time_s = s.rig_time_ns as f64 * 1e-9;
+        v.status_bits = s.status.0;
+        v.latch_reason = s.latch_reason as u8;
+        v.q = [s.q[0], s.q[1]];
+        if s.status.has(Status::LATCHED) {
+            self.faulted.store(true, Ordering::Release);
+        }
+    }
+
+    /// Takes the session out for a while (the idle thread or a run), waiting `timeout`
+    /// at most for whoever has it.
+    fn take(&self, timeout: Duration) -> Option<Session> {
+        let deadline = Instant::now() + timeout;
+        let mut slot = self.slot();
+        loop {
+            if let Some(session) = slot.take() {
+                return Some(session);
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                return None;
+            }
+            slot = self
+                .returned
+                .wait_timeout(slot, deadline - now)
+                .unwrap_or_else(|p| p.into_inner())
+                .0;
+        }
+    }
+
+    fn put(&self, session: Session) {
+        *self.slot() = Some(session);
+        self.returned.notify_all();
+    }
+}
+
+/// Called by a dropped plant: the session back, the run's end noted.
+fn give_back(shared: &Shared, session: Session, last: Option<State>, failed: bool) {
+    if let Some(s) = &last {
+        shared.note_state(s);
+    }
+    if failed {
+        shared.faulted.store(true, Ordering::Release);
+    }
+    shared.running.store(false, Ordering::Release);
+    shared.put(session);
+}
+
+/// One remote rig's link.
+pub struct RigLink {
+    config: RemoteConfig,
+    force_limit_n: [f64; 2],
+    shared: Arc<Shared>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl RigLink {
+    /// Opens the socket and starts the idle thread, which connects as soon as the rig
+    /// answers. `rig_id` names the thread.
+    pub fn start(
+        rig_id: &str,
+        config: &RemoteConfig,
+        force_limit_n: [f64; 2],
+    ) -> std::io::Result<RigLink> {
+        let peer = config
+            .resolve()
+            .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e))?;
+        let session = Session::open(
+            peer,
+            wire_mode(config.mode),
+            config.max_missed_in_row,
+            force_limit_n,
+        )?;
+        let shared = Arc::new(Shared {
+            view: Mutex::new(LinkView {
+                address: config.address.clone(),
+                mode: link_mode(config.mode),
+                state: LinkState::Disconnected,
+                rig_time_s: f64::NAN,
+                status_bits: 0,
+                latch_reason: 0,
+                q: [f64::NAN; 2],
+                local_address: session.local_addr(),
+                last_error: None,
+                sessions: 0,
+            }),
+            slot: Mutex::new(Some(session)),
+            returned: Condvar::new(),
+            running: AtomicBool::new(false),
+            faulted: AtomicBool::new(false),
+            stop: AtomicBool::new(false),
+        });
+        let idle_shared = Arc::clone(&shared);
+        let connect_timeout = config.connect_timeout();
+        let thread = std::thread::Builder::new()
+            .name(format!("ckcm-link-{rig_id}"))
+            .spawn(move || idle_loop(&idle_shared, connect_timeout))?;
+        Ok(RigLink {
+            config: config.clone(),
+            force_limit_n,
+            shared,
+            thread: Some(thread),
+        })
+    }
+
+    /// What GetRig shows.
+    pub fn view(&self) -> LinkView {
+        let mut v = self.shared.view_mut().clone();
+        v.state = self.state_with(v.state);
+        v
+    }
+
+    /// The link's state now.
+    pub fn state(&self) -> LinkState {
+        let connected = self.shared.view_mut().state;
+        self.state_with(connected)
+    }
+
+    fn state_with(&self, connected: LinkState) -> LinkState {
+        if self.shared.running.load(Ordering::Acquire) {
+            LinkState::Running
+        } else if self.shared.faulted.load(Ordering::Acquire) {
+            LinkState::Faulted
+        } else {
+            connected
+        }
+    }
+
+    /// Whether a run on this rig is paced by the rig.
+    pub fn rig_clocked(&self) -> bool {
+        self.config.mode == RemoteMode::RigClocked
+    }
+
+    /// Latches the link FAULTED (a run on it ended with a link or rig reason).
+    pub fn mark_faulted(&self) {
+        self.shared.faulted.store(true, Ordering::Release);
+    }
+
+    /// A plant for a run at `period_s`: takes the session (re-handshaking if the period
+    /// differs from the session's). Fails, changing nothing, if the link is not CONNECTED.
+    pub fn plant(&self, period_s: f64) -> Result<RemotePlant, String> {
+        let state = self.state();
+        if state != LinkState::Connected {
+            return Err(format!("its link is {}", state.name()));
+        }
+        let mut session = self
+            .shared
+            .take(self.config.connect_timeout() * 2)
+            .ok_or("its link is busy")?;
+        let period_ns = (period_s * 1e9).round() as u32;
+        if session.period_ns != period_ns || session.welcome.is_none() {
+            let shared = &self.shared;
+            if let Err(e) = session.handshake(period_ns, self.config.connect_timeout(), true, |s| {
+                shared.note_state(s)
+            }) {
+                self.shared.view_mut().state = LinkState::Disconnected;
+                self.shared.view_mut().last_error = Some(e.clone());
+                self.shared.put(session);
+                return Err(format!("the HELLO at period {period_s} s failed: {e}"));
+            }
+            self.shared.view_mut().sessions += 1;
+        }
+        self.shared.running.store(true, Ordering::Release);
+        Ok(RemotePlant::new(
+            session,
+            Arc::clone(&self.shared),
+            Timeouts {
+                max_missed: self.config.max_missed_in_row,
+                lockstep_timeout: self.config.lockstep_timeout(),
+                lockstep_retry: self.config.lockstep_retry(),
+            },
+            period_s,
+        ))
+    }
+
+    /// ResetRig on the link: RESET to a connected rig until a STATE with LATCHED clear
+    /// (bounded by lockstep_timeout_ms), then the FAULTED latch is cleared. A rig that
+    /// stays latched (its e-stop still pressed) is an error and stays FAULTED.
+    pub fn reset(&self) -> Result<(), String> {
+        if self.shared.running.load(Ordering::Acquire) {
+            return Err("a run holds its link".into());
+        }
+        let Some(mut session) = self.shared.take(self.config.connect_timeout() * 2) else {
+            return Err("its link is busy".into());
+        };
+        let connected = session.welcome.is_some();
+        let mut cleared = !connected;
+        let mut still = None;
+        if connected {
+            let give_up = Instant::now() + self.config.lockstep_timeout();
+            'reset: while Instant::now() < give_up {
+                let stamp = session.stamp();
+                session.send(&Message::Reset(stamp));
+                let retry = (Instant::now() + self.config.lockstep_retry()).min(give_up);
+                while let Some((message, _)) = session.recv_until(retry) {
+                    if let Message::State(s) = message {
+                        self.shared.note_state(&s);
+                        if !s.status.has(Status::LATCHED) {
+                            cleared = true;
+                            break 'reset;
+                        }
+                        still = Some(s);
+                    }
+                }
+            }
+        }
+        self.shared.put(session);
+        if cleared {
+            self.shared.faulted.store(false, Ordering::Release);
+            return Ok(());
+        }
+        Err(match still {
+            Some(s) => format!(
+                "the rig is still latched after RESET (latch reason {}{}); release its e-stop and reset again",
+                s.latch_reason as u8,
+                if s.status.has(Status::ESTOP) {
+                    ", e-stop pressed"
+                } else {
+                    ""
+                }
+            ),
+            None => format!(
+                "the rig did not answer RESET within {} ms (lockstep_timeout_ms)",
+                self.config.lockstep_timeout_ms
+            ),
+        })
+    }
+
+    /// The rig's force limit as configured.
+    pub fn force_limit_n(&self) -> [f64; 2] {
+        self.force_limit_n
+    }
+}
+
+impl Drop for RigLink {
+    fn drop(&mut self) {
+        self.shared.stop.store(true, Ordering::Release);
+        self.shared.returned.notify_all();
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
+    }
+}
+
+fn wire_mode(mode: RemoteMode) -> Mode {
+    match mode {
+        RemoteMode::RigClocked => Mode::RigClocked,
+        RemoteMode::Lockstep => Mode::Lockstep,
+    }
+}
+
+fn link_mode(mode: RemoteMode) -> LinkMode {
+    match mode {
+        RemoteMode::RigClocked => LinkMode::RigClocked,
+        RemoteMode::Lockstep => LinkMode::Lockstep,
+    }
+}
+
+/// The idle thread: while no run holds the session, connect (HELLO every
+/// `connect_timeout`), then KEEPALIVE every 100 ms and read the idle STATEs; a silent
+/// rig is probed with the same session's HELLO and marked DISCONNECTED if it stays so.
+fn idle_loop(shared: &Shared, connect_timeout: Duration) {
+    let mut last_keepalive = Instant::now() - KEEPALIVE_EVERY;
+    while !shared.stop.load(Ordering::Acquire) {
+        let Some(mut session) = shared.take(IDLE_SLICE) else {
+            continue;
+        };
+        if shared.running.load(Ordering::Acquire) {
+            shared.put(session);
+            std::thread::sleep(IDLE_SLICE);
+            continue;
+        }
+        if session.welcome.is_none() {
+            let started = Instant::now();
+            let result = session.handshake(session.period_ns, connect_timeout, true, |s| {
+                shared.note_state(s)
+            });
+            {
+                let mut v = shared.view_mut();
+                match &result {
+                    Ok(_) => {
+                        v.state = LinkState::Connected;
+                        v.last_error = None;
+                        v.sessions += 1;
+                    }
+                    Err(e) => {
+                        v.state = LinkState::Disconnected;
+                        v.last_error = Some(e.clone());
+                    }
+                }
+            }
+            shared.put(session);
+            if result.is_err() {
+                // HELLO every connect_timeout: a refusal answers at once, so wait the rest.
+                let rest = connect_timeout.saturating_sub(started.elapsed());
+                std::thread::sleep(rest.min(Duration::from_millis(200)));
+            }
+            continue;
+        }
+        if last_keepalive.elapsed() >= KEEPALIVE_EVERY {
+            let stamp = session.stamp();
+            session.send(&Message::Keepalive(stamp));
+            last_keepalive = Instant::now();
+        }
+        let slice_end = Instant::now() + IDLE_SLICE;
+        while let Some((message, _)) = session.recv_until(slice_end) {
+            if let Message::State(s) = message {
+                shared.note_state(&s);
+            }
+        }
+        if session
+            .last_heard
+            .is_none_or(|t| t.elapsed() >= PROBE_AFTER)
+        {
+            let ok = session
+                .handshake(session.period_ns, connect_timeout, false, |s| {
+                    shared.note_state(s)
+                })
+                .is_ok();
+            if !ok {
+                session.welcome = None;
+                let mut v = shared.view_mut();
+                v.state = LinkState::Disconnected;
+                v.last_error = Some(format!(
+                    "the rig went silent for {} s",
+                    PROBE_AFTER.as_secs()
+                ));
+            }
+        }
+        shared.put(session);
+    }
+}
+
+/// The engine's plant on any rig.
+pub enum RigPlant {
+    /// The in-process simulation.
+    Simulated(SimulatedCkcm),
+    /// A remote rig.
+    Remote(RemotePlant),
+}
+
+/// A run's engine on any rig.
+pub type RigEngine = Engine<2, RigPlant, PlanarReference>;
+
+impl RigPlant {
+    /// The remote plant, if this is one.
+    pub fn remote(&self) -> Option<&RemotePlant> {
+        match self {
+            RigPlant::Remote(p) => Some(p),
+            RigPlant::Simulated(_) => None,
+        }
+    }
+}
+
+impl From<SimulatedCkcm> for RigPlant {
+    fn from(p: SimulatedCkcm) -> Self {
+        RigPlant::Simulated(p)
+    }
+}
+
+macro_rules! delegate {
+    ($self:ident, $p:ident => $e:expr) => {
+        match $self {
+            RigPlant::Simulated($p) => $e,
+            RigPlant::Remote($p) => $e,
+        }
+    };
+}
+
+impl Plant<2> for RigPlant {
+    fn start_at_rest(&mut self, q: &SVector<f64, 2>) -> Result<(), PlantError> {
+        delegate!(self, p => p.start_at_rest(q))
+    }
+    #[inline]
+    fn apply_force(&mut self, force: &SVector<f64, 2>) {
+        delegate!(self, p => p.apply_force(force))
+    }
+    #[inline]
+    fn advance(&mut self, dt_s: f64) -> Result<(), PlantError> {
+        delegate!(self, p => p.advance(dt_s))
+    }
+    #[inline]
+    fn measure(&mut self) -> Measurement<2> {
+        delegate!(self, p => p.measure())
+    }
+    fn measures_velocity(&self) -> bool {
+        delegate!(self, p => p.measures_velocity())
+    }
+    #[inline]
+    fn lumped_dynamics(&self, mbar: &SVector<f64, 2>) -> Option<SVector<f64, 2>> {
+        delegate!(self, p => p.lumped_dynamics(mbar))
+    }
+    fn time_s(&self) -> f64 {
+        delegate!(self, p => p.time_s())
+    }
+    #[inline]
+    fn link_tick(&self) -> Option<LinkTick> {
+        delegate!(self, p => p.link_tick())
+    }
+}
+
+/// The plant of a run: the simulation of `sim`, or the remote rig's (`remote`, whose
+/// START happens when the engine puts it at rest).
+pub enum PlantChoice {
+    /// Simulate `sim` in the run thread.
+    Simulated(SimConfig),
+    /// Drive this remote plant.
+    Remote(RemotePlant),
+}
+
+/// A ready-to-run engine on `plant`, the kinematics of `sim` for its reference (as
+/// `ckcm_engine::simulated_engine` builds one for the simulated rig).
+pub fn rig_engine(
+    plant: PlantChoice,
+    sim: SimConfig,
+    controller: &ckcm_control::ControllerConfig,
+    trajectory: TrajectorySpec,
+    limits: RunLimits<2>,
+) -> Result<RigEngine, SetupError> {
+    let plant = match plant {
+        PlantChoice::Simulated(sim) => {
+            RigPlant::Simulated(SimulatedCkcm::new(sim).map_err(SetupError::Plant)?)
+        }
+        PlantChoice::Remote(p) => RigPlant::Remote(p),
+    };
+    let controller = Controller::<2>::new(controller)?;
+    let trajectory = Trajectory::new(trajectory).map_err(SetupError::Trajectory)?;
+    let reference = PlanarReference {
+        trajectory,
+        kinematics: Kinematics::new(sim.model.d_m, sim.legs),
+    };
+    Ok(Engine::new(plant, controller, reference, limits)?)
+}

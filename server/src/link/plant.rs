@@ -1,0 +1,403 @@
+//! `RemotePlant`: the engine's [`Plant`] over a rig link. START and STATE 0 at the start;
+//! per tick one COMMAND answering the STATE the tick used and the next STATE by the
+//! rules of docs/rig-protocol.md §5 (rig-clocked: a deadline 1.5 periods after the last
+//! arrival, drain, keep the newest, a missing state reuses the last) or §6 (lockstep:
+//! resend until STATE k + 1, a timeout ends the link). The rig's e-stop, fault and latch
+//! end the run. Fixed buffers, no allocation per tick. Dropping it sends STOP and gives
+//! the session back to its rig's link.
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use ckcm_plant_sim::{LinkTick, Measurement, Plant, PlantError};
+use ckcm_rig_protocol::{
+    Command, CommandMode, MAX_DOF, Message, Mode, NO_SEQUENCE, Start, State, Status,
+};
+use nalgebra::SVector;
+
+use super::session::{DOF, Session};
+use super::stats::LinkStats;
+use super::{Shared, Timeouts};
+use crate::outcome::{LinkMode, LinkSummary};
+
+/// The engine's plant on a remote rig.
+pub struct RemotePlant {
+    session: Option<Session>,
+    shared: Arc<Shared>,
+    timeouts: Timeouts,
+    period: Duration,
+    force: [f64; MAX_DOF],
+    last: State,
+    /// When the last used STATE arrived (rig-clocked: the next deadline is 1.5 periods on).
+    wait_from: Instant,
+    last_echo: u64,
+    missing_in_row: u32,
+    tick: LinkTick,
+    /// Arrival of the last used STATE minus the one before, ns (rig-clocked pacing).
+    interarrival_ns: Option<u64>,
+    stats: LinkStats,
+    time_s: f64,
+    /// Set when the link or the rig ended the run: the rig is FAULTED until ResetRig.
+    failed: bool,
+}
+
+impl RemotePlant {
+    /// A plant on `session` at control period `period_s`, its link's rules in
+    /// `timeouts`; `shared` gets the session back when the plant is dropped.
+    pub(super) fn new(
+        session: Session,
+        shared: Arc<Shared>,
+        timeouts: Timeouts,
+        period_s: f64,
+    ) -> Self {
+        let mode = match session.mode {
+            Mode::RigClocked => LinkMode::RigClocked,
+            Mode::Lockstep => LinkMode::Lockstep,
+        };
+        RemotePlant {
+            session: Some(session),
+            shared,
+            timeouts,
+            period: Duration::from_secs_f64(period_s),
+            force: [0.0; MAX_DOF],
+            last: empty_state(),
+            wait_from: Instant::now(),
+            last_echo: 0,
+            missing_in_row: 0,
+            tick: LinkTick {
+                rtt_s: f64::NAN,
+                state_missing: false,
+                rig_time_s: f64::NAN,
+            },
+            interarrival_ns: None,
+            stats: LinkStats::new(mode),
+            time_s: 0.0,
+            failed: false,
+        }
+    }
+
+    /// Whether the rig keeps time (a rig-clocked link paces the run).
+    pub fn rig_clocked(&self) -> bool {
+        self.session
+            .as_ref()
+            .is_some_and(|s| s.mode == Mode::RigClocked)
+    }
+
+    /// The last STATE's inter-arrival, ns (rig-clocked; `None` on a missing state).
+    pub fn interarrival_ns(&self) -> Option<u64> {
+        self.interarrival_ns
+    }
+
+    /// The statistics so far (percentiles computed: call it rarely).
+    pub fn summary(&self) -> LinkSummary {
+        let mut s = self.stats.summary();
+        if let Some(session) = &self.session {
+            s.malformed = session.malformed;
+        }
+        s
+    }
+
+    fn session(&mut self) -> &mut Session {
+        self.session
+            .as_mut()
+            .expect("the session is held until drop")
+    }
+
+    /// Ends the run on a STATE that says so: e-stop, fault, or a latch.
+    fn check_status(&mut self, state: &State) -> Result<(), PlantError> {
+        let rig_time_s = state.rig_time_ns as f64 * 1e-9;
+        let status = state.status;
+        let error = if status.has(Status::ESTOP) {
+            PlantError::RigEstop { rig_time_s }
+        } else if status.has(Status::FAULT) {
+            PlantError::RigFault { rig_time_s }
+        } else if status.has(Status::LATCHED) {
+            PlantError::LinkLost {
+                time_s: self.time_s,
+                missing: self.missing_in_row,
+                rig_latched: true,
+            }
+        } else {
+            return Ok(());
+        };
+        self.failed = true;
+        Err(error)
+    }
+
+    /// Uses `state` (arrived at `at`) as this tick's.
+    fn take_state(&mut self, state: State, at: Instant, answered: u64) {
+        let session = self.session.as_ref().expect("held");
+        let arrival = session.stamp_of(at);
+        let rtt_s = if state.echo != self.last_echo && state.echo != 0 {
+            self.last_echo = state.echo;
+            let ns = arrival
+                .saturating_sub(state.echo)
+                .saturating_sub(u64::from(state.echo_hold_ns));
+            self.stats.record_rtt(ns);
+            ns as f64 * 1e-9
+        } else {
+            f64::NAN
+        };
+        self.stats
+            .record_tick(state.answered_sequence == answered && answered != NO_SEQUENCE);
+        self.stats.record_rig(&state);
+        self.stats.states_received += 1;
+        if state.sequence > self.last.sequence.wrapping_add(1) && self.stats.states_received > 1 {
+            self.stats.lost += state.sequence - self.last.sequence - 1;
+        }
+        self.interarrival_ns = Some(at.saturating_duration_since(self.wait_from).as_nanos() as u64);
+        self.wait_from = at;
+        self.missing_in_row = 0;
+        self.last = state;
+        self.tick = LinkTick {
+            rtt_s,
+            state_missing: false,
+            rig_time_s: state.rig_time_ns as f64 * 1e-9,
+        };
+    }
+
+    fn send_command(&mut self) {
+        let stamp = self.session().stamp();
+        let command = Command {
+            state_sequence: self.last.sequence,
+            stamp,
+            mode: CommandMode::Force,
+            force: self.force,
+        };
+        self.session().send(&Message::Command(command));
+    }
+
+    /// §5: the next STATE by 1.5 periods after the last arrival, the newest of those
+    /// queued; none is a missing state.
+    fn advance_rig_clocked(&mut self) -> Result<(), PlantError> {
+        let answered = self.last.sequence;
+        self.send_command();
+        let deadline = self.wait_from + self.period.mul_f64(1.5);
+        let mut newest: Option<(State, Instant)> = None;
+        while newest.is_none() {
+            let Some((message, at)) = self.session().recv_until(deadline) else {
+                break;
+            };
+            self.sort_state(message, at, &mut newest);
+        }
+        if newest.is_some() {
+            while let Some((message, at)) = self.session().try_recv() {
+                self.sort_state(message, at, &mut newest);
+            }
+        }
+        match newest {
+            Some((state, at)) => {
+                self.take_state(state, at, answered);
+                self.check_status(&state)
+            }
+            None => self.missing(deadline),
+        }
+    }
+
+    /// Keeps `message` in `newest` if it is a STATE newer than every one seen; counts
+    /// duplicates and reordered ones.
+    fn sort_state(&mut self, message: Message, at: Instant, newest: &mut Option<(State, Instant)>) {
+        let Message::State(state) = message else {
+            self.session().malformed.stale += 1;
+            return;
+        };
+        let floor = newest.map_or(self.last.sequence, |(s, _)| s.sequence);
+        if state.sequence > floor {
+            *newest = Some((state, at));
+        } else if state.sequence == floor {
+            self.stats.duplicates += 1;
+        } else {
+            self.stats.reordered += 1;
+        }
+    }
+
+    fn missing(&mut self, deadline: Instant) -> Result<(), PlantError> {
+        self.stats.missing_states += 1;
+        self.stats.record_tick(false);
+        self.missing_in_row += 1;
+        self.wait_from = deadline;
+        self.interarrival_ns = None;
+        self.tick.state_missing = true;
+        self.tick.rtt_s = f64::NAN;
+        if self.missing_in_row >= u32::from(self.timeouts.max_missed) {
+            self.failed = true;
+            return Err(PlantError::LinkLost {
+                time_s: self.time_s,
+                missing: self.missing_in_row,
+                rig_latched: false,
+            });
+        }
+        Ok(())
+    }
+
+    /// §6: COMMAND k again every retry until STATE k + 1; the timeout ends the link.
+    fn advance_lockstep(&mut self) -> Result<(), PlantError> {
+        let answered = self.last.sequence;
+        let give_up = Instant::now() + self.timeouts.lockstep_timeout;
+        loop {
+            self.send_command();
+            let retry = (Instant::now() + self.timeouts.lockstep_retry).min(give_up);
+            while let Some((message, at)) = self.session().recv_until(retry) {
+                let Message::State(state) = message else {
+                    self.session().malformed.stale += 1;
+                    continue;
+                };
+                if state.sequence == answered.wrapping_add(1) {
+                    self.take_state(state, at, answered);
+                    return self.check_status(&state);
+                } else if state.sequence == answered {
+                    self.stats.duplicates += 1;
+                } else {
+                    self.stats.reordered += 1;
+                }
+            }
+            if Instant::now() >= give_up {
+                self.stats.missing_states += 1;
+                self.tick.state_missing = true;
+                self.failed = true;
+                return Err(PlantError::LinkLost {
+                    time_s: self.time_s,
+                    missing: 1,
+                    rig_latched: false,
+                });
+            }
+            self.stats.resent_commands += 1;
+        }
+    }
+}
+
+impl Plant<2> for RemotePlant {
+    /// START at `q` and STATE 0 with ACTIVE, START resent every retry, within the
+    /// lockstep timeout.
+    fn start_at_rest(&mut self, q: &SVector<f64, 2>) -> Result<(), PlantError> {
+        let mut q0 = [0.0; MAX_DOF];
+        q0[..DOF].copy_from_slice(q.as_slice());
+        let timeouts = self.timeouts;
+        let give_up = Instant::now() + timeouts.lockstep_timeout;
+        loop {
+            let stamp = self.session().stamp();
+            self.session().send(&Message::Start(Start { stamp, q0 }));
+            let retry = (Instant::now() + timeouts.lockstep_retry).min(give_up);
+            while let Some((message, at)) = self.session().recv_until(retry) {
+                let Message::State(state) = message else {
+                    continue;
+                };
+                if state.status.has(Status::LATCHED) {
+                    return Err(PlantError::RigStart {
+                        reason: "the rig is latched (its STATE has LATCHED); ResetRig first",
+                    });
+                }
+                if state.status.has(Status::ACTIVE) {
+                    self.wait_from = at;
+                    self.take_state(state, at, NO_SEQUENCE);
+                    self.stats.lost = 0;
+                    self.time_s = 0.0;
+                    return self.check_status(&state);
+                }
+            }
+            if Instant::now() >= give_up {
+                return Err(PlantError::RigStart {
+                    reason: "no STATE 0 (ACTIVE) within lockstep_timeout_ms of START",
+                });
+            }
+        }
+    }
+
+    fn apply_force(&mut self, force: &SVector<f64, 2>) {
+        self.force[..DOF].copy_from_slice(force.as_slice());
+    }
+
+    fn advance(&mut self, dt_s: f64) -> Result<(), PlantError> {
+        if !(dt_s.is_finite() && dt_s > 0.0) {
+            return Err(PlantError::InvalidStep { dt_s });
+        }
+        if self.force[..DOF].iter().any(|f| !f.is_finite()) {
+            return Err(PlantError::NonFinite {
+                time_s: self.time_s,
+            });
+        }
+        let result = match self.rig_clocked() {
+            true => self.advance_rig_clocked(),
+            false => self.advance_lockstep(),
+        };
+        self.time_s += dt_s;
+        result
+    }
+
+    fn measure(&mut self) -> Measurement<2> {
+        let q = SVector::<f64, 2>::new(self.last.q[0], self.last.q[1]);
+        let q_dot = self
+            .last
+            .status
+            .has(Status::VELOCITY_VALID)
+            .then(|| SVector::<f64, 2>::new(self.last.q_dot[0], self.last.q_dot[1]));
+        Measurement { q, q_dot }
+    }
+
+    fn measures_velocity(&self) -> bool {
+        self.session
+            .as_ref()
+            .is_some_and(Session::rig_measures_velocity)
+    }
+
+    fn lumped_dynamics(&self, _mbar: &SVector<f64, 2>) -> Option<SVector<f64, 2>> {
+        None
+    }
+
+    fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    fn link_tick(&self) -> Option<LinkTick> {
+        Some(self.tick)
+    }
+}
+
+impl Drop for RemotePlant {
+    /// STOP (the safe state), until a STATE says the run is over or the timeout, then the
+    /// session goes back to the rig's link.
+    fn drop(&mut self) {
+        let Some(mut session) = self.session.take() else {
+            return;
+        };
+        let give_up = Instant::now() + self.timeouts.lockstep_timeout;
+        let mut last = None;
+        'stop: loop {
+            let stamp = session.stamp();
+            session.send(&Message::Stop(stamp));
+            let retry = (Instant::now() + self.timeouts.lockstep_retry).min(give_up);
+            while let Some((message, _)) = session.recv_until(retry) {
+                if let Message::State(s) = message
+                    && !s.status.has(Status::ACTIVE)
+                {
+                    last = Some(s);
+                    break 'stop;
+                }
+            }
+            if Instant::now() >= give_up {
+                break;
+            }
+        }
+        while session.try_recv().is_some() {}
+        super::give_back(&self.shared, session, last, self.failed);
+    }
+}
+
+fn empty_state() -> State {
+    State {
+        sequence: 0,
+        rig_time_ns: 0,
+        answered_sequence: NO_SEQUENCE,
+        echo: 0,
+        echo_hold_ns: 0,
+        status: Status(0),
+        misses_in_row: 0,
+        missed_total: 0,
+        late_total: 0,
+        malformed_total: 0,
+        latch_reason: ckcm_rig_protocol::LatchReason::None,
+        q: [0.0; MAX_DOF],
+        q_dot: [0.0; MAX_DOF],
+        force: [0.0; MAX_DOF],
+    }
+}

@@ -1,0 +1,248 @@
+//! One session with a rig over its UDP socket: the handshake (HELLO / WELCOME or
+//! REFUSE), stamps on the daemon's monotonic clock, sending, and the checked receive of
+//! docs/rig-protocol.md §3 with every dropped datagram counted by kind. Fixed buffers:
+//! nothing here allocates once the session is open.
+
+use std::io::ErrorKind;
+use std::net::{SocketAddr, UdpSocket};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+use crate::outcome::MalformedCounts;
+use ckcm_rig_protocol::{
+    Hello, MAX_DATAGRAM, MAX_DOF, Message, Mode, State, Welcome, decode, encode,
+};
+
+use super::stats::count_malformed;
+
+/// Joints of the rigs the daemon drives.
+pub const DOF: usize = 2;
+/// Socket buffer sizes asked for, bytes: a few hundred datagrams, so a burst after a
+/// stall is drained, not dropped by the kernel.
+const SOCKET_BUFFER_BYTES: usize = 256 * 1024;
+
+/// A fresh session id: the process's start time mixed with a counter, never 0.
+fn next_session_id() -> u32 {
+    static NEXT: AtomicU32 = AtomicU32::new(0);
+    let seed = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.subsec_nanos() ^ d.as_secs() as u32);
+    let n = NEXT.fetch_add(1, Ordering::Relaxed);
+    (seed ^ n.wrapping_mul(0x9E37_79B9)).max(1)
+}
+
+/// The daemon's end of a rig link.
+pub struct Session {
+    socket: UdpSocket,
+    pub(super) peer: SocketAddr,
+    pub(super) id: u32,
+    pub(super) mode: Mode,
+    pub(super) period_ns: u32,
+    pub(super) max_missed: u16,
+    force_limit: [f64; MAX_DOF],
+    /// The rig's WELCOME of this session (`None`: not connected).
+    pub(super) welcome: Option<Welcome>,
+    origin: Instant,
+    tx: [u8; MAX_DATAGRAM],
+    rx: [u8; MAX_DATAGRAM + 1],
+    /// Datagrams dropped since the session's socket was opened.
+    pub(super) malformed: MalformedCounts,
+    /// When the last valid datagram of the session arrived.
+    pub(super) last_heard: Option<Instant>,
+}
+
+impl Session {
+    /// A socket for a rig at `peer` (bound to the unspecified address of its family, an
+    /// ephemeral port), not yet connected.
+    pub fn open(
+        peer: SocketAddr,
+        mode: Mode,
+        max_missed: u16,
+        force_limit_n: [f64; DOF],
+    ) -> std::io::Result<Self> {
+        use socket2::{Domain, Protocol, Socket, Type};
+        let domain = Domain::for_address(peer);
+        let socket = Socket::new(domain, Type::DGRAM, Some(Protocol::UDP))?;
+        // Best effort: a kernel cap (net.core.rmem_max) makes them smaller, not an error.
+        let _ = socket.set_recv_buffer_size(SOCKET_BUFFER_BYTES);
+        let _ = socket.set_send_buffer_size(SOCKET_BUFFER_BYTES);
+        let local: SocketAddr = match peer {
+            SocketAddr::V4(_) => (std::net::Ipv4Addr::UNSPECIFIED, 0).into(),
+            SocketAddr::V6(_) => (std::net::Ipv6Addr::UNSPECIFIED, 0).into(),
+        };
+        socket.bind(&local.into())?;
+        let mut force_limit = [0.0; MAX_DOF];
+        force_limit[..DOF].copy_from_slice(&force_limit_n);
+        Ok(Session {
+            socket: socket.into(),
+            peer,
+            id: next_session_id(),
+            mode,
+            period_ns: 1_000_000,
+            max_missed,
+            force_limit,
+            welcome: None,
+            origin: Instant::now(),
+            tx: [0; MAX_DATAGRAM],
+            rx: [0; MAX_DATAGRAM + 1],
+            malformed: MalformedCounts::default(),
+            last_heard: None,
+        })
+    }
+
+    /// The socket's local address.
+    pub fn local_addr(&self) -> Option<SocketAddr> {
+        self.socket.local_addr().ok()
+    }
+
+    /// Now on the daemon's clock, ns since the session's socket was opened.
+    #[inline]
+    pub fn stamp(&self) -> u64 {
+        self.stamp_of(Instant::now())
+    }
+
+    /// `at` on the daemon's clock, ns.
+    #[inline]
+    pub fn stamp_of(&self, at: Instant) -> u64 {
+        at.saturating_duration_since(self.origin).as_nanos() as u64
+    }
+
+    /// Sends `message` to the rig; a send error is a lost datagram (UDP), which the
+    /// protocol's rules already handle.
+    #[inline]
+    pub fn send(&mut self, message: &Message) {
+        let n = encode(message, self.id, DOF, &mut self.tx);
+        let _ = self.socket.send_to(&self.tx[..n], self.peer);
+    }
+
+    /// The next valid datagram of this session, waiting until `deadline` at most; every
+    /// datagram dropped on the way is counted. Returns it with its arrival.
+    pub fn recv_until(&mut self, deadline: Instant) -> Option<(Message, Instant)> {
+        loop {
+            let now = Instant::now();
+            if now >= deadline {
+                return None;
+            }
+            let wait = (deadline - now).max(Duration::from_micros(1));
+            if self.socket.set_read_timeout(Some(wait)).is_err() {
+                return None;
+            }
+            match self.receive_one() {
+                Received::Message(m, at) => return Some((m, at)),
+                Received::Dropped => continue,
+                Received::Nothing => return None,
+            }
+        }
+    }
+
+    /// The next valid datagram already queued, without waiting.
+    pub fn try_recv(&mut self) -> Option<(Message, Instant)> {
+        if self.socket.set_nonblocking(true).is_err() {
+            return None;
+        }
+        let got = loop {
+            match self.receive_one() {
+                Received::Message(m, at) => break Some((m, at)),
+                Received::Dropped => continue,
+                Received::Nothing => break None,
+            }
+        };
+        let _ = self.socket.set_nonblocking(false);
+        got
+    }
+
+    fn receive_one(&mut self) -> Received {
+        let (n, _from) = match self.socket.recv_from(&mut self.rx) {
+            Ok(got) => got,
+            Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {
+                return Received::Nothing;
+            }
+            // An ICMP error of an earlier send, or an interrupted call: nothing arrived.
+            Err(_) => return Received::Dropped,
+        };
+        let at = Instant::now();
+        match decode(&self.rx[..n]) {
+            Err(e) => {
+                count_malformed(&mut self.malformed, &e);
+                Received::Dropped
+            }
+            Ok((header, message)) => {
+                let from_rig = matches!(
+                    message,
+                    Message::State(_) | Message::Welcome(_) | Message::Refuse(_)
+                );
+                if header.session != self.id || !from_rig || usize::from(header.dof) != DOF {
+                    self.malformed.stale += 1;
+                    return Received::Dropped;
+                }
+                self.last_heard = Some(at);
+                Received::Message(message, at)
+            }
+        }
+    }
+
+    /// HELLO (a new session id when `new_id`) and its answer within `timeout`. On
+    /// WELCOME the session is connected; STATEs that arrive meanwhile are handed to
+    /// `on_state`.
+    pub fn handshake(
+        &mut self,
+        period_ns: u32,
+        timeout: Duration,
+        new_id: bool,
+        mut on_state: impl FnMut(&State),
+    ) -> Result<Welcome, String> {
+        if new_id {
+            self.id = next_session_id();
+            self.welcome = None;
+        }
+        self.period_ns = period_ns;
+        let stamp = self.stamp();
+        self.send(&Message::Hello(Hello {
+            mode: self.mode,
+            max_missed_in_row: self.max_missed,
+            period_ns,
+            stamp,
+            force_limit_n: self.force_limit,
+        }));
+        let deadline = Instant::now() + timeout;
+        while let Some((message, _)) = self.recv_until(deadline) {
+            match message {
+                Message::Welcome(w) if w.modes & self.mode.bit() == 0 => {
+                    self.welcome = None;
+                    return Err("the rig's WELCOME does not offer the configured mode".into());
+                }
+                Message::Welcome(w) => {
+                    self.welcome = Some(w);
+                    return Ok(w);
+                }
+                Message::Refuse(r) => {
+                    self.welcome = None;
+                    return Err(format!(
+                        "the rig refused the HELLO: {} (reason {}, rig protocol version {})",
+                        r.reason.describe(),
+                        r.reason as u16,
+                        r.rig_version
+                    ));
+                }
+                Message::State(s) => on_state(&s),
+                _ => {}
+            }
+        }
+        self.welcome = None;
+        Err(format!(
+            "no WELCOME within {} ms (connect_timeout_ms)",
+            timeout.as_millis()
+        ))
+    }
+
+    /// Whether the rig measures velocities (WELCOME capability bit 0).
+    pub fn rig_measures_velocity(&self) -> bool {
+        self.welcome.is_some_and(|w| w.capabilities & 1 != 0)
+    }
+}
+
+enum Received {
+    Message(Message, Instant),
+    Dropped,
+    Nothing,
+}
