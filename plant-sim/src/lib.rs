@@ -9,6 +9,7 @@ pub mod dynamics;
 pub mod integrator;
 pub mod kinematics;
 pub mod plant;
+pub mod rig;
 pub mod rng;
 pub mod sensor;
 pub mod sim;

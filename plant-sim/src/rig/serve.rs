@@ -1,0 +1,158 @@
+//! The rig's thread: one UDP socket, the two delay lines of the fault plan, the period
+//! clock (absolute deadlines: sleep in the socket's read timeout, then spin the last
+//! [`SPIN`]), the injected stall, crash and e-stop. Fixed buffers only.
+
+use std::io::ErrorKind;
+use std::net::{SocketAddr, UdpSocket};
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use std::sync::mpsc::SyncSender;
+use std::time::{Duration, Instant};
+
+use super::impair::{DelayLine, SLOT_BYTES};
+use super::machine::Machine;
+use super::{RigCounters, RigEvent, RigOptions, Shared};
+
+/// The last part of a wait spent spinning on a non-blocking socket rather than asleep,
+/// so a period boundary is met within microseconds.
+pub(crate) const SPIN: Duration = Duration::from_micros(200);
+/// Longest sleep, so a stop request is seen promptly.
+const MAX_WAIT: Duration = Duration::from_millis(10);
+
+/// Waits on a socket until `wake`: asleep in a read timeout until [`SPIN`] before it,
+/// then polling. One datagram at most per call.
+pub(crate) struct Waiter {
+    nonblocking: bool,
+}
+
+impl Waiter {
+    /// A waiter for a socket in blocking mode.
+    pub(crate) fn new() -> Self {
+        Waiter { nonblocking: false }
+    }
+
+    /// One receive attempt, waiting no later than `wake`.
+    pub(crate) fn recv(
+        &mut self,
+        socket: &UdpSocket,
+        wake: Instant,
+        buf: &mut [u8],
+    ) -> Option<(usize, SocketAddr)> {
+        let left = wake.saturating_duration_since(Instant::now());
+        let sleep = left.saturating_sub(SPIN);
+        let want_nonblocking = sleep.is_zero();
+        if want_nonblocking != self.nonblocking {
+            if socket.set_nonblocking(want_nonblocking).is_err() {
+                return None;
+            }
+            self.nonblocking = want_nonblocking;
+        }
+        if !want_nonblocking && socket.set_read_timeout(Some(sleep)).is_err() {
+            return None;
+        }
+        match socket.recv_from(buf) {
+            Ok(got) => Some(got),
+            Err(e) if e.kind() == ErrorKind::WouldBlock || e.kind() == ErrorKind::TimedOut => {
+                if want_nonblocking {
+                    std::hint::spin_loop();
+                }
+                None
+            }
+            // ICMP port unreachable from a peer that went away shows up here on Linux.
+            Err(_) => None,
+        }
+    }
+}
+
+/// Serves until the handle asks to stop, or the injected crash; the final counters.
+pub(super) fn serve(
+    socket: UdpSocket,
+    options: RigOptions,
+    events: Option<SyncSender<RigEvent>>,
+    shared: Arc<Shared>,
+) -> RigCounters {
+    let start = Instant::now();
+    let Ok(mut rig) = Machine::new(options, events, start) else {
+        // bind() validated the options, so this cannot happen.
+        return RigCounters::default();
+    };
+    let plan = options.faults;
+    let mut inbound = DelayLine::new(plan.incoming, plan.seed ^ 0x1111_1111_1111_1111);
+    let mut outbound = DelayLine::new(plan.outgoing, plan.seed ^ 0x2222_2222_2222_2222);
+    let mut waiter = Waiter::new();
+    let mut buf = [0u8; SLOT_BYTES];
+    let mut recv_buf = [0u8; SLOT_BYTES];
+    let (mut stall_done, mut estop_done) = (false, false);
+    let mut stall_until: Option<Instant> = None;
+    while !shared.stop.load(Ordering::Relaxed) {
+        let now = Instant::now();
+        if let Some(t0) = rig.first_start() {
+            if plan.crash_after.is_some_and(|d| now >= t0 + d) {
+                tracing::warn!("injected crash: the rig stops, no BYE");
+                rig.emit(RigEvent::Crashed);
+                publish(&shared, &rig.counters);
+                return rig.counters;
+            }
+            if !estop_done && plan.estop_after.is_some_and(|d| now >= t0 + d) {
+                estop_done = true;
+                tracing::warn!("injected e-stop");
+                shared.estop.store(true, Ordering::SeqCst);
+            }
+            if let (false, Some((after, hold))) = (stall_done, plan.stall)
+                && now >= t0 + after
+            {
+                stall_done = true;
+                tracing::warn!(?hold, "injected stall");
+                stall_until = Some(now + hold);
+            }
+        }
+        let asked = shared.stall_ns.swap(0, Ordering::SeqCst);
+        if asked > 0 {
+            stall_until = Some(now + Duration::from_nanos(asked));
+        }
+        if let Some(until) = stall_until {
+            if now < until {
+                std::thread::sleep((until - now).min(MAX_WAIT));
+                continue;
+            }
+            stall_until = None;
+        }
+        let pressed = shared.estop.load(Ordering::SeqCst);
+        if pressed != rig.estop_pressed() {
+            rig.set_estop(pressed, now, &mut outbound);
+        }
+        rig.tick_if_due(now, &mut outbound);
+        rig.check_timeouts(now, &mut outbound);
+        while let Some((len, from)) = inbound.pop_due(now, &mut buf) {
+            rig.receive(now, &buf[..len], from, &mut outbound);
+        }
+        let sent_at = Instant::now();
+        while let Some((len, to)) = outbound.pop_due(sent_at, &mut buf) {
+            // A send error (no route, a full buffer) is a lost datagram, as on the wire.
+            let _ = socket.send_to(&buf[..len], to);
+        }
+        publish(&shared, &rig.counters);
+        let wake = [
+            rig.next_deadline(),
+            inbound.next_release(),
+            outbound.next_release(),
+            Some(now + MAX_WAIT),
+        ]
+        .into_iter()
+        .flatten()
+        .min()
+        .unwrap_or(now + MAX_WAIT);
+        if let Some((len, from)) = waiter.recv(&socket, wake, &mut recv_buf) {
+            inbound.offer(Instant::now(), &recv_buf[..len], from);
+        }
+    }
+    publish(&shared, &rig.counters);
+    rig.counters
+}
+
+/// Copies the counters for the handle, never waiting on it.
+fn publish(shared: &Shared, counters: &RigCounters) {
+    if let Ok(mut c) = shared.counters.try_lock() {
+        *c = *counters;
+    }
+}
