@@ -18,6 +18,10 @@ use crate::plant::Plant;
 use crate::sim::SimulatedCkcm;
 use crate::{Vec2, kinematics::Kinematics};
 
+/// Most overdue period boundaries run back to back (each with its STATE) after the loop
+/// fell behind; the delay line holds 64 datagrams.
+const MAX_CATCH_UP: u64 = 32;
+
 /// The paper's trajectory centre, where the idle plant rests before its first START.
 const IDLE_REST_XY: (f64, f64) = (0.3683, -0.4183);
 
@@ -630,24 +634,38 @@ impl Machine {
         self.last_applied = now;
     }
 
-    /// Rig-clocked: runs the period boundary if it is due (§5), catching up periods the
-    /// loop did not run (a stall) as misses.
+    /// Rig-clocked: runs every period boundary that is due (§5). A loop that fell behind
+    /// (a loaded machine) runs the overdue boundaries back to back, each a STATE, so the
+    /// miss rule counts exactly; beyond [`MAX_CATCH_UP`] of them (a stall) the rest count
+    /// as misses without STATEs, and a command kept from before them is late.
     pub(super) fn tick_if_due(&mut self, now: Instant, out: &mut DelayLine) {
         let Some(session) = self.session else { return };
         if session.mode != Mode::RigClocked || now < self.next_deadline {
             return;
         }
         let behind = now.duration_since(self.next_deadline).as_nanos() / session.period.as_nanos();
-        let skipped = u64::try_from(behind).unwrap_or(u64::MAX);
-        self.next_deadline += session.period * u32::try_from(skipped + 1).unwrap_or(u32::MAX);
-        if self.active {
-            if skipped > 0 {
+        let bulk = u64::try_from(behind)
+            .unwrap_or(u64::MAX)
+            .saturating_sub(MAX_CATCH_UP - 1);
+        if bulk > 0 {
+            self.next_deadline += session.period * u32::try_from(bulk).unwrap_or(u32::MAX);
+            if self.active {
                 if self.pending.take().is_some() {
                     self.counters.late_total += 1;
                     self.late_in_run = self.late_in_run.saturating_add(1);
                 }
-                self.count_misses(skipped);
+                self.count_misses(bulk);
             }
+        }
+        while now >= self.next_deadline {
+            self.next_deadline += session.period;
+            self.period_boundary(&session, now, out);
+        }
+        self.refresh_counters();
+    }
+
+    fn period_boundary(&mut self, session: &Session, now: Instant, out: &mut DelayLine) {
+        if self.active {
             if let Some((command, arrived)) = self.pending.take() {
                 self.apply(&command, arrived, now);
             } else {
@@ -663,7 +681,6 @@ impl Machine {
             self.answered = NO_SEQUENCE;
         }
         self.send_state(now, out);
-        self.refresh_counters();
     }
 
     fn count_misses(&mut self, n: u64) {

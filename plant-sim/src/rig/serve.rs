@@ -2,7 +2,6 @@
 //! clock (absolute deadlines: sleep in the socket's read timeout, then spin the last
 //! [`SPIN`]), the injected stall, crash and e-stop. Fixed buffers only.
 
-use std::io::ErrorKind;
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
@@ -19,8 +18,14 @@ pub(crate) const SPIN: Duration = Duration::from_micros(200);
 /// Longest sleep, so a stop request is seen promptly.
 const MAX_WAIT: Duration = Duration::from_millis(10);
 
-/// Waits on a socket until `wake`: asleep in a read timeout until [`SPIN`] before it,
-/// then polling. One datagram at most per call.
+/// The sleep slice of a precise wait: the socket is polled at least this often.
+const SLICE: Duration = Duration::from_micros(100);
+
+/// Waits on a socket until `wake`, one datagram at most per call. A socket read timeout
+/// is counted in scheduler ticks (4 ms at HZ = 250), so a wait with a precise end (a
+/// period boundary, a delay-line release) sleeps in [`SLICE`]s with `nanosleep` between
+/// non-blocking reads and spins the last [`SPIN`]; a wait without one (lockstep, no
+/// session) blocks in the read so that a datagram wakes it at once.
 pub(crate) struct Waiter {
     nonblocking: bool,
 }
@@ -31,35 +36,48 @@ impl Waiter {
         Waiter { nonblocking: false }
     }
 
-    /// One receive attempt, waiting no later than `wake`.
+    fn set_nonblocking(&mut self, socket: &UdpSocket, on: bool) -> bool {
+        if on != self.nonblocking {
+            if socket.set_nonblocking(on).is_err() {
+                return false;
+            }
+            self.nonblocking = on;
+        }
+        true
+    }
+
+    /// One receive attempt, waiting no later than `wake`; `precise` when `wake` must be
+    /// met within microseconds.
     pub(crate) fn recv(
         &mut self,
         socket: &UdpSocket,
         wake: Instant,
+        precise: bool,
         buf: &mut [u8],
     ) -> Option<(usize, SocketAddr)> {
         let left = wake.saturating_duration_since(Instant::now());
-        let sleep = left.saturating_sub(SPIN);
-        let want_nonblocking = sleep.is_zero();
-        if want_nonblocking != self.nonblocking {
-            if socket.set_nonblocking(want_nonblocking).is_err() {
+        if !precise && !left.is_zero() {
+            if !self.set_nonblocking(socket, false) || socket.set_read_timeout(Some(left)).is_err()
+            {
                 return None;
             }
-            self.nonblocking = want_nonblocking;
+            return socket.recv_from(buf).ok();
         }
-        if !want_nonblocking && socket.set_read_timeout(Some(sleep)).is_err() {
+        if !self.set_nonblocking(socket, true) {
             return None;
         }
         match socket.recv_from(buf) {
             Ok(got) => Some(got),
-            Err(e) if e.kind() == ErrorKind::WouldBlock || e.kind() == ErrorKind::TimedOut => {
-                if want_nonblocking {
+            // WouldBlock; or an ICMP port unreachable from a peer that went away.
+            Err(_) => {
+                let sleep = left.saturating_sub(SPIN);
+                if sleep.is_zero() {
                     std::hint::spin_loop();
+                } else {
+                    std::thread::sleep(sleep.min(SLICE));
                 }
                 None
             }
-            // ICMP port unreachable from a peer that went away shows up here on Linux.
-            Err(_) => None,
         }
     }
 }
@@ -126,12 +144,16 @@ pub(super) fn serve(
         while let Some((len, from)) = inbound.pop_due(now, &mut buf) {
             rig.receive(now, &buf[..len], from, &mut outbound);
         }
+        // Before sending, so counters read after a reply are at least that new.
+        publish(&shared, &rig.counters);
         let sent_at = Instant::now();
         while let Some((len, to)) = outbound.pop_due(sent_at, &mut buf) {
             // A send error (no route, a full buffer) is a lost datagram, as on the wire.
             let _ = socket.send_to(&buf[..len], to);
         }
-        publish(&shared, &rig.counters);
+        let precise = rig.next_deadline().is_some()
+            || inbound.next_release().is_some()
+            || outbound.next_release().is_some();
         let wake = [
             rig.next_deadline(),
             inbound.next_release(),
@@ -142,7 +164,7 @@ pub(super) fn serve(
         .flatten()
         .min()
         .unwrap_or(now + MAX_WAIT);
-        if let Some((len, from)) = waiter.recv(&socket, wake, &mut recv_buf) {
+        if let Some((len, from)) = waiter.recv(&socket, wake, precise, &mut recv_buf) {
             inbound.offer(Instant::now(), &recv_buf[..len], from);
         }
     }
