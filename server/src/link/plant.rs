@@ -39,6 +39,8 @@ pub struct RemotePlant {
     time_s: f64,
     /// Set when the link or the rig ended the run: the rig is FAULTED until ResetRig.
     failed: bool,
+    /// The session's drop counts when the run began (the run reports its own).
+    malformed_at_start: crate::outcome::MalformedCounts,
 }
 
 impl RemotePlant {
@@ -54,6 +56,7 @@ impl RemotePlant {
             Mode::RigClocked => LinkMode::RigClocked,
             Mode::Lockstep => LinkMode::Lockstep,
         };
+        let malformed_at_start = session.malformed;
         RemotePlant {
             session: Some(session),
             shared,
@@ -73,6 +76,7 @@ impl RemotePlant {
             stats: LinkStats::new(mode),
             time_s: 0.0,
             failed: false,
+            malformed_at_start,
         }
     }
 
@@ -92,7 +96,15 @@ impl RemotePlant {
     pub fn summary(&self) -> LinkSummary {
         let mut s = self.stats.summary();
         if let Some(session) = &self.session {
-            s.malformed = session.malformed;
+            let (now, then) = (session.malformed, self.malformed_at_start);
+            s.malformed = crate::outcome::MalformedCounts {
+                size: now.size - then.size,
+                magic: now.magic - then.magic,
+                version: now.version - then.version,
+                crc: now.crc - then.crc,
+                layout: now.layout - then.layout,
+                stale: now.stale - then.stale,
+            };
         }
         s
     }
@@ -138,8 +150,10 @@ impl RemotePlant {
         } else {
             f64::NAN
         };
-        self.stats
-            .record_tick(state.answered_sequence == answered && answered != NO_SEQUENCE);
+        // START's STATE 0 answers no command: it is not a tick of the success rate.
+        if answered != NO_SEQUENCE {
+            self.stats.record_tick(state.answered_sequence == answered);
+        }
         self.stats.record_rig(&state);
         self.stats.states_received += 1;
         if state.sequence > self.last.sequence.wrapping_add(1) && self.stats.states_received > 1 {
@@ -180,17 +194,17 @@ impl RemotePlant {
             };
             self.sort_state(message, at, &mut newest);
         }
-        if newest.is_some() {
-            while let Some((message, at)) = self.session().try_recv() {
-                self.sort_state(message, at, &mut newest);
-            }
+        // Drain what is queued (also when the wait found nothing: a read timeout is
+        // counted in scheduler ticks, so the wait may have ended late with STATEs queued).
+        while let Some((message, at)) = self.session().try_recv() {
+            self.sort_state(message, at, &mut newest);
         }
         match newest {
             Some((state, at)) => {
                 self.take_state(state, at, answered);
                 self.check_status(&state)
             }
-            None => self.missing(deadline),
+            None => self.missing(Instant::now()),
         }
     }
 
@@ -211,11 +225,12 @@ impl RemotePlant {
         }
     }
 
-    fn missing(&mut self, deadline: Instant) -> Result<(), PlantError> {
+    /// No STATE by the deadline: the wait ended at `ended`, the next one counts from it.
+    fn missing(&mut self, ended: Instant) -> Result<(), PlantError> {
         self.stats.missing_states += 1;
         self.stats.record_tick(false);
         self.missing_in_row += 1;
-        self.wait_from = deadline;
+        self.wait_from = ended;
         self.interarrival_ns = None;
         self.tick.state_missing = true;
         self.tick.rtt_s = f64::NAN;

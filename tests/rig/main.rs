@@ -1,0 +1,88 @@
+//! ckcmd against a rig over the rig protocol (docs/rig-protocol.md) on loopback: the rig
+//! is `ckcm_plant_sim::rig::RigServer` on its own thread, the daemon is in-process
+//! (`ckcm-testkit`). Lockstep equivalence with the in-process rig, a rig-clocked
+//! REALTIME run, a stalled and an e-stopped rig, the lifecycle in GetRig, the refused
+//! starts, and malformed datagrams at the daemon's link socket.
+
+use std::net::{SocketAddr, UdpSocket};
+use std::time::{Duration, Instant};
+
+use ckcm_plant_sim::rig::{RigHandle, RigOptions, RigServer};
+use ckcm_proto::v1 as pb;
+use ckcm_testkit::{Daemon, Setup, grpc};
+use tonic::transport::Channel;
+
+mod equivalence;
+mod faults;
+mod lifecycle;
+
+/// A rig served on loopback with the default (Table 1) plant, both modes.
+fn rig() -> RigHandle {
+    rig_with(RigOptions::default())
+}
+
+fn rig_with(options: RigOptions) -> RigHandle {
+    RigServer::bind("127.0.0.1:0".parse().unwrap(), options)
+        .expect("bind the rig")
+        .spawn()
+}
+
+/// `[rigs.lab]`: a remote rig at `address` in `mode`, the rest of its link defaulted
+/// but the given `extra` lines of `[rigs.lab.remote]`.
+fn lab_toml(address: SocketAddr, mode: &str, extra: &str) -> String {
+    format!(
+        "[rigs.lab]\nkind = \"remote\"\n[rigs.lab.remote]\naddress = \"{address}\"\nmode = \"{mode}\"\n{extra}\n"
+    )
+}
+
+async fn daemon(name: &str, toml: &str) -> (Daemon, Channel) {
+    let daemon = Setup::new(name).toml(toml).start().await;
+    let channel = daemon.channel().await;
+    (daemon, channel)
+}
+
+/// The lab rig's link as GetRig shows it.
+async fn link(ch: &Channel) -> pb::RigLink {
+    grpc::get_rig(ch, "lab")
+        .await
+        .expect("rig lab")
+        .link
+        .expect("a remote rig shows its link")
+}
+
+/// Polls GetRig until the lab link is in `state` (the idle thread connects within a
+/// HELLO or two); panics after 10 s with the last view.
+async fn wait_link(ch: &Channel, state: pb::LinkState) -> pb::RigLink {
+    let give_up = Instant::now() + Duration::from_secs(10);
+    loop {
+        let l = link(ch).await;
+        if l.state() == state {
+            return l;
+        }
+        assert!(
+            Instant::now() < give_up,
+            "link never became {state:?}: {l:?}"
+        );
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
+/// A port on loopback no one listens on now (bound, read, released).
+fn free_port() -> SocketAddr {
+    UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+}
+
+/// A paper run of a new preset of `law` on `rig`.
+async fn paper(
+    ch: &Channel,
+    rig: &str,
+    law: pb::Law,
+    duration_s: f64,
+    clock: pb::Clock,
+) -> Result<pb::Run, tonic::Status> {
+    let controller = grpc::create_preset(ch, rig, law).await;
+    grpc::start_run(ch, grpc::paper_run(&controller.id, duration_s, clock, 60.0)).await
+}
