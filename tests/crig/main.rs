@@ -3,5 +3,6 @@
 //! against ckcmd as a rig-clocked remote rig (`daemon`).
 
 mod client;
+mod daemon;
 mod protocol;
 mod rig;
