@@ -7,6 +7,8 @@
 //! - [`Setup`]: what either is started with (extra TOML, environment, how readiness is
 //!   checked), in a [`ScratchDir`] removed when the daemon is dropped;
 //! - [`Connector`]: how a client reaches it (plaintext or TLS, client certificates);
+//! - [`relay`]: a seeded UDP impairment relay for rig links (delay, jitter, loss,
+//!   duplication, reordering; both directions);
 //! - [`grpc`]: the requests and reads the tests repeat; [`certs`]: a throw-away PKI.
 //!
 //! Readiness is the gRPC health service saying SERVING (watched, never slept on).
@@ -15,6 +17,7 @@ pub mod certs;
 mod connect;
 pub mod grpc;
 mod launch;
+pub mod relay;
 mod scratch;
 
 pub use connect::Connector;

@@ -17,6 +17,7 @@ use std::time::Duration;
 
 pub use ckcm_rig_protocol::{LatchReason, Mode};
 pub use impair::{DELAY_LINE_CAPACITY, DelayLine, ImpairCounters, Impairment, SLOT_BYTES};
+pub use serve::Waiter;
 
 use crate::sim::SimConfig;
 

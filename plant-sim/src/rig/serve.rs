@@ -14,7 +14,7 @@ use super::{RigCounters, RigEvent, RigOptions, Shared};
 
 /// The last part of a wait spent spinning on a non-blocking socket rather than asleep,
 /// so a period boundary is met within microseconds.
-pub(crate) const SPIN: Duration = Duration::from_micros(200);
+pub const SPIN: Duration = Duration::from_micros(200);
 /// Longest sleep, so a stop request is seen promptly.
 const MAX_WAIT: Duration = Duration::from_millis(10);
 
@@ -26,13 +26,19 @@ const SLICE: Duration = Duration::from_micros(100);
 /// period boundary, a delay-line release) sleeps in [`SLICE`]s with `nanosleep` between
 /// non-blocking reads and spins the last [`SPIN`]; a wait without one (lockstep, no
 /// session) blocks in the read so that a datagram wakes it at once.
-pub(crate) struct Waiter {
+pub struct Waiter {
     nonblocking: bool,
+}
+
+impl Default for Waiter {
+    fn default() -> Self {
+        Waiter::new()
+    }
 }
 
 impl Waiter {
     /// A waiter for a socket in blocking mode.
-    pub(crate) fn new() -> Self {
+    pub fn new() -> Self {
         Waiter { nonblocking: false }
     }
 
@@ -48,7 +54,7 @@ impl Waiter {
 
     /// One receive attempt, waiting no later than `wake`; `precise` when `wake` must be
     /// met within microseconds.
-    pub(crate) fn recv(
+    pub fn recv(
         &mut self,
         socket: &UdpSocket,
         wake: Instant,
