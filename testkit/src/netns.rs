@@ -115,7 +115,10 @@ impl NetNs {
     /// Whether this kernel has the `netem` qdisc (tried on this namespace's loopback).
     pub fn has_netem(&self) -> bool {
         let added = self
-            .run("tc", &["qdisc", "add", "dev", "lo", "root", "netem", "delay", "0ms"])
+            .run(
+                "tc",
+                &["qdisc", "add", "dev", "lo", "root", "netem", "delay", "0ms"],
+            )
             .is_ok();
         if added {
             let _ = self.run("tc", &["qdisc", "del", "dev", "lo", "root"]);
@@ -160,9 +163,14 @@ impl Link {
         let net = free_subnet(&routes, std::process::id() as usize + n)
             .ok_or_else(|| NetNsError("no free /24 in 10.213.0.0/16".into()))?;
         // Interface names are at most 15 bytes: "ck" + 6 hex digits of pid/counter + a/b.
-        let stem = format!("ck{:06x}", (std::process::id() as usize * 64 + n) & 0xFF_FFFF);
+        let stem = format!(
+            "ck{:06x}",
+            (std::process::id() as usize * 64 + n) & 0xFF_FFFF
+        );
         let (a_dev, b_dev) = (format!("{stem}a"), format!("{stem}b"));
-        ip(&["link", "add", &a_dev, "type", "veth", "peer", "name", &b_dev])?;
+        ip(&[
+            "link", "add", &a_dev, "type", "veth", "peer", "name", &b_dev,
+        ])?;
         let root_dev = match (a, b) {
             (None, _) => Some(a_dev.clone()),
             (_, None) => Some(b_dev.clone()),
@@ -196,12 +204,40 @@ impl Link {
 
     /// Impairs what end a (`a == true`) or end b sends with `tc netem`: delay and jitter
     /// in µs, loss in percent.
-    pub fn netem(&self, a: bool, delay_us: u32, jitter_us: u32, loss_pct: f64) -> Result<(), NetNsError> {
-        let (dev, ns) = if a { (&self.a_dev, &self.a_ns) } else { (&self.b_dev, &self.b_ns) };
-        let (delay, jitter, loss) = (format!("{delay_us}us"), format!("{jitter_us}us"), format!("{loss_pct}%"));
-        let args = ["qdisc", "add", "dev", dev.as_str(), "root", "netem", "delay", &delay, &jitter, "loss", &loss];
+    pub fn netem(
+        &self,
+        a: bool,
+        delay_us: u32,
+        jitter_us: u32,
+        loss_pct: f64,
+    ) -> Result<(), NetNsError> {
+        let (dev, ns) = if a {
+            (&self.a_dev, &self.a_ns)
+        } else {
+            (&self.b_dev, &self.b_ns)
+        };
+        let (delay, jitter, loss) = (
+            format!("{delay_us}us"),
+            format!("{jitter_us}us"),
+            format!("{loss_pct}%"),
+        );
+        let args = [
+            "qdisc",
+            "add",
+            "dev",
+            dev.as_str(),
+            "root",
+            "netem",
+            "delay",
+            &delay,
+            &jitter,
+            "loss",
+            &loss,
+        ];
         match ns {
-            Some(ns) => run(Command::new("ip").args(["netns", "exec", ns, "tc"]).args(args)),
+            Some(ns) => run(Command::new("ip")
+                .args(["netns", "exec", ns, "tc"])
+                .args(args)),
             None => run(Command::new("tc").args(args)),
         }
         .map(|_| ())
@@ -228,7 +264,11 @@ fn free_subnet(routes: &str, start: usize) -> Option<u8> {
 /// The `ckcm-plant` binary next to `ckcmd` (at test time both are in `target/debug`);
 /// panics saying how to build it when it is not there.
 pub fn ckcm_plant_next_to(ckcmd: impl AsRef<Path>) -> PathBuf {
-    let dir = ckcmd.as_ref().parent().map(Path::to_path_buf).unwrap_or_default();
+    let dir = ckcmd
+        .as_ref()
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default();
     let plant = dir.join("ckcm-plant");
     assert!(
         plant.is_file(),
