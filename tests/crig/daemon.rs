@@ -106,12 +106,15 @@ async fn ckcmd_connects_to_the_c_rig_and_a_5_s_realtime_run_completes() {
     .await;
     assert_eq!(l.latch_reason, 0);
 
-    // The rig's own count over its life is this run's (and no period of the idle rig).
+    // The rig's own count over its life is this run's; the daemon's figure is the count in
+    // the last STATE it used, and the rig may end one more period without a command before
+    // the daemon's STOP reaches it.
     let counters = rig.terminate();
-    assert_eq!(
-        counters["missed"],
-        stats.rig_missed_total.to_string(),
-        "{counters:?}"
+    let rig_missed: u64 = counters["missed"].parse().unwrap();
+    assert!(
+        rig_missed == stats.rig_missed_total || rig_missed == stats.rig_missed_total + 1,
+        "the C rig counted {rig_missed} misses, GetRun says {}",
+        stats.rig_missed_total
     );
     assert_eq!(counters["malformed"], "0");
 }
