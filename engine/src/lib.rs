@@ -373,6 +373,7 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
             estimation_error,
             x,
             x_d: desired.task,
+            link: self.plant.link_tick(),
         };
         // A non-finite tick would turn every average into NaN; its sample is recorded,
         // its values stay out of the metrics.
@@ -436,6 +437,7 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
             estimation_error: None,
             x: self.reference.task_position(&measured.q),
             x_d: self.reference.task_position(&q_hold),
+            link: self.plant.link_tick(),
         };
         self.tick += 1;
         self.hold.1 = remaining.saturating_sub(1);
@@ -512,6 +514,26 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
     /// The plant.
     pub fn plant(&self) -> &P {
         &self.plant
+    }
+
+    /// The same engine on its plant wrapped by `wrap` (the daemon runs every rig's
+    /// plant behind one enum). The plant's state is untouched.
+    pub fn map_plant<Q: Plant<N>>(self, wrap: impl FnOnce(P) -> Q) -> Engine<N, Q, R> {
+        Engine {
+            plant: wrap(self.plant),
+            controller: self.controller,
+            reference: self.reference,
+            period_s: self.period_s,
+            ticks: self.ticks,
+            tick: self.tick,
+            force_limit: self.force_limit,
+            safety: self.safety,
+            safe_state: self.safe_state,
+            hold: self.hold,
+            saturated_ticks: self.saturated_ticks,
+            metrics: self.metrics,
+            state: self.state,
+        }
     }
 
     /// The controller.
