@@ -37,7 +37,7 @@ struct Args {
     #[arg(long, default_value = "both")]
     mode: String,
     /// The rig's actuator limit per joint, N (forces are clipped to it).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     force_limit: Option<f64>,
     /// Cap on the HELLO's max_missed_in_row.
     #[arg(long, default_value_t = 20)]
@@ -50,37 +50,37 @@ struct Args {
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Loss probability, both directions.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     loss: f64,
     /// Loss probability of received datagrams (overrides --loss).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     loss_in: Option<f64>,
     /// Loss probability of sent datagrams (overrides --loss).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     loss_out: Option<f64>,
     /// Delay, ms, both directions.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     delay_ms: f64,
     /// Jitter, ms (uniform ± around the delay; at most the delay).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     jitter_ms: f64,
     /// Duplication probability, both directions.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     duplicate: f64,
     /// Reordering probability, both directions.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     reorder: f64,
     /// Stall this many s after the first START ...
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     stall_after_s: Option<f64>,
     /// ... for this many s (neither reading nor sending).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     stall_for_s: Option<f64>,
     /// Exit with code 3 this many s after the first START, no BYE.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     crash_after_s: Option<f64>,
     /// Press the e-stop this many s after the first START.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     estop_after_s: Option<f64>,
 }
 
