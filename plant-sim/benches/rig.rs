@@ -1,1 +1,85 @@
-fn main() {}
+//! The lockstep round trip over loopback: COMMAND k out, STATE k + 1 back, with the rig's
+//! plant step in between; p50/p99/max over 20,000 ticks (a client in the bench).
+
+use std::net::UdpSocket;
+use std::time::{Duration, Instant};
+
+use ckcm_plant_sim::Vec2;
+use ckcm_plant_sim::kinematics::{Kinematics, LegLimits};
+use ckcm_plant_sim::rig::{RigOptions, RigServer};
+use ckcm_rig_protocol::{
+    Command, CommandMode, Hello, MAX_DATAGRAM, MAX_DOF, Message, Mode, Start, decode, encode,
+};
+
+fn arr(v: [f64; 2]) -> [f64; MAX_DOF] {
+    let mut a = [0.0; MAX_DOF];
+    a[..2].copy_from_slice(&v);
+    a
+}
+
+fn main() {
+    let server = RigServer::bind("127.0.0.1:0".parse().unwrap(), RigOptions::default()).unwrap();
+    let rig = server.local_addr();
+    let handle = server.spawn();
+    let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+    sock.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
+    let mut buf = [0u8; MAX_DATAGRAM];
+    let mut send = |m: &Message| {
+        let len = encode(m, 1, 2, &mut buf);
+        sock.send_to(&buf[..len], rig).unwrap();
+    };
+    send(&Message::Hello(Hello {
+        mode: Mode::Lockstep,
+        max_missed_in_row: 20,
+        period_ns: 1_000_000,
+        stamp: 0,
+        force_limit_n: arr([100.0, 100.0]),
+    }));
+    let mut rbuf = [0u8; 2048];
+    let mut recv_state = || loop {
+        let (len, _) = sock.recv_from(&mut rbuf).expect("a reply");
+        if let Ok((_, Message::State(s))) = decode(&rbuf[..len]) {
+            return s;
+        }
+    };
+    recv_state();
+    let q0 = Kinematics::new(0.74, LegLimits::default()).inverse(&Vec2::new(0.3683, -0.4183));
+    send(&Message::Start(Start {
+        stamp: 1,
+        q0: arr([q0.x, q0.y]),
+    }));
+    let mut state = recv_state();
+    let ticks = 20_000;
+    let mut rtts = Vec::with_capacity(ticks);
+    for k in 0..ticks as u64 {
+        let t = Instant::now();
+        // Zero force: the plant falls until friction caps its speed; a latch restarts it.
+        send(&Message::Command(Command {
+            state_sequence: state.sequence,
+            stamp: k,
+            mode: CommandMode::Zero,
+            force: arr([0.0, 0.0]),
+        }));
+        state = recv_state();
+        rtts.push(t.elapsed());
+        if state.latch_reason as u8 != 0 {
+            // The unpowered plant fell out of its workspace: start again.
+            send(&Message::Reset(k));
+            recv_state();
+            send(&Message::Start(Start {
+                stamp: k,
+                q0: arr([q0.x, q0.y]),
+            }));
+            state = recv_state();
+        }
+    }
+    rtts.sort();
+    let at = |p: f64| rtts[((rtts.len() - 1) as f64 * p) as usize];
+    println!(
+        "lockstep round trip over loopback, {ticks} ticks: p50 {:?} p99 {:?} max {:?}",
+        at(0.5),
+        at(0.99),
+        rtts[rtts.len() - 1]
+    );
+    println!("rig counters: {:?}", handle.stop());
+}

@@ -60,7 +60,7 @@ fn bad_datagram(i: u64, rng: &mut SplitMix64, session: u32) -> (Vec<u8>, bool) {
         2 => {
             let mut v = valid.clone();
             let at = (r as usize) % v.len();
-            v[at] ^= 1 << (r >> 32) % 8;
+            v[at] ^= 1 << ((r >> 32) % 8);
             (v, false)
         }
         3 => (

@@ -90,7 +90,7 @@ struct Usage(String);
 fn seconds(flag: &str, v: Option<f64>) -> Result<Option<Duration>, Usage> {
     match v {
         None => Ok(None),
-        Some(s) if s.is_finite() && s >= 0.0 && s < 1e9 => Ok(Some(Duration::from_secs_f64(s))),
+        Some(s) if (0.0..1e9).contains(&s) => Ok(Some(Duration::from_secs_f64(s))),
         Some(s) => Err(Usage(format!(
             "--{flag}: must be a finite number of seconds ≥ 0, got {s}"
         ))),
