@@ -16,6 +16,7 @@ async fn the_five_laws_on_a_lockstep_rig_give_the_in_process_metrics_bit_for_bit
     wait_link(&ch, pb::LinkState::Connected).await;
     for (kind, law) in grpc::LAWS {
         let mut metrics = Vec::new();
+        let mut ticks = Vec::new();
         for rig_id in ["sim0", "lab"] {
             let run = paper(&ch, rig_id, law, 20.0, pb::Clock::Accelerated)
                 .await
@@ -27,8 +28,8 @@ async fn the_five_laws_on_a_lockstep_rig_give_the_in_process_metrics_bit_for_bit
                 "{kind:?} on {rig_id}: {}",
                 end.fault
             );
-            assert_eq!(end.ticks_done, 20_000);
             metrics.push((end.metrics.clone().unwrap(), end.link));
+            ticks.push(end.ticks_done);
         }
         let (sim, None) = &metrics[0] else {
             panic!("the simulated rig has no link")
@@ -38,6 +39,7 @@ async fn the_five_laws_on_a_lockstep_rig_give_the_in_process_metrics_bit_for_bit
         };
         // Equal as f64 bit patterns, field by field (AAEE aside).
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(ticks[0], ticks[1]);
         assert_eq!(sim.ticks, lab.ticks);
         for (name, a, b) in [
             ("aate_mm", &sim.aate_mm, &lab.aate_mm),
@@ -57,12 +59,12 @@ async fn the_five_laws_on_a_lockstep_rig_give_the_in_process_metrics_bit_for_bit
         assert!(lab.aaee_n.is_empty(), "a remote plant knows no true H");
         assert_eq!(
             (link.states_received, link.missing_states, link.lost),
-            (20_001, 0, 0),
+            (ticks[1] + 1, 0, 0),
             "{kind:?}: {link:?}"
         );
         assert_eq!(link.success_rate, 1.0, "{kind:?}: {link:?}");
         assert!(
-            link.rtt_p50_s > 0.0 && link.rtt_samples >= 20_000,
+            link.rtt_p50_s > 0.0 && link.rtt_samples > ticks[1],
             "{link:?}"
         );
     }

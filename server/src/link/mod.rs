@@ -106,6 +106,8 @@ pub struct Shared {
     running: AtomicBool,
     /// Latched until ResetRig.
     faulted: AtomicBool,
+    /// A run or a reset waits for the session: the idle thread leaves it alone.
+    wanted: AtomicBool,
     stop: AtomicBool,
 }
 
@@ -129,8 +131,16 @@ impl Shared {
         }
     }
 
-    /// Takes the session out for a while (the idle thread or a run), waiting `timeout`
-    /// at most for whoever has it.
+    /// Takes the session for a run or a reset, ahead of the idle thread, waiting
+    /// `timeout` at most for whoever has it.
+    fn take_first(&self, timeout: Duration) -> Option<Session> {
+        self.wanted.store(true, Ordering::Release);
+        let session = self.take(timeout);
+        self.wanted.store(false, Ordering::Release);
+        session
+    }
+
+    /// Takes the session out for a while, waiting `timeout` at most for whoever has it.
     fn take(&self, timeout: Duration) -> Option<Session> {
         let deadline = Instant::now() + timeout;
         let mut slot = self.slot();
@@ -210,6 +220,7 @@ impl RigLink {
             returned: Condvar::new(),
             running: AtomicBool::new(false),
             faulted: AtomicBool::new(false),
+            wanted: AtomicBool::new(false),
             stop: AtomicBool::new(false),
         });
         let idle_shared = Arc::clone(&shared);
@@ -267,7 +278,7 @@ impl RigLink {
         }
         let mut session = self
             .shared
-            .take(self.config.connect_timeout() * 2)
+            .take_first(self.config.connect_timeout() * 2)
             .ok_or("its link is busy")?;
         let period_ns = (period_s * 1e9).round() as u32;
         if session.period_ns != period_ns || session.welcome.is_none() {
@@ -302,7 +313,7 @@ impl RigLink {
         if self.shared.running.load(Ordering::Acquire) {
             return Err("a run holds its link".into());
         }
-        let Some(mut session) = self.shared.take(self.config.connect_timeout() * 2) else {
+        let Some(mut session) = self.shared.take_first(self.config.connect_timeout() * 2) else {
             return Err("its link is busy".into());
         };
         let connected = session.welcome.is_some();
@@ -384,6 +395,10 @@ fn link_mode(mode: RemoteMode) -> LinkMode {
 fn idle_loop(shared: &Shared, connect_timeout: Duration) {
     let mut last_keepalive = Instant::now() - KEEPALIVE_EVERY;
     while !shared.stop.load(Ordering::Acquire) {
+        if shared.wanted.load(Ordering::Acquire) {
+            std::thread::sleep(IDLE_SLICE / 4);
+            continue;
+        }
         let Some(mut session) = shared.take(IDLE_SLICE) else {
             continue;
         };
