@@ -297,3 +297,65 @@ fn toml_rig() -> RigConfig {
         remote: None,
     }
 }
+
+/// A remote plant's ticks over loopback: COMMAND out, STATE in, stats and the link
+/// summary, for a lockstep and a rig-clocked rig. The rig and the link's idle thread are
+/// other threads; only the ticking thread is counted.
+#[test]
+fn ticks_of_a_remote_plant_allocate_nothing() {
+    use ckcm_plant_sim::rig::{RigOptions, RigServer};
+    use ckcm_server::config::{RemoteConfig, RemoteMode};
+    use ckcm_server::link::{LinkState, PlantChoice, RigLink, rig_engine};
+    for (mode, ticks) in [
+        (RemoteMode::Lockstep, 10_000u64),
+        (RemoteMode::RigClocked, 1_000),
+    ] {
+        let rig = RigServer::bind("127.0.0.1:0".parse().unwrap(), RigOptions::default())
+            .unwrap()
+            .spawn();
+        let remote = RemoteConfig {
+            address: rig.local_addr().to_string(),
+            mode,
+            max_missed_in_row: 1000,
+            connect_timeout_ms: 500,
+            lockstep_timeout_ms: 2000,
+            lockstep_retry_ms: 20,
+        };
+        let link = RigLink::start("noalloc", &remote, [100.0, 100.0]).unwrap();
+        let give_up = std::time::Instant::now() + std::time::Duration::from_secs(10);
+        while link.state() != LinkState::Connected {
+            assert!(std::time::Instant::now() < give_up, "{:?}", link.view());
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
+        let options = PaperOptions::default();
+        let plant = link.plant(options.period_s).unwrap();
+        let mut engine = rig_engine(
+            PlantChoice::Remote(plant),
+            SimConfig::default(),
+            &paper_controller(LawKind::Linear, &options),
+            TrajectorySpec::Paper,
+            RunLimits::unsaturated(ticks as f64 * options.period_s),
+        )
+        .expect("the rig starts");
+        let mut checksum = 0.0;
+        let ops = heap_operations(|| {
+            while let Some(sample) = engine.step() {
+                checksum += sample.link.map_or(0.0, |l| l.rig_time_s);
+                if sample.tick % 4096 == 0 {
+                    let summary = engine.plant().remote().unwrap().summary();
+                    checksum += summary.success_rate;
+                }
+            }
+        });
+        assert_eq!(
+            ops,
+            0,
+            "{mode:?}: {ops} heap operations in {} ticks",
+            engine.tick()
+        );
+        assert_eq!(engine.state(), EngineState::Finished, "{mode:?}");
+        assert!(checksum.is_finite());
+        drop(engine);
+        rig.stop();
+    }
+}
