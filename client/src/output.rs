@@ -117,6 +117,36 @@ pub fn rig_json(r: &pb::Rig) -> Value {
             "fault": l.fault,
         })),
         "lease": r.lease.as_ref().map(|l| json!({"lease_id": l.lease_id, "holder": l.holder, "timeout_s": l.timeout_s, "stale": l.stale, "taken_over_from": l.taken_over_from})),
+        "link": r.link.as_ref().map(|l| json!({
+            "address": l.address,
+            "mode": enum_name(l.mode, pb::LinkMode::as_str_name),
+            "state": enum_name(l.state, pb::LinkState::as_str_name),
+            "rig_time_s": l.rig_time_s,
+            "status_bits": l.status_bits,
+            "latch_reason": l.latch_reason,
+            "q_m": l.q_m,
+            "local_address": l.local_address,
+            "last_error": l.last_error,
+            "sessions": l.sessions,
+        })),
+    })
+}
+
+/// JSON of a run's link statistics.
+pub fn run_link_json(l: &pb::RunLink) -> Value {
+    json!({
+        "mode": enum_name(l.mode, pb::LinkMode::as_str_name),
+        "rtt_samples": l.rtt_samples, "rtt_p50_s": l.rtt_p50_s, "rtt_p99_s": l.rtt_p99_s, "rtt_max_s": l.rtt_max_s,
+        "states_received": l.states_received, "missing_states": l.missing_states, "lost": l.lost,
+        "duplicates": l.duplicates, "reordered": l.reordered,
+        "malformed": {
+            "size": l.malformed_size, "magic": l.malformed_magic, "version": l.malformed_version,
+            "crc": l.malformed_crc, "layout": l.malformed_layout, "stale": l.stale,
+        },
+        "rig_missed_total": l.rig_missed_total, "rig_late_total": l.rig_late_total,
+        "rig_malformed_total": l.rig_malformed_total,
+        "success_rate": l.success_rate, "resent_commands": l.resent_commands,
+        "local_address": l.local_address,
     })
 }
 
@@ -210,6 +240,7 @@ pub fn run_json(r: &pb::Run) -> Value {
         "saturated_ticks": r.saturated_ticks,
         "heartbeat_window_s": r.heartbeat_window_s,
         "lease_id": r.lease_id,
+        "link": r.link.as_ref().map(run_link_json),
     })
 }
 

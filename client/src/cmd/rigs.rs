@@ -20,10 +20,23 @@ fn rig_rows(rigs: &[pb::Rig]) -> String {
                 r.dof.to_string(),
                 j["state"].as_str().unwrap_or("").into(),
                 r.active_run_id.clone(),
+                j["link"]
+                    .as_object()
+                    .map(|l| {
+                        format!(
+                            "{} {}",
+                            l["state"].as_str().unwrap_or(""),
+                            l["address"].as_str().unwrap_or("")
+                        )
+                    })
+                    .unwrap_or_default(),
             ]
         })
         .collect();
-    output::table(&["RIG", "KIND", "DOF", "STATE", "ACTIVE RUN"], &rows)
+    output::table(
+        &["RIG", "KIND", "DOF", "STATE", "ACTIVE RUN", "LINK"],
+        &rows,
+    )
 }
 
 /// `ckcmctl rigs …`.

@@ -468,7 +468,9 @@ fn idle_loop(shared: &Shared, connect_timeout: Duration) {
     }
 }
 
-/// The engine's plant on any rig.
+/// The engine's plant on any rig. (Moved once, into the engine; unboxed so a tick
+/// reaches either plant without an indirection.)
+#[allow(clippy::large_enum_variant)]
 pub enum RigPlant {
     /// The in-process simulation.
     Simulated(SimulatedCkcm),
@@ -538,6 +540,7 @@ impl Plant<2> for RigPlant {
 
 /// The plant of a run: the simulation of `sim`, or the remote rig's (`remote`, whose
 /// START happens when the engine puts it at rest).
+#[allow(clippy::large_enum_variant)]
 pub enum PlantChoice {
     /// Simulate `sim` in the run thread.
     Simulated(SimConfig),

@@ -241,6 +241,8 @@ impl Session {
     }
 }
 
+// On the stack for one receive, never stored: boxing would allocate per datagram.
+#[allow(clippy::large_enum_variant)]
 enum Received {
     Message(Message, Instant),
     Dropped,
