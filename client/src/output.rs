@@ -206,6 +206,7 @@ pub fn run_json(r: &pb::Run) -> Value {
         "telemetry_dropped": r.telemetry_dropped,
         "recording_path": r.recording_path,
         "realtime_elevated": r.realtime_elevated,
+        "realtime_cpus": r.realtime_cpus,
         "halt": r.halt.as_ref().map(halt_json),
         "saturated_ticks": r.saturated_ticks,
         "heartbeat_window_s": r.heartbeat_window_s,

@@ -84,6 +84,14 @@ fn main() -> ExitCode {
         return ExitCode::from(EXIT_CONFIG);
     }
     init_tracing(config.server.log_format);
+    // Before the runtime's threads exist, so that their stacks are locked too.
+    lock_memory_if_asked(config.server.lock_memory);
+    tracing::info!(
+        realtime_priority = config.server.realtime_priority,
+        cpu_affinity = ?config.server.cpu_affinity,
+        memory_locked = ckcm_server::memory::is_locked(),
+        "real-time settings (what each REALTIME run got: GetRun realtime_elevated, realtime_cpus)"
+    );
     let runtime = match tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .thread_name("ckcm-io")
@@ -105,6 +113,20 @@ fn main() -> ExitCode {
             eprintln!("ckcmd: {e:#}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// `server.lock_memory`: locks every page, or warns once and goes on unlocked.
+fn lock_memory_if_asked(asked: bool) {
+    if !asked {
+        return;
+    }
+    match ckcm_server::memory::lock_all() {
+        Ok(()) => tracing::info!("memory locked (mlockall MCL_CURRENT | MCL_FUTURE)"),
+        Err(e) => tracing::warn!(
+            error = %e,
+            "server.lock_memory: cannot lock the daemon's memory; pages may be paged out under a run"
+        ),
     }
 }
 

@@ -16,6 +16,7 @@ mod errors;
 mod generated;
 mod memory;
 mod process;
+mod realtime;
 mod replay;
 mod requests;
 mod runs;

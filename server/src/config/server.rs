@@ -37,6 +37,12 @@ pub struct ServerConfig {
     /// SCHED_FIFO priority of REALTIME run threads (up to [`MAX_REALTIME_PRIORITY`]);
     /// 0 keeps normal scheduling.
     pub realtime_priority: u8,
+    /// CPUs the REALTIME run threads are pinned to (indices below the machine's CPU
+    /// count, no duplicates); empty leaves them where the scheduler puts them.
+    pub cpu_affinity: Vec<usize>,
+    /// `mlockall(MCL_CURRENT | MCL_FUTURE)` at start, so that no page of the daemon is
+    /// ever paged out under a run (needs CAP_IPC_LOCK or an unlimited RLIMIT_MEMLOCK).
+    pub lock_memory: bool,
     /// Largest request message any service decodes, bytes
     /// ([`MIN_MESSAGE_BYTES`] to [`MAX_MESSAGE_BYTES`]).
     pub max_message_bytes: usize,
@@ -106,6 +112,7 @@ impl ServerConfig {
                 short(self.live_history_s)
             ));
         }
+        validate_cpu_affinity(&self.cpu_affinity, machine_cpu_count(), errors);
         if self.realtime_priority > MAX_REALTIME_PRIORITY {
             errors.push(format!(
                 "server.realtime_priority: must be 0 (off) or a SCHED_FIFO priority 1-{MAX_REALTIME_PRIORITY}, got {}",
@@ -113,6 +120,43 @@ impl ServerConfig {
             ));
         }
     }
+}
+
+/// Records every entry of `server.cpu_affinity` that is not a CPU of a machine with
+/// `cpu_count` CPUs, or that repeats an earlier one.
+fn validate_cpu_affinity(cpus: &[usize], cpu_count: usize, errors: &mut Vec<String>) {
+    for (i, &cpu) in cpus.iter().enumerate() {
+        if cpu >= cpu_count {
+            errors.push(format!(
+                "server.cpu_affinity[{i}]: must be a CPU index below this machine's {cpu_count} CPUs (0-{}), got {cpu}",
+                cpu_count.saturating_sub(1)
+            ));
+        } else if let Some(first) = cpus[..i].iter().position(|&c| c == cpu) {
+            errors.push(format!(
+                "server.cpu_affinity[{i}]: must not repeat a CPU, got {cpu} again (also server.cpu_affinity[{first}])"
+            ));
+        }
+    }
+}
+
+/// CPUs of this machine: one past the highest index in /sys/devices/system/cpu/present
+/// (`0-3`, `0-3,8-11`), which counts CPUs that `isolcpus` keeps out of the process's
+/// default affinity (those are the ones a lab pins its runs to); where that file cannot
+/// be read, the CPUs the process may run on.
+pub(super) fn machine_cpu_count() -> usize {
+    std::fs::read_to_string("/sys/devices/system/cpu/present")
+        .ok()
+        .and_then(|text| highest_cpu(&text))
+        .map(|highest| highest + 1)
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from))
+}
+
+/// The highest CPU of a kernel CPU list such as `0-3,8-11`.
+fn highest_cpu(list: &str) -> Option<usize> {
+    list.trim()
+        .split(',')
+        .filter_map(|range| range.rsplit('-').next()?.trim().parse().ok())
+        .max()
 }
 
 #[cfg(test)]
@@ -249,5 +293,68 @@ mod tests {
         assert_eq!(json["server"]["listen"], "[::1]:6000");
         let back: DaemonConfig = serde_json::from_value(json).unwrap();
         assert_eq!(back, c);
+    }
+
+    #[test]
+    fn cpu_affinity_names_each_bad_entry_and_its_rule() {
+        let mut errors = Vec::new();
+        validate_cpu_affinity(&[0, 4, 2, 0, 2, 3], 4, &mut errors);
+        assert_eq!(
+            errors,
+            [
+                "server.cpu_affinity[1]: must be a CPU index below this machine's 4 CPUs (0-3), got 4",
+                "server.cpu_affinity[3]: must not repeat a CPU, got 0 again (also server.cpu_affinity[0])",
+                "server.cpu_affinity[4]: must not repeat a CPU, got 2 again (also server.cpu_affinity[2])",
+            ]
+        );
+        let mut errors = Vec::new();
+        validate_cpu_affinity(&[], 1, &mut errors);
+        validate_cpu_affinity(&[3, 0, 1], 4, &mut errors);
+        assert!(errors.is_empty(), "{errors:?}");
+    }
+
+    #[test]
+    fn cpu_affinity_and_lock_memory_load_validated_and_default_off() {
+        let c = load(None, &[], &Overrides::default()).unwrap();
+        assert!(c.server.cpu_affinity.is_empty());
+        assert!(!c.server.lock_memory);
+        let n = machine_cpu_count();
+        assert!(n >= 1);
+        let c = load(
+            Some(&format!(
+                "[server]\ncpu_affinity = [{}]\nlock_memory = true\n",
+                n - 1
+            )),
+            &[],
+            &Overrides::default(),
+        )
+        .unwrap();
+        assert_eq!(c.server.cpu_affinity, [n - 1]);
+        assert!(c.server.lock_memory);
+        let errors = errors_of(&format!("[server]\ncpu_affinity = [0, {n}, 0]\n"), &[]);
+        assert_eq!(
+            errors,
+            [
+                format!(
+                    "server.cpu_affinity[1]: must be a CPU index below this machine's {n} CPUs (0-{}), got {n}",
+                    n - 1
+                ),
+                "server.cpu_affinity[2]: must not repeat a CPU, got 0 again (also server.cpu_affinity[0])"
+                    .to_string(),
+            ]
+        );
+        let errors = errors_of("[server]\ncpu_affinity = [-1]\n", &[]);
+        assert!(errors[0].contains("cpu_affinity"), "{errors:?}");
+    }
+
+    #[test]
+    fn the_machine_cpu_count_comes_from_the_kernel_cpu_list() {
+        assert_eq!(highest_cpu("0-1\n"), Some(1));
+        assert_eq!(highest_cpu("0-3,8-11"), Some(11));
+        assert_eq!(highest_cpu("0"), Some(0));
+        assert_eq!(highest_cpu(""), None);
+        let present = std::fs::read_to_string("/sys/devices/system/cpu/present").unwrap();
+        assert_eq!(machine_cpu_count(), highest_cpu(&present).unwrap() + 1);
+        assert!(machine_cpu_count() >= std::thread::available_parallelism().unwrap().get());
     }
 }

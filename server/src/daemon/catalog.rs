@@ -60,6 +60,7 @@ pub(super) struct EndedRun {
     pub(super) heartbeat_window_s: Option<f64>,
     pub(super) lease_id: Option<String>,
     pub(super) realtime_elevated: bool,
+    pub(super) realtime_cpus: Vec<u32>,
     pub(super) telemetry_dropped: u64,
 }
 
@@ -127,6 +128,7 @@ impl EndedRun {
             heartbeat_window_s: None,
             lease_id: None,
             realtime_elevated: false,
+            realtime_cpus: Vec::new(),
             telemetry_dropped: 0,
         }
     }

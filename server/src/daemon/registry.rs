@@ -127,6 +127,7 @@ impl RunEntry {
             recording_bytes: file_bytes(&self.recording_path),
             started_unix_s: status.started_unix_s(),
             realtime_elevated: status.elevated(),
+            realtime_cpus: status.pinned_cpus().to_vec(),
             telemetry_dropped: self.handle.hub.dropped(),
             heartbeat_window_s: self.heartbeat.as_ref().map(|h| h.window().as_secs_f64()),
             ending: Ending::Ended(Box::new(end)),
@@ -397,6 +398,7 @@ impl Registry {
             recording_path: r.recording_path.clone(),
             started_unix_s: status.started_unix_s(),
             realtime_elevated: status.elevated(),
+            realtime_cpus: status.pinned_cpus().to_vec(),
             heartbeat_window_s: r.heartbeat.as_ref().map(|h| h.window().as_secs_f64()),
             lease_id: r.lease_id.clone(),
             ..base
@@ -435,6 +437,7 @@ fn base_view(
         recording_bytes: 0,
         started_unix_s: 0.0,
         realtime_elevated: false,
+        realtime_cpus: Vec::new(),
         heartbeat_window_s: None,
         lease_id: None,
     }
@@ -467,6 +470,7 @@ pub(super) fn ended_view(id: &str, r: &EndedRun, recording_path: PathBuf) -> Run
         recording_bytes: r.recording_bytes,
         started_unix_s: r.started_unix_s,
         realtime_elevated: r.realtime_elevated,
+        realtime_cpus: r.realtime_cpus.clone(),
         heartbeat_window_s: r.heartbeat_window_s,
         lease_id: r.lease_id.clone(),
         ..base_view(id, &r.rig_id, &r.controller_id, &r.spec, r.updates)

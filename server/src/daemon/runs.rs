@@ -278,7 +278,10 @@ impl Daemon {
             &run_id,
             plan.engine,
             plan.clock,
-            self.config.server.realtime_priority,
+            run::RealtimePolicy {
+                priority: self.config.server.realtime_priority,
+                cpus: self.config.server.cpu_affinity.clone(),
+            },
             writer,
             watchdogs,
             crate::telemetry::ring_ticks(self.config.server.live_history_s, period_s, total_ticks),

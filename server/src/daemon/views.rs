@@ -126,6 +126,8 @@ pub struct RunView {
     pub started_unix_s: f64,
     /// Whether the run thread runs with SCHED_FIFO priority.
     pub realtime_elevated: bool,
+    /// The CPUs the run thread is pinned to (empty: not pinned).
+    pub realtime_cpus: Vec<u32>,
     /// The heartbeat window, s (`None`: no heartbeat needed).
     pub heartbeat_window_s: Option<f64>,
     /// The lease it was started under.

@@ -15,6 +15,7 @@
 mod deadman;
 mod drain;
 mod pacing;
+mod realtime;
 mod status;
 
 use std::sync::Arc;
@@ -32,6 +33,7 @@ use ckcm_engine::{ExternalHalt, HaltRule, SimulatedEngine};
 pub use crate::outcome::{EndReason, EndRecord, TimingStats, describe_halt, end_reason};
 pub use deadman::Deadman;
 pub use drain::SampleSink;
+pub use realtime::{Achieved, RealtimePolicy};
 pub use status::{FinalReport, LiveSnapshot, RunStatus};
 
 /// How a run is paced.
@@ -197,7 +199,7 @@ pub fn spawn(
     run_id: &str,
     engine: SimulatedEngine,
     clock: ClockMode,
-    realtime_priority: u8,
+    realtime: RealtimePolicy,
     writer: impl SampleSink,
     watchdogs: Watchdogs,
     ring_capacity: usize,
@@ -214,22 +216,19 @@ pub fn spawn(
     let loop_queue = Arc::clone(&queue);
     let loop_events = Arc::clone(&events);
     let loop_span = span.clone();
-    // The loop thread says once it has tried SCHED_FIFO, so that the run StartRun
-    // returns already tells whether it got it (as GetRun does later).
+    // The loop thread says once it has tried SCHED_FIFO and pinning, so that the run
+    // StartRun returns already tells what it got (as GetRun does later).
     let (tried_tx, tried_rx) = std::sync::mpsc::sync_channel::<()>(1);
     std::thread::Builder::new()
         .name(format!("ckcm-run-{run_id}"))
         .spawn(move || {
             let _enter = loop_span.enter();
-            if clock == ClockMode::Realtime && realtime_priority > 0 {
-                match elevate(realtime_priority) {
-                    Ok(()) => loop_status.elevated.store(true, Ordering::Relaxed),
-                    Err(e) => tracing::warn!(
-                        priority = realtime_priority,
-                        error = %e,
-                        "cannot give the run thread SCHED_FIFO priority (needs CAP_SYS_NICE); it runs at normal priority and may miss deadlines under load"
-                    ),
-                }
+            if clock == ClockMode::Realtime {
+                let achieved = realtime.apply_to_current_thread();
+                loop_status
+                    .elevated
+                    .store(achieved.elevated, Ordering::Relaxed);
+                let _ = loop_status.pinned_cpus.set(achieved.pinned_cpus);
             }
             let _ = tried_tx.send(());
             tracing::info!(
@@ -273,22 +272,6 @@ pub fn spawn(
         status,
         hub,
     })
-}
-
-/// Gives the calling thread SCHED_FIFO priority `priority` (1-99), so that the
-/// scheduler runs it ahead of the daemon's other threads and the clients on the machine.
-fn elevate(priority: u8) -> Result<(), String> {
-    use thread_priority::{
-        RealtimeThreadSchedulePolicy, ThreadPriority, ThreadPriorityValue, ThreadSchedulePolicy,
-        set_thread_priority_and_policy, thread_native_id,
-    };
-    let value = ThreadPriorityValue::try_from(priority).map_err(|e| e.to_string())?;
-    set_thread_priority_and_policy(
-        thread_native_id(),
-        ThreadPriority::Crossplatform(value),
-        ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo),
-    )
-    .map_err(|e| format!("{e:?}"))
 }
 
 #[cfg(test)]

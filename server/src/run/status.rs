@@ -6,8 +6,8 @@
 //! start time's lock is taken once by the loop, before its first tick. The final report
 //! goes out through a `watch` channel, which handlers await.
 
-use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicU8, AtomicU64, Ordering};
+use std::sync::{Mutex, OnceLock};
 
 use tokio::sync::watch;
 
@@ -51,6 +51,8 @@ pub struct FinalReport {
 pub struct RunStatus {
     pub(super) started_unix_s: Mutex<f64>,
     pub(super) elevated: AtomicBool,
+    /// The CPUs the loop thread was pinned to (set once, before its first tick).
+    pub(super) pinned_cpus: OnceLock<Vec<u32>>,
     pub(super) ticks_done: AtomicU64,
     pub(super) loop_finished: AtomicBool,
     pub(super) live: Mutex<LiveSnapshot>,
@@ -68,6 +70,7 @@ impl RunStatus {
         RunStatus {
             started_unix_s: Mutex::new(0.0),
             elevated: AtomicBool::new(false),
+            pinned_cpus: OnceLock::new(),
             ticks_done: AtomicU64::new(0),
             loop_finished: AtomicBool::new(false),
             live: Mutex::new(LiveSnapshot {
@@ -92,6 +95,11 @@ impl RunStatus {
     /// Whether the run thread got SCHED_FIFO priority.
     pub fn elevated(&self) -> bool {
         self.elevated.load(Ordering::Relaxed)
+    }
+
+    /// The CPUs the run thread is pinned to (`server.cpu_affinity`); empty: not pinned.
+    pub fn pinned_cpus(&self) -> &[u32] {
+        self.pinned_cpus.get().map_or(&[], Vec::as_slice)
     }
 
     /// Ticks done so far.

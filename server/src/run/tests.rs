@@ -55,7 +55,16 @@ fn run_with(clock: ClockMode, duration_s: f64, sink: FailingSink) -> FinalReport
         ..PaperOptions::default()
     };
     let engine = paper_engine(LawKind::SynTdeNftsmc, &options).expect("paper setup");
-    let handle = spawn("t", engine, clock, 0, sink, Watchdogs::default(), 1024).expect("threads");
+    let handle = spawn(
+        "t",
+        engine,
+        clock,
+        RealtimePolicy::default(),
+        sink,
+        Watchdogs::default(),
+        1024,
+    )
+    .expect("threads");
     let deadline = Instant::now() + Duration::from_secs(60);
     loop {
         if let Some(end) = handle.status.ended() {

@@ -207,6 +207,7 @@ impl From<&RunView> for pb::Run {
             recording_path: r.recording_path.display().to_string(),
             started_unix_s: r.started_unix_s,
             realtime_elevated: r.realtime_elevated,
+            realtime_cpus: r.realtime_cpus.clone(),
             halt: r
                 .ended
                 .as_ref()
