@@ -1,0 +1,44 @@
+# ckcmd with ckcm-plant as its remote rig (`lab`, lockstep), from one image:
+#   docker build -f deploy/Dockerfile -t ckcm .
+#   export CKCM_OPERATOR_TOKEN=$(openssl rand -hex 32) CKCM_VIEWER_TOKEN=$(openssl rand -hex 32)
+#   docker compose -f deploy/compose.yaml up -d     (or docker-compose)
+#   ckcmctl --token "$CKCM_OPERATOR_TOKEN" paper --rig lab
+# The rig protocol's UDP port stays on the compose network; only gRPC is published, on
+# loopback (put TLS in front before publishing it further: docs/deployment.md).
+
+services:
+  ckcmd:
+    image: ${CKCM_IMAGE:-ckcm}
+    command: ["--config", "/etc/ckcm/ckcmd.compose.toml"]
+    entrypoint: ["ckcmd"]
+    environment:
+      CKCM_OPERATOR_TOKEN: ${CKCM_OPERATOR_TOKEN:?set CKCM_OPERATOR_TOKEN}
+      CKCM_VIEWER_TOKEN: ${CKCM_VIEWER_TOKEN:?set CKCM_VIEWER_TOKEN}
+    volumes:
+      - ./ckcmd.compose.toml:/etc/ckcm/ckcmd.compose.toml:ro
+      - ckcm-data:/var/lib/ckcm
+    ports:
+      - "127.0.0.1:50051:50051"
+    # SCHED_FIFO and mlockall for REALTIME runs (effective for the non-root user only
+    # where the runtime grants ambient capabilities; otherwise ckcmd warns once).
+    cap_add: [SYS_NICE, IPC_LOCK]
+    ulimits:
+      rtprio: 95
+      memlock: -1
+    depends_on: [plant]
+    stop_signal: SIGTERM
+    stop_grace_period: 30s
+    restart: unless-stopped
+
+  plant:
+    image: ${CKCM_IMAGE:-ckcm}
+    entrypoint: ["ckcm-plant", "--listen", "0.0.0.0:7700", "--mode", "lockstep"]
+    # No healthcheck: the image's probes ckcmd's gRPC, which this service does not serve.
+    healthcheck:
+      disable: true
+    expose: ["7700/udp"]
+    stop_signal: SIGTERM
+    restart: unless-stopped
+
+volumes:
+  ckcm-data:
