@@ -193,7 +193,7 @@ paper_start=$(date +%s)
 if out=$(ctl --token "$OPERATOR" paper --duration 2 2>&1); then
     if grep -q SYN-TDE-NFTSMC <<<"$out" || grep -qi nftsmc <<<"$out"; then
         pass "paper run (five laws, 2 s each, ACCELERATED) completed in $(($(date +%s) - paper_start)) s"
-        grep -iE 'linear|smc' <<<"$out" | head -8 | sed 's/^/        /'
+        head -9 <<<"$out" | sed 's/^/        /'
     else
         fail "paper printed no table: $out"
     fi
@@ -209,10 +209,14 @@ docker logs "$NAME" 2>&1 | grep -E 'real-time settings|memory locked|lock_memory
     | sed -E 's/^.*"fields":\{//; s/\},"target".*$//; s/^/        log: /' | head -4
 
 # A REALTIME run going when docker stop sends SIGTERM: it must end SHUTDOWN, recorded.
-ctlr=$(ctl --token "$OPERATOR" controllers create --law syn-tde-nftsmc 2>&1 | tail -1)
-run=$(ctl --token "$OPERATOR" runs start --controller "$ctlr" --clock realtime --duration 60 2>&1 | tail -1)
-running() { ctl --token "$VIEWER" --output json runs get "$run" | grep -q '"ticks_done": *[1-9]'; }
-wait_for 20 running || fail "run $run did not start ticking"
+# (No heartbeats are sent: the longest window keeps the run alive until the stop.)
+ctlr=$(ctl --token "$OPERATOR" controllers create --law syn-tde-nftsmc | awk 'NR==1{print $1}') \
+    || die "controllers create failed"
+run=$(ctl --token "$OPERATOR" runs start --controller "$ctlr" --clock realtime --duration 60 \
+    --heartbeat-window 60 2>/dev/null | awk 'NR==2{print $1}') || die "runs start failed"
+say "REALTIME run $run of $ctlr started"
+running() { ctl --token "$VIEWER" --output json runs get "$run" | grep -qE '"ticks_done": *[0-9]{4,}'; }
+wait_for 20 running || fail "run $run did not reach 1000 ticks within 20 s"
 say "REALTIME $run: $(ctl --token "$VIEWER" --output json runs get "$run" | grep -E '"realtime_(elevated|cpus)"' | tr -d ' \n')"
 stop_start=$(date +%s)
 docker stop -t 30 "$NAME" >/dev/null
