@@ -19,7 +19,7 @@ pub use safety::{ExternalHalt, Halt, HaltRule, SafetyLimits, TickValues};
 pub use sample::Sample;
 pub use simulated::{SetupError, SimulatedEngine, simulated_engine};
 
-use ckcm_control::{Controller, JointMeasurement, ValidationErrors, Vector};
+use ckcm_control::{ControlOutput, Controller, JointMeasurement, ValidationErrors, Vector};
 use ckcm_plant_sim::{Plant, PlantError, WorkspaceViolation};
 
 /// How long a run lasts and how hard the actuators may push.
@@ -211,6 +211,9 @@ pub struct Engine<const N: usize, P: Plant<N>, R: Reference<N>> {
     saturated_ticks: [u64; N],
     metrics: MetricsAccumulator<N>,
     state: EngineState,
+    /// The law's output of the last tick that had a new measurement: a tick whose remote
+    /// plant reports its state missing reuses it (see [`Engine::step_with`]).
+    last_output: Option<ControlOutput<N>>,
 }
 
 impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
@@ -257,6 +260,7 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
             saturated_ticks: [0; N],
             metrics: MetricsAccumulator::new(),
             state: EngineState::Running,
+            last_output: None,
         })
     }
 
@@ -286,7 +290,22 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
             q_dot: measured.q_dot,
         };
         let desired = self.reference.desired(t_s);
-        let out = self.controller.step(&measurement, &desired.joint);
+        // A tick without a new state from a remote rig reuses the last output: the law
+        // run on the old measurement again would see a joint at rest (a zero difference)
+        // and a TDE would take that for an acceleration. The next new state's interval
+        // (two periods or more on the rig's clock) keeps the difference right.
+        let state_missing = self.plant.link_tick().is_some_and(|l| l.state_missing);
+        let out = match self.last_output {
+            Some(last) if state_missing => last,
+            _ => match self.plant.sample_interval_s() {
+                Some(interval_s) => {
+                    self.controller
+                        .step_over(&measurement, &desired.joint, interval_s)
+                }
+                None => self.controller.step(&measurement, &desired.joint),
+            },
+        };
+        self.last_output = Some(out);
         let mut force = out
             .force
             .zip_map(&self.force_limit, |f, lim| f.clamp(-lim, lim));
@@ -533,6 +552,7 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
             saturated_ticks: self.saturated_ticks,
             metrics: self.metrics,
             state: self.state,
+            last_output: self.last_output,
         }
     }
 

@@ -121,4 +121,12 @@ pub trait Plant<const N: usize> {
     fn link_tick(&self) -> Option<LinkTick> {
         None
     }
+
+    /// The time between the measurement [`Plant::measure`] returns now and the one before,
+    /// on the plant's own clock, s; `None` where the plant moved by exactly the step the
+    /// engine passed (an in-process plant, a lockstep rig: the default). The engine gives
+    /// it to the laws (ckcm-control's `Controller::step_over`).
+    fn sample_interval_s(&self) -> Option<f64> {
+        None
+    }
 }

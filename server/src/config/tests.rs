@@ -106,7 +106,7 @@ fn bad_names_of_typed_values_are_listed_with_the_other_errors() {
         [
             "server.listen: must be an IP address and port such as 127.0.0.1:50051, got `127.0.0.1`",
             "server.log_format: unknown variant `xml`, expected `text` or `json`",
-            "rigs.sim0.kind: unknown variant `real`, expected `simulated`",
+            "rigs.sim0.kind: unknown variant `real`, expected `simulated` or `remote`",
             "rigs.sim0.safe_state.policy: unknown variant `brake`, expected `zero_force` or `hold`",
             "safety.lease_timeout_s: must be between 0.01 and 600 s, got 0",
             "rigs.sim0.safe_state.hold_s: must be between 0 and 60 s, got -1",

@@ -536,6 +536,10 @@ impl Plant<2> for RigPlant {
     fn link_tick(&self) -> Option<LinkTick> {
         delegate!(self, p => p.link_tick())
     }
+    #[inline]
+    fn sample_interval_s(&self) -> Option<f64> {
+        delegate!(self, p => p.sample_interval_s())
+    }
 }
 
 /// The plant of a run: the simulation of `sim`, or the remote rig's (`remote`, whose

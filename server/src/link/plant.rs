@@ -35,6 +35,9 @@ pub struct RemotePlant {
     tick: LinkTick,
     /// Arrival of the last used STATE minus the one before, ns (rig-clocked pacing).
     interarrival_ns: Option<u64>,
+    /// Rig time of the used STATE minus the one before, ns (rig-clocked; the TDE laws'
+    /// interval). Integer ns from the rig's own clock: never a cross-host difference.
+    sample_interval_ns: Option<u64>,
     stats: LinkStats,
     time_s: f64,
     /// Set when the link or the rig ended the run: the rig is FAULTED until ResetRig.
@@ -73,6 +76,7 @@ impl RemotePlant {
                 rig_time_s: f64::NAN,
             },
             interarrival_ns: None,
+            sample_interval_ns: None,
             stats: LinkStats::new(mode),
             time_s: 0.0,
             failed: false,
@@ -160,6 +164,8 @@ impl RemotePlant {
             self.stats.lost += state.sequence - self.last.sequence - 1;
         }
         self.interarrival_ns = Some(at.saturating_duration_since(self.wait_from).as_nanos() as u64);
+        self.sample_interval_ns = (self.rig_clocked() && self.stats.states_received > 1)
+            .then(|| state.rig_time_ns.saturating_sub(self.last.rig_time_ns));
         self.wait_from = at;
         self.missing_in_row = 0;
         self.last = state;
@@ -232,6 +238,7 @@ impl RemotePlant {
         self.missing_in_row += 1;
         self.wait_from = ended;
         self.interarrival_ns = None;
+        self.sample_interval_ns = None;
         self.tick.state_missing = true;
         self.tick.rtt_s = f64::NAN;
         if self.missing_in_row >= u32::from(self.timeouts.max_missed) {
@@ -365,6 +372,12 @@ impl Plant<2> for RemotePlant {
 
     fn link_tick(&self) -> Option<LinkTick> {
         Some(self.tick)
+    }
+
+    /// Rig-clocked: the rig's own period between the used STATE and the one before (a
+    /// lost STATE makes it two); lockstep: `None`, the rig moved by exactly the step.
+    fn sample_interval_s(&self) -> Option<f64> {
+        self.sample_interval_ns.map(|ns| ns as f64 * 1e-9)
     }
 }
 

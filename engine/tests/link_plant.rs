@@ -1,0 +1,185 @@
+//! The engine on a plant behind a link (as a rig-clocked remote rig is): a tick whose state
+//! is missing reuses the last output instead of running the law on a stale measurement,
+//! and the plant's own sample interval reaches the laws (`Controller::step_over`).
+
+use ckcm_control::{Controller, ControllerConfig, LawKind, Vector};
+use ckcm_engine::{Engine, EngineState, PlanarReference, RunLimits, Sample};
+use ckcm_plant_sim::{
+    Kinematics, LegLimits, LinkTick, Measurement, Plant, PlantError, SimConfig, SimulatedCkcm,
+    Trajectory, TrajectorySpec,
+};
+
+/// The simulation seen through a link: every `lose_every`-th measurement does not arrive
+/// (the last one is returned again, flagged missing unless `hide_missing`), and each new
+/// one comes with its interval on the plant's clock when `report_interval` is set.
+struct Linked {
+    sim: SimulatedCkcm,
+    lose_every: u64,
+    report_interval: bool,
+    hide_missing: bool,
+    measurements: u64,
+    last: Option<(Measurement<2>, f64)>,
+    interval_s: Option<f64>,
+    missing: bool,
+}
+
+impl Linked {
+    fn new(lose_every: u64, report_interval: bool) -> Self {
+        Linked {
+            sim: SimulatedCkcm::new(SimConfig::default()).unwrap(),
+            lose_every,
+            report_interval,
+            hide_missing: false,
+            measurements: 0,
+            last: None,
+            interval_s: None,
+            missing: false,
+        }
+    }
+}
+
+impl Plant<2> for Linked {
+    fn start_at_rest(&mut self, q: &Vector<2>) -> Result<(), PlantError> {
+        self.sim.start_at_rest(q)
+    }
+    fn apply_force(&mut self, force: &Vector<2>) {
+        self.sim.apply_force(force);
+    }
+    fn advance(&mut self, dt_s: f64) -> Result<(), PlantError> {
+        self.sim.advance(dt_s)
+    }
+    fn measure(&mut self) -> Measurement<2> {
+        self.measurements += 1;
+        let now = self.sim.time_s();
+        self.missing =
+            self.lose_every > 0 && self.measurements % self.lose_every == 0 && self.last.is_some();
+        if self.missing {
+            return self.last.unwrap().0;
+        }
+        let m = self.sim.measure();
+        self.interval_s = self
+            .last
+            .filter(|_| self.report_interval)
+            .map(|(_, then)| now - then);
+        self.last = Some((m, now));
+        m
+    }
+    fn measures_velocity(&self) -> bool {
+        self.sim.measures_velocity()
+    }
+    fn lumped_dynamics(&self, mbar: &Vector<2>) -> Option<Vector<2>> {
+        self.sim.lumped_dynamics(mbar)
+    }
+    fn time_s(&self) -> f64 {
+        self.sim.time_s()
+    }
+    fn link_tick(&self) -> Option<LinkTick> {
+        Some(LinkTick {
+            rtt_s: f64::NAN,
+            state_missing: self.missing && !self.hide_missing,
+            rig_time_s: self.last.map_or(f64::NAN, |(_, t)| t),
+        })
+    }
+    fn sample_interval_s(&self) -> Option<f64> {
+        self.interval_s
+    }
+}
+
+fn run<P: Plant<2>>(plant: P, kind: LawKind) -> Vec<Sample<2>> {
+    let reference = PlanarReference {
+        trajectory: Trajectory::new(TrajectorySpec::Paper).unwrap(),
+        kinematics: Kinematics::new(0.74, LegLimits::default()),
+    };
+    let mut engine = Engine::new(
+        plant,
+        Controller::<2>::new(&ControllerConfig::paper(kind, 2)).unwrap(),
+        reference,
+        RunLimits::unsaturated(2.0),
+    )
+    .unwrap();
+    let mut samples = Vec::new();
+    assert_eq!(
+        engine.run_to_end(|s| samples.push(*s)),
+        EngineState::Finished
+    );
+    samples
+}
+
+/// The worst max_i |H_i − Ĥ_i| on the ticks around a lost state (the tick of the loss
+/// and the two after it; past the first 0.1 s), N.
+fn estimation_error_around_losses(samples: &[Sample<2>]) -> f64 {
+    (100..samples.len())
+        .filter(|&k| (k % 7) < 3)
+        .filter_map(|k| samples[k].estimation_error)
+        .map(|e| e.abs().max())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn an_interval_of_exactly_the_period_gives_the_plain_run_bit_for_bit() {
+    for kind in [LawKind::TdeLinear, LawKind::SynTdeNftsmc] {
+        let plain = run(SimulatedCkcm::new(SimConfig::default()).unwrap(), kind);
+        let linked = run(Linked::new(0, true), kind);
+        assert_eq!(plain.len(), linked.len());
+        for (a, b) in plain.iter().zip(&linked) {
+            // Every interval is k·L − (k−1)·L in floating point: at most an ulp or two
+            // from L, so compare the forces to 1e-9 N rather than bit for bit...
+            assert!((a.force - b.force).abs().max() < 1e-9, "tick {}", a.tick);
+        }
+    }
+    // ...and bit for bit where the interval is not reported (a lockstep rig).
+    let plain = run(
+        SimulatedCkcm::new(SimConfig::default()).unwrap(),
+        LawKind::SynTdeNftsmc,
+    );
+    let linked = run(Linked::new(0, false), LawKind::SynTdeNftsmc);
+    for (a, b) in plain.iter().zip(&linked) {
+        assert_eq!(a.force, b.force, "tick {}", a.tick);
+        assert_eq!(a.h_hat, b.h_hat, "tick {}", a.tick);
+    }
+}
+
+#[test]
+fn a_missing_state_reuses_the_last_output_and_the_next_state_spans_two_periods() {
+    let samples = run(Linked::new(7, true), LawKind::SynTdeNftsmc);
+    let mut missing = 0;
+    for pair in samples.windows(2) {
+        let (before, tick) = (&pair[0], &pair[1]);
+        if tick.link.unwrap().state_missing {
+            missing += 1;
+            assert_eq!(tick.force, before.force, "tick {}", tick.tick);
+            assert_eq!(tick.h_hat, before.h_hat, "tick {}", tick.tick);
+            assert_eq!(tick.s, before.s, "tick {}", tick.tick);
+        }
+    }
+    assert_eq!(missing, samples.len() / 7);
+    let lossless =
+        estimation_error_around_losses(&run(Linked::new(0, true), LawKind::SynTdeNftsmc));
+    let lossy = estimation_error_around_losses(&samples);
+    // The law run again on the stale state (what a missing state must not do): it sees
+    // a joint at rest, and the TDE takes the jump for an acceleration.
+    let mut stale = Linked::new(7, true);
+    stale.hide_missing = true;
+    let stale = estimation_error_around_losses(&run(stale, LawKind::SynTdeNftsmc));
+    // Without the interval (the law assumes L across a gap of 2L).
+    let without =
+        estimation_error_around_losses(&run(Linked::new(7, false), LawKind::SynTdeNftsmc));
+    println!(
+        "worst |H − Ĥ| around losses, 2 s Syn-TDE-NFTSMC: lossless {lossless:.4} N; 1 state in 7 lost: {lossy:.4} N \
+         (reuse + the plant's interval), {without:.4} N (reuse, L assumed), {stale:.4} N (law re-run on the stale state)"
+    );
+    // Deterministic (the simulation is seeded): measured 2.05 N lossless, 2.11 N with
+    // reuse and the interval, 3.41 N assuming L, 2.51 N re-running the law.
+    assert!(
+        lossy < 1.1 * lossless,
+        "lossy {lossy} N vs lossless {lossless} N"
+    );
+    assert!(
+        without > 1.3 * lossy,
+        "without the interval {without} N vs {lossy} N"
+    );
+    assert!(
+        stale > 1.1 * lossy,
+        "re-run on the stale state {stale} N vs {lossy} N"
+    );
+}
