@@ -222,6 +222,8 @@ proptest! {
         let n = encode(&message, 77, dof, &mut buf);
         let mut d = buf[..n].to_vec();
         for (at, x) in flips { d[at % n] ^= x; }
+        // Two flips of one byte by the same mask cancel: that datagram is the valid one.
+        prop_assume!(d[..] != buf[..n]);
         prop_assert!(decode(&d).is_err());
     }
 

@@ -51,6 +51,21 @@ impl Relay {
         toward_client: Impairment,
         seed: u64,
     ) -> io::Result<Relay> {
+        Self::start_at_priority(listen, upstream, toward_upstream, toward_client, seed, 0)
+    }
+
+    /// As [`Relay::start`], each direction's thread at SCHED_FIFO `priority` (0: normal
+    /// scheduling; a refusal is logged and the relay runs on): a relay that is not
+    /// scheduled for a few ms delays the link by as much, which a 1 kHz test must not
+    /// blame on the daemon or the rig.
+    pub fn start_at_priority(
+        listen: SocketAddr,
+        upstream: SocketAddr,
+        toward_upstream: Impairment,
+        toward_client: Impairment,
+        seed: u64,
+        priority: u8,
+    ) -> io::Result<Relay> {
         for (name, imp) in [
             ("toward_upstream", toward_upstream),
             ("toward_client", toward_client),
@@ -89,7 +104,14 @@ impl Relay {
             threads.push(
                 std::thread::Builder::new()
                     .name(name.into())
-                    .spawn(move || direction.run(&shared))?,
+                    .spawn(move || {
+                        if priority > 0
+                            && let Err(e) = ckcm_plant_sim::rig::elevate_current_thread(priority)
+                        {
+                            eprintln!("relay thread at normal priority (SCHED_FIFO {priority} refused: {e})");
+                        }
+                        direction.run(&shared)
+                    })?,
             );
         }
         Ok(Relay {

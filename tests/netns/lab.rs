@@ -108,6 +108,16 @@ pub struct Lab {
     pub netem: bool,
     _links: Vec<Link>,
     _namespaces: (NetNs, NetNs),
+    /// Last: released after everything above is gone.
+    _one_lab_at_a_time: std::sync::MutexGuard<'static, ()>,
+}
+
+/// One lab at a time: a 1 kHz lab (rig, relay and run thread each spinning the last
+/// 200 µs of their waits) takes most of a core, and three at once on a 2-core machine
+/// starve each other into real link losses.
+fn one_lab_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    static LAB: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    LAB.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
 impl Lab {
@@ -118,6 +128,7 @@ impl Lab {
         plant_args: &[&str],
         max_missed: u16,
     ) -> Option<Lab> {
+        let exclusive = one_lab_at_a_time();
         let d = match NetNs::new("d") {
             Ok(ns) => ns,
             Err(e) => {
@@ -220,6 +231,7 @@ impl Lab {
             netem,
             _links: links,
             _namespaces: (d, r),
+            _one_lab_at_a_time: exclusive,
         })
     }
 }

@@ -83,7 +83,13 @@ async fn an_impaired_link_at_1_khz_for_20_s_completes_with_the_misses_the_rig_sa
     wait_link(&lab.channel, pb::LinkState::Connected).await;
     let run = realtime_run(&lab.channel, 20.0).await;
     let end = wait_end(&lab.channel, &run.id).await;
-    assert_eq!(end.end_reason(), pb::EndReason::Completed, "{}", end.fault);
+    assert_eq!(
+        end.end_reason(),
+        pb::EndReason::Completed,
+        "{}; run {end:?}; rig's log {:?}",
+        end.fault,
+        lab.plant.log
+    );
     let stats = end.link.expect("link statistics");
     let counters = lab.plant.terminate();
     let rig_missed = counters["missed_total"]

@@ -44,8 +44,9 @@ async fn a_rig_clocked_realtime_run_completes_with_its_link_statistics() {
     );
     assert!(link.rig_missed_total >= link.missing_states, "{link:?}");
     let timing = end.timing.unwrap();
+    // Each tick either used a new STATE (an inter-arrival, its period error) or had none.
     assert!(
-        timing.samples >= 1_900,
+        timing.samples + timing.missed_ticks >= 1_995,
         "the rig's inter-arrivals are the period errors: {timing:?}"
     );
     // Every sample carries both clocks; the rig's advances by about a period a tick.
@@ -53,7 +54,8 @@ async fn a_rig_clocked_realtime_run_completes_with_its_link_statistics() {
     assert_eq!(samples.len(), 2_000);
     assert!(samples.iter().all(|s| s.rig_time_s.is_some()));
     let span = samples[1_999].rig_time_s.unwrap() - samples[0].rig_time_s.unwrap();
-    assert!((span - 1.999).abs() < 0.05, "rig time span {span} s");
+    // A tick without a new STATE waited 1.5 periods, so the rig's clock may run ahead.
+    assert!((span / 1.999 - 1.0).abs() < 0.1, "rig time span {span} s");
     let missing = samples.iter().filter(|s| s.state_missing).count() as u64;
     assert_eq!(
         missing, link.missing_states,

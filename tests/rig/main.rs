@@ -26,9 +26,14 @@ fn exclusive() -> std::sync::MutexGuard<'static, ()> {
         .unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
-/// A rig served on loopback with the default (Table 1) plant, both modes.
+/// A rig served on loopback with the default (Table 1) plant, both modes, its thread
+/// SCHED_FIFO where permitted (a rig counts the periods it is not scheduled in as misses;
+/// the daemon's run thread is SCHED_FIFO too).
 fn rig() -> RigHandle {
-    rig_with(RigOptions::default())
+    rig_with(RigOptions {
+        realtime_priority: 70,
+        ..RigOptions::default()
+    })
 }
 
 fn rig_with(options: RigOptions) -> RigHandle {

@@ -82,6 +82,10 @@ struct Args {
     /// Press the e-stop this many s after the first START.
     #[arg(long, allow_negative_numbers = true)]
     estop_after_s: Option<f64>,
+    /// SCHED_FIFO priority of the rig's thread, 1-99 (0: normal scheduling; a refusal
+    /// is warned about and the rig runs on).
+    #[arg(long, default_value_t = 0)]
+    realtime_priority: u8,
 }
 
 /// A usage error: the flag and the rule it breaks.
@@ -197,6 +201,13 @@ fn options(args: &Args) -> Result<RigOptions, Usage> {
         crash_after: seconds("crash-after-s", args.crash_after_s)?,
         estop_after: seconds("estop-after-s", args.estop_after_s)?,
     };
+    if args.realtime_priority > 99 {
+        return Err(Usage(format!(
+            "--realtime-priority: must be 0 (normal scheduling) or 1-99, got {}",
+            args.realtime_priority
+        )));
+    }
+    options.realtime_priority = args.realtime_priority;
     Ok(options)
 }
 

@@ -17,7 +17,7 @@ use std::time::Duration;
 
 pub use ckcm_rig_protocol::{LatchReason, Mode};
 pub use impair::{DELAY_LINE_CAPACITY, DelayLine, ImpairCounters, Impairment, SLOT_BYTES};
-pub use serve::Waiter;
+pub use serve::{Waiter, elevate_current_thread};
 
 use crate::sim::SimConfig;
 
@@ -107,6 +107,10 @@ pub struct RigOptions {
     pub session_timeout: Duration,
     /// No COMMAND for this long while ACTIVE in lockstep latches (reason 1).
     pub lockstep_liveness: Duration,
+    /// SCHED_FIFO priority (1-99) of the serving thread; 0 (the default) keeps normal
+    /// scheduling. A rig-clocked rig counts the periods it was not scheduled in as
+    /// misses (as a real one would), so on a busy machine a stand-in rig needs it.
+    pub realtime_priority: u8,
 }
 
 impl Default for RigOptions {
@@ -120,6 +124,7 @@ impl Default for RigOptions {
             faults: FaultPlan::default(),
             session_timeout: Duration::from_secs(1),
             lockstep_liveness: Duration::from_secs(2),
+            realtime_priority: 0,
         }
     }
 }

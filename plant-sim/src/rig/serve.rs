@@ -13,19 +13,20 @@ use super::machine::Machine;
 use super::{RigCounters, RigEvent, RigOptions, Shared};
 
 /// The last part of a wait spent spinning on a non-blocking socket rather than asleep,
-/// so a period boundary is met within microseconds.
-pub const SPIN: Duration = Duration::from_micros(200);
+/// so a period boundary is met within microseconds: poll(2)'s timer wakes a normal
+/// thread up to its 50 µs timer slack late. (Longer spins cost more than they buy: on
+/// 2 cores a rig, a relay and a daemon spinning 200 µs each starved the kernel's packet
+/// processing.)
+pub const SPIN: Duration = Duration::from_micros(60);
 /// Longest sleep, so a stop request is seen promptly.
 const MAX_WAIT: Duration = Duration::from_millis(10);
 
-/// The sleep slice of a precise wait: the socket is polled at least this often.
-const SLICE: Duration = Duration::from_micros(100);
-
 /// Waits on a socket until `wake`, one datagram at most per call. A socket read timeout
 /// is counted in scheduler ticks (4 ms at HZ = 250), so a wait with a precise end (a
-/// period boundary, a delay-line release) sleeps in [`SLICE`]s with `nanosleep` between
-/// non-blocking reads and spins the last [`SPIN`]; a wait without one (lockstep, no
-/// session) blocks in the read so that a datagram wakes it at once.
+/// period boundary, a delay-line release) blocks in `poll(2)`, whose timeout is a
+/// nanosecond high-resolution timer and which a datagram ends at once, until [`SPIN`]
+/// before `wake`, then spins on non-blocking reads (a timer may wake ~50 µs late); a wait
+/// without one (lockstep, no session) blocks in the read.
 pub struct Waiter {
     nonblocking: bool,
 }
@@ -79,13 +80,42 @@ impl Waiter {
                 let sleep = left.saturating_sub(SPIN);
                 if sleep.is_zero() {
                     std::hint::spin_loop();
-                } else {
-                    std::thread::sleep(sleep.min(SLICE));
+                    return None;
                 }
-                None
+                let timeout = rustix::event::Timespec {
+                    tv_sec: sleep.as_secs() as i64,
+                    tv_nsec: i64::from(sleep.subsec_nanos()),
+                };
+                let mut fds = [rustix::event::PollFd::new(
+                    socket,
+                    rustix::event::PollFlags::IN,
+                )];
+                // Woken by a datagram: read it now rather than on the next call.
+                match rustix::event::poll(&mut fds, Some(&timeout)) {
+                    Ok(n) if n > 0 => socket.recv_from(buf).ok(),
+                    _ => None,
+                }
             }
         }
     }
+}
+
+/// Gives the calling thread SCHED_FIFO priority `priority` (1-99).
+///
+/// # Errors
+/// The priority is out of range, or the kernel refused (no CAP_SYS_NICE, RLIMIT_RTPRIO).
+pub fn elevate_current_thread(priority: u8) -> Result<(), String> {
+    use thread_priority::{
+        RealtimeThreadSchedulePolicy, ThreadPriority, ThreadPriorityValue, ThreadSchedulePolicy,
+        set_thread_priority_and_policy, thread_native_id,
+    };
+    let value = ThreadPriorityValue::try_from(priority).map_err(|e| e.to_string())?;
+    set_thread_priority_and_policy(
+        thread_native_id(),
+        ThreadPriority::Crossplatform(value),
+        ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo),
+    )
+    .map_err(|e| format!("{e:?}"))
 }
 
 /// Serves until the handle asks to stop, or the injected crash; the final counters.
@@ -95,6 +125,11 @@ pub(super) fn serve(
     events: Option<SyncSender<RigEvent>>,
     shared: Arc<Shared>,
 ) -> RigCounters {
+    if options.realtime_priority > 0 {
+        if let Err(e) = elevate_current_thread(options.realtime_priority) {
+            tracing::warn!(priority = options.realtime_priority, error = %e, "cannot run the rig at SCHED_FIFO; it runs at normal priority and may miss periods under load");
+        }
+    }
     let start = Instant::now();
     let Ok(mut rig) = Machine::new(options, events, start) else {
         // bind() validated the options, so this cannot happen.

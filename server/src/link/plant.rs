@@ -44,6 +44,8 @@ pub struct RemotePlant {
     failed: bool,
     /// The session's drop counts when the run began (the run reports its own).
     malformed_at_start: crate::outcome::MalformedCounts,
+    /// Rig-clocked: START again at this q0 in the first `advance` (see `start_at_rest`).
+    restart_q0: Option<[f64; MAX_DOF]>,
 }
 
 impl RemotePlant {
@@ -81,6 +83,7 @@ impl RemotePlant {
             time_s: 0.0,
             failed: false,
             malformed_at_start,
+            restart_q0: None,
         }
     }
 
@@ -286,14 +289,10 @@ impl RemotePlant {
             self.stats.resent_commands += 1;
         }
     }
-}
 
-impl Plant<2> for RemotePlant {
-    /// START at `q` and STATE 0 with ACTIVE, START resent every retry, within the
+    /// START at `q0` and STATE 0 with ACTIVE, START resent every retry, within the
     /// lockstep timeout.
-    fn start_at_rest(&mut self, q: &SVector<f64, 2>) -> Result<(), PlantError> {
-        let mut q0 = [0.0; MAX_DOF];
-        q0[..DOF].copy_from_slice(q.as_slice());
+    fn start(&mut self, q0: [f64; MAX_DOF]) -> Result<(), PlantError> {
         let timeouts = self.timeouts;
         let give_up = Instant::now() + timeouts.lockstep_timeout;
         loop {
@@ -312,6 +311,7 @@ impl Plant<2> for RemotePlant {
                 if state.status.has(Status::ACTIVE) {
                     self.wait_from = at;
                     self.take_state(state, at, NO_SEQUENCE);
+                    self.sample_interval_ns = None;
                     self.stats.lost = 0;
                     self.time_s = 0.0;
                     return self.check_status(&state);
@@ -323,6 +323,29 @@ impl Plant<2> for RemotePlant {
                 });
             }
         }
+    }
+}
+
+impl Plant<2> for RemotePlant {
+    /// START and STATE 0 (a rig that cannot start fails StartRun here). A rig-clocked
+    /// rig is then stopped again and started for real by the run thread's first
+    /// `advance`: between here and the first tick (recording created, threads started)
+    /// more than N periods may pass, which a started rig counts as misses and latches on.
+    fn start_at_rest(&mut self, q: &SVector<f64, 2>) -> Result<(), PlantError> {
+        let mut q0 = [0.0; MAX_DOF];
+        q0[..DOF].copy_from_slice(q.as_slice());
+        self.start(q0)?;
+        if self.rig_clocked() {
+            let timeouts = self.timeouts;
+            if stop_rig(self.session(), &timeouts).is_none() {
+                self.failed = true;
+                return Err(PlantError::RigStart {
+                    reason: "no STATE (IDLE) within lockstep_timeout_ms of STOP after START",
+                });
+            }
+            self.restart_q0 = Some(q0);
+        }
+        Ok(())
     }
 
     fn apply_force(&mut self, force: &SVector<f64, 2>) {
@@ -337,6 +360,11 @@ impl Plant<2> for RemotePlant {
             return Err(PlantError::NonFinite {
                 time_s: self.time_s,
             });
+        }
+        // The rig-clocked START for real, in the run thread (see `start_at_rest`); the
+        // first tick's command answers its STATE 0.
+        if let Some(q0) = self.restart_q0.take() {
+            self.start(q0)?;
         }
         let result = match self.rig_clocked() {
             true => self.advance_rig_clocked(),
@@ -388,26 +416,30 @@ impl Drop for RemotePlant {
         let Some(mut session) = self.session.take() else {
             return;
         };
-        let give_up = Instant::now() + self.timeouts.lockstep_timeout;
-        let mut last = None;
-        'stop: loop {
-            let stamp = session.stamp();
-            session.send(&Message::Stop(stamp));
-            let retry = (Instant::now() + self.timeouts.lockstep_retry).min(give_up);
-            while let Some((message, _)) = session.recv_until(retry) {
-                if let Message::State(s) = message
-                    && !s.status.has(Status::ACTIVE)
-                {
-                    last = Some(s);
-                    break 'stop;
-                }
-            }
-            if Instant::now() >= give_up {
-                break;
-            }
-        }
+        let last = stop_rig(&mut session, &self.timeouts);
         while session.try_recv().is_some() {}
         super::give_back(&self.shared, session, last, self.failed);
+    }
+}
+
+/// STOP, sent again every retry, until a STATE with ACTIVE clear (returned) or the
+/// timeout (`None`).
+fn stop_rig(session: &mut Session, timeouts: &Timeouts) -> Option<State> {
+    let give_up = Instant::now() + timeouts.lockstep_timeout;
+    loop {
+        let stamp = session.stamp();
+        session.send(&Message::Stop(stamp));
+        let retry = (Instant::now() + timeouts.lockstep_retry).min(give_up);
+        while let Some((message, _)) = session.recv_until(retry) {
+            if let Message::State(s) = message
+                && !s.status.has(Status::ACTIVE)
+            {
+                return Some(s);
+            }
+        }
+        if Instant::now() >= give_up {
+            return None;
+        }
     }
 }
 

@@ -71,6 +71,8 @@ impl Session {
             SocketAddr::V6(_) => (std::net::Ipv6Addr::UNSPECIFIED, 0).into(),
         };
         socket.bind(&local.into())?;
+        // Every read is non-blocking; waits are poll(2)'s (see `recv_until`).
+        socket.set_nonblocking(true)?;
         let mut force_limit = [0.0; MAX_DOF];
         force_limit[..DOF].copy_from_slice(&force_limit_n);
         Ok(Session {
@@ -117,38 +119,49 @@ impl Session {
 
     /// The next valid datagram of this session, waiting until `deadline` at most; every
     /// datagram dropped on the way is counted. Returns it with its arrival.
+    ///
+    /// The wait is `poll(2)` with a nanosecond timeout (a high-resolution timer, woken at
+    /// once by a datagram), not a socket read timeout: the kernel counts those in
+    /// scheduler ticks (4 ms at HZ = 250), which would make the rig-clocked 1.5-period
+    /// deadline up to 4 ms late.
     pub fn recv_until(&mut self, deadline: Instant) -> Option<(Message, Instant)> {
         loop {
+            match self.receive_one() {
+                Received::Message(m, at) => return Some((m, at)),
+                Received::Dropped => continue,
+                Received::Nothing => {}
+            }
             let now = Instant::now();
             if now >= deadline {
                 return None;
             }
-            let wait = (deadline - now).max(Duration::from_micros(1));
-            if self.socket.set_read_timeout(Some(wait)).is_err() {
-                return None;
-            }
-            match self.receive_one() {
-                Received::Message(m, at) => return Some((m, at)),
-                Received::Dropped => continue,
-                Received::Nothing => return None,
+            let wait = deadline - now;
+            let timeout = rustix::event::Timespec {
+                tv_sec: wait.as_secs() as i64,
+                tv_nsec: i64::from(wait.subsec_nanos()),
+            };
+            let mut fds = [rustix::event::PollFd::new(
+                &self.socket,
+                rustix::event::PollFlags::IN,
+            )];
+            match rustix::event::poll(&mut fds, Some(&timeout)) {
+                Ok(0) => return None,
+                // Readable, or interrupted by a signal: read again (and wait the rest).
+                Ok(_) | Err(rustix::io::Errno::INTR) => continue,
+                Err(_) => return None,
             }
         }
     }
 
     /// The next valid datagram already queued, without waiting.
     pub fn try_recv(&mut self) -> Option<(Message, Instant)> {
-        if self.socket.set_nonblocking(true).is_err() {
-            return None;
-        }
-        let got = loop {
+        loop {
             match self.receive_one() {
-                Received::Message(m, at) => break Some((m, at)),
+                Received::Message(m, at) => return Some((m, at)),
                 Received::Dropped => continue,
-                Received::Nothing => break None,
+                Received::Nothing => return None,
             }
-        };
-        let _ = self.socket.set_nonblocking(false);
-        got
+        }
     }
 
     fn receive_one(&mut self) -> Received {

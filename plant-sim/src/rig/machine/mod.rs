@@ -207,17 +207,25 @@ impl Machine {
         Status(bits)
     }
 
-    /// Builds, keeps and sends the next STATE.
+    /// Builds, keeps and sends the next STATE, sampled now.
     fn send_state(&mut self, now: Instant, out: &mut DelayLine) {
+        self.send_state_sampled(now, now, out);
+    }
+
+    /// Builds, keeps and sends the next STATE, its plant sampled at `sampled` (a period
+    /// boundary the loop may have woken a little after: the rig time is the boundary's,
+    /// so a daemon's Δ rig time is the simulated plant's step, not the loop's jitter).
+    fn send_state_sampled(&mut self, now: Instant, sampled: Instant, out: &mut DelayLine) {
         let Some(session) = self.session else {
             return;
         };
         let mut force = [0.0; MAX_DOF];
         force[..2].copy_from_slice(self.force.as_slice());
-        let hold = now.saturating_duration_since(self.echo_at).as_nanos();
+        // At the sending itself: `now` was read before this period's plant step.
+        let hold = self.echo_at.elapsed().as_nanos();
         let state = State {
             sequence: self.next_seq,
-            rig_time_ns: now.saturating_duration_since(self.origin).as_nanos() as u64,
+            rig_time_ns: sampled.saturating_duration_since(self.origin).as_nanos() as u64,
             answered_sequence: self.answered,
             echo: self.echo,
             echo_hold_ns: u32::try_from(hold).unwrap_or(u32::MAX),
@@ -368,13 +376,20 @@ impl Machine {
             }
         }
         while now >= self.next_deadline {
+            let boundary = self.next_deadline;
             self.next_deadline += session.period;
-            self.period_boundary(&session, now, out);
+            self.period_boundary(&session, now, boundary, out);
         }
         self.refresh_counters();
     }
 
-    fn period_boundary(&mut self, session: &Session, now: Instant, out: &mut DelayLine) {
+    fn period_boundary(
+        &mut self,
+        session: &Session,
+        now: Instant,
+        boundary: Instant,
+        out: &mut DelayLine,
+    ) {
         if self.active {
             if let Some((command, arrived)) = self.pending.take() {
                 self.apply(&command, arrived, now);
@@ -390,7 +405,7 @@ impl Machine {
         } else {
             self.answered = NO_SEQUENCE;
         }
-        self.send_state(now, out);
+        self.send_state_sampled(now, boundary, out);
     }
 
     fn count_misses(&mut self, n: u64) {
