@@ -51,8 +51,9 @@ impl Plant<2> for Linked {
     fn measure(&mut self) -> Measurement<2> {
         self.measurements += 1;
         let now = self.sim.time_s();
-        self.missing =
-            self.lose_every > 0 && self.measurements % self.lose_every == 0 && self.last.is_some();
+        self.missing = self.lose_every > 0
+            && self.measurements.is_multiple_of(self.lose_every)
+            && self.last.is_some();
         if self.missing {
             return self.last.unwrap().0;
         }

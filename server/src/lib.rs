@@ -5,6 +5,7 @@
 pub mod api;
 pub mod auth;
 pub mod config;
+pub mod cpu_latency;
 pub mod daemon;
 pub mod link;
 pub mod memory;

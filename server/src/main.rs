@@ -86,6 +86,8 @@ fn main() -> ExitCode {
     init_tracing(config.server.log_format);
     // Before the runtime's threads exist, so that their stacks are locked too.
     lock_memory_if_asked(config.server.lock_memory);
+    // Held until main returns.
+    let _wakeup_latency = hold_wakeup_latency_if_asked(config.server.cpu_wakeup_latency_us);
     tracing::info!(
         realtime_priority = config.server.realtime_priority,
         cpu_affinity = ?config.server.cpu_affinity,
@@ -112,6 +114,21 @@ fn main() -> ExitCode {
             tracing::error!(error = format!("{e:#}"), "ckcmd failed");
             eprintln!("ckcmd: {e:#}");
             ExitCode::FAILURE
+        }
+    }
+}
+
+/// `server.cpu_wakeup_latency_us`: the PM QoS request, or a warning and none.
+fn hold_wakeup_latency_if_asked(asked: Option<u32>) -> Option<std::fs::File> {
+    let us = asked?;
+    match ckcm_server::cpu_latency::hold(us) {
+        Ok(file) => {
+            tracing::info!(us, "CPU wake-up latency held (/dev/cpu_dma_latency)");
+            Some(file)
+        }
+        Err(e) => {
+            tracing::warn!(us, error = %e, "server.cpu_wakeup_latency_us: cannot hold /dev/cpu_dma_latency; idle CPUs may take ~100 µs to wake");
+            None
         }
     }
 }

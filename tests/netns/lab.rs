@@ -109,15 +109,15 @@ pub struct Lab {
     _links: Vec<Link>,
     _namespaces: (NetNs, NetNs),
     /// Last: released after everything above is gone.
-    _one_lab_at_a_time: std::sync::MutexGuard<'static, ()>,
+    _one_lab_at_a_time: tokio::sync::MutexGuard<'static, ()>,
 }
 
 /// One lab at a time: a 1 kHz lab (rig, relay and run thread each spinning the last
 /// 200 µs of their waits) takes most of a core, and three at once on a 2-core machine
 /// starve each other into real link losses.
-fn one_lab_at_a_time() -> std::sync::MutexGuard<'static, ()> {
-    static LAB: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    LAB.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+async fn one_lab_at_a_time() -> tokio::sync::MutexGuard<'static, ()> {
+    static LAB: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+    LAB.lock().await
 }
 
 impl Lab {
@@ -128,7 +128,7 @@ impl Lab {
         plant_args: &[&str],
         max_missed: u16,
     ) -> Option<Lab> {
-        let exclusive = one_lab_at_a_time();
+        let exclusive = one_lab_at_a_time().await;
         let d = match NetNs::new("d") {
             Ok(ns) => ns,
             Err(e) => {
@@ -162,9 +162,13 @@ impl Lab {
             ips
         };
 
-        let plant_bin = ckcm_plant_next_to(env!("CARGO_BIN_EXE_ckcmd"));
+        let ckcmd_bin = env!("CARGO_BIN_EXE_ckcmd");
+        let plant_bin = ckcm_plant_next_to(ckcmd_bin);
         let listen = format!("{rig_ip}:{RIG_PORT}");
-        let mut args = vec!["--listen", listen.as_str()];
+        // The rig and the relay SCHED_FIFO below ckcmd's run thread (80), as on a lab PC:
+        // a relay thread not scheduled for 20 ms (measured: round trips of 12 ms on 2
+        // cores) loses N commands in a row and latches the rig.
+        let mut args = vec!["--listen", listen.as_str(), "--realtime-priority", "70"];
         args.extend_from_slice(plant_args);
         let mut child = r
             .exec(&plant_bin, &args)
@@ -200,18 +204,29 @@ impl Lab {
                     jitter: Duration::from_micros(impairment.jitter_us.into()),
                     ..Impairment::default()
                 };
-                let relay = Relay::start(SocketAddr::new(ip.into(), 0), rig_addr, imp, imp, 0x1ab)
-                    .expect("the relay starts");
+                let relay = Relay::start_at_priority(
+                    SocketAddr::new(ip.into(), 0),
+                    rig_addr,
+                    imp,
+                    imp,
+                    0x1ab,
+                    70,
+                )
+                .expect("the relay starts");
                 let at = relay.local_addr();
                 (Some(relay), at)
             }
             None => (None, rig_addr),
         };
 
+        // cpu_wakeup_latency_us = 0: idle vCPUs of this VM took ~100 µs to wake for each
+        // datagram (4 wakeups a round trip through the relay); held, the round trip p50
+        // went from 0.74 ms to 0.56 ms (0.50 ms with the rig and the relay SCHED_FIFO), of
+        // which 0.4 ms is the injected delay.
         let setup = Setup::new(name).toml(&format!(
-            "[rigs.lab]\nkind = \"remote\"\n[rigs.lab.remote]\naddress = \"{rig_for_daemon}\"\nmode = \"rig_clocked\"\nmax_missed_in_row = {max_missed}\n"
+            "[server]\ncpu_wakeup_latency_us = 0\n[rigs.lab]\nkind = \"remote\"\n[rigs.lab.remote]\naddress = \"{rig_for_daemon}\"\nmode = \"rig_clocked\"\nmax_missed_in_row = {max_missed}\n"
         ));
-        let mut command = setup.command(env!("CARGO_BIN_EXE_ckcmd"));
+        let mut command = setup.command(ckcmd_bin);
         command.args([
             "--listen",
             &format!("{daemon_ip}:0"),

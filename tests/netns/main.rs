@@ -19,6 +19,12 @@ use lab::{Lab, LinkImpairment};
 
 const N: u64 = 20;
 
+/// N of the 20 s impaired run. This machine is a VM whose vCPUs the hypervisor
+/// deschedules now and then (steal time in /proc/stat; round trips of 8-12 ms seen in
+/// runs that completed): with N = 20 one such pause in 4 runs latched the rig. 50 periods
+/// ride out a pause; the stall and kill tests keep the default 20.
+const N_IMPAIRED: u64 = 50;
+
 /// Reads GetRig until the lab link is in `state` (the daemon's idle thread connects on
 /// its own); panics after 20 s with the last view.
 async fn wait_link(ch: &Channel, state: pb::LinkState) -> pb::RigLink {
@@ -77,12 +83,25 @@ async fn an_impaired_link_at_1_khz_for_20_s_completes_with_the_misses_the_rig_sa
         jitter_us: 50,
         loss: 0.05,
     };
-    let Some(mut lab) = Lab::start("netns-run", impairment, &[], N as u16).await else {
+    let Some(mut lab) = Lab::start("netns-run", impairment, &[], N_IMPAIRED as u16).await else {
         return;
     };
     wait_link(&lab.channel, pb::LinkState::Connected).await;
     let run = realtime_run(&lab.channel, 20.0).await;
     let end = wait_end(&lab.channel, &run.id).await;
+    // What a failure needs explained: the recording's last ticks and the rig's view.
+    if end.end_reason() != pb::EndReason::Completed {
+        let samples = grpc::recording(&lab.channel, &run.id).await;
+        let n = samples.len();
+        for s in &samples[n.saturating_sub(45)..] {
+            eprintln!(
+                "tick {} rtt {:?} missing {} rig time {:?}",
+                s.tick, s.rtt_s, s.state_missing, s.rig_time_s
+            );
+        }
+        let c = lab.plant.terminate();
+        eprintln!("the rig's counters {c}; its log {:?}", lab.plant.log);
+    }
     assert_eq!(
         end.end_reason(),
         pb::EndReason::Completed,
@@ -125,7 +144,7 @@ async fn an_impaired_link_at_1_khz_for_20_s_completes_with_the_misses_the_rig_sa
     // The daemon's figure is the rig's count in the last STATE it got; the rig goes on
     // counting until STOP reaches it (at most N more periods: then it latches).
     assert!(
-        rig_missed >= stats.rig_missed_total && rig_missed - stats.rig_missed_total <= N,
+        rig_missed >= stats.rig_missed_total && rig_missed - stats.rig_missed_total <= N_IMPAIRED,
         "the rig counted {rig_missed} misses, the daemon reports {}",
         stats.rig_missed_total
     );

@@ -9,7 +9,7 @@ use tonic::Code;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_rig_clocked_realtime_run_completes_with_its_link_statistics() {
-    let _realtime = exclusive();
+    let _realtime = exclusive().await;
     let rig = rig();
     let (_daemon, ch) = daemon(
         "rig-clocked-run",
@@ -66,7 +66,7 @@ async fn a_rig_clocked_realtime_run_completes_with_its_link_statistics() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_stalled_rig_ends_the_run_plant_link_lost_within_n_plus_one_ticks() {
-    let _realtime = exclusive();
+    let _realtime = exclusive().await;
     const N: u64 = 20;
     let rig = rig();
     let (_daemon, ch) = daemon(
@@ -143,7 +143,7 @@ async fn a_stalled_rig_ends_the_run_plant_link_lost_within_n_plus_one_ticks() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_rigs_e_stop_ends_the_run_rig_estop_and_holds_until_released() {
-    let _realtime = exclusive();
+    let _realtime = exclusive().await;
     let rig = rig();
     let (_daemon, ch) = daemon("rig-estop", &lab_toml(rig.local_addr(), "rig_clocked", "")).await;
     wait_link(&ch, pb::LinkState::Connected).await;

@@ -5,7 +5,7 @@ use tonic::Code;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_remote_rig_goes_disconnected_connected_running_and_back() {
-    let _realtime = exclusive();
+    let _realtime = exclusive().await;
     let address = free_port();
     let (_daemon, ch) = daemon(
         "rig-lifecycle",

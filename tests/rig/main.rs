@@ -19,11 +19,9 @@ mod lifecycle;
 /// One rig-clocked REALTIME run at a time in this binary: each pair of a 1 kHz rig and
 /// its run thread spins the last 200 µs of every period, and three such pairs on a
 /// 2-core machine starve one another into real PLANT_LINK_LOSTs. Held for a test's life.
-fn exclusive() -> std::sync::MutexGuard<'static, ()> {
-    static REALTIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    REALTIME
-        .lock()
-        .unwrap_or_else(|poisoned| poisoned.into_inner())
+async fn exclusive() -> tokio::sync::MutexGuard<'static, ()> {
+    static REALTIME: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+    REALTIME.lock().await
 }
 
 /// A rig served on loopback with the default (Table 1) plant, both modes, its thread

@@ -125,10 +125,10 @@ pub(super) fn serve(
     events: Option<SyncSender<RigEvent>>,
     shared: Arc<Shared>,
 ) -> RigCounters {
-    if options.realtime_priority > 0 {
-        if let Err(e) = elevate_current_thread(options.realtime_priority) {
-            tracing::warn!(priority = options.realtime_priority, error = %e, "cannot run the rig at SCHED_FIFO; it runs at normal priority and may miss periods under load");
-        }
+    if options.realtime_priority > 0
+        && let Err(e) = elevate_current_thread(options.realtime_priority)
+    {
+        tracing::warn!(priority = options.realtime_priority, error = %e, "cannot run the rig at SCHED_FIFO; it runs at normal priority and may miss periods under load");
     }
     let start = Instant::now();
     let Ok(mut rig) = Machine::new(options, events, start) else {

@@ -43,6 +43,12 @@ pub struct ServerConfig {
     /// `mlockall(MCL_CURRENT | MCL_FUTURE)` at start, so that no page of the daemon is
     /// ever paged out under a run (needs CAP_IPC_LOCK or an unlimited RLIMIT_MEMLOCK).
     pub lock_memory: bool,
+    /// Hold the kernel's CPU wake-up latency request (`/dev/cpu_dma_latency`, PM QoS) at
+    /// this many µs for the daemon's life, so idle CPUs stay in shallow states and a
+    /// datagram wakes a waiting run thread in µs, not in the ~100 µs of a deep idle
+    /// state (or a VM's halted vCPU). Absent: no request (the default). Needs root.
+    #[serde(default)]
+    pub cpu_wakeup_latency_us: Option<u32>,
     /// Largest request message any service decodes, bytes
     /// ([`MIN_MESSAGE_BYTES`] to [`MAX_MESSAGE_BYTES`]).
     pub max_message_bytes: usize,
@@ -113,6 +119,13 @@ impl ServerConfig {
             ));
         }
         validate_cpu_affinity(&self.cpu_affinity, machine_cpu_count(), errors);
+        if let Some(us) = self.cpu_wakeup_latency_us
+            && us > MAX_CPU_WAKEUP_LATENCY_US
+        {
+            errors.push(format!(
+                "server.cpu_wakeup_latency_us: must be 0-{MAX_CPU_WAKEUP_LATENCY_US} µs (or absent: no request), got {us}"
+            ));
+        }
         if self.realtime_priority > MAX_REALTIME_PRIORITY {
             errors.push(format!(
                 "server.realtime_priority: must be 0 (off) or a SCHED_FIFO priority 1-{MAX_REALTIME_PRIORITY}, got {}",
@@ -121,6 +134,9 @@ impl ServerConfig {
         }
     }
 }
+
+/// Largest `server.cpu_wakeup_latency_us`: beyond 10 ms the request asks for nothing.
+pub const MAX_CPU_WAKEUP_LATENCY_US: u32 = 10_000;
 
 /// Records every entry of `server.cpu_affinity` that is not a CPU of a machine with
 /// `cpu_count` CPUs, or that repeats an earlier one.

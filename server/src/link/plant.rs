@@ -224,6 +224,10 @@ impl RemotePlant {
             self.session().malformed.stale += 1;
             return;
         };
+        if !of_a_run(&state) {
+            self.session().malformed.stale += 1;
+            return;
+        }
         let floor = newest.map_or(self.last.sequence, |(s, _)| s.sequence);
         if state.sequence > floor {
             *newest = Some((state, at));
@@ -267,6 +271,10 @@ impl RemotePlant {
                     self.session().malformed.stale += 1;
                     continue;
                 };
+                if !of_a_run(&state) {
+                    self.session().malformed.stale += 1;
+                    continue;
+                }
                 if state.sequence == answered.wrapping_add(1) {
                     self.take_state(state, at, answered);
                     return self.check_status(&state);
@@ -441,6 +449,17 @@ fn stop_rig(session: &mut Session, timeouts: &Timeouts) -> Option<State> {
             return None;
         }
     }
+}
+
+/// Whether a STATE belongs to a run: ACTIVE, or the rig's latch, e-stop or fault (which
+/// end it). An idle STATE sent before START took effect and still on the way (a delayed
+/// link) carries the idle count's higher sequence; taken for the newest, it would make
+/// every COMMAND answer a STATE the rig has not sent in this run.
+fn of_a_run(state: &State) -> bool {
+    state.status.has(Status::ACTIVE)
+        || state.status.has(Status::LATCHED)
+        || state.status.has(Status::ESTOP)
+        || state.status.has(Status::FAULT)
 }
 
 fn empty_state() -> State {
