@@ -6,6 +6,7 @@ OUT ?= .
 all: $(OUT)/ckcm_rig
 
 $(OUT)/ckcm_rig: ckcm_rig.c rig_core.c rig_core.h
+	mkdir -p $(OUT)
 	$(CC) $(CFLAGS) -o $@ ckcm_rig.c rig_core.c -lm
 
 clean:
