@@ -77,17 +77,8 @@ fn warn_once(flag: &AtomicBool, log: impl FnOnce()) {
 /// Gives the calling thread SCHED_FIFO priority `priority` (1-99), so that the
 /// scheduler runs it ahead of the daemon's other threads and the clients on the machine.
 fn elevate(priority: u8) -> Result<(), String> {
-    use thread_priority::{
-        RealtimeThreadSchedulePolicy, ThreadPriority, ThreadPriorityValue, ThreadSchedulePolicy,
-        set_thread_priority_and_policy, thread_native_id,
-    };
-    let value = ThreadPriorityValue::try_from(priority).map_err(|e| e.to_string())?;
-    set_thread_priority_and_policy(
-        thread_native_id(),
-        ThreadPriority::Crossplatform(value),
-        ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo),
-    )
-    .map_err(|e| format!("{e:?}"))
+    // The same call a stand-in rig makes for its own thread.
+    ckcm_plant_sim::rig::elevate_current_thread(priority)
 }
 
 /// Pins the calling thread to `cpus` and returns the CPUs the kernel then reports. The
