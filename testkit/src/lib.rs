@@ -14,6 +14,7 @@
 //! Readiness is the gRPC health service saying SERVING (watched, never slept on).
 
 pub mod certs;
+pub mod child_lines;
 mod connect;
 pub mod grpc;
 mod launch;

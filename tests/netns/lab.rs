@@ -4,10 +4,9 @@
 //! `netem`); where `tc netem` works, one veth pair joins D and R directly, impaired by
 //! netem on both ends instead. Nothing is sent outside these links.
 
-use std::io::{BufRead, BufReader};
 use std::net::SocketAddr;
 use std::process::{Child, Stdio};
-use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
 use ckcm_testkit::netns::{Link, NetNs, ckcm_plant_next_to};
@@ -178,15 +177,7 @@ impl Lab {
             .spawn()
             .expect("ckcm-plant starts in R");
         let stdout = child.stdout.take().expect("piped");
-        let (tx, lines) = channel();
-        std::thread::spawn(move || {
-            for line in BufReader::new(stdout).lines() {
-                let Ok(line) = line else { break };
-                if tx.send(line).is_err() {
-                    break;
-                }
-            }
-        });
+        let lines = ckcm_testkit::child_lines::lines_of(stdout);
         let mut plant = Plant {
             child,
             lines,
