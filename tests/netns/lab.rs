@@ -167,7 +167,16 @@ impl Lab {
         // The rig and the relay SCHED_FIFO below ckcmd's run thread (80), as on a lab PC:
         // a relay thread not scheduled for 20 ms (measured: round trips of 12 ms on 2
         // cores) loses N commands in a row and latches the rig.
-        let mut args = vec!["--listen", listen.as_str(), "--realtime-priority", "70"];
+        // The rig's cap on N (its default 20) must admit the daemon's N.
+        let cap = max_missed.to_string();
+        let mut args = vec![
+            "--listen",
+            listen.as_str(),
+            "--realtime-priority",
+            "70",
+            "--max-missed-in-row",
+            cap.as_str(),
+        ];
         args.extend_from_slice(plant_args);
         let mut child = r
             .exec(&plant_bin, &args)

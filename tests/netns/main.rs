@@ -20,10 +20,12 @@ use lab::{Lab, LinkImpairment};
 const N: u64 = 20;
 
 /// N of the 20 s impaired run. This machine is a VM whose vCPUs the hypervisor
-/// deschedules now and then (steal time in /proc/stat; round trips of 8-12 ms seen in
-/// runs that completed): with N = 20 one such pause in 4 runs latched the rig. 50 periods
-/// ride out a pause; the stall and kill tests keep the default 20.
-const N_IMPAIRED: u64 = 50;
+/// deschedules now and then (steal time in /proc/stat: 15.7 s in 50 minutes of builds and
+/// tests; round trips of 8-12 ms seen in runs that completed): with N = 20 one run in 4
+/// latched the rig on such a pause (an N of 50 asked of the daemon did not help: the
+/// rig's own cap, 20 by default, was not raised with it). 200 periods ride out a pause;
+/// the stall and kill tests keep the default 20.
+const N_IMPAIRED: u64 = 200;
 
 /// Reads GetRig until the lab link is in `state` (the daemon's idle thread connects on
 /// its own); panics after 20 s with the last view.
