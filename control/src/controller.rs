@@ -181,9 +181,12 @@ impl<const N: usize> Controller<N> {
 
     /// One period as [`Controller::step`], with the measurement taken `interval_s` after
     /// the previous one (a rig's own clock): the finite-difference velocity and the TDE's
-    /// second difference use the measured intervals instead of L. An interval outside
-    /// (L/4, 4L), or not finite, is not believed and L is used. With `interval_s` = L this
-    /// is [`Controller::step`], bit for bit.
+    /// second difference use the measured intervals instead of L. An interval not above
+    /// L/4, or not finite, is not believed and L is used: dividing by it would amplify
+    /// noise. A long one is believed, however long: it is time that passed (states lost
+    /// in a row), and taking k·L for L would multiply the velocity by k and kick s and Ĥ,
+    /// whereas a long interval only shrinks the differences. With `interval_s` = L this is
+    /// [`Controller::step`], bit for bit.
     #[inline]
     pub fn step_over(
         &mut self,
@@ -192,7 +195,7 @@ impl<const N: usize> Controller<N> {
         interval_s: f64,
     ) -> ControlOutput<N> {
         let period = self.config.period_s;
-        let interval_s = if interval_s > 0.25 * period && interval_s < 4.0 * period {
+        let interval_s = if interval_s > 0.25 * period && interval_s.is_finite() {
             interval_s
         } else {
             period

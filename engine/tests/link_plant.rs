@@ -9,12 +9,14 @@ use ckcm_plant_sim::{
     Trajectory, TrajectorySpec,
 };
 
-/// The simulation seen through a link: every `lose_every`-th measurement does not arrive
-/// (the last one is returned again, flagged missing unless `hide_missing`), and each new
-/// one comes with its interval on the plant's clock when `report_interval` is set.
+/// The simulation seen through a link: out of every `lose_every` measurements the first
+/// `burst` do not arrive (the last one is returned again, flagged missing unless
+/// `hide_missing`), and each new one comes with its interval on the plant's clock when
+/// `report_interval` is set.
 struct Linked {
     sim: SimulatedCkcm,
     lose_every: u64,
+    burst: u64,
     report_interval: bool,
     hide_missing: bool,
     measurements: u64,
@@ -28,6 +30,7 @@ impl Linked {
         Linked {
             sim: SimulatedCkcm::new(SimConfig::default()).unwrap(),
             lose_every,
+            burst: 1,
             report_interval,
             hide_missing: false,
             measurements: 0,
@@ -52,7 +55,7 @@ impl Plant<2> for Linked {
         self.measurements += 1;
         let now = self.sim.time_s();
         self.missing = self.lose_every > 0
-            && self.measurements.is_multiple_of(self.lose_every)
+            && self.measurements % self.lose_every < self.burst
             && self.last.is_some();
         if self.missing {
             return self.last.unwrap().0;
@@ -109,10 +112,20 @@ fn run<P: Plant<2>>(plant: P, kind: LawKind) -> Vec<Sample<2>> {
 /// The worst max_i |H_i − Ĥ_i| on the ticks around a lost state (the tick of the loss
 /// and the two after it; past the first 0.1 s), N.
 fn estimation_error_around_losses(samples: &[Sample<2>]) -> f64 {
+    worst_around_losses(samples, 7, 3, |s| s.estimation_error.map(|e| e.abs().max()))
+}
+
+/// The worst of `of` on the ticks k past the first 0.1 s with k mod `every` < `window`
+/// (the ticks of a burst of losses and those just after it).
+fn worst_around_losses(
+    samples: &[Sample<2>],
+    every: usize,
+    window: usize,
+    of: impl Fn(&Sample<2>) -> Option<f64>,
+) -> f64 {
     (100..samples.len())
-        .filter(|&k| (k % 7) < 3)
-        .filter_map(|k| samples[k].estimation_error)
-        .map(|e| e.abs().max())
+        .filter(|&k| (k % every) < window)
+        .filter_map(|k| of(&samples[k]))
         .fold(0.0, f64::max)
 }
 
@@ -182,5 +195,59 @@ fn a_missing_state_reuses_the_last_output_and_the_next_state_spans_two_periods()
     assert!(
         stale > 1.1 * lossy,
         "re-run on the stale state {stale} N vs {lossy} N"
+    );
+}
+
+#[test]
+fn a_burst_of_missing_states_is_one_long_interval_not_one_period() {
+    // 5 states in a row lost out of every 50: the next state comes 6 L after the last
+    // one used. Taking that gap for L (as an upper bound on believed intervals did)
+    // multiplies the finite-difference velocity by 6 and kicks s and Ĥ.
+    let bursty = |report_interval| {
+        let mut plant = Linked::new(50, report_interval);
+        plant.burst = 5;
+        run(plant, LawKind::SynTdeNftsmc)
+    };
+    let with_interval = bursty(true);
+    let assuming_l = bursty(false);
+    let lossless = run(Linked::new(0, true), LawKind::SynTdeNftsmc);
+    // Less one: the very first state always arrives.
+    assert_eq!(
+        with_interval
+            .iter()
+            .filter(|s| s.link.unwrap().state_missing)
+            .count(),
+        with_interval.len() / 50 * 5 - 1
+    );
+    let worst_s =
+        |samples: &[Sample<2>]| worst_around_losses(samples, 50, 8, |s| s.s.map(|v| v.abs().max()));
+    let worst_h = |samples: &[Sample<2>]| {
+        worst_around_losses(samples, 50, 8, |s| {
+            s.estimation_error.map(|e| e.abs().max())
+        })
+    };
+    let (s_lossless, s_with, s_assuming) = (
+        worst_s(&lossless),
+        worst_s(&with_interval),
+        worst_s(&assuming_l),
+    );
+    let (h_lossless, h_with, h_assuming) = (
+        worst_h(&lossless),
+        worst_h(&with_interval),
+        worst_h(&assuming_l),
+    );
+    println!(
+        "bursts of 5 lost in 50, 2 s Syn-TDE-NFTSMC, worst around the bursts: |s| lossless {s_lossless:.4}, \
+         with the 6 L interval {s_with:.4}, assuming L {s_assuming:.4}; |H − Ĥ| {h_lossless:.4} N, {h_with:.4} N, {h_assuming:.4} N"
+    );
+    // Deterministic: measured |s| 0.057 lossless, 0.238 with the interval, 1.051 assuming
+    // L; |H − Ĥ| 2.18 N, 2.21 N, 9.92 N.
+    assert!(
+        s_assuming > 2.0 * s_with,
+        "|s| assuming L {s_assuming} vs with the interval {s_with}"
+    );
+    assert!(
+        h_assuming > 2.0 * h_with,
+        "|H − Ĥ| assuming L {h_assuming} N vs with the interval {h_with} N"
     );
 }
