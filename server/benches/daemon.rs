@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 
 use ckcm_proto::v1 as pb;
 use ckcm_server::wall_clock::unix_now;
+use ckcm_testkit::figures::{machine_jitter, print_timing, quantile, us};
 use ckcm_testkit::{Ckcmd, Setup, grpc};
 use pb::controller_service_client::ControllerServiceClient;
 use pb::run_service_client::RunServiceClient;
@@ -81,45 +82,6 @@ async fn latencies(ch: Channel, run_id: String, period_s: f64) -> Vec<f64> {
     out
 }
 
-/// What the machine itself does to a thread that never sleeps: for `seconds`, a thread
-/// at normal priority reads the clock in a loop and records every gap over 50 µs (at
-/// SCHED_FIFO a spinner would also meet the kernel's real-time throttle, 95 % per
-/// second). On a shared VM these gaps — the vCPU descheduled — bound any loop's timing.
-fn machine_jitter(seconds: f64) -> (usize, f64, f64) {
-    std::thread::spawn(move || {
-        let end = Instant::now() + Duration::from_secs_f64(seconds);
-        let mut last = Instant::now();
-        let (mut count, mut total, mut max) = (0, 0.0, 0.0f64);
-        loop {
-            let now = Instant::now();
-            if now > end {
-                break;
-            }
-            let gap = (now - last).as_secs_f64();
-            if gap > 50e-6 {
-                count += 1;
-                total += gap;
-                max = max.max(gap);
-            }
-            last = now;
-        }
-        (count, total, max)
-    })
-    .join()
-    .unwrap()
-}
-
-fn quantile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
-}
-
-fn us(v: f64) -> String {
-    format!("{:.1} µs", v * 1e6)
-}
-
 /// One REALTIME run with `subscribers` readers; returns its timing and the latencies.
 async fn realtime(
     ch: &Channel,
@@ -169,19 +131,6 @@ async fn realtime_run(
     }
     all.sort_by(f64::total_cmp);
     (ended.timing.unwrap(), all, ended)
-}
-
-fn print_timing(label: &str, t: &pb::LoopTiming) {
-    println!(
-        "{label}: period error p50 {} p99 {} p99.9 {} max {}; overruns {}, missed {} ({} ticks)",
-        us(t.period_error_p50_s),
-        us(t.period_error_p99_s),
-        us(t.period_error_p999_s),
-        us(t.period_error_max_s),
-        t.overruns,
-        t.missed_ticks,
-        t.samples
-    );
 }
 
 #[tokio::main(flavor = "multi_thread", worker_threads = 2)]

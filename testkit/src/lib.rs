@@ -16,6 +16,7 @@
 pub mod certs;
 pub mod child_lines;
 mod connect;
+pub mod figures;
 pub mod grpc;
 mod launch;
 pub mod netns;
