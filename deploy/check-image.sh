@@ -5,8 +5,9 @@
 # a Debian bookworm root filesystem from debootstrap imported with `docker import`, and a
 # builder from it plus this machine's Rust toolchain and CA bundle. Then it runs the
 # container with tokens and checks: health SERVING, a call without a token refused, a
-# viewer's write refused, a paper run through the container, the non-root user, and
-# `docker stop` (SIGTERM) → exit 0 with the interrupted run's recording closed.
+# viewer's write refused, a paper run through the container, the non-root user,
+# `docker stop` (SIGTERM) → exit 0 with the interrupted run's recording closed; then
+# deploy/compose.yaml up (ckcmd + ckcm-plant as its remote rig) and a paper run on it.
 # Prints PASS/FAIL per check; exits 1 if any check failed (2 if it could not get that
 # far). Environment: IMAGE (ckcm:check), KEEP=1 keeps the container and volume.
 set -euo pipefail
@@ -239,16 +240,94 @@ lines=$(ctl --token "$VIEWER" recordings export "$run" 2>/dev/null | wc -l)
 [ "$lines" -gt 1 ] && pass "recordings export $run: $lines CSV lines" \
     || fail "recordings export $run gave $lines lines"
 
-# --- the rig stand-in --------------------------------------------------------------
-if docker run --rm --entrypoint sh "$IMAGE" -c 'command -v ckcm-plant' >/dev/null 2>&1; then
-    if docker run --rm --entrypoint ckcm-plant "$IMAGE" --help >/dev/null 2>&1; then
-        pass "ckcm-plant is in the image and runs (--help)"
+# --- the rig stand-in and the compose file ------------------------------------------
+if docker run --rm --entrypoint ckcm-plant "$IMAGE" --help >/dev/null 2>&1; then
+    pass "ckcm-plant is in the image and runs (--help)"
+else
+    fail "ckcm-plant --help failed in the image"
+fi
+
+# deploy/compose.yaml for real: ckcmd + ckcm-plant as its remote rig `lab`, a paper run
+# on the remote rig through the compose network. The compose tool Debian ships is
+# docker-compose (1.29); the CLI plugin is used where it is installed instead.
+if docker compose version >/dev/null 2>&1; then
+    COMPOSE=(docker compose)
+else
+    command -v docker-compose >/dev/null || {
+        say "installing docker-compose"
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq docker-compose >/dev/null
+    }
+    COMPOSE=(docker-compose)
+fi
+PROJECT=ckcm-check-$$
+COMPOSE_FILES=(-f "$ROOT/deploy/compose.yaml")
+# The real-time override only where this machine's hard limits let dockerd grant it.
+if { [ "$(ulimit -Hr)" = unlimited ] || [ "$(ulimit -Hr)" -ge 95 ]; } && [ "$(ulimit -Hl)" = unlimited ]; then
+    COMPOSE_FILES+=(-f "$ROOT/deploy/compose.realtime.yaml")
+    say "compose: with compose.realtime.yaml"
+else
+    say "compose: without compose.realtime.yaml (hard limits here: rtprio $(ulimit -Hr), memlock $(ulimit -Hl) KiB); checking that it merges"
+    CKCM_OPERATOR_TOKEN=x CKCM_VIEWER_TOKEN=x "${COMPOSE[@]}" -f "$ROOT/deploy/compose.yaml" \
+        -f "$ROOT/deploy/compose.realtime.yaml" config -q \
+        && pass "compose.yaml + compose.realtime.yaml merge" || fail "compose.realtime.yaml does not merge"
+fi
+compose() {
+    CKCM_IMAGE=$IMAGE CKCM_OPERATOR_TOKEN=$OPERATOR CKCM_VIEWER_TOKEN=$VIEWER \
+        "${COMPOSE[@]}" -p "$PROJECT" "${COMPOSE_FILES[@]}" "$@"
+}
+compose_down() { compose down -v >/dev/null 2>&1 || true; }
+trap 'compose_down; cleanup' EXIT
+say "compose tool: $("${COMPOSE[@]}" version 2>/dev/null | head -1)"
+if out=$(compose config -q 2>&1); then
+    pass "compose.yaml is valid ($("${COMPOSE[@]}" version --short 2>/dev/null || true))"
+else
+    fail "compose config: $out"
+fi
+if compose up -d >/dev/null 2>&1; then
+    SERVER=http://127.0.0.1:50051
+    if wait_for 60 ctl --timeout 2 health; then
+        pass "compose: ckcmd SERVING on 127.0.0.1:50051"
+        connected() { ctl --token "$VIEWER" --output json rigs describe lab | grep -q '"LINK_STATE_CONNECTED"'; }
+        if wait_for 30 connected; then
+            pass "compose: rig lab (ckcm-plant on the compose network) CONNECTED"
+        else
+            fail "compose: rig lab never CONNECTED: $(ctl --token "$VIEWER" rigs describe lab 2>&1 | tr '\n' ' ')"
+        fi
+        if out=$(ctl --token "$OPERATOR" paper --rig lab --duration 2 2>&1) && grep -qi nftsmc <<<"$out"; then
+            pass "compose: paper run on the remote rig lab (lockstep over UDP) completed"
+            head -9 <<<"$out" | sed 's/^/        /'
+        else
+            fail "compose: paper --rig lab: $out"
+        fi
+        # Lockstep carries exact f64: the remote rig's metrics are the in-process rig's,
+        # but AAEE, which needs the plant's true H (a rig does not send it: null).
+        lab_json=$(ctl --token "$OPERATOR" paper --rig lab --duration 2 --json 2>&1 || true)
+        sim_json=$(ctl --token "$OPERATOR" paper --rig sim0 --duration 2 --json 2>&1 || true)
+        if out=$(python3 - "$lab_json" "$sim_json" <<'PY' 2>&1
+import json, sys
+lab, sim = (json.loads(a) for a in sys.argv[1:3])
+n = 0
+for a, b in zip(lab["schemes"], sim["schemes"], strict=True):
+    assert a["aaee_n"] is None, a
+    for key in set(a) | set(b):
+        if key != "aaee_n":
+            assert a[key] == b[key], (a["scheme"], key, a[key], b[key])
+            n += 1
+print(n)
+PY
+        ); then
+            pass "compose: paper --json on lab (over UDP) = on sim0 (in-process), $out values exactly (AAEE null on lab: no true H)"
+        else
+            fail "compose: paper --json on lab and sim0 differ: $out"
+        fi
     else
-        fail "ckcm-plant is in the image but --help failed"
+        fail "compose: ckcmd not SERVING within 60 s"
+        compose logs --tail 20 2>&1 | tail -20
     fi
 else
-    say "SKIP ckcm-plant: not in the image (the ckcm-plant-sim crate has no ckcm-plant binary yet)"
+    fail "compose up: $(compose up -d 2>&1 | tail -5)"
 fi
+compose_down
 
 say "done: $FAILS failed"
 [ "$FAILS" = 0 ]

@@ -2,6 +2,7 @@
 #   docker build -f deploy/Dockerfile -t ckcm .
 #   export CKCM_OPERATOR_TOKEN=$(openssl rand -hex 32) CKCM_VIEWER_TOKEN=$(openssl rand -hex 32)
 #   docker compose -f deploy/compose.yaml up -d     (or docker-compose)
+#   (on a lab PC add -f deploy/compose.realtime.yaml: rtprio and memlock limits)
 #   ckcmctl --token "$CKCM_OPERATOR_TOKEN" paper --rig lab
 # The rig protocol's UDP port stays on the compose network; only gRPC is published, on
 # loopback (put TLS in front before publishing it further: docs/deployment.md).
@@ -20,11 +21,9 @@ services:
     ports:
       - "127.0.0.1:50051:50051"
     # SCHED_FIFO and mlockall for REALTIME runs (effective for the non-root user only
-    # where the runtime grants ambient capabilities; otherwise ckcmd warns once).
+    # where the runtime grants ambient capabilities, or with the limits of
+    # compose.realtime.yaml; otherwise ckcmd warns once and runs at normal priority).
     cap_add: [SYS_NICE, IPC_LOCK]
-    ulimits:
-      rtprio: 95
-      memlock: -1
     depends_on: [plant]
     stop_signal: SIGTERM
     stop_grace_period: 30s
