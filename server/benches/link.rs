@@ -98,7 +98,7 @@ fn print_run(label: &str, run: &pb::Run) {
 fn worst_and_median(label: &str, unit: &str, mut values: Vec<f64>) {
     values.sort_by(f64::total_cmp);
     println!(
-        "{label}: worst {} {unit}, median {} {unit}, best {} {unit} (of {})",
+        "{label}: worst {:.3} {unit}, median {:.3} {unit}, best {:.3} {unit} (of {})",
         values.last().copied().unwrap_or(f64::NAN),
         quantile(&values, 0.5),
         values.first().copied().unwrap_or(f64::NAN),

@@ -10,8 +10,8 @@ use pb::rig_service_client::RigServiceClient;
 use pb::run_service_client::RunServiceClient;
 use pb::safety_service_client::SafetyServiceClient;
 use pb::telemetry_service_client::TelemetryServiceClient;
-use tonic::Status;
 use tonic::transport::Channel;
+use tonic::{Code, Status};
 
 /// A subscription's stream of telemetry messages.
 pub type Telemetry = tonic::Streaming<pb::TelemetryMessage>;
@@ -157,15 +157,23 @@ pub async fn reset_rig(ch: &Channel, rig_id: &str, by: &str) -> Result<pb::Rig, 
     message(SafetyServiceClient::new(ch.clone()).reset_rig(request)).await
 }
 
-/// Waits until the run has ended and returns it.
+/// Waits until the run has ended and returns it. WaitRun is asked again when the call
+/// itself times out (a channel's per-call timeout is shorter than a long run); panics
+/// on any other error, or after 10 minutes.
 pub async fn wait_run(ch: &Channel, run_id: &str) -> pb::Run {
-    RunServiceClient::new(ch.clone())
-        .wait_run(pb::WaitRunRequest {
+    let give_up = std::time::Instant::now() + std::time::Duration::from_secs(600);
+    loop {
+        let request = pb::WaitRunRequest {
             run_id: run_id.into(),
-        })
-        .await
-        .unwrap_or_else(|s| panic!("WaitRun {run_id}: {s:?}"))
-        .into_inner()
+        };
+        match RunServiceClient::new(ch.clone()).wait_run(request).await {
+            Ok(run) => return run.into_inner(),
+            Err(s)
+                if matches!(s.code(), Code::Cancelled | Code::DeadlineExceeded)
+                    && std::time::Instant::now() < give_up => {}
+            Err(s) => panic!("WaitRun {run_id}: {s:?}"),
+        }
+    }
 }
 
 /// Subscribes to every sample of the run, all fields, from tick 0 if `from_start` (else

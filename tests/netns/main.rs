@@ -9,7 +9,6 @@ use std::time::{Duration, Instant};
 
 use ckcm_control::LawKind;
 use ckcm_proto::v1 as pb;
-use ckcm_proto::v1::run_service_client::RunServiceClient;
 use ckcm_testkit::grpc;
 use tonic::transport::Channel;
 
@@ -48,26 +47,6 @@ async fn wait_link(ch: &Channel, state: pb::LinkState) -> pb::RigLink {
     }
 }
 
-/// WaitRun, asked again while the call times out (the kit's channel gives each call 10 s).
-async fn wait_end(ch: &Channel, run_id: &str) -> pb::Run {
-    let give_up = Instant::now() + Duration::from_secs(120);
-    loop {
-        let request = pb::WaitRunRequest {
-            run_id: run_id.into(),
-        };
-        match RunServiceClient::new(ch.clone()).wait_run(request).await {
-            Ok(run) => return run.into_inner(),
-            Err(s)
-                if s.code() == tonic::Code::Cancelled
-                    || s.code() == tonic::Code::DeadlineExceeded =>
-            {
-                assert!(Instant::now() < give_up, "run {run_id} never ended");
-            }
-            Err(s) => panic!("WaitRun {run_id}: {s:?}"),
-        }
-    }
-}
-
 async fn realtime_run(ch: &Channel, duration_s: f64) -> pb::Run {
     let controller = grpc::create_preset(ch, "lab", grpc::law(LawKind::SynTdeNftsmc)).await;
     grpc::start_run(
@@ -90,7 +69,7 @@ async fn an_impaired_link_at_1_khz_for_20_s_completes_with_the_misses_the_rig_sa
     };
     wait_link(&lab.channel, pb::LinkState::Connected).await;
     let run = realtime_run(&lab.channel, 20.0).await;
-    let end = wait_end(&lab.channel, &run.id).await;
+    let end = grpc::wait_run(&lab.channel, &run.id).await;
     // What a failure needs explained: the recording's last ticks and the rig's view.
     if end.end_reason() != pb::EndReason::Completed {
         let samples = grpc::recording(&lab.channel, &run.id).await;
@@ -165,7 +144,7 @@ async fn a_stalled_rig_ends_the_run_plant_link_lost_within_n_plus_one_ticks_and_
     };
     wait_link(&lab.channel, pb::LinkState::Connected).await;
     let run = realtime_run(&lab.channel, 10.0).await;
-    let end = wait_end(&lab.channel, &run.id).await;
+    let end = grpc::wait_run(&lab.channel, &run.id).await;
     assert_eq!(
         end.end_reason(),
         pb::EndReason::PlantLinkLost,
