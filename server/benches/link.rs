@@ -5,8 +5,9 @@
 //! 5 % loss each way); ticks from a rig's loss to the safe stop, and the rig's own latch
 //! time with ckcmd killed, each the worst of 20.
 //!
-//! `cargo build --release -p ckcm-plant-sim --bins && cargo bench -p ckcm-server --bench link`
-//! (as root for the namespaces; add `-- --quick` for 5 s runs and 5 trials).
+//! `cargo bench -p ckcm-server --bench link` (add `-- --quick` for 5 s runs and 5 trials);
+//! the netns part needs root and `cargo build --release -p ckcm-plant-sim --bins` first,
+//! and is skipped, saying so, without them.
 
 use std::net::SocketAddr;
 use std::time::{Duration, Instant};
@@ -226,6 +227,14 @@ async fn main() {
     );
     worst_and_median("the same in rig time", "ms", ms);
 
+    let plant = std::path::Path::new(env!("CARGO_BIN_EXE_ckcmd")).with_file_name("ckcm-plant");
+    if !plant.is_file() {
+        println!(
+            "SKIP the netns link: {} is missing (cargo build --release -p ckcm-plant-sim --bins)",
+            plant.display()
+        );
+        return;
+    }
     netns_run(
         "bench-netns",
         lab::LinkImpairment::default(),
