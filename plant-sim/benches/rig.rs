@@ -1,5 +1,8 @@
 //! The lockstep round trip over loopback: COMMAND k out, STATE k + 1 back, with the rig's
-//! plant step in between; p50/p99/max over 20,000 ticks (a client in the bench).
+//! plant step in between; p50/p99/max over 20,000 ticks (a client in the bench). Twice:
+//! as the machine comes, then holding a PM QoS request of 0 µs on /dev/cpu_dma_latency
+//! (what ckcmd's `server.cpu_wakeup_latency_us` does), where it can be opened: both ends
+//! sleep in poll(2) between datagrams, and on an idle VM each wakeup is the cost.
 
 use std::net::UdpSocket;
 use std::time::{Duration, Instant};
@@ -18,6 +21,23 @@ fn arr(v: [f64; 2]) -> [f64; MAX_DOF] {
 }
 
 fn main() {
+    round_trips("as the machine comes");
+    match std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/cpu_dma_latency")
+    {
+        Ok(mut qos) => {
+            use std::io::Write as _;
+            qos.write_all(&0i32.to_ne_bytes())
+                .expect("write the PM QoS request");
+            round_trips("holding cpu_dma_latency = 0 µs");
+            drop(qos);
+        }
+        Err(e) => println!("SKIP the PM QoS run: /dev/cpu_dma_latency: {e}"),
+    }
+}
+
+fn round_trips(label: &str) {
     let server = RigServer::bind("127.0.0.1:0".parse().unwrap(), RigOptions::default()).unwrap();
     let rig = server.local_addr();
     let handle = server.spawn();
@@ -76,7 +96,7 @@ fn main() {
     rtts.sort();
     let at = |p: f64| rtts[((rtts.len() - 1) as f64 * p) as usize];
     println!(
-        "lockstep round trip over loopback, {ticks} ticks: p50 {:?} p99 {:?} max {:?}",
+        "lockstep round trip over loopback, {label}, {ticks} ticks: p50 {:?} p99 {:?} max {:?}",
         at(0.5),
         at(0.99),
         rtts[rtts.len() - 1]
