@@ -51,19 +51,6 @@ async fn ckcmd(name: &str, rig: SocketAddr) -> Ckcmd {
         .await
 }
 
-/// Polls GetRig until the `lab` link is in `state`.
-async fn wait_link(ch: &Channel, state: pb::LinkState) {
-    let give_up = Instant::now() + Duration::from_secs(20);
-    loop {
-        let link = grpc::get_rig(ch, "lab").await.unwrap().link.unwrap();
-        if link.state() == state {
-            return;
-        }
-        assert!(Instant::now() < give_up, "never {state:?}: {link:?}");
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    }
-}
-
 async fn start(ch: &Channel, rig: &str, duration_s: f64) -> pb::Run {
     let controller = grpc::create_preset(ch, rig, pb::Law::SynTdeNftsmc).await;
     // No heartbeats: the longest deadman window.
@@ -128,12 +115,12 @@ async fn stall_trials(ch: &Channel, rig: &RigHandle, trials: usize) -> Vec<f64> 
         let samples = grpc::recording(ch, &run.id).await;
         let last = samples.iter().rposition(|s| !s.state_missing).unwrap() as u64;
         ticks.push((end.ticks_done - last) as f64);
-        wait_link(ch, pb::LinkState::Faulted).await;
+        grpc::wait_link(ch, "lab", pb::LinkState::Faulted).await;
         while !rig.counters().latched {
             tokio::time::sleep(Duration::from_millis(10)).await;
         }
         grpc::reset_rig(ch, "lab", "bench").await.unwrap();
-        wait_link(ch, pb::LinkState::Connected).await;
+        grpc::wait_link(ch, "lab", pb::LinkState::Connected).await;
     }
     ticks
 }
@@ -146,7 +133,7 @@ async fn kill_trials(trials: usize) -> (Vec<f64>, Vec<f64>) {
         let rig = rig();
         let mut daemon = ckcmd(&format!("bench-link-kill-{trial}"), rig.local_addr()).await;
         let ch = daemon.channel().await;
-        wait_link(&ch, pb::LinkState::Connected).await;
+        grpc::wait_link(&ch, "lab", pb::LinkState::Connected).await;
         let run = start(&ch, "lab", 30.0).await;
         grpc::follow_until_tick(&ch, &run.id, 300 + 37 * trial as u64).await;
         tokio::task::block_in_place(|| daemon.kill());
@@ -171,7 +158,7 @@ async fn netns_run(name: &str, impairment: lab::LinkImpairment, n: u16, duration
     let Some(lab) = lab::Lab::start(name, impairment, &[], n).await else {
         return;
     };
-    wait_link(&lab.channel, pb::LinkState::Connected).await;
+    grpc::wait_link(&lab.channel, "lab", pb::LinkState::Connected).await;
     let run = realtime(&lab.channel, "lab", duration_s).await;
     let label = format!(
         "netns link, {} µs ± {} µs, {} % loss each way ({}; N = {n})",
@@ -202,7 +189,7 @@ async fn main() {
     let rig = rig();
     let daemon = ckcmd("bench-link", rig.local_addr()).await;
     let ch = daemon.channel().await;
-    wait_link(&ch, pb::LinkState::Connected).await;
+    grpc::wait_link(&ch, "lab", pb::LinkState::Connected).await;
     print_run(
         &format!("in-process plant, {duration_s} s REALTIME 1 kHz"),
         &realtime(&ch, "sim", duration_s).await,

@@ -157,6 +157,48 @@ pub async fn reset_rig(ch: &Channel, rig_id: &str, by: &str) -> Result<pb::Rig, 
     message(SafetyServiceClient::new(ch.clone()).reset_rig(request)).await
 }
 
+/// A remote rig's link as GetRig shows it; panics if the rig is unknown or has none.
+pub async fn rig_link(ch: &Channel, rig_id: &str) -> pb::RigLink {
+    get_rig(ch, rig_id)
+        .await
+        .unwrap_or_else(|s| panic!("GetRig {rig_id}: {s:?}"))
+        .link
+        .unwrap_or_else(|| panic!("rig {rig_id} is not remote: no link"))
+}
+
+/// Polls GetRig every 20 ms until `done` holds for the rig's link (the daemon's idle
+/// thread connects and reconnects on its own); panics after 20 s with the last view,
+/// saying the link never did `what`.
+pub async fn link_until(
+    ch: &Channel,
+    rig_id: &str,
+    what: &str,
+    done: impl Fn(&pb::RigLink) -> bool,
+) -> pb::RigLink {
+    let give_up = std::time::Instant::now() + std::time::Duration::from_secs(20);
+    loop {
+        let link = rig_link(ch, rig_id).await;
+        if done(&link) {
+            return link;
+        }
+        assert!(
+            std::time::Instant::now() < give_up,
+            "the link of {rig_id} never {what}: {link:?}"
+        );
+        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+    }
+}
+
+/// [`link_until`] the link is in `state`; CONNECTED also waits for the rig's first idle
+/// STATE (a rig time to show).
+pub async fn wait_link(ch: &Channel, rig_id: &str, state: pb::LinkState) -> pb::RigLink {
+    let what = format!("became {state:?}");
+    link_until(ch, rig_id, &what, |l| {
+        l.state() == state && (state != pb::LinkState::Connected || !l.rig_time_s.is_nan())
+    })
+    .await
+}
+
 /// Waits until the run has ended and returns it. WaitRun is asked again when the call
 /// itself times out (a channel's per-call timeout is shorter than a long run); panics
 /// on any other error, or after 10 minutes.

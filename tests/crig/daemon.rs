@@ -4,7 +4,6 @@
 //! protocol version, which the daemon must refuse (the link stays DISCONNECTED).
 
 use std::net::SocketAddr;
-use std::time::{Duration, Instant};
 
 use ckcm_proto::v1 as pb;
 use ckcm_testkit::{Daemon, Setup, grpc};
@@ -24,33 +23,11 @@ async fn daemon(name: &str, rig: &CRig) -> (Daemon, Channel) {
     (daemon, channel)
 }
 
-async fn link(ch: &Channel) -> pb::RigLink {
-    grpc::get_rig(ch, "lab")
-        .await
-        .expect("rig lab")
-        .link
-        .expect("a remote rig shows its link")
-}
-
-/// Reads GetRig until `done` holds for the link (the daemon's idle thread retries its
-/// HELLO on its own); panics after 10 s with the last view.
-async fn link_until(ch: &Channel, what: &str, done: impl Fn(&pb::RigLink) -> bool) -> pb::RigLink {
-    let give_up = Instant::now() + Duration::from_secs(10);
-    loop {
-        let l = link(ch).await;
-        if done(&l) {
-            return l;
-        }
-        assert!(Instant::now() < give_up, "the link never {what}: {l:?}");
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    }
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn ckcmd_connects_to_the_c_rig_and_a_5_s_realtime_run_completes() {
     let mut rig = CRig::start("daemon-run", &[]);
     let (_daemon, ch) = daemon("crig-run", &rig).await;
-    let l = link_until(&ch, "became CONNECTED with a STATE read", |l| {
+    let l = grpc::link_until(&ch, "lab", "became CONNECTED with a STATE read", |l| {
         l.state() == pb::LinkState::Connected && !l.rig_time_s.is_nan()
     })
     .await;
@@ -100,7 +77,7 @@ async fn ckcmd_connects_to_the_c_rig_and_a_5_s_realtime_run_completes() {
         stats.rig_malformed_total, 0,
         "ckcmd's datagrams pass the C rig's checks"
     );
-    let l = link_until(&ch, "went back to CONNECTED", |l| {
+    let l = grpc::link_until(&ch, "lab", "went back to CONNECTED", |l| {
         l.state() == pb::LinkState::Connected
     })
     .await;
@@ -124,7 +101,10 @@ async fn a_c_rig_of_another_protocol_version_is_refused() {
     // A version-2 rig refuses the daemon's version-1 HELLO, saying which version it speaks.
     let mut rig = CRig::start("daemon-v2", &["--speak-version", "2"]);
     let (_daemon, ch) = daemon("crig-v2", &rig).await;
-    let l = link_until(&ch, "reported an error", |l| !l.last_error.is_empty()).await;
+    let l = grpc::link_until(&ch, "lab", "reported an error", |l| {
+        !l.last_error.is_empty()
+    })
+    .await;
     assert_eq!(l.state(), pb::LinkState::Disconnected, "{l:?}");
     assert!(l.last_error.contains("version"), "{}", l.last_error);
     assert!(
@@ -152,7 +132,10 @@ async fn a_c_rig_of_another_protocol_version_is_refused() {
     let mut rig = CRig::start("daemon-welcome-v2", &["--welcome-version", "2"]);
     let (_daemon, ch) = daemon("crig-welcome-v2", &rig).await;
     rig.expect_line("ckcm_rig session ");
-    let l = link_until(&ch, "reported an error", |l| !l.last_error.is_empty()).await;
+    let l = grpc::link_until(&ch, "lab", "reported an error", |l| {
+        !l.last_error.is_empty()
+    })
+    .await;
     assert_eq!(l.state(), pb::LinkState::Disconnected, "{l:?}");
     assert!(l.last_error.contains("no WELCOME"), "{}", l.last_error);
 }

@@ -5,8 +5,6 @@
 //! within N + 1 ticks and latches; ckcmd killed mid-run, the rig latches within N + 1
 //! of its periods. Skipped, saying why, only where namespaces cannot be made.
 
-use std::time::{Duration, Instant};
-
 use ckcm_control::LawKind;
 use ckcm_proto::v1 as pb;
 use ckcm_testkit::grpc;
@@ -25,27 +23,6 @@ const N: u64 = 20;
 /// rig's own cap, 20 by default, was not raised with it). 200 periods ride out a pause;
 /// the stall and kill tests keep the default 20.
 const N_IMPAIRED: u64 = 200;
-
-/// Reads GetRig until the lab link is in `state` (the daemon's idle thread connects on
-/// its own); panics after 20 s with the last view.
-async fn wait_link(ch: &Channel, state: pb::LinkState) -> pb::RigLink {
-    let give_up = Instant::now() + Duration::from_secs(20);
-    loop {
-        let link = grpc::get_rig(ch, "lab")
-            .await
-            .expect("rig lab")
-            .link
-            .expect("a remote rig");
-        if link.state() == state && !link.rig_time_s.is_nan() {
-            return link;
-        }
-        assert!(
-            Instant::now() < give_up,
-            "the link never became {state:?}: {link:?}"
-        );
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    }
-}
 
 async fn realtime_run(ch: &Channel, duration_s: f64) -> pb::Run {
     let controller = grpc::create_preset(ch, "lab", grpc::law(LawKind::SynTdeNftsmc)).await;
@@ -67,7 +44,7 @@ async fn an_impaired_link_at_1_khz_for_20_s_completes_with_the_misses_the_rig_sa
     let Some(mut lab) = Lab::start("netns-run", impairment, &[], N_IMPAIRED as u16).await else {
         return;
     };
-    wait_link(&lab.channel, pb::LinkState::Connected).await;
+    grpc::wait_link(&lab.channel, "lab", pb::LinkState::Connected).await;
     let run = realtime_run(&lab.channel, 20.0).await;
     let end = grpc::wait_run(&lab.channel, &run.id).await;
     // What a failure needs explained: the recording's last ticks and the rig's view.
@@ -142,7 +119,7 @@ async fn a_stalled_rig_ends_the_run_plant_link_lost_within_n_plus_one_ticks_and_
     else {
         return;
     };
-    wait_link(&lab.channel, pb::LinkState::Connected).await;
+    grpc::wait_link(&lab.channel, "lab", pb::LinkState::Connected).await;
     let run = realtime_run(&lab.channel, 10.0).await;
     let end = grpc::wait_run(&lab.channel, &run.id).await;
     assert_eq!(
@@ -168,7 +145,7 @@ async fn a_stalled_rig_ends_the_run_plant_link_lost_within_n_plus_one_ticks_and_
     );
     let latched = lab.plant.expect_event("latched");
     assert_eq!(latched["reason"], "missed_commands", "{latched}");
-    wait_link(&lab.channel, pb::LinkState::Faulted).await;
+    grpc::wait_link(&lab.channel, "lab", pb::LinkState::Faulted).await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -177,7 +154,7 @@ async fn ckcmd_killed_mid_run_the_rig_latches_within_n_plus_one_periods() {
     else {
         return;
     };
-    wait_link(&lab.channel, pb::LinkState::Connected).await;
+    grpc::wait_link(&lab.channel, "lab", pb::LinkState::Connected).await;
     let run = realtime_run(&lab.channel, 30.0).await;
     grpc::follow_until_tick(&lab.channel, &run.id, 500).await;
     let status = tokio::task::block_in_place(|| lab.ckcmd.kill());

@@ -13,7 +13,7 @@ async fn the_five_laws_on_a_lockstep_rig_give_the_in_process_metrics_bit_for_bit
         &lab_toml(rig.local_addr(), "lockstep", ""),
     )
     .await;
-    wait_link(&ch, pb::LinkState::Connected).await;
+    grpc::wait_link(&ch, "lab", pb::LinkState::Connected).await;
     for (kind, law) in grpc::LAWS {
         let mut metrics = Vec::new();
         let mut ticks = Vec::new();

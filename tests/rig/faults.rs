@@ -16,7 +16,7 @@ async fn a_rig_clocked_realtime_run_completes_with_its_link_statistics() {
         &lab_toml(rig.local_addr(), "rig_clocked", ""),
     )
     .await;
-    wait_link(&ch, pb::LinkState::Connected).await;
+    grpc::wait_link(&ch, "lab", pb::LinkState::Connected).await;
     let run = paper(&ch, "lab", pb::Law::Linear, 2.0, pb::Clock::Realtime)
         .await
         .unwrap();
@@ -78,7 +78,7 @@ async fn a_stalled_rig_ends_the_run_plant_link_lost_within_n_plus_one_ticks() {
         ),
     )
     .await;
-    wait_link(&ch, pb::LinkState::Connected).await;
+    grpc::wait_link(&ch, "lab", pb::LinkState::Connected).await;
     let run = paper(&ch, "lab", pb::Law::Linear, 10.0, pb::Clock::Realtime)
         .await
         .unwrap();
@@ -107,7 +107,7 @@ async fn a_stalled_rig_ends_the_run_plant_link_lost_within_n_plus_one_ticks() {
     // The N in a row at the end (and any the machine's load caused before).
     assert!(end.link.unwrap().missing_states >= N);
     // FAULTED until ResetRig; a start says so.
-    let l = wait_link(&ch, pb::LinkState::Faulted).await;
+    let l = grpc::wait_link(&ch, "lab", pb::LinkState::Faulted).await;
     let refused = paper(&ch, "lab", pb::Law::Linear, 1.0, pb::Clock::Realtime)
         .await
         .unwrap_err();
@@ -134,7 +134,9 @@ async fn a_stalled_rig_ends_the_run_plant_link_lost_within_n_plus_one_ticks() {
         "the rig's latch is cleared"
     );
     assert_eq!(
-        wait_link(&ch, pb::LinkState::Connected).await.latch_reason,
+        grpc::wait_link(&ch, "lab", pb::LinkState::Connected)
+            .await
+            .latch_reason,
         0
     );
     assert!(!rig.counters().latched);
@@ -146,7 +148,7 @@ async fn the_rigs_e_stop_ends_the_run_rig_estop_and_holds_until_released() {
     let _realtime = exclusive().await;
     let rig = rig();
     let (_daemon, ch) = daemon("rig-estop", &lab_toml(rig.local_addr(), "rig_clocked", "")).await;
-    wait_link(&ch, pb::LinkState::Connected).await;
+    grpc::wait_link(&ch, "lab", pb::LinkState::Connected).await;
     let run = paper(&ch, "lab", pb::Law::Linear, 10.0, pb::Clock::Realtime)
         .await
         .unwrap();
@@ -154,7 +156,7 @@ async fn the_rigs_e_stop_ends_the_run_rig_estop_and_holds_until_released() {
     rig.press_estop();
     let end = grpc::wait_run(&ch, &run.id).await;
     assert_eq!(end.end_reason(), pb::EndReason::RigEstop, "{}", end.fault);
-    let l = wait_link(&ch, pb::LinkState::Faulted).await;
+    let l = grpc::wait_link(&ch, "lab", pb::LinkState::Faulted).await;
     assert_eq!(
         grpc::get_rig(&ch, "lab").await.unwrap().state(),
         pb::RigState::Faulted
@@ -167,10 +169,13 @@ async fn the_rigs_e_stop_ends_the_run_rig_estop_and_holds_until_released() {
         "{} ({l:?})",
         refused.message()
     );
-    assert_eq!(link(&ch).await.state(), pb::LinkState::Faulted);
+    assert_eq!(
+        grpc::rig_link(&ch, "lab").await.state(),
+        pb::LinkState::Faulted
+    );
     rig.release_estop();
     grpc::reset_rig(&ch, "lab", "test").await.unwrap();
-    wait_link(&ch, pb::LinkState::Connected).await;
+    grpc::wait_link(&ch, "lab", pb::LinkState::Connected).await;
     rig.stop();
 }
 
@@ -220,7 +225,7 @@ async fn malformed_datagrams_at_the_link_socket_are_counted_and_change_nothing()
     const COUNT: usize = 12_000;
     let rig = rig();
     let (_daemon, ch) = daemon("rig-malformed", &lab_toml(rig.local_addr(), "lockstep", "")).await;
-    let port = wait_link(&ch, pb::LinkState::Connected)
+    let port = grpc::wait_link(&ch, "lab", pb::LinkState::Connected)
         .await
         .local_address
         .rsplit(':')

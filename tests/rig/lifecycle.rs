@@ -22,12 +22,12 @@ async fn a_remote_rig_goes_disconnected_connected_running_and_back() {
     );
     // No rig yet: the HELLO goes unanswered, and a start is refused with the state.
     let give_up = Instant::now() + Duration::from_secs(10);
-    while link(&ch).await.last_error.is_empty() {
+    while grpc::rig_link(&ch, "lab").await.last_error.is_empty() {
         assert!(Instant::now() < give_up, "no HELLO attempt recorded");
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
     assert!(
-        link(&ch)
+        grpc::rig_link(&ch, "lab")
             .await
             .last_error
             .contains("no WELCOME within 100 ms")
@@ -47,7 +47,7 @@ async fn a_remote_rig_goes_disconnected_connected_running_and_back() {
     let rig = RigServer::bind(address, RigOptions::default())
         .unwrap()
         .spawn();
-    let l = wait_link(&ch, pb::LinkState::Connected).await;
+    let l = grpc::wait_link(&ch, "lab", pb::LinkState::Connected).await;
     assert!(l.last_error.is_empty() && l.sessions >= 1, "{l:?}");
     assert_eq!(l.status_bits & 0x10, 0, "not latched");
     assert_eq!(
@@ -58,7 +58,7 @@ async fn a_remote_rig_goes_disconnected_connected_running_and_back() {
     let run = paper(&ch, "lab", pb::Law::SynTdeNftsmc, 30.0, pb::Clock::Realtime)
         .await
         .unwrap();
-    let l = link(&ch).await;
+    let l = grpc::rig_link(&ch, "lab").await;
     assert_eq!(l.state(), pb::LinkState::Running);
     assert_eq!(
         grpc::get_rig(&ch, "lab").await.unwrap().state(),
@@ -74,7 +74,7 @@ async fn a_remote_rig_goes_disconnected_connected_running_and_back() {
     grpc::stop_run(&ch, &run.id, "").await.unwrap();
     let end = grpc::wait_run(&ch, &run.id).await;
     assert_eq!(end.end_reason(), pb::EndReason::Stopped);
-    let l = link(&ch).await;
+    let l = grpc::rig_link(&ch, "lab").await;
     assert_eq!(l.state(), pb::LinkState::Connected, "{l:?}");
     assert_eq!(
         l.status_bits & 0x20,
@@ -95,7 +95,7 @@ async fn starts_a_remote_rig_cannot_take_are_refused_naming_the_rule() {
             lockstep.local_addr()
         );
     let (_daemon, ch) = daemon("rig-refusals", &toml).await;
-    wait_link(&ch, pb::LinkState::Connected).await;
+    grpc::wait_link(&ch, "lab", pb::LinkState::Connected).await;
     let refused = paper(&ch, "lab", pb::Law::Linear, 1.0, pb::Clock::Accelerated)
         .await
         .unwrap_err();
@@ -126,7 +126,10 @@ async fn starts_a_remote_rig_cannot_take_are_refused_naming_the_rule() {
         refused.message()
     );
     // Nothing changed: both links still CONNECTED, and a plain run goes.
-    assert_eq!(link(&ch).await.state(), pb::LinkState::Connected);
+    assert_eq!(
+        grpc::rig_link(&ch, "lab").await.state(),
+        pb::LinkState::Connected
+    );
     let run = paper(&ch, "ls", pb::Law::Linear, 0.5, pb::Clock::Accelerated)
         .await
         .unwrap();

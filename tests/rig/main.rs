@@ -54,32 +54,6 @@ async fn daemon(name: &str, toml: &str) -> (Daemon, Channel) {
     (daemon, channel)
 }
 
-/// The lab rig's link as GetRig shows it.
-async fn link(ch: &Channel) -> pb::RigLink {
-    grpc::get_rig(ch, "lab")
-        .await
-        .expect("rig lab")
-        .link
-        .expect("a remote rig shows its link")
-}
-
-/// Polls GetRig until the lab link is in `state` (the idle thread connects within a
-/// HELLO or two); panics after 10 s with the last view.
-async fn wait_link(ch: &Channel, state: pb::LinkState) -> pb::RigLink {
-    let give_up = Instant::now() + Duration::from_secs(10);
-    loop {
-        let l = link(ch).await;
-        if l.state() == state {
-            return l;
-        }
-        assert!(
-            Instant::now() < give_up,
-            "link never became {state:?}: {l:?}"
-        );
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    }
-}
-
 /// A port on loopback no one listens on now (bound, read, released).
 fn free_port() -> SocketAddr {
     UdpSocket::bind("127.0.0.1:0")
