@@ -14,6 +14,7 @@ use serde_json::json;
 use crate::connect::Ch;
 use crate::failure::Failure;
 use crate::output::{self, print_json};
+use crate::units;
 
 /// Running error figures over the samples received.
 #[derive(Default)]
@@ -45,12 +46,25 @@ impl LiveErrors {
     }
 }
 
-fn list(values: &[f64], precision: usize) -> String {
-    values
-        .iter()
-        .map(|v| format!("{v:+.precision$e}"))
-        .collect::<Vec<_>>()
-        .join(", ")
+/// Lengths in mm, each in the unit that suits it (`13.73 mm, -97.49 µm`).
+fn list(values_mm: &[f64]) -> String {
+    units::each(values_mm, units::mm)
+}
+
+/// What `--decimation` means for this run, said once before the samples.
+fn decimation_line(run: &pb::Run, decimation: u32) -> String {
+    let every = decimation.max(1);
+    let rate_hz = 1.0 / (run.period_s * f64::from(every));
+    let which = if every == 1 {
+        "every tick".to_owned()
+    } else {
+        format!("one tick in {every}")
+    };
+    format!(
+        "following {}: {which} (decimation {every}, {} of samples)",
+        run.id,
+        units::quantity(rate_hz, "Hz")
+    )
 }
 
 /// The bar (or spinner) for this run, hidden when stderr is not a terminal.
@@ -135,6 +149,15 @@ pub async fn follow(
         bar(&run)
     };
     let lines = !json && bar.is_hidden();
+    if !json {
+        // On stderr beside the bar; on stdout as the first of the plain lines.
+        let said = decimation_line(&run, decimation);
+        if lines {
+            println!("{said}");
+        } else {
+            eprintln!("{said}");
+        }
+    }
     // The run's deadman: beat at a quarter of its window for as long as this follows.
     let heartbeat = (run.heartbeat_window_s > 0.0 && run.state == pb::RunState::Running as i32)
         .then(|| heartbeat_task(ch.clone(), run_id.to_owned(), run.heartbeat_window_s));
@@ -156,10 +179,10 @@ pub async fn follow(
                     batches.push(json!({"first_sequence": b.first_sequence, "samples": b.samples.len(), "lost_before": b.lost_before, "last_tick": last.tick, "e_m": last.e_m}));
                 } else if lines {
                     println!(
-                        "t = {:8.3} s  tick {:>8}  e = ({}) mm{}",
+                        "t = {:8.3} s  tick {:>8}  e = ({}){}",
                         last.t_s,
                         last.tick,
-                        list(&e_mm, 3),
+                        list(&e_mm),
                         if b.lost_before > 0 {
                             format!("  [{} lost]", b.lost_before)
                         } else {
@@ -168,17 +191,17 @@ pub async fn follow(
                     );
                 } else if realtime {
                     bar.set_message(format!(
-                        "t = {:.3} s / {:.3} s   e = ({}) mm   rms ({}) mm   max |e| ({}) mm   lost {}",
+                        "t = {:.3} s / {:.3} s   e = ({})   rms ({})   max |e| ({})   lost {}",
                         last.t_s,
                         run.total_ticks.saturating_sub(1) as f64 * run.period_s,
-                        list(&e_mm, 3),
-                        list(&live.rms_mm(), 3),
-                        list(&live.max_abs_mm, 3),
+                        list(&e_mm),
+                        list(&live.rms_mm()),
+                        list(&live.max_abs_mm),
                         b.lost_total
                     ));
                 } else {
                     bar.set_position(last.tick + 1);
-                    bar.set_message(format!("e = ({}) mm", list(&e_mm, 2)));
+                    bar.set_message(format!("e = ({})", list(&e_mm)));
                 }
             }
             Some(pb::telemetry_message::Message::End(end)) => {
@@ -207,6 +230,24 @@ pub async fn follow(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_decimation_is_said_with_its_sample_rate() {
+        let run = pb::Run {
+            id: "run-1".into(),
+            period_s: 1e-3,
+            ..pb::Run::default()
+        };
+        assert_eq!(
+            decimation_line(&run, 100),
+            "following run-1: one tick in 100 (decimation 100, 10.00 Hz of samples)"
+        );
+        assert_eq!(
+            decimation_line(&run, 0),
+            "following run-1: every tick (decimation 1, 1.000 kHz of samples)"
+        );
+        assert_eq!(list(&[13.7277, -9.749e-2]), "13.73 mm, -97.49 µm");
+    }
 
     #[test]
     fn live_errors_are_rms_and_max_in_mm() {

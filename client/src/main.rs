@@ -11,6 +11,7 @@ mod figures;
 mod follow;
 mod local_daemon;
 mod output;
+mod units;
 
 use std::process::ExitCode;
 

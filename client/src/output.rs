@@ -5,6 +5,8 @@ use ckcm_control::LawKind;
 use ckcm_proto::v1 as pb;
 use serde_json::{Value, json};
 
+use crate::units;
+
 /// The two output forms.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Format {
@@ -22,15 +24,14 @@ fn enum_name<E: TryFrom<i32>>(value: i32, as_str_name: impl Fn(&E) -> &'static s
         .to_owned()
 }
 
-/// The proto name without its enum's prefix (`ENDED`), for table cells.
-fn short_name<E: TryFrom<i32>>(
+/// An enum value as a word for table cells (`ended`, `simulated`; the unspecified value
+/// empty): [`units::word`] of its proto name.
+pub fn short_name<E: TryFrom<i32>>(
     value: i32,
     as_str_name: impl Fn(&E) -> &'static str,
     prefix: &str,
 ) -> String {
-    enum_name(value, as_str_name)
-        .trim_start_matches(prefix)
-        .to_owned()
+    units::word(&enum_name(value, as_str_name), prefix)
 }
 
 /// The proto name of a law.
@@ -159,29 +160,118 @@ pub fn halt_json(h: &pb::Halt) -> Value {
     })
 }
 
-fn gains_json(spec: &pb::ControllerSpec) -> Value {
+/// A law's gains and switching as (name, JSON value), in the law's own order.
+fn gain_entries(spec: &pb::ControllerSpec) -> Vec<(&'static str, Value)> {
     use pb::law_gains::Gains;
     let switching = |s: &Option<pb::Switching>| {
-        s.as_ref().map(
+        s.as_ref().map_or(
+            Value::Null,
             |s| json!({"kind": enum_name(s.kind, pb::switching::Kind::as_str_name), "phi": s.phi}),
         )
     };
     match spec.gains.as_ref().and_then(|g| g.gains.as_ref()) {
         Some(Gains::Linear(g)) | Some(Gains::TdeLinear(g)) => {
-            json!({"mbar_kg": g.mbar_kg, "kp": g.kp, "kd": g.kd})
+            vec![
+                ("mbar_kg", json!(g.mbar_kg)),
+                ("kp", json!(g.kp)),
+                ("kd", json!(g.kd)),
+            ]
         }
-        Some(Gains::SynTdeLinear(g)) => {
-            json!({"mbar_kg": g.mbar_kg, "kp": g.kp, "kd": g.kd, "alpha": g.alpha})
-        }
-        Some(Gains::SynTdeSmc(g)) => json!({
-            "mbar_kg": g.mbar_kg, "k1": g.k1, "ke": g.ke, "ksw": g.ksw, "alpha": g.alpha, "switching": switching(&g.switching),
-        }),
-        Some(Gains::SynTdeNftsmc(g)) => json!({
-            "mbar_kg": g.mbar_kg, "p1": g.p1, "q1": g.q1, "p2": g.p2, "q2": g.q2, "k1": g.k1, "k2": g.k2, "k": g.k,
-            "ksw": g.ksw, "alpha": g.alpha, "switching": switching(&g.switching),
-        }),
-        None => Value::Null,
+        Some(Gains::SynTdeLinear(g)) => vec![
+            ("mbar_kg", json!(g.mbar_kg)),
+            ("kp", json!(g.kp)),
+            ("kd", json!(g.kd)),
+            ("alpha", json!(g.alpha)),
+        ],
+        Some(Gains::SynTdeSmc(g)) => vec![
+            ("mbar_kg", json!(g.mbar_kg)),
+            ("k1", json!(g.k1)),
+            ("ke", json!(g.ke)),
+            ("ksw", json!(g.ksw)),
+            ("alpha", json!(g.alpha)),
+            ("switching", switching(&g.switching)),
+        ],
+        Some(Gains::SynTdeNftsmc(g)) => vec![
+            ("mbar_kg", json!(g.mbar_kg)),
+            ("p1", json!(g.p1)),
+            ("q1", json!(g.q1)),
+            ("p2", json!(g.p2)),
+            ("q2", json!(g.q2)),
+            ("k1", json!(g.k1)),
+            ("k2", json!(g.k2)),
+            ("k", json!(g.k)),
+            ("ksw", json!(g.ksw)),
+            ("alpha", json!(g.alpha)),
+            ("switching", switching(&g.switching)),
+        ],
+        None => vec![],
     }
+}
+
+fn gains_json(spec: &pb::ControllerSpec) -> Value {
+    let entries = gain_entries(spec);
+    if entries.is_empty() {
+        return Value::Null;
+    }
+    Value::Object(
+        entries
+            .into_iter()
+            .map(|(k, v)| (k.to_owned(), v))
+            .collect(),
+    )
+}
+
+/// A gain's value for people: numbers as Rust prints them (plain, exact), lists joined,
+/// switching as `sign`, or its kind and boundary layer (`sat, φ = 0.01`).
+fn gain_text(value: &Value) -> String {
+    match value {
+        Value::Array(items) => items.iter().map(gain_text).collect::<Vec<_>>().join(", "),
+        Value::Object(o) => {
+            let kind = units::word(o["kind"].as_str().unwrap_or(""), "KIND_");
+            match o["phi"].as_f64() {
+                Some(phi) if kind != "sign" => format!("{kind}, φ = {phi}"),
+                _ => kind,
+            }
+        }
+        Value::Null => "(none)".into(),
+        Value::Number(n) => n.as_f64().map_or_else(|| n.to_string(), |v| v.to_string()),
+        other => other.to_string(),
+    }
+}
+
+/// A controller's specification as indented `name  value` lines: the gains in the law's
+/// order, then the options.
+pub fn spec_lines(spec: &pb::ControllerSpec) -> String {
+    let mut rows: Vec<(String, String)> = gain_entries(spec)
+        .iter()
+        .map(|(name, value)| (name.to_string(), gain_text(value)))
+        .collect();
+    rows.push((
+        "sync".into(),
+        short_name(spec.sync, pb::SyncMatrix::as_str_name, "SYNC_MATRIX_"),
+    ));
+    rows.push((
+        "velocity".into(),
+        short_name(
+            spec.velocity,
+            pb::VelocitySource::as_str_name,
+            "VELOCITY_SOURCE_",
+        ),
+    ));
+    if !spec.preload_n.is_empty() {
+        rows.push((
+            "preload".into(),
+            units::each(&spec.preload_n, |v| units::quantity(v, "N")),
+        ));
+    }
+    let width = rows
+        .iter()
+        .map(|(n, _)| n.chars().count())
+        .max()
+        .unwrap_or(0);
+    rows.iter()
+        .map(|(name, value)| format!("  {name:<width$}  {value}\n"))
+        .collect()
 }
 
 /// JSON of a controller.
@@ -278,16 +368,11 @@ pub fn run_rows(runs: &[pb::Run]) -> String {
         .iter()
         .map(|r| {
             let m = r.metrics.clone().unwrap_or_default();
-            let aate = m
-                .aate_mm
-                .iter()
-                .map(|v| format!("{v:.3e}"))
-                .collect::<Vec<_>>()
-                .join(", ");
+            let aate = units::each(&m.aate_mm, units::mm);
             vec![
                 r.id.clone(),
                 r.rig_id.clone(),
-                short_name(r.law, pb::Law::as_str_name, "LAW_"),
+                law_label(r.law),
                 short_name(r.clock, pb::Clock::as_str_name, "CLOCK_"),
                 short_name(r.state, pb::RunState::as_str_name, "RUN_STATE_"),
                 short_name(r.end_reason, pb::EndReason::as_str_name, "END_REASON_"),
@@ -298,14 +383,7 @@ pub fn run_rows(runs: &[pb::Run]) -> String {
         .collect();
     table(
         &[
-            "RUN",
-            "RIG",
-            "LAW",
-            "CLOCK",
-            "STATE",
-            "END",
-            "TICKS",
-            "AATE (mm)",
+            "RUN", "RIG", "LAW", "CLOCK", "STATE", "END", "TICKS", "AATE",
         ],
         &rows,
     )
@@ -326,7 +404,12 @@ mod tests {
         let state = pb::RunState::Ended as i32;
         assert_eq!(
             short_name(state, pb::RunState::as_str_name, "RUN_STATE_"),
-            "ENDED"
+            "ended"
+        );
+        let kind = pb::RigKind::Simulated as i32;
+        assert_eq!(
+            short_name(kind, pb::RigKind::as_str_name, "RIG_KIND_"),
+            "simulated"
         );
     }
 

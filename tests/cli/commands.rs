@@ -250,3 +250,78 @@ fn paper_starts_a_private_daemon_only_when_no_server_is_named() {
         "{stderr}"
     );
 }
+
+#[test]
+fn tables_read_as_a_lab_tool_and_json_keeps_the_exact_values() {
+    let d = start("tables");
+    let url = d.url();
+    let text = |args: &[&str]| {
+        let out = ctl(&url, args);
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let rigs = text(&["rigs", "list"]);
+    assert!(rigs.contains("sim0  simulated  2    idle"), "{rigs}");
+    let created = text(&[
+        "controllers",
+        "create",
+        "--law",
+        "syn-tde-smc",
+        "--switching",
+        "tanh:0.01",
+    ]);
+    let id = created.split_whitespace().next().unwrap().to_owned();
+    let shown = text(&["controllers", "get", &id]);
+    assert!(
+        shown.starts_with(&format!("{id} on sim0: Syn-TDE-SMC, period 999.9 µs\n")),
+        "{shown}"
+    );
+    for line in [
+        "  mbar_kg    0.1, 0.1\n",
+        "  ksw        5, 5\n",
+        "  switching  tanh, φ = 0.01\n",
+        "  sync       cyclic\n",
+    ] {
+        assert!(shown.contains(line), "no {line:?} in\n{shown}");
+    }
+    let run = json(
+        &url,
+        &["runs", "start", "--controller", &id, "--duration", "0.5"],
+    );
+    let run_id = run["id"].as_str().unwrap().to_owned();
+    let ended = json(&url, &["runs", "wait", &run_id]);
+    let aate_mm: Vec<f64> = ended["metrics"]["aate_mm"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let listed = text(&["runs", "list"]);
+    let row = listed
+        .lines()
+        .find(|l| l.starts_with(&run_id))
+        .expect("the run's row");
+    assert!(
+        row.contains("Syn-TDE-SMC  accelerated  ended  completed  500/500"),
+        "{row}"
+    );
+    assert!(
+        !row.contains("e-") && !row.contains("e0") && !listed.contains("RUN_STATE_"),
+        "{listed}"
+    );
+    // The cell is each AATE in its unit; JSON has the exact value.
+    for v in aate_mm {
+        let (value, unit) = if v >= 1.0 {
+            (v, "mm")
+        } else {
+            (v * 1e3, "µm")
+        };
+        let digits = 3 - (value.log10().floor() as usize).min(3);
+        let cell = format!("{value:.digits$} {unit}");
+        assert!(row.contains(&cell), "no {cell} in {row}");
+    }
+}

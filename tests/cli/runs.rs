@@ -96,7 +96,8 @@ fn follow_draws_a_bar_for_accelerated_runs_and_live_errors_for_realtime_ones() {
         drawn.contains("ended: 20 samples received, 0 lost"),
         "{drawn}"
     );
-    assert!(drawn.contains("COMPLETED"), "{drawn}");
+    assert!(drawn.contains("completed"), "{drawn}");
+    assert!(drawn.contains("following run-"), "{drawn}");
     let realtime = format!("runs start --controller {id} --duration 0.5 --clock realtime");
     let run = j(&argv(&realtime));
     let drawn = on_terminal(&url, &argv(&follow(&run, "--decimation 10")));

@@ -9,6 +9,7 @@ use super::session::Session;
 use crate::cli::{ControllersCommand, values};
 use crate::failure::Failure;
 use crate::output::{self, print_json, print_list};
+use crate::units;
 
 /// One controller, as a line for people or its JSON.
 fn show(c: &pb::Controller, json: bool) {
@@ -16,14 +17,16 @@ fn show(c: &pb::Controller, json: bool) {
         print_json(&output::controller_json(c));
         return;
     }
+    let spec = c.spec.clone().unwrap_or_default();
     println!(
-        "{} on {}: {} (period {} s){}",
+        "{} on {}: {}, period {}{}",
         c.id,
         c.rig_id,
-        output::law_name(c.law),
-        c.spec.as_ref().map_or(0.0, |s| s.period_s),
+        output::law_label(c.law),
+        units::quantity(spec.period_s, "s"),
         output::clause(", running ", &c.active_run_id),
     );
+    print!("{}", output::spec_lines(&spec));
 }
 
 /// The table of controllers.
@@ -34,7 +37,7 @@ fn controller_rows(list: &[pb::Controller]) -> String {
             vec![
                 c.id.clone(),
                 c.rig_id.clone(),
-                output::law_name(c.law),
+                output::law_label(c.law),
                 c.active_run_id.clone(),
             ]
         })

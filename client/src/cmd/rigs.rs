@@ -13,23 +13,17 @@ fn rig_rows(rigs: &[pb::Rig]) -> String {
     let rows: Vec<Vec<String>> = rigs
         .iter()
         .map(|r| {
-            let j = output::rig_json(r);
+            let link = r.link.as_ref().map_or_else(String::new, |l| {
+                let state = output::short_name(l.state, pb::LinkState::as_str_name, "LINK_STATE_");
+                format!("{state} {}", l.address)
+            });
             vec![
                 r.id.clone(),
-                j["kind"].as_str().unwrap_or("").into(),
+                output::short_name(r.kind, pb::RigKind::as_str_name, "RIG_KIND_"),
                 r.dof.to_string(),
-                j["state"].as_str().unwrap_or("").into(),
+                output::short_name(r.state, pb::RigState::as_str_name, "RIG_STATE_"),
                 r.active_run_id.clone(),
-                j["link"]
-                    .as_object()
-                    .map(|l| {
-                        format!(
-                            "{} {}",
-                            l["state"].as_str().unwrap_or(""),
-                            l["address"].as_str().unwrap_or("")
-                        )
-                    })
-                    .unwrap_or_default(),
+                link,
             ]
         })
         .collect();

@@ -49,9 +49,7 @@ fn show_rig(r: &pb::Rig, json: bool) {
     if json {
         return;
     }
-    let state = pb::RigState::try_from(r.state)
-        .map(|s| s.as_str_name().trim_start_matches("RIG_STATE_").to_owned())
-        .unwrap_or_default();
+    let state = output::short_name(r.state, pb::RigState::as_str_name, "RIG_STATE_");
     let detail = match (&r.estop, &r.latched) {
         (Some(e), _) => format!(
             " — e-stop by {}{}",
