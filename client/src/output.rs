@@ -133,6 +133,114 @@ pub fn rig_json(r: &pb::Rig) -> Value {
     })
 }
 
+/// A rig in full for people: `name  value` lines, lengths, forces and times in their
+/// units (masses and gains as given: a prefix on kg reads wrong), enum values as words;
+/// the e-stop, latched fault, lease and link only when there is one.
+pub fn rig_lines(r: &pb::Rig) -> String {
+    let q = units::quantity;
+    let m = r.model.clone().unwrap_or_default();
+    let mut rows: Vec<(&str, String)> = vec![
+        (
+            "kind",
+            short_name(r.kind, pb::RigKind::as_str_name, "RIG_KIND_"),
+        ),
+        ("dof", r.dof.to_string()),
+        (
+            "state",
+            short_name(r.state, pb::RigState::as_str_name, "RIG_STATE_"),
+        ),
+        ("active run", r.active_run_id.clone()),
+        (
+            "model",
+            format!(
+                "m {} kg, m1 {} kg, d {}, ls {}, viscous {} N·s/m, coulomb {}, g {} m/s²",
+                m.m_kg,
+                m.m1_kg,
+                q(m.d_m, "m"),
+                q(m.ls_m, "m"),
+                units::each(&m.viscous_n_s_per_m, |v| v.to_string()),
+                units::each(&m.coulomb_n, |v| q(v, "N")),
+                m.g_m_s2
+            ),
+        ),
+        (
+            "legs",
+            format!("{} to {}", q(r.leg_min_m, "m"), q(r.leg_max_m, "m")),
+        ),
+        ("force limit", units::each(&r.force_limit_n, |v| q(v, "N"))),
+        (
+            "safety limits",
+            format!(
+                "|s| ≤ {}, tracking error ≤ {}, velocity ≤ {}/s, condition number ≤ {}",
+                r.surface_max,
+                q(r.tracking_error_max_m, "m"),
+                q(r.velocity_max_m_s, "m"),
+                r.condition_number_max
+            ),
+        ),
+        (
+            "safe state",
+            format!("{} (hold {})", r.safe_state, q(r.hold_s, "s")),
+        ),
+    ];
+    if let Some(e) = &r.estop {
+        rows.push((
+            "e-stop",
+            format!("by {}{}", e.by, clause(", halted ", &e.run_id)),
+        ));
+    }
+    if let Some(l) = &r.latched {
+        let reason = short_name(l.end_reason, pb::EndReason::as_str_name, "END_REASON_");
+        rows.push(("latched", format!("{reason} in {}: {}", l.run_id, l.fault)));
+    }
+    if let Some(l) = &r.lease {
+        rows.push((
+            "lease",
+            format!(
+                "held by {} ({} timeout){}",
+                l.holder,
+                q(l.timeout_s, "s"),
+                if l.stale { ", stale" } else { "" }
+            ),
+        ));
+    }
+    if let Some(l) = &r.link {
+        rows.push((
+            "link",
+            format!(
+                "{} {}, {}, {} session(s){}",
+                short_name(l.state, pb::LinkState::as_str_name, "LINK_STATE_"),
+                l.address,
+                short_name(l.mode, pb::LinkMode::as_str_name, "LINK_MODE_"),
+                l.sessions,
+                clause(", last error: ", &l.last_error)
+            ),
+        ));
+        if !l.rig_time_s.is_nan() {
+            rows.push((
+                "rig",
+                format!(
+                    "time {}, status bits {:#06x}, latch reason {}, q {}",
+                    q(l.rig_time_s, "s"),
+                    l.status_bits,
+                    l.latch_reason,
+                    units::each(&l.q_m, |v| q(v, "m"))
+                ),
+            ));
+        }
+    }
+    let width = rows
+        .iter()
+        .map(|(n, _)| n.chars().count())
+        .max()
+        .unwrap_or(0);
+    let mut out = format!("{}\n", r.id);
+    for (name, value) in rows.iter().filter(|(_, v)| !v.is_empty()) {
+        out.push_str(&format!("  {name:<width$}  {value}\n"));
+    }
+    out
+}
+
 /// JSON of a run's link statistics.
 pub fn run_link_json(l: &pb::RunLink) -> Value {
     json!({

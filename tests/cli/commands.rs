@@ -266,6 +266,17 @@ fn tables_read_as_a_lab_tool_and_json_keeps_the_exact_values() {
     };
     let rigs = text(&["rigs", "list"]);
     assert!(rigs.contains("sim0  simulated  2    idle"), "{rigs}");
+    let described = text(&["rigs", "describe", "sim0"]);
+    for line in [
+        "sim0\n",
+        "  kind           simulated\n",
+        "  model          m 4.91 kg, m1 0.59 kg, d 740.0 mm, ls 260.0 mm, viscous 5, 5 N·s/m, coulomb 5.000 N, 5.000 N, g 9.81 m/s²\n",
+        "  legs           260.0 mm to 1.000 m\n",
+        "  safety limits  |s| ≤ 10, tracking error ≤ 50.00 mm, velocity ≤ 1.000 m/s, condition number ≤ 20\n",
+    ] {
+        assert!(described.contains(line), "no {line:?} in\n{described}");
+    }
+    assert!(!described.contains("e-stop"), "{described}");
     let created = text(&[
         "controllers",
         "create",

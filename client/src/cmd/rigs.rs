@@ -45,7 +45,12 @@ pub async fn rigs(s: &Session, command: &RigsCommand) -> Result<(), Failure> {
             let request = pb::GetRigRequest {
                 rig_id: rig.clone(),
             };
-            print_json(&output::rig_json(&s.call(client.get_rig(request)).await?));
+            let rig = s.call(client.get_rig(request)).await?;
+            if s.json {
+                print_json(&output::rig_json(&rig));
+            } else {
+                print!("{}", output::rig_lines(&rig));
+            }
         }
     }
     Ok(())
