@@ -229,16 +229,22 @@ pub fn rig_lines(r: &pb::Rig) -> String {
             ));
         }
     }
-    let width = rows
+    format!("{}\n{}", r.id, fields(&rows))
+}
+
+/// Indented `name  value` lines, the values aligned; a row with an empty value is left
+/// out.
+fn fields(rows: &[(&str, String)]) -> String {
+    let shown: Vec<_> = rows.iter().filter(|(_, v)| !v.is_empty()).collect();
+    let width = shown
         .iter()
         .map(|(n, _)| n.chars().count())
         .max()
         .unwrap_or(0);
-    let mut out = format!("{}\n", r.id);
-    for (name, value) in rows.iter().filter(|(_, v)| !v.is_empty()) {
-        out.push_str(&format!("  {name:<width$}  {value}\n"));
-    }
-    out
+    shown
+        .iter()
+        .map(|(name, value)| format!("  {name:<width$}  {value}\n"))
+        .collect()
 }
 
 /// JSON of a run's link statistics.
@@ -350,16 +356,16 @@ fn gain_text(value: &Value) -> String {
 /// A controller's specification as indented `name  value` lines: the gains in the law's
 /// order, then the options.
 pub fn spec_lines(spec: &pb::ControllerSpec) -> String {
-    let mut rows: Vec<(String, String)> = gain_entries(spec)
+    let mut rows: Vec<(&str, String)> = gain_entries(spec)
         .iter()
-        .map(|(name, value)| (name.to_string(), gain_text(value)))
+        .map(|(name, value)| (*name, gain_text(value)))
         .collect();
     rows.push((
-        "sync".into(),
+        "sync",
         short_name(spec.sync, pb::SyncMatrix::as_str_name, "SYNC_MATRIX_"),
     ));
     rows.push((
-        "velocity".into(),
+        "velocity",
         short_name(
             spec.velocity,
             pb::VelocitySource::as_str_name,
@@ -368,18 +374,11 @@ pub fn spec_lines(spec: &pb::ControllerSpec) -> String {
     ));
     if !spec.preload_n.is_empty() {
         rows.push((
-            "preload".into(),
+            "preload",
             units::each(&spec.preload_n, |v| units::quantity(v, "N")),
         ));
     }
-    let width = rows
-        .iter()
-        .map(|(n, _)| n.chars().count())
-        .max()
-        .unwrap_or(0);
-    rows.iter()
-        .map(|(name, value)| format!("  {name:<width$}  {value}\n"))
-        .collect()
+    fields(&rows)
 }
 
 /// JSON of a controller.
