@@ -224,8 +224,9 @@ pub enum Event {
     Other,
 }
 
-/// The JSON Schema of [`Event`], the `/events` channel's schema data.
-const EVENT_JSON_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"ckcm.v1.RecordingEvent","type":"object","properties":{"kind":{"type":"string","description":"manifest | update | halt | end (later builds add more)"},"tick":{"type":"integer","description":"the tick the event takes effect at"},"manifest":{"type":"object","description":"kind manifest: what the run was started with"},"caller":{"type":"string","description":"kind update: who asked (token name or anonymous)"},"controller":{"type":"object","description":"kind update: the whole new law, gains and options"},"sequence":{"type":"integer","description":"kind update: 1, 2, … in the run"},"halt":{"type":"object","description":"kind halt: rule, tick, trigger_tick, joint, value, bound"},"end":{"type":"object","description":"kind end: reason, fault, ticks, metrics, timing, halt"}},"required":["kind","tick"]}"#;
+/// The JSON Schema of [`Event`], the `/events` channel's schema data (the live view's
+/// events channels carry it too).
+pub const EVENT_JSON_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"ckcm.v1.RecordingEvent","type":"object","properties":{"kind":{"type":"string","description":"manifest | update | halt | end (later builds add more)"},"tick":{"type":"integer","description":"the tick the event takes effect at"},"manifest":{"type":"object","description":"kind manifest: what the run was started with"},"caller":{"type":"string","description":"kind update: who asked (token name or anonymous)"},"controller":{"type":"object","description":"kind update: the whole new law, gains and options"},"sequence":{"type":"integer","description":"kind update: 1, 2, … in the run"},"halt":{"type":"object","description":"kind halt: rule, tick, trigger_tick, joint, value, bound"},"end":{"type":"object","description":"kind end: reason, fault, ticks, metrics, timing, halt"}},"required":["kind","tick"]}"#;
 
 /// Recording I/O failed.
 #[derive(Debug, thiserror::Error)]

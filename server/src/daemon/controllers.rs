@@ -6,7 +6,7 @@ use std::time::Duration;
 use ckcm_control::{Controller, ControllerConfig};
 
 use super::registry::{ControllerEntry, creation_order};
-use super::{ControllerView, Daemon, DaemonError};
+use super::{ControllerView, Daemon, DaemonError, RunNotice};
 use crate::recorder::UpdateEvent;
 use crate::run::{RunCommand, UpdateRefused, UpdateReply};
 
@@ -146,8 +146,18 @@ impl Daemon {
             },
         };
         let mut reg = self.registry();
-        if let Some(run_id) = &run_id {
-            reg.note_update(run_id, config.clone());
+        if let (Some(run_id), Some(tick)) = (&run_id, effective) {
+            let sequence = reg.note_update(run_id, config.clone());
+            self.notices.send(RunNotice::Updated {
+                run_id: run_id.clone(),
+                rig_id: reg.controller(id)?.rig_id.clone(),
+                update: std::sync::Arc::new(UpdateEvent {
+                    tick,
+                    caller: caller.to_owned(),
+                    controller: config.clone(),
+                    sequence,
+                }),
+            });
         }
         reg.controller_mut(id)?.config = config;
         let view = reg.controller_view(id).expect("present");

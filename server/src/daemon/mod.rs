@@ -17,6 +17,7 @@
 mod catalog;
 mod controllers;
 mod error;
+mod notices;
 mod recordings;
 mod registry;
 mod replay;
@@ -34,6 +35,7 @@ use ckcm_engine::HaltRule;
 use registry::Registry;
 
 pub use error::DaemonError;
+pub use notices::{NOTICE_CAPACITY, RunNotice};
 pub use recordings::{FILE_PIECE, FilePiece, Produced, REPLAY_BATCH, STREAM_CAPACITY};
 pub use replay::{Replay, ReplayItem, ReplayRequest, RunEnd};
 pub use views::{
@@ -47,6 +49,7 @@ pub struct Daemon {
     registry: Mutex<Registry>,
     next_id: AtomicU64,
     shutting_down: AtomicBool,
+    notices: notices::Notices,
 }
 
 impl Daemon {
@@ -61,6 +64,7 @@ impl Daemon {
             config,
             next_id: AtomicU64::new(1),
             shutting_down: AtomicBool::new(false),
+            notices: notices::Notices::new(),
         })
     }
 
@@ -86,6 +90,11 @@ impl Daemon {
     /// The configuration in force.
     pub fn config(&self) -> &DaemonConfig {
         &self.config
+    }
+
+    /// Notices of runs starting and taking updates from now on (see [`RunNotice`]).
+    pub fn run_notices(&self) -> tokio::sync::broadcast::Receiver<RunNotice> {
+        self.notices.subscribe()
     }
 
     /// Every rig.

@@ -391,10 +391,16 @@ impl Registry {
     }
 
     /// Records an update run `run_id` took: its parameters are in effect from now on.
-    pub(super) fn note_update(&mut self, run_id: &str, spec: ControllerConfig) {
-        if let Some(run) = self.runs.get_mut(run_id) {
-            run.spec = spec;
-            run.updates += 1;
+    /// Returns how many updates the run has taken, this one included (the number the
+    /// loop gave its recorded event).
+    pub(super) fn note_update(&mut self, run_id: &str, spec: ControllerConfig) -> u64 {
+        match self.runs.get_mut(run_id) {
+            Some(run) => {
+                run.spec = spec;
+                run.updates += 1;
+                run.updates
+            }
+            None => 0,
         }
     }
 

@@ -14,7 +14,7 @@ use tokio::sync::watch;
 
 use super::catalog::{Ending, recording_file};
 use super::registry::{Registry, RunEntry, RunRef};
-use super::{Daemon, DaemonError, RunPage, RunPhase, RunQuery, RunView, StartRun};
+use super::{Daemon, DaemonError, RunNotice, RunPage, RunPhase, RunQuery, RunView, StartRun};
 use crate::config::{DaemonConfig, HEARTBEAT_WINDOW_RANGE_S, RecordingConfig};
 use crate::link::{PlantChoice, RigEngine, rig_engine};
 use crate::recorder::{Manifest, RecordingWriter};
@@ -356,6 +356,11 @@ impl Daemon {
         )
         .map_err(|e| DaemonError::Internal(format!("cannot start the run thread: {e}")))?;
         reg.rig_mut(&plan.rig_id)?.last_run = Some(run_id.clone());
+        self.notices.send(RunNotice::Started {
+            run_id: run_id.clone(),
+            rig_id: plan.rig_id.clone(),
+            manifest: Arc::new(manifest),
+        });
         reg.runs.insert(
             run_id.clone(),
             RunEntry {

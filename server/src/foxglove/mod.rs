@@ -1,0 +1,95 @@
+//! The Foxglove live view: ckcmd serves the Foxglove WebSocket protocol (the `foxglove`
+//! SDK's server) on `[foxglove] listen`, read-only, with per-rig channels of live
+//! samples, run events, a scene of the CKCM and, for remote rigs, link statistics
+//! (docs/foxglove.md).
+//!
+//! - `channels`: topics, schemas, the channels of one rig;
+//! - `decimation`: how often a sample and a scene;
+//! - `scene`: the CKCM as `foxglove.SceneUpdate` from a sample;
+//! - `events`, `link`: the JSON messages;
+//! - `feed`: one rig's hub reader;
+//! - `server`: the SDK server and the feeds; `stats`: the counters.
+//!
+//! It reads the daemon like any subscriber (run notices, the hub, the run status) and
+//! never takes a lock the loop takes. Memory per client is the SDK's queue of
+//! `client_queue_messages` messages (it drops the oldest when full).
+
+mod channels;
+mod decimation;
+mod events;
+mod feed;
+mod link;
+mod scene;
+mod server;
+mod stats;
+
+use std::net::SocketAddr;
+use std::sync::Arc;
+
+use crate::config::FoxgloveConfig;
+use crate::daemon::Daemon;
+
+pub use channels::{LINK_JSON_SCHEMA, LINK_SCHEMA, leaf, rig_topic, view_topic};
+pub use decimation::{Cadence, SCENE_RATE_HZ};
+pub use scene::{CkcmGeometry, CkcmPose, FRAME_ID, MAX_PATH_POINTS, SceneBuilder, desired_path};
+pub use server::{FoxgloveServer, ViewOptions};
+pub use stats::{FoxgloveCounters, FoxgloveStats};
+
+/// Why the live view could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum FoxgloveError {
+    /// `[foxglove] listen` is not an address.
+    #[error("foxglove.listen: `{0}` is not an address host:port")]
+    Listen(String),
+    /// A non-loopback address without `allow_remote`.
+    #[error(
+        "foxglove.listen: {0} is not a loopback address and foxglove.allow_remote is false (the Foxglove protocol has no authentication)"
+    )]
+    RemoteRefused(SocketAddr),
+    /// `[foxglove] rig` names no configured rig.
+    #[error("foxglove.rig: `{0}` is not a configured rig")]
+    UnknownRig(String),
+    /// The daemon has no rigs.
+    #[error("the live view needs at least one rig")]
+    NoRigs,
+    /// A channel could not be created.
+    #[error("cannot create a Foxglove channel")]
+    Channel(#[source] foxglove::FoxgloveError),
+    /// The WebSocket server could not bind.
+    #[error("cannot serve Foxglove on {0}")]
+    Bind(SocketAddr, #[source] foxglove::FoxgloveError),
+}
+
+/// The options `config` asks for: its address parsed, and refused when it is not
+/// loopback unless `allow_remote` (as the configuration check does, again here so that
+/// no caller can bypass it).
+pub fn view_options(config: &FoxgloveConfig) -> Result<ViewOptions, FoxgloveError> {
+    let listen: SocketAddr = config
+        .listen
+        .parse()
+        .map_err(|_| FoxgloveError::Listen(config.listen.clone()))?;
+    if !listen.ip().is_loopback() && !config.allow_remote {
+        return Err(FoxgloveError::RemoteRefused(listen));
+    }
+    Ok(ViewOptions {
+        listen,
+        sample_rate_hz: config.sample_rate_hz,
+        rig: config.rig.clone(),
+        client_queue_messages: config.client_queue_messages,
+    })
+}
+
+/// Starts the live view of `daemon` as `config` says (`None` when it is disabled).
+pub async fn start(
+    config: &FoxgloveConfig,
+    daemon: Arc<Daemon>,
+) -> Result<Option<FoxgloveServer>, FoxgloveError> {
+    if !config.enabled {
+        return Ok(None);
+    }
+    let options = view_options(config)?;
+    FoxgloveServer::start(&options, daemon).await.map(Some)
+}
+
+#[cfg(test)]
+mod tests;
