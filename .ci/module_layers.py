@@ -23,6 +23,9 @@ ALLOWED = {
     "serve": {"*"},
     "router": {"*"},
     "api": {"daemon", "run", "link", "telemetry", "recorder", "outcome", "config", "auth", "wall_clock"},
+    # The side listeners read the daemon from beside the API, as a client would.
+    "metrics": {"daemon", "run", "link", "telemetry", "recorder", "outcome", "config", "wall_clock"},
+    "foxglove": {"daemon", "run", "link", "telemetry", "recorder", "outcome", "config", "wall_clock"},
     "daemon": {"run", "link", "telemetry", "recorder", "outcome", "config", "wall_clock", "memory"},
     "run": {"link", "telemetry", "recorder", "outcome", "wall_clock"},
     # Remote rigs: the UDP session, the remote plant and its statistics, below the run
@@ -40,7 +43,8 @@ ALLOWED = {
 # Modules that may speak proto. The recorder too, for one purpose: the recording format
 # IS the proto message (`/samples` carries ckcm.v1.Sample with the proto's descriptor set
 # as schema), and recorder/proto.rs holds the one Sample <-> pb::Sample mapping.
-PROTO_OK = {"main", "lib", "serve", "router", "api", "recorder"}
+# Foxglove too: its sample channel carries ckcm.v1.Sample, as the recording does.
+PROTO_OK = {"main", "lib", "serve", "router", "api", "recorder", "foxglove"}
 
 USE_RE = re.compile(r"\bcrate::([a-z_][a-z0-9_]*)")
 PROTO_RE = re.compile(r"\bckcm_proto\b")

@@ -43,6 +43,10 @@ impl LocalDaemon {
             ])
             .arg(&data_dir)
             .env("RUST_LOG", "warn")
+            // A private daemon for one command has no dashboards, and must not take the
+            // default /metrics and Foxglove ports of a lab daemon on the same machine.
+            .env("CKCM__METRICS__ENABLED", "false")
+            .env("CKCM__FOXGLOVE__ENABLED", "false")
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .kill_on_drop(true)

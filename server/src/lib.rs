@@ -7,8 +7,10 @@ pub mod auth;
 pub mod config;
 pub mod cpu_latency;
 pub mod daemon;
+pub mod foxglove;
 pub mod link;
 pub mod memory;
+pub mod metrics;
 mod outcome;
 pub mod recorder;
 pub mod router;
@@ -17,4 +19,4 @@ mod serve;
 pub mod telemetry;
 pub mod wall_clock;
 
-pub use serve::{SHUTDOWN_GRACE, ServeError, serve, serve_with_ready};
+pub use serve::{Listening, SHUTDOWN_GRACE, ServeError, serve, serve_with_ready};

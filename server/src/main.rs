@@ -40,6 +40,14 @@ struct Args {
     /// the port can command the rig); same as server.allow_unauthenticated_remote = true.
     #[arg(long)]
     allow_unauthenticated_remote: bool,
+    /// Address of the Prometheus /metrics endpoint (default 127.0.0.1:9464; port 0 picks
+    /// a free one); same as metrics.listen.
+    #[arg(long)]
+    metrics_listen: Option<String>,
+    /// Address of the Foxglove WebSocket live view (default 127.0.0.1:8765; port 0 picks
+    /// a free one); same as foxglove.listen.
+    #[arg(long)]
+    foxglove_listen: Option<String>,
 }
 
 /// Exit status for a configuration error (EX_CONFIG-style "usage" code of sysexits).
@@ -53,6 +61,8 @@ fn main() -> ExitCode {
         data_dir: args.data_dir.clone(),
         log_format: args.log_format.clone(),
         allow_unauthenticated_remote: args.allow_unauthenticated_remote,
+        metrics_listen: args.metrics_listen.clone(),
+        foxglove_listen: args.foxglove_listen.clone(),
     };
     let config = match DaemonConfig::load(args.config.as_deref(), std::env::vars(), &overrides) {
         Ok(config) => config,
@@ -213,8 +223,17 @@ async fn bind_and_serve(config: DaemonConfig, exit_on_stdin_eof: bool) -> anyhow
             Err(e) => tracing::error!(error = %e, "signal handling failed; shutting down"),
         }
     };
-    // The readiness line tests and scripts read to learn the port (port 0 picks one).
-    let ready = |local| println!("ckcmd listening on {local}");
+    // The readiness lines tests and scripts read to learn the ports (port 0 picks one):
+    // the side listeners first, then the gRPC line, which says that everything serves.
+    let ready = |at: &ckcm_server::Listening| {
+        if let Some(metrics) = at.metrics {
+            println!("ckcmd metrics on {metrics}");
+        }
+        if let Some(foxglove) = at.foxglove {
+            println!("ckcmd foxglove on {foxglove}");
+        }
+        println!("ckcmd listening on {}", at.grpc);
+    };
     ckcm_server::serve_with_ready(config, listener, shutdown, ready).await?;
     Ok(())
 }

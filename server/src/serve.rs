@@ -14,7 +14,7 @@ use tonic_health::ServingStatus;
 use crate::auth::{AuthLayer, Authenticator};
 use crate::config::DaemonConfig;
 use crate::daemon::Daemon;
-use crate::router;
+use crate::{foxglove, metrics, router};
 
 /// How long open calls may go on after every run has stopped at shutdown.
 pub const SHUTDOWN_GRACE: Duration = Duration::from_secs(2);
@@ -37,6 +37,23 @@ pub enum ServeError {
     /// The gRPC server stopped with an error.
     #[error("gRPC server failed")]
     Server(#[source] tonic::transport::Error),
+    /// `[metrics]` is enabled and its endpoint could not start.
+    #[error("cannot serve [metrics]")]
+    Metrics(#[source] metrics::MetricsError),
+    /// `[foxglove]` is enabled and its server could not start.
+    #[error("cannot serve [foxglove]")]
+    Foxglove(#[source] foxglove::FoxgloveError),
+}
+
+/// Where a serving daemon listens: gRPC, and the side listeners that are enabled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Listening {
+    /// The gRPC API, health and reflection.
+    pub grpc: SocketAddr,
+    /// `[metrics]`: the Prometheus endpoint.
+    pub metrics: Option<SocketAddr>,
+    /// `[foxglove]`: the Foxglove WebSocket server.
+    pub foxglove: Option<SocketAddr>,
 }
 
 /// Serves `config` on `listener` until `shutdown` resolves, then stops every run safely,
@@ -50,14 +67,14 @@ pub async fn serve(
     serve_with_ready(config, listener, shutdown, |_| {}).await
 }
 
-/// As [`serve`], calling `ready` with the bound address once TLS is set up and every
-/// service is SERVING, just before the first call is accepted (ckcmd prints its
-/// readiness line there).
+/// As [`serve`], calling `ready` with the bound addresses once TLS is set up, the side
+/// listeners serve and every service is SERVING, just before the first call is accepted
+/// (ckcmd prints its readiness lines there).
 pub async fn serve_with_ready(
     config: DaemonConfig,
     listener: TcpListener,
     shutdown: impl Future<Output = ()> + Send + 'static,
-    ready: impl FnOnce(SocketAddr),
+    ready: impl FnOnce(&Listening),
 ) -> Result<(), ServeError> {
     let local = listener.local_addr().map_err(ServeError::LocalAddr)?;
     let auth = Authenticator::new(config.tokens());
@@ -74,7 +91,20 @@ pub async fn serve_with_ready(
     let max_message = config.server.max_message_bytes;
     let rigs: Vec<String> = config.rigs.keys().cloned().collect();
     let data_dir = config.server.data_dir.clone();
+    let (metrics_config, foxglove_config) = (config.metrics.clone(), config.foxglove.clone());
     let daemon = Daemon::new(config);
+    // Held until serve returns: dropping them stops them.
+    let metrics = metrics::start(&metrics_config, Arc::clone(&daemon))
+        .await
+        .map_err(ServeError::Metrics)?;
+    let foxglove = foxglove::start(&foxglove_config, Arc::clone(&daemon))
+        .await
+        .map_err(ServeError::Foxglove)?;
+    let listening = Listening {
+        grpc: local,
+        metrics: metrics.as_ref().map(metrics::MetricsServer::addr),
+        foxglove: foxglove.as_ref().map(foxglove::FoxgloveServer::addr),
+    };
     let (health, routes) = router::routes(router::Api::new(Arc::clone(&daemon)), max_message)
         .await
         .map_err(ServeError::Reflection)?;
@@ -112,12 +142,14 @@ pub async fn serve_with_ready(
 
     tracing::info!(
         %local,
+        metrics = ?listening.metrics,
+        foxglove = ?listening.foxglove,
         ?rigs,
         data_dir = %data_dir.display(),
         tls = if tls_on { "on" } else { "off" },
         "ckcmd serving"
     );
-    ready(local);
+    ready(&listening);
     let server = builder
         .layer(AuthLayer::new(auth))
         .add_routes(routes)
@@ -132,6 +164,7 @@ pub async fn serve_with_ready(
         served = server => served.map_err(ServeError::Server)?,
         () = deadline => {}
     }
+    drop((metrics, foxglove));
     tracing::info!("ckcmd stopped");
     Ok(())
 }

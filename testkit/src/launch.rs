@@ -3,20 +3,32 @@
 //! ([`Ckcmd`]). Both are ready once health says SERVING and are stopped when dropped.
 
 use std::ffi::OsStr;
-use std::io::{BufRead as _, BufReader};
+use std::io::{BufRead, BufReader};
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStderr, Command, ExitStatus, Stdio};
 
-use ckcm_server::ServeError;
 use ckcm_server::config::{DaemonConfig, Overrides};
+use ckcm_server::{Listening, ServeError};
 use tonic::transport::Channel;
 
 use crate::connect::Connector;
 use crate::scratch::ScratchDir;
 
-/// What ckcmd prints on its first line once it listens, before the address.
+/// What ckcmd prints on its readiness line (the last of its start), before the address.
 pub const READINESS_PREFIX: &str = "ckcmd listening on ";
+/// What ckcmd prints before its readiness line when `[metrics]` serves.
+pub const METRICS_PREFIX: &str = "ckcmd metrics on ";
+/// What ckcmd prints before its readiness line when `[foxglove]` serves.
+pub const FOXGLOVE_PREFIX: &str = "ckcmd foxglove on ";
+
+/// The side listeners' addresses a setup leaves to the kernel (port 0), so that daemons
+/// of tests running at once never contend for the default ports: each unless the test
+/// set the variable or wrote the section itself.
+const SIDE_LISTENERS: [(&str, &str); 2] = [
+    ("CKCM__METRICS__LISTEN", "[metrics]"),
+    ("CKCM__FOXGLOVE__LISTEN", "[foxglove]"),
+];
 
 /// What a daemon is started with: TOML layered over the defaults, environment variables
 /// (for `token_env`, `CKCM__…`), and how readiness is checked.
@@ -72,8 +84,21 @@ impl Setup {
         self.scratch.write("ckcmd.toml", &self.toml)
     }
 
+    /// The environment the daemon sees: the test's, and port 0 for each side listener
+    /// the test left alone.
+    fn environment(&self) -> Vec<(String, String)> {
+        let mut env = self.env.clone();
+        for (variable, section) in SIDE_LISTENERS {
+            if !self.toml.contains(section) && !env.iter().any(|(k, _)| k == variable) {
+                env.push((variable.into(), "127.0.0.1:0".into()));
+            }
+        }
+        env
+    }
+
     /// `ckcmd` (at `binary`) with this configuration file, data directory and
-    /// environment, `RUST_LOG=warn` and standard input closed; no `--listen`.
+    /// environment (side listeners on port 0 unless set), `RUST_LOG=warn` and standard
+    /// input closed; no `--listen`.
     pub fn command(&self, binary: impl AsRef<OsStr>) -> Command {
         let mut command = Command::new(binary);
         command
@@ -81,7 +106,7 @@ impl Setup {
             .arg(self.config_file())
             .arg("--data-dir")
             .arg(self.data_dir())
-            .envs(self.env.iter().map(|(k, v)| (k, v)))
+            .envs(self.environment())
             .env("RUST_LOG", "warn")
             .stdin(Stdio::null());
         command
@@ -113,7 +138,7 @@ impl Setup {
         let ckcmd = tokio::task::spawn_blocking(move || Ckcmd::spawn(command, self))
             .await
             .expect("the launcher does not panic");
-        connector.wait_serving(ckcmd.addr).await;
+        connector.wait_serving(ckcmd.addr()).await;
         ckcmd
     }
 
@@ -131,10 +156,11 @@ impl Setup {
             data_dir: Some(self.data_dir()),
             ..Overrides::default()
         };
-        let config = DaemonConfig::load(Some(&self.config_file()), self.env.clone(), &overrides)
+        let config = DaemonConfig::load(Some(&self.config_file()), self.environment(), &overrides)
             .unwrap_or_else(|errors| panic!("invalid configuration: {errors:#?}"));
         std::fs::create_dir_all(&config.server.data_dir).expect("data directory");
         let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+        let (listening_tx, listening_rx) = std::sync::mpsc::sync_channel::<Listening>(1);
         let thread = std::thread::Builder::new()
             .name("ckcmd-in-process".into())
             .spawn(move || {
@@ -147,15 +173,23 @@ impl Setup {
                 runtime.block_on(async move {
                     let listener =
                         tokio::net::TcpListener::from_std(listener).expect("tokio listener");
-                    ckcm_server::serve(config, listener, async move {
+                    let ready = move |at: &Listening| {
+                        let _ = listening_tx.send(*at);
+                    };
+                    let stopped = async move {
                         let _ = stopped.await;
-                    })
-                    .await
+                    };
+                    ckcm_server::serve_with_ready(config, listener, stopped, ready).await
                 })
             })
             .expect("the daemon's thread");
+        let Ok(listening) = listening_rx.recv() else {
+            let served = thread.join().expect("the daemon's thread does not panic");
+            panic!("the daemon did not start: {served:?}");
+        };
         Daemon {
             addr,
+            listening,
             connector: self.connector,
             stop: Some(stop),
             thread: Some(thread),
@@ -169,6 +203,7 @@ impl Setup {
 #[derive(Debug)]
 pub struct Daemon {
     addr: SocketAddr,
+    listening: Listening,
     connector: Connector,
     stop: Option<tokio::sync::oneshot::Sender<()>>,
     thread: Option<std::thread::JoinHandle<Result<(), ServeError>>>,
@@ -184,6 +219,16 @@ impl Daemon {
     /// Where it listens.
     pub fn addr(&self) -> SocketAddr {
         self.addr
+    }
+
+    /// Where `/metrics` is served, when `[metrics]` is enabled.
+    pub fn metrics_addr(&self) -> Option<SocketAddr> {
+        self.listening.metrics
+    }
+
+    /// Where the Foxglove live view is served, when `[foxglove]` is enabled.
+    pub fn foxglove_addr(&self) -> Option<SocketAddr> {
+        self.listening.foxglove
     }
 
     /// `http://ADDR` (or `https://` for a TLS setup).
@@ -239,7 +284,7 @@ impl Drop for Daemon {
 #[derive(Debug)]
 pub struct Ckcmd {
     child: Child,
-    addr: SocketAddr,
+    listening: Listening,
     setup: Setup,
 }
 
@@ -251,27 +296,33 @@ impl Ckcmd {
             .stdout(Stdio::piped())
             .spawn()
             .expect("ckcmd starts");
-        let mut line = String::new();
-        BufReader::new(child.stdout.take().expect("piped"))
-            .read_line(&mut line)
-            .expect("ckcmd's standard output");
-        let addr = line
-            .trim()
-            .strip_prefix(READINESS_PREFIX)
-            .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-            .parse()
-            .unwrap_or_else(|e| panic!("readiness line {line:?}: {e}"));
-        Ckcmd { child, addr, setup }
+        let stdout = BufReader::new(child.stdout.take().expect("piped"));
+        let listening = read_readiness(stdout).unwrap_or_else(|e| panic!("{e}"));
+        Ckcmd {
+            child,
+            listening,
+            setup,
+        }
     }
 
     /// Where it listens, as its readiness line said.
     pub fn addr(&self) -> SocketAddr {
-        self.addr
+        self.listening.grpc
+    }
+
+    /// Where `/metrics` is served, as its start said (`[metrics]` enabled).
+    pub fn metrics_addr(&self) -> Option<SocketAddr> {
+        self.listening.metrics
+    }
+
+    /// Where the Foxglove live view is served, as its start said (`[foxglove]` enabled).
+    pub fn foxglove_addr(&self) -> Option<SocketAddr> {
+        self.listening.foxglove
     }
 
     /// `http://ADDR` (or `https://` for a TLS setup).
     pub fn url(&self) -> String {
-        self.setup.connector.url(self.addr)
+        self.setup.connector.url(self.listening.grpc)
     }
 
     /// Its process id.
@@ -288,7 +339,7 @@ impl Ckcmd {
     pub async fn channel(&self) -> Channel {
         self.setup
             .connector
-            .channel(self.addr)
+            .channel(self.listening.grpc)
             .await
             .unwrap_or_else(|e| panic!("cannot connect to ckcmd: {e}"))
     }
@@ -312,6 +363,39 @@ impl Ckcmd {
     pub fn kill(&mut self) -> ExitStatus {
         let _ = self.child.kill();
         self.child.wait().expect("ckcmd exits")
+    }
+}
+
+/// Reads ckcmd's start lines up to the readiness line: the side listeners' addresses,
+/// then the gRPC one.
+fn read_readiness(mut stdout: impl BufRead) -> Result<Listening, String> {
+    let (mut metrics, mut foxglove) = (None, None);
+    loop {
+        let mut line = String::new();
+        let read = stdout
+            .read_line(&mut line)
+            .map_err(|e| format!("ckcmd's standard output: {e}"))?;
+        if read == 0 {
+            return Err("ckcmd exited before its readiness line".into());
+        }
+        let line = line.trim();
+        let addr = |rest: &str| {
+            rest.parse::<SocketAddr>()
+                .map_err(|e| format!("start line {line:?}: {e}"))
+        };
+        if let Some(rest) = line.strip_prefix(METRICS_PREFIX) {
+            metrics = Some(addr(rest)?);
+        } else if let Some(rest) = line.strip_prefix(FOXGLOVE_PREFIX) {
+            foxglove = Some(addr(rest)?);
+        } else if let Some(rest) = line.strip_prefix(READINESS_PREFIX) {
+            return Ok(Listening {
+                grpc: addr(rest)?,
+                metrics,
+                foxglove,
+            });
+        } else {
+            return Err(format!("unexpected start line {line:?}"));
+        }
     }
 }
 

@@ -24,7 +24,7 @@ pub mod relay;
 mod scratch;
 
 pub use connect::Connector;
-pub use launch::{Ckcmd, Daemon, READINESS_PREFIX, Setup};
+pub use launch::{Ckcmd, Daemon, FOXGLOVE_PREFIX, METRICS_PREFIX, READINESS_PREFIX, Setup};
 pub use scratch::ScratchDir;
 
 /// The recorder's reader, for tests that read a recording after the process has gone.

@@ -1,5 +1,6 @@
 //! What is about the process: SIGTERM mid-run (exit 0, NOT_SERVING first, the recording
-//! closed), and a bad configuration (exit 64 before binding).
+//! closed), a bad configuration (exit 64 before binding), and the side listeners'
+//! start lines (a taken port exits 1).
 
 use std::path::Path;
 use std::process::Command;
@@ -107,4 +108,46 @@ async fn a_bad_config_exits_64_listing_every_error_before_binding() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(String::from_utf8_lossy(&out.stdout).contains("sim-heavy"));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_side_listeners_are_announced_before_the_readiness_line_and_a_taken_port_exits_1() {
+    let daemon = Setup::new("side-listeners")
+        .start_binary(env!("CARGO_BIN_EXE_ckcmd"))
+        .await;
+    let metrics = daemon.metrics_addr().expect("[metrics] is on by default");
+    let foxglove = daemon.foxglove_addr().expect("[foxglove] is on by default");
+    for addr in [metrics, foxglove] {
+        assert!(addr.ip().is_loopback() && addr.port() != 0, "{addr}");
+        tokio::net::TcpStream::connect(addr)
+            .await
+            .unwrap_or_else(|e| panic!("nothing listens on the announced {addr}: {e}"));
+    }
+    // The metrics port is taken now: a second daemon asked for it must say so and exit 1.
+    let setup =
+        Setup::new("side-listener-taken").env("CKCM__METRICS__LISTEN", &metrics.to_string());
+    let out = setup
+        .command(env!("CARGO_BIN_EXE_ckcmd"))
+        .args(["--listen", "127.0.0.1:0"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains(&format!(
+            "cannot serve [metrics]: cannot listen on metrics.listen {metrics}"
+        )),
+        "{stderr}"
+    );
+    assert!(
+        !String::from_utf8_lossy(&out.stdout).contains("listening on"),
+        "no readiness line for a daemon that does not serve"
+    );
+    // Disabled, they are not announced.
+    let quiet = Setup::new("side-listeners-off")
+        .env("CKCM__METRICS__ENABLED", "false")
+        .env("CKCM__FOXGLOVE__ENABLED", "false")
+        .start_binary(env!("CARGO_BIN_EXE_ckcmd"))
+        .await;
+    assert_eq!((quiet.metrics_addr(), quiet.foxglove_addr()), (None, None));
 }

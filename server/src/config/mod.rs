@@ -4,14 +4,18 @@
 //! bound, every problem listed at once.
 //!
 //! One section a module: [`server`] (`[server]`), [`rig`] (`[rigs.ID]`), [`auth`]
-//! (`[auth]`), [`tls`] (`[tls]`), [`recording`] (`[recording]`); this module layers them
-//! and holds `[safety]`.
+//! (`[auth]`), [`tls`] (`[tls]`), [`recording`] (`[recording]`), [`metrics`]
+//! (`[metrics]`), [`foxglove`] (`[foxglove]`); this module layers them and holds
+//! `[safety]`.
 
 pub mod auth;
+pub mod foxglove;
+pub mod metrics;
 pub mod recording;
 pub mod remote;
 pub mod rig;
 pub mod server;
+mod side_listener;
 pub mod tls;
 
 use ckcm_control::params::short;
@@ -24,6 +28,8 @@ use serde::{Deserialize, Serialize};
 use crate::auth::Role;
 
 pub use self::auth::{AuthConfig, MIN_TOKEN_CHARS, Secret, TokenConfig};
+pub use self::foxglove::FoxgloveConfig;
+pub use self::metrics::MetricsConfig;
 pub use self::recording::{DEFAULT_MIN_FREE_BYTES, RecordingConfig};
 pub use self::remote::{MAX_MISSED_RANGE, RemoteConfig, RemoteMode, TIMEOUT_MS_RANGE};
 pub use self::rig::{
@@ -57,6 +63,17 @@ lease_timeout_s = 5.0
 [recording]
 min_free_bytes = 268435456
 flush_interval_ms = 100
+
+[metrics]
+enabled = true
+listen = "127.0.0.1:9464"
+allow_remote = false
+
+[foxglove]
+enabled = true
+listen = "127.0.0.1:8765"
+allow_remote = false
+sample_rate_hz = 250.0
 
 [rigs.sim0]
 kind = "simulated"
@@ -98,6 +115,12 @@ pub struct DaemonConfig {
     /// `[recording]`.
     #[serde(default)]
     pub recording: RecordingConfig,
+    /// `[metrics]`.
+    #[serde(default)]
+    pub metrics: MetricsConfig,
+    /// `[foxglove]`.
+    #[serde(default)]
+    pub foxglove: FoxgloveConfig,
 }
 
 /// Command-line values that override everything else.
@@ -111,6 +134,10 @@ pub struct Overrides {
     pub log_format: Option<String>,
     /// `--allow-unauthenticated-remote` (only ever turns it on).
     pub allow_unauthenticated_remote: bool,
+    /// `--metrics-listen` (checked as `metrics.listen` is).
+    pub metrics_listen: Option<String>,
+    /// `--foxglove-listen` (checked as `foxglove.listen` is).
+    pub foxglove_listen: Option<String>,
 }
 
 /// A key that TOML, the environment and the flags give as a string but the
@@ -144,6 +171,13 @@ fn typed_strings(layered: &config::Config) -> Vec<TypedString> {
         ),
         typed("server.log_format".into(), serde_rule::<LogFormat>, "text"),
     ];
+    for side in ["metrics.listen", "foxglove.listen"] {
+        keys.push(typed(
+            side.into(),
+            |s| server::parse_listen(s).map(drop),
+            "127.0.0.1:0",
+        ));
+    }
     let tokens = layered.get_array("auth.tokens").map_or(0, |t| t.len());
     keys.extend((0..tokens).map(|i| {
         typed(
@@ -216,6 +250,8 @@ fn layers(
                 overrides.allow_unauthenticated_remote.then_some(true),
             )
         })
+        .and_then(|b| b.set_override_option("metrics.listen", overrides.metrics_listen.clone()))
+        .and_then(|b| b.set_override_option("foxglove.listen", overrides.foxglove_listen.clone()))
         .and_then(|b| b.build());
     built.map_err(|e| vec![format!("config: {e}")])
 }
@@ -294,6 +330,8 @@ impl DaemonConfig {
         self.server.validate(&mut errors);
         self.auth.validate(&mut errors);
         self.recording.validate(&mut errors);
+        self.metrics.validate(&mut errors);
+        self.foxglove.validate(&mut errors);
         errors.extend(self.tls.validate());
         for (key, v, (lo, hi)) in [
             (

@@ -194,3 +194,71 @@ fn the_container_config_needs_its_tokens_and_then_serves_every_interface() {
     assert_eq!(c.server.listen.to_string(), "0.0.0.0:50051");
     assert_eq!(c.tokens().len(), 2);
 }
+
+#[test]
+fn the_side_listeners_default_to_loopback_and_refuse_a_remote_address_unless_allowed() {
+    let c = load(None, &[], &Overrides::default()).unwrap();
+    assert!(c.metrics.enabled && c.foxglove.enabled);
+    assert_eq!(c.metrics.listen.to_string(), "127.0.0.1:9464");
+    assert_eq!(c.foxglove.listen.to_string(), "127.0.0.1:8765");
+    assert_eq!(c.foxglove.sample_rate_hz, 250.0);
+    let errors = errors_of(
+        "[metrics]\nlisten = \"0.0.0.0:9464\"\n[foxglove]\nlisten = \"0.0.0.0:8765\"\n",
+        &[],
+    );
+    assert_eq!(errors.len(), 2, "{errors:?}");
+    assert!(
+        errors[0].starts_with(
+            "metrics.listen: `0.0.0.0:9464` is not a loopback address and /metrics has no authentication"
+        ),
+        "{errors:?}"
+    );
+    assert!(
+        errors[1].starts_with("foxglove.listen: `0.0.0.0:8765` is not a loopback address")
+            && errors[1].contains("set foxglove.allow_remote = true"),
+        "{errors:?}"
+    );
+    let allowed = load(
+        Some("[metrics]\nlisten = \"0.0.0.0:9464\"\nallow_remote = true\n[foxglove]\nenabled = false\nlisten = \"0.0.0.0:8765\"\n"),
+        &[],
+        &Overrides::default(),
+    )
+    .unwrap();
+    assert!(allowed.metrics.allow_remote && !allowed.foxglove.enabled);
+}
+
+#[test]
+fn the_side_listener_addresses_and_rate_are_checked_with_the_other_errors() {
+    let errors = errors_of(
+        "[metrics]\nlisten = \"9464\"\n[foxglove]\nlisten = \"localhost:8765\"\nsample_rate_hz = 0.0\n[server]\nmax_ticks = 0\n",
+        &[],
+    );
+    let text = errors.join("\n");
+    for expected in [
+        "metrics.listen: must be an IP address and port such as 127.0.0.1:50051, got `9464`",
+        "foxglove.listen: must be an IP address and port such as 127.0.0.1:50051, got `localhost:8765`",
+        "foxglove.sample_rate_hz: must be above 0 and at most 100000 Hz, got 0",
+        "server.max_ticks",
+    ] {
+        assert!(text.contains(expected), "{expected} missing from:\n{text}");
+    }
+    let flags = Overrides {
+        metrics_listen: Some("127.0.0.1:0".into()),
+        foxglove_listen: Some("[::1]:0".into()),
+        ..Overrides::default()
+    };
+    let c = load(None, &[("CKCM__METRICS__LISTEN", "127.0.0.1:1")], &flags).unwrap();
+    assert_eq!(
+        c.metrics.listen.to_string(),
+        "127.0.0.1:0",
+        "flags beat env"
+    );
+    assert_eq!(c.foxglove.listen.to_string(), "[::1]:0");
+    let env_off = load(
+        None,
+        &[("CKCM__FOXGLOVE__ENABLED", "false")],
+        &Overrides::default(),
+    )
+    .unwrap();
+    assert!(!env_off.foxglove.enabled);
+}
