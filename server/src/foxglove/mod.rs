@@ -38,10 +38,8 @@ pub use stats::{FoxgloveCounters, FoxgloveStats};
 /// Why the live view could not start.
 #[derive(Debug, thiserror::Error)]
 pub enum FoxgloveError {
-    /// `[foxglove] listen` is not an address.
-    #[error("foxglove.listen: `{0}` is not an address host:port")]
-    Listen(String),
-    /// A non-loopback address without `allow_remote`.
+    /// A non-loopback address without `allow_remote` (the configuration refuses it
+    /// first; the server checks again, so that no caller can bypass it).
     #[error(
         "foxglove.listen: {0} is not a loopback address and foxglove.allow_remote is false (the Foxglove protocol has no authentication)"
     )]
@@ -55,31 +53,32 @@ pub enum FoxgloveError {
     /// A channel could not be created.
     #[error("cannot create a Foxglove channel")]
     Channel(#[source] foxglove::FoxgloveError),
-    /// The WebSocket server could not bind.
-    #[error("cannot serve Foxglove on {0}")]
-    Bind(SocketAddr, #[source] foxglove::FoxgloveError),
+    /// The address could not be bound.
+    #[error("cannot listen on foxglove.listen {addr}")]
+    Bind {
+        /// `foxglove.listen`.
+        addr: SocketAddr,
+        /// Why (the SDK's bind error, with the OS error as its source).
+        #[source]
+        source: foxglove::FoxgloveError,
+    },
 }
 
-/// The options `config` asks for: its address parsed, and refused when it is not
-/// loopback unless `allow_remote` (as the configuration check does, again here so that
-/// no caller can bypass it).
+/// The options `config` asks for, refused when its address is not loopback unless
+/// `allow_remote`.
 pub fn view_options(config: &FoxgloveConfig) -> Result<ViewOptions, FoxgloveError> {
-    let listen: SocketAddr = config
-        .listen
-        .parse()
-        .map_err(|_| FoxgloveError::Listen(config.listen.clone()))?;
-    if !listen.ip().is_loopback() && !config.allow_remote {
-        return Err(FoxgloveError::RemoteRefused(listen));
+    if !config.listen.ip().is_loopback() && !config.allow_remote {
+        return Err(FoxgloveError::RemoteRefused(config.listen));
     }
     Ok(ViewOptions {
-        listen,
+        listen: config.listen,
         sample_rate_hz: config.sample_rate_hz,
         rig: config.rig.clone(),
         client_queue_messages: config.client_queue_messages,
     })
 }
 
-/// Starts the live view of `daemon` as `config` says (`None` when it is disabled).
+/// Binds `[foxglove] listen` and serves `daemon`'s runs there; `None` when disabled.
 pub async fn start(
     config: &FoxgloveConfig,
     daemon: Arc<Daemon>,

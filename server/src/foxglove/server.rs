@@ -89,7 +89,10 @@ impl FoxgloveServer {
             .listener(Arc::new(ClientCounter(Arc::clone(&counters))))
             .start()
             .await
-            .map_err(|e| FoxgloveError::Bind(options.listen, e))?;
+            .map_err(|source| FoxgloveError::Bind {
+                addr: options.listen,
+                source,
+            })?;
         let addr = SocketAddr::new(options.listen.ip(), handle.port());
         let mut feeds = JoinSet::new();
         for (rig_id, channels) in channels {

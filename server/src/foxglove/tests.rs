@@ -9,7 +9,7 @@ use crate::config::{DaemonConfig, Overrides};
 
 fn config(listen: &str, allow_remote: bool) -> FoxgloveConfig {
     FoxgloveConfig {
-        listen: listen.into(),
+        listen: listen.parse().expect("an address"),
         allow_remote,
         ..FoxgloveConfig::default()
     }
@@ -29,10 +29,6 @@ fn a_non_loopback_address_is_refused_unless_allowed() {
     for loopback in ["127.0.0.1:0", "[::1]:8765", "127.0.0.2:9"] {
         assert!(view_options(&config(loopback, false)).is_ok(), "{loopback}");
     }
-    assert!(matches!(
-        view_options(&config("localhost", false)),
-        Err(FoxgloveError::Listen(_))
-    ));
 }
 
 fn daemon(dir: &std::path::Path) -> Arc<Daemon> {
@@ -78,7 +74,9 @@ async fn the_server_binds_a_free_port_names_its_rig_and_closes_it_when_dropped()
     assert_eq!(server.stats(), FoxgloveStats::default());
     // The port is taken while it serves: a second server on it cannot bind.
     let clash = start(&config(&addr.to_string(), false), Arc::clone(&daemon)).await;
-    assert!(matches!(clash, Err(FoxgloveError::Bind(..))), "{clash:?}");
+    let clash = clash.unwrap_err();
+    assert_eq!(clash.to_string(), format!("cannot listen on foxglove.listen {addr}"));
+    assert!(matches!(clash, FoxgloveError::Bind { .. }));
     tokio::net::TcpStream::connect(addr).await.expect("it accepts");
 
     drop(server);
