@@ -161,7 +161,7 @@ async def session(args):
                 expect_ns = run.start_ns + sample.t_s * 1e9
                 check(abs(log_time - expect_ns) <= 1e3, f"tick {sample.tick}: log time {log_time} vs {expect_ns:.0f}")
                 run.ticks.append(sample.tick)
-                run.payloads.append(base64.b64encode(payload).decode())
+                run.payloads.append(payload.hex())
                 run.x[log_time] = tuple(sample.x_m)
             elif topic == unprefixed["scene"]:
                 scene = scene_cls.FromString(payload)

@@ -266,7 +266,10 @@ fn the_side_listener_addresses_and_rate_are_checked_with_the_other_errors() {
 #[test]
 fn the_foxglove_rig_must_be_configured_and_the_client_queue_bounded() {
     let c = load(None, &[], &Overrides::default()).unwrap();
-    assert_eq!((c.foxglove.rig.as_deref(), c.foxglove.client_queue_messages), (None, 1024));
+    assert_eq!(
+        (c.foxglove.rig.as_deref(), c.foxglove.client_queue_messages),
+        (None, 1024)
+    );
     let errors = errors_of(
         "[foxglove]\nrig = \"lab9\"\nclient_queue_messages = 8\n",
         &[],
@@ -279,13 +282,18 @@ fn the_foxglove_rig_must_be_configured_and_the_client_queue_bounded() {
         ],
         "{errors:?}"
     );
-    assert!(errors_of("[foxglove]\nclient_queue_messages = 65537\n", &[])[0]
-        .starts_with("foxglove.client_queue_messages: must be 16 to 65536"));
+    assert!(
+        errors_of("[foxglove]\nclient_queue_messages = 65537\n", &[])[0]
+            .starts_with("foxglove.client_queue_messages: must be 16 to 65536")
+    );
     let c = load(
         Some("[foxglove]\nrig = \"sim-b\"\nclient_queue_messages = 65536\n[rigs.sim-b]\nkind = \"simulated\"\n"),
         &[("CKCM__FOXGLOVE__CLIENT_QUEUE_MESSAGES", "4096")],
         &Overrides::default(),
     )
     .unwrap();
-    assert_eq!((c.foxglove.rig.as_deref(), c.foxglove.client_queue_messages), (Some("sim-b"), 4096));
+    assert_eq!(
+        (c.foxglove.rig.as_deref(), c.foxglove.client_queue_messages),
+        (Some("sim-b"), 4096)
+    );
 }

@@ -12,7 +12,9 @@
 use std::sync::Arc;
 
 use foxglove::messages::SceneUpdate;
-use foxglove::{ChannelBuilder, Context, Encode, FoxgloveError, PartialMetadata, RawChannel, Schema};
+use foxglove::{
+    ChannelBuilder, Context, Encode, FoxgloveError, PartialMetadata, RawChannel, Schema,
+};
 
 use crate::recorder::{EVENT_JSON_SCHEMA, EVENT_SCHEMA, SAMPLE_SCHEMA};
 
@@ -132,7 +134,12 @@ impl RigChannels {
         let scene_schema = SceneUpdate::get_schema().expect("the SDK's SceneUpdate has a schema");
         let link = if remote {
             let link_schema = Schema::new(LINK_SCHEMA, "jsonschema", LINK_JSON_SCHEMA.as_bytes());
-            Some(Outlet::build(context, &topics(leaf::LINK), "json", &link_schema)?)
+            Some(Outlet::build(
+                context,
+                &topics(leaf::LINK),
+                "json",
+                &link_schema,
+            )?)
         } else {
             None
         };
@@ -166,11 +173,20 @@ mod tests {
     fn a_rig_advertises_its_topics_and_the_view_rig_the_unprefixed_ones_too() {
         let context = Context::new();
         let sim = RigChannels::advertise(&context, "sim0", true, false).unwrap();
-        assert_eq!(sim.samples.topics().collect::<Vec<_>>(), ["/rigs/sim0/samples", "/samples"]);
-        assert_eq!(sim.scene.topics().collect::<Vec<_>>(), ["/rigs/sim0/scene", "/scene"]);
+        assert_eq!(
+            sim.samples.topics().collect::<Vec<_>>(),
+            ["/rigs/sim0/samples", "/samples"]
+        );
+        assert_eq!(
+            sim.scene.topics().collect::<Vec<_>>(),
+            ["/rigs/sim0/scene", "/scene"]
+        );
         assert!(sim.link.is_none());
         let lab = RigChannels::advertise(&context, "lab", false, true).unwrap();
-        assert_eq!(lab.events.topics().collect::<Vec<_>>(), ["/rigs/lab/events"]);
+        assert_eq!(
+            lab.events.topics().collect::<Vec<_>>(),
+            ["/rigs/lab/events"]
+        );
         let link = lab.link.as_ref().unwrap();
         assert_eq!(link.topics().collect::<Vec<_>>(), ["/rigs/lab/link"]);
         // Nobody subscribed: nothing is wanted, nothing is sent.

@@ -69,7 +69,13 @@ mod tests {
     #[test]
     fn the_default_250_hz_of_a_1_khz_loop_is_every_4th_tick_and_scenes_every_32nd() {
         let c = Cadence::new(1e-3, 250.0);
-        assert_eq!(c, Cadence { decimation: 4, scene_every: 32 });
+        assert_eq!(
+            c,
+            Cadence {
+                decimation: 4,
+                scene_every: 32
+            }
+        );
         assert!((c.sample_rate_hz(1e-3) - 250.0).abs() < 1e-9);
         // The paper's period (0.9999 ms) rounds to the same decimation, 250.03 Hz.
         let paper = Cadence::new(0.9999e-3, 250.0);
@@ -90,7 +96,10 @@ mod tests {
         // 10 Hz of a 1 kHz loop: every 100th, and a scene with every sample (below 30 Hz).
         assert_eq!(
             Cadence::new(1e-3, 10.0),
-            Cadence { decimation: 100, scene_every: 100 }
+            Cadence {
+                decimation: 100,
+                scene_every: 100
+            }
         );
         // Not positive and finite: every tick (config validation refuses these anyway).
         for rate in [0.0, -1.0, f64::NAN, f64::INFINITY] {

@@ -126,7 +126,10 @@ mod tests {
         let back: Event = serde_json::from_slice(&bytes).unwrap();
         assert_eq!(back, Event::Halt { tick: 42, halt: h });
         let v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
-        assert_eq!((v["kind"].as_str(), v["tick"].as_u64()), (Some("halt"), Some(42)));
+        assert_eq!(
+            (v["kind"].as_str(), v["tick"].as_u64()),
+            (Some("halt"), Some(42))
+        );
 
         let d = Delivery {
             kind: "delivery",

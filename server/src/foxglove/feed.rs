@@ -22,9 +22,7 @@ use super::events::{self, Delivery, log_time_ns};
 use super::link::{LINK_EVERY, LiveLink};
 use super::scene::{CkcmGeometry, SceneBuilder, desired_path};
 use super::stats::FoxgloveCounters;
-use crate::daemon::{
-    Daemon, DaemonError, Replay, ReplayItem, ReplayRequest, RunEnd, RunNotice,
-};
+use crate::daemon::{Daemon, DaemonError, Replay, ReplayItem, ReplayRequest, RunEnd, RunNotice};
 use crate::recorder::{Manifest, RecordingReader, fill_proto};
 use crate::telemetry::LiveBatch;
 use ckcm_engine::Sample;
@@ -132,10 +130,8 @@ impl RigFeed {
                     }
                     RunNotice::Updated { run_id, update, .. } => {
                         if let Some(run) = current.as_ref().filter(|r| r.run_id == run_id) {
-                            let at = log_time_ns(
-                                run.started_unix_s,
-                                update.tick as f64 * run.period_s,
-                            );
+                            let at =
+                                log_time_ns(run.started_unix_s, update.tick as f64 * run.period_s);
                             self.event(&events::update(&update), at);
                         }
                     }
@@ -211,7 +207,10 @@ impl RigFeed {
             }
         });
         let started_unix_s = manifest.started_unix_s;
-        self.event(&events::manifest(manifest), log_time_ns(started_unix_s, 0.0));
+        self.event(
+            &events::manifest(manifest),
+            log_time_ns(started_unix_s, 0.0),
+        );
         tracing::debug!(rig = %self.rig_id, %run_id, decimation = cadence.decimation, "foxglove: following a run");
         Some(Followed {
             run_id,

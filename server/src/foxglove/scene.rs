@@ -107,9 +107,17 @@ pub fn desired_path(trajectory: &TrajectorySpec, duration_s: f64) -> Vec<Vec2> {
     } else {
         2
     };
-    let duration_s = if duration_s.is_finite() { duration_s.max(0.0) } else { 0.0 };
+    let duration_s = if duration_s.is_finite() {
+        duration_s.max(0.0)
+    } else {
+        0.0
+    };
     (0..points)
-        .map(|i| trajectory.cartesian(duration_s * i as f64 / (points - 1) as f64).p)
+        .map(|i| {
+            trajectory
+                .cartesian(duration_s * i as f64 / (points - 1) as f64)
+                .p
+        })
         .collect()
 }
 
@@ -338,7 +346,11 @@ mod tests {
         let p = Vec2::new(0.3683, -0.4683);
         let q = g.kinematics.inverse(&p);
         let pose = g.pose(&q).unwrap();
-        assert!((pose.end_effector - p).norm() < 1e-9, "{:?}", pose.end_effector);
+        assert!(
+            (pose.end_effector - p).norm() < 1e-9,
+            "{:?}",
+            pose.end_effector
+        );
         // Unequal legs: q1 = 0.6, q2 = 0.45 (a triangle with d = 0.74).
         let pose = g.pose(&Vec2::new(0.6, 0.45)).unwrap();
         let x = (0.36 - 0.2025 + 0.74 * 0.74) / (2.0 * 0.74);
@@ -355,9 +367,17 @@ mod tests {
         let mut s = sample_at(Vec2::new(0.1, 0.1), Vec2::new(0.37, -0.4));
         s.x = Vector::<2>::new(0.3, -0.2);
         let scene = SceneBuilder::new(g, Vec::new()).update(&s, 0, false);
-        let leg = scene.entities.iter().find(|e| e.id == entity::LEG_1).unwrap();
+        let leg = scene
+            .entities
+            .iter()
+            .find(|e| e.id == entity::LEG_1)
+            .unwrap();
         assert!(leg.lines.is_empty());
-        let ee = scene.entities.iter().find(|e| e.id == entity::END_EFFECTOR).unwrap();
+        let ee = scene
+            .entities
+            .iter()
+            .find(|e| e.id == entity::END_EFFECTOR)
+            .unwrap();
         let at = ee.spheres[0].pose.unwrap().position.unwrap();
         assert_eq!((at.x, at.y, at.z), (0.3, 0.0, -0.2));
     }
@@ -384,7 +404,10 @@ mod tests {
         );
         for e in &scene.entities {
             assert_eq!(e.frame_id, FRAME_ID);
-            assert_eq!(e.timestamp, Some(Timestamp::new(1_700_000_000, 123_456_789)));
+            assert_eq!(
+                e.timestamp,
+                Some(Timestamp::new(1_700_000_000, 123_456_789))
+            );
         }
         // Leg 2: fixed part from (0.74, 0, 0), moving part to the end effector.
         let leg2 = &scene.entities[2];
@@ -410,9 +433,15 @@ mod tests {
         assert!((path[0] - Vec2::new(0.3683, -0.4683)).norm() < 1e-12);
         assert!((path[499] - path[0]).norm() < 1e-9);
         // Every point on the path is within the paper's 5 cm of its centre in x and y.
-        assert!(path.iter().all(|p| (p.x - 0.3683).abs() <= 0.05 + 1e-12
-            && (p.y + 0.4183).abs() <= 0.05 + 1e-12));
-        assert_eq!(desired_path(&TrajectorySpec::Paper, 3600.0).len(), MAX_PATH_POINTS);
+        assert!(
+            path.iter()
+                .all(|p| (p.x - 0.3683).abs() <= 0.05 + 1e-12
+                    && (p.y + 0.4183).abs() <= 0.05 + 1e-12)
+        );
+        assert_eq!(
+            desired_path(&TrajectorySpec::Paper, 3600.0).len(),
+            MAX_PATH_POINTS
+        );
         assert_eq!(desired_path(&TrajectorySpec::Paper, 0.01).len(), 2);
     }
 }

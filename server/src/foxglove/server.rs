@@ -11,10 +11,10 @@ use std::sync::Arc;
 use foxglove::{Context, WebSocketServer, WebSocketServerHandle};
 use tokio::task::JoinSet;
 
+use super::FoxgloveError;
 use super::channels::RigChannels;
 use super::feed::RigFeed;
 use super::stats::{ClientCounter, FoxgloveCounters, FoxgloveStats};
-use super::FoxgloveError;
 use crate::config::RigKindConfig;
 use crate::daemon::Daemon;
 

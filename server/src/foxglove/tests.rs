@@ -55,14 +55,22 @@ async fn the_server_binds_a_free_port_names_its_rig_and_closes_it_when_dropped()
         enabled: false,
         ..FoxgloveConfig::default()
     };
-    assert!(start(&disabled, Arc::clone(&daemon)).await.unwrap().is_none());
+    assert!(
+        start(&disabled, Arc::clone(&daemon))
+            .await
+            .unwrap()
+            .is_none()
+    );
 
     let unknown = FoxgloveConfig {
         rig: Some("lab9".into()),
         ..config("127.0.0.1:0", false)
     };
     let err = start(&unknown, Arc::clone(&daemon)).await.unwrap_err();
-    assert_eq!(err.to_string(), "foxglove.rig: `lab9` is not a configured rig");
+    assert_eq!(
+        err.to_string(),
+        "foxglove.rig: `lab9` is not a configured rig"
+    );
 
     let server = start(&config("127.0.0.1:0", false), Arc::clone(&daemon))
         .await
@@ -75,9 +83,14 @@ async fn the_server_binds_a_free_port_names_its_rig_and_closes_it_when_dropped()
     // The port is taken while it serves: a second server on it cannot bind.
     let clash = start(&config(&addr.to_string(), false), Arc::clone(&daemon)).await;
     let clash = clash.unwrap_err();
-    assert_eq!(clash.to_string(), format!("cannot listen on foxglove.listen {addr}"));
+    assert_eq!(
+        clash.to_string(),
+        format!("cannot listen on foxglove.listen {addr}")
+    );
     assert!(matches!(clash, FoxgloveError::Bind { .. }));
-    tokio::net::TcpStream::connect(addr).await.expect("it accepts");
+    tokio::net::TcpStream::connect(addr)
+        .await
+        .expect("it accepts");
 
     drop(server);
     // The SDK's accept task ends on its cancellation: wait (bounded) until the port
