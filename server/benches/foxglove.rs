@@ -34,6 +34,9 @@ use tonic::transport::Channel;
 
 type Socket = WebSocketStream<MaybeTlsStream<TcpStream>>;
 
+/// Runs without and with a client, alternated.
+const ROUNDS: usize = 3;
+
 fn unix_now() -> f64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
@@ -53,12 +56,15 @@ fn rss_mib(pid: u32) -> f64 {
 /// A Foxglove client subscribed to the view rig's samples, scene and events.
 struct Viewer {
     socket: Socket,
+    /// Ask for an immediate ACK after every read (TCP_QUICKACK), as a diagnosis of the
+    /// SDK's sockets, which keep Nagle's algorithm on.
+    quickack: bool,
     /// Subscription id → topic.
     topics: HashMap<u32, String>,
 }
 
 impl Viewer {
-    async fn connect(addr: SocketAddr) -> Viewer {
+    async fn connect(addr: SocketAddr, quickack: bool) -> Viewer {
         let mut request = format!("ws://{addr}").into_client_request().unwrap();
         request
             .headers_mut()
@@ -96,7 +102,16 @@ impl Viewer {
             .send(Message::Text(subscribe.to_string().into()))
             .await
             .unwrap();
-        Viewer { socket, topics }
+        Viewer {
+            socket,
+            quickack,
+            topics,
+        }
+    }
+
+    /// Closes the connection (a close frame, as a viewer leaving does).
+    async fn close(mut self) {
+        let _ = self.socket.close(None).await;
     }
 
     /// Reads until the `delivery` event of run `run_id`: each sample's tick and the wall
@@ -105,6 +120,11 @@ impl Viewer {
         let mut samples = Vec::new();
         let mut messages = 0;
         while let Some(frame) = self.socket.next().await {
+            if self.quickack
+                && let MaybeTlsStream::Plain(tcp) = self.socket.get_ref()
+            {
+                tcp.set_quickack(true).expect("TCP_QUICKACK");
+            }
             let Ok(Message::Binary(frame)) = frame else {
                 continue;
             };
@@ -143,11 +163,21 @@ async fn unwatched(ch: &Channel, duration_s: f64) -> pb::Run {
 }
 
 /// A REALTIME run watched by one client: the run, and each sample's latency, s.
-async fn watched(ch: &Channel, addr: SocketAddr, duration_s: f64) -> (pb::Run, Vec<f64>) {
-    let mut viewer = Viewer::connect(addr).await;
+async fn watched(
+    ch: &Channel,
+    addr: SocketAddr,
+    duration_s: f64,
+    quickack: bool,
+) -> (pb::Run, Vec<f64>) {
+    let mut viewer = Viewer::connect(addr, quickack).await;
     let run = realtime(ch, duration_s).await;
     let (samples, _) = viewer.read_run(&run.id).await;
+    viewer.close().await;
     let run = grpc::wait_run(ch, &run.id).await;
+    let owed = run.ticks_done.div_ceil(4);
+    if samples.len() as u64 != owed {
+        println!("  (received {} of the {owed} samples owed)", samples.len());
+    }
     let latencies = samples
         .iter()
         .map(|&(tick, at)| at - (run.started_unix_s + tick as f64 * run.period_s))
@@ -167,18 +197,22 @@ async fn rss_with(
     let addr = daemon.foxglove_addr().unwrap();
     let mut held = Vec::new();
     for _ in 0..stalled {
-        held.push(Viewer::connect(addr).await);
+        held.push(Viewer::connect(addr, false).await);
     }
     let mut reading = Vec::new();
     for _ in 0..readers {
-        reading.push(Viewer::connect(addr).await);
+        reading.push(Viewer::connect(addr, false).await);
     }
     let run = realtime(ch, duration_s).await;
     let tasks: Vec<_> = reading
         .into_iter()
         .map(|mut v| {
             let id = run.id.clone();
-            tokio::spawn(async move { v.read_run(&id).await.1 })
+            tokio::spawn(async move {
+                let read = v.read_run(&id).await.1;
+                v.close().await;
+                read
+            })
         })
         .collect();
     let ended = grpc::wait_run(ch, &run.id).await;
@@ -191,18 +225,25 @@ async fn rss_with(
         "  {readers} reading, {stalled} stalled: RSS {rss:.1} MiB at the end of a {duration_s} s run ({:?}; messages read per reading client {read:?})",
         ended.end_reason()
     );
-    drop(held);
+    for v in held {
+        v.close().await;
+    }
     rss
 }
 
 fn latency_line(label: &str, mut latencies: Vec<f64>) {
     latencies.sort_by(f64::total_cmp);
+    let over = |s: f64| latencies.iter().filter(|&&l| l > s).count();
     println!(
-        "{label}: tick → decoded at the client p50 {} p99 {} max {} ({} samples)",
+        "{label}: tick → decoded at the client p50 {} p99 {} p99.9 {} max {} ({} samples; over 1 ms {}, over 5 ms {}, over 30 ms {})",
         us(quantile(&latencies, 0.5)),
         us(quantile(&latencies, 0.99)),
+        us(quantile(&latencies, 0.999)),
         us(latencies.last().copied().unwrap_or(f64::NAN)),
-        latencies.len()
+        latencies.len(),
+        over(1e-3),
+        over(5e-3),
+        over(30e-3),
     );
 }
 
@@ -230,13 +271,13 @@ async fn main() {
     );
     let mut p99 = (Vec::new(), Vec::new());
     let mut latencies = Vec::new();
-    for round in 0..2 {
+    for round in 0..ROUNDS {
         let alone = unwatched(&ch, duration_s).await;
         print_timing(
             &format!("  round {round}, no client     "),
             alone.timing.as_ref().unwrap(),
         );
-        let (run, lat) = watched(&ch, addr, duration_s).await;
+        let (run, lat) = watched(&ch, addr, duration_s, false).await;
         print_timing(
             &format!("  round {round}, 1 Foxglove client"),
             run.timing.as_ref().unwrap(),
@@ -249,12 +290,21 @@ async fn main() {
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     let (without, with) = (mean(&p99.0), mean(&p99.1));
     println!(
-        "period error p99, mean of 2: no client {} vs 1 client {} (ratio {:.2})",
+        "period error p99, mean of {ROUNDS}: no client {} vs 1 client {} (ratio {:.2})",
         us(without),
         us(with),
         with / without
     );
-    latency_line("latency, both rounds", latencies);
+    latency_line("latency, every round", latencies);
+    // The SDK leaves Nagle's algorithm on (no TCP_NODELAY on its sockets): a small frame
+    // waits for the ACK of the one before, which a client may delay by up to 40 ms. The
+    // same run with a client that acknowledges at once shows how much of the tail is that.
+    let (run, lat) = watched(&ch, addr, duration_s, true).await;
+    print_timing(
+        "  1 client acknowledging at once (TCP_QUICKACK)",
+        run.timing.as_ref().unwrap(),
+    );
+    latency_line("latency, client with TCP_QUICKACK", lat);
 
     println!("RSS of ckcmd (VmRSS), REALTIME runs of {duration_s} s:");
     let none = rss_with(&daemon, &ch, 0, 0, duration_s).await;

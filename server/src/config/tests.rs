@@ -193,6 +193,10 @@ fn the_container_config_needs_its_tokens_and_then_serves_every_interface() {
     .unwrap();
     assert_eq!(c.server.listen.to_string(), "0.0.0.0:50051");
     assert_eq!(c.tokens().len(), 2);
+    // The live view on the container's every interface (its loopback is its own),
+    // which needs allow_remote; the host publishes it on its loopback.
+    assert_eq!(c.foxglove.listen.to_string(), "0.0.0.0:8765");
+    assert!(c.foxglove.enabled && c.foxglove.allow_remote);
 }
 
 #[test]

@@ -444,4 +444,29 @@ mod tests {
         );
         assert_eq!(desired_path(&TrajectorySpec::Paper, 0.01).len(), 2);
     }
+
+    #[test]
+    fn a_scene_is_small_and_the_longest_path_bounds_the_largest() {
+        use prost::Message as _;
+        let g = paper_geometry();
+        let s = sample_at(Vec2::new(0.5, 0.5), Vec2::new(0.3683, -0.4683));
+        let longest = SceneBuilder::new(g, desired_path(&TrajectorySpec::Paper, 3600.0));
+        let (plain, with_path) = (
+            longest.update(&s, 1, false).encoded_len(),
+            longest.update(&s, 1, true).encoded_len(),
+        );
+        // A Syn-TDE-NFTSMC sample with every optional signal: the largest there is.
+        let mut full = s;
+        full.s = Some(full.q);
+        full.h_hat = Some(full.q);
+        full.estimation_error = Some(full.q);
+        full.tick = 3_600_000;
+        let sample = crate::recorder::sample_to_proto(&full).encoded_len();
+        eprintln!(
+            "bytes: scene {plain} without the path, {with_path} with {MAX_PATH_POINTS} points; sample {sample}"
+        );
+        assert!(plain < 2_000, "{plain}");
+        assert!(with_path < plain + MAX_PATH_POINTS * 32, "{with_path}");
+        assert!(sample < 300, "{sample}");
+    }
 }
