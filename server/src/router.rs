@@ -83,8 +83,7 @@ pub async fn routes(
     list.add(health_service.max_decoding_message_size(max));
 
     // Reflection advertises what is served: the list so far, and itself in both
-    // versions (v1, and v1alpha for the stock Python client, Evans and Postman). Each
-    // build adds its own version's descriptors.
+    // versions (v1, and v1alpha for the stock Python client, Evans and Postman).
     let names = list.names.clone();
     let reflection = || {
         let mut builder = tonic_reflection::server::Builder::configure()
@@ -99,7 +98,21 @@ pub async fn routes(
         }
         builder
     };
-    list.add(reflection().build_v1()?.max_decoding_message_size(max));
-    list.add(reflection().build_v1alpha()?.max_decoding_message_size(max));
+    // Each build adds only its own version's descriptors: the other's are registered
+    // here, or `buf curl --list-methods` stops at the version it cannot describe.
+    let v1alpha = tonic_reflection::pb::v1alpha::FILE_DESCRIPTOR_SET;
+    let v1 = tonic_reflection::pb::v1::FILE_DESCRIPTOR_SET;
+    list.add(
+        reflection()
+            .register_encoded_file_descriptor_set(v1alpha)
+            .build_v1()?
+            .max_decoding_message_size(max),
+    );
+    list.add(
+        reflection()
+            .register_encoded_file_descriptor_set(v1)
+            .build_v1alpha()?
+            .max_decoding_message_size(max),
+    );
     Ok((health, list.routes.routes()))
 }

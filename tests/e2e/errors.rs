@@ -237,6 +237,39 @@ macro_rules! listed_services {
     }};
 }
 
+/// Which of `services` reflection version `$v` cannot describe (FileContainingSymbol
+/// answers no file for it): a tool such as `buf curl --list-methods` stops at the first.
+macro_rules! undescribed_services {
+    ($v:ident, $channel:expr, $services:expr) => {{
+        use tonic_reflection::pb::$v::ServerReflectionRequest;
+        use tonic_reflection::pb::$v::server_reflection_client::ServerReflectionClient;
+        use tonic_reflection::pb::$v::server_reflection_request::MessageRequest;
+        use tonic_reflection::pb::$v::server_reflection_response::MessageResponse;
+        let mut missing = Vec::new();
+        for service in $services {
+            let request = ServerReflectionRequest {
+                host: String::new(),
+                message_request: Some(MessageRequest::FileContainingSymbol(service.clone())),
+            };
+            let mut stream = ServerReflectionClient::new($channel.clone())
+                .server_reflection_info(tokio_stream::iter(vec![request]))
+                .await
+                .unwrap()
+                .into_inner();
+            match stream
+                .message()
+                .await
+                .map(|r| r.and_then(|r| r.message_response))
+            {
+                Ok(Some(MessageResponse::FileDescriptorResponse(files)))
+                    if !files.file_descriptor_proto.is_empty() => {}
+                other => missing.push(format!("{service}: {other:?}")),
+            }
+        }
+        missing
+    }};
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn reflection_v1_and_v1alpha_list_the_api_health_and_themselves() {
     let daemon = Daemon::in_process("reflection").await;
@@ -253,6 +286,15 @@ async fn reflection_v1_and_v1alpha_list_the_api_health_and_themselves() {
     ] {
         assert!(v1.iter().any(|n| n == want), "{want} missing from {v1:?}");
     }
+    // Each version describes every service it lists, the other version included.
+    assert_eq!(
+        undescribed_services!(v1, channel, &v1),
+        Vec::<String>::new()
+    );
+    assert_eq!(
+        undescribed_services!(v1alpha, channel, &v1),
+        Vec::<String>::new()
+    );
 }
 
 /// StartRun's answer and GetRun's, a moment later, on a REALTIME run.
