@@ -1,0 +1,117 @@
+"""The request messages of the helpers, built from Python arguments; shared by the sync
+client and the grpc.aio one so both send exactly the same thing."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Protocol, Union
+
+from . import trajectory as trajectories
+from .enums import Clock, Law, RunOrder, RunState, SampleField, SwitchingKind
+from .v1 import ckcm_pb2 as pb
+
+
+class _HasLeaseId(Protocol):
+    @property
+    def lease_id(self) -> str: ...
+
+
+class _HasId(Protocol):
+    @property
+    def id(self) -> str: ...
+
+
+LeaseRef = Union[str, _HasLeaseId, None]
+ControllerRef = Union[str, _HasId]
+
+
+def lease_id(lease: LeaseRef) -> str:
+    """The id of a lease given as a `Lease`, a `pb.Lease` or its id (None: no lease)."""
+    if lease is None:
+        return ""
+    return lease if isinstance(lease, str) else lease.lease_id
+
+
+def controller_id(controller: ControllerRef) -> str:
+    """The id of a controller given as a `pb.Controller` or its id."""
+    return controller if isinstance(controller, str) else controller.id
+
+
+def create_controller(
+    rig_id: str,
+    preset: Law | str | int | None,
+    spec: pb.ControllerSpec | None,
+    switching: pb.Switching | SwitchingKind | str | None,
+) -> pb.CreateControllerRequest:
+    """CreateController from a preset (with its switching function) or a whole spec."""
+    if (preset is None) == (spec is None):
+        raise ValueError("create_controller: give exactly one of preset (a law) or spec (gains and options)")
+    if spec is not None:
+        if switching is not None:
+            raise ValueError("switching: applies to a preset; put it in the spec's gains instead")
+        return pb.CreateControllerRequest(rig_id=rig_id, spec=spec)
+    request = pb.CreateControllerRequest(rig_id=rig_id, preset=Law.parse(preset))  # type: ignore[arg-type]
+    if switching is not None:
+        if not isinstance(switching, pb.Switching):
+            switching = pb.Switching(kind=SwitchingKind.parse(switching))
+        request.preset_switching.CopyFrom(switching)
+    return request
+
+
+def start_run(
+    controller: ControllerRef,
+    trajectory: pb.Trajectory | None,
+    duration_s: float,
+    clock: Clock | str | int,
+    simulation: pb.SimulationOptions | None,
+    heartbeat_window_s: float,
+    lease: LeaseRef,
+) -> pb.StartRunRequest:
+    """StartRun; the trajectory defaults to the paper's (52)."""
+    return pb.StartRunRequest(
+        controller_id=controller_id(controller),
+        trajectory=trajectory if trajectory is not None else trajectories.paper(),
+        duration_s=duration_s,
+        clock=Clock.parse(clock),
+        simulation=simulation,
+        heartbeat_window_s=heartbeat_window_s,
+        lease_id=lease_id(lease),
+    )
+
+
+def subscribe(
+    run_id: str, decimation: int, fields: Iterable[SampleField | str] | None, from_start: bool
+) -> pb.SubscribeRequest:
+    """Subscribe to a run's samples (`fields` None or empty: all)."""
+    return pb.SubscribeRequest(
+        run_id=run_id,
+        decimation=decimation,
+        fields=[SampleField.parse(f) for f in fields or ()],
+        from_start=from_start,
+    )
+
+
+def list_runs(
+    rig_id: str | None,
+    states: Iterable[RunState | str] | None,
+    newest_first: bool,
+    page_size: int,
+) -> pb.ListRunsRequest:
+    """The first page's ListRuns."""
+    return pb.ListRunsRequest(
+        page_size=page_size,
+        rig_id=rig_id or "",
+        states=[RunState.parse(s) for s in states or ()],
+        order=RunOrder.NEWEST_FIRST if newest_first else RunOrder.OLDEST_FIRST,
+    )
+
+
+def acquire_lease(rig_id: str, holder: str, timeout_s: float, take_over: bool) -> pb.AcquireLeaseRequest:
+    """AcquireLease."""
+    return pb.AcquireLeaseRequest(rig_id=rig_id, holder=holder, timeout_s=timeout_s, take_over=take_over)
+
+
+#: The interval of heartbeats and lease retention: a quarter of the window, as ckcmctl.
+def keepalive_interval_s(window_s: float) -> float:
+    """A quarter of the window (at least 2 ms)."""
+    return max(window_s / 4.0, 0.002)
