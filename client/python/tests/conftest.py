@@ -32,8 +32,7 @@ def ckcmd_binary() -> pathlib.Path:
     path = pathlib.Path(os.environ.get("CKCMD") or REPO / "target" / "release" / "ckcmd")
     if not path.is_file() or not os.access(path, os.X_OK):
         pytest.fail(
-            f"no ckcmd binary at {path}: build it with `cargo build --release -p ckcm-server` "
-            "or set CKCMD to one",
+            f"no ckcmd binary at {path}: build it with `cargo build --release -p ckcm-server` or set CKCMD to one",
             pytrace=False,
         )
     return path
@@ -79,7 +78,9 @@ class Daemon:
             while True:
                 left = deadline - time.monotonic()
                 if left <= 0:
-                    raise RuntimeError(f"ckcmd printed no readiness line within {START_DEADLINE_S} s; {self.log_tail()}")
+                    raise RuntimeError(
+                        f"ckcmd printed no readiness line within {START_DEADLINE_S} s; {self.log_tail()}"
+                    )
                 if not selector.select(left):
                     continue
                 chunk = os.read(fd, 4096)

@@ -110,12 +110,14 @@ def test_tls_with_a_client_certificate(tmp_path: pathlib.Path) -> None:
     _write(tmp_path / "other", other, other_key)
     config = f"""
 [tls]
-cert_path = "{tmp_path / 'server.pem'}"
-key_path = "{tmp_path / 'server.key'}"
-client_ca_path = "{tmp_path / 'ca.pem'}"
+cert_path = "{tmp_path / "server.pem"}"
+key_path = "{tmp_path / "server.key"}"
+client_ca_path = "{tmp_path / "ca.pem"}"
 """
     credentials = grpc.ssl_channel_credentials(
-        (tmp_path / "ca.pem").read_bytes(), (tmp_path / "client.key").read_bytes(), (tmp_path / "client.pem").read_bytes()
+        (tmp_path / "ca.pem").read_bytes(),
+        (tmp_path / "client.key").read_bytes(),
+        (tmp_path / "client.pem").read_bytes(),
     )
     daemon = start_daemon(tmp_path, config, credentials=credentials)
     try:

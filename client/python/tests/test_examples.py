@@ -20,17 +20,23 @@ PNG = b"\x89PNG\r\n\x1a\n"
 def run_script(args: list[str], cwd: pathlib.Path, server: str) -> subprocess.CompletedProcess[str]:
     env = {**os.environ, "MPLBACKEND": "Agg", "CKCM_SERVER": server}
     env.pop("CKCM_TOKEN", None)
-    out = subprocess.run(
-        [sys.executable, *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=240
-    )
+    out = subprocess.run([sys.executable, *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=240)
     assert out.returncode == 0, f"{args}: exit {out.returncode}\n{out.stdout}\n{out.stderr}"
     return out
 
 
 def test_the_paper_comparison_example(daemon, tmp_path: pathlib.Path) -> None:
-    out = run_script([str(EXAMPLES / "paper_comparison.py"), "--duration", "2", "--out", "fig.png"], tmp_path, daemon.url)
+    out = run_script(
+        [str(EXAMPLES / "paper_comparison.py"), "--duration", "2", "--out", "fig.png"], tmp_path, daemon.url
+    )
     labels = re.findall(r"^(\S+)\s+AATE (\S+) mm, (\S+) mm$", out.stdout, flags=re.M)
-    assert [label for label, _, _ in labels] == ["LINEAR", "TDE-LINEAR", "Syn-TDE-LINEAR", "Syn-TDE-SMC", "Syn-TDE-NFTSMC"]
+    assert [label for label, _, _ in labels] == [
+        "LINEAR",
+        "TDE-LINEAR",
+        "Syn-TDE-LINEAR",
+        "Syn-TDE-SMC",
+        "Syn-TDE-NFTSMC",
+    ]
     aate = {label: float(a) for label, a, _ in labels}
     # The paper's point: every TDE law tracks far better than LINEAR.
     assert all(aate[law] < aate["LINEAR"] / 10 for law in aate if law != "LINEAR"), aate

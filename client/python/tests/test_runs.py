@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import ckcm
-from ckcm.samples import ALL_FIELDS, VECTOR_FIELDS
+from ckcm.samples import ALL_FIELDS
 
 
 def accelerated(client: ckcm.Client, law: ckcm.Law = ckcm.Law.SYN_TDE_NFTSMC, duration_s: float = 0.5) -> ckcm.Run:

@@ -8,8 +8,9 @@ from __future__ import annotations
 import collections
 import os
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable, Union
+from typing import Any, Union
 
 import grpc
 import grpc.aio
@@ -198,4 +199,6 @@ def aio_channel(target: Target, tls: Tls | None, token: str | None) -> grpc.aio.
 def resolve(url: str | None, token: str | None) -> tuple[str, str | None]:
     """The URL and token to use: the arguments, else CKCM_SERVER and CKCM_TOKEN (as
     ckcmctl reads them), else the default address and no token."""
-    return url or os.environ.get("CKCM_SERVER") or DEFAULT_URL, token if token is not None else os.environ.get("CKCM_TOKEN")
+    return url or os.environ.get("CKCM_SERVER") or DEFAULT_URL, token if token is not None else os.environ.get(
+        "CKCM_TOKEN"
+    )

@@ -4,7 +4,7 @@ client and the grpc.aio one so both send exactly the same thing."""
 from __future__ import annotations
 
 from collections.abc import Iterable
-from typing import Protocol, Union
+from typing import Protocol
 
 from . import trajectory as trajectories
 from .enums import Clock, Law, RunOrder, RunState, SampleField, SwitchingKind
@@ -21,8 +21,8 @@ class _HasId(Protocol):
     def id(self) -> str: ...
 
 
-LeaseRef = Union[str, _HasLeaseId, None]
-ControllerRef = Union[str, _HasId]
+LeaseRef = str | _HasLeaseId | None
+ControllerRef = str | _HasId
 
 
 def lease_id(lease: LeaseRef) -> str:
@@ -46,14 +46,15 @@ def create_controller(
     """CreateController from a preset (with its switching function) or a whole spec."""
     if (preset is None) == (spec is None):
         raise ValueError("create_controller: give exactly one of preset (a law) or spec (gains and options)")
-    if spec is not None:
+    if preset is None:
+        assert spec is not None
         if switching is not None:
             raise ValueError("switching: applies to a preset; put it in the spec's gains instead")
         return pb.CreateControllerRequest(rig_id=rig_id, spec=spec)
-    request = pb.CreateControllerRequest(rig_id=rig_id, preset=Law.parse(preset))  # type: ignore[arg-type]
+    request = pb.CreateControllerRequest(rig_id=rig_id, preset=Law.parse(preset).proto_value)
     if switching is not None:
         if not isinstance(switching, pb.Switching):
-            switching = pb.Switching(kind=SwitchingKind.parse(switching))
+            switching = pb.Switching(kind=SwitchingKind.parse(switching).proto_value)
         request.preset_switching.CopyFrom(switching)
     return request
 
@@ -72,7 +73,7 @@ def start_run(
         controller_id=controller_id(controller),
         trajectory=trajectory if trajectory is not None else trajectories.paper(),
         duration_s=duration_s,
-        clock=Clock.parse(clock),
+        clock=Clock.parse(clock).proto_value,
         simulation=simulation,
         heartbeat_window_s=heartbeat_window_s,
         lease_id=lease_id(lease),
@@ -86,7 +87,7 @@ def subscribe(
     return pb.SubscribeRequest(
         run_id=run_id,
         decimation=decimation,
-        fields=[SampleField.parse(f) for f in fields or ()],
+        fields=[SampleField.parse(f).proto_value for f in fields or ()],
         from_start=from_start,
     )
 
@@ -101,8 +102,8 @@ def list_runs(
     return pb.ListRunsRequest(
         page_size=page_size,
         rig_id=rig_id or "",
-        states=[RunState.parse(s) for s in states or ()],
-        order=RunOrder.NEWEST_FIRST if newest_first else RunOrder.OLDEST_FIRST,
+        states=[RunState.parse(s).proto_value for s in states or ()],
+        order=(RunOrder.NEWEST_FIRST if newest_first else RunOrder.OLDEST_FIRST).proto_value,
     )
 
 

@@ -148,7 +148,7 @@ class AsyncClient:
 
     async def get_rig(self, rig_id: str) -> pb.Rig:
         """One rig (NotFound if none)."""
-        return await self.call(self.rigs.GetRig, pb.GetRigRequest(rig_id=rig_id))  # type: ignore[no-any-return]
+        return await self.call(self.rigs.GetRig, pb.GetRigRequest(rig_id=rig_id))
 
     async def estop(self, rig_id: str | None = None, by: str = "") -> list[pb.Rig]:
         """Latches the e-stop on one rig (None: all)."""
@@ -156,7 +156,7 @@ class AsyncClient:
 
     async def reset_rig(self, rig_id: str, by: str = "") -> pb.Rig:
         """Clears a rig's e-stop and latched fault."""
-        return await self.call(self.safety.ResetRig, pb.ResetRigRequest(rig_id=rig_id, by=by))  # type: ignore[no-any-return]
+        return await self.call(self.safety.ResetRig, pb.ResetRigRequest(rig_id=rig_id, by=by))
 
     async def acquire_lease(
         self,
@@ -183,12 +183,12 @@ class AsyncClient:
     ) -> pb.Controller:
         """A controller from a preset or a spec."""
         request = _requests.create_controller(rig_id, preset, spec, switching)
-        return await self.call(self.controllers.CreateController, request)  # type: ignore[no-any-return]
+        return await self.call(self.controllers.CreateController, request)
 
     async def get_controller(self, controller_id: str) -> pb.Controller:
         """One controller."""
         request = pb.GetControllerRequest(controller_id=controller_id)
-        return await self.call(self.controllers.GetController, request)  # type: ignore[no-any-return]
+        return await self.call(self.controllers.GetController, request)
 
     async def delete_controller(self, controller: _requests.ControllerRef) -> None:
         """Deletes a controller that is not running."""
@@ -210,25 +210,25 @@ class AsyncClient:
         """Starts a run; a run with a heartbeat window gets a heartbeat task at once."""
         request = _requests.start_run(controller, trajectory, duration_s, clock, simulation, heartbeat_window_s, lease)
         run = AsyncRun(self, await self.call(self.runs.StartRun, request))
-        if heartbeat and run.info.heartbeat_window_s > 0 and run.info.state == RunState.RUNNING:
+        if heartbeat and run.info.heartbeat_window_s > 0 and RunState(run.info.state) is RunState.RUNNING:
             run.start_heartbeat()
         return run
 
     async def get_run(self, run_id: str) -> pb.Run:
         """One run."""
-        return await self.call(self.runs.GetRun, pb.GetRunRequest(run_id=run_id))  # type: ignore[no-any-return]
+        return await self.call(self.runs.GetRun, pb.GetRunRequest(run_id=run_id))
 
     async def wait_run(self, run_id: str, timeout_s: float | None = None) -> pb.Run:
         """The run once it has ended (DeadlineExceeded after `timeout_s`)."""
         try:
-            return await self.runs.WaitRun(pb.WaitRunRequest(run_id=run_id), timeout=timeout_s)  # type: ignore[no-any-return]
+            return await self.runs.WaitRun(pb.WaitRunRequest(run_id=run_id), timeout=timeout_s)
         except grpc.RpcError as e:
             raise from_rpc_error(e) from None
 
     async def stop_run(self, run_id: str, lease: _requests.LeaseRef = None) -> pb.Run:
         """Asks a run to stop."""
         request = pb.StopRunRequest(run_id=run_id, lease_id=_requests.lease_id(lease))
-        return await self.call(self.runs.StopRun, request)  # type: ignore[no-any-return]
+        return await self.call(self.runs.StopRun, request)
 
     async def read_recording(self, run_id: str) -> AsyncIterator[pb.SampleBatch]:
         """The recorded samples of an ended run, in batches."""
@@ -258,7 +258,11 @@ class AsyncLease:
 
     def start_keep_alive(self) -> AsyncKeepAlive:
         """Retains it every quarter of its timeout, until `release()`."""
-        stub, request, timeout_s = self._client.safety, pb.RetainLeaseRequest(lease_id=self.lease_id), self.info.timeout_s
+        stub, request, timeout_s = (
+            self._client.safety,
+            pb.RetainLeaseRequest(lease_id=self.lease_id),
+            self.info.timeout_s,
+        )
         self.keepalive = self._client.keep_alive(
             f"ckcm-lease-{self.lease_id}",
             lambda: stub.RetainLease(request, timeout=timeout_s),
@@ -315,7 +319,7 @@ class AsyncRun:
 
     async def _ended(self, info: pb.Run) -> None:
         self.info = info
-        if info.state != RunState.RUNNING and self.heartbeat is not None:
+        if RunState(info.state) is not RunState.RUNNING and self.heartbeat is not None:
             await self.heartbeat.stop()
 
     async def wait(self, timeout_s: float | None = None) -> pb.Run:

@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import getpass
 import threading
-from collections.abc import Iterable, Iterator
-from typing import Any, Callable, TypeVar
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any, TypeVar
 
 import grpc
 from grpc_health.v1 import health_pb2, health_pb2_grpc
@@ -247,12 +247,10 @@ class Client:
         block or `close()`. `heartbeat=False` leaves that to the caller (without one the
         run halts HEARTBEAT_LOST after its window).
         """
-        request = _requests.start_run(
-            controller, trajectory, duration_s, clock, simulation, heartbeat_window_s, lease
-        )
+        request = _requests.start_run(controller, trajectory, duration_s, clock, simulation, heartbeat_window_s, lease)
         info = self.call(self.stubs.runs.StartRun, request)
         run = Run(self, info)
-        if heartbeat and info.heartbeat_window_s > 0 and info.state == RunState.RUNNING:
+        if heartbeat and info.heartbeat_window_s > 0 and RunState(info.state) is RunState.RUNNING:
             run.start_heartbeat()
         return run
 

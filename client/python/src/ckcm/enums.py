@@ -48,6 +48,12 @@ class _ProtoEnum(enum.IntEnum):
         raise ValueError(f"{cls.__name__}: expected one of {choices}, got {value!r}")
 
     @property
+    def proto_value(self) -> str:
+        """The value's name in the proto (`LAW_SYN_TDE_NFTSMC`), as protobuf constructors
+        take it."""
+        return self.proto_prefix() + self.name
+
+    @property
     def short_name(self) -> str:
         """The name as ckcmctl prints it: lower case with dashes (`heartbeat-lost`)."""
         return self.name.lower().replace("_", "-")

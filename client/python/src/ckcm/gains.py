@@ -20,7 +20,7 @@ Vector = Sequence[float]
 
 def switching(kind: SwitchingKind | str = SwitchingKind.SIGN, phi: float = 0.0) -> pb.Switching:
     """The switching function of a sliding-mode law: sign(s), or sat/tanh(s/phi)."""
-    return pb.Switching(kind=SwitchingKind.parse(kind), phi=phi)
+    return pb.Switching(kind=SwitchingKind.parse(kind).proto_value, phi=phi)
 
 
 def linear(mbar_kg: Vector, kp: Vector, kd: Vector) -> pb.LawGains:
@@ -95,7 +95,7 @@ def spec(
     return pb.ControllerSpec(
         gains=gains,
         period_s=period_s,
-        sync=SyncMatrix.parse(sync),
-        velocity=VelocitySource.parse(velocity),
+        sync=SyncMatrix.parse(sync).proto_value,
+        velocity=VelocitySource.parse(velocity).proto_value,
         preload_n=preload_n,
     )

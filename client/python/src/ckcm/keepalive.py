@@ -14,7 +14,7 @@ and retried at the next interval.
 from __future__ import annotations
 
 import threading
-from typing import Callable
+from collections.abc import Callable
 
 import grpc
 

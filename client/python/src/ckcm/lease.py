@@ -41,7 +41,9 @@ class Lease:
 
     def retain(self) -> pb.Lease:
         """Keeps it alive once (FailedPrecondition once it has gone stale)."""
-        self.info = self._client.call(self._client.stubs.safety.RetainLease, pb.RetainLeaseRequest(lease_id=self.lease_id))
+        self.info = self._client.call(
+            self._client.stubs.safety.RetainLease, pb.RetainLeaseRequest(lease_id=self.lease_id)
+        )
         return self.info
 
     def start_keep_alive(self) -> KeepAlive:

@@ -5,8 +5,8 @@ and the MCAP file itself."""
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator
-from typing import IO, TYPE_CHECKING, Any, Callable, Union
+from collections.abc import Callable, Iterator
+from typing import IO, TYPE_CHECKING, Any, Union
 
 import grpc
 
@@ -60,10 +60,10 @@ class Recording:
         written = 0
         if hasattr(out, "write"):
             for chunk in chunks:
-                out.write(chunk.data)  # type: ignore[union-attr]
+                out.write(chunk.data)
                 written += len(chunk.data)
             return written
-        with open(out, "wb") as f:  # type: ignore[arg-type]
+        with open(out, "wb") as f:
             for chunk in chunks:
                 f.write(chunk.data)
                 written += len(chunk.data)

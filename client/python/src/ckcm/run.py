@@ -179,7 +179,7 @@ class Run:
 
     def _ended(self, info: pb.Run) -> None:
         self.info = info
-        if info.state != RunState.RUNNING:
+        if RunState(info.state) is not RunState.RUNNING:
             self.stop_heartbeat()
 
     def refresh(self) -> pb.Run:
@@ -234,9 +234,9 @@ class Run:
 
     def __exit__(self, *exc: object) -> None:
         try:
-            if self.info.state == RunState.RUNNING:
+            if self.state is RunState.RUNNING:
                 self.refresh()
-                if self.info.state == RunState.RUNNING:
+                if self.state is RunState.RUNNING:
                     self.stop()
         finally:
             self.stop_heartbeat()

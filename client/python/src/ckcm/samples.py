@@ -119,13 +119,11 @@ class SampleArrays:
         self.lost_before = lost_before
 
     @classmethod
-    def from_samples(
-        cls, samples: Sequence[pb.Sample], first_sequence: int = 0, lost_before: int = 0
-    ) -> SampleArrays:
+    def from_samples(cls, samples: Sequence[pb.Sample], first_sequence: int = 0, lost_before: int = 0) -> SampleArrays:
         """The arrays of `samples` (protobuf `Sample`s), values copied exactly."""
         np = numpy()
         n = len(samples)
-        arrays: dict[str, np.ndarray] = {
+        arrays = {
             "tick": np.fromiter((s.tick for s in samples), dtype=np.uint64, count=n),
             "t_s": np.fromiter((s.t_s for s in samples), dtype=np.float64, count=n),
         }
@@ -150,7 +148,7 @@ class SampleArrays:
         parts = list(parts)
         if not parts:
             return cls.from_samples([])
-        arrays: dict[str, np.ndarray] = {}
+        arrays = {}
         for field in ALL_FIELDS:
             pieces = [getattr(p, field) for p in parts]
             if pieces[0].ndim == 2:
@@ -166,7 +164,7 @@ class SampleArrays:
     def __getitem__(self, field: str) -> np.ndarray:
         if field not in ALL_FIELDS:
             raise KeyError(field)
-        return getattr(self, field)  # type: ignore[no-any-return]
+        return getattr(self, field)
 
     def as_dict(self) -> dict[str, np.ndarray]:
         """Every array by field name."""
