@@ -100,7 +100,7 @@ def test_a_leased_rig_takes_commands_only_under_its_lease(client: ckcm.Client) -
         assert lease.keepalive is not None and lease.keepalive.beats >= 3
     assert lease.keepalive is not None and not lease.keepalive.is_alive()
     assert not client.get_rig("sim0").HasField("lease")
-    with pytest.raises(ckcm.CkcmError):
+    with pytest.raises(ckcm.NotFound, match=f"lease `{lease.lease_id}` not found"):
         lease.retain()
 
 

@@ -84,6 +84,13 @@ def test_bad_gains_name_each_field(client: ckcm.Client) -> None:
     assert client.list_controllers() == [client.list_controllers()[0]]
 
 
+def test_a_preset_switching_without_its_width_names_the_field(client: ckcm.Client) -> None:
+    with pytest.raises(ckcm.InvalidArgument) as caught:
+        client.create_controller("sim0", ckcm.Law.SYN_TDE_SMC, switching="sat")
+    assert caught.value.fields == ("preset_switching.phi",)
+    assert caught.value.violations[0].rule.startswith("must be finite and > 0 with KIND_SAT or KIND_TANH")
+
+
 def test_create_controller_needs_a_preset_or_a_spec(client: ckcm.Client) -> None:
     with pytest.raises(ValueError, match="give exactly one of preset"):
         client.create_controller("sim0")

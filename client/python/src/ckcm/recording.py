@@ -47,9 +47,9 @@ class Recording:
             yield from batch.samples
 
     def to_numpy(self) -> SampleArrays:
-        """Every sample as arrays, exactly the recorded doubles. Memory: about 200 bytes
-        a sample (2 × that while the batches are joined): 0.7 GB for an hour at 1 kHz;
-        iterate `batches()` to hold less."""
+        """Every sample as arrays, exactly the recorded doubles. Memory: 209 bytes a
+        sample on a 2-DOF rig (2 × that while the batches are joined): 0.75 GB for an
+        hour at 1 kHz; iterate `batches()` to hold less."""
         return SampleArrays.concatenate(SampleArrays.from_batch(b) for b in self.batches())
 
     def to_pandas(self) -> pd.DataFrame:

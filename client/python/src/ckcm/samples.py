@@ -9,6 +9,7 @@ saying which extra to install.
 from __future__ import annotations
 
 import itertools
+import operator
 from collections.abc import Iterable, Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -68,16 +69,17 @@ def csv_columns(field: str, width: int) -> list[str]:
 
 def _matrix(samples: Sequence[pb.Sample], field: str) -> np.ndarray:
     np = numpy()
-    lengths = [len(getattr(s, field)) for s in samples]
+    # map + attrgetter, not generator expressions: 3-4 times faster on upb messages.
+    get = operator.attrgetter(field)
+    lengths = list(map(len, map(get, samples)))
     width = max(lengths, default=0)
     n = len(samples)
     if all(k == width for k in lengths):
-        flat = itertools.chain.from_iterable(getattr(s, field) for s in samples)
+        flat = itertools.chain.from_iterable(map(get, samples))
         return np.fromiter(flat, dtype=np.float64, count=n * width).reshape(n, width)
     # Rows of unequal length (a field not filled on every tick): NaN-padded.
     out = np.full((n, width), np.nan)
-    for i, s in enumerate(samples):
-        values = getattr(s, field)
+    for i, values in enumerate(map(get, samples)):
         out[i, : len(values)] = values
     return out
 
@@ -124,8 +126,8 @@ class SampleArrays:
         np = numpy()
         n = len(samples)
         arrays = {
-            "tick": np.fromiter((s.tick for s in samples), dtype=np.uint64, count=n),
-            "t_s": np.fromiter((s.t_s for s in samples), dtype=np.float64, count=n),
+            "tick": np.fromiter(map(operator.attrgetter("tick"), samples), dtype=np.uint64, count=n),
+            "t_s": np.fromiter(map(operator.attrgetter("t_s"), samples), dtype=np.float64, count=n),
         }
         for field in VECTOR_FIELDS:
             arrays[field] = _matrix(samples, field)
@@ -133,7 +135,7 @@ class SampleArrays:
             arrays[field] = np.fromiter(
                 (getattr(s, field) if s.HasField(field) else np.nan for s in samples), dtype=np.float64, count=n
             )
-        arrays["state_missing"] = np.fromiter((s.state_missing for s in samples), dtype=bool, count=n)
+        arrays["state_missing"] = np.fromiter(map(operator.attrgetter("state_missing"), samples), dtype=bool, count=n)
         return cls(arrays, first_sequence, lost_before)
 
     @classmethod
