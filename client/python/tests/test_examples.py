@@ -51,6 +51,23 @@ def test_the_live_plot_example(daemon, tmp_path: pathlib.Path) -> None:
     assert (tmp_path / "live.png").read_bytes()[:8] == PNG
 
 
+def test_the_live_plot_example_keeps_a_run_it_follows_alive(daemon, tmp_path: pathlib.Path) -> None:
+    # A run started without a heartbeat, with a window the example's start-up fits in: it
+    # lives its 10 s only if the example, attached with --run, sends the heartbeat.
+    with ckcm.connect(daemon.url) as client:
+        controller = client.create_controller("sim0", ckcm.Law.SYN_TDE_NFTSMC)
+        run = client.start_run(
+            controller, duration_s=10.0, clock=ckcm.Clock.REALTIME, heartbeat_window_s=6.0, heartbeat=False
+        )
+        out = run_script([str(EXAMPLES / "live_plot.py"), "--run", run.id, "--out", "live.png"], tmp_path, daemon.url)
+        ended = run.wait()
+    assert ckcm.EndReason(ended.end_reason) is ckcm.EndReason.COMPLETED, ended.halt.description
+    match = re.search(rf"^{run.id} ended COMPLETED: (\d+) samples shown, \d+ lost$", out.stdout, flags=re.M)
+    assert match, out.stdout
+    # The last 5 s (the default --window) at one tick in 10.
+    assert 0 < int(match.group(1)) <= 500
+
+
 def test_the_readme_example(daemon, tmp_path: pathlib.Path) -> None:
     readme = (REPO / "README.md").read_text()
     blocks = re.findall(r"```python\n(.*?)```", readme, flags=re.S)

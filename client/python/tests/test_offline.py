@@ -38,6 +38,12 @@ def test_checked_in_stubs_equal_a_fresh_generation(tmp_path: pathlib.Path) -> No
         )
 
 
+def test_the_package_ships_its_type_information() -> None:
+    installed = pathlib.Path(ckcm.__file__).parent
+    assert (installed / "py.typed").is_file()
+    assert (installed / "v1" / "ckcm_pb2.pyi").is_file()
+
+
 def test_every_enum_matches_the_descriptor() -> None:
     for enum in enums.ALL:
         name = enum.proto_name()

@@ -232,11 +232,15 @@ class Run:
     def __enter__(self) -> Run:
         return self
 
-    def __exit__(self, *exc: object) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, *exc: object) -> None:
         try:
             if self.state is RunState.RUNNING:
                 self.refresh()
                 if self.state is RunState.RUNNING:
                     self.stop()
+        except CkcmError:
+            # The block's own exception says more than a failed stop after it.
+            if exc_type is None:
+                raise
         finally:
             self.stop_heartbeat()
