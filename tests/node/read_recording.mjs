@@ -57,14 +57,21 @@ function startDaemon(dataDir) {
   const child = spawn(
     join(binDir, "ckcmd"),
     ["--listen", "127.0.0.1:0", "--data-dir", dataDir, "--exit-on-stdin-eof"],
-    { stdio: ["pipe", "pipe", "ignore"] },
+    {
+      stdio: ["pipe", "pipe", "ignore"],
+      // The side listeners (metrics, Foxglove) on ephemeral ports too.
+      env: { ...process.env, CKCM__METRICS__LISTEN: "127.0.0.1:0", CKCM__FOXGLOVE__LISTEN: "127.0.0.1:0" },
+    },
   );
   return new Promise((ok, fail) => {
     const lines = createInterface({ input: child.stdout });
-    lines.once("line", (line) => {
-      const at = line.lastIndexOf("listening on ");
-      if (at < 0) fail(new Error(`ckcmd did not report its address: ${line}`));
-      else ok([child, "http://" + line.slice(at + "listening on ".length).split(" ")[0]]);
+    // `ckcmd metrics on …` and `ckcmd foxglove on …` come before the readiness line.
+    const ready = "ckcmd listening on ";
+    lines.on("line", (line) => {
+      if (line.startsWith(ready)) {
+        lines.removeAllListeners("line");
+        ok([child, "http://" + line.slice(ready.length).split(" ")[0]]);
+      }
     });
     child.once("exit", (code) => fail(new Error(`ckcmd exited ${code} before listening`)));
   });

@@ -16,6 +16,7 @@ import argparse
 import csv
 import json
 import math
+import os
 import pathlib
 import subprocess
 import sys
@@ -62,15 +63,21 @@ def main():
     bin_dir = pathlib.Path(parser.parse_args().bin_dir)
     with tempfile.TemporaryDirectory(prefix="ckcm-python-mcap-") as scratch:
         scratch = pathlib.Path(scratch)
+        # The side listeners (metrics, Foxglove) on ephemeral ports too, so nothing else
+        # on the machine can make their default ports taken.
+        env = {**os.environ, "CKCM__METRICS__LISTEN": "127.0.0.1:0", "CKCM__FOXGLOVE__LISTEN": "127.0.0.1:0"}
         daemon = subprocess.Popen(
             [str(bin_dir / "ckcmd"), "--listen", "127.0.0.1:0", "--data-dir", str(scratch / "data"),
              "--exit-on-stdin-eof"],
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env,
         )
         try:
-            line = daemon.stdout.readline()
-            if "listening on " not in line:
-                sys.exit(f"ckcmd did not report its address: {line!r}")
+            # `ckcmd metrics on …` and `ckcmd foxglove on …` come before the readiness line.
+            for line in daemon.stdout:
+                if line.startswith("ckcmd listening on "):
+                    break
+            else:
+                sys.exit("ckcmd exited without reporting its address")
             server = "http://" + line.rsplit("listening on ", 1)[1].split()[0]
             controller = json.loads(ctl(bin_dir, server, "controllers", "create", "--law", "syn-tde-nftsmc"))["id"]
             run = json.loads(ctl(bin_dir, server, "runs", "start", "--controller", controller,

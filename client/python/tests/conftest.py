@@ -144,7 +144,7 @@ class Daemon:
 def plumbing_env() -> dict[str, str]:
     """The side listeners (metrics, Foxglove) on ephemeral ports, so parallel daemons do
     not collide on their default ports."""
-    return {}  # until the plumbing commit is merged (ckcmd refuses unknown keys before it)
+    return {"CKCM__METRICS__LISTEN": "127.0.0.1:0", "CKCM__FOXGLOVE__LISTEN": "127.0.0.1:0"}
 
 
 def start_daemon(

@@ -20,6 +20,17 @@ def test_health_and_rigs(client: ckcm.Client) -> None:
     assert client.stubs.rigs.ListRigs(ckcm.pb.ListRigsRequest()).rigs[0].id == "sim0"
 
 
+def test_the_side_listeners_announced_before_readiness_were_skipped(daemon) -> None:
+    ready = next(i for i, line in enumerate(daemon.lines) if line.startswith("ckcmd listening on "))
+    before = daemon.lines[:ready]
+    # The fixture put both on ephemeral ports, so neither is on its default.
+    metrics = [line for line in before if line.startswith("ckcmd metrics on 127.0.0.1:")]
+    foxglove = [line for line in before if line.startswith("ckcmd foxglove on 127.0.0.1:")]
+    assert len(metrics) == len(foxglove) == 1, daemon.lines
+    assert not metrics[0].endswith(":9464") and not foxglove[0].endswith(":8765")
+    assert daemon.lines[ready] == f"ckcmd listening on {daemon.address}"
+
+
 def test_an_unknown_rig_is_not_found(client: ckcm.Client) -> None:
     with pytest.raises(ckcm.NotFound) as caught:
         client.get_rig("nope")
