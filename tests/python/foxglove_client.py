@@ -3,7 +3,8 @@
 the Foxglove SDK), driven by tests/foxglove (server/Cargo.toml `[[test]] foxglove`).
 
 It connects to ckcmd's live view (subprotocol `foxglove.sdk.v1`, the SDK's name for the
-foxglove.websocket.v1 protocol), checks the server info (read-only: no capabilities),
+foxglove.websocket.v1 protocol; offering only the old name is refused, HTTP 400), checks
+the server info (read-only: no capabilities),
 the advertised channels and their schemas, that publishing is refused, subscribes to a
 rig's samples, events and scene, then prints `ready` and reads until it has seen the
 `delivery` event of `--runs` runs. For every run it checks, and exits non-zero naming
@@ -34,6 +35,7 @@ import sys
 
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from websockets.asyncio.client import connect
+from websockets.exceptions import InvalidStatus
 
 SUBPROTOCOL = "foxglove.sdk.v1"
 OP_MESSAGE_DATA = 0x01
@@ -85,6 +87,13 @@ async def session(args):
     rig = args.rig
     prefixed = {leaf: f"/rigs/{rig}/{leaf}" for leaf in ("samples", "events", "scene")}
     unprefixed = {leaf: f"/{leaf}" for leaf in ("samples", "events", "scene")}
+    # The SDK serves the protocol under its own subprotocol names only: a client offering
+    # just the old name foxglove.websocket.v1 is refused in the handshake.
+    try:
+        async with connect(args.url, subprotocols=["foxglove.websocket.v1"]):
+            fail("a client offering only foxglove.websocket.v1 was accepted")
+    except InvalidStatus as refused:
+        check(refused.response.status_code == 400, f"old subprotocol: HTTP {refused.response.status_code}")
     async with connect(args.url, subprotocols=[SUBPROTOCOL], max_size=None) as ws:
         check(ws.subprotocol == SUBPROTOCOL, f"negotiated subprotocol {ws.subprotocol!r}")
         info = json.loads(await ws.recv())
