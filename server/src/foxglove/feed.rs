@@ -358,3 +358,237 @@ impl RigFeed {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Mutex;
+
+    use foxglove::{Context, Metadata, RawChannel, Sink, SinkId};
+
+    use super::super::stats::FoxgloveStats;
+    use super::*;
+    use crate::config::{DaemonConfig, Overrides};
+    use crate::daemon::{SimulationOverrides, StartRun};
+    use crate::run::ClockMode;
+    use ckcm_control::{ControllerConfig, LawKind};
+    use ckcm_plant_sim::TrajectorySpec;
+
+    /// A sink subscribed to every channel, keeping what is logged: (topic, log time, bytes).
+    struct Collect {
+        id: SinkId,
+        got: Mutex<Vec<(String, u64, Vec<u8>)>>,
+    }
+
+    impl Sink for Collect {
+        fn id(&self) -> SinkId {
+            self.id
+        }
+
+        fn log(
+            &self,
+            channel: &RawChannel,
+            msg: &[u8],
+            metadata: &Metadata,
+        ) -> Result<(), foxglove::FoxgloveError> {
+            self.got.lock().unwrap().push((
+                channel.topic().to_owned(),
+                metadata.log_time,
+                msg.to_vec(),
+            ));
+            Ok(())
+        }
+    }
+
+    fn daemon(name: &str) -> Arc<Daemon> {
+        let dir = std::env::temp_dir().join(format!("ckcm-feed-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let overrides = Overrides {
+            data_dir: Some(dir),
+            ..Overrides::default()
+        };
+        Daemon::new(DaemonConfig::load(None, std::iter::empty(), &overrides).unwrap())
+    }
+
+    /// A feed of rig `sim0` on a fresh context, and the sink that sees everything it logs.
+    fn feed(daemon: Arc<Daemon>, subscribed: bool) -> (RigFeed, Arc<Collect>, Arc<Context>) {
+        let context = Context::new();
+        let channels = RigChannels::advertise(&context, "sim0", true, false).unwrap();
+        let sink = Arc::new(Collect {
+            id: SinkId::next(),
+            got: Mutex::new(Vec::new()),
+        });
+        if subscribed {
+            context.add_sink(sink.clone());
+        }
+        let feed = RigFeed {
+            daemon,
+            rig_id: "sim0".into(),
+            channels,
+            sample_rate_hz: 250.0,
+            counters: Arc::new(FoxgloveCounters::default()),
+        };
+        (feed, sink, context)
+    }
+
+    fn run_of(manifest: &Manifest, feed: &RigFeed) -> Followed {
+        let (_, items) = mpsc::channel(1);
+        Followed {
+            run_id: manifest.run_id.clone(),
+            started_unix_s: manifest.started_unix_s,
+            period_s: manifest.period_s,
+            cadence: Cadence::new(manifest.period_s, feed.sample_rate_hz),
+            scene: SceneBuilder::new(
+                CkcmGeometry::of_plant(&manifest.plant),
+                desired_path(&manifest.trajectory, manifest.duration_s),
+            ),
+            items,
+            reader: tokio::spawn(async {}),
+            message: ckcm_proto::v1::Sample::default(),
+            buffer: Vec::new(),
+            path_sent: None,
+            last: None,
+            last_scene_tick: None,
+            sent: 0,
+            lost: 0,
+            unwatched: 0,
+        }
+    }
+
+    /// A real run of 0.1 s on the daemon, ended: its manifest and its samples.
+    async fn ended_run(daemon: &Arc<Daemon>) -> (Manifest, RunEnd, Vec<Sample<2>>) {
+        let controller = daemon
+            .create_controller("sim0", ControllerConfig::paper(LawKind::SynTdeNftsmc, 2))
+            .unwrap();
+        let mut notices = daemon.run_notices();
+        let run = daemon
+            .start_run(StartRun {
+                controller_id: controller.id,
+                trajectory: TrajectorySpec::Paper,
+                duration_s: 0.1,
+                clock: ClockMode::Accelerated,
+                simulation: SimulationOverrides::default(),
+                heartbeat_window_s: None,
+                lease_id: None,
+            })
+            .unwrap();
+        let Ok(RunNotice::Started {
+            manifest, run_id, ..
+        }) = notices.recv().await
+        else {
+            panic!("a start notice");
+        };
+        assert_eq!(run_id, run.id);
+        let view = daemon.wait_run(&run.id).await.unwrap();
+        let samples = crate::recorder::read(&view.recording_path).unwrap().samples;
+        let end = RunEnd {
+            run: view,
+            lost_total: 7,
+            delivered: 0,
+        };
+        ((*manifest).clone(), end, samples)
+    }
+
+    #[tokio::test]
+    async fn a_batch_goes_out_with_its_scenes_and_its_losses_and_the_deliverys_counts() {
+        let daemon = daemon("sent");
+        let (manifest, end, samples) = ended_run(&daemon).await;
+        let (feed, sink, _context) = feed(Arc::clone(&daemon), true);
+        let mut run = run_of(&manifest, &feed);
+        // Ticks 0, 4, …, 60 arrive, with 3 samples lost before them.
+        let batch: Vec<Sample<2>> = samples.iter().step_by(4).take(16).copied().collect();
+        feed.forward(
+            &mut run,
+            LiveBatch {
+                first_sequence: 0,
+                samples: batch,
+                lost_before: 3,
+                lost_total: 3,
+            },
+        );
+        let stats = feed.counters.snapshot();
+        assert_eq!(
+            (stats.samples_sent, stats.samples_dropped, stats.scenes_sent),
+            (16, 3, 2)
+        );
+        assert_eq!((run.sent, run.lost, run.unwatched), (16, 3, 0));
+        let got = sink.got.lock().unwrap().clone();
+        let on = |topic: &str| got.iter().filter(|(t, ..)| t == topic).collect::<Vec<_>>();
+        let live = on("/samples");
+        assert_eq!(live.len(), 16);
+        assert_eq!(
+            on("/rigs/sim0/samples").len(),
+            16,
+            "the rig's own topic too"
+        );
+        for (i, (_, at, bytes)) in live.iter().enumerate() {
+            let s = ckcm_proto::v1::Sample::decode(bytes.as_slice()).unwrap();
+            assert_eq!(s, crate::recorder::sample_to_proto(&samples[i * 4]));
+            assert_eq!(
+                *at,
+                log_time_ns(manifest.started_unix_s, samples[i * 4].t_s)
+            );
+        }
+        // Scenes at ticks 0 and 32 (every 32nd at 250 Hz of 1 kHz), the path with the first.
+        let scenes = on("/scene");
+        assert_eq!(scenes.len(), 2);
+        assert_eq!(
+            scenes[1].1,
+            log_time_ns(manifest.started_unix_s, samples[32].t_s)
+        );
+        let first = foxglove::messages::SceneUpdate::decode(scenes[0].2.as_slice()).unwrap();
+        assert!(
+            first
+                .entities
+                .iter()
+                .any(|e| e.id == super::super::scene::entity::PATH)
+        );
+
+        // The end: the last pose again (tick 60 was no scene tick), the end event, and
+        // a delivery counting the replay's 7 lost (4 more than the batches said).
+        feed.finish(&mut run, &end);
+        assert_eq!(feed.counters.snapshot().samples_dropped, 7);
+        let got = sink.got.lock().unwrap().clone();
+        let events: Vec<serde_json::Value> = got
+            .iter()
+            .filter(|(t, ..)| t == "/events")
+            .map(|(_, _, b)| serde_json::from_slice(b).unwrap())
+            .collect();
+        assert_eq!(events.len(), 2);
+        assert_eq!(events[0]["kind"], "end");
+        assert_eq!(events[0]["end"]["reason"], "completed");
+        assert_eq!(events[1]["kind"], "delivery");
+        assert_eq!(
+            (
+                &events[1]["samples_sent"],
+                &events[1]["samples_lost"],
+                &events[1]["decimation"]
+            ),
+            (
+                &serde_json::json!(16),
+                &serde_json::json!(7),
+                &serde_json::json!(4)
+            )
+        );
+        assert_eq!(got.iter().filter(|(t, ..)| t == "/scene").count(), 3);
+    }
+
+    #[tokio::test]
+    async fn nothing_is_encoded_for_nobody_and_the_samples_count_as_unwatched() {
+        let daemon = daemon("unwatched");
+        let (manifest, _, samples) = ended_run(&daemon).await;
+        let (feed, sink, _context) = feed(daemon, false);
+        let mut run = run_of(&manifest, &feed);
+        feed.forward(
+            &mut run,
+            LiveBatch {
+                first_sequence: 0,
+                samples: samples.iter().step_by(4).take(10).copied().collect(),
+                lost_before: 0,
+                lost_total: 0,
+            },
+        );
+        assert_eq!((run.sent, run.unwatched), (0, 10));
+        assert_eq!(feed.counters.snapshot(), FoxgloveStats::default());
+        assert!(sink.got.lock().unwrap().is_empty());
+    }
+}
