@@ -5,7 +5,9 @@
 //! sends on the rig's channels the samples, a scene every [`Cadence::scene_every`]
 //! ticks, the run's events and, for a remote rig, its link statistics.
 //!
-//! Nothing is encoded for a channel nobody subscribed to. What the hub subscription
+//! Nothing is encoded for a channel nobody subscribed to, and a run nobody is subscribed
+//! for is not read at all: the feed follows it from the moment a client subscribes
+//! (within [`WATCH_EVERY`]), its manifest first. What the hub subscription
 //! loses (it fell behind) is counted in [`FoxgloveCounters`] and in the run's `delivery`
 //! event; what a slow client's SDK queue drops is the SDK's (see `super`).
 
@@ -33,6 +35,10 @@ const PATH_EVERY: Duration = Duration::from_secs(1);
 
 /// Replay items the feed's reader task may have ready.
 const ITEMS_AHEAD: usize = 4;
+
+/// How often a feed whose rig runs unwatched looks for a subscriber (a client that
+/// subscribes mid-run gets the run from then on, within this long).
+const WATCH_EVERY: Duration = Duration::from_millis(100);
 
 /// The feed of one rig.
 pub(super) struct RigFeed {
@@ -75,6 +81,18 @@ enum Step {
     Item(Option<Result<ReplayItem, DaemonError>>),
     Notice(Result<RunNotice, RecvError>),
     Link,
+    Watch,
+}
+
+/// Which run the feed is on.
+#[derive(Default)]
+struct State {
+    /// The run it follows.
+    current: Option<Followed>,
+    /// A run going that nobody was subscribed for: not read until someone is.
+    unwatched: Option<(String, Arc<Manifest>)>,
+    /// A start noticed while the last run's telemetry was still being read.
+    pending: Option<(String, Arc<Manifest>)>,
 }
 
 impl RigFeed {
@@ -83,12 +101,15 @@ impl RigFeed {
         let mut notices = self.daemon.run_notices();
         let mut link_timer = tokio::time::interval(LINK_EVERY);
         link_timer.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+        let mut watch_timer = tokio::time::interval(WATCH_EVERY);
+        watch_timer.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
         let remote = self.channels.link.is_some();
-        let mut current = self.rescan(None, None).await;
-        // A start noticed while the last run's telemetry was still being read.
-        let mut pending: Option<(String, Arc<Manifest>)> = None;
+        let mut state = State::default();
+        let going = self.going_run(None, None).await;
+        self.begin(&mut state, going, true);
         loop {
-            let step = match current.as_mut() {
+            let waiting = state.unwatched.is_some();
+            let step = match state.current.as_mut() {
                 Some(run) => tokio::select! {
                     item = run.items.recv() => Step::Item(item),
                     notice = notices.recv() => Step::Notice(notice),
@@ -97,39 +118,41 @@ impl RigFeed {
                 None => tokio::select! {
                     notice = notices.recv() => Step::Notice(notice),
                     _ = link_timer.tick(), if remote => Step::Link,
+                    _ = watch_timer.tick(), if waiting => Step::Watch,
                 },
             };
             match step {
                 Step::Item(item) => {
-                    let run = current.as_mut().expect("an item comes from a followed run");
+                    let run = state
+                        .current
+                        .as_mut()
+                        .expect("an item comes from a followed run");
                     match item {
                         Some(Ok(ReplayItem::Batch(batch))) => self.forward(run, batch),
                         Some(Ok(ReplayItem::End(end))) => {
                             self.finish(run, &end);
-                            let ended = current.take().map(|r| r.run_id.clone());
-                            current = self.rescan(ended.as_deref(), pending.take()).await;
+                            self.next_run(&mut state).await;
                         }
                         Some(Err(e)) => {
                             tracing::warn!(rig = %self.rig_id, run_id = %run.run_id, error = %e, "foxglove: a run's telemetry could not be read to its end");
-                            let ended = current.take().map(|r| r.run_id.clone());
-                            current = self.rescan(ended.as_deref(), pending.take()).await;
+                            self.next_run(&mut state).await;
                         }
                         // The run's status is gone: the daemon is going away.
-                        None => current = None,
+                        None => state.current = None,
                     }
                 }
                 Step::Notice(Ok(notice)) if notice.rig_id() == self.rig_id => match notice {
                     RunNotice::Started {
                         run_id, manifest, ..
                     } => {
-                        if current.is_some() {
-                            pending = Some((run_id, manifest));
+                        if state.current.is_some() {
+                            state.pending = Some((run_id, manifest));
                         } else {
-                            current = self.follow(run_id, &manifest);
+                            self.begin(&mut state, Some((run_id, manifest)), true);
                         }
                     }
                     RunNotice::Updated { run_id, update, .. } => {
-                        if let Some(run) = current.as_ref().filter(|r| r.run_id == run_id) {
+                        if let Some(run) = state.current.as_ref().filter(|r| r.run_id == run_id) {
                             let at =
                                 log_time_ns(run.started_unix_s, update.tick as f64 * run.period_s);
                             self.event(&events::update(&update), at);
@@ -139,56 +162,95 @@ impl RigFeed {
                 Step::Notice(Ok(_)) => {}
                 Step::Notice(Err(RecvError::Lagged(missed))) => {
                     tracing::warn!(rig = %self.rig_id, missed, "foxglove: the live view fell behind the daemon's run notices; looking the rig up again");
-                    if current.is_none() {
-                        current = self.rescan(None, pending.take()).await;
+                    if state.current.is_none() {
+                        let going = self.going_run(None, state.pending.take()).await;
+                        self.begin(&mut state, going, true);
                     }
                 }
                 Step::Notice(Err(RecvError::Closed)) => return,
-                Step::Link => self.send_link(current.as_ref()),
+                Step::Link => self.send_link(state.current.as_ref()),
+                Step::Watch => {
+                    // A run nobody watched: follow it from now on once someone does,
+                    // while it still goes.
+                    if self.wanted() {
+                        let going = state.unwatched.take().filter(|(id, _)| {
+                            self.daemon.get_run(id).is_ok_and(|r| r.ended.is_none())
+                        });
+                        self.begin(&mut state, going, false);
+                    }
+                }
             }
         }
+    }
+
+    /// Whether a client is subscribed to any of the rig's run channels.
+    fn wanted(&self) -> bool {
+        let c = &self.channels;
+        c.samples.wanted() || c.scene.wanted() || c.events.wanted()
+    }
+
+    /// Takes up `going`: follows it (from tick 0 if `from_start`, else from now) when a
+    /// client is subscribed, else notes it as unwatched (nothing is read of it until one
+    /// subscribes).
+    fn begin(&self, state: &mut State, going: Option<(String, Arc<Manifest>)>, from_start: bool) {
+        state.unwatched = None;
+        let Some((run_id, manifest)) = going else {
+            return;
+        };
+        if self.wanted() {
+            state.current = self.follow(run_id, &manifest, from_start);
+        } else {
+            state.unwatched = Some((run_id, manifest));
+        }
+    }
+
+    /// After a followed run's end: the run going now, if another one started meanwhile.
+    async fn next_run(&self, state: &mut State) {
+        let ended = state.current.take().map(|r| r.run_id.clone());
+        let going = self.going_run(ended.as_deref(), state.pending.take()).await;
+        self.begin(state, going, true);
     }
 
     /// The run going on the rig now, unless it is `ended` (just followed to its end),
     /// with its manifest from `pending` or else from its recording.
-    async fn rescan(
+    async fn going_run(
         &self,
         ended: Option<&str>,
         pending: Option<(String, Arc<Manifest>)>,
-    ) -> Option<Followed> {
+    ) -> Option<(String, Arc<Manifest>)> {
         let run_id = self.daemon.get_rig(&self.rig_id).ok()?.active_run?;
         if Some(run_id.as_str()) == ended {
             return None;
         }
-        let manifest = match pending {
-            Some((id, manifest)) if id == run_id => manifest,
+        if let Some((id, manifest)) = pending
+            && id == run_id
+        {
+            return Some((run_id, manifest));
+        }
+        let path = self.daemon.get_run(&run_id).ok()?.recording_path;
+        let read = tokio::task::spawn_blocking(move || {
+            RecordingReader::open(&path).map(|r| r.manifest().clone())
+        })
+        .await;
+        match read {
+            Ok(Ok(manifest)) => Some((run_id, Arc::new(manifest))),
             _ => {
-                let path = self.daemon.get_run(&run_id).ok()?.recording_path;
-                let read = tokio::task::spawn_blocking(move || {
-                    RecordingReader::open(&path).map(|r| r.manifest().clone())
-                })
-                .await;
-                match read {
-                    Ok(Ok(manifest)) => Arc::new(manifest),
-                    _ => {
-                        tracing::warn!(rig = %self.rig_id, %run_id, "foxglove: cannot read the manifest of a going run; not following it");
-                        return None;
-                    }
-                }
+                tracing::warn!(rig = %self.rig_id, %run_id, "foxglove: cannot read the manifest of a going run; not following it");
+                None
             }
-        };
-        self.follow(run_id, &manifest)
+        }
     }
 
-    /// Starts following run `run_id`: its `manifest` event, then its telemetry from tick 0.
-    fn follow(&self, run_id: String, manifest: &Manifest) -> Option<Followed> {
+    /// Starts following run `run_id`: its `manifest` event, then its telemetry from tick 0
+    /// (`from_start`) or from the next tick on.
+    fn follow(&self, run_id: String, manifest: &Manifest, from_start: bool) -> Option<Followed> {
         let cadence = Cadence::new(manifest.period_s, self.sample_rate_hz);
         let replay = Replay::open(
             Arc::clone(&self.daemon),
             ReplayRequest {
                 run_id: run_id.clone(),
                 decimation: cadence.decimation,
-                from_start: true,
+                from_start,
             },
         );
         let mut replay = match replay {
@@ -590,5 +652,97 @@ mod tests {
         assert_eq!((run.sent, run.unwatched), (0, 10));
         assert_eq!(feed.counters.snapshot(), FoxgloveStats::default());
         assert!(sink.got.lock().unwrap().is_empty());
+    }
+
+    /// Polls `done` every 10 ms until it holds, for at most `within`.
+    async fn until(within: Duration, what: &str, mut done: impl FnMut() -> bool) {
+        let deadline = Instant::now() + within;
+        while !done() {
+            assert!(Instant::now() < deadline, "{what}: not within {within:?}");
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_run_nobody_watched_is_followed_from_the_moment_someone_subscribes() {
+        let daemon = daemon("late");
+        let (feed, sink, context) = feed(Arc::clone(&daemon), false);
+        let feed_task = tokio::spawn(feed.run());
+        let controller = daemon
+            .create_controller("sim0", ControllerConfig::paper(LawKind::SynTdeNftsmc, 2))
+            .unwrap();
+        // Slowed (2000 substeps a tick) so that it is still going when the client comes.
+        let run = daemon
+            .start_run(StartRun {
+                controller_id: controller.id,
+                trajectory: TrajectorySpec::Paper,
+                duration_s: 30.0,
+                clock: ClockMode::Accelerated,
+                simulation: SimulationOverrides {
+                    substeps: Some(2000),
+                    ..SimulationOverrides::default()
+                },
+                heartbeat_window_s: None,
+                lease_id: None,
+            })
+            .unwrap();
+        let ticks = || daemon.get_run(&run.id).unwrap().ticks_done;
+        until(Duration::from_secs(30), "200 ticks", || ticks() >= 200).await;
+        assert!(
+            sink.got.lock().unwrap().is_empty(),
+            "nothing is sent unwatched"
+        );
+        context.add_sink(sink.clone());
+        let samples = |sink: &Collect| {
+            let got = sink.got.lock().unwrap();
+            got.iter()
+                .filter(|(t, ..)| t == "/samples")
+                .map(|(_, _, b)| ckcm_proto::v1::Sample::decode(b.as_slice()).unwrap().tick)
+                .collect::<Vec<u64>>()
+        };
+        until(Duration::from_secs(30), "10 samples", || {
+            samples(&sink).len() >= 10
+        })
+        .await;
+        daemon.stop_run(&run.id, None).unwrap();
+        let delivered = || {
+            sink.got
+                .lock()
+                .unwrap()
+                .iter()
+                .filter(|(t, ..)| t == "/events")
+                .map(|(_, _, b)| serde_json::from_slice::<serde_json::Value>(b).unwrap())
+                .find(|e| e["kind"] == "delivery")
+        };
+        until(Duration::from_secs(30), "the delivery event", || {
+            delivered().is_some()
+        })
+        .await;
+        feed_task.abort();
+
+        let got = samples(&sink);
+        assert!(
+            got[0] >= 200,
+            "from the moment of the subscription, not tick 0: {}",
+            got[0]
+        );
+        assert!(got.iter().all(|t| t % 4 == 0));
+        assert!(got.windows(2).all(|w| w[1] > w[0]));
+        let events: Vec<serde_json::Value> = sink
+            .got
+            .lock()
+            .unwrap()
+            .iter()
+            .filter(|(t, ..)| t == "/events")
+            .map(|(_, _, b)| serde_json::from_slice(b).unwrap())
+            .collect();
+        let kinds: Vec<&str> = events.iter().map(|e| e["kind"].as_str().unwrap()).collect();
+        assert_eq!(kinds, ["manifest", "halt", "end", "delivery"]);
+        let delivery = &events[3];
+        assert_eq!(delivery["samples_sent"].as_u64(), Some(got.len() as u64));
+        assert_eq!(delivery["samples_lost"], 0);
+        // Every tick from the first one sent to the end is there.
+        let last_tick = events[2]["tick"].as_u64().unwrap() - 1;
+        assert_eq!(got.len() as u64, last_tick / 4 - got[0] / 4 + 1);
     }
 }
