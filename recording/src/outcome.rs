@@ -103,6 +103,50 @@ pub enum EndReason {
 }
 
 impl EndReason {
+    /// Every end reason, in declaration order.
+    pub const ALL: [EndReason; 14] = [
+        EndReason::Completed,
+        EndReason::Stopped,
+        EndReason::Fault,
+        EndReason::Shutdown,
+        EndReason::Overflow,
+        EndReason::Estop,
+        EndReason::HeartbeatLost,
+        EndReason::LeaseLost,
+        EndReason::LeaseRevoked,
+        EndReason::LimitTrip,
+        EndReason::RecordingFailed,
+        EndReason::PlantLinkLost,
+        EndReason::RigEstop,
+        EndReason::RigFault,
+    ];
+
+    /// Its place in [`EndReason::ALL`].
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    /// The snake_case name the recording's end line stores (`completed`,
+    /// `heartbeat_lost`, …).
+    pub fn name(self) -> &'static str {
+        match self {
+            EndReason::Completed => "completed",
+            EndReason::Stopped => "stopped",
+            EndReason::Fault => "fault",
+            EndReason::Shutdown => "shutdown",
+            EndReason::Overflow => "overflow",
+            EndReason::Estop => "estop",
+            EndReason::HeartbeatLost => "heartbeat_lost",
+            EndReason::LeaseLost => "lease_lost",
+            EndReason::LeaseRevoked => "lease_revoked",
+            EndReason::LimitTrip => "limit_trip",
+            EndReason::RecordingFailed => "recording_failed",
+            EndReason::PlantLinkLost => "plant_link_lost",
+            EndReason::RigEstop => "rig_estop",
+            EndReason::RigFault => "rig_fault",
+        }
+    }
+
     /// Whether the rig stays latched after this end until an explicit reset.
     pub fn latches(self) -> bool {
         !matches!(
@@ -256,4 +300,18 @@ pub fn describe_halt(halt: &Halt) -> String {
         halt.tick,
         halt.trigger_tick
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_end_reason_is_listed_once_by_its_stored_name() {
+        for (i, reason) in EndReason::ALL.iter().enumerate() {
+            assert_eq!(reason.index(), i);
+            let stored = serde_json::to_string(reason).unwrap();
+            assert_eq!(stored, format!("\"{}\"", reason.name()));
+        }
+    }
 }

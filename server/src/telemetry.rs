@@ -184,6 +184,15 @@ impl Hub {
         self.dropped.load(Ordering::Relaxed)
     }
 
+    /// Live subscribers now: registered, their receiver not dropped.
+    pub fn subscribers(&self) -> usize {
+        self.lock()
+            .slots
+            .iter()
+            .filter(|slot| !slot.tx.is_closed())
+            .count()
+    }
+
     /// Whether the run's telemetry is complete (its recording closed).
     pub fn is_closed(&self) -> bool {
         self.lock().closed

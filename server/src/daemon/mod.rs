@@ -6,7 +6,7 @@
 //! then its launch; listing, deleting) and `safety` (e-stop, reset, leases), all methods
 //! of [`Daemon`] over the `registry`, whose ended runs are the `catalog` (rebuilt from
 //! the data dir at start, trimmed by retention); the types handlers see are in `views`
-//! and `error`.
+//! and `error`; what observers (metrics) read is in `tally`.
 //!
 //! Locking: one `std::sync::Mutex` around the registry, held only for short, non-async
 //! critical sections (never across an `.await`). Run threads never take it: they talk
@@ -22,6 +22,7 @@ mod registry;
 mod replay;
 mod runs;
 mod safety;
+mod tally;
 mod views;
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -36,9 +37,10 @@ use registry::Registry;
 pub use error::DaemonError;
 pub use recordings::{FILE_PIECE, FilePiece, Produced, REPLAY_BATCH, STREAM_CAPACITY};
 pub use replay::{Replay, ReplayItem, ReplayRequest, RunEnd};
+pub use tally::{GoingRun, LinkTotals, Observation, RigObservation, RigTotals};
 pub use views::{
-    ControllerView, EstopRecord, Latch, LeaseView, RigView, RunPage, RunPhase, RunQuery, RunView,
-    SimulationOverrides, StartRun,
+    ControllerView, EstopRecord, Latch, LeaseView, RigState, RigView, RunPage, RunPhase, RunQuery,
+    RunView, SimulationOverrides, StartRun,
 };
 
 /// The daemon.

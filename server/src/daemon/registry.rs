@@ -15,10 +15,11 @@ use ckcm_control::ControllerConfig;
 
 use super::catalog::{Catalog, EndedRun, Ending, run_id};
 use super::error::{DaemonError, echo};
+use super::tally::RigTotals;
 use super::views::{ControllerView, EstopRecord, Latch, LeaseView, RigView, RunView};
 use crate::config::{DaemonConfig, RigConfig, RigKindConfig};
 use crate::link::RigLink;
-use crate::run::{ClockMode, Deadman, FinalReport, LiveSnapshot, RunHandle};
+use crate::run::{ClockMode, Deadman, FinalReport, LinkCounts, LiveSnapshot, RunHandle};
 use crate::wall_clock::unix_now;
 use ckcm_engine::MetricsAccumulator;
 
@@ -64,6 +65,10 @@ pub(super) struct RigEntry {
     /// see `link_error`).
     pub(super) link: Option<Arc<RigLink>>,
     pub(super) link_error: Option<String>,
+    /// What happened on it over the daemon's life (ended runs folded in at their reap).
+    pub(super) totals: RigTotals,
+    /// The link statistics of its last ended run that had a link.
+    pub(super) last_link: Option<LinkCounts>,
 }
 
 /// A rig's lease: who holds it and the timer its retains reset.
@@ -149,7 +154,7 @@ impl RunEntry {
 }
 
 /// The size of a file, bytes (0 if it cannot be read).
-fn file_bytes(path: &std::path::Path) -> u64 {
+pub(super) fn file_bytes(path: &std::path::Path) -> u64 {
     std::fs::metadata(path).map_or(0, |m| m.len())
 }
 
@@ -205,6 +210,8 @@ impl Registry {
                     lease: None,
                     link,
                     link_error,
+                    totals: RigTotals::default(),
+                    last_link: None,
                 };
                 (id.clone(), entry)
             })
@@ -239,8 +246,15 @@ impl Registry {
             .collect();
         for (id, end) in &ended {
             let entry = self.runs.remove(id).expect("listed above");
-            self.catalog
-                .insert(id.clone(), entry.into_ended(end.clone()));
+            // Final: the loop and the drain thread are done with them.
+            let side = entry.handle.status.side();
+            let ended = entry.into_ended(end.clone());
+            if let Some(rig) = self.rigs.get_mut(&ended.rig_id) {
+                rig.totals
+                    .fold_ended(&side, end, ended.telemetry_dropped, ended.recording_bytes);
+                rig.last_link = side.link.or(rig.last_link);
+            }
+            self.catalog.insert(id.clone(), ended);
         }
         ended.len()
     }

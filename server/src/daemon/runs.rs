@@ -355,7 +355,9 @@ impl Daemon {
             crate::telemetry::ring_ticks(self.config.server.live_history_s, period_s, total_ticks),
         )
         .map_err(|e| DaemonError::Internal(format!("cannot start the run thread: {e}")))?;
-        reg.rig_mut(&plan.rig_id)?.last_run = Some(run_id.clone());
+        let rig = reg.rig_mut(&plan.rig_id)?;
+        rig.last_run = Some(run_id.clone());
+        rig.totals.runs_started += 1;
         reg.runs.insert(
             run_id.clone(),
             RunEntry {

@@ -39,6 +39,7 @@ impl Daemon {
                 }
                 let rig = reg.rig_mut(id)?;
                 if rig.estop.is_none() {
+                    rig.totals.estops += 1;
                     rig.estop = Some(EstopRecord {
                         by: by.to_owned(),
                         at_unix_s: unix_now(),

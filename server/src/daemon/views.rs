@@ -8,7 +8,7 @@ use ckcm_control::{ControllerConfig, FieldError, LawKind};
 use ckcm_plant_sim::{DisturbanceSpec, SensorSpec, TrajectorySpec};
 
 use crate::config::RigConfig;
-use crate::link::LinkView;
+use crate::link::{LinkState, LinkView};
 use crate::run::{ClockMode, EndReason, FinalReport, LiveSnapshot};
 use ckcm_engine::Halt;
 
@@ -29,6 +29,60 @@ pub struct RigView {
     pub lease: Option<LeaseView>,
     /// The link of a remote rig.
     pub link: Option<LinkView>,
+}
+
+/// Where a rig is: what GetRig's `state` says and the metrics export.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RigState {
+    /// No run is going; nothing latched.
+    Idle,
+    /// A run is going.
+    Running,
+    /// Its last run's end, or its link, is latched until a reset.
+    Faulted,
+    /// Its e-stop is latched until a reset.
+    Estopped,
+}
+
+impl RigState {
+    /// Every state.
+    pub const ALL: [RigState; 4] = [
+        RigState::Idle,
+        RigState::Running,
+        RigState::Faulted,
+        RigState::Estopped,
+    ];
+
+    /// In lower case (`idle`, `running`, `faulted`, `estopped`).
+    pub fn name(self) -> &'static str {
+        match self {
+            RigState::Idle => "idle",
+            RigState::Running => "running",
+            RigState::Faulted => "faulted",
+            RigState::Estopped => "estopped",
+        }
+    }
+}
+
+impl RigView {
+    /// Its state: running beats an e-stop (a run is halting), an e-stop beats a latched
+    /// fault, which includes a link latched FAULTED.
+    pub fn state(&self) -> RigState {
+        if self.active_run.is_some() {
+            RigState::Running
+        } else if self.estop.is_some() {
+            RigState::Estopped
+        } else if self.latch.is_some()
+            || self
+                .link
+                .as_ref()
+                .is_some_and(|l| l.state == LinkState::Faulted)
+        {
+            RigState::Faulted
+        } else {
+            RigState::Idle
+        }
+    }
 }
 
 /// An e-stop, latched on a rig until an explicit reset.

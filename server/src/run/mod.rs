@@ -16,6 +16,7 @@ mod deadman;
 mod drain;
 mod pacing;
 mod realtime;
+mod side;
 mod status;
 
 use std::sync::Arc;
@@ -36,6 +37,10 @@ pub use crate::outcome::{EndReason, EndRecord, TimingStats, describe_halt, end_r
 pub use deadman::Deadman;
 pub use drain::SampleSink;
 pub use realtime::{Achieved, RealtimePolicy};
+pub use side::{
+    LinkCounts, PERIOD_ERROR_BOUNDS_NS, PERIOD_ERROR_BUCKETS, PeriodErrorCounts, SideCounters,
+    SideSnapshot, period_error_bucket,
+};
 pub use status::{FinalReport, LiveSnapshot, RunStatus};
 
 /// How a run is paced.

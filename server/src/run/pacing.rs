@@ -4,8 +4,8 @@
 //!
 //! Runs on the run's own OS thread. Per tick it neither allocates, nor logs, nor takes a
 //! lock it could wait on: commands come through `try_recv`, outside halts through one
-//! atomic load, samples go out through the lock-free queue, and the live snapshot is
-//! published with `try_lock`.
+//! atomic load, samples go out through the lock-free queue, the live snapshot is
+//! published with `try_lock`, and the side counters (`super::side`) with relaxed atomics.
 
 use std::sync::atomic::Ordering;
 use std::sync::mpsc::Receiver;
@@ -14,6 +14,7 @@ use std::time::{Duration, Instant};
 use crossbeam_queue::ArrayQueue;
 use hdrhistogram::Histogram;
 
+use super::side::SideCounters;
 use super::status::RunStatus;
 use super::{ClockMode, EventQueue, Watchdogs, apply_command};
 use crate::link::RigEngine;
@@ -50,9 +51,12 @@ impl Timing {
         }
     }
 
-    fn record(&mut self, error_ns: u64) {
+    /// Records one tick's period error here and in the run's side buckets.
+    #[inline]
+    fn record(&mut self, error_ns: u64, side: &SideCounters) {
         self.histogram.saturating_record(error_ns.max(1));
         self.max_ns = self.max_ns.max(error_ns);
+        side.record_period_error(error_ns);
     }
 
     fn stats(&self) -> TimingStats {
@@ -110,7 +114,11 @@ pub(super) fn run_loop(
         if engine.tick().is_multiple_of(TIMING_EVERY) {
             timing_snapshot = timing.stats();
             link_snapshot = engine.plant().remote().map(|p| p.summary());
+            if let Some(link) = &link_snapshot {
+                status.side.publish_link(link);
+            }
         }
+        status.side.publish_timing(timing.overruns, timing.missed);
         if let Ok(mut live) = status.live.try_lock() {
             live.metrics = *engine.metrics();
             live.timing = timing_snapshot;
@@ -137,7 +145,7 @@ pub(super) fn run_loop(
                 std::hint::spin_loop();
             }
             let late = Instant::now() - deadline;
-            timing.record(late.as_nanos() as u64);
+            timing.record(late.as_nanos() as u64, &status.side);
             if late >= period {
                 timing.missed += 1;
             }
@@ -181,7 +189,7 @@ pub(super) fn run_loop(
         status.ticks_done.store(engine.tick(), Ordering::Relaxed);
         if rig_paced && let Some(plant) = engine.plant().remote() {
             match plant.interarrival_ns() {
-                Some(ns) => timing.record(ns.abs_diff(period_ns)),
+                Some(ns) => timing.record(ns.abs_diff(period_ns), &status.side),
                 None => timing.missed += 1,
             }
         } else if clock == ClockMode::Realtime
@@ -198,12 +206,17 @@ pub(super) fn run_loop(
     };
     engine.make_safe();
     status.ticks_done.store(engine.tick(), Ordering::Relaxed);
+    let final_link = engine.plant().remote().map(|p| p.summary());
+    if let Some(link) = &final_link {
+        status.side.publish_link(link);
+    }
+    status.side.publish_timing(timing.overruns, timing.missed);
     // The final snapshot must land: wait for the lock this once.
     if let Ok(mut live) = status.live.lock() {
         live.metrics = *engine.metrics();
         live.timing = timing.stats();
         live.saturated_ticks = engine.saturated_ticks();
-        live.link = engine.plant().remote().map(|p| p.summary());
+        live.link = final_link;
     }
     outcome
 }

@@ -4,13 +4,15 @@
 //! Locking: the counters and the halt cell are atomics. The loop publishes the live
 //! snapshot with `try_lock` (it never waits on a handler), except once at its end; the
 //! start time's lock is taken once by the loop, before its first tick. The final report
-//! goes out through a `watch` channel, which handlers await.
+//! goes out through a `watch` channel, which handlers await. Observers that must take no
+//! lock the loop takes read its [`SideCounters`] instead of the live snapshot.
 
 use std::sync::atomic::{AtomicBool, AtomicU8, AtomicU64, Ordering};
 use std::sync::{Mutex, OnceLock};
 
 use tokio::sync::watch;
 
+use super::side::{SideCounters, SideSnapshot};
 use crate::outcome::{EndReason, LinkSummary, TimingStats};
 use ckcm_engine::{Halt, HaltRule, MetricsAccumulator, MetricsSummary};
 
@@ -60,6 +62,8 @@ pub struct RunStatus {
     pub(super) ticks_done: AtomicU64,
     pub(super) loop_finished: AtomicBool,
     pub(super) live: Mutex<LiveSnapshot>,
+    /// Period-error buckets, overruns and link counts, lock-free (see [`super::side`]).
+    pub(super) side: SideCounters,
     pub(super) ended: watch::Sender<Option<FinalReport>>,
     /// A [`HaltRule::code`] asked from outside (0: none); the first one wins.
     halt_request: AtomicU8,
@@ -83,6 +87,7 @@ impl RunStatus {
                 saturated_ticks: [0; 2],
                 link: None,
             }),
+            side: SideCounters::new(),
             ended,
             halt_request: AtomicU8::new(0),
             halt_trigger_tick: AtomicU64::new(0),
@@ -120,6 +125,12 @@ impl RunStatus {
     /// The latest live snapshot.
     pub fn live(&self) -> LiveSnapshot {
         *self.live.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// The loop's side counters now (atomics only: never waits, never makes the loop
+    /// skip a publication).
+    pub fn side(&self) -> SideSnapshot {
+        self.side.snapshot()
     }
 
     /// The final report, once the run has ended and its recording is closed.

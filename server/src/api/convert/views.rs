@@ -6,7 +6,7 @@ use ckcm_proto::v1 as pb;
 
 use super::ToProto;
 use crate::config::SafePolicy;
-use crate::daemon::{LeaseView, RigView, RunView};
+use crate::daemon::{LeaseView, RigState, RigView, RunView};
 use crate::run::{TimingStats, describe_halt};
 
 impl From<&RigView> for pb::Rig {
@@ -43,18 +43,11 @@ impl From<&RigView> for pb::Rig {
             leg_max_m: config.legs.max_m,
             force_limit_n: config.force_limit_n.map(|f| f.to_vec()).unwrap_or_default(),
             substeps: config.substeps,
-            state: if active_run.is_some() {
-                pb::RigState::Running
-            } else if estop.is_some() {
-                pb::RigState::Estopped
-            } else if latch.is_some()
-                || link
-                    .as_ref()
-                    .is_some_and(|l| l.state == crate::link::LinkState::Faulted)
-            {
-                pb::RigState::Faulted
-            } else {
-                pb::RigState::Idle
+            state: match r.state() {
+                RigState::Idle => pb::RigState::Idle,
+                RigState::Running => pb::RigState::Running,
+                RigState::Faulted => pb::RigState::Faulted,
+                RigState::Estopped => pb::RigState::Estopped,
             }
             .into(),
             active_run_id: active_run.clone().unwrap_or_default(),
