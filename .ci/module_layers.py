@@ -24,7 +24,9 @@ ALLOWED = {
     "router": {"*"},
     "api": {"daemon", "run", "link", "telemetry", "recorder", "outcome", "config", "auth", "wall_clock"},
     # The side listeners read the daemon from beside the API, as a client would.
-    "metrics": {"daemon", "run", "link", "telemetry", "recorder", "outcome", "config", "wall_clock"},
+    # metrics names the router for one thing: the list of methods served (its bounded
+    # RPC labels).
+    "metrics": {"daemon", "run", "link", "telemetry", "recorder", "outcome", "config", "wall_clock", "router"},
     "foxglove": {"daemon", "run", "link", "telemetry", "recorder", "outcome", "config", "wall_clock"},
     "daemon": {"run", "link", "telemetry", "recorder", "outcome", "config", "wall_clock", "memory"},
     "run": {"link", "telemetry", "recorder", "outcome", "wall_clock"},

@@ -6,6 +6,7 @@
 use std::convert::Infallible;
 
 use ckcm_proto::v1 as pb;
+use prost::Message as _;
 use tonic::body::Body;
 use tonic::codegen::Service;
 use tonic::codegen::http::{Request, Response};
@@ -102,4 +103,52 @@ pub async fn routes(
     list.add(reflection().build_v1()?.max_decoding_message_size(max));
     list.add(reflection().build_v1alpha()?.max_decoding_message_size(max));
     Ok((health, list.routes.routes()))
+}
+
+/// The path `/package.Service/Method` of every method served: the six ckcm.v1
+/// services, health and reflection (v1 and v1alpha), from their descriptor sets.
+pub fn method_paths() -> Vec<String> {
+    let sets = [
+        ckcm_proto::FILE_DESCRIPTOR_SET,
+        tonic_health::pb::FILE_DESCRIPTOR_SET,
+        tonic_reflection::pb::v1::FILE_DESCRIPTOR_SET,
+        tonic_reflection::pb::v1alpha::FILE_DESCRIPTOR_SET,
+    ];
+    let mut paths = Vec::new();
+    for bytes in sets {
+        // Compiled into the binary: a set that does not decode is a build defect.
+        let set = prost_types::FileDescriptorSet::decode(bytes).expect("a descriptor set");
+        for file in &set.file {
+            let package = file.package();
+            for service in &file.service {
+                for method in &service.method {
+                    paths.push(format!("/{package}.{}/{}", service.name(), method.name()));
+                }
+            }
+        }
+    }
+    paths.sort();
+    paths.dedup();
+    paths
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_served_method_has_its_path() {
+        let paths = method_paths();
+        for path in [
+            "/ckcm.v1.RunService/StartRun",
+            "/ckcm.v1.RunService/GetRun",
+            "/ckcm.v1.TelemetryService/Subscribe",
+            "/grpc.health.v1.Health/Check",
+            "/grpc.reflection.v1.ServerReflection/ServerReflectionInfo",
+            "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo",
+        ] {
+            assert!(paths.iter().any(|p| p == path), "{path} not in {paths:?}");
+        }
+        assert!(paths.iter().all(|p| p.matches('/').count() == 2));
+    }
 }

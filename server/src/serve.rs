@@ -150,7 +150,12 @@ pub async fn serve_with_ready(
         "ckcmd serving"
     );
     ready(&listening);
+    // Outermost, so that calls the auth layer refuses are counted too.
+    let rpc_layer = metrics
+        .as_ref()
+        .map_or_else(metrics::RpcLayer::default, metrics::MetricsServer::rpc_layer);
     let server = builder
+        .layer(rpc_layer)
         .layer(AuthLayer::new(auth))
         .add_routes(routes)
         // TCP_NODELAY on every accepted connection: tonic sets it only on listeners it
