@@ -151,9 +151,10 @@ pub async fn serve_with_ready(
     );
     ready(&listening);
     // Outermost, so that calls the auth layer refuses are counted too.
-    let rpc_layer = metrics
-        .as_ref()
-        .map_or_else(metrics::RpcLayer::default, metrics::MetricsServer::rpc_layer);
+    let rpc_layer = metrics.as_ref().map_or_else(
+        metrics::RpcLayer::default,
+        metrics::MetricsServer::rpc_layer,
+    );
     let server = builder
         .layer(rpc_layer)
         .layer(AuthLayer::new(auth))

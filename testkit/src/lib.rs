@@ -9,15 +9,19 @@
 //! - [`Connector`]: how a client reaches it (plaintext or TLS, client certificates);
 //! - [`relay`]: a seeded UDP impairment relay for rig links (delay, jitter, loss,
 //!   duplication, reordering; both directions);
-//! - [`grpc`]: the requests and reads the tests repeat; [`certs`]: a throw-away PKI.
+//! - [`grpc`]: the requests and reads the tests repeat; [`certs`]: a throw-away PKI;
+//! - [`http`] and [`exposition`]: a plain HTTP client and the Prometheus text format, for
+//!   `/metrics` (scraped until a condition holds, never slept on).
 //!
 //! Readiness is the gRPC health service saying SERVING (watched, never slept on).
 
 pub mod certs;
 pub mod child_lines;
 mod connect;
+pub mod exposition;
 pub mod figures;
 pub mod grpc;
+pub mod http;
 mod launch;
 pub mod netns;
 pub mod relay;

@@ -8,9 +8,9 @@
 //! in at its reap, are at least what was last read of it. Totals start at zero with the
 //! daemon (runs of earlier lives in the catalog are not counted).
 
+use super::Daemon;
 use super::registry::{RunEntry, file_bytes};
 use super::views::{RigState, RigView};
-use super::Daemon;
 use crate::link::LinkState;
 use crate::run::{ClockMode, EndReason, FinalReport, LinkCounts, PeriodErrorCounts, SideSnapshot};
 

@@ -65,7 +65,10 @@ fn plain(status: StatusCode, text: &'static str) -> Response<Full<Bytes>> {
 /// The answer to one request.
 pub fn respond<B>(registry: &Registry, request: &Request<B>) -> Response<Full<Bytes>> {
     if request.uri().path() != PATH {
-        return plain(StatusCode::NOT_FOUND, "not found: the metrics are at /metrics\n");
+        return plain(
+            StatusCode::NOT_FOUND,
+            "not found: the metrics are at /metrics\n",
+        );
     }
     match *request.method() {
         // HEAD: hyper sends the headers (and the length) without the body.

@@ -177,10 +177,7 @@ impl RpcMetrics {
 
     /// The labels of a call on `path`.
     fn labels(&self, path: &str) -> MethodLabels {
-        self.methods
-            .get(path)
-            .unwrap_or(&self.unknown)
-            .clone()
+        self.methods.get(path).unwrap_or(&self.unknown).clone()
     }
 
     fn start(self: &Arc<Self>, path: &str) -> CallGuard {
@@ -269,10 +266,7 @@ where
 
     fn call(&mut self, request: Request<B>) -> Self::Future {
         // Dropped with the future if the client goes before the response: CANCELLED.
-        let mut guard = self
-            .metrics
-            .as_ref()
-            .map(|m| m.start(request.uri().path()));
+        let mut guard = self.metrics.as_ref().map(|m| m.start(request.uri().path()));
         let response = self.inner.call(request);
         Box::pin(async move {
             match response.await {
@@ -355,7 +349,10 @@ mod tests {
         let mut registry = Registry::default();
         let rpc = RpcMetrics::register(
             &mut registry,
-            &["/ckcm.v1.RunService/GetRun".to_owned(), "nonsense".to_owned()],
+            &[
+                "/ckcm.v1.RunService/GetRun".to_owned(),
+                "nonsense".to_owned(),
+            ],
         );
         let known = rpc.labels("/ckcm.v1.RunService/GetRun");
         assert_eq!(

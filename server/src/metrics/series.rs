@@ -14,7 +14,7 @@ use prometheus_client::metrics::MetricType;
 use super::viewers::ViewerReading;
 use crate::daemon::{Observation, RigObservation, RigState};
 use crate::link::LinkState;
-use crate::run::{EndReason, PERIOD_ERROR_BOUNDS_NS, PeriodErrorCounts};
+use crate::run::{EndReason, LinkCounts, PERIOD_ERROR_BOUNDS_NS, PeriodErrorCounts};
 
 /// What the sampler observed at one instant.
 #[derive(Clone, Debug, Default)]
@@ -91,19 +91,23 @@ fn counters<L: EncodeLabelSet>(
     help: &str,
     rows: &[(L, u64)],
 ) -> fmt::Result {
-    family(encoder, name, help, MetricType::Counter, rows, |mut m, v| {
-        m.encode_counter::<NoLabelSet, u64, u64>(v, None)
-    })
+    family(
+        encoder,
+        name,
+        help,
+        MetricType::Counter,
+        rows,
+        |mut m, v| m.encode_counter::<NoLabelSet, u64, u64>(v, None),
+    )
 }
 
-/// Gauges; a NaN row (nothing measured yet) is left out.
+/// Gauges (NaN: nothing measured yet, as the text format allows).
 fn gauges<L: EncodeLabelSet>(
     encoder: &mut DescriptorEncoder,
     name: &str,
     help: &str,
     rows: Vec<(L, f64)>,
 ) -> fmt::Result {
-    let rows: Vec<(L, f64)> = rows.into_iter().filter(|(_, v)| !v.is_nan()).collect();
     family(encoder, name, help, MetricType::Gauge, &rows, |mut m, v| {
         m.encode_gauge(v)
     })
@@ -121,6 +125,11 @@ pub fn period_error_buckets(counts: &PeriodErrorCounts) -> (Vec<(f64, u64)>, f64
 }
 
 type Rig<'a> = [(&'static str, &'a str); 1];
+
+/// A per-rig counter's name, help and how its value is read.
+type RigCounter = (&'static str, &'static str, fn(&RigObservation) -> u64);
+/// A link gauge's name, help and how its value is read.
+type LinkGauge = (&'static str, &'static str, fn(&LinkCounts) -> f64);
 
 fn rig(r: &RigObservation) -> Rig<'_> {
     [("rig", r.rig_id.as_str())]
@@ -154,128 +163,322 @@ fn flag(b: bool) -> f64 {
     if b { 1.0 } else { 0.0 }
 }
 
-impl Collector for DaemonSeries {
-    fn encode(&self, mut encoder: DescriptorEncoder) -> fmt::Result {
-        let exposed = self.latest();
-        let e = &mut encoder;
-        let rigs = &exposed.observation.rigs;
-        let all: Vec<&RigObservation> = rigs.iter().collect();
-        let version = [("version", env!("CARGO_PKG_VERSION"))];
-        gauges(
-            e,
-            "ckcm_build_info",
-            "The ckcmd version, as a label; always 1",
-            vec![(version, 1.0)],
-        )?;
-        counters(
-            e,
-            "ckcm_metrics_samples",
-            "Observations of the daemon the metrics sampler made (one a second)",
-            &[([("sampler", "daemon")], exposed.samples)],
-        )?;
-
-        // Rigs.
-        let states: Vec<_> = rigs
-            .iter()
-            .flat_map(|r| {
-                RigState::ALL
-                    .iter()
-                    .map(move |s| ([("rig", r.rig_id.as_str()), ("state", s.name())], flag(r.state == *s)))
+/// The rigs' states, latches and e-stops.
+fn encode_rigs(e: &mut DescriptorEncoder, rigs: &[RigObservation]) -> fmt::Result {
+    let all: Vec<&RigObservation> = rigs.iter().collect();
+    let states: Vec<_> = rigs
+        .iter()
+        .flat_map(|r| {
+            RigState::ALL.iter().map(move |s| {
+                (
+                    [("rig", r.rig_id.as_str()), ("state", s.name())],
+                    flag(r.state == *s),
+                )
             })
-            .collect();
-        gauges(
-            e,
-            "ckcm_rig_state",
-            "1 for the state the rig is in (idle, running, faulted, estopped), 0 for the others",
-            states,
-        )?;
-        per_rig_gauge(e, &all, "ckcm_rig_estop_latched", "1 while the rig's e-stop is latched (until ResetRig)", |r| flag(r.estop_latched))?;
-        per_rig_gauge(e, &all, "ckcm_rig_fault_latched", "1 while the end of the rig's last run is latched (until ResetRig)", |r| flag(r.fault_latched))?;
-        per_rig(e, rigs, "ckcm_rig_estops", "E-stops that latched the rig", |r| r.totals.estops)?;
-        per_rig(e, rigs, "ckcm_rig_latches", "Runs whose end latched the rig until a reset", |r| r.totals.latches)?;
+        })
+        .collect();
+    gauges(
+        e,
+        "ckcm_rig_state",
+        "1 for the state the rig is in (idle, running, faulted, estopped), 0 for the others",
+        states,
+    )?;
+    per_rig_gauge(
+        e,
+        &all,
+        "ckcm_rig_estop_latched",
+        "1 while the rig's e-stop is latched (until ResetRig)",
+        |r| flag(r.estop_latched),
+    )?;
+    per_rig_gauge(
+        e,
+        &all,
+        "ckcm_rig_fault_latched",
+        "1 while the end of the rig's last run is latched (until ResetRig)",
+        |r| flag(r.fault_latched),
+    )?;
+    per_rig(
+        e,
+        rigs,
+        "ckcm_rig_estops",
+        "E-stops that latched the rig",
+        |r| r.totals.estops,
+    )?;
+    per_rig(
+        e,
+        rigs,
+        "ckcm_rig_latches",
+        "Runs whose end latched the rig until a reset",
+        |r| r.totals.latches,
+    )
+}
 
-        // Runs.
-        per_rig(e, rigs, "ckcm_runs_started", "Runs started on the rig", |r| r.totals.runs_started)?;
-        let ended: Vec<_> = rigs
-            .iter()
-            .flat_map(|r| {
-                EndReason::ALL.iter().map(move |reason| {
-                    (
-                        [("rig", r.rig_id.as_str()), ("reason", reason.name())],
-                        r.totals.ended(*reason),
-                    )
-                })
+/// Runs started, ended by reason, going.
+fn encode_runs(e: &mut DescriptorEncoder, rigs: &[RigObservation]) -> fmt::Result {
+    let all: Vec<&RigObservation> = rigs.iter().collect();
+    per_rig(
+        e,
+        rigs,
+        "ckcm_runs_started",
+        "Runs started on the rig",
+        |r| r.totals.runs_started,
+    )?;
+    let ended: Vec<_> = rigs
+        .iter()
+        .flat_map(|r| {
+            EndReason::ALL.iter().map(move |reason| {
+                (
+                    [("rig", r.rig_id.as_str()), ("reason", reason.name())],
+                    r.totals.ended(*reason),
+                )
             })
-            .collect();
-        counters(e, "ckcm_runs_ended", "Runs ended on the rig, by end reason", &ended)?;
-        per_rig_gauge(e, &all, "ckcm_runs_active", "1 while a run is going on the rig", |r| flag(r.going.is_some()))?;
-        per_rig_gauge(e, &all, "ckcm_run_ticks_done", "Ticks the going run has done (0: none going)", |r| r.going.map_or(0.0, |g| g.ticks_done as f64))?;
-        per_rig_gauge(e, &all, "ckcm_run_ticks_planned", "Ticks the going run is planned for (0: none going)", |r| r.going.map_or(0.0, |g| g.total_ticks as f64))?;
-        per_rig(e, rigs, "ckcm_heartbeat_losses", "Runs halted because their client's heartbeat lapsed", |r| r.totals.ended(EndReason::HeartbeatLost))?;
+        })
+        .collect();
+    counters(
+        e,
+        "ckcm_runs_ended",
+        "Runs ended on the rig, by end reason",
+        &ended,
+    )?;
+    per_rig_gauge(
+        e,
+        &all,
+        "ckcm_runs_active",
+        "1 while a run is going on the rig",
+        |r| flag(r.going.is_some()),
+    )?;
+    per_rig_gauge(
+        e,
+        &all,
+        "ckcm_run_ticks_done",
+        "Ticks the going run has done (0: none going)",
+        |r| r.going.map_or(0.0, |g| g.ticks_done as f64),
+    )?;
+    per_rig_gauge(
+        e,
+        &all,
+        "ckcm_run_ticks_planned",
+        "Ticks the going run is planned for (0: none going)",
+        |r| r.going.map_or(0.0, |g| g.total_ticks as f64),
+    )?;
+    per_rig(
+        e,
+        rigs,
+        "ckcm_heartbeat_losses",
+        "Runs halted because their client's heartbeat lapsed",
+        |r| r.totals.ended(EndReason::HeartbeatLost),
+    )
+}
 
-        // Loop health.
-        let histograms: Vec<_> = rigs
-            .iter()
-            .map(|r| (rig(r), period_error_buckets(&r.totals.period_error), r.totals.period_error.count()))
-            .collect();
+/// Loop health: the period-error histogram, overruns, missed ticks.
+fn encode_loop(e: &mut DescriptorEncoder, rigs: &[RigObservation]) -> fmt::Result {
+    if !rigs.is_empty() {
         let mut metric = e.encode_descriptor(
             "ckcm_loop_period_error_seconds",
             "Lateness of each REALTIME tick against its deadline, s (rig-clocked: the STATE inter-arrival's distance from the period), every tick counted once",
             None,
             MetricType::Histogram,
         )?;
-        for (labels, (buckets, sum), count) in &histograms {
+        for r in rigs {
+            let (buckets, sum) = period_error_buckets(&r.totals.period_error);
+            let count = r.totals.period_error.count();
             metric
-                .encode_family(labels)?
-                .encode_histogram::<NoLabelSet>(*sum, *count, buckets, None)?;
+                .encode_family(&rig(r))?
+                .encode_histogram::<NoLabelSet>(sum, count, &buckets, None)?;
         }
-        per_rig(e, rigs, "ckcm_loop_overruns", "REALTIME ticks that ended after the next deadline", |r| r.totals.overruns)?;
-        per_rig(e, rigs, "ckcm_loop_missed_ticks", "REALTIME ticks that started a whole period or more late (rig-clocked: no STATE)", |r| r.totals.missed_ticks)?;
+    }
+    per_rig(
+        e,
+        rigs,
+        "ckcm_loop_overruns",
+        "REALTIME ticks that ended after the next deadline",
+        |r| r.totals.overruns,
+    )?;
+    per_rig(
+        e,
+        rigs,
+        "ckcm_loop_missed_ticks",
+        "REALTIME ticks that started a whole period or more late (rig-clocked: no STATE)",
+        |r| r.totals.missed_ticks,
+    )
+}
 
-        // Telemetry and recording.
-        per_rig_gauge(e, &all, "ckcm_telemetry_subscribers", "Live telemetry subscribers of the going run", |r| r.going.map_or(0.0, |g| g.subscribers as f64))?;
-        per_rig(e, rigs, "ckcm_telemetry_dropped_samples", "Samples slow telemetry subscribers lost", |r| r.totals.telemetry_dropped)?;
-        per_rig(e, rigs, "ckcm_recording_bytes", "Bytes of recording files written", |r| r.totals.recording_bytes)?;
-        per_rig(e, rigs, "ckcm_recording_failures", "Runs whose recording could not be written completely", |r| r.totals.recording_failures)?;
+/// Telemetry subscribers and losses, recording bytes and failures.
+fn encode_data(e: &mut DescriptorEncoder, rigs: &[RigObservation]) -> fmt::Result {
+    let all: Vec<&RigObservation> = rigs.iter().collect();
+    per_rig_gauge(
+        e,
+        &all,
+        "ckcm_telemetry_subscribers",
+        "Live telemetry subscribers of the going run",
+        |r| r.going.map_or(0.0, |g| g.subscribers as f64),
+    )?;
+    per_rig(
+        e,
+        rigs,
+        "ckcm_telemetry_dropped_samples",
+        "Samples slow telemetry subscribers lost",
+        |r| r.totals.telemetry_dropped,
+    )?;
+    per_rig(
+        e,
+        rigs,
+        "ckcm_recording_bytes",
+        "Bytes of recording files written",
+        |r| r.totals.recording_bytes,
+    )?;
+    per_rig(
+        e,
+        rigs,
+        "ckcm_recording_failures",
+        "Runs whose recording could not be written completely",
+        |r| r.totals.recording_failures,
+    )
+}
 
-        // Remote links.
-        let remote: Vec<&RigObservation> = rigs.iter().filter(|r| r.link_state.is_some()).collect();
-        let link_states: Vec<_> = remote
-            .iter()
-            .flat_map(|r| {
-                LINK_STATES.iter().map(move |s| {
-                    (
-                        [("rig", r.rig_id.as_str()), ("state", link_state_name(*s))],
-                        flag(r.link_state == Some(*s)),
-                    )
-                })
+/// The links of remote rigs (no rows for simulated ones).
+fn encode_links(e: &mut DescriptorEncoder, rigs: &[RigObservation]) -> fmt::Result {
+    let remote: Vec<&RigObservation> = rigs.iter().filter(|r| r.link_state.is_some()).collect();
+    let link_states: Vec<_> = remote
+        .iter()
+        .flat_map(|r| {
+            LINK_STATES.iter().map(move |s| {
+                (
+                    [("rig", r.rig_id.as_str()), ("state", link_state_name(*s))],
+                    flag(r.link_state == Some(*s)),
+                )
             })
-            .collect();
-        gauges(e, "ckcm_link_state", "1 for the state the remote rig's link is in (disconnected, connected, running, faulted), 0 for the others", link_states)?;
-        let remote_counter = |e: &mut DescriptorEncoder, name: &str, help: &str, value: &dyn Fn(&RigObservation) -> u64| {
-            let rows: Vec<_> = remote.iter().map(|r| (rig(r), value(r))).collect();
-            counters(e, name, help, &rows)
-        };
-        remote_counter(e, "ckcm_link_sessions", "Handshakes (WELCOMEs) the remote rig's link has had", &|r| r.link_sessions)?;
-        remote_counter(e, "ckcm_link_states_received", "STATEs the runs used", &|r| r.totals.link.states_received)?;
-        remote_counter(e, "ckcm_link_missing_states", "Ticks with no new STATE by their deadline", &|r| r.totals.link.missing_states)?;
-        remote_counter(e, "ckcm_link_lost", "STATE sequences skipped", &|r| r.totals.link.lost)?;
-        remote_counter(e, "ckcm_link_duplicates", "STATEs repeating the last sequence", &|r| r.totals.link.duplicates)?;
-        remote_counter(e, "ckcm_link_reordered", "STATEs older than the last one used", &|r| r.totals.link.reordered)?;
-        remote_counter(e, "ckcm_link_malformed", "Datagrams dropped by the rig protocol's checks", &|r| r.totals.link.malformed)?;
-        remote_counter(e, "ckcm_link_resent_commands", "Lockstep COMMANDs sent again", &|r| r.totals.link.resent_commands)?;
-        let last = |f: fn(&crate::run::LinkCounts) -> f64| move |r: &RigObservation| r.last_link.as_ref().map_or(f64::NAN, f);
-        per_rig_gauge(e, &remote, "ckcm_link_rtt_p50_seconds", "Round-trip median of the going run, or of the last run with a link, s", last(|l| l.rtt_p50_s))?;
-        per_rig_gauge(e, &remote, "ckcm_link_rtt_p99_seconds", "Round-trip 99th percentile of the going run, or of the last run with a link, s", last(|l| l.rtt_p99_s))?;
-        per_rig_gauge(e, &remote, "ckcm_link_rtt_max_seconds", "Longest round trip of the going run, or of the last run with a link, s", last(|l| l.rtt_max_s))?;
-        per_rig_gauge(e, &remote, "ckcm_link_success_ratio", "Share of the last 100 ticks whose COMMAND the rig applied", last(|l| l.success_rate))?;
+        })
+        .collect();
+    gauges(
+        e,
+        "ckcm_link_state",
+        "1 for the state the remote rig's link is in (disconnected, connected, running, faulted), 0 for the others",
+        link_states,
+    )?;
+    let totals: [RigCounter; 8] = [
+        (
+            "ckcm_link_sessions",
+            "Handshakes (WELCOMEs) the remote rig's link has had",
+            |r| r.link_sessions,
+        ),
+        ("ckcm_link_states_received", "STATEs the runs used", |r| {
+            r.totals.link.states_received
+        }),
+        (
+            "ckcm_link_missing_states",
+            "Ticks with no new STATE by their deadline",
+            |r| r.totals.link.missing_states,
+        ),
+        ("ckcm_link_lost", "STATE sequences skipped", |r| {
+            r.totals.link.lost
+        }),
+        (
+            "ckcm_link_duplicates",
+            "STATEs repeating the last sequence",
+            |r| r.totals.link.duplicates,
+        ),
+        (
+            "ckcm_link_reordered",
+            "STATEs older than the last one used",
+            |r| r.totals.link.reordered,
+        ),
+        (
+            "ckcm_link_malformed",
+            "Datagrams dropped by the rig protocol's checks",
+            |r| r.totals.link.malformed,
+        ),
+        (
+            "ckcm_link_resent_commands",
+            "Lockstep COMMANDs sent again",
+            |r| r.totals.link.resent_commands,
+        ),
+    ];
+    for (name, help, value) in totals {
+        let rows: Vec<_> = remote.iter().map(|r| (rig(r), value(r))).collect();
+        counters(e, name, help, &rows)?;
+    }
+    let last: [LinkGauge; 4] = [
+        (
+            "ckcm_link_rtt_p50_seconds",
+            "Round-trip median of the going run, or of the last run on the link, s (NaN: none yet)",
+            |l| l.rtt_p50_s,
+        ),
+        (
+            "ckcm_link_rtt_p99_seconds",
+            "Round-trip 99th percentile of the going run, or of the last run on the link, s",
+            |l| l.rtt_p99_s,
+        ),
+        (
+            "ckcm_link_rtt_max_seconds",
+            "Longest round trip of the going run, or of the last run on the link, s",
+            |l| l.rtt_max_s,
+        ),
+        (
+            "ckcm_link_success_ratio",
+            "Share of the last 100 ticks whose COMMAND the rig applied, of the going or last run",
+            |l| l.success_rate,
+        ),
+    ];
+    for (name, help, value) in last {
+        per_rig_gauge(e, &remote, name, help, |r| {
+            r.last_link.as_ref().map_or(f64::NAN, value)
+        })?;
+    }
+    Ok(())
+}
 
-        // Viewers (the Foxglove server, once attached).
-        let clients: Vec<_> = exposed.viewers.iter().map(|(name, v)| ([("viewer", *name)], v.clients as f64)).collect();
-        gauges(e, "ckcm_viewer_clients", "Clients connected to the live viewer", clients)?;
-        let dropped: Vec<_> = exposed.viewers.iter().map(|(name, v)| ([("viewer", *name)], v.dropped_samples)).collect();
-        counters(e, "ckcm_viewer_dropped_samples", "Samples the live viewer dropped for slow clients", &dropped)?;
-        Ok(())
+/// The attached live viewers.
+fn encode_viewers(
+    e: &mut DescriptorEncoder,
+    viewers: &[(&'static str, ViewerReading)],
+) -> fmt::Result {
+    let clients: Vec<_> = viewers
+        .iter()
+        .map(|(name, v)| ([("viewer", *name)], v.clients as f64))
+        .collect();
+    gauges(
+        e,
+        "ckcm_viewer_clients",
+        "Clients connected to the live viewer",
+        clients,
+    )?;
+    let dropped: Vec<_> = viewers
+        .iter()
+        .map(|(name, v)| ([("viewer", *name)], v.dropped_samples))
+        .collect();
+    counters(
+        e,
+        "ckcm_viewer_dropped_samples",
+        "Samples the live viewer dropped for slow clients",
+        &dropped,
+    )
+}
+
+impl Collector for DaemonSeries {
+    fn encode(&self, mut encoder: DescriptorEncoder) -> fmt::Result {
+        let exposed = self.latest();
+        let e = &mut encoder;
+        let none: [(&str, &str); 0] = [];
+        gauges(
+            e,
+            "ckcm_build_info",
+            "The ckcmd version, as a label; always 1",
+            vec![([("version", env!("CARGO_PKG_VERSION"))], 1.0)],
+        )?;
+        counters(
+            e,
+            "ckcm_metrics_samples",
+            "Observations of the daemon the metrics sampler made (one a second)",
+            &[(none, exposed.samples)],
+        )?;
+        let rigs = &exposed.observation.rigs;
+        encode_rigs(e, rigs)?;
+        encode_runs(e, rigs)?;
+        encode_loop(e, rigs)?;
+        encode_data(e, rigs)?;
+        encode_links(e, rigs)?;
+        encode_viewers(e, &exposed.viewers)
     }
 }
 

@@ -218,8 +218,7 @@ impl SideCounters {
         c.lost.store(link.lost, Ordering::Relaxed);
         c.duplicates.store(link.duplicates, Ordering::Relaxed);
         c.reordered.store(link.reordered, Ordering::Relaxed);
-        c.malformed
-            .store(link.malformed.total(), Ordering::Relaxed);
+        c.malformed.store(link.malformed.total(), Ordering::Relaxed);
         c.resent_commands
             .store(link.resent_commands, Ordering::Relaxed);
         c.success_rate.store(link.success_rate);
@@ -319,7 +318,12 @@ mod tests {
         });
         let link = side.snapshot().link.expect("published");
         assert_eq!(
-            (link.rtt_samples, link.missing_states, link.lost, link.malformed),
+            (
+                link.rtt_samples,
+                link.missing_states,
+                link.lost,
+                link.malformed
+            ),
             (7, 3, 2, 3)
         );
         assert_eq!((link.rtt_p99_s, link.success_rate), (90e-6, 0.7));
