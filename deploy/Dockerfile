@@ -6,7 +6,7 @@
 #   docker build --build-arg BUILDER_IMAGE=ckcm-local/rust:1.95-bookworm \
 #     --build-arg RUNTIME_IMAGE=ckcm-local/bookworm:latest -f deploy/Dockerfile -t ckcm .
 # Run (tokens are required: the daemon listens on every interface):
-#   docker run --rm -p 50051:50051 --cap-add SYS_NICE --cap-add IPC_LOCK \
+#   docker run --rm -p 50051:50051 -p 127.0.0.1:9464:9464 --cap-add SYS_NICE --cap-add IPC_LOCK \
 #     --ulimit rtprio=95 --ulimit memlock=-1 \
 #     -e CKCM_OPERATOR_TOKEN="$(openssl rand -hex 32)" \
 #     -e CKCM_VIEWER_TOKEN="$(openssl rand -hex 32)" \
@@ -42,8 +42,9 @@ COPY --from=build /out/ /usr/local/bin/
 COPY deploy/ckcmd.docker.toml /etc/ckcm/ckcmd.toml
 USER ckcm
 VOLUME /var/lib/ckcm
-# 50051: gRPC (ckcmd). 7700/udp: the rig protocol (ckcm-plant, when run as the rig).
-EXPOSE 50051 7700/udp
+# 50051: gRPC (ckcmd). 9464: Prometheus /metrics (ckcmd, docs/metrics.md). 7700/udp: the
+# rig protocol (ckcm-plant, when run as the rig).
+EXPOSE 50051 9464 7700/udp
 # gRPC health needs no token, so the probe works with authentication on.
 HEALTHCHECK --interval=10s --timeout=3s --start-period=5s \
     CMD ["ckcmctl", "--server", "http://127.0.0.1:50051", "--timeout", "2", "health"]

@@ -4,8 +4,10 @@
 #   docker compose -f deploy/compose.yaml up -d     (or docker-compose)
 #   (on a lab PC add -f deploy/compose.realtime.yaml: rtprio and memlock limits)
 #   ckcmctl --token "$CKCM_OPERATOR_TOKEN" paper --rig lab
-# The rig protocol's UDP port stays on the compose network; only gRPC is published, on
-# loopback (put TLS in front before publishing it further: docs/deployment.md).
+# The rig protocol's UDP port stays on the compose network; gRPC and /metrics are
+# published on loopback only (put TLS in front before publishing gRPC further:
+# docs/deployment.md; /metrics has no authentication: docs/metrics.md). A Prometheus on
+# the host scrapes 127.0.0.1:9464 (deploy/prometheus/prometheus.yml).
 
 services:
   ckcmd:
@@ -20,6 +22,7 @@ services:
       - ckcm-data:/var/lib/ckcm
     ports:
       - "127.0.0.1:50051:50051"
+      - "127.0.0.1:9464:9464"
     # SCHED_FIFO and mlockall for REALTIME runs (effective for the non-root user only
     # where the runtime grants ambient capabilities, or with the limits of
     # compose.realtime.yaml; otherwise ckcmd warns once and runs at normal priority).

@@ -68,10 +68,11 @@ async fn get_and_head_serve_the_exposition_and_nothing_else_is_served() {
 async fn an_oversized_request_head_is_refused_and_the_endpoint_still_serves() {
     let (_daemon, _ch, metrics) = daemon("metrics-head", "").await;
     let huge = format!("X-Padding: {}", "a".repeat(64 * 1024));
-    match http::request(metrics, "GET", "/metrics", &[&huge]).await {
-        // hyper answers 431 when the head outgrows its buffer, or closes the connection.
-        Ok(r) => assert_eq!(r.status, 431, "{}", r.text()),
-        Err(e) => assert!(e.contains("read") || e.contains("head"), "{e}"),
+    // hyper answers 431 and closes once the head outgrows its 8 KiB buffer; the close,
+    // with the rest of our head unread, may reset the connection before we read it.
+    if let Ok(r) = http::request(metrics, "GET", "/metrics", &[&huge]).await {
+        assert_eq!(r.status, 431, "{}", r.text());
+        assert_eq!(r.header("connection"), Some("close"));
     }
     http::get_ok(metrics, "/metrics").await;
 }

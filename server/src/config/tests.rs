@@ -193,6 +193,37 @@ fn the_container_config_needs_its_tokens_and_then_serves_every_interface() {
     .unwrap();
     assert_eq!(c.server.listen.to_string(), "0.0.0.0:50051");
     assert_eq!(c.tokens().len(), 2);
+    // /metrics for a Prometheus outside the container: every interface, allowed.
+    assert_eq!(c.metrics.listen.to_string(), "0.0.0.0:9464");
+    assert!(c.metrics.enabled && c.metrics.allow_remote);
+}
+
+#[test]
+fn the_compose_config_serves_metrics_to_the_compose_network() {
+    let text = include_str!("../../../deploy/ckcmd.compose.toml");
+    let c = load(
+        Some(text),
+        &[
+            ("CKCM_OPERATOR_TOKEN", "operator-token-0123456789abcdef"),
+            ("CKCM_VIEWER_TOKEN", "viewer-token-0123456789abcdef"),
+        ],
+        &Overrides::default(),
+    )
+    .unwrap();
+    assert_eq!(c.metrics.listen.to_string(), "0.0.0.0:9464");
+    assert!(c.metrics.allow_remote);
+    // Without allow_remote the same address is refused, naming the field and the rule.
+    let refused = text.replace("allow_remote = true", "");
+    let errors = load(
+        Some(&refused),
+        &[
+            ("CKCM_OPERATOR_TOKEN", "operator-token-0123456789abcdef"),
+            ("CKCM_VIEWER_TOKEN", "viewer-token-0123456789abcdef"),
+        ],
+        &Overrides::default(),
+    )
+    .unwrap_err();
+    assert!(errors[0].starts_with("metrics.listen: `0.0.0.0:9464` is not a loopback address"), "{errors:?}");
 }
 
 #[test]
