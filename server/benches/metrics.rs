@@ -82,7 +82,11 @@ const ARMS: [(&str, bool, Option<Duration>); 4] = [
     ("[metrics] off", false, None),
     ("[metrics] on, not scraped", true, None),
     ("scraped every 1 s", true, Some(Duration::from_secs(1))),
-    ("scraped every 100 ms", true, Some(Duration::from_millis(100))),
+    (
+        "scraped every 100 ms",
+        true,
+        Some(Duration::from_millis(100)),
+    ),
 ];
 
 async fn loop_figures(duration_s: f64, rounds: usize) -> (Ckcmd, Ckcmd) {

@@ -359,3 +359,20 @@ fn ticks_of_a_remote_plant_allocate_nothing() {
         rig.stop();
     }
 }
+
+#[test]
+fn the_side_counters_the_loop_writes_for_the_metrics_allocate_nothing() {
+    use ckcm_server::run::SideCounters;
+    let side = SideCounters::new();
+    let ops = heap_operations(|| {
+        for ns in 0..10_000u64 {
+            side.record_period_error(ns * 37);
+            if ns % 64 == 0 {
+                side.publish_timing(ns / 64, 0);
+            }
+        }
+    });
+    assert_eq!(ops, 0, "the side counters allocated {ops} times");
+    let counts = side.snapshot().period_error;
+    assert_eq!(counts.count(), 10_000);
+}

@@ -223,7 +223,10 @@ fn the_compose_config_serves_metrics_to_the_compose_network() {
         &Overrides::default(),
     )
     .unwrap_err();
-    assert!(errors[0].starts_with("metrics.listen: `0.0.0.0:9464` is not a loopback address"), "{errors:?}");
+    assert!(
+        errors[0].starts_with("metrics.listen: `0.0.0.0:9464` is not a loopback address"),
+        "{errors:?}"
+    );
 }
 
 #[test]

@@ -11,6 +11,7 @@
 //! run threads never take) and each run's side counters (atomics), and scrapes read the
 //! sampler's last observation.
 
+mod encode;
 pub mod http;
 pub mod rpc;
 pub mod sampler;

@@ -8,9 +8,10 @@ use std::fmt;
 use std::sync::Mutex;
 
 use prometheus_client::collector::Collector;
-use prometheus_client::encoding::{DescriptorEncoder, EncodeLabelSet, NoLabelSet};
+use prometheus_client::encoding::{DescriptorEncoder, NoLabelSet};
 use prometheus_client::metrics::MetricType;
 
+use super::encode::{counters, flag, gauges};
 use super::viewers::ViewerReading;
 use crate::daemon::{Observation, RigObservation, RigState};
 use crate::link::LinkState;
@@ -66,53 +67,6 @@ const LINK_STATES: [LinkState; 4] = [
     LinkState::Faulted,
 ];
 
-/// Writes one family of `kind` (skipped when it has no rows).
-fn family<L: EncodeLabelSet, V>(
-    encoder: &mut DescriptorEncoder,
-    name: &str,
-    help: &str,
-    kind: MetricType,
-    rows: &[(L, V)],
-    mut write: impl FnMut(prometheus_client::encoding::MetricEncoder, &V) -> fmt::Result,
-) -> fmt::Result {
-    if rows.is_empty() {
-        return Ok(());
-    }
-    let mut metric = encoder.encode_descriptor(name, help, None, kind)?;
-    for (labels, value) in rows {
-        write(metric.encode_family(labels)?, value)?;
-    }
-    Ok(())
-}
-
-fn counters<L: EncodeLabelSet>(
-    encoder: &mut DescriptorEncoder,
-    name: &str,
-    help: &str,
-    rows: &[(L, u64)],
-) -> fmt::Result {
-    family(
-        encoder,
-        name,
-        help,
-        MetricType::Counter,
-        rows,
-        |mut m, v| m.encode_counter::<NoLabelSet, u64, u64>(v, None),
-    )
-}
-
-/// Gauges (NaN: nothing measured yet, as the text format allows).
-fn gauges<L: EncodeLabelSet>(
-    encoder: &mut DescriptorEncoder,
-    name: &str,
-    help: &str,
-    rows: Vec<(L, f64)>,
-) -> fmt::Result {
-    family(encoder, name, help, MetricType::Gauge, &rows, |mut m, v| {
-        m.encode_gauge(v)
-    })
-}
-
 /// The `(le, count)` buckets (not cumulative) and the sum, s, of period-error counts.
 pub fn period_error_buckets(counts: &PeriodErrorCounts) -> (Vec<(f64, u64)>, f64) {
     let bounds = PERIOD_ERROR_BOUNDS_NS
@@ -157,10 +111,6 @@ fn per_rig_gauge(
 ) -> fmt::Result {
     let rows: Vec<_> = rigs.iter().map(|r| (rig(r), value(r))).collect();
     gauges(encoder, name, help, rows)
-}
-
-fn flag(b: bool) -> f64 {
-    if b { 1.0 } else { 0.0 }
 }
 
 /// The rigs' states, latches and e-stops.
