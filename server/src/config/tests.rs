@@ -200,9 +200,11 @@ fn the_container_config_needs_its_tokens_and_then_serves_every_interface() {
 
 #[test]
 fn the_compose_config_serves_metrics_to_the_compose_network() {
-    let text = include_str!("../../../deploy/ckcmd.compose.toml");
+    // The rig's compose name resolves on the compose network only; here, loopback.
+    let text =
+        include_str!("../../../deploy/ckcmd.compose.toml").replace("plant:7700", "127.0.0.1:7700");
     let c = load(
-        Some(text),
+        Some(&text),
         &[
             ("CKCM_OPERATOR_TOKEN", "operator-token-0123456789abcdef"),
             ("CKCM_VIEWER_TOKEN", "viewer-token-0123456789abcdef"),
