@@ -24,8 +24,12 @@ ALLOWED = {
     "router": {"*"},
     "api": {"daemon", "run", "link", "telemetry", "recorder", "outcome", "config", "auth", "wall_clock"},
     # The side listeners read the daemon from beside the API, as a client would.
-    "metrics": {"daemon", "run", "link", "telemetry", "recorder", "outcome", "config", "wall_clock"},
-    "foxglove": {"daemon", "run", "link", "telemetry", "recorder", "outcome", "config", "wall_clock"},
+    # metrics names the router for one thing: the list of methods served (its bounded
+    # RPC labels).
+    "metrics": {"daemon", "run", "link", "telemetry", "recorder", "outcome", "config", "wall_clock", "router"},
+    # Foxglove keeps its clients and drops in the metrics' ViewerCounters (a leaf type the
+    # metrics endpoint reads): foxglove → metrics, never the other way.
+    "foxglove": {"daemon", "run", "link", "telemetry", "recorder", "outcome", "config", "wall_clock", "metrics"},
     "daemon": {"run", "link", "telemetry", "recorder", "outcome", "config", "wall_clock", "memory"},
     "run": {"link", "telemetry", "recorder", "outcome", "wall_clock"},
     # Remote rigs: the UDP session, the remote plant and its statistics, below the run

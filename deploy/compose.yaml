@@ -4,10 +4,11 @@
 #   docker compose -f deploy/compose.yaml up -d     (or docker-compose)
 #   (on a lab PC add -f deploy/compose.realtime.yaml: rtprio and memlock limits)
 #   ckcmctl --token "$CKCM_OPERATOR_TOKEN" paper --rig lab
-# The rig protocol's UDP port stays on the compose network; gRPC and the Foxglove live
-# view are published on loopback only (put TLS in front of gRPC before publishing it
-# further: docs/deployment.md; the live view has no authentication: tunnel it,
-# docs/foxglove.md).
+# The rig protocol's UDP port stays on the compose network; gRPC, /metrics and the
+# Foxglove live view are published on loopback only (put TLS in front before publishing
+# gRPC further: docs/deployment.md; /metrics and the live view have no authentication:
+# docs/metrics.md, docs/foxglove.md, tunnel them). A Prometheus on the host scrapes
+# 127.0.0.1:9464 (deploy/prometheus/prometheus.yml).
 
 services:
   ckcmd:
@@ -22,6 +23,7 @@ services:
       - ckcm-data:/var/lib/ckcm
     ports:
       - "127.0.0.1:50051:50051"
+      - "127.0.0.1:9464:9464"
       # Foxglove: open ws://127.0.0.1:8765 in the app, layout deploy/foxglove/ckcm-layout.json.
       - "127.0.0.1:8765:8765"
     # SCHED_FIFO and mlockall for REALTIME runs (effective for the non-root user only

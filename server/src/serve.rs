@@ -100,6 +100,10 @@ pub async fn serve_with_ready(
     let foxglove = foxglove::start(&foxglove_config, Arc::clone(&daemon))
         .await
         .map_err(ServeError::Foxglove)?;
+    // The live view's clients and drops in the Prometheus series (viewer="foxglove").
+    if let (Some(metrics), Some(foxglove)) = (&metrics, &foxglove) {
+        metrics.attach_viewer("foxglove", foxglove.viewer_counters());
+    }
     let listening = Listening {
         grpc: local,
         metrics: metrics.as_ref().map(metrics::MetricsServer::addr),
@@ -150,7 +154,13 @@ pub async fn serve_with_ready(
         "ckcmd serving"
     );
     ready(&listening);
+    // Outermost, so that calls the auth layer refuses are counted too.
+    let rpc_layer = metrics.as_ref().map_or_else(
+        metrics::RpcLayer::default,
+        metrics::MetricsServer::rpc_layer,
+    );
     let server = builder
+        .layer(rpc_layer)
         .layer(AuthLayer::new(auth))
         .add_routes(routes)
         // TCP_NODELAY on every accepted connection: tonic sets it only on listeners it

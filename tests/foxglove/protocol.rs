@@ -16,6 +16,7 @@ use std::time::{Duration, Instant};
 use ckcm_control::LawKind;
 use ckcm_proto::v1 as pb;
 use ckcm_testkit::child_lines::lines_of;
+use ckcm_testkit::exposition::scrape_until;
 use ckcm_testkit::{Setup, grpc};
 use prost::Message as _;
 use serde_json::Value;
@@ -199,6 +200,17 @@ async fn a_python_foxglove_client_decodes_every_sample_in_order_with_scenes_and_
         );
     }
 
+    // The live view's clients reach the Prometheus series (viewer="foxglove").
+    let metrics = daemon.metrics_addr().expect("[metrics] is on by default");
+    let viewer = [("viewer", "foxglove")];
+    scrape_until(
+        metrics,
+        "one Foxglove client in the metrics",
+        Duration::from_secs(20),
+        |e| e.value("ckcm_viewer_clients", &viewer) == Some(1.0),
+    )
+    .await;
+
     let channel = daemon.channel().await;
     let controller = grpc::create_preset(&channel, "sim0", grpc::law(LawKind::SynTdeNftsmc)).await;
     // Run A: 2 s of the paper's run, ACCELERATED, to its end.
@@ -230,6 +242,24 @@ async fn a_python_foxglove_client_decodes_every_sample_in_order_with_scenes_and_
         serde_json::from_str(&client.line("summary ", Duration::from_secs(240))).unwrap();
     let status = client.child.wait().expect("the client exits");
     assert!(status.success(), "{status}");
+    // It left; what the server counted lost of the two runs is the metrics' drop count.
+    let lost: f64 = summary["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["delivery"]["samples_lost"].as_f64().unwrap())
+        .sum();
+    let after = scrape_until(
+        metrics,
+        "no Foxglove client in the metrics",
+        Duration::from_secs(20),
+        |e| e.value("ckcm_viewer_clients", &viewer) == Some(0.0),
+    )
+    .await;
+    assert_eq!(
+        after.get("ckcm_viewer_dropped_samples_total", &viewer),
+        lost
+    );
     assert!(summary["server"].as_str().unwrap().starts_with("ckcmd "));
     let runs = summary["runs"].as_array().unwrap();
     assert_eq!(runs.len(), 2);

@@ -197,6 +197,42 @@ fn the_container_config_needs_its_tokens_and_then_serves_every_interface() {
     // which needs allow_remote; the host publishes it on its loopback.
     assert_eq!(c.foxglove.listen.to_string(), "0.0.0.0:8765");
     assert!(c.foxglove.enabled && c.foxglove.allow_remote);
+    // /metrics for a Prometheus outside the container: every interface, allowed.
+    assert_eq!(c.metrics.listen.to_string(), "0.0.0.0:9464");
+    assert!(c.metrics.enabled && c.metrics.allow_remote);
+}
+
+#[test]
+fn the_compose_config_serves_metrics_to_the_compose_network() {
+    // The rig's compose name resolves on the compose network only; here, loopback.
+    let text =
+        include_str!("../../../deploy/ckcmd.compose.toml").replace("plant:7700", "127.0.0.1:7700");
+    let c = load(
+        Some(&text),
+        &[
+            ("CKCM_OPERATOR_TOKEN", "operator-token-0123456789abcdef"),
+            ("CKCM_VIEWER_TOKEN", "viewer-token-0123456789abcdef"),
+        ],
+        &Overrides::default(),
+    )
+    .unwrap();
+    assert_eq!(c.metrics.listen.to_string(), "0.0.0.0:9464");
+    assert!(c.metrics.allow_remote);
+    // Without allow_remote the same address is refused, naming the field and the rule.
+    let refused = text.replace("allow_remote = true", "");
+    let errors = load(
+        Some(&refused),
+        &[
+            ("CKCM_OPERATOR_TOKEN", "operator-token-0123456789abcdef"),
+            ("CKCM_VIEWER_TOKEN", "viewer-token-0123456789abcdef"),
+        ],
+        &Overrides::default(),
+    )
+    .unwrap_err();
+    assert!(
+        errors[0].starts_with("metrics.listen: `0.0.0.0:9464` is not a loopback address"),
+        "{errors:?}"
+    );
 }
 
 #[test]

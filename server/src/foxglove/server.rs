@@ -152,6 +152,12 @@ impl FoxgloveServer {
     pub fn counters(&self) -> Arc<FoxgloveCounters> {
         Arc::clone(&self.counters)
     }
+
+    /// Its clients and dropped samples as the metrics export a viewer's
+    /// (`MetricsServer::attach_viewer`).
+    pub fn viewer_counters(&self) -> Arc<crate::metrics::ViewerCounters> {
+        self.counters.viewer()
+    }
 }
 
 impl Drop for FoxgloveServer {

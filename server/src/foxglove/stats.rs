@@ -1,15 +1,19 @@
-//! The live view's counters, shared by its rig feeds and the SDK's connection callbacks,
-//! and read by whoever exports them (the Prometheus metrics, through
-//! [`super::FoxgloveServer::counters`]): relaxed atomics, added to once per batch.
+//! The live view's counters, shared by its rig feeds and the SDK's connection callbacks:
+//! relaxed atomics, added to once per batch. Clients and dropped samples are kept in the
+//! metrics' [`ViewerCounters`], which the Prometheus endpoint reads once a second
+//! (`serve` attaches them as `viewer="foxglove"`); the rest here.
 
+use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::metrics::ViewerCounters;
 
 /// What the live view has done since it started, all rigs together.
 #[derive(Debug, Default)]
 pub struct FoxgloveCounters {
-    clients: AtomicU64,
+    /// Clients connected, samples dropped: what the metrics export of a viewer.
+    viewer: Arc<ViewerCounters>,
     samples_sent: AtomicU64,
-    samples_dropped: AtomicU64,
     scenes_sent: AtomicU64,
     events_sent: AtomicU64,
 }
@@ -34,15 +38,11 @@ pub struct FoxgloveStats {
 
 impl FoxgloveCounters {
     pub(super) fn client_connected(&self) {
-        self.clients.fetch_add(1, Ordering::Relaxed);
+        self.viewer.client_connected();
     }
 
     pub(super) fn client_disconnected(&self) {
-        // Saturating: a disconnect is never counted before its connect, but a wrap
-        // would show 2^64 clients.
-        let _ = self
-            .clients
-            .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |n| n.checked_sub(1));
+        self.viewer.client_disconnected();
     }
 
     pub(super) fn add_samples_sent(&self, n: u64) {
@@ -50,7 +50,7 @@ impl FoxgloveCounters {
     }
 
     pub(super) fn add_samples_dropped(&self, n: u64) {
-        self.samples_dropped.fetch_add(n, Ordering::Relaxed);
+        self.viewer.dropped(n);
     }
 
     pub(super) fn add_scene(&self) {
@@ -61,12 +61,18 @@ impl FoxgloveCounters {
         self.events_sent.fetch_add(1, Ordering::Relaxed);
     }
 
+    /// The clients and dropped samples, as the metrics read a viewer.
+    pub fn viewer(&self) -> Arc<ViewerCounters> {
+        Arc::clone(&self.viewer)
+    }
+
     /// The counters now.
     pub fn snapshot(&self) -> FoxgloveStats {
+        let viewer = self.viewer.reading();
         FoxgloveStats {
-            clients: self.clients.load(Ordering::Relaxed),
+            clients: viewer.clients,
             samples_sent: self.samples_sent.load(Ordering::Relaxed),
-            samples_dropped: self.samples_dropped.load(Ordering::Relaxed),
+            samples_dropped: viewer.dropped_samples,
             scenes_sent: self.scenes_sent.load(Ordering::Relaxed),
             events_sent: self.events_sent.load(Ordering::Relaxed),
         }
@@ -74,7 +80,7 @@ impl FoxgloveCounters {
 }
 
 /// The SDK's connection callbacks, counting clients.
-pub(super) struct ClientCounter(pub(super) std::sync::Arc<FoxgloveCounters>);
+pub(super) struct ClientCounter(pub(super) Arc<FoxgloveCounters>);
 
 impl foxglove::websocket::ServerListener for ClientCounter {
     fn on_client_connect(&self) {
