@@ -21,7 +21,7 @@ use std::net::SocketAddr;
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use ckcm_proto::v1 as pb;
-use ckcm_testkit::figures::{machine_jitter, print_timing, quantile, us};
+use ckcm_testkit::figures::{machine_jitter, print_timing, quantile, rss_mib, us};
 use ckcm_testkit::{Ckcmd, Setup, grpc};
 use futures_util::{SinkExt, StreamExt};
 use prost::Message as _;
@@ -42,15 +42,6 @@ fn unix_now() -> f64 {
         .duration_since(UNIX_EPOCH)
         .expect("after 1970")
         .as_secs_f64()
-}
-
-fn rss_mib(pid: u32) -> f64 {
-    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
-    status
-        .lines()
-        .find_map(|l| l.strip_prefix("VmRSS:"))
-        .and_then(|v| v.trim().trim_end_matches(" kB").trim().parse::<f64>().ok())
-        .map_or(0.0, |kib| kib / 1024.0)
 }
 
 /// A Foxglove client subscribed to the view rig's samples, scene and events.

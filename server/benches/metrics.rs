@@ -21,7 +21,7 @@ use std::time::{Duration, Instant};
 
 use ckcm_proto::v1 as pb;
 use ckcm_server::metrics::{RpcLayer, RpcMetrics};
-use ckcm_testkit::figures::{machine_jitter, quantile, us};
+use ckcm_testkit::figures::{machine_jitter, print_timing, quantile, us};
 use ckcm_testkit::{Ckcmd, Setup, grpc, http};
 use prometheus_client::registry::Registry;
 use tonic::codegen::Service;
@@ -100,16 +100,7 @@ async fn loop_figures(duration_s: f64, rounds: usize) -> (Ckcmd, Ckcmd) {
         for (arm, (label, enabled, scrape)) in ARMS.iter().enumerate() {
             let ch = if *enabled { &on_ch } else { &off_ch };
             let (t, scrapes) = realtime_run(ch, metrics, *scrape, duration_s).await;
-            println!(
-                "round {round}, {label}: period error p50 {} p99 {} p99.9 {} max {}; overruns {}, missed {} ({} ticks, {scrapes} scrapes)",
-                us(t.period_error_p50_s),
-                us(t.period_error_p99_s),
-                us(t.period_error_p999_s),
-                us(t.period_error_max_s),
-                t.overruns,
-                t.missed_ticks,
-                t.samples
-            );
+            print_timing(&format!("round {round}, {label} ({scrapes} scrapes)"), &t);
             p99[arm].push(t.period_error_p99_s);
         }
     }

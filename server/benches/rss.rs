@@ -8,18 +8,10 @@
 use std::time::{Duration, Instant};
 
 use ckcm_proto::v1 as pb;
+use ckcm_testkit::figures::rss_mib;
 use ckcm_testkit::{Setup, grpc};
 use pb::run_service_client::RunServiceClient;
 use pb::telemetry_service_client::TelemetryServiceClient;
-
-fn rss_mib(pid: u32) -> f64 {
-    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
-    status
-        .lines()
-        .find_map(|l| l.strip_prefix("VmRSS:"))
-        .and_then(|v| v.trim().trim_end_matches(" kB").trim().parse::<f64>().ok())
-        .map_or(0.0, |kib| kib / 1024.0)
-}
 
 #[tokio::main(flavor = "multi_thread", worker_threads = 2)]
 async fn main() {

@@ -1,5 +1,6 @@
 //! What the bench binaries print their figures with: the machine's own jitter (the
-//! baseline of any loop timing), quantiles, and a run's loop timing on one line.
+//! baseline of any loop timing), quantiles, a process's resident memory, and a run's loop
+//! timing on one line.
 
 use std::time::{Duration, Instant};
 
@@ -44,6 +45,16 @@ pub fn quantile(sorted: &[f64], q: f64) -> f64 {
 /// Seconds as microseconds, one decimal.
 pub fn us(v: f64) -> String {
     format!("{:.1} µs", v * 1e6)
+}
+
+/// Resident memory of process `pid` (VmRSS), MiB; 0 when it cannot be read.
+pub fn rss_mib(pid: u32) -> f64 {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.trim().trim_end_matches(" kB").trim().parse::<f64>().ok())
+        .map_or(0.0, |kib| kib / 1024.0)
 }
 
 /// One line of a run's loop timing.

@@ -2,9 +2,10 @@
 """A Foxglove WebSocket protocol client written for the test (websockets + protobuf, not
 the Foxglove SDK), driven by tests/foxglove (server/Cargo.toml `[[test]] foxglove`).
 
-It connects to ckcmd's live view (subprotocol `foxglove.sdk.v1`, the SDK's name for the
-foxglove.websocket.v1 protocol; offering only the old name is refused, HTTP 400), checks
-the server info (read-only: no capabilities),
+It connects to ckcmd's live view with the specification's subprotocol
+`foxglove.websocket.v1` (ckcmd's front renames it for the SDK, which knows the protocol as
+`foxglove.sdk.v1`; that name is checked to negotiate too, and an unknown one alone to be
+refused with HTTP 400), checks the server info (read-only: no capabilities),
 the advertised channels and their schemas, that publishing is refused, subscribes to a
 rig's samples, events and scene, then prints `ready` and reads until it has seen the
 `delivery` event of `--runs` runs. For every run it checks, and exits non-zero naming
@@ -37,7 +38,7 @@ from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from websockets.asyncio.client import connect
 from websockets.exceptions import InvalidStatus
 
-SUBPROTOCOL = "foxglove.sdk.v1"
+SUBPROTOCOL = "foxglove.websocket.v1"
 OP_MESSAGE_DATA = 0x01
 
 
@@ -87,13 +88,15 @@ async def session(args):
     rig = args.rig
     prefixed = {leaf: f"/rigs/{rig}/{leaf}" for leaf in ("samples", "events", "scene")}
     unprefixed = {leaf: f"/{leaf}" for leaf in ("samples", "events", "scene")}
-    # The SDK serves the protocol under its own subprotocol names only: a client offering
-    # just the old name foxglove.websocket.v1 is refused in the handshake.
+    # The SDK's own name negotiates as itself; a subprotocol nobody speaks is refused.
+    async with connect(args.url, subprotocols=["foxglove.sdk.v1"]) as sdk:
+        check(sdk.subprotocol == "foxglove.sdk.v1", f"negotiated {sdk.subprotocol!r} for foxglove.sdk.v1")
+        check(json.loads(await sdk.recv()).get("op") == "serverInfo", "serverInfo over foxglove.sdk.v1")
     try:
-        async with connect(args.url, subprotocols=["foxglove.websocket.v1"]):
-            fail("a client offering only foxglove.websocket.v1 was accepted")
+        async with connect(args.url, subprotocols=["no.such.protocol"]):
+            fail("a client offering only an unknown subprotocol was accepted")
     except InvalidStatus as refused:
-        check(refused.response.status_code == 400, f"old subprotocol: HTTP {refused.response.status_code}")
+        check(refused.response.status_code == 400, f"unknown subprotocol: HTTP {refused.response.status_code}")
     async with connect(args.url, subprotocols=[SUBPROTOCOL], max_size=None) as ws:
         check(ws.subprotocol == SUBPROTOCOL, f"negotiated subprotocol {ws.subprotocol!r}")
         info = json.loads(await ws.recv())

@@ -18,6 +18,7 @@ mod channels;
 mod decimation;
 mod events;
 mod feed;
+mod front;
 mod link;
 mod scene;
 mod server;
@@ -61,6 +62,15 @@ pub enum FoxgloveError {
         /// Why (the SDK's bind error, with the OS error as its source).
         #[source]
         source: foxglove::FoxgloveError,
+    },
+    /// The public listener in front of the SDK could not be bound.
+    #[error("cannot listen on foxglove.listen {addr}")]
+    Listen {
+        /// `foxglove.listen`.
+        addr: SocketAddr,
+        /// Why.
+        #[source]
+        source: std::io::Error,
     },
 }
 

@@ -1,7 +1,8 @@
 //! The live view's WebSocket server: the Foxglove SDK's server on its own [`Context`]
 //! (one per daemon: the tests run many daemons in one process), no capabilities (so
 //! clients can neither publish, nor set parameters, nor call services), each client's
-//! queue bounded to [`ViewOptions::client_queue_messages`] messages, and one feed task
+//! queue bounded to [`ViewOptions::client_queue_messages`] messages, behind the
+//! [`Front`] on `listen` (which also accepts `foxglove.websocket.v1`), and one feed task
 //! per rig. Dropping the [`FoxgloveServer`] stops it: the listener closes, the clients
 //! are disconnected and the feeds end.
 
@@ -14,6 +15,7 @@ use tokio::task::JoinSet;
 use super::FoxgloveError;
 use super::channels::RigChannels;
 use super::feed::RigFeed;
+use super::front::Front;
 use super::stats::{ClientCounter, FoxgloveCounters, FoxgloveStats};
 use crate::config::RigKindConfig;
 use crate::daemon::Daemon;
@@ -35,6 +37,7 @@ pub struct ViewOptions {
 /// The running live view; stops when dropped.
 pub struct FoxgloveServer {
     addr: SocketAddr,
+    front: Option<Front>,
     view_rig: String,
     handle: Option<WebSocketServerHandle>,
     counters: Arc<FoxgloveCounters>,
@@ -77,14 +80,16 @@ impl FoxgloveServer {
                 .map_err(FoxgloveError::Channel)?;
             channels.push((rig_id.clone(), set));
         }
+        // The SDK listens on a loopback port of its own; viewers reach it through the
+        // front on `listen`, which also speaks the protocol's original subprotocol name.
         let host = match options.listen {
-            SocketAddr::V4(a) => a.ip().to_string(),
-            SocketAddr::V6(a) => format!("[{}]", a.ip()),
+            SocketAddr::V4(_) => "127.0.0.1".to_owned(),
+            SocketAddr::V6(_) => "[::1]".to_owned(),
         };
         let handle = WebSocketServer::new()
             .name(format!("ckcmd {}", env!("CARGO_PKG_VERSION")))
             .context(&context)
-            .bind(host, options.listen.port())
+            .bind(host, 0)
             .message_backlog_size(options.client_queue_messages)
             .listener(Arc::new(ClientCounter(Arc::clone(&counters))))
             .start()
@@ -93,7 +98,17 @@ impl FoxgloveServer {
                 addr: options.listen,
                 source,
             })?;
-        let addr = SocketAddr::new(options.listen.ip(), handle.port());
+        let sdk_ip = match options.listen {
+            SocketAddr::V4(_) => std::net::Ipv4Addr::LOCALHOST.into(),
+            SocketAddr::V6(_) => std::net::Ipv6Addr::LOCALHOST.into(),
+        };
+        let front = Front::bind(options.listen, SocketAddr::new(sdk_ip, handle.port()))
+            .await
+            .map_err(|source| FoxgloveError::Listen {
+                addr: options.listen,
+                source,
+            })?;
+        let addr = front.addr();
         let mut feeds = JoinSet::new();
         for (rig_id, channels) in channels {
             feeds.spawn(
@@ -110,6 +125,7 @@ impl FoxgloveServer {
         tracing::info!(%addr, view_rig = %view_rig, sample_rate_hz = options.sample_rate_hz, client_queue_messages = options.client_queue_messages, "foxglove live view serving");
         Ok(FoxgloveServer {
             addr,
+            front: Some(front),
             view_rig,
             handle: Some(handle),
             counters,
@@ -162,6 +178,7 @@ impl FoxgloveServer {
 
 impl Drop for FoxgloveServer {
     fn drop(&mut self) {
+        drop(self.front.take());
         self.feeds.abort_all();
         if let Some(handle) = self.handle.take() {
             // Dropping the shutdown handle aborts the client tasks at once: the daemon

@@ -87,7 +87,7 @@ async fn the_server_binds_a_free_port_names_its_rig_and_closes_it_when_dropped()
         clash.to_string(),
         format!("cannot listen on foxglove.listen {addr}")
     );
-    assert!(matches!(clash, FoxgloveError::Bind { .. }));
+    assert!(matches!(clash, FoxgloveError::Listen { .. }));
     tokio::net::TcpStream::connect(addr)
         .await
         .expect("it accepts");
