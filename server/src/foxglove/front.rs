@@ -2,7 +2,8 @@
 //! protocol's original subprotocol name, `foxglove.websocket.v1` (the specification's,
 //! offered alone by ws-protocol clients and older apps), which the SDK refuses, by
 //! naming it `foxglove.sdk.v1` (the same messages) on the way in and back on the way
-//! out. Past the handshake it copies bytes both ways; viewer sockets get TCP_NODELAY.
+//! out. Past the handshake it copies bytes both ways; viewer sockets get TCP_NODELAY,
+//! and the SDK's frames are acknowledged at once (TCP_QUICKACK), since it keeps Nagle on.
 
 use std::io;
 use std::net::SocketAddr;
@@ -91,8 +92,27 @@ async fn forward(mut viewer: TcpStream, upstream: SocketAddr) -> io::Result<()> 
     };
     viewer.write_all(&response).await?;
     viewer.write_all(&early).await?;
-    tokio::io::copy_bidirectional(&mut viewer, &mut sdk).await?;
-    Ok(())
+    let (mut from_viewer, mut to_viewer) = viewer.into_split();
+    let (mut from_sdk, mut to_sdk) = sdk.into_split();
+    let upstream = tokio::io::copy(&mut from_viewer, &mut to_sdk);
+    let downstream = async {
+        let mut chunk = vec![0u8; 64 * 1024];
+        loop {
+            let n = from_sdk.read(&mut chunk).await?;
+            if n == 0 {
+                return Ok::<(), io::Error>(());
+            }
+            // The SDK leaves Nagle on: acknowledging at once lets it send the next
+            // frame now, not after a delayed ACK (up to 40 ms).
+            from_sdk.as_ref().set_quickack(true)?;
+            to_viewer.write_all(&chunk[..n]).await?;
+        }
+    };
+    // Either side closing ends the connection; dropping the halves closes both sockets.
+    tokio::select! {
+        copied = upstream => copied.map(drop),
+        copied = downstream => copied,
+    }
 }
 
 /// An HTTP head up to and including its blank line, and whatever came after it.
