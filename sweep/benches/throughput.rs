@@ -18,7 +18,13 @@ fn plan(kind: LawKind, points: u64, duration_s: f64) -> CheckedPlan {
         PointSetup::paper(kind, duration_s),
         vec![Axis {
             target: "mass_scale".into(),
-            values: Some(AxisValues::Random { from: 0.5, to: 1.5, count: points, seed: 1, log: false }),
+            values: Some(AxisValues::Random {
+                from: 0.5,
+                to: 1.5,
+                count: points,
+                seed: 1,
+                log: false,
+            }),
         }],
     )
     .check()
@@ -38,14 +44,24 @@ fn bare(plan: &CheckedPlan) -> (u64, f64) {
 }
 
 fn pooled(plan: &CheckedPlan, workers: usize, round: usize) -> (u64, f64) {
-    let dir = std::env::temp_dir().join(format!("ckcm-bench-sweep-{}-{workers}-{round}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!(
+        "ckcm-bench-sweep-{}-{workers}-{round}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("a scratch dir");
     let mut ticks = 0;
     let started = Instant::now();
-    results::run_to_file(plan, 0..plan.len(), workers, &AtomicBool::new(false), &dir.join("r.jsonl"), |row| ticks += row.ticks)
-        .expect("written")
-        .expect("not cancelled");
+    results::run_to_file(
+        plan,
+        0..plan.len(),
+        workers,
+        &AtomicBool::new(false),
+        &dir.join("r.jsonl"),
+        |row| ticks += row.ticks,
+    )
+    .expect("written")
+    .expect("not cancelled");
     let seconds = started.elapsed().as_secs_f64();
     let _ = std::fs::remove_dir_all(&dir);
     (ticks, seconds)

@@ -8,6 +8,7 @@ mod recordings;
 mod rigs;
 mod runs;
 mod safety;
+mod sweeps;
 mod telemetry;
 
 use std::sync::Arc;

@@ -5,7 +5,8 @@
 //!
 //! One section a module: [`server`] (`[server]`), [`rig`] (`[rigs.ID]`), [`auth`]
 //! (`[auth]`), [`tls`] (`[tls]`), [`recording`] (`[recording]`), [`metrics`]
-//! (`[metrics]`), [`foxglove`] (`[foxglove]`); this module layers them and holds
+//! (`[metrics]`), [`foxglove`] (`[foxglove]`), [`sweep`] (`[sweep]`); this module layers
+//! them and holds
 //! `[safety]`.
 
 pub mod auth;
@@ -16,6 +17,7 @@ pub mod remote;
 pub mod rig;
 pub mod server;
 mod side_listener;
+pub mod sweep;
 pub mod tls;
 
 use ckcm_control::params::short;
@@ -38,6 +40,7 @@ pub use self::rig::{
 pub use self::server::{
     LogFormat, MAX_MESSAGE_BYTES, MAX_REALTIME_PRIORITY, MIN_MESSAGE_BYTES, ServerConfig,
 };
+pub use self::sweep::SweepConfig;
 pub use self::tls::{ClientCerts, TlsConfig};
 
 /// The defaults, as a TOML document (also what `deploy/ckcmd.example.toml` spells out).
@@ -75,6 +78,11 @@ listen = "127.0.0.1:8765"
 allow_remote = false
 sample_rate_hz = 250.0
 client_queue_messages = 1024
+
+[sweep]
+workers = 0
+max_points = 1000000
+max_active = 1
 
 [rigs.sim0]
 kind = "simulated"
@@ -122,6 +130,9 @@ pub struct DaemonConfig {
     /// `[foxglove]`.
     #[serde(default)]
     pub foxglove: FoxgloveConfig,
+    /// `[sweep]`.
+    #[serde(default)]
+    pub sweep: SweepConfig,
 }
 
 /// Command-line values that override everything else.
@@ -333,6 +344,7 @@ impl DaemonConfig {
         self.recording.validate(&mut errors);
         self.metrics.validate(&mut errors);
         self.foxglove.validate(self.rigs.keys(), &mut errors);
+        self.sweep.validate(&mut errors);
         errors.extend(self.tls.validate());
         for (key, v, (lo, hi)) in [
             (

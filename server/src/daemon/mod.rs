@@ -23,6 +23,7 @@ mod registry;
 mod replay;
 mod runs;
 mod safety;
+mod sweeps;
 mod tally;
 mod views;
 
@@ -39,6 +40,7 @@ pub use error::DaemonError;
 pub use notices::{NOTICE_CAPACITY, RunNotice};
 pub use recordings::{FILE_PIECE, FilePiece, Produced, REPLAY_BATCH, STREAM_CAPACITY};
 pub use replay::{Replay, ReplayItem, ReplayRequest, RunEnd};
+pub use sweeps::{Follow, ResolvedPlan, SweepPhase, SweepRequest, SweepView};
 pub use tally::{GoingRun, LinkTotals, Observation, RigObservation, RigTotals};
 pub use views::{
     ControllerView, EstopRecord, Latch, LeaseView, RigState, RigView, RunPage, RunPhase, RunQuery,
@@ -52,6 +54,7 @@ pub struct Daemon {
     next_id: AtomicU64,
     shutting_down: AtomicBool,
     notices: notices::Notices,
+    sweeps: sweeps::Sweeps,
 }
 
 impl Daemon {
@@ -60,6 +63,7 @@ impl Daemon {
     pub fn new(config: DaemonConfig) -> Arc<Self> {
         let catalog = Catalog::scan(config.server.data_dir.join("runs"));
         let mut registry = Registry::with_catalog(&config, catalog);
+        let sweeps = sweeps::Sweeps::scan(config.server.data_dir.join("sweeps"));
         apply_retention(&mut registry, &config);
         Arc::new(Daemon {
             registry: Mutex::new(registry),
@@ -67,6 +71,7 @@ impl Daemon {
             next_id: AtomicU64::new(1),
             shutting_down: AtomicBool::new(false),
             notices: notices::Notices::new(),
+            sweeps,
         })
     }
 
@@ -128,8 +133,13 @@ impl Daemon {
                 })
                 .collect()
         };
+        // Sweeps after the runs' halts are asked for: a run's safe stop comes first.
+        let sweeps = self.sweeps.cancel_all("the daemon shut down");
         for mut w in watches {
             let _ = w.wait_for(Option::is_some).await;
+        }
+        for mut s in sweeps {
+            let _ = s.wait_for(|v| v.phase != SweepPhase::Running).await;
         }
         let reg = self.registry();
         let going = reg.runs.iter().filter(|(_, r)| {

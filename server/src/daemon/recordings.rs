@@ -223,6 +223,31 @@ impl Daemon {
     }
 }
 
+impl Daemon {
+    /// The file at `path` as it is now, byte for byte, in pieces of [`FILE_PIECE`] (a
+    /// sweep's results).
+    pub async fn file_pieces<M, E>(
+        &self,
+        path: PathBuf,
+        convert: fn(FilePiece) -> M,
+    ) -> Result<Produced<M, E>, DaemonError>
+    where
+        M: Send + 'static,
+        E: From<DaemonError> + Send + 'static,
+    {
+        let shown = path.display().to_string();
+        let file = tokio::task::spawn_blocking(move || {
+            let file = std::fs::File::open(&path)?;
+            let total_bytes = file.metadata()?.len();
+            Ok::<_, std::io::Error>((file, total_bytes))
+        })
+        .await
+        .map_err(internal)?
+        .map_err(|e| DaemonError::Internal(format!("cannot open {shown}: {e}")))?;
+        Ok(produce(convert, move |send| send_pieces(file, send)))
+    }
+}
+
 /// One piece of a recording file.
 #[derive(Debug)]
 pub struct FilePiece {

@@ -54,28 +54,16 @@ impl RunPlan {
         config: &DaemonConfig,
         request: StartRun,
     ) -> Result<RunPlan, DaemonError> {
-        let max = config.server.max_duration_s;
-        if !(request.duration_s.is_finite()
-            && request.duration_s > 0.0
-            && request.duration_s <= max)
-        {
-            return Err(DaemonError::InvalidArgument(format!(
-                "duration_s: must be finite, > 0 and ≤ {} s (server.max_duration_s), got {}",
-                short(max),
-                short(request.duration_s)
-            )));
-        }
+        check_duration(config, request.duration_s, None, "duration_s")?;
         let controller = reg.controller(&request.controller_id)?;
         let rig_id = controller.rig_id.clone();
         let controller_config = controller.config.clone();
-        let ticks = (request.duration_s / controller_config.period_s).round();
-        let max_ticks = config.server.max_ticks;
-        if !(ticks <= max_ticks as f64) {
-            return Err(DaemonError::InvalidArgument(format!(
-                "duration_s: {} s at the controller's period {} s is {ticks} ticks, more than server.max_ticks ({max_ticks})",
-                request.duration_s, controller_config.period_s
-            )));
-        }
+        check_duration(
+            config,
+            request.duration_s,
+            Some(controller_config.period_s),
+            "duration_s",
+        )?;
         if let Some(busy) = reg.active_run_of_rig(&rig_id) {
             return Err(DaemonError::FailedPrecondition(format!(
                 "rig `{rig_id}` is busy with run `{busy}`; one run per rig at a time"
@@ -135,23 +123,9 @@ impl RunPlan {
             }
         }
         let rig = &rig_entry.config;
-        let mut plant: SimConfig = rig.sim_config();
         let o = request.simulation;
         let remote = remote_plant(rig_entry, &rig_id, &request, &o, controller_config.period_s)?;
-        let override_errors = o.validate();
-        if !override_errors.is_empty() {
-            return Err(DaemonError::fields("simulation.", &override_errors));
-        }
-        if let Some(scale) = o.mass_scale {
-            plant.mass_scale = scale;
-        }
-        plant.disturbance = o.disturbance;
-        if let Some(sensor) = o.sensor {
-            plant.sensor = sensor;
-        }
-        if let Some(substeps) = o.substeps {
-            plant.substeps = substeps;
-        }
+        let plant = merged_plant(rig.sim_config(), &o, "simulation.")?;
         let limits = RunLimits::new(
             request.duration_s,
             rig.force_limit_n,
@@ -206,6 +180,59 @@ impl RunPlan {
             lease_id: request.lease_id,
         })
     }
+}
+
+/// Refuses a run length (`field`) that is not finite and > 0, is longer than
+/// `server.max_duration_s`, or (with the controller's period) has more ticks than
+/// `server.max_ticks`. Runs and sweeps' points are held to the same caps.
+pub(super) fn check_duration(
+    config: &DaemonConfig,
+    duration_s: f64,
+    period_s: Option<f64>,
+    field: &str,
+) -> Result<(), DaemonError> {
+    let max = config.server.max_duration_s;
+    if !(duration_s.is_finite() && duration_s > 0.0 && duration_s <= max) {
+        return Err(DaemonError::InvalidArgument(format!(
+            "{field}: must be finite, > 0 and ≤ {} s (server.max_duration_s), got {}",
+            short(max),
+            short(duration_s)
+        )));
+    }
+    if let Some(period_s) = period_s {
+        let ticks = (duration_s / period_s).round();
+        let max_ticks = config.server.max_ticks;
+        if !(ticks <= max_ticks as f64) {
+            return Err(DaemonError::InvalidArgument(format!(
+                "{field}: {duration_s} s at the controller's period {period_s} s is {ticks} ticks, more than server.max_ticks ({max_ticks})"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// The rig's simulation `plant` with a request's overrides `o` put in, or the rules they
+/// break (named under `prefix`). Runs and sweeps merge them the same way.
+pub(super) fn merged_plant(
+    mut plant: SimConfig,
+    o: &super::SimulationOverrides,
+    prefix: &str,
+) -> Result<SimConfig, DaemonError> {
+    let override_errors = o.validate();
+    if !override_errors.is_empty() {
+        return Err(DaemonError::fields(prefix, &override_errors));
+    }
+    if let Some(scale) = o.mass_scale {
+        plant.mass_scale = scale;
+    }
+    plant.disturbance = o.disturbance;
+    if let Some(sensor) = o.sensor {
+        plant.sensor = sensor;
+    }
+    if let Some(substeps) = o.substeps {
+        plant.substeps = substeps;
+    }
+    Ok(plant)
 }
 
 /// The plant of a run on a remote rig (`None` for a simulated rig): refuses simulation

@@ -13,6 +13,7 @@ mod link;
 mod run;
 mod sample;
 mod simulation;
+mod sweep;
 mod trajectory;
 mod views;
 
@@ -21,6 +22,7 @@ use std::fmt;
 pub use controller::{CreateController, UpdateController};
 pub use ids::{MAX_ID_BYTES, id, optional_id};
 pub use sample::{FieldMask, SubscribeArgs};
+pub use sweep::sweep_value;
 
 use crate::daemon::DaemonError;
 

@@ -128,7 +128,7 @@ impl ToProto for Halt {
 }
 
 /// Metrics over `ticks` ticks.
-fn metrics(m: &MetricsSummary, ticks: u64) -> pb::Metrics {
+pub(super) fn metrics(m: &MetricsSummary, ticks: u64) -> pb::Metrics {
     pb::Metrics {
         ticks,
         aate_mm: m.aate_mm.clone(),

@@ -1355,3 +1355,422 @@ class RecordingService:
             timeout,
             metadata,
             _registered_method=True)
+
+
+class SweepServiceStub:
+    """---------------------------------------------------------------------------------------
+    Sweeps
+    ---------------------------------------------------------------------------------------
+
+    Sweeps: many ACCELERATED closed-loop runs of one base, each point varying some values
+    (a gain, the switching function, the mass scale, a disturbance, sensor noise, a seed),
+    run on the daemon's worker pool (`sweep.workers`, default every core). A sweep runs
+    on the simulation twin of its controller's rig (the rig's model, limits and safe
+    state), never on the rig itself: it does not take the rig, and a remote rig's sweep
+    simulates the rig's configured model. Results are stored in the data dir as a JSON
+    Lines file (docs/tuning.md) and survive restarts; rows are never held in memory.
+    """
+
+    def __init__(self, channel):
+        """Constructor.
+
+        Args:
+            channel: A grpc.Channel.
+        """
+        self.StartSweep = channel.unary_unary(
+                '/ckcm.v1.SweepService/StartSweep',
+                request_serializer=ckcm_dot_v1_dot_ckcm__pb2.StartSweepRequest.SerializeToString,
+                response_deserializer=ckcm_dot_v1_dot_ckcm__pb2.Sweep.FromString,
+                _registered_method=True)
+        self.PlanSweep = channel.unary_unary(
+                '/ckcm.v1.SweepService/PlanSweep',
+                request_serializer=ckcm_dot_v1_dot_ckcm__pb2.PlanSweepRequest.SerializeToString,
+                response_deserializer=ckcm_dot_v1_dot_ckcm__pb2.SweepPlanFile.FromString,
+                _registered_method=True)
+        self.GetSweep = channel.unary_unary(
+                '/ckcm.v1.SweepService/GetSweep',
+                request_serializer=ckcm_dot_v1_dot_ckcm__pb2.GetSweepRequest.SerializeToString,
+                response_deserializer=ckcm_dot_v1_dot_ckcm__pb2.Sweep.FromString,
+                _registered_method=True)
+        self.ListSweeps = channel.unary_unary(
+                '/ckcm.v1.SweepService/ListSweeps',
+                request_serializer=ckcm_dot_v1_dot_ckcm__pb2.ListSweepsRequest.SerializeToString,
+                response_deserializer=ckcm_dot_v1_dot_ckcm__pb2.ListSweepsResponse.FromString,
+                _registered_method=True)
+        self.CancelSweep = channel.unary_unary(
+                '/ckcm.v1.SweepService/CancelSweep',
+                request_serializer=ckcm_dot_v1_dot_ckcm__pb2.CancelSweepRequest.SerializeToString,
+                response_deserializer=ckcm_dot_v1_dot_ckcm__pb2.Sweep.FromString,
+                _registered_method=True)
+        self.WatchSweep = channel.unary_stream(
+                '/ckcm.v1.SweepService/WatchSweep',
+                request_serializer=ckcm_dot_v1_dot_ckcm__pb2.WatchSweepRequest.SerializeToString,
+                response_deserializer=ckcm_dot_v1_dot_ckcm__pb2.SweepUpdate.FromString,
+                _registered_method=True)
+        self.ReadSweepResults = channel.unary_stream(
+                '/ckcm.v1.SweepService/ReadSweepResults',
+                request_serializer=ckcm_dot_v1_dot_ckcm__pb2.ReadSweepResultsRequest.SerializeToString,
+                response_deserializer=ckcm_dot_v1_dot_ckcm__pb2.SweepRowBatch.FromString,
+                _registered_method=True)
+        self.DownloadSweepResults = channel.unary_stream(
+                '/ckcm.v1.SweepService/DownloadSweepResults',
+                request_serializer=ckcm_dot_v1_dot_ckcm__pb2.DownloadSweepResultsRequest.SerializeToString,
+                response_deserializer=ckcm_dot_v1_dot_ckcm__pb2.FileChunk.FromString,
+                _registered_method=True)
+
+
+class SweepServiceServicer:
+    """---------------------------------------------------------------------------------------
+    Sweeps
+    ---------------------------------------------------------------------------------------
+
+    Sweeps: many ACCELERATED closed-loop runs of one base, each point varying some values
+    (a gain, the switching function, the mass scale, a disturbance, sensor noise, a seed),
+    run on the daemon's worker pool (`sweep.workers`, default every core). A sweep runs
+    on the simulation twin of its controller's rig (the rig's model, limits and safe
+    state), never on the rig itself: it does not take the rig, and a remote rig's sweep
+    simulates the rig's configured model. Results are stored in the data dir as a JSON
+    Lines file (docs/tuning.md) and survive restarts; rows are never held in memory.
+    """
+
+    def StartSweep(self, request, context):
+        """Checks the spec (INVALID_ARGUMENT naming `spec.…`), stores its plan and starts it;
+        returns at once. RESOURCE_EXHAUSTED past `sweep.max_active` going sweeps or
+        `sweep.max_points` points.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def PlanSweep(self, request, context):
+        """Resolves a spec into the plan file `ckcm-sweep` runs (JSON), cut in `shards`,
+        without running it.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def GetSweep(self, request, context):
+        """Missing associated documentation comment in .proto file."""
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def ListSweeps(self, request, context):
+        """Newest first.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def CancelSweep(self, request, context):
+        """Stops starting points; those going stop within about a thousand ticks. The rows
+        done stay readable; the sweep ends CANCELLED.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def WatchSweep(self, request, context):
+        """Progress and rows as they finish, in point order from `from_index` (rows already
+        done are read from the file first), until the sweep ends. Each message carries the
+        sweep's state.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def ReadSweepResults(self, request, context):
+        """The stored rows, in point order, in batches.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def DownloadSweepResults(self, request, context):
+        """The stored results file as it is (JSON Lines: a header line, then one row a line).
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+
+def add_SweepServiceServicer_to_server(servicer, server):
+    rpc_method_handlers = {
+            'StartSweep': grpc.unary_unary_rpc_method_handler(
+                    servicer.StartSweep,
+                    request_deserializer=ckcm_dot_v1_dot_ckcm__pb2.StartSweepRequest.FromString,
+                    response_serializer=ckcm_dot_v1_dot_ckcm__pb2.Sweep.SerializeToString,
+            ),
+            'PlanSweep': grpc.unary_unary_rpc_method_handler(
+                    servicer.PlanSweep,
+                    request_deserializer=ckcm_dot_v1_dot_ckcm__pb2.PlanSweepRequest.FromString,
+                    response_serializer=ckcm_dot_v1_dot_ckcm__pb2.SweepPlanFile.SerializeToString,
+            ),
+            'GetSweep': grpc.unary_unary_rpc_method_handler(
+                    servicer.GetSweep,
+                    request_deserializer=ckcm_dot_v1_dot_ckcm__pb2.GetSweepRequest.FromString,
+                    response_serializer=ckcm_dot_v1_dot_ckcm__pb2.Sweep.SerializeToString,
+            ),
+            'ListSweeps': grpc.unary_unary_rpc_method_handler(
+                    servicer.ListSweeps,
+                    request_deserializer=ckcm_dot_v1_dot_ckcm__pb2.ListSweepsRequest.FromString,
+                    response_serializer=ckcm_dot_v1_dot_ckcm__pb2.ListSweepsResponse.SerializeToString,
+            ),
+            'CancelSweep': grpc.unary_unary_rpc_method_handler(
+                    servicer.CancelSweep,
+                    request_deserializer=ckcm_dot_v1_dot_ckcm__pb2.CancelSweepRequest.FromString,
+                    response_serializer=ckcm_dot_v1_dot_ckcm__pb2.Sweep.SerializeToString,
+            ),
+            'WatchSweep': grpc.unary_stream_rpc_method_handler(
+                    servicer.WatchSweep,
+                    request_deserializer=ckcm_dot_v1_dot_ckcm__pb2.WatchSweepRequest.FromString,
+                    response_serializer=ckcm_dot_v1_dot_ckcm__pb2.SweepUpdate.SerializeToString,
+            ),
+            'ReadSweepResults': grpc.unary_stream_rpc_method_handler(
+                    servicer.ReadSweepResults,
+                    request_deserializer=ckcm_dot_v1_dot_ckcm__pb2.ReadSweepResultsRequest.FromString,
+                    response_serializer=ckcm_dot_v1_dot_ckcm__pb2.SweepRowBatch.SerializeToString,
+            ),
+            'DownloadSweepResults': grpc.unary_stream_rpc_method_handler(
+                    servicer.DownloadSweepResults,
+                    request_deserializer=ckcm_dot_v1_dot_ckcm__pb2.DownloadSweepResultsRequest.FromString,
+                    response_serializer=ckcm_dot_v1_dot_ckcm__pb2.FileChunk.SerializeToString,
+            ),
+    }
+    generic_handler = grpc.method_handlers_generic_handler(
+            'ckcm.v1.SweepService', rpc_method_handlers)
+    server.add_generic_rpc_handlers((generic_handler,))
+    server.add_registered_method_handlers('ckcm.v1.SweepService', rpc_method_handlers)
+
+
+ # This class is part of an EXPERIMENTAL API.
+class SweepService:
+    """---------------------------------------------------------------------------------------
+    Sweeps
+    ---------------------------------------------------------------------------------------
+
+    Sweeps: many ACCELERATED closed-loop runs of one base, each point varying some values
+    (a gain, the switching function, the mass scale, a disturbance, sensor noise, a seed),
+    run on the daemon's worker pool (`sweep.workers`, default every core). A sweep runs
+    on the simulation twin of its controller's rig (the rig's model, limits and safe
+    state), never on the rig itself: it does not take the rig, and a remote rig's sweep
+    simulates the rig's configured model. Results are stored in the data dir as a JSON
+    Lines file (docs/tuning.md) and survive restarts; rows are never held in memory.
+    """
+
+    @staticmethod
+    def StartSweep(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/ckcm.v1.SweepService/StartSweep',
+            ckcm_dot_v1_dot_ckcm__pb2.StartSweepRequest.SerializeToString,
+            ckcm_dot_v1_dot_ckcm__pb2.Sweep.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def PlanSweep(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/ckcm.v1.SweepService/PlanSweep',
+            ckcm_dot_v1_dot_ckcm__pb2.PlanSweepRequest.SerializeToString,
+            ckcm_dot_v1_dot_ckcm__pb2.SweepPlanFile.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def GetSweep(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/ckcm.v1.SweepService/GetSweep',
+            ckcm_dot_v1_dot_ckcm__pb2.GetSweepRequest.SerializeToString,
+            ckcm_dot_v1_dot_ckcm__pb2.Sweep.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def ListSweeps(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/ckcm.v1.SweepService/ListSweeps',
+            ckcm_dot_v1_dot_ckcm__pb2.ListSweepsRequest.SerializeToString,
+            ckcm_dot_v1_dot_ckcm__pb2.ListSweepsResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def CancelSweep(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/ckcm.v1.SweepService/CancelSweep',
+            ckcm_dot_v1_dot_ckcm__pb2.CancelSweepRequest.SerializeToString,
+            ckcm_dot_v1_dot_ckcm__pb2.Sweep.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def WatchSweep(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_stream(
+            request,
+            target,
+            '/ckcm.v1.SweepService/WatchSweep',
+            ckcm_dot_v1_dot_ckcm__pb2.WatchSweepRequest.SerializeToString,
+            ckcm_dot_v1_dot_ckcm__pb2.SweepUpdate.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def ReadSweepResults(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_stream(
+            request,
+            target,
+            '/ckcm.v1.SweepService/ReadSweepResults',
+            ckcm_dot_v1_dot_ckcm__pb2.ReadSweepResultsRequest.SerializeToString,
+            ckcm_dot_v1_dot_ckcm__pb2.SweepRowBatch.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def DownloadSweepResults(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_stream(
+            request,
+            target,
+            '/ckcm.v1.SweepService/DownloadSweepResults',
+            ckcm_dot_v1_dot_ckcm__pb2.DownloadSweepResultsRequest.SerializeToString,
+            ckcm_dot_v1_dot_ckcm__pb2.FileChunk.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)

@@ -1,0 +1,67 @@
+//! `[sweep]`: the daemon's sweep worker pool and its caps (docs/tuning.md).
+
+use serde::{Deserialize, Serialize};
+
+/// Most workers `sweep.workers` may name.
+pub const MAX_WORKERS: u32 = 1024;
+/// `sweep.max_points` by default: a million points of a 20 s run is about four months
+/// of one core, far past any study; the cap catches a mistyped range.
+pub const DEFAULT_MAX_POINTS: u64 = 1_000_000;
+/// `sweep.max_active` by default: one sweep takes every core already.
+pub const DEFAULT_MAX_ACTIVE: u32 = 1;
+
+/// `[sweep]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SweepConfig {
+    /// Worker threads of a sweep (0: every core the daemon may use).
+    pub workers: u32,
+    /// Most points one sweep may have (up to 100,000,000).
+    pub max_points: u64,
+    /// Most sweeps going at once; a StartSweep past it is RESOURCE_EXHAUSTED.
+    pub max_active: u32,
+}
+
+impl Default for SweepConfig {
+    fn default() -> Self {
+        SweepConfig {
+            workers: 0,
+            max_points: DEFAULT_MAX_POINTS,
+            max_active: DEFAULT_MAX_ACTIVE,
+        }
+    }
+}
+
+impl SweepConfig {
+    /// The workers a sweep gets when it asks for none.
+    pub fn workers(&self) -> usize {
+        if self.workers == 0 {
+            ckcm_sweep::pool::default_workers()
+        } else {
+            self.workers as usize
+        }
+    }
+
+    /// Records every rule `[sweep]` breaks.
+    pub(super) fn validate(&self, errors: &mut Vec<String>) {
+        if self.workers > MAX_WORKERS {
+            errors.push(format!(
+                "sweep.workers: must be 0 (every core) to {MAX_WORKERS}, got {}",
+                self.workers
+            ));
+        }
+        let max = ckcm_sweep::plan::MAX_POINTS;
+        if !(1..=max).contains(&self.max_points) {
+            errors.push(format!(
+                "sweep.max_points: must be 1 to {max}, got {}",
+                self.max_points
+            ));
+        }
+        if !(1..=64).contains(&self.max_active) {
+            errors.push(format!(
+                "sweep.max_active: must be 1 to 64, got {}",
+                self.max_active
+            ));
+        }
+    }
+}
