@@ -11,6 +11,7 @@ mod figures;
 mod follow;
 mod local_daemon;
 mod output;
+mod sweep_spec;
 mod units;
 
 use std::process::ExitCode;

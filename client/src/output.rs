@@ -18,7 +18,7 @@ pub enum Format {
 
 /// The proto name of an enum field's value (`RUN_STATE_ENDED`), `UNKNOWN` for a
 /// number the proto does not define.
-fn enum_name<E: TryFrom<i32>>(value: i32, as_str_name: impl Fn(&E) -> &'static str) -> String {
+pub fn enum_name<E: TryFrom<i32>>(value: i32, as_str_name: impl Fn(&E) -> &'static str) -> String {
     E::try_from(value)
         .map_or("UNKNOWN", |e| as_str_name(&e))
         .to_owned()

@@ -1,11 +1,13 @@
 //! Offline reproduction of the paper's Tables 3-5: the five laws with Table 2's gains on
-//! the simulated 2-DOF CKCM, no daemon involved.
+//! the simulated 2-DOF CKCM, no daemon involved; the laws run side by side on every core
+//! (`--workers 1`: one after another).
 //!
 //! `cargo run --release -p ckcm-engine --example paper -- --json`
 
 use anyhow::Result;
 use ckcm_control::{Switching, SyncKind, VelocitySource};
-use ckcm_engine::reproduction::{PaperOptions, PaperTrajectory, render_tables, run_paper};
+use ckcm_engine::pool::default_workers;
+use ckcm_engine::reproduction::{PaperOptions, PaperTrajectory, render_tables, run_paper_on};
 use clap::Parser;
 
 /// Runs LINEAR, TDE-LINEAR, Syn-TDE-LINEAR, Syn-TDE-SMC and Syn-TDE-NFTSMC on (52) and
@@ -37,6 +39,9 @@ struct Args {
     /// Switching function of the sliding-mode laws: `sign`, `sat:PHI` or `tanh:PHI`.
     #[arg(long, default_value = "sign")]
     switching: Switching,
+    /// Worker threads, one law each (default: every core).
+    #[arg(long)]
+    workers: Option<usize>,
 }
 
 fn main() -> Result<()> {
@@ -50,7 +55,7 @@ fn main() -> Result<()> {
         velocity: args.velocity,
         switching: args.switching,
     };
-    let report = run_paper(&options)?;
+    let report = run_paper_on(&options, args.workers.unwrap_or_else(default_workers))?;
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {

@@ -3,10 +3,12 @@
 //! reference, never reads a clock and never allocates, blocks or logs per tick; pacing
 //! (real time or accelerated) is the caller's. The crate depends on the laws and the
 //! plant models only — no tokio, no tonic — so Cargo itself keeps async out of the loop.
-//! It also holds the offline reproduction of the paper's Tables 3-5.
+//! It also holds the offline reproduction of the paper's Tables 3-5, and the worker pool
+//! that runs many engines on every core (sweeps, the reproduction's five laws).
 
 pub mod json_float;
 mod metrics;
+pub mod pool;
 mod reference;
 pub mod reproduction;
 mod safety;

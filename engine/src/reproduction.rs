@@ -162,11 +162,37 @@ pub fn run_scheme(
     }
 }
 
-/// Runs all five laws.
+/// Runs all five laws, on every core ([`crate::pool`]).
 pub fn run_paper(options: &PaperOptions) -> Result<PaperReport, ReproductionError> {
+    run_paper_on(options, crate::pool::default_workers())
+}
+
+/// Runs all five laws on `workers` threads; the report is the same whatever their
+/// number (each law is one engine, alone on its thread).
+pub fn run_paper_on(
+    options: &PaperOptions,
+    workers: usize,
+) -> Result<PaperReport, ReproductionError> {
     let mut schemes = Vec::with_capacity(LawKind::ALL.len());
-    for kind in LawKind::ALL {
-        schemes.push(SchemeReport::new(kind, run_scheme(kind, options)?));
+    let mut first_error = None;
+    crate::pool::run_ordered(
+        0..LawKind::ALL.len() as u64,
+        workers,
+        LawKind::ALL.len(),
+        &std::sync::atomic::AtomicBool::new(false),
+        |i| {
+            let kind = LawKind::ALL[i as usize];
+            Some(run_scheme(kind, options).map(|m| SchemeReport::new(kind, m)))
+        },
+        |_, result| match result {
+            Ok(report) => schemes.push(report),
+            Err(e) => {
+                first_error.get_or_insert(e);
+            }
+        },
+    );
+    if let Some(e) = first_error {
+        return Err(e);
     }
     Ok(PaperReport {
         duration_s: options.duration_s,

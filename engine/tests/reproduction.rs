@@ -256,3 +256,28 @@ fn json_has_exactly_the_documented_keys() {
     assert_eq!(value["schemes"][4]["scheme"], "syn-tde-nftsmc");
     assert_eq!(value["schemes"][4]["aaee_n"].as_array().unwrap().len(), 2);
 }
+
+#[test]
+fn the_five_laws_on_the_pool_report_what_they_report_one_after_another() {
+    let options = PaperOptions {
+        duration_s: 2.0,
+        ..PaperOptions::default()
+    };
+    let alone = ckcm_engine::reproduction::run_paper_on(&options, 1).unwrap();
+    let pooled = ckcm_engine::reproduction::run_paper_on(&options, 3).unwrap();
+    assert_eq!(
+        alone
+            .schemes
+            .iter()
+            .map(|s| s.scheme.as_str())
+            .collect::<Vec<_>>(),
+        [
+            "linear",
+            "tde-linear",
+            "syn-tde-linear",
+            "syn-tde-smc",
+            "syn-tde-nftsmc"
+        ]
+    );
+    assert_eq!(alone, pooled);
+}

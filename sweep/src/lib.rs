@@ -9,11 +9,12 @@
 pub mod axis;
 pub mod plan;
 pub mod point;
-pub mod pool;
 pub mod results;
 pub mod row;
 pub mod setup;
 pub mod target;
+
+pub use ckcm_engine::pool;
 
 pub use axis::{Axis, AxisValues, Value};
 pub use plan::{Combine, PlanError, Point, SweepPlan};

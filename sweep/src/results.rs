@@ -13,8 +13,8 @@ use std::sync::atomic::AtomicBool;
 use serde::{Deserialize, Serialize};
 
 use crate::plan::CheckedPlan;
-use crate::pool::run_ordered;
 use crate::row::Row;
+use ckcm_engine::pool::run_ordered;
 
 /// The format name in every header.
 pub const FORMAT: &str = "ckcm-sweep-results";

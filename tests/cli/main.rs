@@ -11,6 +11,7 @@ mod commands;
 mod figures;
 mod replay;
 mod runs;
+mod sweep;
 
 fn ctl(url: &str, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_ckcmctl"))

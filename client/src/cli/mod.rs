@@ -119,6 +119,9 @@ pub enum Command {
     /// Rig leases: acquire, retain, release, or hold one while a command runs.
     #[command(subcommand)]
     Lease(LeaseCommand),
+    /// Sweeps: many ACCELERATED runs of one base on the simulation twin (docs/tuning.md).
+    #[command(subcommand)]
+    Sweep(Box<SweepCommand>),
     /// Shell completions.
     Completions {
         /// bash, zsh, fish, elvish or powershell.
@@ -342,6 +345,87 @@ pub struct PaperArgs {
     /// Also write Figures 5-9 (SVG and PNG) into this directory.
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+/// The spec file of a sweep and the trajectory of its points.
+#[derive(clap::Args, Debug)]
+pub struct SweepSpecArgs {
+    /// The spec file: TOML (JSON if it ends in .json), docs/tuning.md.
+    pub spec: PathBuf,
+    #[command(flatten)]
+    pub trajectory: TrajectoryArgs,
+}
+
+/// `ckcmctl sweep …`.
+#[derive(Subcommand, Debug)]
+pub enum SweepCommand {
+    /// Starts a sweep from a spec file.
+    Start {
+        #[command(flatten)]
+        spec: SweepSpecArgs,
+        /// Worker threads (0: the daemon's sweep.workers).
+        #[arg(long, default_value_t = 0)]
+        workers: u32,
+        /// Follow it to its end (as `sweep watch`).
+        #[arg(long)]
+        follow: bool,
+    },
+    /// Writes the plan `ckcm-sweep` runs (a Kubernetes Indexed Job's shards), resolved by
+    /// the daemon as a sweep would be; with no --server and none answering, by a private
+    /// ckcmd.
+    Plan {
+        #[command(flatten)]
+        spec: SweepSpecArgs,
+        /// How many shards.
+        #[arg(long, default_value_t = 1)]
+        shards: u64,
+        /// The plan file to write (refused if it exists).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Joins the shard files `ckcm-sweep` wrote (shard-0.jsonl …) into one results file,
+    /// byte for byte the file of the whole plan on one machine. No daemon.
+    Reduce {
+        /// The shards' directory.
+        dir: PathBuf,
+        /// The plan they ran.
+        #[arg(long)]
+        plan: PathBuf,
+        /// The results file to write (refused if it exists).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Every sweep, newest first.
+    List,
+    /// One sweep.
+    Get {
+        /// Sweep id.
+        sweep: String,
+    },
+    /// Cancels a sweep (its rows done are kept).
+    Cancel {
+        /// Sweep id.
+        sweep: String,
+    },
+    /// Follows a sweep to its end (JSON: one row a line).
+    Watch {
+        /// Sweep id.
+        sweep: String,
+        /// The first row wanted.
+        #[arg(long, default_value_t = 0)]
+        from: u64,
+    },
+    /// Writes a sweep's rows as CSV (to stdout or --out), or its stored JSON Lines file.
+    Export {
+        /// Sweep id.
+        sweep: String,
+        /// `csv` (a line per point) or `jsonl` (the stored results file; needs --out).
+        #[arg(long, value_enum, default_value_t = ExportFormat::Csv)]
+        format: ExportFormat,
+        /// Output file.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 /// `ckcmctl estop`.

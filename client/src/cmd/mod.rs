@@ -12,6 +12,7 @@ pub mod rigs;
 pub mod runs;
 pub mod safety;
 pub mod session;
+pub mod sweep;
 
 use clap::CommandFactory;
 
@@ -37,6 +38,30 @@ pub async fn run(cli: Cli, server_named: bool) -> Result<(), Failure> {
         // `paper` connects by itself: it may start a private daemon.
         Command::Paper(args) => {
             paper::paper(&cli.connection, cli.timeout, server_named, &args, json).await
+        }
+        // `sweep reduce` joins local files: no daemon needed.
+        Command::Sweep(c) if matches!(*c, crate::cli::SweepCommand::Reduce { .. }) => {
+            let crate::cli::SweepCommand::Reduce { dir, plan, out } = *c else {
+                unreachable!("matched above")
+            };
+            sweep::reduce(&plan, &dir, &out, json)
+        }
+        // `sweep plan` may start a private daemon, as `paper` does.
+        Command::Sweep(c) if matches!(*c, crate::cli::SweepCommand::Plan { .. }) => {
+            let (channel, local) =
+                paper::connect_or_local(&cli.connection, cli.timeout, server_named).await?;
+            let session = Session {
+                channel,
+                server: cli.connection.server,
+                timeout_s: cli.timeout,
+                lease: cli.lease,
+                json,
+            };
+            let outcome = sweep::sweep(&session, &c).await;
+            if let Some(local) = local {
+                local.stop().await;
+            }
+            outcome
         }
         // `replay --file` reads a local file: no daemon needed.
         Command::Replay(args) if args.file.is_some() => replay::replay(None, &args, json).await,
@@ -66,6 +91,7 @@ async fn dispatch(session: &Session, command: Command) -> Result<(), Failure> {
         Command::Estop(a) => safety::estop(session, &a).await,
         Command::Reset(a) => safety::reset(session, &a).await,
         Command::Lease(c) => safety::lease(session, &c).await,
+        Command::Sweep(c) => sweep::sweep(session, &c).await,
         Command::Paper(_) | Command::Completions { .. } => {
             unreachable!("`run` handles the commands that need no session")
         }

@@ -66,8 +66,23 @@ pub async fn paper(
     json: bool,
 ) -> Result<(), Failure> {
     let options = Options::from_args(p)?;
-    let (ch, local) = match connect_to(flags, &flags.server, timeout_s).await {
-        Ok(ch) => (ch, None),
+    let (ch, local) = connect_or_local(flags, timeout_s, server_named).await?;
+    let outcome = compare(&ch, p, &options, json || p.json).await;
+    if let Some(local) = local {
+        local.stop().await;
+    }
+    outcome
+}
+
+/// A channel to --server, or, when none was named and the default does not answer, to
+/// a private ckcmd started for the command (stop it after).
+pub async fn connect_or_local(
+    flags: &ConnectionArgs,
+    timeout_s: f64,
+    server_named: bool,
+) -> Result<(Ch, Option<LocalDaemon>), Failure> {
+    match connect_to(flags, &flags.server, timeout_s).await {
+        Ok(ch) => Ok((ch, None)),
         Err(ConnectError::Unreachable(_)) if !server_named => {
             let local = LocalDaemon::start()
                 .await
@@ -76,15 +91,10 @@ pub async fn paper(
                 "no daemon at {}; started a private ckcmd at {} for this command",
                 flags.server, local.url
             );
-            (connect_to(flags, &local.url, timeout_s).await?, Some(local))
+            Ok((connect_to(flags, &local.url, timeout_s).await?, Some(local)))
         }
-        Err(e) => return Err(e.into()),
-    };
-    let outcome = compare(&ch, p, &options, json || p.json).await;
-    if let Some(local) = local {
-        local.stop().await;
+        Err(e) => Err(e.into()),
     }
-    outcome
 }
 
 /// Runs the comparison on `ch` and prints it (and draws it with --out).

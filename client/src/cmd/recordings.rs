@@ -101,12 +101,26 @@ pub(crate) async fn download_to(s: &Session, run: &str, out: &Path) -> Result<u6
             out.display()
         )));
     }
-    let mut stream = RecordingServiceClient::new(s.channel.clone())
+    let stream = RecordingServiceClient::new(s.channel.clone())
         .download_recording(pb::DownloadRecordingRequest {
             run_id: run.to_owned(),
         })
         .await?
         .into_inner();
+    save_file(stream, out).await
+}
+
+/// Writes a file the daemon streams to `out` (see [`download_to`]).
+pub(crate) async fn save_file(
+    mut stream: tonic::Streaming<pb::FileChunk>,
+    out: &Path,
+) -> Result<u64, Failure> {
+    if out.exists() {
+        return Err(Failure::Other(format!(
+            "--out {}: exists; choose a new file name",
+            out.display()
+        )));
+    }
     let part = out.with_extension("part");
     let io = |e: std::io::Error| Failure::Other(format!("--out {}: {e}", part.display()));
     let mut file = std::fs::OpenOptions::new()

@@ -1,7 +1,8 @@
-//! The worker pool of a sweep: `workers` OS threads take point indices in order, run
-//! them, and the calling thread hands each result to its sink in index order. A worker
-//! runs ahead of the sink by at most `window` points, so the results waiting for an
-//! earlier, slower point are bounded (`window` of them), whatever the sweep's size.
+//! The worker pool of sweeps and of the offline comparison: `workers` OS threads take
+//! indices in order, run them, and the calling thread hands each result to its sink in
+//! index order. A worker runs ahead of the sink by at most `window` points, so the
+//! results waiting for an earlier, slower point are bounded (`window` of them), whatever
+//! the sweep's size.
 
 use std::collections::BTreeMap;
 use std::ops::Range;

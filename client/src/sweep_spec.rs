@@ -1,0 +1,250 @@
+//! The sweep spec file of `ckcmctl sweep start|plan SPEC`: TOML (or JSON when the file
+//! ends in `.json`) naming the base (a controller id, or a law's Table 2 preset on a
+//! rig), the run length, the simulation options, the axes and how they combine; read
+//! strictly (an unknown key is an error naming it) into the `SweepSpec` message. The
+//! trajectory comes from the command's flags. docs/tuning.md has the format.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use ckcm_proto::v1 as pb;
+use serde::Deserialize;
+
+/// The spec file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpecFile {
+    /// The base controller's id; or `law` (and `rig`, `switching`) for a preset.
+    pub controller: Option<String>,
+    /// A law whose Table 2 preset is the base (a controller made for the sweep).
+    pub law: Option<String>,
+    /// The rig of `law`'s preset.
+    #[serde(default = "sim0")]
+    pub rig: String,
+    /// `law`'s switching function (sliding-mode laws): sign, sat:PHI, tanh:PHI.
+    pub switching: Option<String>,
+    /// Each point's run length, s.
+    pub duration_s: f64,
+    /// `product` (default) or `zip`.
+    #[serde(default)]
+    pub combine: Option<String>,
+    /// The base's simulation options (the StartRun ones).
+    #[serde(default)]
+    pub simulation: Simulation,
+    /// The axes.
+    #[serde(default)]
+    pub axes: Vec<AxisFile>,
+    /// The points one by one (one value per axis).
+    #[serde(default)]
+    pub points: Vec<Vec<ValueFile>>,
+}
+
+fn sim0() -> String {
+    "sim0".into()
+}
+
+/// The base's simulation options.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Simulation {
+    mass_scale: Option<f64>,
+    step_force_n: Option<Vec<f64>>,
+    step_start_s: Option<f64>,
+    sine_amplitude_n: Option<Vec<f64>>,
+    sine_frequency_hz: Option<f64>,
+    sine_phase_rad: Option<f64>,
+    noise_std_n: Option<Vec<f64>>,
+    position_resolution_m: Option<f64>,
+    position_noise_std_m: Option<f64>,
+    velocity_noise_std_m_s: Option<f64>,
+    seed: Option<u64>,
+    substeps: Option<u32>,
+}
+
+/// A value: a number or a word.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(untagged)]
+pub enum ValueFile {
+    /// A number.
+    Number(f64),
+    /// A word.
+    Text(String),
+}
+
+/// A range: `first`, `last`, `count`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RangeFile {
+    first: f64,
+    last: f64,
+    count: u64,
+}
+
+/// Integers: `first`, `last`, `step`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegersFile {
+    first: i64,
+    last: i64,
+    #[serde(default)]
+    step: i64,
+}
+
+/// Random samples: `low`, `high`, `count`, `seed`, `log`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomFile {
+    low: f64,
+    high: f64,
+    count: u64,
+    seed: u64,
+    #[serde(default)]
+    log: bool,
+}
+
+/// One axis: its target and one of `list`, `linear`, `log`, `integers`, `random`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AxisFile {
+    target: String,
+    list: Option<Vec<ValueFile>>,
+    linear: Option<RangeFile>,
+    log: Option<RangeFile>,
+    integers: Option<IntegersFile>,
+    random: Option<RandomFile>,
+}
+
+/// Reads `path` (TOML, or JSON for `.json`).
+pub fn read(path: &Path) -> Result<SpecFile, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let parsed = if path.extension().is_some_and(|e| e == "json") {
+        serde_json::from_str(&text).map_err(|e| e.to_string())
+    } else {
+        toml::from_str(&text).map_err(|e| e.to_string())
+    };
+    parsed.map_err(|e| format!("{}: {e}", path.display()))
+}
+
+fn value(v: &ValueFile) -> pb::SweepValue {
+    pb::SweepValue {
+        value: Some(match v {
+            ValueFile::Number(x) => pb::sweep_value::Value::Number(*x),
+            ValueFile::Text(t) => pb::sweep_value::Value::Text(t.clone()),
+        }),
+    }
+}
+
+impl AxisFile {
+    fn to_proto(&self, i: usize) -> Result<pb::SweepAxis, String> {
+        use pb::sweep_axis::Values;
+        let mut given: BTreeMap<&str, Values> = BTreeMap::new();
+        if let Some(l) = &self.list {
+            given.insert(
+                "list",
+                Values::List(pb::SweepValueList {
+                    values: l.iter().map(value).collect(),
+                }),
+            );
+        }
+        let range = |r: &RangeFile| pb::SweepRange {
+            first: r.first,
+            last: r.last,
+            count: r.count,
+        };
+        if let Some(r) = &self.linear {
+            given.insert("linear", Values::Linear(range(r)));
+        }
+        if let Some(r) = &self.log {
+            given.insert("log", Values::Log(range(r)));
+        }
+        if let Some(r) = &self.integers {
+            given.insert(
+                "integers",
+                Values::Integers(pb::SweepIntegers {
+                    first: r.first,
+                    last: r.last,
+                    step: r.step,
+                }),
+            );
+        }
+        if let Some(r) = &self.random {
+            given.insert(
+                "random",
+                Values::Random(pb::SweepRandom {
+                    low: r.low,
+                    high: r.high,
+                    count: r.count,
+                    seed: r.seed,
+                    log: r.log,
+                }),
+            );
+        }
+        if given.len() > 1 {
+            let names: Vec<&str> = given.keys().copied().collect();
+            return Err(format!(
+                "axes[{i}]: give one of list, linear, log, integers, random; got {}",
+                names.join(", ")
+            ));
+        }
+        Ok(pb::SweepAxis {
+            target: self.target.clone(),
+            values: given.into_values().next(),
+        })
+    }
+}
+
+impl SpecFile {
+    /// The spec message, with `controller_id` the base controller (`controller`, or the
+    /// preset the caller made for `law`).
+    pub fn to_proto(
+        &self,
+        controller_id: &str,
+        trajectory: pb::Trajectory,
+    ) -> Result<pb::SweepSpec, String> {
+        let combine = match self.combine.as_deref() {
+            None | Some("product") => pb::SweepCombine::Product,
+            Some("zip") => pb::SweepCombine::Zip,
+            Some(other) => {
+                return Err(format!(
+                    "combine: expected `product` or `zip`, got `{other}`"
+                ));
+            }
+        };
+        let s = &self.simulation;
+        let simulation = pb::SimulationOptions {
+            mass_scale: s.mass_scale.unwrap_or(0.0),
+            step_force_n: s.step_force_n.clone().unwrap_or_default(),
+            step_start_s: s.step_start_s.unwrap_or(0.0),
+            sine_amplitude_n: s.sine_amplitude_n.clone().unwrap_or_default(),
+            sine_frequency_hz: s.sine_frequency_hz.unwrap_or(0.0),
+            sine_phase_rad: s.sine_phase_rad.unwrap_or(0.0),
+            noise_std_n: s.noise_std_n.clone().unwrap_or_default(),
+            position_resolution_m: s.position_resolution_m.unwrap_or(0.0),
+            position_noise_std_m: s.position_noise_std_m.unwrap_or(0.0),
+            velocity_noise_std_m_s: s.velocity_noise_std_m_s.unwrap_or(0.0),
+            seed: s.seed.unwrap_or(0),
+            substeps: s.substeps.unwrap_or(0),
+            sensor_failure_at_s: None,
+        };
+        Ok(pb::SweepSpec {
+            controller_id: controller_id.to_owned(),
+            trajectory: Some(trajectory),
+            duration_s: self.duration_s,
+            simulation: Some(simulation),
+            axes: self
+                .axes
+                .iter()
+                .enumerate()
+                .map(|(i, a)| a.to_proto(i))
+                .collect::<Result<_, _>>()?,
+            combine: combine.into(),
+            points: self
+                .points
+                .iter()
+                .map(|p| pb::SweepPoint {
+                    values: p.iter().map(value).collect(),
+                })
+                .collect(),
+        })
+    }
+}
