@@ -149,7 +149,9 @@ def pod_spec_api(rules: Rules, spec: dict[str, Any], at: str, in_job: bool) -> N
     policies = ("OnFailure", "Never") if in_job else ("Always", "OnFailure", "Never")
     rules.one_of(f"{at}.restartPolicy", spec.get("restartPolicy"), policies)
     seccomp = ("RuntimeDefault", "Localhost", "Unconfined")
-    rules.one_of(f"{at}.securityContext.seccompProfile.type", dig(spec, "securityContext", "seccompProfile", "type"), seccomp)
+    rules.one_of(
+        f"{at}.securityContext.seccompProfile.type", dig(spec, "securityContext", "seccompProfile", "type"), seccomp
+    )
     volumes = {v.get("name") for v in spec.get("volumes") or []}
     names = [c.get("name") for _, c in containers(spec)]
     for i, c in containers(spec):
@@ -157,10 +159,14 @@ def pod_spec_api(rules: Rules, spec: dict[str, Any], at: str, in_job: bool) -> N
         if names.count(c.get("name")) > 1:
             rules.fail(f"{here}.name", f"must be unique among the containers, {c.get('name')!r} is not")
         rules.one_of(f"{here}.imagePullPolicy", c.get("imagePullPolicy"), ("Always", "IfNotPresent", "Never"))
-        rules.one_of(f"{here}.securityContext.seccompProfile.type", dig(c, "securityContext", "seccompProfile", "type"), seccomp)
+        rules.one_of(
+            f"{here}.securityContext.seccompProfile.type", dig(c, "securityContext", "seccompProfile", "type"), seccomp
+        )
         for j, mount in enumerate(c.get("volumeMounts") or []):
             if mount.get("name") not in volumes:
-                rules.fail(f"{here}.volumeMounts[{j}].name", f"must name a volume of the pod, {mount.get('name')!r} is none")
+                rules.fail(
+                    f"{here}.volumeMounts[{j}].name", f"must name a volume of the pod, {mount.get('name')!r} is none"
+                )
         resources = c.get("resources") or {}
         for kind in ("requests", "limits"):
             for resource, value in (resources.get(kind) or {}).items():
@@ -174,7 +180,9 @@ def pod_spec_api(rules: Rules, spec: dict[str, Any], at: str, in_job: bool) -> N
         for j, env in enumerate(c.get("env") or []):
             ref = dig(env, "valueFrom", "resourceFieldRef")
             if ref is not None:
-                allowed = tuple(f"{k}.{r}" for k in ("requests", "limits") for r in ("cpu", "memory", "ephemeral-storage"))
+                allowed = tuple(
+                    f"{k}.{r}" for k in ("requests", "limits") for r in ("cpu", "memory", "ephemeral-storage")
+                )
                 rules.one_of(f"{here}.env[{j}].valueFrom.resourceFieldRef.resource", ref.get("resource"), allowed)
                 if ref.get("containerName") not in (None, c.get("name")) and ref.get("containerName") not in names:
                     rules.fail(f"{here}.env[{j}].valueFrom.resourceFieldRef.containerName", "must name a container")
@@ -220,7 +228,10 @@ def job_api(rules: Rules, spec: dict[str, Any]) -> None:
             if codes is not None:
                 rules.one_of(f"{here}.onExitCodes.operator", codes.get("operator"), ("In", "NotIn"))
                 if codes.get("containerName") not in (None, *names):
-                    rules.fail(f"{here}.onExitCodes.containerName", f"must name a container, {codes.get('containerName')!r} is none")
+                    rules.fail(
+                        f"{here}.onExitCodes.containerName",
+                        f"must name a container, {codes.get('containerName')!r} is none",
+                    )
                 if codes.get("operator") == "In" and 0 in (codes.get("values") or []):
                     rules.fail(f"{here}.onExitCodes.values", "must not contain 0 with the operator In")
     pod_spec_api(rules, pod, "spec.template.spec", in_job=True)
@@ -254,14 +265,13 @@ def hardened(rules: Rules, pod: dict[str, Any], at: str) -> None:
     for i, c in containers(pod):
         here = f"{at}.containers[{i}].securityContext"
         context = c.get("securityContext") or {}
-
-        def effective(key: str) -> Any:
-            return context.get(key, pod_context.get(key))
-
-        if effective("runAsNonRoot") is not True:
+        # The container's setting wins over the pod's.
+        non_root = context.get("runAsNonRoot", pod_context.get("runAsNonRoot"))
+        user = context.get("runAsUser", pod_context.get("runAsUser"))
+        if non_root is not True:
             rules.fail(f"{here}.runAsNonRoot", "must be true")
-        if effective("runAsUser") != SWEEP_USER:
-            rules.fail(f"{here}.runAsUser", f"must be {SWEEP_USER}, the image's user ckcm, got {effective('runAsUser')!r}")
+        if user != SWEEP_USER:
+            rules.fail(f"{here}.runAsUser", f"must be {SWEEP_USER}, the image's user ckcm, got {user!r}")
         if context.get("readOnlyRootFilesystem") is not True:
             rules.fail(f"{here}.readOnlyRootFilesystem", "must be true")
         if context.get("allowPrivilegeEscalation") is not False:
@@ -315,7 +325,9 @@ def sweep_job(rules: Rules, spec: dict[str, Any], claims: dict[str, Doc]) -> Non
         for arg in args:
             for ref in re.findall(r"\$\(([A-Za-z_][A-Za-z0-9_]*)\)", arg):
                 if ref not in env:
-                    rules.fail(f"{here}.args", f"$({ref}) names no env of the container (it would reach ckcm-sweep as text)")
+                    rules.fail(
+                        f"{here}.args", f"$({ref}) names no env of the container (it would reach ckcm-sweep as text)"
+                    )
         workers = option(args, "--workers")
         cpu = quantity(dig(c, "resources", "requests", "cpu"))
         if cpu is None or cpu != int(cpu) or cpu < 1:
@@ -324,11 +336,16 @@ def sweep_job(rules: Rules, spec: dict[str, Any], claims: dict[str, Doc]) -> Non
         if reference:
             ref = dig(env.get(reference.group(1)) or {}, "valueFrom", "resourceFieldRef") or {}
             if ref.get("resource") != "requests.cpu" or str(ref.get("divisor", "1")) != "1":
-                rules.fail(f"{here}.env", f"{reference.group(1)} (--workers) must be the resourceFieldRef requests.cpu, divisor 1")
+                rules.fail(
+                    f"{here}.env",
+                    f"{reference.group(1)} (--workers) must be the resourceFieldRef requests.cpu, divisor 1",
+                )
         elif workers is None or cpu is None or quantity(workers) != cpu:
             rules.fail(f"{here}.args", f"--workers must be the CPU request ({cpu}), got {workers!r}")
         plan = option(args, "--plan")
-        mounts = [m for m in c.get("volumeMounts") or [] if plan and plan.startswith(m.get("mountPath", "").rstrip("/") + "/")]
+        mounts = [
+            m for m in c.get("volumeMounts") or [] if plan and plan.startswith(m.get("mountPath", "").rstrip("/") + "/")
+        ]
         if not mounts:
             rules.fail(f"{here}.args", f"--plan {plan!r} must be on a mounted volume")
             continue
@@ -338,7 +355,9 @@ def sweep_job(rules: Rules, spec: dict[str, Any], claims: dict[str, Doc]) -> Non
         elif claim not in claims:
             rules.fail(f"{here}.volumeMounts", f"the claim {claim!r} is defined in none of the files")
         elif "ReadWriteMany" not in (dig(claims[claim].body, "spec", "accessModes") or []):
-            rules.fail(f"{here}.volumeMounts", f"the claim {claim!r} must be ReadWriteMany (pods on several nodes write)")
+            rules.fail(
+                f"{here}.volumeMounts", f"the claim {claim!r} must be ReadWriteMany (pods on several nodes write)"
+            )
 
 
 def sweep_problems(doc: Doc, claims: dict[str, Doc]) -> list[Problem]:
@@ -361,9 +380,7 @@ def dig(value: Any, *keys: str) -> Any:
 
 def check(paths: list[pathlib.Path], versions: tuple[str, ...] = VERSIONS) -> list[Problem]:
     docs = load(paths)
-    claims = {
-        dig(d.body, "metadata", "name"): d for d in docs if d.body.get("kind") == "PersistentVolumeClaim"
-    }
+    claims = {dig(d.body, "metadata", "name"): d for d in docs if d.body.get("kind") == "PersistentVolumeClaim"}
     problems: list[Problem] = []
     for doc in docs:
         for version in versions:
@@ -393,7 +410,12 @@ def claim(docs: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
 # (what is broken, how, the field the check must name, the layer that must find it)
 MUTATIONS: list[tuple[str, Callable[[dict[str, list[dict[str, Any]]]], None], str, str]] = [
     ("completionMode misspelt", lambda d: job(d)["spec"].update(completionMode="Indexd"), "spec.completionMode", "api"),
-    ("a string where an integer goes", lambda d: job(d)["spec"].update(completions="four"), "spec.completions", "schema"),
+    (
+        "a string where an integer goes",
+        lambda d: job(d)["spec"].update(completions="four"),
+        "spec.completions",
+        "schema",
+    ),
     ("an unknown field", lambda d: job(d)["spec"].update(backofLimitPerIndex=2), "spec", "schema"),
     (
         "a boolean as a string",
@@ -425,7 +447,12 @@ MUTATIONS: list[tuple[str, Callable[[dict[str, list[dict[str, Any]]]], None], st
         "spec.template.spec.containers[0].volumeMounts[0].name",
         "api",
     ),
-    ("an access mode misspelt", lambda d: claim(d)["spec"].update(accessModes=["ReadWriteMny"]), "spec.accessModes[0]", "api"),
+    (
+        "an access mode misspelt",
+        lambda d: claim(d)["spec"].update(accessModes=["ReadWriteMny"]),
+        "spec.accessModes[0]",
+        "api",
+    ),
     ("parallelism below completions", lambda d: job(d)["spec"].update(parallelism=3), "spec.parallelism", "sweep"),
     (
         "root allowed",
@@ -445,7 +472,12 @@ MUTATIONS: list[tuple[str, Callable[[dict[str, list[dict[str, Any]]]], None], st
         "spec.template.spec.containers[0].env",
         "sweep",
     ),
-    ("a volume only one node can write", lambda d: claim(d)["spec"].update(accessModes=["ReadWriteOnce"]), "spec.template.spec.containers[0].volumeMounts", "sweep"),
+    (
+        "a volume only one node can write",
+        lambda d: claim(d)["spec"].update(accessModes=["ReadWriteOnce"]),
+        "spec.template.spec.containers[0].volumeMounts",
+        "sweep",
+    ),
     ("no deadline", lambda d: job(d)["spec"].pop("activeDeadlineSeconds"), "spec.activeDeadlineSeconds", "sweep"),
 ]
 
@@ -481,7 +513,11 @@ def self_test(paths: list[pathlib.Path]) -> int:
                 print(f"ok   {what}: {hits[0].field}: {hits[0].rule} [{layer}]")
             else:
                 failures += 1
-                print(f"FAIL {what}: expected {field} [{layer}], got:", *(found or ["nothing"]), sep="\n  ")
+                print(
+                    f"FAIL {what}: expected {field} [{layer}], got:",
+                    *([str(p) for p in found] or ["nothing"]),
+                    sep="\n  ",
+                )
     passed = len(MUTATIONS) + 1 - failures
     print(f"k8s manifest self-test: {passed} passed, {failures} failed")
     return failures
@@ -505,7 +541,8 @@ def main() -> int:
         print(f"{len(problems)} problems in {len(paths)} files")
         return 1
     shown = ", ".join(f"{d.path.name}: {d.name}" for d in docs)
-    print(f"{len(docs)} documents valid (Kubernetes {' and '.join(VERSIONS)} schemas, strict; API and sweep rules): {shown}")
+    versions = " and ".join(VERSIONS)
+    print(f"{len(docs)} documents valid (Kubernetes {versions} schemas, strict; API and sweep rules): {shown}")
     return 0
 
 

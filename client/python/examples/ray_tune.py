@@ -5,6 +5,9 @@ ACCELERATED run on a simulated rig of one of several ckcmd replicas, driven thro
     python ray_tune.py --spawn 2 --ckcmd-binary target/release/ckcmd --law linear \
         --samples 64 --duration 2 --workers 2 --out tuned.json
 
+The replicas are the daemons named by --ckcmd, then the --spawn ones, which this script
+starts on ephemeral ports and stops at the end.
+
 The objective of a run that completed is
 
     mean_j AATE_j (mm) + chattering_weight * mean_j chattering_j (N)
@@ -275,9 +278,7 @@ class Replica:
         args = [binary, "--listen", "127.0.0.1:0", "--data-dir", str(data_dir), "--exit-on-stdin-eof"]
         self.log_path = log_path
         with open(log_path, "wb") as log:
-            self.process = subprocess.Popen(
-                args, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log, env=env
-            )
+            self.process = subprocess.Popen(args, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log, env=env)
         try:
             self.url = "http://" + self._readiness(time.monotonic() + START_DEADLINE_S)
             self._wait_serving()
@@ -422,26 +423,34 @@ def tune_gains(args: argparse.Namespace, urls: Sequence[str], scratch: pathlib.P
         logging_level=logging.ERROR,
         log_to_driver=False,
     )
+    ray_start_s = time.monotonic() - started
     try:
         pool = define_pool().remote(slots)
         tuner = tune.Tuner(
             tune.with_parameters(trial, pool=pool, settings=settings),
             param_space=param_space(law, args.switching),
-            tune_config=tune.TuneConfig(search_alg=search, num_samples=args.samples, max_concurrent_trials=args.workers),
+            tune_config=tune.TuneConfig(
+                search_alg=search, num_samples=args.samples, max_concurrent_trials=args.workers, reuse_actors=True
+            ),
             run_config=tune.RunConfig(name="ckcm", storage_path=str(scratch / "tune"), verbose=0),
         )
+        fit_started = time.monotonic()
         grid = tuner.fit()
+        fit_s = time.monotonic() - fit_started
     finally:
         ray.shutdown()
     wall_s = time.monotonic() - started
-    trials, errors = [], []
+    trials: list[dict[str, Any]] = []
+    errors: list[dict[str, Any]] = []
     # The grid keeps Tune's trial order, which is the order the searcher proposed them.
-    for index, result in enumerate(grid):
+    for index in range(len(grid)):
+        result = grid[index]
         if result.error is not None:
             errors.append({"index": index, "params": result.config, "error": str(result.error)})
             continue
-        keep = {k: result.metrics[k] for k in TRIAL_KEYS}
-        trials.append({"index": index, "trial_id": result.metrics["trial_id"], "params": result.config, **keep})
+        metrics = result.metrics or {}
+        keep = {k: metrics[k] for k in TRIAL_KEYS}
+        trials.append({"index": index, "trial_id": metrics["trial_id"], "params": result.config, **keep})
     best = min(trials, key=lambda t: t["objective"]) if trials else None
     runs_per_replica = {url: sum(t["replica"] == url for t in trials) for url in urls}
     return {
@@ -452,7 +461,10 @@ def tune_gains(args: argparse.Namespace, urls: Sequence[str], scratch: pathlib.P
         "workers": args.workers,
         "replicas": list(urls),
         "runs_per_replica": runs_per_replica,
+        # ray.init to ray.shutdown; of it, Ray's start and the search itself.
         "wall_s": wall_s,
+        "ray_start_s": ray_start_s,
+        "fit_s": fit_s,
         "best": best,
         "trials": trials,
         "errors": errors,
@@ -477,14 +489,21 @@ TRIAL_KEYS = (
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawTextHelpFormatter)
-    where = parser.add_mutually_exclusive_group(required=True)
-    where.add_argument("--ckcmd", action="append", metavar="URL", help="a replica, http://HOST:PORT (repeatable)")
-    where.add_argument("--spawn", type=int, metavar="N", help="start N local ckcmd replicas on ephemeral ports")
+    parser = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawTextHelpFormatter
+    )
+    parser.add_argument(
+        "--ckcmd", action="append", default=[], metavar="URL", help="a replica, http://HOST:PORT (repeatable)"
+    )
+    parser.add_argument(
+        "--spawn", type=int, metavar="N", help="start N local ckcmd replicas on ephemeral ports as well"
+    )
     parser.add_argument("--ckcmd-binary", default="ckcmd", help="the ckcmd that --spawn starts (default: on PATH)")
     parser.add_argument("--token", default=os.environ.get("CKCM_TOKEN"), help="bearer token (default: CKCM_TOKEN)")
     parser.add_argument("--rig", help="the simulated rig of each replica to use (default: every simulated rig)")
-    parser.add_argument("--law", default="linear", help="linear, tde-linear, syn-tde-linear, syn-tde-smc, syn-tde-nftsmc")
+    parser.add_argument(
+        "--law", default="linear", help="linear, tde-linear, syn-tde-linear, syn-tde-smc, syn-tde-nftsmc"
+    )
     parser.add_argument("--switching", default="sign", choices=("sign", "sat", "tanh"), help="of the sliding-mode laws")
     parser.add_argument("--samples", type=int, default=32, help="trials (the first is Table 2's preset)")
     parser.add_argument("--duration", type=float, default=2.0, help="simulated run per trial, s")
@@ -492,15 +511,23 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--workers", type=int, default=2, help="trials going at once (Ray's CPUs)")
     parser.add_argument("--chattering-weight", type=float, default=0.1, help="mm of objective per N of chattering")
     parser.add_argument("--saturation-weight", type=float, default=10.0, help="mm of objective per saturated fraction")
-    parser.add_argument("--halt-objective", type=float, default=1000.0, help="a halted run scores this x (2 - progress)")
+    parser.add_argument(
+        "--halt-objective", type=float, default=1000.0, help="a halted run scores this x (2 - progress)"
+    )
     parser.add_argument("--out", help="write the report (every trial, the best) here as JSON")
     parser.add_argument("--data-dir", help="with --spawn: keep the replicas' data dirs here (default: removed)")
     args = parser.parse_args(argv)
+    if not args.ckcmd and not args.spawn:
+        parser.error("no replicas: give --ckcmd URL (repeatable), --spawn N, or both")
     try:
         ckcm.Law.parse(args.law)
     except ValueError as e:
         parser.error(f"--law: {e}")
-    for name, value, low in (("--samples", args.samples, 1), ("--workers", args.workers, 1), ("--spawn", args.spawn, 1)):
+    for name, value, low in (
+        ("--samples", args.samples, 1),
+        ("--workers", args.workers, 1),
+        ("--spawn", args.spawn, 1),
+    ):
         if value is not None and value < low:
             parser.error(f"{name}: must be at least {low}, got {value}")
     if not (math.isfinite(args.duration) and args.duration > 0):
@@ -512,12 +539,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
     scratch = pathlib.Path(tempfile.mkdtemp(prefix="ckcm-tune-"))
     try:
-        if args.spawn:
-            root = pathlib.Path(args.data_dir) if args.data_dir else scratch / "replicas"
-            with spawned(args.spawn, args.ckcmd_binary, root) as replicas:
-                report = tune_gains(args, [r.url for r in replicas], scratch)
-        else:
-            report = tune_gains(args, args.ckcmd, scratch)
+        root = pathlib.Path(args.data_dir) if args.data_dir else scratch / "replicas"
+        with spawned(args.spawn or 0, args.ckcmd_binary, root) as replicas:
+            report = tune_gains(args, [*args.ckcmd, *(r.url for r in replicas)], scratch)
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
     best = report["best"]
@@ -525,11 +549,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"{len(report['trials'])} trials of {report['law']} in {report['wall_s']:.1f} s on "
         f"{len(report['replicas'])} replicas ({report['workers']} workers), {len(report['errors'])} failed"
     )
+    print(f"  Ray started in {report['ray_start_s']:.1f} s, the search took {report['fit_s']:.1f} s")
     if best is not None:
         gains = next(iter(best["gains"].values()))
         shown = ", ".join(f"{k}={v[0] if isinstance(v, list) else v}" for k, v in gains.items())
         print(f"best: trial {best['index']} objective {best['objective']:.6g} ({shown})")
-        print(f"  AATE {best['aate_mm'][0]:.4g} mm, {best['aate_mm'][1]:.4g} mm; run {best['run_id']} on {best['replica']}")
+        aate = ", ".join(f"{v:.4g} mm" for v in best["aate_mm"])
+        print(f"  AATE {aate}; run {best['run_id']} on {best['replica']}")
     for error in report["errors"]:
         print(f"trial {error['index']} failed: {error['error']}", file=sys.stderr)
     if args.out:

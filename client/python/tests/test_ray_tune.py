@@ -14,7 +14,7 @@ import re
 import subprocess
 import sys
 import types
-from collections.abc import Iterator
+from typing import Any
 
 import pytest
 from google.protobuf import json_format
@@ -39,21 +39,7 @@ def example() -> types.ModuleType:
     return module
 
 
-@pytest.fixture
-def replicas(tmp_path: pathlib.Path) -> Iterator[list[Daemon]]:
-    """Two ckcmd replicas, each with its own port and data dir."""
-    started: list[Daemon] = []
-    try:
-        for name in ("a", "b"):
-            (tmp_path / name).mkdir()
-            started.append(start_daemon(tmp_path / name))
-        yield started
-    finally:
-        codes = [d.stop() for d in started]
-    assert codes == [0] * len(started), [d.log_tail() for d in started]
-
-
-def settings(example: types.ModuleType, law: str = "LINEAR", switching: str = "sign", duration_s: float = 1.0):
+def settings(example: types.ModuleType, law: str = "LINEAR", switching: str = "sign", duration_s: float = 1.0) -> Any:
     return example.Settings(
         law=law,
         switching=switching,
@@ -75,7 +61,7 @@ def expected_objective(trial: dict, weights: dict) -> float:
     return aate + weights["chattering_weight"] * chattering + weights["saturation_weight"] * trial["saturated_fraction"]
 
 
-def test_the_exponent_sampling_gives_every_valid_odd_pair_and_nothing_else(example) -> None:
+def test_the_exponent_sampling_gives_every_valid_odd_pair_and_nothing_else(example: types.ModuleType) -> None:
     seen = set()
     for q_index in range(1, example.MAX_Q_INDEX + 1):
         # The bins' edges, their middles, and both ends of [0, 1].
@@ -86,7 +72,9 @@ def test_the_exponent_sampling_gives_every_valid_odd_pair_and_nothing_else(examp
         assert example.nftsmc_exponent(*example.nftsmc_sample(p, q)) == (p, q)
 
 
-def test_every_law_starts_from_its_preset_and_samples_only_valid_gains(example, client: ckcm.Client) -> None:
+def test_every_law_starts_from_its_preset_and_samples_only_valid_gains(
+    example: types.ModuleType, client: ckcm.Client
+) -> None:
     rng = random.Random(7)
     for law in ckcm.Law:
         for switching in ("sign", "sat") if law in example.SLIDING else ("sign",):
@@ -116,12 +104,16 @@ def test_every_law_starts_from_its_preset_and_samples_only_valid_gains(example, 
                     point[f"q{i}_index"] = rng.randint(1, example.MAX_Q_INDEX)
                     point[f"p{i}_fraction"] = {0: 0.0, 1: 1.0}.get(n, rng.random())
                 point["phi"] = {0: example.PHI_RANGE[0], 1: example.PHI_RANGE[1]}.get(n, 0.05)
-                spec = ckcm.gains.spec(json_format.ParseDict(example.gains_of(law, point, 2, switching), ckcm.pb.LawGains()))
+                spec = ckcm.gains.spec(
+                    json_format.ParseDict(example.gains_of(law, point, 2, switching), ckcm.pb.LawGains())
+                )
                 controller = client.create_controller("sim0", spec=spec)
                 client.delete_controller(controller)
 
 
-def test_a_trial_scores_a_completed_run_and_a_halted_one(example, daemon: Daemon, client: ckcm.Client) -> None:
+def test_a_trial_scores_a_completed_run_and_a_halted_one(
+    example: types.ModuleType, daemon: Daemon, client: ckcm.Client
+) -> None:
     slot = example.Slot(daemon.url, "sim0", 2)
     weights = {"chattering_weight": 0.1, "saturation_weight": 10.0, "halt_objective": 1000.0}
     good = example.evaluate(slot, {"mbar_kg": 1.0, "kp": 1e6, "kd": 1e3}, settings(example))
@@ -145,7 +137,7 @@ def test_a_trial_scores_a_completed_run_and_a_halted_one(example, daemon: Daemon
     assert list(client.list_controllers()) == []
 
 
-def test_an_e_stop_is_not_reset_by_a_trial(example, daemon: Daemon, client: ckcm.Client) -> None:
+def test_an_e_stop_is_not_reset_by_a_trial(example: types.ModuleType, daemon: Daemon, client: ckcm.Client) -> None:
     client.estop("sim0", by="test")
     with pytest.raises(ckcm.FailedPrecondition, match="e-stopped"):
         example.evaluate(example.Slot(daemon.url, "sim0", 2), {"mbar_kg": 1.0, "kp": 1e6, "kd": 1e3}, settings(example))
@@ -153,7 +145,7 @@ def test_an_e_stop_is_not_reset_by_a_trial(example, daemon: Daemon, client: ckcm
     assert list(client.list_controllers()) == []
 
 
-def test_spawned_replicas_serve_and_stop(example, tmp_path: pathlib.Path) -> None:
+def test_spawned_replicas_serve_and_stop(example: types.ModuleType, tmp_path: pathlib.Path) -> None:
     with example.spawned(2, str(ckcmd_binary()), tmp_path) as replicas:
         urls = [r.url for r in replicas]
         assert len(set(urls)) == 2
@@ -172,17 +164,19 @@ def test_bad_arguments_are_refused_before_anything_starts() -> None:
         (["--spawn", "2", "--samples", "0"], "--samples: must be at least 1, got 0"),
         (["--spawn", "2", "--law", "pid"], "--law: Law: expected one of"),
         (["--spawn", "2", "--duration", "nan"], "--duration: must be finite and > 0"),
-        (["--samples", "4"], "one of the arguments --ckcmd --spawn is required"),
+        (["--samples", "4"], "no replicas: give --ckcmd URL (repeatable), --spawn N, or both"),
     ):
         out = subprocess.run([sys.executable, str(EXAMPLE), *args], capture_output=True, text=True, timeout=60)
         assert out.returncode == 2 and message in out.stderr, (args, out.stderr)
 
 
-def test_a_search_on_a_local_ray_with_two_workers_over_two_replicas(replicas: list[Daemon], tmp_path: pathlib.Path) -> None:
-    urls = [d.url for d in replicas]
-    out_path = tmp_path / "tuned.json"
+def test_a_search_on_a_local_ray_with_two_workers_over_two_replicas(daemon: Daemon, tmp_path: pathlib.Path) -> None:
+    # Two replicas: the test's daemon by its URL, and one the example spawns itself,
+    # whose data dir it keeps for the test to read back.
+    out_path, kept = tmp_path / "tuned.json", tmp_path / "spawned"
     args = [str(EXAMPLE), "--law", "linear", "--samples", "8", "--duration", "1", "--workers", "2", "--seed", "3"]
-    args += [a for url in urls for a in ("--ckcmd", url)] + ["--out", str(out_path)]
+    args += ["--ckcmd", daemon.url, "--spawn", "1", "--ckcmd-binary", str(ckcmd_binary()), "--data-dir", str(kept)]
+    args += ["--out", str(out_path)]
     env = {k: v for k, v in os.environ.items() if not k.startswith(("CKCM", "RAY_"))}
     out = subprocess.run([sys.executable, *args], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, f"exit {out.returncode}\n{out.stdout}\n{out.stderr}"
@@ -191,7 +185,14 @@ def test_a_search_on_a_local_ray_with_two_workers_over_two_replicas(replicas: li
     report = json.loads(text)
     assert json.loads(json.dumps(report)) == report
     assert report["law"] == "LINEAR" and report["samples"] == 8 and report["workers"] == 2
-    assert report["replicas"] == urls and report["errors"] == []
+    assert report["errors"] == []
+    assert (
+        0 < report["ray_start_s"]
+        and 0 < report["fit_s"]
+        and report["ray_start_s"] + report["fit_s"] <= report["wall_s"]
+    )
+    urls = report["replicas"]
+    assert len(urls) == 2 and urls[0] == daemon.url and urls[1] != daemon.url
     trials = report["trials"]
     assert [t["index"] for t in trials] == list(range(8))
     assert len({t["trial_id"] for t in trials}) == 8
@@ -205,34 +206,42 @@ def test_a_search_on_a_local_ray_with_two_workers_over_two_replicas(replicas: li
     assert math.isclose(float(match.group(2)), best["objective"], rel_tol=1e-5)
     assert re.search(r"^8 trials of LINEAR in \S+ s on 2 replicas \(2 workers\), 0 failed$", out.stdout, flags=re.M)
 
-    weights = report["settings"]
-    by_replica: dict[str, set[str]] = {url: set() for url in urls}
-    with ckcm.connect(urls[0]) as client:
-        preset = client.create_controller("sim0", ckcm.Law.LINEAR)
-        client.delete_controller(preset)
-    for t in trials:
-        # Each trial: its gains a valid LINEAR controller (one positive value per joint),
-        # its objective the formula over its run's metrics, its run on the replica it names.
-        gains = json_format.ParseDict(t["gains"], ckcm.pb.LawGains())
-        assert gains.WhichOneof("gains") == "linear"
-        for values in (gains.linear.mbar_kg, gains.linear.kp, gains.linear.kd):
-            assert len(values) == 2 and values[0] == values[1] and math.isfinite(values[0]) and values[0] > 0
-        assert math.isclose(t["objective"], expected_objective(t, weights), rel_tol=1e-12), t
-        assert t["end_reason"] in ("COMPLETED", "LIMIT_TRIP"), t
-        with ckcm.connect(t["replica"]) as client:
-            run = client.get_run(t["run_id"])
-            assert ckcm.EndReason(run.end_reason).name == t["end_reason"]
-            assert list(run.metrics.aate_mm) == t["aate_mm"]
-            assert run.spec.gains.linear == gains.linear
-        by_replica[t["replica"]].add(t["run_id"])
-    # The first trial is Table 2's preset, as the daemon gives it.
-    assert json_format.ParseDict(trials[0]["gains"], ckcm.pb.LawGains()).linear == preset.spec.gains.linear
+    # The spawned replica was stopped at the end; a daemon started on its data dir lists
+    # the runs it served (the run catalog survives a restart).
+    spawned = start_daemon(kept / "replica-0")
+    try:
+        served = {daemon.url: daemon.url, urls[1]: spawned.url}
+        by_replica: dict[str, set[str]] = {url: set() for url in urls}
+        with ckcm.connect(daemon.url) as client:
+            preset = client.create_controller("sim0", ckcm.Law.LINEAR)
+            client.delete_controller(preset)
+        weights = report["settings"]
+        for t in trials:
+            # Each trial: its gains a valid LINEAR controller (one positive value per
+            # joint), its objective the formula over its run's metrics, its run on the
+            # replica it names, with the gains and metrics it reports.
+            gains = json_format.ParseDict(t["gains"], ckcm.pb.LawGains())
+            assert gains.WhichOneof("gains") == "linear"
+            for values in (gains.linear.mbar_kg, gains.linear.kp, gains.linear.kd):
+                assert len(values) == 2 and values[0] == values[1] and math.isfinite(values[0]) and values[0] > 0
+            assert math.isclose(t["objective"], expected_objective(t, weights), rel_tol=1e-12), t
+            assert t["end_reason"] in ("COMPLETED", "LIMIT_TRIP"), t
+            with ckcm.connect(served[t["replica"]]) as client:
+                run = client.get_run(t["run_id"])
+                assert ckcm.EndReason(run.end_reason).name == t["end_reason"]
+                assert list(run.metrics.aate_mm) == t["aate_mm"]
+                assert run.spec.gains.linear == gains.linear
+            by_replica[t["replica"]].add(t["run_id"])
+        # The first trial is Table 2's preset, as the daemon gives it.
+        assert json_format.ParseDict(trials[0]["gains"], ckcm.pb.LawGains()).linear == preset.spec.gains.linear
 
-    for d in replicas:
-        with ckcm.connect(d.url) as client:
-            listed = {r.id for r in client.list_runs()}
-            # Every run this replica holds is a trial's, and it served at least one.
-            assert listed == by_replica[d.url] and len(listed) >= 1, (d.url, listed, by_replica)
-            assert report["runs_per_replica"][d.url] == len(listed)
-            assert list(client.list_controllers()) == []
-            assert ckcm.RigState(client.get_rig("sim0").state) is ckcm.RigState.IDLE
+        for url in urls:
+            with ckcm.connect(served[url]) as client:
+                listed = {r.id for r in client.list_runs()}
+                # Every run the replica holds is a trial's, and it served at least one.
+                assert listed == by_replica[url] and len(listed) >= 1, (url, listed, by_replica)
+                assert report["runs_per_replica"][url] == len(listed)
+                assert list(client.list_controllers()) == []
+                assert ckcm.RigState(client.get_rig("sim0").state) is ckcm.RigState.IDLE
+    finally:
+        assert spawned.stop() == 0, spawned.log_tail()
