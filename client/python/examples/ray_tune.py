@@ -37,6 +37,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass
@@ -405,10 +406,13 @@ def tune_gains(args: argparse.Namespace, urls: Sequence[str], scratch: pathlib.P
         token=args.token,
     )
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    # One sampling process; several workers only widen how many runs go at once.
-    sampler = optuna.samplers.CmaEsSampler(
-        seed=args.seed, with_margin=law is ckcm.Law.SYN_TDE_NFTSMC, warn_independent_sampling=False
-    )
+    # CMA-ES with margin keeps the integer exponent indices of NFTSMC from collapsing
+    # onto one value; Optuna flags the argument as experimental, which is no news here.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        sampler = optuna.samplers.CmaEsSampler(
+            seed=args.seed, with_margin=law is ckcm.Law.SYN_TDE_NFTSMC, warn_independent_sampling=False
+        )
     search = OptunaSearch(
         sampler=sampler,
         metric="objective",

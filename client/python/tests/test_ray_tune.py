@@ -205,6 +205,8 @@ def test_a_search_on_a_local_ray_with_two_workers_over_two_replicas(daemon: Daem
     assert match and int(match.group(1)) == best["index"], out.stdout
     assert math.isclose(float(match.group(2)), best["objective"], rel_tol=1e-5)
     assert re.search(r"^8 trials of LINEAR in \S+ s on 2 replicas \(2 workers\), 0 failed$", out.stdout, flags=re.M)
+    # Quiet: the summary, the timing, the best and its AATE, the file; no tables of Ray's.
+    assert len(out.stdout.splitlines()) == 5 and out.stdout.endswith(f"wrote {out_path}\n"), out.stdout
 
     # The spawned replica was stopped at the end; a daemon started on its data dir lists
     # the runs it served (the run catalog survives a restart).
