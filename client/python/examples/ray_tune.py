@@ -51,6 +51,7 @@ from ckcm import pb
 #: Odd denominators q = 3, 5, ..., 2 * MAX_Q_INDEX + 1 of the NFTSMC exponents.
 MAX_Q_INDEX = 10
 READY = "ckcmd listening on "
+OBJECT_STORE_BYTES = 128 * 2**20
 START_DEADLINE_S = 30.0
 
 # name -> (low, high) of a log-uniform gain, one value for every joint. The ranges span
@@ -375,7 +376,6 @@ def quiet_ray() -> None:
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
     os.environ.setdefault("TUNE_DISABLE_AUTO_CALLBACK_LOGGERS", "1")
-    os.environ.setdefault("RAY_DEDUP_LOGS", "0")
     if "RAY_AUTH_TOKEN" not in os.environ and "RAY_AUTH_TOKEN_PATH" not in os.environ:
         os.environ["RAY_AUTH_TOKEN"] = secrets.token_hex(32)
 
@@ -423,6 +423,9 @@ def tune_gains(args: argparse.Namespace, urls: Sequence[str], scratch: pathlib.P
     ray.init(
         num_cpus=args.workers,
         include_dashboard=False,
+        # The object store only carries the settings and the results: a small fixed
+        # size rather than Ray's default of 30 % of the machine's memory.
+        object_store_memory=OBJECT_STORE_BYTES,
         _temp_dir=str(scratch / "ray"),
         logging_level=logging.ERROR,
         log_to_driver=False,
