@@ -36,6 +36,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import warnings
 from collections.abc import Iterator, Sequence
@@ -197,7 +198,12 @@ def evaluate(slot: Slot, params: dict[str, float], settings: Settings) -> dict[s
                 clock=ckcm.Clock.ACCELERATED,
                 simulation=pb.SimulationOptions(seed=settings.seed),
             )
-            ended = run.wait(timeout_s=60.0 + 10.0 * settings.duration_s)
+            try:
+                ended = run.wait(timeout_s=60.0 + 10.0 * settings.duration_s)
+            except BaseException:
+                # A run must not outlive its trial (nor keep its controller from deletion).
+                run.stop()
+                raise
             end_reason = ckcm.EndReason(ended.end_reason)
             if end_reason is not ckcm.EndReason.COMPLETED:
                 rig = client.get_rig(slot.rig_id)
@@ -304,10 +310,17 @@ class Replica:
                 while b"\n" in buffered:
                     line, buffered = buffered.split(b"\n", 1)
                     if line.decode().startswith(READY):
-                        # Later output is not read: ckcmd prints nothing after this line
-                        # on stdout (its log goes to stderr, into the log file).
+                        # Whatever it prints later is read and dropped, so a full pipe
+                        # can never block it (its log goes to stderr, the log file).
+                        threading.Thread(target=self._drain, args=(fd,), daemon=True).start()
                         return line.decode()[len(READY) :].split()[0]
         raise RuntimeError(f"ckcmd printed no readiness line within {START_DEADLINE_S} s; see {self.log_path}")
+
+    @staticmethod
+    def _drain(fd: int) -> None:
+        os.set_blocking(fd, True)
+        while os.read(fd, 4096):
+            pass
 
     def _wait_serving(self) -> None:
         from grpc_health.v1 import health_pb2
