@@ -155,6 +155,9 @@ def test_spawned_replicas_serve_and_stop(example: types.ModuleType, tmp_path: pa
                 assert [r.id for r in client.list_rigs()] == ["sim0"]
         slots = example.discover_slots(urls, None, None)
         assert [(s.url, s.rig_id, s.dof) for s in slots] == [(url, "sim0", 2) for url in urls]
+        assert example.discover_slots(urls, None, "sim0") == slots
+        with pytest.raises(SystemExit, match=f"--ckcmd {urls[0]}: the replica has no simulated rig 'lab'"):
+            example.discover_slots(urls, None, "lab")
     assert [r.process.returncode for r in replicas] == [0, 0]
     assert all((tmp_path / f"replica-{i}" / "data").is_dir() for i in range(2))
 
