@@ -1,4 +1,5 @@
-# ckcmd, ckcmctl and ckcm-plant (the rig stand-in) for lab deployment. Build from the
+# ckcmd, ckcmctl, ckcm-plant (the rig stand-in) and ckcm-sweep (a sweep shard, for the
+# Kubernetes Job of deploy/k8s/) for lab deployment. Build from the
 # repository root (BuildKit, the default builder since Docker 23):
 #   docker build -f deploy/Dockerfile -t ckcm .
 # Where the public registry is unreachable, point the bases at local images
@@ -14,7 +15,8 @@
 #     -v ckcm-data:/var/lib/ckcm ckcm
 # TLS: mount a certificate and key and set CKCM__TLS__CERT_PATH / CKCM__TLS__KEY_PATH.
 # The rig stand-in: docker run --entrypoint ckcm-plant ckcm --listen 0.0.0.0:7700 ...
-# (deploy/compose.yaml runs both). docs/deployment.md has the lab-PC setup.
+# (deploy/compose.yaml runs both). A sweep shard: --entrypoint ckcm-sweep (docs/kubernetes.md).
+# docs/deployment.md has the lab-PC setup.
 
 # The builder needs cargo and a C linker (gcc, libc6-dev); the runtime needs glibc only.
 ARG BUILDER_IMAGE=rust:1.95-bookworm
@@ -30,9 +32,9 @@ COPY . .
 # binary: the runtime stage copies whatever /out holds.
 RUN --mount=type=cache,target=/usr/local/cargo/registry \
     --mount=type=cache,target=/src/target \
-    cargo build --release --locked -p ckcm-server -p ckcm-client -p ckcm-plant-sim --bins \
+    cargo build --release --locked -p ckcm-server -p ckcm-client -p ckcm-plant-sim -p ckcm-sweep --bins \
     && mkdir -p /out \
-    && cp target/release/ckcmd target/release/ckcmctl /out/ \
+    && cp target/release/ckcmd target/release/ckcmctl target/release/ckcm-sweep /out/ \
     && if [ -x target/release/ckcm-plant ]; then cp target/release/ckcm-plant /out/; fi
 
 FROM ${RUNTIME_IMAGE}

@@ -241,6 +241,11 @@ lines=$(ctl --token "$VIEWER" recordings export "$run" 2>/dev/null | wc -l)
     || fail "recordings export $run gave $lines lines"
 
 # --- the rig stand-in and the compose file ------------------------------------------
+if docker run --rm --entrypoint ckcm-sweep "$IMAGE" --help >/dev/null 2>&1; then
+    pass "ckcm-sweep is in the image and runs (--help)"
+else
+    fail "ckcm-sweep --help failed in the image"
+fi
 if docker run --rm --entrypoint ckcm-plant "$IMAGE" --help >/dev/null 2>&1; then
     pass "ckcm-plant is in the image and runs (--help)"
 else
