@@ -127,6 +127,41 @@ pub fn apply(
     Ok(())
 }
 
+/// The number at `target` in the setup `setup` (a vector field without an index: its
+/// first entry), for a tuning's start.
+pub fn read(setup: &Json, target: &str) -> Result<f64, String> {
+    let path = resolve(target)?;
+    if path.len() == 1 && path[0].0 == "seed" {
+        return setup["plant"]["sensor"]["seed"]
+            .as_f64()
+            .ok_or_else(|| "`seed` is not a number".into());
+    }
+    let mut at = setup;
+    let mut walked = String::new();
+    for (name, index) in &path {
+        if !walked.is_empty() {
+            walked.push('.');
+        }
+        walked.push_str(name);
+        at = at
+            .get(name)
+            .ok_or_else(|| format!("`{walked}` is not in the base setup"))?;
+        if let Some(i) = index {
+            at = at
+                .get(i)
+                .ok_or_else(|| format!("`{walked}[{i}]` is not in the base setup"))?;
+        }
+    }
+    let at = match at {
+        Json::Array(items) => items
+            .first()
+            .ok_or_else(|| format!("`{walked}` is empty"))?,
+        other => other,
+    };
+    at.as_f64()
+        .ok_or_else(|| format!("`{walked}` is not a number, so it cannot be tuned"))
+}
+
 fn object_keys(object: &serde_json::Map<String, Json>) -> String {
     object.keys().cloned().collect::<Vec<_>>().join(", ")
 }
