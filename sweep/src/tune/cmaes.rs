@@ -115,6 +115,15 @@ impl CmaEs {
         self.asked.iter().map(|x| x.as_slice().to_vec()).collect()
     }
 
+    /// Draws candidate `i` of the last [`CmaEs::ask`] again (for a caller that rejects a
+    /// candidate before valuing it, e.g. one that breaks a rule of the law).
+    pub fn resample(&mut self, i: usize) -> Vec<f64> {
+        let z = DVector::from_iterator(self.n, (0..self.n).map(|_| self.rng.next_normal()));
+        let y = &self.basis * z.component_mul(&self.scales);
+        self.asked[i] = &self.mean + y * self.sigma;
+        self.asked[i].as_slice().to_vec()
+    }
+
     /// The values (lower is better) of the candidates [`CmaEs::ask`] gave, in its order;
     /// a non-finite value ranks last.
     pub fn tell(&mut self, values: &[f64]) {

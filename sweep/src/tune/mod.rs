@@ -103,7 +103,7 @@ pub struct TuneResult {
     pub history: Vec<Step>,
     /// Runs spent.
     pub runs: u64,
-    /// Candidates refused by the law's rules (never run).
+    /// Candidates refused by the law's rules (never run; CMA-ES draws each again).
     pub refused: u64,
     /// Why it stopped.
     pub stopped: Stopped,
@@ -126,7 +126,31 @@ struct Evaluator<'a> {
     total_ticks: u64,
 }
 
+/// How many times a refused CMA-ES candidate is drawn again before it is kept (and
+/// ranked last).
+const RESAMPLES: usize = 100;
+
 impl Evaluator<'_> {
+    /// Whether the law (and the plant) accept `values`: checked without running.
+    fn allowed(&self, values: &[f64]) -> bool {
+        let Ok(mut json) = serde_json::to_value(&self.spec.base) else {
+            return false;
+        };
+        for (p, v) in self.spec.params.iter().zip(values) {
+            let Ok(path) = crate::target::resolve(&p.target) else {
+                return false;
+            };
+            if crate::target::apply(&mut json, &path, &Value::Number(*v)).is_err() {
+                return false;
+            }
+        }
+        let Ok(setup) = serde_json::from_value::<PointSetup>(json) else {
+            return false;
+        };
+        ckcm_control::Controller::<2>::new(&setup.controller).is_ok()
+            && ckcm_plant_sim::SimulatedCkcm::new(setup.plant).is_ok()
+    }
+
     fn runs_per_candidate(&self) -> u64 {
         self.scenarios.len() as u64
     }
@@ -365,6 +389,9 @@ pub fn tune(
         f64::NAN,
     );
     let per = ev.runs_per_candidate();
+    // Candidates refused by the law cost no run; this bounds the search's own work when
+    // the law refuses most of the space.
+    let max_asks = 20 * spec.budget;
     let polish_runs = (spec.budget as f64 * spec.polish_share) as u64;
     let cma_budget = spec.budget.saturating_sub(polish_runs);
     let lambda = if spec.population == 0 {
@@ -376,8 +403,20 @@ pub fn tune(
     let mut es = CmaEs::new(u0, 0.3, lambda, spec.seed);
     let mut stopped = Stopped::Converged;
     let mut was_cancelled = false;
-    while ev.runs + per * es.lambda() as u64 <= cma_budget && es.sigma() > 1e-4 {
-        let us = es.ask();
+    let mut asks = 0u64;
+    while ev.runs + per * es.lambda() as u64 <= cma_budget && es.sigma() > 1e-4 && asks < max_asks {
+        let mut us = es.ask();
+        // A candidate the law refuses is drawn again (up to RESAMPLES times) rather than
+        // ranked last: with many refused, the ranking would steer the search at random.
+        for (i, u) in us.iter_mut().enumerate() {
+            let mut tries = 0;
+            while tries < RESAMPLES && !ev.allowed(&values_of(u)) {
+                ev.refused += 1;
+                *u = es.resample(i);
+                tries += 1;
+            }
+        }
+        asks += us.len() as u64;
         let candidates: Vec<Vec<f64>> = us.iter().map(|u| values_of(u)).collect();
         let Some(scores) = ev.evaluate(&candidates) else {
             was_cancelled = true;
@@ -411,6 +450,10 @@ pub fn tune(
         let mut nm = NelderMead::new(best.0.clone(), &steps);
         loop {
             let us = nm.ask();
+            asks += us.len() as u64;
+            if asks > max_asks {
+                break;
+            }
             if ev.runs + per * us.len() as u64 > spec.budget {
                 stopped = Stopped::Budget;
                 break;
