@@ -12,6 +12,7 @@ mod follow;
 mod local_daemon;
 mod output;
 mod sweep_spec;
+mod tune_spec;
 mod units;
 
 use std::process::ExitCode;

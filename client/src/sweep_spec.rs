@@ -125,7 +125,8 @@ pub fn read(path: &Path) -> Result<SpecFile, String> {
     parsed.map_err(|e| format!("{}: {e}", path.display()))
 }
 
-fn value(v: &ValueFile) -> pb::SweepValue {
+/// The proto form of a value.
+pub fn value(v: &ValueFile) -> pb::SweepValue {
     pb::SweepValue {
         value: Some(match v {
             ValueFile::Number(x) => pb::sweep_value::Value::Number(*x),
@@ -210,22 +211,7 @@ impl SpecFile {
                 ));
             }
         };
-        let s = &self.simulation;
-        let simulation = pb::SimulationOptions {
-            mass_scale: s.mass_scale.unwrap_or(0.0),
-            step_force_n: s.step_force_n.clone().unwrap_or_default(),
-            step_start_s: s.step_start_s.unwrap_or(0.0),
-            sine_amplitude_n: s.sine_amplitude_n.clone().unwrap_or_default(),
-            sine_frequency_hz: s.sine_frequency_hz.unwrap_or(0.0),
-            sine_phase_rad: s.sine_phase_rad.unwrap_or(0.0),
-            noise_std_n: s.noise_std_n.clone().unwrap_or_default(),
-            position_resolution_m: s.position_resolution_m.unwrap_or(0.0),
-            position_noise_std_m: s.position_noise_std_m.unwrap_or(0.0),
-            velocity_noise_std_m_s: s.velocity_noise_std_m_s.unwrap_or(0.0),
-            seed: s.seed.unwrap_or(0),
-            substeps: s.substeps.unwrap_or(0),
-            sensor_failure_at_s: None,
-        };
+        let simulation = self.simulation.to_proto();
         Ok(pb::SweepSpec {
             controller_id: controller_id.to_owned(),
             trajectory: Some(trajectory),
@@ -246,5 +232,27 @@ impl SpecFile {
                 })
                 .collect(),
         })
+    }
+}
+
+impl Simulation {
+    /// The StartRun options these are.
+    pub fn to_proto(&self) -> pb::SimulationOptions {
+        let s = self;
+        pb::SimulationOptions {
+            mass_scale: s.mass_scale.unwrap_or(0.0),
+            step_force_n: s.step_force_n.clone().unwrap_or_default(),
+            step_start_s: s.step_start_s.unwrap_or(0.0),
+            sine_amplitude_n: s.sine_amplitude_n.clone().unwrap_or_default(),
+            sine_frequency_hz: s.sine_frequency_hz.unwrap_or(0.0),
+            sine_phase_rad: s.sine_phase_rad.unwrap_or(0.0),
+            noise_std_n: s.noise_std_n.clone().unwrap_or_default(),
+            position_resolution_m: s.position_resolution_m.unwrap_or(0.0),
+            position_noise_std_m: s.position_noise_std_m.unwrap_or(0.0),
+            velocity_noise_std_m_s: s.velocity_noise_std_m_s.unwrap_or(0.0),
+            seed: s.seed.unwrap_or(0),
+            substeps: s.substeps.unwrap_or(0),
+            sensor_failure_at_s: None,
+        }
     }
 }

@@ -76,7 +76,11 @@ pub async fn routes(
         pb::safety_service_server::SafetyServiceServer::new(api.clone())
             .max_decoding_message_size(max),
     )
-    .add(pb::sweep_service_server::SweepServiceServer::new(api).max_decoding_message_size(max));
+    .add(
+        pb::sweep_service_server::SweepServiceServer::new(api.clone())
+            .max_decoding_message_size(max),
+    )
+    .add(pb::tuning_service_server::TuningServiceServer::new(api).max_decoding_message_size(max));
 
     let (health, health_service) = tonic_health::server::health_reporter();
     for name in &list.names {

@@ -12,6 +12,7 @@ mod figures;
 mod replay;
 mod runs;
 mod sweep;
+mod tune;
 
 fn ctl(url: &str, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_ckcmctl"))

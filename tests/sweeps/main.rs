@@ -10,6 +10,7 @@ use tonic::transport::Channel;
 
 mod api;
 mod life;
+mod tuning;
 
 fn number(x: f64) -> pb::SweepValue {
     pb::SweepValue {

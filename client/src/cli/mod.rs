@@ -122,6 +122,12 @@ pub enum Command {
     /// Sweeps: many ACCELERATED runs of one base on the simulation twin (docs/tuning.md).
     #[command(subcommand)]
     Sweep(Box<SweepCommand>),
+    /// Tunings: a law's gains searched on the simulation twin (CMA-ES, then Nelder–Mead).
+    #[command(subcommand)]
+    Tune(Box<TuneCommand>),
+    /// The presets tunings stored (`controllers create --preset NAME` uses one).
+    #[command(subcommand)]
+    Presets(PresetsCommand),
     /// Shell completions.
     Completions {
         /// bash, zsh, fish, elvish or powershell.
@@ -142,14 +148,22 @@ pub enum RigsCommand {
 
 #[derive(Subcommand, Debug)]
 pub enum ControllersCommand {
-    /// Creates a controller from a law's Table 2 preset.
+    /// Creates a controller from a law's Table 2 preset, or from a tuning's preset.
     Create {
         /// Rig id.
         #[arg(long, default_value = "sim0")]
         rig: String,
         /// The law, with its Table 2 gains.
-        #[arg(long, value_enum)]
-        law: Law,
+        #[arg(
+            long,
+            value_enum,
+            required_unless_present = "preset",
+            conflicts_with = "preset"
+        )]
+        law: Option<Law>,
+        /// A preset a tuning stored (`ckcmctl presets list`): its gains and options.
+        #[arg(long)]
+        preset: Option<String>,
         /// sign, sat:PHI or tanh:PHI (sliding-mode laws).
         #[arg(long, default_value = "sign", value_parser = values::switching)]
         switching: pb::Switching,
@@ -425,6 +439,51 @@ pub enum SweepCommand {
         /// Output file.
         #[arg(long)]
         out: Option<PathBuf>,
+    },
+}
+
+/// `ckcmctl tune …`.
+#[derive(Subcommand, Debug)]
+pub enum TuneCommand {
+    /// Starts a tuning from a spec file (docs/tuning.md).
+    Start {
+        #[command(flatten)]
+        spec: SweepSpecArgs,
+        /// Worker threads (0: the daemon's sweep.workers).
+        #[arg(long, default_value_t = 0)]
+        workers: u32,
+        /// Follow it to its end, printing each new best.
+        #[arg(long)]
+        follow: bool,
+    },
+    /// Every tuning, newest first.
+    List,
+    /// One tuning, with its values and its last steps (JSON).
+    Get {
+        /// Tuning id.
+        tuning: String,
+    },
+    /// Cancels a tuning (no preset is stored).
+    Cancel {
+        /// Tuning id.
+        tuning: String,
+    },
+}
+
+/// `ckcmctl presets …`.
+#[derive(Subcommand, Debug)]
+pub enum PresetsCommand {
+    /// Every stored preset.
+    List,
+    /// One preset: its gains, scores and the objective's history.
+    Get {
+        /// Preset name.
+        name: String,
+    },
+    /// Deletes a preset (controllers made from it keep their gains).
+    Delete {
+        /// Preset name.
+        name: String,
     },
 }
 

@@ -55,14 +55,19 @@ pub async fn controllers(s: &Session, command: &ControllersCommand) -> Result<()
         ControllersCommand::Create {
             rig,
             law,
+            preset,
             switching,
         } => {
+            use pb::create_controller_request::Source;
+            let (source, preset_switching) = match (law, preset) {
+                (_, Some(name)) => (Source::TunedPreset(name.clone()), None),
+                (Some(law), None) => (Source::Preset(pb::Law::from(*law).into()), Some(*switching)),
+                (None, None) => return Err(Failure::Usage("--law or --preset: give one".into())),
+            };
             let request = pb::CreateControllerRequest {
                 rig_id: rig.clone(),
-                source: Some(pb::create_controller_request::Source::Preset(
-                    pb::Law::from(*law).into(),
-                )),
-                preset_switching: Some(*switching),
+                source: Some(source),
+                preset_switching,
             };
             show(&s.call(client.create_controller(request)).await?, s.json);
         }

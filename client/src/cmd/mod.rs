@@ -13,6 +13,7 @@ pub mod runs;
 pub mod safety;
 pub mod session;
 pub mod sweep;
+pub mod tune;
 
 use clap::CommandFactory;
 
@@ -92,6 +93,8 @@ async fn dispatch(session: &Session, command: Command) -> Result<(), Failure> {
         Command::Reset(a) => safety::reset(session, &a).await,
         Command::Lease(c) => safety::lease(session, &c).await,
         Command::Sweep(c) => sweep::sweep(session, &c).await,
+        Command::Tune(c) => tune::tune(session, &c).await,
+        Command::Presets(c) => tune::presets(session, &c).await,
         Command::Paper(_) | Command::Completions { .. } => {
             unreachable!("`run` handles the commands that need no session")
         }

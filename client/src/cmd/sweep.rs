@@ -143,22 +143,52 @@ async fn spec_of(
 ) -> Result<(pb::SweepSpec, Option<String>), Failure> {
     let file = sweep_spec::read(&args.spec).map_err(Failure::Usage)?;
     let trajectory = args.trajectory.to_proto()?;
-    let (controller_id, preset) = match (&file.controller, &file.law) {
-        (Some(id), None) => (id.clone(), None),
+    let (controller_id, preset) = base_controller(
+        s,
+        &args.spec,
+        file.controller.as_deref(),
+        file.law.as_deref(),
+        &file.rig,
+        file.switching.as_deref(),
+    )
+    .await?;
+    let spec = file
+        .to_proto(&controller_id, trajectory)
+        .map_err(|e| Failure::Usage(format!("{}: {e}", args.spec.display())))?;
+    Ok((spec, preset))
+}
+
+/// The base controller of a spec file (`spec`, for messages): `controller`, or a new
+/// controller of `law`'s Table 2 preset on `rig` (returned also as the one to delete).
+pub(crate) async fn base_controller(
+    s: &Session,
+    spec: &Path,
+    controller: Option<&str>,
+    law: Option<&str>,
+    rig: &str,
+    switching: Option<&str>,
+) -> Result<(String, Option<String>), Failure> {
+    match (controller, law) {
+        (Some(id), None) => Ok((id.to_owned(), None)),
         (None, Some(law)) => {
-            let law = crate::cli::values::Law::from_str(law, true)
-                .map_err(|_| Failure::Usage(format!("{}: law: expected one of linear, tde-linear, syn-tde-linear, syn-tde-smc, syn-tde-nftsmc, got `{law}`", args.spec.display())))?;
-            let switching = match &file.switching {
-                Some(text) => Some(crate::cli::values::switching(text).map_err(|e| {
-                    Failure::Usage(format!("{}: switching: {e}", args.spec.display()))
-                })?),
-                None => None,
-            };
+            let law = crate::cli::values::Law::from_str(law, true).map_err(|_| {
+                Failure::Usage(format!(
+                    "{}: law: expected one of linear, tde-linear, syn-tde-linear, syn-tde-smc, syn-tde-nftsmc, got `{law}`",
+                    spec.display()
+                ))
+            })?;
+            let switching =
+                match switching {
+                    Some(text) => Some(crate::cli::values::switching(text).map_err(|e| {
+                        Failure::Usage(format!("{}: switching: {e}", spec.display()))
+                    })?),
+                    None => None,
+                };
             let created = s
                 .call(
                     ControllerServiceClient::new(s.channel.clone()).create_controller(
                         pb::CreateControllerRequest {
-                            rig_id: file.rig.clone(),
+                            rig_id: rig.to_owned(),
                             source: Some(pb::create_controller_request::Source::Preset(
                                 pb::Law::from(law).into(),
                             )),
@@ -167,22 +197,17 @@ async fn spec_of(
                     ),
                 )
                 .await?;
-            (created.id.clone(), Some(created.id))
+            Ok((created.id.clone(), Some(created.id)))
         }
-        _ => {
-            return Err(Failure::Usage(format!(
-                "{}: give `controller` (an id) or `law` (a preset), one of them",
-                args.spec.display()
-            )));
-        }
-    };
-    let spec = file
-        .to_proto(&controller_id, trajectory)
-        .map_err(|e| Failure::Usage(format!("{}: {e}", args.spec.display())))?;
-    Ok((spec, preset))
+        _ => Err(Failure::Usage(format!(
+            "{}: give `controller` (an id) or `law` (a preset), one of them",
+            spec.display()
+        ))),
+    }
 }
 
-async fn drop_preset(s: &Session, preset: Option<String>) {
+/// Deletes the controller [`base_controller`] made, once the daemon has copied it.
+pub(crate) async fn drop_preset(s: &Session, preset: Option<String>) {
     if let Some(controller_id) = preset {
         let _ = ControllerServiceClient::new(s.channel.clone())
             .delete_controller(pb::DeleteControllerRequest { controller_id })

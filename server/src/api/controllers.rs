@@ -3,7 +3,7 @@
 use ckcm_proto::v1 as pb;
 use tonic::Request;
 
-use super::convert::{CreateController, UpdateController, id, optional_id};
+use super::convert::{ControllerSource, CreateController, UpdateController, id, optional_id};
 use super::{Api, Reply, caller_name, reply};
 
 #[tonic::async_trait]
@@ -12,7 +12,11 @@ impl pb::controller_service_server::ControllerService for Api {
         &self,
         request: Request<pb::CreateControllerRequest>,
     ) -> Reply<pb::Controller> {
-        let CreateController { rig_id, config } = request.into_inner().try_into()?;
+        let CreateController { rig_id, source } = request.into_inner().try_into()?;
+        let config = match source {
+            ControllerSource::Config(config) => *config,
+            ControllerSource::Tuned(name) => self.daemon.get_preset(&name)?.controller,
+        };
         let view = self.daemon.create_controller(&rig_id, config)?;
         reply(&view)
     }

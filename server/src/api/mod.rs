@@ -10,6 +10,7 @@ mod runs;
 mod safety;
 mod sweeps;
 mod telemetry;
+mod tunings;
 
 use std::sync::Arc;
 
@@ -37,6 +38,7 @@ impl From<DaemonError> for Status {
             DaemonError::NotFound { .. } => Status::not_found(e.to_string()),
             DaemonError::FailedPrecondition(m) => Status::failed_precondition(m),
             DaemonError::ResourceExhausted(m) => Status::resource_exhausted(m),
+            DaemonError::AlreadyExists(m) => Status::already_exists(m),
             DaemonError::Unavailable(m) => Status::unavailable(m),
             DaemonError::Internal(m) => Status::internal(m),
         }

@@ -47,6 +47,9 @@ pub enum DaemonError {
     /// A configured cap is reached.
     #[error("{0}")]
     ResourceExhausted(String),
+    /// A name that must be new is taken (a tuning's preset).
+    #[error("{0}")]
+    AlreadyExists(String),
     /// The daemon is shutting down.
     #[error("{0}")]
     Unavailable(String),

@@ -25,6 +25,7 @@ mod runs;
 mod safety;
 mod sweeps;
 mod tally;
+mod tunings;
 mod views;
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -42,6 +43,7 @@ pub use recordings::{FILE_PIECE, FilePiece, Produced, REPLAY_BATCH, STREAM_CAPAC
 pub use replay::{Replay, ReplayItem, ReplayRequest, RunEnd};
 pub use sweeps::{Follow, ResolvedPlan, SweepPhase, SweepRequest, SweepView};
 pub use tally::{GoingRun, LinkTotals, Observation, RigObservation, RigTotals};
+pub use tunings::{PresetRecord, TuneRequest, TuningPhase, TuningView};
 pub use views::{
     ControllerView, EstopRecord, Latch, LeaseView, RigState, RigView, RunPage, RunPhase, RunQuery,
     RunView, SimulationOverrides, StartRun,
@@ -55,6 +57,7 @@ pub struct Daemon {
     shutting_down: AtomicBool,
     notices: notices::Notices,
     sweeps: sweeps::Sweeps,
+    tunings: tunings::Tunings,
 }
 
 impl Daemon {
@@ -64,6 +67,7 @@ impl Daemon {
         let catalog = Catalog::scan(config.server.data_dir.join("runs"));
         let mut registry = Registry::with_catalog(&config, catalog);
         let sweeps = sweeps::Sweeps::scan(config.server.data_dir.join("sweeps"));
+        let tunings = tunings::Tunings::scan(&config.server.data_dir);
         apply_retention(&mut registry, &config);
         Arc::new(Daemon {
             registry: Mutex::new(registry),
@@ -72,6 +76,7 @@ impl Daemon {
             shutting_down: AtomicBool::new(false),
             notices: notices::Notices::new(),
             sweeps,
+            tunings,
         })
     }
 
@@ -138,8 +143,13 @@ impl Daemon {
         for mut w in watches {
             let _ = w.wait_for(Option::is_some).await;
         }
+        self.tunings.cancel_all();
         for mut s in sweeps {
             let _ = s.wait_for(|v| v.phase != SweepPhase::Running).await;
+        }
+        // A tuning stops within a generation's points' next thousand ticks.
+        while self.tunings.going() > 0 {
+            tokio::time::sleep(std::time::Duration::from_millis(10)).await;
         }
         let reg = self.registry();
         let going = reg.runs.iter().filter(|(_, r)| {

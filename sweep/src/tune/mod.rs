@@ -233,13 +233,21 @@ fn seen(u: &[f64], score: &Option<Score>) -> f64 {
     }
 }
 
-/// Tunes `spec` on `workers` threads, calling `progress` after each step.
-pub fn tune(
-    spec: &TuneSpec,
-    workers: usize,
-    cancel: &AtomicBool,
-    mut progress: impl FnMut(&Step),
-) -> Result<TuneResult, TuneError> {
+/// What a checked spec gives the search: the tuned values' start, every target, the
+/// scenarios (the base alone when none), and the base as JSON.
+struct Prepared {
+    start: Vec<f64>,
+    targets: Vec<String>,
+    scenarios: Vec<Vec<Value>>,
+    base_json: serde_json::Value,
+}
+
+/// Checks every rule of `spec` without running anything.
+pub fn check(spec: &TuneSpec) -> Result<(), TuneError> {
+    prepare(spec).map(|_| ())
+}
+
+fn prepare(spec: &TuneSpec) -> Result<Prepared, TuneError> {
     let mut errors = Vec::new();
     if spec.params.is_empty() {
         errors.push((
@@ -330,6 +338,27 @@ pub fn tune(
     if !errors.is_empty() {
         return Err(TuneError(errors));
     }
+    Ok(Prepared {
+        start,
+        targets,
+        scenarios,
+        base_json,
+    })
+}
+
+/// Tunes `spec` on `workers` threads, calling `progress` after each step.
+pub fn tune(
+    spec: &TuneSpec,
+    workers: usize,
+    cancel: &AtomicBool,
+    mut progress: impl FnMut(&Step),
+) -> Result<TuneResult, TuneError> {
+    let Prepared {
+        start,
+        targets,
+        scenarios,
+        base_json,
+    } = prepare(spec)?;
     let total_ticks = (spec.base.duration_s / spec.base.controller.period_s).round() as u64;
     let mut ev = Evaluator {
         spec,

@@ -254,13 +254,22 @@ impl ToProto for ControllerConfig {
     }
 }
 
+/// What a new controller is made of.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ControllerSource {
+    /// A law's Table 2 preset with its switching function, or explicit gains.
+    Config(Box<ControllerConfig>),
+    /// A preset a tuning stored, by name.
+    Tuned(String),
+}
+
 /// A CreateController request: the rig and the validated configuration it asks for.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CreateController {
     /// The rig.
     pub rig_id: String,
-    /// A preset with its switching function, or explicit gains.
-    pub config: ControllerConfig,
+    /// What it is made of.
+    pub source: ControllerSource,
 }
 
 impl TryFrom<pb::CreateControllerRequest> for CreateController {
@@ -285,14 +294,26 @@ impl TryFrom<pb::CreateControllerRequest> for CreateController {
                 config
             }
             Some(Source::Spec(spec)) => ControllerConfig::from_proto(spec).at("spec")?,
+            Some(Source::TunedPreset(name)) => {
+                if name.is_empty() {
+                    return Err(FieldError::new("tuned_preset", "must name a preset"));
+                }
+                return Ok(CreateController {
+                    rig_id,
+                    source: ControllerSource::Tuned(name),
+                });
+            }
             None => {
                 return Err(FieldError::new(
                     "source",
-                    "give either `preset` (a law) or `spec` (explicit gains)",
+                    "give `preset` (a law), `spec` (explicit gains) or `tuned_preset` (a tuning's preset)",
                 ));
             }
         };
-        Ok(CreateController { rig_id, config })
+        Ok(CreateController {
+            rig_id,
+            source: ControllerSource::Config(Box::new(config)),
+        })
     }
 }
 
@@ -352,7 +373,10 @@ mod tests {
     use super::*;
 
     fn create(req: &pb::CreateControllerRequest) -> Result<ControllerConfig, FieldError> {
-        CreateController::try_from(req.clone()).map(|c| c.config)
+        CreateController::try_from(req.clone()).map(|c| match c.source {
+            ControllerSource::Config(config) => *config,
+            ControllerSource::Tuned(name) => panic!("a tuned preset `{name}`"),
+        })
     }
 
     #[test]

@@ -15,11 +15,12 @@ mod sample;
 mod simulation;
 mod sweep;
 mod trajectory;
+mod tuning;
 mod views;
 
 use std::fmt;
 
-pub use controller::{CreateController, UpdateController};
+pub use controller::{ControllerSource, CreateController, UpdateController};
 pub use ids::{MAX_ID_BYTES, id, optional_id};
 pub use sample::{FieldMask, SubscribeArgs};
 pub use sweep::sweep_value;

@@ -181,6 +181,14 @@ impl Sweeps {
         self.entries.lock().unwrap_or_else(|p| p.into_inner())
     }
 
+    /// Sweeps going now.
+    pub fn going(&self) -> usize {
+        self.entries()
+            .values()
+            .filter(|e| e.view.borrow().phase == SweepPhase::Running)
+            .count()
+    }
+
     /// Cancels every going sweep with `reason`; the receivers see each one end (its
     /// points stop within about a thousand ticks).
     pub fn cancel_all(&self, reason: &str) -> Vec<watch::Receiver<SweepView>> {
@@ -206,33 +214,37 @@ fn not_found(id: &str) -> DaemonError {
 }
 
 impl Daemon {
-    /// Resolves `request` into a plan cut in `shards`: the base exactly as StartRun
-    /// would build its run, then the axes checked. Changes nothing.
-    pub fn plan_sweep(
+    /// The base of a sweep or tuning: the controller `controller_id` on the simulation
+    /// twin of its rig (the rig's plant with `simulation` over it, its force limit,
+    /// safety limits and safe state), exactly as StartRun resolves a run, and the rig.
+    /// A base that cannot run is refused (fields under `spec.`).
+    pub(super) fn resolve_base(
         &self,
-        request: &SweepRequest,
-        shards: u64,
-    ) -> Result<ResolvedPlan, DaemonError> {
-        check_duration(&self.config, request.duration_s, None, "spec.duration_s")?;
+        controller_id: &str,
+        trajectory: &TrajectorySpec,
+        duration_s: f64,
+        simulation: &SimulationOverrides,
+    ) -> Result<(PointSetup, String), DaemonError> {
+        check_duration(&self.config, duration_s, None, "spec.duration_s")?;
         let (controller, rig_id, rig): (ControllerConfig, String, crate::config::RigConfig) = {
             let reg = self.registry();
-            let c = reg.controller(&request.controller_id)?;
+            let c = reg.controller(controller_id)?;
             let rig = reg.rig(&c.rig_id)?.config.clone();
             (c.config.clone(), c.rig_id.clone(), rig)
         };
         check_duration(
             &self.config,
-            request.duration_s,
+            duration_s,
             Some(controller.period_s),
             "spec.duration_s",
         )?;
-        let plant = merged_plant(rig.sim_config(), &request.simulation, "spec.simulation.")?;
+        let plant = merged_plant(rig.sim_config(), simulation, "spec.simulation.")?;
         let base = PointSetup {
             safe_state: rig.safe_state.engine(controller.period_s),
             controller,
             plant,
-            trajectory: request.trajectory.clone(),
-            duration_s: request.duration_s,
+            trajectory: trajectory.clone(),
+            duration_s,
             force_limit_n: rig.force_limit_n,
             safety: rig.safety_limits(),
         };
@@ -248,6 +260,22 @@ impl Daemon {
             SetupError::Controller(errors) => DaemonError::fields("spec.controller.", &errors.0),
             other => DaemonError::InvalidArgument(format!("spec: {other}")),
         })?;
+        Ok((base, rig_id))
+    }
+
+    /// Resolves `request` into a plan cut in `shards`: the base exactly as StartRun
+    /// would build its run, then the axes checked. Changes nothing.
+    pub fn plan_sweep(
+        &self,
+        request: &SweepRequest,
+        shards: u64,
+    ) -> Result<ResolvedPlan, DaemonError> {
+        let (base, rig_id) = self.resolve_base(
+            &request.controller_id,
+            &request.trajectory,
+            request.duration_s,
+            &request.simulation,
+        )?;
         let plan = SweepPlan {
             version: PLAN_VERSION,
             base,
@@ -302,11 +330,12 @@ impl Daemon {
         let going = entries
             .values()
             .filter(|e| e.view.borrow().phase == SweepPhase::Running)
-            .count();
+            .count()
+            + self.tunings.going();
         let cap = self.config.sweep.max_active as usize;
         if going >= cap {
             return Err(DaemonError::ResourceExhausted(format!(
-                "{going} sweeps are going, the configured cap (sweep.max_active) is {cap}"
+                "{going} sweeps and tunings are going, the configured cap (sweep.max_active) is {cap}"
             )));
         }
         std::fs::create_dir_all(&sweeps.dir).map_err(|e| {

@@ -1774,3 +1774,362 @@ class SweepService:
             timeout,
             metadata,
             _registered_method=True)
+
+
+class TuningServiceStub:
+    """---------------------------------------------------------------------------------------
+    Tuning
+    ---------------------------------------------------------------------------------------
+
+    Tuning a controller's gains on the simulation twin of its rig: CMA-ES, then a
+    Nelder–Mead polish, over the sweep pool (docs/tuning.md). A completed tuning stores a
+    named preset (its controller, scores and objective history) that CreateController
+    takes as `tuned_preset`. Tunings and presets survive restarts.
+    """
+
+    def __init__(self, channel):
+        """Constructor.
+
+        Args:
+            channel: A grpc.Channel.
+        """
+        self.StartTuning = channel.unary_unary(
+                '/ckcm.v1.TuningService/StartTuning',
+                request_serializer=ckcm_dot_v1_dot_ckcm__pb2.StartTuningRequest.SerializeToString,
+                response_deserializer=ckcm_dot_v1_dot_ckcm__pb2.Tuning.FromString,
+                _registered_method=True)
+        self.GetTuning = channel.unary_unary(
+                '/ckcm.v1.TuningService/GetTuning',
+                request_serializer=ckcm_dot_v1_dot_ckcm__pb2.GetTuningRequest.SerializeToString,
+                response_deserializer=ckcm_dot_v1_dot_ckcm__pb2.Tuning.FromString,
+                _registered_method=True)
+        self.ListTunings = channel.unary_unary(
+                '/ckcm.v1.TuningService/ListTunings',
+                request_serializer=ckcm_dot_v1_dot_ckcm__pb2.ListTuningsRequest.SerializeToString,
+                response_deserializer=ckcm_dot_v1_dot_ckcm__pb2.ListTuningsResponse.FromString,
+                _registered_method=True)
+        self.CancelTuning = channel.unary_unary(
+                '/ckcm.v1.TuningService/CancelTuning',
+                request_serializer=ckcm_dot_v1_dot_ckcm__pb2.CancelTuningRequest.SerializeToString,
+                response_deserializer=ckcm_dot_v1_dot_ckcm__pb2.Tuning.FromString,
+                _registered_method=True)
+        self.GetPreset = channel.unary_unary(
+                '/ckcm.v1.TuningService/GetPreset',
+                request_serializer=ckcm_dot_v1_dot_ckcm__pb2.GetPresetRequest.SerializeToString,
+                response_deserializer=ckcm_dot_v1_dot_ckcm__pb2.Preset.FromString,
+                _registered_method=True)
+        self.ListPresets = channel.unary_unary(
+                '/ckcm.v1.TuningService/ListPresets',
+                request_serializer=ckcm_dot_v1_dot_ckcm__pb2.ListPresetsRequest.SerializeToString,
+                response_deserializer=ckcm_dot_v1_dot_ckcm__pb2.ListPresetsResponse.FromString,
+                _registered_method=True)
+        self.DeletePreset = channel.unary_unary(
+                '/ckcm.v1.TuningService/DeletePreset',
+                request_serializer=ckcm_dot_v1_dot_ckcm__pb2.DeletePresetRequest.SerializeToString,
+                response_deserializer=ckcm_dot_v1_dot_ckcm__pb2.DeletePresetResponse.FromString,
+                _registered_method=True)
+
+
+class TuningServiceServicer:
+    """---------------------------------------------------------------------------------------
+    Tuning
+    ---------------------------------------------------------------------------------------
+
+    Tuning a controller's gains on the simulation twin of its rig: CMA-ES, then a
+    Nelder–Mead polish, over the sweep pool (docs/tuning.md). A completed tuning stores a
+    named preset (its controller, scores and objective history) that CreateController
+    takes as `tuned_preset`. Tunings and presets survive restarts.
+    """
+
+    def StartTuning(self, request, context):
+        """Checks the request (INVALID_ARGUMENT naming the field) and starts; returns at once.
+        RESOURCE_EXHAUSTED while another tuning or sweep holds the pool (sweep.max_active)
+        or past sweep.max_points runs; ALREADY_EXISTS if the preset name is taken.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def GetTuning(self, request, context):
+        """Missing associated documentation comment in .proto file."""
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def ListTunings(self, request, context):
+        """Newest first.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def CancelTuning(self, request, context):
+        """Stops it after the generation going; no preset is stored.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def GetPreset(self, request, context):
+        """Missing associated documentation comment in .proto file."""
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def ListPresets(self, request, context):
+        """Missing associated documentation comment in .proto file."""
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+    def DeletePreset(self, request, context):
+        """Missing associated documentation comment in .proto file."""
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
+
+def add_TuningServiceServicer_to_server(servicer, server):
+    rpc_method_handlers = {
+            'StartTuning': grpc.unary_unary_rpc_method_handler(
+                    servicer.StartTuning,
+                    request_deserializer=ckcm_dot_v1_dot_ckcm__pb2.StartTuningRequest.FromString,
+                    response_serializer=ckcm_dot_v1_dot_ckcm__pb2.Tuning.SerializeToString,
+            ),
+            'GetTuning': grpc.unary_unary_rpc_method_handler(
+                    servicer.GetTuning,
+                    request_deserializer=ckcm_dot_v1_dot_ckcm__pb2.GetTuningRequest.FromString,
+                    response_serializer=ckcm_dot_v1_dot_ckcm__pb2.Tuning.SerializeToString,
+            ),
+            'ListTunings': grpc.unary_unary_rpc_method_handler(
+                    servicer.ListTunings,
+                    request_deserializer=ckcm_dot_v1_dot_ckcm__pb2.ListTuningsRequest.FromString,
+                    response_serializer=ckcm_dot_v1_dot_ckcm__pb2.ListTuningsResponse.SerializeToString,
+            ),
+            'CancelTuning': grpc.unary_unary_rpc_method_handler(
+                    servicer.CancelTuning,
+                    request_deserializer=ckcm_dot_v1_dot_ckcm__pb2.CancelTuningRequest.FromString,
+                    response_serializer=ckcm_dot_v1_dot_ckcm__pb2.Tuning.SerializeToString,
+            ),
+            'GetPreset': grpc.unary_unary_rpc_method_handler(
+                    servicer.GetPreset,
+                    request_deserializer=ckcm_dot_v1_dot_ckcm__pb2.GetPresetRequest.FromString,
+                    response_serializer=ckcm_dot_v1_dot_ckcm__pb2.Preset.SerializeToString,
+            ),
+            'ListPresets': grpc.unary_unary_rpc_method_handler(
+                    servicer.ListPresets,
+                    request_deserializer=ckcm_dot_v1_dot_ckcm__pb2.ListPresetsRequest.FromString,
+                    response_serializer=ckcm_dot_v1_dot_ckcm__pb2.ListPresetsResponse.SerializeToString,
+            ),
+            'DeletePreset': grpc.unary_unary_rpc_method_handler(
+                    servicer.DeletePreset,
+                    request_deserializer=ckcm_dot_v1_dot_ckcm__pb2.DeletePresetRequest.FromString,
+                    response_serializer=ckcm_dot_v1_dot_ckcm__pb2.DeletePresetResponse.SerializeToString,
+            ),
+    }
+    generic_handler = grpc.method_handlers_generic_handler(
+            'ckcm.v1.TuningService', rpc_method_handlers)
+    server.add_generic_rpc_handlers((generic_handler,))
+    server.add_registered_method_handlers('ckcm.v1.TuningService', rpc_method_handlers)
+
+
+ # This class is part of an EXPERIMENTAL API.
+class TuningService:
+    """---------------------------------------------------------------------------------------
+    Tuning
+    ---------------------------------------------------------------------------------------
+
+    Tuning a controller's gains on the simulation twin of its rig: CMA-ES, then a
+    Nelder–Mead polish, over the sweep pool (docs/tuning.md). A completed tuning stores a
+    named preset (its controller, scores and objective history) that CreateController
+    takes as `tuned_preset`. Tunings and presets survive restarts.
+    """
+
+    @staticmethod
+    def StartTuning(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/ckcm.v1.TuningService/StartTuning',
+            ckcm_dot_v1_dot_ckcm__pb2.StartTuningRequest.SerializeToString,
+            ckcm_dot_v1_dot_ckcm__pb2.Tuning.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def GetTuning(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/ckcm.v1.TuningService/GetTuning',
+            ckcm_dot_v1_dot_ckcm__pb2.GetTuningRequest.SerializeToString,
+            ckcm_dot_v1_dot_ckcm__pb2.Tuning.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def ListTunings(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/ckcm.v1.TuningService/ListTunings',
+            ckcm_dot_v1_dot_ckcm__pb2.ListTuningsRequest.SerializeToString,
+            ckcm_dot_v1_dot_ckcm__pb2.ListTuningsResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def CancelTuning(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/ckcm.v1.TuningService/CancelTuning',
+            ckcm_dot_v1_dot_ckcm__pb2.CancelTuningRequest.SerializeToString,
+            ckcm_dot_v1_dot_ckcm__pb2.Tuning.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def GetPreset(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/ckcm.v1.TuningService/GetPreset',
+            ckcm_dot_v1_dot_ckcm__pb2.GetPresetRequest.SerializeToString,
+            ckcm_dot_v1_dot_ckcm__pb2.Preset.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def ListPresets(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/ckcm.v1.TuningService/ListPresets',
+            ckcm_dot_v1_dot_ckcm__pb2.ListPresetsRequest.SerializeToString,
+            ckcm_dot_v1_dot_ckcm__pb2.ListPresetsResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def DeletePreset(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/ckcm.v1.TuningService/DeletePreset',
+            ckcm_dot_v1_dot_ckcm__pb2.DeletePresetRequest.SerializeToString,
+            ckcm_dot_v1_dot_ckcm__pb2.DeletePresetResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)

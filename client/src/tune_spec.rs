@@ -1,0 +1,168 @@
+//! The tuning spec file of `ckcmctl tune start SPEC`: TOML (JSON for `.json`) naming the
+//! base (a controller id or a law's preset), the run length and simulation options, the
+//! tuned values with their ranges, the scenarios, the objective, the budget and the
+//! preset's name; read strictly into the StartTuning request. docs/tuning.md has it.
+
+use std::path::Path;
+
+use ckcm_proto::v1 as pb;
+use serde::Deserialize;
+
+use crate::sweep_spec::{Simulation, ValueFile, value};
+
+/// The spec file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TuneFile {
+    /// The base controller's id; or `law` for a preset.
+    pub controller: Option<String>,
+    /// A law whose Table 2 preset is the base (and the start).
+    pub law: Option<String>,
+    /// The rig of `law`'s preset.
+    #[serde(default = "sim0")]
+    pub rig: String,
+    /// `law`'s switching function: sign, sat:PHI, tanh:PHI.
+    pub switching: Option<String>,
+    /// Each run's length, s.
+    pub duration_s: f64,
+    /// Runs to spend at most.
+    pub budget: u64,
+    /// The preset the tuning stores.
+    pub preset: String,
+    /// The optimizers' seed.
+    #[serde(default)]
+    pub seed: u64,
+    /// The share of the budget for the Nelder–Mead polish.
+    pub polish_share: Option<f64>,
+    /// CMA-ES's population (0: default).
+    #[serde(default)]
+    pub population: u32,
+    /// The base's simulation options.
+    #[serde(default)]
+    pub simulation: Simulation,
+    /// The objective's weights.
+    #[serde(default)]
+    pub objective: ObjectiveFile,
+    /// The tuned values.
+    pub params: Vec<ParamFile>,
+    /// The scenarios a candidate is averaged over.
+    #[serde(default)]
+    pub scenarios: ScenariosFile,
+}
+
+fn sim0() -> String {
+    "sim0".into()
+}
+
+/// The objective's weights (absent: AATE alone).
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectiveFile {
+    #[serde(default)]
+    aate_weight: f64,
+    #[serde(default)]
+    chattering_weight: f64,
+    #[serde(default)]
+    saturation_weight: f64,
+    #[serde(default)]
+    halt_penalty: f64,
+}
+
+/// One tuned value.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParamFile {
+    target: String,
+    low: f64,
+    high: f64,
+    #[serde(default)]
+    log: bool,
+    /// `real` (default), `integer` or `odd`.
+    #[serde(default)]
+    kind: Option<String>,
+}
+
+/// The scenarios: their targets, and one value per target for each.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenariosFile {
+    #[serde(default)]
+    targets: Vec<String>,
+    #[serde(default)]
+    points: Vec<Vec<ValueFile>>,
+}
+
+/// Reads `path`.
+pub fn read(path: &Path) -> Result<TuneFile, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let parsed = if path.extension().is_some_and(|e| e == "json") {
+        serde_json::from_str(&text).map_err(|e| e.to_string())
+    } else {
+        toml::from_str(&text).map_err(|e| e.to_string())
+    };
+    parsed.map_err(|e| format!("{}: {e}", path.display()))
+}
+
+impl TuneFile {
+    /// The request, on base controller `controller_id`, tracking `trajectory`.
+    pub fn to_proto(
+        &self,
+        controller_id: &str,
+        trajectory: pb::Trajectory,
+        workers: u32,
+    ) -> Result<pb::StartTuningRequest, String> {
+        let params = self
+            .params
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let kind = match p.kind.as_deref() {
+                    None | Some("real") => pb::TuneKind::Real,
+                    Some("integer") => pb::TuneKind::Integer,
+                    Some("odd") => pb::TuneKind::Odd,
+                    Some(other) => {
+                        return Err(format!(
+                            "params[{i}].kind: expected `real`, `integer` or `odd`, got `{other}`"
+                        ));
+                    }
+                };
+                Ok(pb::TuneParam {
+                    target: p.target.clone(),
+                    low: p.low,
+                    high: p.high,
+                    log: p.log,
+                    kind: kind.into(),
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let o = &self.objective;
+        Ok(pb::StartTuningRequest {
+            controller_id: controller_id.to_owned(),
+            trajectory: Some(trajectory),
+            duration_s: self.duration_s,
+            simulation: Some(self.simulation.to_proto()),
+            params,
+            scenario_targets: self.scenarios.targets.clone(),
+            scenarios: self
+                .scenarios
+                .points
+                .iter()
+                .map(|p| pb::SweepPoint {
+                    values: p.iter().map(value).collect(),
+                })
+                .collect(),
+            objective: Some(pb::TuneObjective {
+                aate_weight: o.aate_weight,
+                chattering_weight: o.chattering_weight,
+                saturation_weight: o.saturation_weight,
+                halt_penalty: o.halt_penalty,
+            }),
+            budget: self.budget,
+            polish_share: self.polish_share,
+            population: self.population,
+            seed: self.seed,
+            preset_name: self.preset.clone(),
+            workers,
+        })
+    }
+}

@@ -1,0 +1,103 @@
+//! Where tunings and presets live on disk: `DATA_DIR/tunings/ID.json` (the request as
+//! resolved, written at start), `ID.end.json` (how it ended, with the result), and
+//! `DATA_DIR/presets/NAME.json` (a completed tuning's controller, scores and history).
+//! Each file is written whole under a temporary name and renamed; at start the daemon
+//! reads them back, and a tuning without an end file is INTERRUPTED.
+
+use std::path::{Path, PathBuf};
+
+use ckcm_control::ControllerConfig;
+use ckcm_sweep::tune::objective::Score;
+use ckcm_sweep::tune::{Step, TuneResult, TuneSpec};
+use serde::{Deserialize, Serialize};
+
+use super::TuningPhase;
+
+/// A tuning as started.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub(super) struct Started {
+    pub id: String,
+    pub preset_name: String,
+    pub controller_id: String,
+    pub rig_id: String,
+    pub created_unix_s: f64,
+    pub workers: u32,
+    pub spec: TuneSpec,
+}
+
+/// How a tuning ended.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub(super) struct Ended {
+    pub phase: TuningPhase,
+    pub ended_unix_s: f64,
+    pub error: Option<String>,
+    pub result: Option<TuneResult>,
+}
+
+/// A stored preset.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PresetRecord {
+    /// Its name.
+    pub name: String,
+    /// The controller it creates.
+    pub controller: ControllerConfig,
+    /// The tuning that made it.
+    pub tuning_id: String,
+    /// The rig it was tuned on the twin of.
+    pub rig_id: String,
+    /// The tuned targets, and their values.
+    pub targets: Vec<String>,
+    /// The values.
+    pub values: Vec<f64>,
+    /// The base's score.
+    pub start: Score,
+    /// Its score.
+    pub best: Score,
+    /// The objective's history.
+    pub history: Vec<Step>,
+    /// When it was stored.
+    pub created_unix_s: f64,
+}
+
+pub(super) fn tuning_file(dir: &Path, id: &str) -> PathBuf {
+    dir.join(format!("{id}.json"))
+}
+
+pub(super) fn end_file(dir: &Path, id: &str) -> PathBuf {
+    dir.join(format!("{id}.end.json"))
+}
+
+pub(super) fn preset_file(dir: &Path, name: &str) -> PathBuf {
+    dir.join(format!("{name}.json"))
+}
+
+pub(super) fn write_json(path: &Path, value: &impl Serialize) -> std::io::Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    let tmp = path.with_extension("tmp");
+    let text = serde_json::to_string_pretty(value).map_err(std::io::Error::other)?;
+    std::fs::write(&tmp, text)?;
+    std::fs::File::open(&tmp)?.sync_all()?;
+    std::fs::rename(&tmp, path)
+}
+
+pub(super) fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Option<T> {
+    serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
+}
+
+/// Every JSON file of `dir` whose name ends in `.json` but not `suffix_not`, by stem.
+pub(super) fn stems(dir: &Path, skip: &str) -> Vec<String> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut stems: Vec<String> = entries
+        .filter_map(|e| e.ok())
+        .filter_map(|e| {
+            let name = e.file_name().to_str()?.to_owned();
+            (!name.ends_with(skip)).then(|| name.strip_suffix(".json").map(str::to_owned))?
+        })
+        .collect();
+    stems.sort();
+    stems
+}
