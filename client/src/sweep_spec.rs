@@ -256,3 +256,22 @@ impl Simulation {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shipped_sweep_spec_reads_into_a_spec() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/sweeps/nftsmc-grid.toml");
+        let file = read(&path).unwrap();
+        assert_eq!(file.law.as_deref(), Some("syn-tde-nftsmc"));
+        let spec = file.to_proto("ctl-1", pb::Trajectory::default()).unwrap();
+        assert_eq!(spec.axes.len(), 2);
+        assert_eq!(spec.simulation.unwrap().mass_scale, 1.1);
+        let Some(pb::sweep_axis::Values::Log(r)) = &spec.axes[0].values else {
+            panic!()
+        };
+        assert_eq!((r.first, r.last, r.count), (0.5, 50.0, 9));
+    }
+}

@@ -166,3 +166,27 @@ impl TuneFile {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shipped_tuning_spec_reads_into_a_request() {
+        let path =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/sweeps/tune-nftsmc-sat.toml");
+        let file = read(&path).unwrap();
+        let r = file
+            .to_proto("ctl-1", pb::Trajectory::default(), 0)
+            .unwrap();
+        assert_eq!(
+            (r.budget, r.preset_name.as_str(), r.params.len()),
+            (2000, "nftsmc-sat", 5)
+        );
+        assert_eq!(r.params[4].kind(), pb::TuneKind::Odd);
+        assert!(r.params[0].log);
+        assert_eq!(r.scenario_targets, ["mass_scale"]);
+        assert_eq!(r.scenarios.len(), 2);
+        assert_eq!(r.objective.unwrap().chattering_weight, 0.01);
+    }
+}

@@ -146,6 +146,45 @@ async fn a_spec_runs_as_a_sweep_and_its_shards_reduce_to_the_daemons_file() {
         std::fs::read(&stored).unwrap(),
         "shards reduced = the daemon's file"
     );
+    // The stored rows drawn: AATE against the switching gain, one line for the file.
+    let figure = dir.join("ksw");
+    let drawn = json(
+        &url,
+        &[
+            "sweep",
+            "plot",
+            stored.to_str().unwrap(),
+            "--x",
+            "gains.ksw",
+            "--out",
+            figure.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(drawn["lines"][0]["points"].as_u64(), Some(6));
+    let svg = std::fs::read_to_string(dir.join("ksw.svg")).unwrap();
+    assert!(
+        svg.starts_with("<svg") && svg.contains("mean AATE"),
+        "{}",
+        &svg[..200.min(svg.len())]
+    );
+    assert!(dir.join("ksw.png").exists());
+    let e = failing(
+        &url,
+        &[
+            "sweep",
+            "plot",
+            stored.to_str().unwrap(),
+            "--x",
+            "gains.kz",
+            "--out",
+            figure.to_str().unwrap(),
+        ],
+        1,
+    );
+    assert!(
+        e.contains("no axis `gains.kz` (it has gains.ksw, switching)"),
+        "{e}"
+    );
     // reduce refuses to overwrite.
     let e = failing(
         &url,

@@ -409,6 +409,29 @@ pub enum SweepCommand {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Draws a metric (mean over the joints, log scale) against an axis from results
+    /// files (a download, `ckcm-sweep`'s output, a reduce), one line per file, as
+    /// OUT.svg and OUT.png. No daemon.
+    Plot {
+        /// Results files.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// The axis on x (a target of the files' sweeps).
+        #[arg(long)]
+        x: String,
+        /// aate_mm, aase_mm, aace_mm, aaee_n, rms_e_mm, max_abs_e_mm or chattering_n.
+        #[arg(long, default_value = "aate_mm")]
+        metric: String,
+        /// Only rows FIRST..END (point indices).
+        #[arg(long, value_parser = rows)]
+        rows: Option<std::ops::Range<u64>>,
+        /// The figure's title.
+        #[arg(long, default_value = "")]
+        title: String,
+        /// Output path without extension (OUT.svg and OUT.png are written).
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Every sweep, newest first.
     List,
     /// One sweep.
@@ -440,6 +463,18 @@ pub enum SweepCommand {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+}
+
+/// `FIRST..END`, the rows of `sweep plot --rows`.
+fn rows(text: &str) -> Result<std::ops::Range<u64>, String> {
+    let (a, b) = text
+        .split_once("..")
+        .ok_or_else(|| format!("expected FIRST..END, got `{text}`"))?;
+    let parse = |v: &str| {
+        v.parse::<u64>()
+            .map_err(|_| format!("expected FIRST..END with whole numbers, got `{text}`"))
+    };
+    Ok(parse(a)?..parse(b)?)
 }
 
 /// `ckcmctl tune …`.

@@ -47,6 +47,21 @@ pub async fn run(cli: Cli, server_named: bool) -> Result<(), Failure> {
             };
             sweep::reduce(&plan, &dir, &out, json)
         }
+        // `sweep plot` draws local files: no daemon needed.
+        Command::Sweep(c) if matches!(*c, crate::cli::SweepCommand::Plot { .. }) => {
+            let crate::cli::SweepCommand::Plot {
+                files,
+                x,
+                metric,
+                rows,
+                title,
+                out,
+            } = *c
+            else {
+                unreachable!("matched above")
+            };
+            sweep::plot(&files, &x, &metric, rows, &title, &out, json)
+        }
         // `sweep plan` may start a private daemon, as `paper` does.
         Command::Sweep(c) if matches!(*c, crate::cli::SweepCommand::Plan { .. }) => {
             let (channel, local) =

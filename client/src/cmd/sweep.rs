@@ -98,8 +98,60 @@ pub async fn sweep(s: &Session, command: &SweepCommand) -> Result<(), Failure> {
         SweepCommand::Export { sweep, format, out } => {
             export(s, sweep, *format, out.as_deref()).await
         }
-        SweepCommand::Reduce { .. } => unreachable!("`reduce` runs without a daemon"),
+        SweepCommand::Reduce { .. } | SweepCommand::Plot { .. } => {
+            unreachable!("`reduce` and `plot` run without a daemon")
+        }
     }
+}
+
+/// `ckcmctl sweep plot`: a metric against axis `x`, a line per results file.
+pub fn plot(
+    files: &[std::path::PathBuf],
+    x: &str,
+    metric: &str,
+    rows: Option<std::ops::Range<u64>>,
+    title: &str,
+    out: &Path,
+    json: bool,
+) -> Result<(), Failure> {
+    use crate::figures::sweep_plot;
+    let (y_label, _) = sweep_plot::metric_axis(metric).ok_or_else(|| {
+        Failure::Usage(format!(
+            "--metric: expected aate_mm, aase_mm, aace_mm, aaee_n, rms_e_mm, max_abs_e_mm or chattering_n, got `{metric}`"
+        ))
+    })?;
+    let rows = rows.unwrap_or(0..u64::MAX);
+    let lines = files
+        .iter()
+        .map(|f| sweep_plot::read_line(f, x, metric, rows.clone()))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(Failure::Other)?;
+    let dir = out
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let stem = out
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "sweep".into());
+    let written = sweep_plot::write(dir, &stem, title, x, y_label, &lines)
+        .map_err(|e| Failure::Other(e.to_string()))?;
+    if json {
+        print_json(&json!({
+            "files": written.iter().map(|f| f.path.display().to_string()).collect::<Vec<_>>(),
+            "lines": lines.iter().map(|l| json!({"label": l.label, "points": l.points.len(), "left_out": l.left_out.iter().map(|(i, w)| json!({"index": i, "outcome": w})).collect::<Vec<_>>()})).collect::<Vec<_>>(),
+        }));
+    } else {
+        for f in &written {
+            println!("wrote {}", f.path.display());
+        }
+        for l in &lines {
+            for (i, w) in &l.left_out {
+                println!("{}: point {i} left out ({w})", l.label);
+            }
+        }
+    }
+    Ok(())
 }
 
 /// `ckcmctl sweep reduce`: joins the shard files in `dir` of the plan at `plan` into

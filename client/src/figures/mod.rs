@@ -3,11 +3,13 @@
 //! synchronization and cross-coupling errors, estimation errors, control forces. Every
 //! law given is drawn on every figure, joints as panels ([`panels`]); long runs are
 //! thinned first ([`points`]). The modules' order: this one → panels → {series,
-//! points}; nothing imports back.
+//! points}; nothing imports back. [`sweep_plot`] draws sweep results (a metric against
+//! an axis) from results files.
 
 mod panels;
 mod points;
 mod series;
+pub mod sweep_plot;
 
 use std::path::{Path, PathBuf};
 use std::sync::Once;
