@@ -8,12 +8,15 @@
 use std::fs::{self, File, OpenOptions};
 use std::io::{BufRead, BufReader, BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
 
+use ckcm_engine::Sample;
 use serde::{Deserialize, Serialize};
 
 use crate::plan::CheckedPlan;
 use crate::row::Row;
+use crate::setup::PointSetup;
 use ckcm_engine::pool::run_ordered;
 
 /// The format name in every header.
@@ -233,6 +236,21 @@ impl ResultsReader {
     }
 }
 
+/// Where each point's every tick goes when a sweep is asked to record them (the daemon
+/// writes one recording per point; the sweep itself knows no file format but its own).
+pub trait RecordPoints: Sync {
+    /// A recording of point `index`, built from `setup`.
+    fn start(&self, index: u64, setup: &PointSetup) -> Result<Box<dyn PointRecording>, String>;
+}
+
+/// One point's recording.
+pub trait PointRecording: Send {
+    /// Takes one tick's sample.
+    fn sample(&mut self, sample: &Sample<2>) -> Result<(), String>;
+    /// Closes it with the point's row.
+    fn finish(self: Box<Self>, row: &Row) -> Result<(), String>;
+}
+
 /// Runs `range` of `plan` on `workers` threads and writes its rows to `path`, handing
 /// each row to `each` as it is written. On cancel the partial file keeps the rows done
 /// and `None` is returned; otherwise the finished file's path.
@@ -242,27 +260,80 @@ pub fn run_to_file(
     workers: usize,
     cancel: &AtomicBool,
     path: &Path,
+    each: impl FnMut(&Row),
+) -> Result<Option<PathBuf>, ResultsError> {
+    run_recorded(plan, range, workers, cancel, path, None, each)
+}
+
+/// Runs one point, its ticks into `record` when given; a recording that fails is
+/// reported in `failure` and ends the sweep.
+fn run_one(
+    plan: &CheckedPlan,
+    i: u64,
+    cancel: &AtomicBool,
+    record: Option<&dyn RecordPoints>,
+    failure: &Mutex<Option<String>>,
+) -> Option<Row> {
+    let point = plan.point(i);
+    let setup = plan.setup(&point);
+    let (Some(record), Ok(s)) = (record, &setup) else {
+        return crate::point::run_point(i, point.values, setup, cancel, |_| {});
+    };
+    let fail = |e: String| {
+        failure
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .get_or_insert(e);
+        cancel.store(true, Ordering::Relaxed);
+    };
+    let mut recording = match record.start(i, s) {
+        Ok(r) => r,
+        Err(e) => {
+            fail(e);
+            return None;
+        }
+    };
+    let mut error = None;
+    let row = crate::point::run_point(i, point.values, setup, cancel, |sample| {
+        if error.is_none()
+            && let Err(e) = recording.sample(sample)
+        {
+            error = Some(e);
+        }
+    })?;
+    if let Some(e) = error.or_else(|| recording.finish(&row).err()) {
+        fail(e);
+        return None;
+    }
+    Some(row)
+}
+
+/// [`run_to_file`], each point's ticks recorded through `record` when given.
+pub fn run_recorded(
+    plan: &CheckedPlan,
+    range: std::ops::Range<u64>,
+    workers: usize,
+    cancel: &AtomicBool,
+    path: &Path,
+    record: Option<&dyn RecordPoints>,
     mut each: impl FnMut(&Row),
 ) -> Result<Option<PathBuf>, ResultsError> {
     let mut writer = ResultsWriter::create(path, &Header::new(plan, range.clone()))?;
     let mut failed = None;
+    let record_failure = Mutex::new(None);
     let done = run_ordered(
         range.clone(),
         workers,
         4 * workers.max(1),
         cancel,
-        |i| {
-            let point = plan.point(i);
-            let setup = plan.setup(&point);
-            crate::point::run_point(i, point.values, setup, cancel, |_| {})
-        },
+        |i| run_one(plan, i, cancel, record, &record_failure),
         |_, row| {
             if failed.is_none() {
                 match writer.row(&row) {
                     Ok(()) => each(&row),
                     Err(e) => {
                         failed = Some(e);
-                        cancel.store(true, std::sync::atomic::Ordering::Relaxed);
+                        cancel.store(true, Ordering::Relaxed);
                     }
                 }
             }
@@ -270,6 +341,15 @@ pub fn run_to_file(
     );
     if let Some(e) = failed {
         return Err(e);
+    }
+    if let Some(why) = record_failure
+        .into_inner()
+        .unwrap_or_else(|p| p.into_inner())
+    {
+        return Err(ResultsError::Bad {
+            path: path.to_owned(),
+            why: format!("a point's recording failed: {why}"),
+        });
     }
     if done < range.end - range.start {
         return Ok(None);

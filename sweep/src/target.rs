@@ -9,12 +9,13 @@
 //! | `period_s`, `sync`, `velocity` | `controller.…` |
 //! | `mass_scale`, `substeps`, `disturbance.…`, `sensor.…` | `plant.…` |
 //! | `seed` | every seed of the plant: `plant.sensor.seed` and the noise disturbance's |
+//! | `law` (`linear`, …, `syn-tde-nftsmc`) | `controller.law`: that law's Table 2 gains (the base's switching kept) |
 //!
 //! A vector field without an index takes the value on every joint. The value's kind
 //! must fit the field (an integer field takes only an integral number); the setup is
 //! then read back whole, so each law's own rules still apply to the result.
 
-use ckcm_control::Switching;
+use ckcm_control::{LawKind, LawParams, Switching};
 use serde_json::Value as Json;
 
 use crate::axis::Value;
@@ -23,6 +24,7 @@ use crate::axis::Value;
 pub fn resolve(target: &str) -> Result<Vec<(String, Option<usize>)>, String> {
     let full = match target.split_once('.') {
         _ if target == "seed" => return Ok(vec![("seed".into(), None)]),
+        _ if target == "law" => return Ok(vec![("law".into(), None)]),
         _ if target == "switching" => "controller.law.switching".to_owned(),
         Some(("gains", rest)) => format!("controller.law.{rest}"),
         Some(("switching", rest)) => format!("controller.law.switching.{rest}"),
@@ -71,6 +73,9 @@ pub fn apply(
     path: &[(String, Option<usize>)],
     value: &Value,
 ) -> Result<(), String> {
+    if path.len() == 1 && path[0].0 == "law" {
+        return put_law(setup, value);
+    }
     if path.len() == 1 && path[0].0 == "seed" {
         let seed = integral(value)?;
         let plant = &mut setup["plant"];
@@ -160,6 +165,39 @@ pub fn read(setup: &Json, target: &str) -> Result<f64, String> {
     };
     at.as_f64()
         .ok_or_else(|| format!("`{walked}` is not a number, so it cannot be tuned"))
+}
+
+/// The `law` target: the named law's Table 2 gains replace the base's, which keeps its
+/// period, synchronization and velocity source; a sliding-mode law keeps the base's
+/// switching function when the base has one (the five laws of the comparison, on one
+/// base).
+fn put_law(setup: &mut Json, value: &Value) -> Result<(), String> {
+    let names = || {
+        LawKind::ALL
+            .iter()
+            .map(|k| k.name())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let Value::Text(name) = value else {
+        return Err(format!(
+            "`law` takes a law's name ({}), got {value}",
+            names()
+        ));
+    };
+    let kind = LawKind::ALL
+        .into_iter()
+        .find(|k| k.name() == name)
+        .ok_or_else(|| format!("`law`: expected one of {}, got `{name}`", names()))?;
+    let law = &mut setup["controller"]["law"];
+    let switching: Option<Switching> = serde_json::from_value(law["switching"].clone()).ok();
+    let joints = law["mbar"].as_array().map_or(2, Vec::len);
+    let mut preset = LawParams::paper_preset(kind, joints);
+    if let Some(switching) = switching {
+        preset.set_switching(switching);
+    }
+    *law = serde_json::to_value(preset).map_err(|e| e.to_string())?;
+    Ok(())
 }
 
 fn object_keys(object: &serde_json::Map<String, Json>) -> String {
@@ -261,6 +299,25 @@ mod tests {
         assert_eq!(s.plant.sensor.position_noise_std_m, 1e-6);
         let s = set(&base, "seed", Value::Number(42.0)).unwrap();
         assert_eq!(s.plant.sensor.seed, 42);
+        let mut sat = base.clone();
+        sat.controller
+            .law
+            .set_switching(Switching::Sat { phi: 0.01 });
+        sat.controller.period_s = 5e-4;
+        let s = set(&sat, "law", Value::Text("syn-tde-smc".into())).unwrap();
+        let mut expected = LawParams::paper_preset(LawKind::SynTdeSmc, 2);
+        expected.set_switching(Switching::Sat { phi: 0.01 });
+        assert_eq!((s.controller.law, s.controller.period_s), (expected, 5e-4));
+        let s = set(&sat, "law", Value::Text("linear".into())).unwrap();
+        assert_eq!(
+            s.controller.law,
+            LawParams::paper_preset(LawKind::Linear, 2)
+        );
+        let e = set(&base, "law", Value::Text("pid".into())).unwrap_err();
+        assert!(
+            e.starts_with("`law`: expected one of linear, tde-linear"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -40,11 +40,35 @@ fn paper_json_has_five_laws_whose_numbers_are_the_daemons() {
         ]
     );
     assert!(schemes[0]["aaee_n"].is_null());
+    // On a simulated rig the five laws were one sweep on the daemon's pool (no runs);
+    // its rows are the figures (and a row is the run StartRun makes: tests/sweeps).
     let runs = json_of(&ctl(&d.url(), &["--output", "json", "runs", "list"]));
-    let runs = runs["runs"].as_array().unwrap();
-    assert_eq!(runs.len(), 5);
-    for (scheme, run) in schemes.iter().zip(runs) {
-        assert_eq!(run["end_reason"], "END_REASON_COMPLETED");
+    assert_eq!(runs["runs"].as_array().unwrap().len(), 0);
+    let sweeps = json_of(&ctl(&d.url(), &["--output", "json", "sweep", "list"]));
+    let sweep = &sweeps["sweeps"][0];
+    assert_eq!(
+        (sweep["done"].as_u64(), sweep["axes"].clone()),
+        (Some(5), serde_json::json!(["law"]))
+    );
+    let watched = ctl(
+        &d.url(),
+        &[
+            "--output",
+            "json",
+            "sweep",
+            "watch",
+            sweep["sweep_id"].as_str().unwrap(),
+        ],
+    );
+    let rows: Vec<Value> = String::from_utf8_lossy(&watched.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(rows.len(), 5);
+    for (scheme, row) in schemes.iter().zip(&rows) {
+        assert_eq!(row["outcome"], "SWEEP_OUTCOME_COMPLETED");
+        assert_eq!(row["values"]["law"], scheme["scheme"]);
+        let run = serde_json::json!({"metrics": row["metrics"].clone()});
         for key in [
             "aate_mm",
             "aase_mm",

@@ -175,3 +175,63 @@ async fn rows_survive_a_restart_and_a_watch_from_an_index_gets_the_rest() {
         sweep.sweep_id
     );
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn recorded_points_replay_bit_for_bit_and_end_with_their_rows() {
+    let daemon = Setup::new("sweep-record").start().await;
+    let ch = daemon.channel().await;
+    let base = grpc::create_preset(&ch, "sim0", pb::Law::SynTdeNftsmc).await;
+    let sweep = SweepServiceClient::new(ch.clone())
+        .start_sweep(pb::StartSweepRequest {
+            spec: Some(spec(
+                &base.id,
+                0.4,
+                vec![list("gains.mbar", &[0.1, 40.0, 0.2])],
+            )),
+            workers: 0,
+            record_points: true,
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    assert!(sweep.recorded);
+    let rows: Vec<_> = watch(&ch, &sweep.sweep_id, 0)
+        .await
+        .into_iter()
+        .flat_map(|u| u.rows)
+        .collect();
+    assert_eq!(rows.len(), 3);
+    let dir = daemon.data_dir().join("sweeps").join(&sweep.sweep_id);
+    for row in &rows {
+        let path = dir.join(format!("point-{:06}.mcap", row.index));
+        let recording = ckcm_server::recorder::read(&path).unwrap();
+        assert_eq!(
+            recording.samples.len() as u64,
+            row.ticks,
+            "point {}",
+            row.index
+        );
+        assert_eq!(
+            recording.manifest.run_id,
+            format!("{}-point-{:06}", sweep.sweep_id, row.index)
+        );
+        let end = recording.end.clone().expect("an end record");
+        let m = row.metrics.clone().unwrap();
+        assert_eq!(end.metrics.aate_mm, m.aate_mm, "point {}", row.index);
+        assert_eq!(end.ticks, row.ticks);
+        let report = ckcm_server::recorder::replay::replay(&recording).unwrap();
+        assert!(
+            report.mismatch.is_none(),
+            "point {}: {:?}",
+            row.index,
+            report.mismatch
+        );
+        assert_eq!(report.compared, row.ticks);
+    }
+    assert_eq!(rows[1].outcome(), pb::SweepOutcome::Halted);
+    let halted = ckcm_server::recorder::read(&dir.join("point-000001.mcap")).unwrap();
+    assert_eq!(
+        halted.end.unwrap().reason,
+        ckcm_server::recorder::outcome::EndReason::LimitTrip
+    );
+}

@@ -44,6 +44,7 @@ async fn start(ch: &Channel, spec: pb::SweepSpec) -> Result<pb::Sweep, tonic::St
         .start_sweep(pb::StartSweepRequest {
             spec: Some(spec),
             workers: 0,
+            record_points: false,
         })
         .await
         .map(|r| r.into_inner())

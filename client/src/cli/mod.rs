@@ -383,6 +383,10 @@ pub enum SweepCommand {
         /// Follow it to its end (as `sweep watch`).
         #[arg(long)]
         follow: bool,
+        /// Record every tick of every point (one MCAP recording per point in the
+        /// daemon's DATA_DIR/sweeps/ID/; `ckcmctl replay --file` reads one).
+        #[arg(long)]
+        record: bool,
     },
     /// Writes the plan `ckcm-sweep` runs (a Kubernetes Indexed Job's shards), resolved by
     /// the daemon as a sweep would be; with no --server and none answering, by a private

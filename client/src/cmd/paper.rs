@@ -97,9 +97,41 @@ pub async fn connect_or_local(
     }
 }
 
-/// Runs the comparison on `ch` and prints it (and draws it with --out).
+/// Runs the comparison on `ch` and prints it (and draws it with --out). On a simulated
+/// rig without --out the five laws are one sweep on the daemon's pool, all cores at once;
+/// the figures need every tick, and a remote rig its link, so otherwise they are five
+/// recorded runs.
 async fn compare(ch: &Ch, p: &PaperArgs, options: &Options, json: bool) -> Result<(), Failure> {
-    let ended = run(ch, options).await?;
+    // A sweep runs on the rig's simulation twin: for a remote rig the comparison must
+    // go over its link, so only a simulated rig's laws run on the pool.
+    let simulated = pb::rig_service_client::RigServiceClient::new(ch.clone())
+        .get_rig(pb::GetRigRequest {
+            rig_id: options.rig.clone(),
+        })
+        .await?
+        .into_inner()
+        .kind()
+        == pb::RigKind::Simulated;
+    let ended = if p.out.is_some() || !simulated {
+        run(ch, options).await?
+    } else {
+        match run_on_pool(ch, options).await {
+            // A pool taken by another sweep, or a daemon without sweeps: one law at a time.
+            Err(Failure::Server(s))
+                if matches!(
+                    s.code(),
+                    tonic::Code::ResourceExhausted | tonic::Code::Unimplemented
+                ) =>
+            {
+                eprintln!(
+                    "the daemon cannot sweep now ({}); running the five laws one after another",
+                    s.message()
+                );
+                run(ch, options).await?
+            }
+            other => other?,
+        }
+    };
     if json {
         println!("{}", json_report(options, &ended));
     } else {
@@ -162,6 +194,112 @@ pub async fn run(channel: &Ch, o: &Options) -> Result<Vec<pb::Run>, tonic::Statu
             .await?;
     }
     Ok(ended)
+}
+
+/// The five laws as one sweep over the `law` target, on a base made with the options
+/// (a Syn-TDE-NFTSMC preset carries the switching function); each row's metrics are
+/// those of the run StartRun would make, bit for bit. Returns the rows as runs that
+/// hold only their metrics, in the paper's order.
+pub async fn run_on_pool(channel: &Ch, o: &Options) -> Result<Vec<pb::Run>, Failure> {
+    use pb::sweep_service_client::SweepServiceClient;
+    let mut controllers = ControllerServiceClient::new(channel.clone());
+    let created = controllers
+        .create_controller(pb::CreateControllerRequest {
+            rig_id: o.rig.clone(),
+            source: Some(pb::create_controller_request::Source::Preset(
+                pb::Law::SynTdeNftsmc.into(),
+            )),
+            preset_switching: Some(o.switching),
+        })
+        .await?
+        .into_inner();
+    let mut spec = created.spec.clone().unwrap_or_default();
+    spec.period_s = o.period_s;
+    spec.sync = o.sync.into();
+    spec.velocity = o.velocity.into();
+    let started = async {
+        controllers
+            .update_controller(pb::UpdateControllerRequest {
+                controller_id: created.id.clone(),
+                spec: Some(spec),
+                ..Default::default()
+            })
+            .await?;
+        let laws = LAWS.iter().map(|(_, kind)| pb::SweepValue {
+            value: Some(pb::sweep_value::Value::Text(kind.name().to_owned())),
+        });
+        SweepServiceClient::new(channel.clone())
+            .start_sweep(pb::StartSweepRequest {
+                spec: Some(pb::SweepSpec {
+                    controller_id: created.id.clone(),
+                    trajectory: Some(o.trajectory.clone()),
+                    duration_s: o.duration_s,
+                    simulation: Some(o.simulation.clone()),
+                    axes: vec![pb::SweepAxis {
+                        target: "law".into(),
+                        values: Some(pb::sweep_axis::Values::List(pb::SweepValueList {
+                            values: laws.collect(),
+                        })),
+                    }],
+                    ..Default::default()
+                }),
+                workers: 0,
+                record_points: false,
+            })
+            .await
+            .map(tonic::Response::into_inner)
+    }
+    .await;
+    // The sweep copied the controller into its plan.
+    let _ = controllers
+        .delete_controller(pb::DeleteControllerRequest {
+            controller_id: created.id.clone(),
+        })
+        .await;
+    let sweep = started?;
+    let mut stream = SweepServiceClient::new(channel.clone())
+        .watch_sweep(pb::WatchSweepRequest {
+            sweep_id: sweep.sweep_id.clone(),
+            from_index: 0,
+        })
+        .await?
+        .into_inner();
+    let mut rows = Vec::new();
+    let mut last = None;
+    while let Some(update) = stream.message().await? {
+        rows.extend(update.rows);
+        last = update.sweep;
+    }
+    if let Some(row) = rows
+        .iter()
+        .find(|r| r.outcome() != pb::SweepOutcome::Completed)
+    {
+        let law = LAWS.get(row.index as usize).map_or("?", |(_, k)| k.name());
+        return Err(Failure::Other(format!(
+            "{law} did not complete in sweep {}: {} {}",
+            sweep.sweep_id,
+            output::short_name(row.outcome, pb::SweepOutcome::as_str_name, "SWEEP_OUTCOME_"),
+            row.error
+        )));
+    }
+    if rows.len() != LAWS.len() {
+        let state = last
+            .map(|w| output::short_name(w.state, pb::SweepState::as_str_name, "SWEEP_STATE_"))
+            .unwrap_or_default();
+        return Err(Failure::Other(format!(
+            "sweep {} ended {state} after {} of {} laws",
+            sweep.sweep_id,
+            rows.len(),
+            LAWS.len()
+        )));
+    }
+    Ok(rows
+        .into_iter()
+        .map(|r| pb::Run {
+            metrics: r.metrics,
+            ..Default::default()
+        })
+        .collect())
 }
 
 /// The JSON document of the offline example: `{"duration_s","period_s","schemes":[…]}`.

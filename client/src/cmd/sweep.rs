@@ -27,12 +27,14 @@ pub async fn sweep(s: &Session, command: &SweepCommand) -> Result<(), Failure> {
             spec,
             workers,
             follow,
+            record,
         } => {
             let (request, preset) = spec_of(s, spec).await?;
             let started = s
                 .call(client.start_sweep(pb::StartSweepRequest {
                     spec: Some(request),
                     workers: *workers,
+                    record_points: *record,
                 }))
                 .await;
             drop_preset(s, preset).await;
@@ -314,6 +316,7 @@ fn sweep_json(w: &pb::Sweep) -> Value {
         "created_unix_s": w.created_unix_s,
         "ended_unix_s": w.ended_unix_s,
         "error": w.error,
+        "recorded": w.recorded,
     })
 }
 

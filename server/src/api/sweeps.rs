@@ -74,14 +74,19 @@ impl pb::sweep_service_server::SweepService for Api {
     type DownloadSweepResultsStream = Piped<pb::FileChunk>;
 
     async fn start_sweep(&self, request: Request<pb::StartSweepRequest>) -> Reply<pb::Sweep> {
-        let pb::StartSweepRequest { spec, workers } = request.into_inner();
+        let pb::StartSweepRequest {
+            spec,
+            workers,
+            record_points,
+        } = request.into_inner();
         let spec = request_of(spec)?;
         let daemon = std::sync::Arc::clone(&self.daemon);
         let workers = (workers != 0).then_some(workers);
         // Resolving checks the base's whole path: off the async workers.
-        let view = tokio::task::spawn_blocking(move || daemon.start_sweep(&spec, workers))
-            .await
-            .map_err(|e| Status::internal(format!("start_sweep task failed: {e}")))??;
+        let view =
+            tokio::task::spawn_blocking(move || daemon.start_sweep(&spec, workers, record_points))
+                .await
+                .map_err(|e| Status::internal(format!("start_sweep task failed: {e}")))??;
         Ok(Response::new(pb::Sweep::from(view)))
     }
 

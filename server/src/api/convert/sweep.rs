@@ -155,6 +155,7 @@ impl From<&SweepView> for pb::Sweep {
             created_unix_s: v.created_unix_s,
             ended_unix_s: v.ended_unix_s.unwrap_or(0.0),
             error: v.error.clone().unwrap_or_default(),
+            recorded: v.recorded,
         }
     }
 }

@@ -6,6 +6,7 @@
 //! lock, never held with the registry's; rows live only in the results file.
 
 mod follow;
+mod points;
 mod runner;
 mod store;
 
@@ -95,6 +96,8 @@ pub struct SweepView {
     pub ended_unix_s: Option<f64>,
     /// Why it was cancelled or failed.
     pub error: Option<String>,
+    /// Its points' ticks are recorded.
+    pub recorded: bool,
 }
 
 impl SweepView {
@@ -114,6 +117,7 @@ impl SweepView {
             created_unix_s: meta.created_unix_s,
             ended_unix_s: None,
             error: None,
+            recorded: meta.record_points,
         }
     }
 
@@ -303,11 +307,13 @@ impl Daemon {
         Ok(ResolvedPlan { plan, rig_id })
     }
 
-    /// Resolves, stores and starts a sweep on `workers` threads (`None`: sweep.workers).
+    /// Resolves, stores and starts a sweep on `workers` threads (`None`: sweep.workers),
+    /// every point's ticks recorded when `record_points`.
     pub fn start_sweep(
         &self,
         request: &SweepRequest,
         workers: Option<u32>,
+        record_points: bool,
     ) -> Result<SweepView, DaemonError> {
         if self.shutting_down() {
             return Err(DaemonError::Unavailable(
@@ -354,6 +360,7 @@ impl Daemon {
             rig_id,
             created_unix_s: unix_now(),
             workers: workers as u32,
+            record_points,
         };
         let store_err =
             |e: std::io::Error| DaemonError::Internal(format!("cannot store sweep `{id}`: {e}"));
@@ -363,7 +370,14 @@ impl Daemon {
         let sender = Arc::new(watch::channel(view.clone()).0);
         let cancel = Arc::new(AtomicBool::new(false));
         let cancel_reason = Arc::new(Mutex::new(None));
+        let record = record_points.then(|| points::PointRecorder {
+            dir: files.points.clone(),
+            sweep_id: id.clone(),
+            rig_id: meta.rig_id.clone(),
+            controller_id: meta.controller_id.clone(),
+        });
         let job = runner::Job {
+            record,
             plan,
             files,
             workers,

@@ -23,6 +23,8 @@ pub(super) struct Job {
     /// Why it was cancelled, set before the flag is raised.
     pub cancel_reason: Arc<Mutex<Option<String>>>,
     pub view: Arc<watch::Sender<SweepView>>,
+    /// Where each point's ticks go, when the sweep records them.
+    pub record: Option<super::points::PointRecorder>,
 }
 
 /// Runs `job` to its end on the calling thread.
@@ -34,13 +36,18 @@ pub(super) fn run(job: Job) {
         cancel,
         cancel_reason,
         view,
+        record,
     } = job;
-    let outcome = results::run_to_file(
+    let record = record
+        .as_ref()
+        .map(|r| r as &dyn ckcm_sweep::results::RecordPoints);
+    let outcome = results::run_recorded(
         &plan,
         0..plan.len(),
         workers,
         &cancel,
         &files.results,
+        record,
         |row| {
             view.send_modify(|v| {
                 v.done += 1;

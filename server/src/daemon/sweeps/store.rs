@@ -16,6 +16,8 @@ use super::{SweepPhase, SweepView};
 
 /// The files of sweep `id` in `dir`.
 pub(super) struct SweepFiles {
+    /// Its points' recordings, when it records them.
+    pub points: PathBuf,
     pub plan: PathBuf,
     pub meta: PathBuf,
     pub results: PathBuf,
@@ -25,6 +27,7 @@ pub(super) struct SweepFiles {
 impl SweepFiles {
     pub fn of(dir: &Path, id: &str) -> SweepFiles {
         SweepFiles {
+            points: dir.join(id),
             plan: dir.join(format!("{id}.plan.json")),
             meta: dir.join(format!("{id}.meta.json")),
             results: dir.join(format!("{id}.jsonl")),
@@ -50,6 +53,9 @@ pub(super) struct Meta {
     pub rig_id: String,
     pub created_unix_s: f64,
     pub workers: u32,
+    /// Every point's ticks recorded (absent in files of before recordings: false).
+    #[serde(default)]
+    pub record_points: bool,
 }
 
 /// How a sweep ended.

@@ -1209,12 +1209,14 @@ class SweepSpec(_message.Message):
     def __init__(self, controller_id: _Optional[str] = ..., trajectory: _Optional[_Union[Trajectory, _Mapping]] = ..., duration_s: _Optional[float] = ..., simulation: _Optional[_Union[SimulationOptions, _Mapping]] = ..., axes: _Optional[_Iterable[_Union[SweepAxis, _Mapping]]] = ..., combine: _Optional[_Union[SweepCombine, str]] = ..., points: _Optional[_Iterable[_Union[SweepPoint, _Mapping]]] = ...) -> None: ...
 
 class StartSweepRequest(_message.Message):
-    __slots__ = ("spec", "workers")
+    __slots__ = ("spec", "workers", "record_points")
     SPEC_FIELD_NUMBER: _ClassVar[int]
     WORKERS_FIELD_NUMBER: _ClassVar[int]
+    RECORD_POINTS_FIELD_NUMBER: _ClassVar[int]
     spec: SweepSpec
     workers: int
-    def __init__(self, spec: _Optional[_Union[SweepSpec, _Mapping]] = ..., workers: _Optional[int] = ...) -> None: ...
+    record_points: bool
+    def __init__(self, spec: _Optional[_Union[SweepSpec, _Mapping]] = ..., workers: _Optional[int] = ..., record_points: _Optional[bool] = ...) -> None: ...
 
 class PlanSweepRequest(_message.Message):
     __slots__ = ("spec", "shards")
@@ -1237,7 +1239,7 @@ class SweepPlanFile(_message.Message):
     def __init__(self, plan_json: _Optional[str] = ..., points: _Optional[int] = ..., shards: _Optional[int] = ..., digest: _Optional[str] = ...) -> None: ...
 
 class Sweep(_message.Message):
-    __slots__ = ("sweep_id", "state", "points", "done", "completed", "halted", "faulted", "invalid", "ticks", "workers", "axes", "digest", "controller_id", "rig_id", "created_unix_s", "ended_unix_s", "error")
+    __slots__ = ("sweep_id", "state", "points", "done", "completed", "halted", "faulted", "invalid", "ticks", "workers", "axes", "digest", "controller_id", "rig_id", "created_unix_s", "ended_unix_s", "error", "recorded")
     SWEEP_ID_FIELD_NUMBER: _ClassVar[int]
     STATE_FIELD_NUMBER: _ClassVar[int]
     POINTS_FIELD_NUMBER: _ClassVar[int]
@@ -1255,6 +1257,7 @@ class Sweep(_message.Message):
     CREATED_UNIX_S_FIELD_NUMBER: _ClassVar[int]
     ENDED_UNIX_S_FIELD_NUMBER: _ClassVar[int]
     ERROR_FIELD_NUMBER: _ClassVar[int]
+    RECORDED_FIELD_NUMBER: _ClassVar[int]
     sweep_id: str
     state: SweepState
     points: int
@@ -1272,7 +1275,8 @@ class Sweep(_message.Message):
     created_unix_s: float
     ended_unix_s: float
     error: str
-    def __init__(self, sweep_id: _Optional[str] = ..., state: _Optional[_Union[SweepState, str]] = ..., points: _Optional[int] = ..., done: _Optional[int] = ..., completed: _Optional[int] = ..., halted: _Optional[int] = ..., faulted: _Optional[int] = ..., invalid: _Optional[int] = ..., ticks: _Optional[int] = ..., workers: _Optional[int] = ..., axes: _Optional[_Iterable[str]] = ..., digest: _Optional[str] = ..., controller_id: _Optional[str] = ..., rig_id: _Optional[str] = ..., created_unix_s: _Optional[float] = ..., ended_unix_s: _Optional[float] = ..., error: _Optional[str] = ...) -> None: ...
+    recorded: bool
+    def __init__(self, sweep_id: _Optional[str] = ..., state: _Optional[_Union[SweepState, str]] = ..., points: _Optional[int] = ..., done: _Optional[int] = ..., completed: _Optional[int] = ..., halted: _Optional[int] = ..., faulted: _Optional[int] = ..., invalid: _Optional[int] = ..., ticks: _Optional[int] = ..., workers: _Optional[int] = ..., axes: _Optional[_Iterable[str]] = ..., digest: _Optional[str] = ..., controller_id: _Optional[str] = ..., rig_id: _Optional[str] = ..., created_unix_s: _Optional[float] = ..., ended_unix_s: _Optional[float] = ..., error: _Optional[str] = ..., recorded: _Optional[bool] = ...) -> None: ...
 
 class GetSweepRequest(_message.Message):
     __slots__ = ("sweep_id",)

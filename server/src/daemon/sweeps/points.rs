@@ -1,0 +1,106 @@
+//! Recordings of a sweep's points, when StartSweep asks for them: one MCAP recording per
+//! point (the format of every run's, docs/recordings.md) in `DATA_DIR/sweeps/ID/`,
+//! named `point-NNNNNN.mcap` by the point's index, with a manifest that names it
+//! `ID-point-NNNNNN` and an end record built from its row. `ckcmctl replay --file`
+//! re-simulates one bit for bit, and Foxglove opens it in the shipped layout.
+
+use std::path::{Path, PathBuf};
+
+use ckcm_engine::{Halt, Sample};
+use ckcm_sweep::results::{PointRecording, RecordPoints};
+use ckcm_sweep::{Outcome, PointSetup, Row};
+
+use crate::recorder::outcome::{EndReason, EndRecord, end_reason};
+use crate::recorder::{Manifest, RecordingWriter};
+use crate::wall_clock::unix_now;
+
+/// The recordings of one sweep's points.
+pub(super) struct PointRecorder {
+    pub dir: PathBuf,
+    pub sweep_id: String,
+    pub rig_id: String,
+    pub controller_id: String,
+}
+
+/// The file of point `index` in `dir`.
+pub(super) fn point_file(dir: &Path, index: u64) -> PathBuf {
+    dir.join(format!("point-{index:06}.mcap"))
+}
+
+struct PointWriter(RecordingWriter);
+
+impl RecordPoints for PointRecorder {
+    fn start(&self, index: u64, setup: &PointSetup) -> Result<Box<dyn PointRecording>, String> {
+        let period_s = setup.controller.period_s;
+        let manifest = Manifest::new(
+            &format!("{}-point-{index:06}", self.sweep_id),
+            &self.rig_id,
+            &self.controller_id,
+            setup.controller.clone(),
+            setup.plant,
+            setup.trajectory.clone(),
+            "accelerated",
+            setup.duration_s,
+            period_s,
+            (setup.duration_s / period_s).round() as u64,
+            setup.force_limit_n,
+            unix_now(),
+            setup.safety,
+            setup.safe_state,
+        );
+        let path = point_file(&self.dir, index);
+        RecordingWriter::create(&path, &manifest)
+            .map(|w| Box::new(PointWriter(w)) as Box<dyn PointRecording>)
+            .map_err(|e| e.to_string())
+    }
+}
+
+impl PointRecording for PointWriter {
+    fn sample(&mut self, sample: &Sample<2>) -> Result<(), String> {
+        self.0.sample(sample).map_err(|e| e.to_string())
+    }
+
+    fn finish(self: Box<Self>, row: &Row) -> Result<(), String> {
+        let (reason, fault, halt) = match &row.outcome {
+            Outcome::Completed => (EndReason::Completed, None, None),
+            Outcome::Halted {
+                rule,
+                tick,
+                joint,
+                value,
+                bound,
+            } => {
+                let halt = Halt {
+                    rule: *rule,
+                    tick: *tick,
+                    trigger_tick: *tick,
+                    joint: *joint,
+                    value: *value,
+                    bound: *bound,
+                };
+                (end_reason(*rule), None, Some(halt))
+            }
+            Outcome::Faulted { error, .. } => (EndReason::Fault, Some(error.clone()), None),
+            Outcome::Invalid { error } => {
+                return Err(format!("an invalid point has no recording: {error}"));
+            }
+        };
+        let end = EndRecord {
+            reason,
+            fault,
+            ticks: row.ticks,
+            metrics: row
+                .metrics
+                .clone()
+                .ok_or("a point that ran has metrics")?
+                .into(),
+            timing: Default::default(),
+            halt,
+            saturated_ticks: row.saturated_ticks,
+            updates: 0,
+            controller: None,
+            link: None,
+        };
+        self.0.finish(&end).map(|_| ()).map_err(|e| e.to_string())
+    }
+}
