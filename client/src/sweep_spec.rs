@@ -116,6 +116,11 @@ pub struct AxisFile {
 
 /// Reads `path` (TOML, or JSON for `.json`).
 pub fn read(path: &Path) -> Result<SpecFile, String> {
+    read_file(path)
+}
+
+/// Reads a spec file of either kind (TOML, or JSON for `.json`), strictly.
+pub fn read_file<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let parsed = if path.extension().is_some_and(|e| e == "json") {
         serde_json::from_str(&text).map_err(|e| e.to_string())

@@ -94,13 +94,7 @@ pub struct ScenariosFile {
 
 /// Reads `path`.
 pub fn read(path: &Path) -> Result<TuneFile, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let parsed = if path.extension().is_some_and(|e| e == "json") {
-        serde_json::from_str(&text).map_err(|e| e.to_string())
-    } else {
-        toml::from_str(&text).map_err(|e| e.to_string())
-    };
-    parsed.map_err(|e| format!("{}: {e}", path.display()))
+    crate::sweep_spec::read_file(path)
 }
 
 impl TuneFile {

@@ -44,6 +44,27 @@ pub enum Outcome {
 }
 
 impl Outcome {
+    /// The halt record of a halted point (the trigger tick is the halt tick: a trip).
+    pub fn halt(&self) -> Option<ckcm_engine::Halt> {
+        match self {
+            Outcome::Halted {
+                rule,
+                tick,
+                joint,
+                value,
+                bound,
+            } => Some(ckcm_engine::Halt {
+                rule: *rule,
+                tick: *tick,
+                trigger_tick: *tick,
+                joint: *joint,
+                value: *value,
+                bound: *bound,
+            }),
+            _ => None,
+        }
+    }
+
     /// The word of the outcome (`completed`, `halted`, `faulted`, `invalid`).
     pub fn word(&self) -> &'static str {
         match self {

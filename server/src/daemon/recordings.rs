@@ -207,14 +207,7 @@ impl Daemon {
         let path = self.recording_path(run_id)?;
         let shown = path.display().to_string();
         let run = crate::daemon::error::echo(run_id);
-        let file = tokio::task::spawn_blocking(move || {
-            let file = std::fs::File::open(&path)?;
-            let total_bytes = file.metadata()?.len();
-            Ok::<_, std::io::Error>((file, total_bytes))
-        })
-        .await
-        .map_err(internal)?
-        .map_err(|e| {
+        let file = open_sized(path).await?.map_err(|e| {
             DaemonError::Internal(format!(
                 "cannot open the recording of run `{run}` ({shown}): {e}"
             ))
@@ -236,16 +229,22 @@ impl Daemon {
         E: From<DaemonError> + Send + 'static,
     {
         let shown = path.display().to_string();
-        let file = tokio::task::spawn_blocking(move || {
-            let file = std::fs::File::open(&path)?;
-            let total_bytes = file.metadata()?.len();
-            Ok::<_, std::io::Error>((file, total_bytes))
-        })
-        .await
-        .map_err(internal)?
-        .map_err(|e| DaemonError::Internal(format!("cannot open {shown}: {e}")))?;
+        let file = open_sized(path)
+            .await?
+            .map_err(|e| DaemonError::Internal(format!("cannot open {shown}: {e}")))?;
         Ok(produce(convert, move |send| send_pieces(file, send)))
     }
+}
+
+/// Opens `path` off the async workers, with its size as it is now.
+async fn open_sized(path: PathBuf) -> Result<std::io::Result<(std::fs::File, u64)>, DaemonError> {
+    tokio::task::spawn_blocking(move || {
+        let file = std::fs::File::open(&path)?;
+        let total_bytes = file.metadata()?.len();
+        Ok((file, total_bytes))
+    })
+    .await
+    .map_err(internal)
 }
 
 /// One piece of a recording file.

@@ -346,6 +346,21 @@ fn prepare(spec: &TuneSpec) -> Result<Prepared, TuneError> {
     })
 }
 
+/// Takes the best of `scores` (of the unit points `us`) into `best`, clipped into the
+/// cube; returns this step's best value.
+fn take_best(us: &[Vec<f64>], scores: &[Option<Score>], best: &mut (Vec<f64>, Score)) -> f64 {
+    let mut step_best = f64::INFINITY;
+    for (u, s) in us.iter().zip(scores) {
+        if let Some(s) = s {
+            step_best = step_best.min(s.value);
+            if s.value < best.1.value {
+                *best = (u.iter().map(|x| x.clamp(0.0, 1.0)).collect(), *s);
+            }
+        }
+    }
+    step_best
+}
+
 /// Tunes `spec` on `workers` threads, calling `progress` after each step.
 pub fn tune(
     spec: &TuneSpec,
@@ -452,15 +467,7 @@ pub fn tune(
             break;
         };
         let seen_values: Vec<f64> = us.iter().zip(&scores).map(|(u, s)| seen(u, s)).collect();
-        let mut step_best = f64::INFINITY;
-        for (u, s) in us.iter().zip(&scores) {
-            if let Some(s) = s {
-                step_best = step_best.min(s.value);
-                if s.value < best.1.value {
-                    best = (u.iter().map(|x| x.clamp(0.0, 1.0)).collect(), *s);
-                }
-            }
-        }
+        let step_best = take_best(&us, &scores, &mut best);
         es.tell(&seen_values);
         record(
             &mut history,
@@ -495,15 +502,7 @@ pub fn tune(
                 was_cancelled = true;
                 break;
             };
-            let mut step_best = f64::INFINITY;
-            for (u, s) in us.iter().zip(&scores) {
-                if let Some(s) = s {
-                    step_best = step_best.min(s.value);
-                    if s.value < best.1.value {
-                        best = (u.iter().map(|x| x.clamp(0.0, 1.0)).collect(), *s);
-                    }
-                }
-            }
+            let step_best = take_best(&us, &scores, &mut best);
             nm.tell(
                 &us.iter()
                     .zip(&scores)

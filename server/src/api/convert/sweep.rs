@@ -1,7 +1,6 @@
 //! SweepService's messages: a spec into a [`SweepRequest`] (fields named as the client
 //! spelled them, e.g. `spec.axes[1].linear.count`), and a sweep, a row and a plan out.
 
-use ckcm_engine::Halt;
 use ckcm_plant_sim::TrajectorySpec;
 use ckcm_proto::v1 as pb;
 use ckcm_sweep::{Axis, AxisValues, Combine, Outcome, Row, Value};
@@ -173,27 +172,11 @@ impl ToProto for Row {
         let r = self;
         let (outcome, halt, error) = match &r.outcome {
             Outcome::Completed => (pb::SweepOutcome::Completed, None, String::new()),
-            Outcome::Halted {
-                rule,
-                tick,
-                joint,
-                value,
-                bound,
-            } => {
-                let halt = Halt {
-                    rule: *rule,
-                    tick: *tick,
-                    trigger_tick: *tick,
-                    joint: *joint,
-                    value: *value,
-                    bound: *bound,
-                };
-                (
-                    pb::SweepOutcome::Halted,
-                    Some(halt.to_proto()),
-                    String::new(),
-                )
-            }
+            Outcome::Halted { .. } => (
+                pb::SweepOutcome::Halted,
+                r.outcome.halt().map(|h| h.to_proto()),
+                String::new(),
+            ),
             Outcome::Faulted { error, .. } => (pb::SweepOutcome::Faulted, None, error.clone()),
             Outcome::Invalid { error } => (pb::SweepOutcome::Invalid, None, error.clone()),
         };

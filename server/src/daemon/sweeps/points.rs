@@ -6,7 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
-use ckcm_engine::{Halt, Sample};
+use ckcm_engine::Sample;
 use ckcm_sweep::results::{PointRecording, RecordPoints};
 use ckcm_sweep::{Outcome, PointSetup, Row};
 
@@ -63,23 +63,7 @@ impl PointRecording for PointWriter {
     fn finish(self: Box<Self>, row: &Row) -> Result<(), String> {
         let (reason, fault, halt) = match &row.outcome {
             Outcome::Completed => (EndReason::Completed, None, None),
-            Outcome::Halted {
-                rule,
-                tick,
-                joint,
-                value,
-                bound,
-            } => {
-                let halt = Halt {
-                    rule: *rule,
-                    tick: *tick,
-                    trigger_tick: *tick,
-                    joint: *joint,
-                    value: *value,
-                    bound: *bound,
-                };
-                (end_reason(*rule), None, Some(halt))
-            }
+            Outcome::Halted { rule, .. } => (end_reason(*rule), None, row.outcome.halt()),
             Outcome::Faulted { error, .. } => (EndReason::Fault, Some(error.clone()), None),
             Outcome::Invalid { error } => {
                 return Err(format!("an invalid point has no recording: {error}"));
