@@ -21,6 +21,7 @@ mod notices;
 mod recordings;
 mod registry;
 mod replay;
+mod run_setup;
 mod runs;
 mod safety;
 mod sweeps;

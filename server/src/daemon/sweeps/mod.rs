@@ -26,7 +26,7 @@ use tokio::sync::watch;
 pub use follow::Follow;
 use store::{Meta, SweepFiles};
 
-use super::runs::{check_duration, merged_plant};
+use super::run_setup::{check_duration, merged_plant};
 use super::{Daemon, DaemonError, SimulationOverrides};
 use crate::wall_clock::unix_now;
 

@@ -1,0 +1,61 @@
+//! What a run and a sweep (or tuning) share in resolving their setup: the caps on a run's
+//! length, and the rig's plant with a request's simulation options put in.
+
+use ckcm_control::params::short;
+use ckcm_plant_sim::SimConfig;
+
+use super::{DaemonError, SimulationOverrides};
+use crate::config::DaemonConfig;
+
+/// Refuses a run length (`field`) that is not finite and > 0, is longer than
+/// `server.max_duration_s`, or (with the controller's period) has more ticks than
+/// `server.max_ticks`. Runs and sweeps' points are held to the same caps.
+pub(super) fn check_duration(
+    config: &DaemonConfig,
+    duration_s: f64,
+    period_s: Option<f64>,
+    field: &str,
+) -> Result<(), DaemonError> {
+    let max = config.server.max_duration_s;
+    if !(duration_s.is_finite() && duration_s > 0.0 && duration_s <= max) {
+        return Err(DaemonError::InvalidArgument(format!(
+            "{field}: must be finite, > 0 and ≤ {} s (server.max_duration_s), got {}",
+            short(max),
+            short(duration_s)
+        )));
+    }
+    if let Some(period_s) = period_s {
+        let ticks = (duration_s / period_s).round();
+        let max_ticks = config.server.max_ticks;
+        if !(ticks <= max_ticks as f64) {
+            return Err(DaemonError::InvalidArgument(format!(
+                "{field}: {duration_s} s at the controller's period {period_s} s is {ticks} ticks, more than server.max_ticks ({max_ticks})"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// The rig's simulation `plant` with a request's overrides `o` put in, or the rules they
+/// break (named under `prefix`). Runs and sweeps merge them the same way.
+pub(super) fn merged_plant(
+    mut plant: SimConfig,
+    o: &SimulationOverrides,
+    prefix: &str,
+) -> Result<SimConfig, DaemonError> {
+    let override_errors = o.validate();
+    if !override_errors.is_empty() {
+        return Err(DaemonError::fields(prefix, &override_errors));
+    }
+    if let Some(scale) = o.mass_scale {
+        plant.mass_scale = scale;
+    }
+    plant.disturbance = o.disturbance;
+    if let Some(sensor) = o.sensor {
+        plant.sensor = sensor;
+    }
+    if let Some(substeps) = o.substeps {
+        plant.substeps = substeps;
+    }
+    Ok(plant)
+}
