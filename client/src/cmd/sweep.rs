@@ -263,9 +263,18 @@ pub(crate) async fn base_controller(
 /// Deletes the controller [`base_controller`] made, once the daemon has copied it.
 pub(crate) async fn drop_preset(s: &Session, preset: Option<String>) {
     if let Some(controller_id) = preset {
-        let _ = ControllerServiceClient::new(s.channel.clone())
-            .delete_controller(pb::DeleteControllerRequest { controller_id })
+        let deleted = ControllerServiceClient::new(s.channel.clone())
+            .delete_controller(pb::DeleteControllerRequest {
+                controller_id: controller_id.clone(),
+            })
             .await;
+        // The command's own outcome stands; a controller left behind is only said.
+        if let Err(e) = deleted {
+            eprintln!(
+                "note: the preset controller {controller_id} made for the spec was not deleted: {}",
+                e.message()
+            );
+        }
     }
 }
 

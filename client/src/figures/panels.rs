@@ -73,7 +73,7 @@ fn time_panel<DB: DrawingBackend>(
 }
 
 /// The legend box, top right, over the lines.
-fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+pub(super) fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
     chart: &mut ChartContext<'a, DB, CT>,
 ) -> Result<(), String> {
     chart
@@ -87,7 +87,7 @@ fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
 }
 
 /// The legend's swatch of a colour.
-fn legend_mark(x: i32, y: i32, c: RGBColor) -> Rectangle<(i32, i32)> {
+pub(super) fn legend_mark(x: i32, y: i32, c: RGBColor) -> Rectangle<(i32, i32)> {
     Rectangle::new([(x, y - 4), (x + 24, y + 4)], c.filled())
 }
 

@@ -9,6 +9,7 @@ use ckcm_sweep::results::ResultsReader;
 use ckcm_sweep::{Outcome, Value};
 use plotters::prelude::*;
 
+use super::panels::{draw_legend, legend_mark};
 use super::{FigureError, FigureFile, register_font};
 
 /// One line: its label and (axis value, metric) points; the rows left out.
@@ -149,16 +150,9 @@ fn draw<DB: DrawingBackend>(
             .draw_series(pts.into_iter().map(|p| Circle::new(p, 4, c.filled())))
             .map_err(|e| e.to_string())?
             .label(line.label.as_str())
-            .legend(move |(x, y)| Rectangle::new([(x, y - 4), (x + 24, y + 4)], c.filled()));
+            .legend(move |(x, y)| legend_mark(x, y, c));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 16))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(|e| e.to_string())
+    draw_legend(&mut chart)
 }
 
 /// Writes `stem.svg` and `stem.png` of `lines` into `dir`.

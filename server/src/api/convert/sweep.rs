@@ -17,7 +17,8 @@ fn value(v: pb::SweepValue) -> Result<Value, FieldError> {
     }
 }
 
-fn values(list: Vec<pb::SweepValue>) -> Result<Vec<Value>, FieldError> {
+/// A list of values, each named by its index.
+pub(super) fn values(list: Vec<pb::SweepValue>) -> Result<Vec<Value>, FieldError> {
     list.into_iter()
         .enumerate()
         .map(|(i, v)| value(v).at(&format!("[{i}]")))

@@ -7,6 +7,7 @@ use ckcm_sweep::tune::Step;
 use ckcm_sweep::tune::objective::{Objective, Score};
 use ckcm_sweep::tune::space::{Kind, Param, Scale};
 
+use super::sweep::values as sweep_values;
 use super::{AtField, FieldError, FromProto, ToProto, id};
 use crate::daemon::{PresetRecord, SimulationOverrides, TuneRequest, TuningPhase, TuningView};
 
@@ -63,20 +64,7 @@ impl TryFrom<pb::StartTuningRequest> for TuneRequest {
         let scenarios = scenarios
             .into_iter()
             .enumerate()
-            .map(|(i, s)| {
-                s.values
-                    .into_iter()
-                    .enumerate()
-                    .map(|(j, v)| match v.value {
-                        Some(pb::sweep_value::Value::Number(x)) => Ok(ckcm_sweep::Value::Number(x)),
-                        Some(pb::sweep_value::Value::Text(t)) => Ok(ckcm_sweep::Value::Text(t)),
-                        None => Err(FieldError::new(
-                            format!("scenarios[{i}].values[{j}]"),
-                            "must be a number or a text",
-                        )),
-                    })
-                    .collect::<Result<Vec<_>, _>>()
-            })
+            .map(|(i, s)| sweep_values(s.values).at(&format!("scenarios[{i}].values")))
             .collect::<Result<Vec<_>, _>>()?;
         let defaults = Objective::default();
         let objective = match objective {
