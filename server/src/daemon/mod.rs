@@ -17,6 +17,7 @@
 mod catalog;
 mod controllers;
 mod error;
+mod free_space;
 mod notices;
 mod recordings;
 mod registry;

@@ -4,7 +4,7 @@
 //! to its telemetry and recording.
 
 use ckcm_control::params::short;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -14,9 +14,10 @@ use tokio::sync::watch;
 
 use super::catalog::{Ending, recording_file};
 use super::registry::{Registry, RunEntry, RunRef};
+use super::free_space::check_free_space;
 use super::run_setup::{check_duration, merged_plant};
 use super::{Daemon, DaemonError, RunNotice, RunPage, RunPhase, RunQuery, RunView, StartRun};
-use crate::config::{DaemonConfig, HEARTBEAT_WINDOW_RANGE_S, RecordingConfig};
+use crate::config::{DaemonConfig, HEARTBEAT_WINDOW_RANGE_S};
 use crate::link::{PlantChoice, RigEngine, rig_engine};
 use crate::recorder::{Manifest, RecordingWriter};
 use crate::run::{self, ClockMode, Deadman, FinalReport, Watchdogs};
@@ -226,36 +227,6 @@ fn remote_plant(
             "rig `{rig_id}`: {e}; nothing starts on it until it is CONNECTED"
         ))
     })
-}
-
-/// Refuses a run when the file system `dir` is on (or would be, as its nearest existing
-/// ancestor) has less free space than `recording.min_free_bytes`: a run that fills the
-/// disk would end RECORDING_FAILED.
-fn check_free_space(dir: &Path, config: &RecordingConfig) -> Result<(), DaemonError> {
-    let floor = config.min_free_bytes;
-    if floor == 0 {
-        return Ok(());
-    }
-    let existing = dir
-        .ancestors()
-        .find(|p| p.exists())
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let free = rustix::fs::statvfs(existing)
-        .map(|s| s.f_bavail.saturating_mul(s.f_frsize))
-        .map_err(|e| {
-            DaemonError::Internal(format!(
-                "cannot read the free space of `{}` for recording.min_free_bytes ({floor}; 0 disables the check): {e}",
-                existing.display()
-            ))
-        })?;
-    if config.too_little_free(free) {
-        return Err(DaemonError::ResourceExhausted(format!(
-            "the data dir `{}` has {free} bytes free, under recording.min_free_bytes ({floor}); free some space or lower the floor (0 disables the check)",
-            existing.display()
-        )));
-    }
-    Ok(())
 }
 
 impl Daemon {
