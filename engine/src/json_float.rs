@@ -10,6 +10,11 @@ pub fn f64_or_nan<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
+/// NaN, for `#[serde(default = …)]`: a field absent from an older record.
+pub fn nan() -> f64 {
+    f64::NAN
+}
+
 /// A pair of floats, each of which may have been written as `null`.
 pub fn pair_or_nan<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
     let [a, b] = <[Option<f64>; 2]>::deserialize(d)?;

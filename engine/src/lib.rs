@@ -329,6 +329,7 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
                 joint: None,
                 value: cause.value,
                 bound: cause.bound,
+                requested_unix_s: cause.requested_unix_s,
             }),
             None => {
                 let condition_number = if self.safety.checks_condition_number() {

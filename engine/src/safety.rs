@@ -200,6 +200,15 @@ pub struct Halt {
     /// applies).
     #[serde(deserialize_with = "crate::json_float::f64_or_nan")]
     pub bound: f64,
+    /// For an outside request (e-stop, stop, lease take-over, shutdown): the wall time it
+    /// arrived at the daemon, s since the Unix epoch, with `trigger_tick` the loop's tick
+    /// count then; NaN for a trip or a lapsed timer (records older than this field read
+    /// as NaN).
+    #[serde(
+        default = "crate::json_float::nan",
+        deserialize_with = "crate::json_float::f64_or_nan"
+    )]
+    pub requested_unix_s: f64,
 }
 
 /// An outside cause handed to a tick.
@@ -213,6 +222,8 @@ pub struct ExternalHalt {
     pub value: f64,
     /// Bound to record.
     pub bound: f64,
+    /// The wall time the request arrived, s since the Unix epoch (NaN: not a request).
+    pub requested_unix_s: f64,
 }
 
 /// What a tick's check sees.
@@ -257,6 +268,7 @@ impl SafetyLimits {
                 joint,
                 value,
                 bound,
+                requested_unix_s: f64::NAN,
             })
         };
         let out = v.out;

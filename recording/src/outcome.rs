@@ -294,8 +294,16 @@ pub fn describe_halt(halt: &Halt) -> String {
         r if r.is_trip() => format!(": value {}, bound {}", halt.value, halt.bound),
         _ => String::new(),
     };
+    let requested = if halt.requested_unix_s.is_finite() {
+        format!(
+            ", requested at {:.6} s since the Unix epoch",
+            halt.requested_unix_s
+        )
+    } else {
+        String::new()
+    };
     format!(
-        "{} at tick {} (triggered at tick {}){joint}{values}",
+        "{} at tick {} (triggered at tick {}{requested}){joint}{values}",
         halt.rule.describe(),
         halt.tick,
         halt.trigger_tick

@@ -154,6 +154,7 @@ pub fn replay(recording: &Recording) -> Result<ReplayReport, ReplayError> {
                 trigger_tick: h.trigger_tick,
                 value: h.value,
                 bound: h.bound,
+                requested_unix_s: h.requested_unix_s,
             });
         report.halts_injected += u64::from(external.is_some());
         let Some(replayed) = engine.step_with(external) else {

@@ -73,7 +73,9 @@ async fn main() {
     for i in 0..repeats {
         let run = d.start_run(request(&id, 30.0, 60.0)).unwrap();
         until_tick(&d, &run.id, 100 + 37 * i).await;
-        d.estop(Some("sim0"), "bench").await.unwrap();
+        d.estop(Some("sim0"), "bench", ckcm_server::wall_clock::unix_now())
+            .await
+            .unwrap();
         estop.push(ticks_to_safe_state(&d, &run.id).await);
         d.reset_rig("sim0", "bench").unwrap();
 

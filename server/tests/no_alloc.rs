@@ -135,6 +135,7 @@ fn safety_checks_watchdogs_and_a_halt_allocate_nothing() {
                     trigger_tick: k,
                     value: f64::NAN,
                     bound: f64::NAN,
+                    requested_unix_s: f64::NAN,
                 });
                 engine.step_with(external).expect("running");
             }
@@ -170,6 +171,7 @@ fn a_recording_failure_halt_allocates_nothing() {
         trigger_tick: 499,
         value: f64::NAN,
         bound: f64::NAN,
+        requested_unix_s: f64::NAN,
     };
     let ops = heap_operations(|| {
         engine.step_with(Some(failed)).expect("the halt tick");
@@ -205,6 +207,7 @@ fn a_hold_after_a_halt_allocates_nothing() {
         trigger_tick: 500,
         value: f64::NAN,
         bound: f64::NAN,
+        requested_unix_s: f64::NAN,
     };
     let mut held = 0;
     let ops = heap_operations(|| {

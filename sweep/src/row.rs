@@ -60,6 +60,7 @@ impl Outcome {
                 joint: *joint,
                 value: *value,
                 bound: *bound,
+                requested_unix_s: f64::NAN,
             }),
             _ => None,
         }

@@ -76,6 +76,7 @@ fn simulate(manifest: Manifest, updates: &[UpdateEvent], stop_at: Option<u64>) -
             trigger_tick: tick - 1,
             value: f64::NAN,
             bound: f64::NAN,
+            requested_unix_s: f64::NAN,
         });
         match engine.step_with(external) {
             Some(sample) => samples.push(sample),

@@ -36,10 +36,10 @@ impl pb::run_service_server::RunService for Api {
     ) -> Reply<pb::HeartbeatResponse> {
         let pb::HeartbeatRequest { run_id } = request.into_inner();
         let run_id = id("run_id", run_id)?;
-        let (view, window) = self.daemon.heartbeat(&run_id)?;
+        let (ticks_done, window) = self.daemon.heartbeat(&run_id)?;
         reply(pb::HeartbeatResponse {
             window_s: window.unwrap_or(0.0),
-            ticks_done: view.ticks_done,
+            ticks_done,
         })
     }
 

@@ -10,12 +10,14 @@ use super::{Api, Reply, caller_name, or_default, reply};
 #[tonic::async_trait]
 impl pb::safety_service_server::SafetyService for Api {
     async fn e_stop(&self, request: Request<pb::EStopRequest>) -> Reply<pb::EStopResponse> {
+        // The halt record keeps when the request arrived, before anything else is done.
+        let arrived_unix_s = crate::wall_clock::unix_now();
         let (_, extensions, pb::EStopRequest { rig_id, by }) = request.into_parts();
         let rig_id = optional_id("rig_id", rig_id)?;
         let by = caller_name(&extensions, &by);
         let rigs = self
             .daemon
-            .estop(rig_id.as_deref(), &by)
+            .estop(rig_id.as_deref(), &by, arrived_unix_s)
             .await?
             .iter()
             .map(pb::Rig::from)

@@ -135,12 +135,12 @@ impl EndedRun {
     }
 }
 
-/// One run the retention deleted.
-#[derive(Clone, Debug, PartialEq)]
-pub(super) struct Removal {
+/// One run the retention took out of the catalog, its file still to delete.
+pub(super) struct Expired {
     pub(super) id: String,
-    pub(super) bytes: u64,
-    /// The limit that removed it: `max_age_days`, `max_runs` or `max_bytes`.
+    pub(super) path: PathBuf,
+    pub(super) run: EndedRun,
+    /// The limit that took it: `max_age_days`, `max_runs` or `max_bytes`.
     pub(super) limit: &'static str,
 }
 
@@ -221,32 +221,30 @@ impl Catalog {
         }
     }
 
-    /// Deletes run `id`'s file, then its entry; returns the bytes freed. A file already
-    /// gone counts as deleted; any other error leaves both in place.
-    pub(super) fn delete(&mut self, id: &str) -> std::io::Result<u64> {
-        let path = self.path(id);
-        match std::fs::remove_file(&path) {
-            Ok(()) => {}
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-            Err(e) => return Err(e),
-        }
-        let run = self.runs.remove(id).expect("the caller looked it up");
+    /// Takes run `id`'s entry out; its file stays, for the caller to delete outside the
+    /// registry lock ([`delete_file`]) and to [`Catalog::restore`] the entry if that fails.
+    pub(super) fn take(&mut self, id: &str) -> Option<EndedRun> {
+        let run = self.runs.remove(id)?;
         self.bytes -= run.recording_bytes;
-        Ok(run.recording_bytes)
+        Some(run)
     }
 
-    /// Deletes the oldest runs (skipping those `keep` names) until every limit of
-    /// `config` holds at `now_unix_s`; returns what it removed, oldest first. A file
-    /// that cannot be deleted is logged and kept (with its entry).
-    pub(super) fn retain(
+    /// Puts back an entry whose file could not be deleted.
+    pub(super) fn restore(&mut self, id: String, run: EndedRun) {
+        self.insert(id, run);
+    }
+
+    /// Takes out the oldest runs (skipping those `keep` names) until every limit of
+    /// `config` holds at `now_unix_s`; returns them, oldest first, with the limit that
+    /// took each. Their files are the caller's to delete, outside the registry lock.
+    pub(super) fn take_expired(
         &mut self,
         config: &RecordingConfig,
         now_unix_s: f64,
         keep: impl Fn(&str) -> bool,
-    ) -> Vec<Removal> {
-        let mut removed = Vec::new();
+    ) -> Vec<Expired> {
+        let mut taken = Vec::new();
         let candidates: Vec<String> = self.runs.keys().filter(|id| !keep(id)).cloned().collect();
-        let mut kept_runs = self.runs.len() as u64;
         for id in candidates {
             let run = &self.runs[&id];
             let limit = if config
@@ -254,7 +252,7 @@ impl Catalog {
                 .is_some_and(|age| run.started_unix_s < now_unix_s - age)
             {
                 "max_age_days"
-            } else if config.max_runs > 0 && kept_runs > config.max_runs {
+            } else if config.max_runs > 0 && self.runs.len() as u64 > config.max_runs {
                 "max_runs"
             } else if config.max_bytes > 0 && self.bytes > config.max_bytes {
                 "max_bytes"
@@ -263,18 +261,25 @@ impl Catalog {
                 // except by age, which only grows older further back.
                 break;
             };
-            match self.delete(&id) {
-                Ok(bytes) => {
-                    tracing::info!(run = %id, bytes, limit = %format!("recording.{limit}"), "retention removed a run");
-                    kept_runs -= 1;
-                    removed.push(Removal { id, bytes, limit });
-                }
-                Err(e) => {
-                    tracing::warn!(run = %id, error = %e, "retention cannot delete the recording; kept");
-                }
-            }
+            let path = self.path(&id);
+            let run = self.take(&id).expect("listed above");
+            taken.push(Expired {
+                id,
+                path,
+                run,
+                limit,
+            });
         }
-        removed
+        taken
+    }
+}
+
+/// Deletes a recording file; one already gone counts as deleted.
+pub(super) fn delete_file(path: &Path) -> std::io::Result<()> {
+    match std::fs::remove_file(path) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(e),
     }
 }
 

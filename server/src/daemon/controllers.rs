@@ -70,6 +70,11 @@ impl Daemon {
             let reg = self.registry();
             let entry = reg.controller(id)?;
             reg.check_lease(&entry.rig_id, lease_id)?;
+            if let Some(rig) = reg.starting_with_controller(id) {
+                return Err(DaemonError::FailedPrecondition(format!(
+                    "controller `{id}`: a run of it is starting on rig `{rig}`; update it once StartRun has returned"
+                )));
+            }
             match reg.active_run_of_controller(id) {
                 Some(run_id) => {
                     if config.period_s != entry.config.period_s {
@@ -171,6 +176,11 @@ impl Daemon {
         if let Some(run) = reg.active_run_of_controller(id) {
             return Err(DaemonError::FailedPrecondition(format!(
                 "controller `{id}` is running in run `{run}`; stop the run first"
+            )));
+        }
+        if let Some(rig) = reg.starting_with_controller(id) {
+            return Err(DaemonError::FailedPrecondition(format!(
+                "controller `{id}`: a run of it is starting on rig `{rig}`; stop the run first"
             )));
         }
         reg.controllers.remove(id);

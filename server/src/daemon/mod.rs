@@ -8,23 +8,31 @@
 //! the data dir at start, trimmed by retention); the types handlers see are in `views`
 //! and `error`; what observers (metrics) read is in `tally`.
 //!
-//! Locking: one `std::sync::Mutex` around the registry, held only for short, non-async
-//! critical sections (never across an `.await`). Run threads never take it: they talk
-//! to the daemon through their command channel and their `RunStatus` (see
-//! [`crate::run`]). Lease and heartbeat timers are lock-free [`crate::run::Deadman`]s,
-//! shared with the run loops that read them.
+//! Locking: one `std::sync::Mutex` around the registry, held only for short, in-memory
+//! critical sections: never across an `.await`, a handshake, a path check, a file's
+//! creation or deletion, or a wait for a thread (StartRun is reserve → prepare →
+//! commit, `start`; reaping and retention are the `janitor`'s, outside it). Each rig's
+//! e-stop, lease and run slot are its [`rig_safety::RigSafety`], behind a small lock of
+//! its own that the safety calls (EStop, StopRun, Heartbeat, RetainLease) take without
+//! the registry's; the order is registry → rig, never the other way. Run threads never
+//! take either: they talk to the daemon through their command channel and their
+//! `RunStatus` (see [`crate::run`]). Lease and heartbeat timers are lock-free
+//! [`crate::run::Deadman`]s, shared with the run loops that read them.
 
 mod catalog;
 mod controllers;
 mod error;
 mod free_space;
+mod janitor;
 mod notices;
 mod recordings;
 mod registry;
 mod replay;
+mod rig_safety;
 mod run_setup;
 mod runs;
 mod safety;
+mod start;
 mod sweeps;
 mod tally;
 mod tunings;
@@ -34,7 +42,6 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 
 use crate::config::DaemonConfig;
-use crate::wall_clock::unix_now;
 use catalog::Catalog;
 use ckcm_engine::HaltRule;
 use registry::Registry;
@@ -55,6 +62,13 @@ pub use views::{
 pub struct Daemon {
     config: DaemonConfig,
     registry: Mutex<Registry>,
+    /// Each rig's e-stop, lease and run slot, reached without the registry lock.
+    safety: rig_safety::SafetyPlane,
+    /// Wakes the janitor (each run's end rings it).
+    janitor_bell: Arc<janitor::Bell>,
+    /// How many passes the janitor has made (WaitRun waits for the one after a run's
+    /// end, so the run is in the catalog and retention applied when it returns).
+    tidied: tokio::sync::watch::Sender<u64>,
     next_id: AtomicU64,
     shutting_down: AtomicBool,
     notices: notices::Notices,
@@ -67,29 +81,33 @@ impl Daemon {
     /// its catalog (read before it returns), trimmed to the retention limits.
     pub fn new(config: DaemonConfig) -> Arc<Self> {
         let catalog = Catalog::scan(config.server.data_dir.join("runs"));
-        let mut registry = Registry::with_catalog(&config, catalog);
+        let safety = rig_safety::SafetyPlane::new(config.rigs.keys());
+        let registry = Registry::with_catalog(&config, catalog, &safety);
         let sweeps = sweeps::Sweeps::scan(config.server.data_dir.join("sweeps"));
         let tunings = tunings::Tunings::scan(&config.server.data_dir);
-        apply_retention(&mut registry, &config);
-        Arc::new(Daemon {
+        let janitor_bell = Arc::new(janitor::Bell::default());
+        let daemon = Arc::new(Daemon {
             registry: Mutex::new(registry),
+            safety,
+            janitor_bell: Arc::clone(&janitor_bell),
+            tidied: tokio::sync::watch::Sender::new(0),
             config,
             next_id: AtomicU64::new(1),
             shutting_down: AtomicBool::new(false),
             notices: notices::Notices::new(),
             sweeps,
             tunings,
-        })
+        });
+        // The earlier lives' runs beyond the limits go before the daemon serves.
+        daemon.tidy();
+        janitor::spawn(Arc::downgrade(&daemon), janitor_bell);
+        daemon
     }
 
-    /// The registry, locked (a poisoned lock is taken as is), its ended runs moved to
-    /// the catalog first (and the retention applied when one was).
+    /// The registry, locked (a poisoned lock is taken as is). Held only for in-memory
+    /// work: see the locking note above.
     fn registry(&self) -> MutexGuard<'_, Registry> {
-        let mut reg = self.registry.lock().unwrap_or_else(|p| p.into_inner());
-        if reg.reap() > 0 {
-            apply_retention(&mut reg, &self.config);
-        }
-        reg
+        self.registry.lock().unwrap_or_else(|p| p.into_inner())
     }
 
     /// A new id `{prefix}-{n}` (controllers, leases: not persisted), from one counter.
@@ -129,6 +147,17 @@ impl Daemon {
     /// returns the ids of the runs (of the daemon's whole life) whose recording failed.
     pub async fn shutdown(&self) -> Vec<String> {
         self.shutting_down.store(true, Ordering::Release);
+        // Starts being prepared roll back at their next step; one that commits anyway is
+        // halted by its commit. Wait for them to settle (each is bounded by its rig's
+        // handshake timeouts), so every run is in the registry below.
+        for (_, rig) in self.safety.rigs() {
+            if let Some(r) = rig.lock().starting() {
+                r.status.request_halt(HaltRule::Shutdown);
+            }
+        }
+        while self.safety.any_starting() {
+            tokio::time::sleep(std::time::Duration::from_millis(5)).await;
+        }
         let watches: Vec<_> = {
             let reg = self.registry();
             reg.runs
@@ -172,15 +201,8 @@ impl Daemon {
     }
 }
 
-/// Deletes the oldest ended runs beyond `recording.max_*` (never a going run, nor one
-/// that latches a rig).
-fn apply_retention(reg: &mut Registry, config: &DaemonConfig) {
-    let latching: Vec<String> = reg
-        .rigs
-        .keys()
-        .filter_map(|rig| reg.latch_of_rig(rig).map(|l| l.run_id))
-        .collect();
-    reg.catalog.retain(&config.recording, unix_now(), |id| {
-        latching.iter().any(|l| l == id)
-    });
+impl Drop for Daemon {
+    fn drop(&mut self) {
+        self.janitor_bell.close();
+    }
 }

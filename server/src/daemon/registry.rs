@@ -3,20 +3,21 @@
 //! unknown id into NOT_FOUND, the rules that derive a rig's state (its going run, its
 //! latch, its lease), and the views handlers get.
 //!
-//! It is plain data behind the daemon's one mutex (see the locking note in
-//! [`super`]): nothing here locks, waits or spawns.
+//! It is plain data behind the daemon's registry mutex (see the locking note in
+//! [`super`]): nothing here waits or spawns; the only lock taken here is a rig's
+//! [`RigSafety`] (registry → rig, never the other way).
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::time::Instant;
 
 use ckcm_control::ControllerConfig;
 
 use super::catalog::{Catalog, EndedRun, Ending, run_id};
-use super::error::{DaemonError, echo};
+use super::error::DaemonError;
+use super::rig_safety::{RigSafety, SafetyPlane};
 use super::tally::RigTotals;
-use super::views::{ControllerView, EstopRecord, Latch, LeaseView, RigView, RunView};
+use super::views::{ControllerView, Latch, RigView, RunView};
 use crate::config::{DaemonConfig, RigConfig, RigKindConfig};
 use crate::link::RigLink;
 use crate::run::{ClockMode, Deadman, FinalReport, LinkCounts, LiveSnapshot, RunHandle};
@@ -57,10 +58,11 @@ pub(super) struct RigEntry {
     pub(super) config: RigConfig,
     /// The latest run started on this rig (running or ended).
     pub(super) last_run: Option<String>,
-    pub(super) estop: Option<EstopRecord>,
     /// The run whose latched end a reset acknowledged.
     pub(super) reset_run: Option<String>,
-    pub(super) lease: Option<LeaseEntry>,
+    /// Its e-stop, lease and run slot, shared with the safety calls (which take only
+    /// this, never the registry).
+    pub(super) safety: Arc<RigSafety>,
     /// The link of a remote rig (`None`: simulated, or its socket could not be opened,
     /// see `link_error`).
     pub(super) link: Option<Arc<RigLink>>,
@@ -69,36 +71,6 @@ pub(super) struct RigEntry {
     pub(super) totals: RigTotals,
     /// The link statistics of its last ended run that had a link.
     pub(super) last_link: Option<LinkCounts>,
-}
-
-/// A rig's lease: who holds it and the timer its retains reset.
-pub(super) struct LeaseEntry {
-    pub(super) id: String,
-    pub(super) holder: String,
-    pub(super) timer: Arc<Deadman>,
-    pub(super) acquired_unix_s: f64,
-    pub(super) taken_over_from: Option<String>,
-}
-
-impl LeaseEntry {
-    /// Whether it was retained within its timeout (a stale lease binds no one).
-    pub(super) fn live(&self) -> bool {
-        self.timer.lapsed(Instant::now()).is_none()
-    }
-
-    pub(super) fn view(&self, rig_id: &str) -> LeaseView {
-        let now = Instant::now();
-        LeaseView {
-            id: self.id.clone(),
-            rig_id: rig_id.to_owned(),
-            holder: self.holder.clone(),
-            timeout_s: self.timer.window().as_secs_f64(),
-            stale: self.timer.lapsed(now).is_some(),
-            since_retained_s: self.timer.since_last(now).as_secs_f64(),
-            acquired_unix_s: self.acquired_unix_s,
-            taken_over_from: self.taken_over_from.clone(),
-        }
-    }
 }
 
 /// A controller: its rig and its parameters.
@@ -131,10 +103,10 @@ impl RunEntry {
     }
 
     /// The compact record of this run, ended with `end`: its threads, hub and timers go.
-    fn into_ended(self, end: FinalReport) -> EndedRun {
+    fn into_ended(self, end: FinalReport, recording_bytes: u64) -> EndedRun {
         let status = &self.handle.status;
         EndedRun {
-            recording_bytes: file_bytes(&self.recording_path),
+            recording_bytes,
             started_unix_s: status.started_unix_s(),
             realtime_elevated: status.elevated(),
             realtime_cpus: status.pinned_cpus().to_vec(),
@@ -180,11 +152,21 @@ impl Registry {
     /// The rigs of `config`, idle, with no controllers or runs.
     #[cfg(test)]
     pub(super) fn new(config: &DaemonConfig) -> Self {
-        Self::with_catalog(config, Catalog::empty(config.server.data_dir.join("runs")))
+        let safety = SafetyPlane::new(config.rigs.keys());
+        Self::with_catalog(
+            config,
+            Catalog::empty(config.server.data_dir.join("runs")),
+            &safety,
+        )
     }
 
-    /// The rigs of `config`, idle, no controllers, and the ended runs of `catalog`.
-    pub(super) fn with_catalog(config: &DaemonConfig, catalog: Catalog) -> Self {
+    /// The rigs of `config`, idle, no controllers, and the ended runs of `catalog`; each
+    /// rig's safety state is `safety`'s.
+    pub(super) fn with_catalog(
+        config: &DaemonConfig,
+        catalog: Catalog,
+        safety: &SafetyPlane,
+    ) -> Self {
         let rigs = config
             .rigs
             .iter()
@@ -205,9 +187,8 @@ impl Registry {
                 let entry = RigEntry {
                     config: rig.clone(),
                     last_run: None,
-                    estop: None,
                     reset_run: None,
-                    lease: None,
+                    safety: Arc::clone(safety.rig(id).expect("one safety state per configured rig")),
                     link,
                     link_error,
                     totals: RigTotals::default(),
@@ -236,19 +217,34 @@ impl Registry {
         run_id::format(ms)
     }
 
-    /// Moves every going run that has ended (its recording closed) to the catalog as a
-    /// compact record; returns how many.
-    pub(super) fn reap(&mut self) -> usize {
-        let ended: Vec<(String, FinalReport)> = self
-            .runs
+    /// The going runs that have ended (their recordings closed) and wait to be moved to
+    /// the catalog, with their files (the janitor reads their sizes outside the lock).
+    pub(super) fn ended_going(&self) -> Vec<(String, PathBuf)> {
+        self.runs
             .iter()
-            .filter_map(|(id, r)| Some((id.clone(), r.handle.status.ended()?)))
+            .filter(|(_, r)| !r.running())
+            .map(|(id, r)| (id.clone(), r.recording_path.clone()))
+            .collect()
+    }
+
+    /// Moves the ended runs of `sizes` (id, recording bytes) to the catalog as compact
+    /// records; returns how many.
+    pub(super) fn reap(&mut self, sizes: &[(String, u64)]) -> usize {
+        let ended: Vec<(String, u64, FinalReport)> = sizes
+            .iter()
+            .filter_map(|(id, bytes)| {
+                Some((
+                    id.clone(),
+                    *bytes,
+                    self.runs.get(id)?.handle.status.ended()?,
+                ))
+            })
             .collect();
-        for (id, end) in &ended {
+        for (id, bytes, end) in &ended {
             let entry = self.runs.remove(id).expect("listed above");
             // Final: the loop and the drain thread are done with them.
             let side = entry.handle.status.side();
-            let ended = entry.into_ended(end.clone());
+            let ended = entry.into_ended(end.clone(), *bytes);
             if let Some(rig) = self.rigs.get_mut(&ended.rig_id) {
                 rig.totals
                     .fold_ended(&side, end, ended.telemetry_dropped, ended.recording_bytes);
@@ -296,15 +292,6 @@ impl Registry {
         entry_mut(&mut self.controllers, "controller", id)
     }
 
-    /// The rig whose current lease is `lease_id`, or NOT_FOUND.
-    pub(super) fn rig_of_lease(&self, lease_id: &str) -> Result<String, DaemonError> {
-        self.rigs
-            .iter()
-            .find(|(_, r)| r.lease.as_ref().is_some_and(|l| l.id == lease_id))
-            .map(|(id, _)| id.clone())
-            .ok_or_else(|| DaemonError::not_found("lease", lease_id))
-    }
-
     /// The run going on the rig, if any.
     pub(super) fn active_run_of_rig(&self, rig_id: &str) -> Option<&str> {
         let run_id = self.rigs.get(rig_id)?.last_run.as_deref()?;
@@ -338,33 +325,31 @@ impl Registry {
         })
     }
 
-    /// Checks that a command on `rig_id` may go ahead under `lease_id`; returns the
-    /// lease's timer when the command runs under a live lease.
+    /// Checks that a command on `rig_id` may go ahead under `lease_id` (see
+    /// [`super::rig_safety::SafetyState::check_lease`]).
     pub(super) fn check_lease(
         &self,
         rig_id: &str,
         lease_id: Option<&str>,
     ) -> Result<Option<Arc<Deadman>>, DaemonError> {
-        let live = self
-            .rigs
-            .get(rig_id)
-            .and_then(|r| r.lease.as_ref())
-            .filter(|l| l.live());
-        match (live, lease_id) {
-            (Some(l), Some(id)) if l.id == id => Ok(Some(Arc::clone(&l.timer))),
-            (Some(l), _) => Err(DaemonError::FailedPrecondition(format!(
-                "rig `{rig_id}` is leased by `{}` (lease `{}`); commands need that lease — wait until it goes stale ({} s without a retain) or take it over (AcquireLease with take_over)",
-                l.holder,
-                l.id,
-                l.timer.window().as_secs_f64()
-            ))),
-            // The one id quoted here that no lookup has matched: bounded.
-            (None, Some(id)) => Err(DaemonError::FailedPrecondition(format!(
-                "lease_id: `{}` is not the current lease of rig `{rig_id}` (it went stale, was released or taken over); acquire the lease again",
-                echo(id)
-            ))),
-            (None, None) => Ok(None),
-        }
+        self.rig(rig_id)?
+            .safety
+            .lock()
+            .check_lease(rig_id, lease_id)
+    }
+
+    /// The rig a StartRun is preparing a run of controller `controller_id` on, if any:
+    /// its parameters are copied, so it may not change or go until the start settles.
+    pub(super) fn starting_with_controller(&self, controller_id: &str) -> Option<&str> {
+        self.rigs
+            .iter()
+            .find(|(_, r)| {
+                r.safety
+                    .lock()
+                    .starting()
+                    .is_some_and(|s| s.controller_id == controller_id)
+            })
+            .map(|(id, _)| id.as_str())
     }
 
     /// The run the controller is going in, if any.
@@ -379,6 +364,14 @@ impl Registry {
     pub(super) fn rig_view(&self, id: &str) -> Result<RigView, DaemonError> {
         let rig = self.rig(id)?;
         let active_run = self.active_run_of_rig(id).map(str::to_owned);
+        let (estop, lease, starting) = {
+            let safety = rig.safety.lock();
+            (
+                safety.estop.clone(),
+                safety.lease.as_ref().map(|l| l.view(id)),
+                safety.starting().is_some(),
+            )
+        };
         Ok(RigView {
             id: id.to_owned(),
             config: rig.config.clone(),
@@ -387,8 +380,9 @@ impl Registry {
                 .then(|| self.latch_of_rig(id))
                 .flatten(),
             active_run,
-            estop: rig.estop.clone(),
-            lease: rig.lease.as_ref().map(|l| l.view(id)),
+            starting,
+            estop,
+            lease,
             link: rig.link.as_ref().map(|l| l.view()),
         })
     }

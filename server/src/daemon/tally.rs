@@ -175,6 +175,7 @@ impl Daemon {
             .map(|(id, rig)| {
                 let view: RigView = reg.rig_view(id).expect("a listed rig");
                 let mut totals = rig.totals;
+                totals.estops = rig.safety.estops();
                 let mut last_link = rig.last_link;
                 // Every run not yet reaped counts here, ended or not: a run is either
                 // in `runs` or folded into `totals`, so no count is ever missed or

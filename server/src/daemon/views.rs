@@ -21,6 +21,8 @@ pub struct RigView {
     pub config: RigConfig,
     /// The run going on it.
     pub active_run: Option<String>,
+    /// Whether a StartRun is preparing a run on it (reserved, not yet committed).
+    pub starting: bool,
     /// The e-stop latched on it, until a reset.
     pub estop: Option<EstopRecord>,
     /// The fault latched by its last run's end, until a reset.
@@ -42,36 +44,43 @@ pub enum RigState {
     Faulted,
     /// Its e-stop is latched until a reset.
     Estopped,
+    /// A StartRun is preparing a run on it.
+    Starting,
 }
 
 impl RigState {
     /// Every state.
-    pub const ALL: [RigState; 4] = [
+    pub const ALL: [RigState; 5] = [
         RigState::Idle,
         RigState::Running,
         RigState::Faulted,
         RigState::Estopped,
+        RigState::Starting,
     ];
 
-    /// In lower case (`idle`, `running`, `faulted`, `estopped`).
+    /// In lower case (`idle`, `running`, `faulted`, `estopped`, `starting`).
     pub fn name(self) -> &'static str {
         match self {
             RigState::Idle => "idle",
             RigState::Running => "running",
             RigState::Faulted => "faulted",
             RigState::Estopped => "estopped",
+            RigState::Starting => "starting",
         }
     }
 }
 
 impl RigView {
-    /// Its state: running beats an e-stop (a run is halting), an e-stop beats a latched
-    /// fault, which includes a link latched FAULTED.
+    /// Its state: running beats an e-stop (a run is halting), an e-stop beats a start
+    /// being prepared (which it rolls back), which beats a latched fault (including a
+    /// link latched FAULTED).
     pub fn state(&self) -> RigState {
         if self.active_run.is_some() {
             RigState::Running
         } else if self.estop.is_some() {
             RigState::Estopped
+        } else if self.starting {
+            RigState::Starting
         } else if self.latch.is_some()
             || self
                 .link

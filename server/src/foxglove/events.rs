@@ -121,6 +121,7 @@ mod tests {
             joint: None,
             value: 0.0,
             bound: 0.0,
+            requested_unix_s: 1_766_400_000.25,
         };
         let bytes = halt(&h);
         let back: Event = serde_json::from_slice(&bytes).unwrap();

@@ -130,7 +130,7 @@ fn encode_rigs(e: &mut DescriptorEncoder, rigs: &[RigObservation]) -> fmt::Resul
     gauges(
         e,
         "ckcm_rig_state",
-        "1 for the state the rig is in (idle, running, faulted, estopped), 0 for the others",
+        "1 for the state the rig is in (idle, running, faulted, estopped, starting), 0 for the others",
         states,
     )?;
     per_rig_gauge(

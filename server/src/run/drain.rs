@@ -126,6 +126,7 @@ pub(super) fn drain_and_finish<W: SampleSink>(
         saturated_ticks: live.saturated_ticks,
         link: live.link,
     }));
+    status.ring_end_hook();
 }
 
 /// The run's end once its recording failed with `error`: a run halted for it names the

@@ -188,6 +188,7 @@ impl Watchdogs {
                 trigger_tick: tick,
                 value: late.as_secs_f64(),
                 bound: timer.window().as_secs_f64(),
+                requested_unix_s: f64::NAN,
             })
         };
         check(&self.heartbeat, HaltRule::HeartbeatLost)
@@ -199,11 +200,14 @@ impl Watchdogs {
     }
 }
 
-/// Starts the loop and drain threads of a prepared run; `writer` gets every sample (the
+/// Starts the loop and drain threads of a prepared run on `status` (made by the daemon
+/// when it reserved the rig, so a halt asked before the threads start is taken at the
+/// first tick); `writer` gets every sample (the
 /// recording: [`crate::recorder::RecordingWriter`]); the hub keeps the last
 /// `ring_capacity` samples.
 pub fn spawn(
     run_id: &str,
+    status: Arc<RunStatus>,
     engine: RigEngine,
     clock: ClockMode,
     realtime: RealtimePolicy,
@@ -212,7 +216,6 @@ pub fn spawn(
     ring_capacity: usize,
 ) -> std::io::Result<RunHandle> {
     let (commands, rx) = std::sync::mpsc::sync_channel(16);
-    let status = Arc::new(RunStatus::new());
     // A run on a remote rig shows its link (mode, STATE 0) from the StartRun reply on.
     status.live.lock().unwrap_or_else(|p| p.into_inner()).link =
         engine.plant().remote().map(|p| p.summary());

@@ -158,11 +158,12 @@ pub(super) fn run_loop(
         // Outside causes first (an e-stop, a stop), then the timers: one atomic load,
         // and a clock read when a timer is armed.
         let external = match status.requested_halt() {
-            Some((rule, trigger_tick)) => Some(ExternalHalt {
+            Some((rule, trigger_tick, requested_unix_s)) => Some(ExternalHalt {
                 rule,
                 trigger_tick,
                 value: f64::NAN,
                 bound: f64::NAN,
+                requested_unix_s,
             }),
             None if watched => watchdogs.lapsed(Instant::now(), tick),
             None => None,

@@ -69,11 +69,23 @@ pub struct RunStatus {
     halt_request: AtomicU8,
     /// The loop's tick count when that request came.
     halt_trigger_tick: AtomicU64,
+    /// The wall time that request arrived at the daemon, as `f64` bits (NaN: not given).
+    halt_requested_unix_bits: AtomicU64,
+    /// Called once by the drain thread after the final report is out (the daemon's
+    /// janitor bell): set before the threads start.
+    end_hook: OnceLock<Box<dyn Fn() + Send + Sync>>,
+}
+
+impl Default for RunStatus {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 impl RunStatus {
-    /// The status of a run that has not started: nothing done, nothing asked.
-    pub(super) fn new() -> Self {
+    /// The status of a run that has not started: nothing done, nothing asked. The daemon
+    /// makes it when it reserves the rig, so that an e-stop during the start reaches it.
+    pub fn new() -> Self {
         let (ended, _) = watch::channel(None);
         RunStatus {
             started_unix_s: Mutex::new(0.0),
@@ -91,6 +103,21 @@ impl RunStatus {
             ended,
             halt_request: AtomicU8::new(0),
             halt_trigger_tick: AtomicU64::new(0),
+            halt_requested_unix_bits: AtomicU64::new(f64::NAN.to_bits()),
+            end_hook: OnceLock::new(),
+        }
+    }
+
+    /// Sets what the drain thread calls once the run has ended (its final report out);
+    /// `false` if one was set already.
+    pub fn set_end_hook(&self, hook: Box<dyn Fn() + Send + Sync>) -> bool {
+        self.end_hook.set(hook).is_ok()
+    }
+
+    /// Rings the end hook, if one was set.
+    pub(super) fn ring_end_hook(&self) {
+        if let Some(hook) = self.end_hook.get() {
+            hook();
         }
     }
 
@@ -141,22 +168,43 @@ impl RunStatus {
     /// Asks the loop to apply the safe state at its next tick and end with `rule`.
     /// Lock-free and never full; `false` if another cause was asked first.
     pub fn request_halt(&self, rule: HaltRule) -> bool {
-        let trigger = self.ticks_done();
-        let first = self
-            .halt_request
-            .compare_exchange(0, rule.code(), Ordering::AcqRel, Ordering::Acquire)
-            .is_ok();
-        if first {
-            self.halt_trigger_tick.store(trigger, Ordering::Release);
-        }
-        first
+        self.request_halt_at(rule, f64::NAN)
     }
 
-    /// The outside cause asked for, if any, with its trigger tick.
+    /// [`Self::request_halt`] for a request that arrived at the daemon at
+    /// `requested_unix_s` (s since the Unix epoch): the halt record keeps that time and
+    /// the tick count now, next to the tick the loop acts at, so a late halt shows.
+    pub fn request_halt_at(&self, rule: HaltRule, requested_unix_s: f64) -> bool {
+        let trigger = self.ticks_done();
+        // The trigger tick and time go in before the rule: a loop that sees the rule
+        // (Acquire) sees them too.
+        if self.halt_request.load(Ordering::Acquire) != 0 {
+            return false;
+        }
+        self.halt_trigger_tick.store(trigger, Ordering::Release);
+        self.halt_requested_unix_bits
+            .store(requested_unix_s.to_bits(), Ordering::Release);
+        self.halt_request
+            .compare_exchange(0, rule.code(), Ordering::AcqRel, Ordering::Acquire)
+            .is_ok()
+    }
+
+    /// Whether an outside cause was asked for (the daemon's start checks it between its
+    /// slow steps).
+    pub fn halt_requested(&self) -> Option<HaltRule> {
+        HaltRule::from_code(self.halt_request.load(Ordering::Acquire))
+    }
+
+    /// The outside cause asked for, if any, with its trigger tick and the wall time it
+    /// arrived (NaN: not given).
     #[inline]
-    pub(super) fn requested_halt(&self) -> Option<(HaltRule, u64)> {
+    pub(super) fn requested_halt(&self) -> Option<(HaltRule, u64, f64)> {
         let rule = HaltRule::from_code(self.halt_request.load(Ordering::Acquire))?;
-        Some((rule, self.halt_trigger_tick.load(Ordering::Acquire)))
+        Some((
+            rule,
+            self.halt_trigger_tick.load(Ordering::Acquire),
+            f64::from_bits(self.halt_requested_unix_bits.load(Ordering::Acquire)),
+        ))
     }
 
     /// A receiver that sees the final report when it comes.

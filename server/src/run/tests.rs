@@ -58,6 +58,7 @@ fn run_with(clock: ClockMode, duration_s: f64, sink: FailingSink) -> FinalReport
     let engine = engine.map_plant(crate::link::RigPlant::from);
     let handle = spawn(
         "t",
+        Arc::new(RunStatus::new()),
         engine,
         clock,
         RealtimePolicy::default(),

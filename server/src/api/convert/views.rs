@@ -15,6 +15,7 @@ impl From<&RigView> for pb::Rig {
             id,
             config,
             active_run,
+            starting: _,
             estop,
             latch,
             lease,
@@ -48,6 +49,7 @@ impl From<&RigView> for pb::Rig {
                 RigState::Running => pb::RigState::Running,
                 RigState::Faulted => pb::RigState::Faulted,
                 RigState::Estopped => pb::RigState::Estopped,
+                RigState::Starting => pb::RigState::Starting,
             }
             .into(),
             active_run_id: active_run.clone().unwrap_or_default(),
@@ -123,6 +125,11 @@ impl ToProto for Halt {
             value: self.value,
             bound: self.bound,
             description: describe_halt(self),
+            requested_unix_s: if self.requested_unix_s.is_finite() {
+                self.requested_unix_s
+            } else {
+                0.0
+            },
         }
     }
 }
