@@ -11,6 +11,7 @@ use ckcm_testkit::{Daemon, Setup};
 use tonic::transport::Channel;
 use tonic::{Code, Status};
 
+mod contention;
 mod limits;
 mod outside;
 mod process;
@@ -166,4 +167,47 @@ async fn assert_latched_until_reset(
         wait(ch, &again.id).await.end_reason,
         pb::EndReason::Completed as i32
     );
+}
+
+/// Starts a sweep of `points` seeds of 20 s paper runs of `controller_id` (on every
+/// sweep worker); returns its id.
+async fn sweep_of(ch: &Channel, controller_id: &str, points: i64) -> String {
+    use pb::sweep_service_client::SweepServiceClient;
+    let spec = pb::SweepSpec {
+        controller_id: controller_id.into(),
+        trajectory: Some(pb::Trajectory {
+            kind: Some(pb::trajectory::Kind::Paper(pb::trajectory::Paper {})),
+        }),
+        duration_s: 20.0,
+        axes: vec![pb::SweepAxis {
+            target: "seed".into(),
+            values: Some(pb::sweep_axis::Values::Integers(pb::SweepIntegers {
+                first: 1,
+                last: points,
+                step: 1,
+            })),
+        }],
+        ..Default::default()
+    };
+    SweepServiceClient::new(ch.clone())
+        .start_sweep(pb::StartSweepRequest {
+            spec: Some(spec),
+            workers: 0,
+            record_points: false,
+        })
+        .await
+        .expect("the sweep starts")
+        .into_inner()
+        .sweep_id
+}
+
+/// Cancels sweep `id`.
+async fn cancel_sweep(ch: &Channel, id: &str) {
+    use pb::sweep_service_client::SweepServiceClient;
+    SweepServiceClient::new(ch.clone())
+        .cancel_sweep(pb::CancelSweepRequest {
+            sweep_id: id.into(),
+        })
+        .await
+        .expect("the sweep is cancelled");
 }
