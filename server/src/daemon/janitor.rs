@@ -71,6 +71,12 @@ pub(super) fn spawn(daemon: Weak<Daemon>, bell: Arc<Bell>) {
 }
 
 impl Daemon {
+    /// The file run `id` has, or would have, in the data dir.
+    #[cfg(test)]
+    pub(super) fn file_of_run(&self, id: &str) -> std::path::PathBuf {
+        super::catalog::recording_file(&self.config.server.data_dir.join("runs"), id)
+    }
+
     /// Moves every ended run to the catalog and applies the retention limits; returns how
     /// many runs were moved. File sizes are read and files deleted outside the lock.
     pub(super) fn tidy(&self) -> usize {
@@ -116,3 +122,7 @@ impl Daemon {
         reaped
     }
 }
+
+#[cfg(test)]
+#[path = "janitor_tests.rs"]
+mod tests;

@@ -252,3 +252,39 @@ impl Daemon {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_name_keeps_its_control_characters_as_escapes_and_at_most_128_characters() {
+        assert_eq!(clean_name("alice"), "alice");
+        assert_eq!(
+            clean_name("\u{1b}[2J\u{1b}]0;pwned\u{7}bob"),
+            "\\u{1b}[2J\\u{1b}]0;pwned\\u{7}bob"
+        );
+        assert!(!clean_name("a\nb\r\u{9b}c").chars().any(char::is_control));
+        let long = "é".repeat(300);
+        assert_eq!(clean_name(&long).chars().count(), MAX_NAME_CHARS);
+    }
+
+    #[tokio::test]
+    async fn an_estop_by_a_name_with_escape_codes_is_taken_and_kept_escaped() {
+        let dir = ckcm_testkit::ScratchDir::new("estop-by");
+        let overrides = crate::config::Overrides {
+            data_dir: Some(dir.path().to_path_buf()),
+            ..crate::config::Overrides::default()
+        };
+        let config =
+            crate::config::DaemonConfig::load(None, std::iter::empty(), &overrides).unwrap();
+        let d = Daemon::new(config);
+        let rigs = d
+            .estop(Some("sim0"), "\u{1b}[31mmallory", 1.0)
+            .await
+            .unwrap();
+        let estop = rigs[0].estop.as_ref().expect("latched");
+        assert_eq!(estop.by, "\\u{1b}[31mmallory");
+        assert_eq!(estop.at_unix_s, 1.0);
+    }
+}
