@@ -158,7 +158,7 @@ async fn main() {
 
     let mut remote = Figures::default();
     for _ in 0..repeats.min(10) {
-        rig.stall_for(Duration::from_millis(3500));
+        rig.stall_for(Duration::from_secs(60));
         let start = {
             let ch = ch.clone();
             let lab_ctl = lab_ctl.clone();

@@ -149,17 +149,6 @@ pub(super) struct Registry {
 }
 
 impl Registry {
-    /// The rigs of `config`, idle, with no controllers or runs.
-    #[cfg(test)]
-    pub(super) fn new(config: &DaemonConfig) -> Self {
-        let safety = SafetyPlane::new(config.rigs.keys());
-        Self::with_catalog(
-            config,
-            Catalog::empty(config.server.data_dir.join("runs")),
-            &safety,
-        )
-    }
-
     /// The rigs of `config`, idle, no controllers, and the ended runs of `catalog`; each
     /// rig's safety state is `safety`'s.
     pub(super) fn with_catalog(

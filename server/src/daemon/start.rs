@@ -285,8 +285,7 @@ impl Daemon {
         let bell = Arc::clone(&self.janitor_bell);
         t.status.set_end_hook(Box::new(move || bell.ring()));
         let handle = run::spawn(
-            run_id,
-            Arc::clone(&t.status),
+            (run_id, Arc::clone(&t.status)),
             engine,
             t.request.clock,
             run::RealtimePolicy {

@@ -200,14 +200,13 @@ impl Watchdogs {
     }
 }
 
-/// Starts the loop and drain threads of a prepared run on `status` (made by the daemon
+/// Starts the loop and drain threads of the prepared run `run_id` on `status` (made by the daemon
 /// when it reserved the rig, so a halt asked before the threads start is taken at the
 /// first tick); `writer` gets every sample (the
 /// recording: [`crate::recorder::RecordingWriter`]); the hub keeps the last
 /// `ring_capacity` samples.
 pub fn spawn(
-    run_id: &str,
-    status: Arc<RunStatus>,
+    (run_id, status): (&str, Arc<RunStatus>),
     engine: RigEngine,
     clock: ClockMode,
     realtime: RealtimePolicy,

@@ -57,8 +57,7 @@ fn run_with(clock: ClockMode, duration_s: f64, sink: FailingSink) -> FinalReport
     let engine = paper_engine(LawKind::SynTdeNftsmc, &options).expect("paper setup");
     let engine = engine.map_plant(crate::link::RigPlant::from);
     let handle = spawn(
-        "t",
-        Arc::new(RunStatus::new()),
+        ("t", Arc::new(RunStatus::new())),
         engine,
         clock,
         RealtimePolicy::default(),

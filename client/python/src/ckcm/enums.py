@@ -106,6 +106,7 @@ class RigState(_ProtoEnum):
     RUNNING = 2
     FAULTED = 3
     ESTOPPED = 4
+    STARTING = 5
 
 
 class RunState(_ProtoEnum):
