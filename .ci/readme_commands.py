@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Runs every command of README.md's ```sh blocks, in order, from the repository root.
 
-Skipped: `cargo test --workspace` (.ci/run has just run it) and `cargo bench` (minutes of
+Skipped: `scripts/test` and the `cargo test` it runs (.ci/run has just run it) and `cargo bench` (minutes of
 measurement, no pass or fail). A line ending in `&` starts in the background and the
 next command waits until the daemon's health service says SERVING (readiness, not a
 fixed sleep); `kill %1` sends that process SIGTERM and requires exit status 0. Every
@@ -56,7 +56,7 @@ def main():
     ran = 0
     log = open(ROOT / "target" / "readme-ckcmd.log", "w")
     for command in commands():
-        if command == "cargo test --workspace" or command.startswith("cargo bench"):
+        if command.startswith(("scripts/test", "cargo test", "cargo bench")):
             print(f"-- skipped: {command}")
             continue
         print(f"-- {command}", flush=True)

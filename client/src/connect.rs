@@ -204,10 +204,13 @@ fn code_name(code: tonic::Code) -> String {
 pub fn render(failure: &Failure, plaintext: bool) -> String {
     let status = match failure {
         Failure::Server(status) => status,
-        Failure::Other(message) | Failure::Usage(message) => return format!("error: {message}"),
+        Failure::Other(message) | Failure::Usage(message) | Failure::RunFaulted(message) => {
+            return format!("error: {message}");
+        }
     };
     // A transport failure says only "transport error"; its causes say why.
-    let mut message = status.message().to_owned();
+    // The daemon's words, escaped: a message may echo what a client sent.
+    let mut message = crate::text::shown(status.message());
     if let Some(source) = std::error::Error::source(status) {
         let why = causes(source);
         if why.starts_with(&message) {

@@ -10,6 +10,9 @@ pub enum Failure {
     Other(String),
     /// The command line is wrong (exit 2).
     Usage(String),
+    /// The run a command followed ended in a fault (exit 3; `follow::is_fault` says
+    /// which end reasons are faults).
+    RunFaulted(String),
 }
 
 impl From<tonic::Status> for Failure {
@@ -19,11 +22,13 @@ impl From<tonic::Status> for Failure {
 }
 
 impl Failure {
-    /// 1 for what the daemon or the system refused, 2 for a wrong command line.
+    /// 1 for what the daemon or the system refused, 2 for a wrong command line, 3 for a
+    /// followed run that ended in a fault.
     pub fn exit_code(&self) -> u8 {
         match self {
             Failure::Server(_) | Failure::Other(_) => 1,
             Failure::Usage(_) => 2,
+            Failure::RunFaulted(_) => 3,
         }
     }
 }

@@ -3,6 +3,7 @@
 //! stderr, redrawn at most 20 times a second); otherwise one line per batch on stdout.
 //! Final metrics at the end; `--output json` prints one document when the run ends.
 
+use crate::stdout::{out, outln};
 use std::time::Duration;
 
 use ckcm_proto::v1 as pb;
@@ -14,7 +15,7 @@ use serde_json::json;
 use crate::connect::Ch;
 use crate::failure::Failure;
 use crate::output::{self, print_json};
-use crate::units;
+use crate::{text, units};
 
 /// Running error figures over the samples received.
 #[derive(Default)]
@@ -120,6 +121,29 @@ fn heartbeat_task(ch: Ch, run_id: String, window_s: f64) -> tokio::task::JoinHan
     })
 }
 
+/// Whether a run that ended for `reason` ended in a fault, so that `runs follow` and
+/// `runs start --follow` exit 3: every end but COMPLETED (all ticks done) and STOPPED
+/// (StopRun) — a halt (e-stop, lost heartbeat, lease lost or taken, limit trip, plant,
+/// link or rig fault, telemetry overflow, recording failure) and SHUTDOWN too (the run
+/// did not finish: a script must not take its figures for a whole run's).
+pub fn is_fault(reason: pb::EndReason) -> bool {
+    !matches!(reason, pb::EndReason::Completed | pb::EndReason::Stopped)
+}
+
+/// The failure of a run that ended in a fault (None when it did not): its id, end reason
+/// and fault text.
+fn faulted(run: &pb::Run) -> Option<Failure> {
+    let reason = pb::EndReason::try_from(run.end_reason).unwrap_or_default();
+    is_fault(reason).then(|| {
+        Failure::RunFaulted(format!(
+            "{} ended {}{}",
+            text::shown(&run.id),
+            reason.as_str_name(),
+            output::clause(": ", &text::shown(&run.fault))
+        ))
+    })
+}
+
 /// Follows one run until it ends.
 pub async fn follow(
     ch: &Ch,
@@ -134,6 +158,24 @@ pub async fn follow(
         })
         .await?
         .into_inner();
+    follow_run(ch, run, decimation, from_start, json).await
+}
+
+/// Follows `run` (as StartRun or GetRun returned it) until it ends; a run that ended in
+/// a fault is [`Failure::RunFaulted`] after its figures are shown.
+pub async fn follow_run(
+    ch: &Ch,
+    run: pb::Run,
+    decimation: u32,
+    from_start: bool,
+    json: bool,
+) -> Result<(), Failure> {
+    let run_id = run.id.as_str();
+    // The run's deadman: beat at a quarter of its window for as long as this follows,
+    // from before the subscription (a run just started has its whole window left).
+    let heartbeat = (run.heartbeat_window_s > 0.0 && run.state == pb::RunState::Running as i32)
+        .then(|| heartbeat_task(ch.clone(), run_id.to_owned(), run.heartbeat_window_s));
+    let _stop_heartbeat = heartbeat.map(AbortOnDrop);
     let mut stream = TelemetryServiceClient::new(ch.clone())
         .subscribe(pb::SubscribeRequest {
             run_id: run_id.to_owned(),
@@ -153,15 +195,11 @@ pub async fn follow(
         // On stderr beside the bar; on stdout as the first of the plain lines.
         let said = decimation_line(&run, decimation);
         if lines {
-            println!("{said}");
+            outln!("{said}");
         } else {
             eprintln!("{said}");
         }
     }
-    // The run's deadman: beat at a quarter of its window for as long as this follows.
-    let heartbeat = (run.heartbeat_window_s > 0.0 && run.state == pb::RunState::Running as i32)
-        .then(|| heartbeat_task(ch.clone(), run_id.to_owned(), run.heartbeat_window_s));
-    let _stop_heartbeat = heartbeat.map(AbortOnDrop);
     let realtime = run.clock == pb::Clock::Realtime as i32;
     let mut live = LiveErrors::default();
     let mut batches = Vec::new();
@@ -178,7 +216,7 @@ pub async fn follow(
                 if json {
                     batches.push(json!({"first_sequence": b.first_sequence, "samples": b.samples.len(), "lost_before": b.lost_before, "last_tick": last.tick, "e_m": last.e_m}));
                 } else if lines {
-                    println!(
+                    outln!(
                         "t = {:8.3} s  tick {:>8}  e = ({}){}",
                         last.t_s,
                         last.tick,
@@ -212,13 +250,14 @@ pub async fn follow(
                         &json!({"batches": batches, "delivered": end.delivered, "lost_total": end.lost_total, "run": output::run_json(&r)}),
                     );
                 } else {
-                    println!(
+                    outln!(
                         "ended: {} samples received, {} lost",
-                        end.delivered, end.lost_total
+                        end.delivered,
+                        end.lost_total
                     );
-                    print!("{}", output::run_rows(std::slice::from_ref(&r)));
+                    out!("{}", output::run_rows(std::slice::from_ref(&r)));
                 }
-                return Ok(());
+                return faulted(&r).map_or(Ok(()), Err);
             }
             None => {}
         }
@@ -247,6 +286,49 @@ mod tests {
             "following run-1: every tick (decimation 1, 1.000 kHz of samples)"
         );
         assert_eq!(list(&[13.7277, -9.749e-2]), "13.73 mm, -97.49 µm");
+    }
+
+    #[test]
+    fn only_completed_and_stopped_runs_are_not_faults() {
+        use pb::EndReason as R;
+        for reason in [R::Completed, R::Stopped] {
+            assert!(!is_fault(reason), "{reason:?}");
+        }
+        for reason in [
+            R::Unspecified,
+            R::Fault,
+            R::Shutdown,
+            R::Overflow,
+            R::Estop,
+            R::HeartbeatLost,
+            R::LeaseLost,
+            R::LeaseRevoked,
+            R::LimitTrip,
+            R::RecordingFailed,
+            R::PlantLinkLost,
+            R::RigEstop,
+            R::RigFault,
+        ] {
+            assert!(is_fault(reason), "{reason:?}");
+        }
+        let run = pb::Run {
+            id: "run-1".into(),
+            end_reason: R::HeartbeatLost as i32,
+            fault: "no heartbeat for 1 s\u{1b}[2J".into(),
+            ..pb::Run::default()
+        };
+        match faulted(&run) {
+            Some(Failure::RunFaulted(m)) => assert_eq!(
+                m,
+                "run-1 ended END_REASON_HEARTBEAT_LOST: no heartbeat for 1 s\\x1b[2J"
+            ),
+            other => panic!("{other:?}"),
+        }
+        let done = pb::Run {
+            end_reason: R::Completed as i32,
+            ..run
+        };
+        assert!(faulted(&done).is_none());
     }
 
     #[test]

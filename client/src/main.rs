@@ -11,7 +11,10 @@ mod figures;
 mod follow;
 mod local_daemon;
 mod output;
+mod run_lines;
+mod stdout;
 mod sweep_spec;
+mod text;
 mod tune_spec;
 mod units;
 

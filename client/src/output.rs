@@ -1,11 +1,12 @@
 //! How ckcmctl shows the daemon's answers: aligned tables for people, one JSON document
 //! per command for scripts.
 
+use crate::stdout::{out, outln};
 use ckcm_control::LawKind;
 use ckcm_proto::v1 as pb;
 use serde_json::{Value, json};
 
-use crate::units;
+use crate::{text, units};
 
 /// The two output forms.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -67,7 +68,7 @@ pub fn law_label(law: i32) -> String {
 
 /// Prints one JSON document on stdout.
 pub fn print_json(value: &Value) {
-    println!(
+    outln!(
         "{}",
         serde_json::to_string_pretty(value).unwrap_or_default()
     );
@@ -84,7 +85,7 @@ pub fn print_list<T>(
     if json {
         print_json(&json!({ key: items.iter().map(item_json).collect::<Vec<_>>() }));
     } else {
-        print!("{}", rows(items));
+        out!("{}", rows(items));
     }
 }
 
@@ -232,10 +233,14 @@ pub fn rig_lines(r: &pb::Rig) -> String {
     format!("{}\n{}", r.id, fields(&rows))
 }
 
-/// Indented `name  value` lines, the values aligned; a row with an empty value is left
-/// out.
-fn fields(rows: &[(&str, String)]) -> String {
-    let shown: Vec<_> = rows.iter().filter(|(_, v)| !v.is_empty()).collect();
+/// Indented `name  value` lines, the values aligned (each through [`text::shown`]: they
+/// hold the daemon's text); a row with an empty value is left out.
+pub fn fields(rows: &[(&str, String)]) -> String {
+    let shown: Vec<(&str, String)> = rows
+        .iter()
+        .filter(|(_, v)| !v.is_empty())
+        .map(|(n, v)| (*n, text::shown(v)))
+        .collect();
     let width = shown
         .iter()
         .map(|(n, _)| n.chars().count())
@@ -442,15 +447,20 @@ pub fn run_json(r: &pb::Run) -> Value {
     })
 }
 
-/// Prints rows as aligned columns under a header.
+/// Prints rows as aligned columns under a header (every cell through [`text::shown`]:
+/// cells hold the daemon's text).
 pub fn table(header: &[&str], rows: &[Vec<String>]) -> String {
+    let rows: Vec<Vec<String>> = rows
+        .iter()
+        .map(|row| row.iter().map(|c| text::shown(c)).collect())
+        .collect();
     let mut width: Vec<usize> = header.iter().map(|h| h.chars().count()).collect();
-    for row in rows {
+    for row in &rows {
         for (w, cell) in width.iter_mut().zip(row) {
             *w = (*w).max(cell.chars().count());
         }
     }
-    let line = |cells: Vec<String>| {
+    let line = |cells: &[String]| {
         cells
             .iter()
             .zip(&width)
@@ -460,10 +470,11 @@ pub fn table(header: &[&str], rows: &[Vec<String>]) -> String {
             .trim_end()
             .to_owned()
     };
-    let mut out = line(header.iter().map(|h| h.to_string()).collect());
-    for row in rows {
+    let header: Vec<String> = header.iter().map(|h| h.to_string()).collect();
+    let mut out = line(&header);
+    for row in &rows {
         out.push('\n');
-        out.push_str(&line(row.clone()));
+        out.push_str(&line(row));
     }
     out.push('\n');
     out

@@ -9,6 +9,7 @@ use serde_json::Value;
 mod access;
 mod commands;
 mod figures;
+mod output;
 mod replay;
 mod runs;
 mod sweep;

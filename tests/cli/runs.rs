@@ -119,3 +119,139 @@ fn follow_draws_a_bar_for_accelerated_runs_and_live_errors_for_realtime_ones() {
         "escape codes without a terminal:\n{text}"
     );
 }
+
+/// `runs start --follow`: one command heartbeats a REALTIME run with the default 1 s
+/// window from its start to its end; a run that ends in a fault exits 3, whether
+/// started with --follow or followed later; a stopped run is no fault.
+#[test]
+fn runs_start_follow_keeps_a_realtime_run_alive_and_a_fault_exits_3() {
+    let (d, id) = start_with_controller("start-follow", "syn-tde-nftsmc");
+    let url = d.url();
+    let start = format!(
+        "runs start --controller {id} --clock realtime --duration 1.5 --decimation 50 --follow"
+    );
+    let out = ctl(&url, &argv(&start));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stdout}\n{stderr}");
+    assert!(
+        stdout.contains("ended: 30 samples received, 0 lost"),
+        "{stdout}"
+    );
+    assert!(!stderr.contains("needs a heartbeat"), "{stderr}");
+    let ended = json(&url, &["runs", "get", "latest"]);
+    assert_eq!(ended["end_reason"], "END_REASON_COMPLETED", "{ended}");
+    assert_eq!(
+        (
+            ended["ticks_done"].as_u64(),
+            ended["heartbeat_window_s"].as_f64()
+        ),
+        (Some(1500), Some(1.0))
+    );
+
+    // A sensor that fails mid-run: the run halts, and so does the command, with 3.
+    let faulty = format!(
+        "--output json runs start --controller {id} --duration 0.3 --sensor-failure-at 0.1 --follow"
+    );
+    let out = ctl(&url, &argv(&faulty));
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(3), "{stderr}");
+    // The JSON document is still printed, the reason on stderr.
+    let doc: Value = serde_json::from_slice(&out.stdout).expect("one JSON document");
+    let reason = doc["run"]["end_reason"].as_str().unwrap().to_owned();
+    assert_ne!(reason, "END_REASON_COMPLETED");
+    let run_id = doc["run"]["id"].as_str().unwrap().to_owned();
+    assert!(
+        stderr.starts_with(&format!("error: {run_id} ended {reason}")),
+        "{stderr}"
+    );
+    // Followed again after its end: the same exit status.
+    let e = failing(&url, &["runs", "follow", &run_id, "--from-start"], 3);
+    assert!(e.contains(&format!("{run_id} ended {reason}")), "{e}");
+    assert_eq!(json(&url, &["reset", "sim0"])["state"], "RIG_STATE_IDLE");
+
+    // Stopped on request: followed to its end, exit 0.
+    let run = json(
+        &url,
+        &argv(&format!(
+            "runs start --controller {id} --clock realtime --duration 30 --heartbeat-window 60"
+        )),
+    );
+    let run_id = run["id"].as_str().unwrap();
+    assert_eq!(json(&url, &["runs", "stop", run_id])["id"], run_id);
+    let stopped = json(&url, &["runs", "wait", run_id]);
+    assert_eq!(stopped["end_reason"], "END_REASON_STOPPED");
+    let out = ctl(&url, &["runs", "follow", run_id, "--from-start"]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // --decimation belongs to --follow.
+    let e = failing(
+        &url,
+        &argv(&format!("runs start --controller {id} --decimation 5")),
+        2,
+    );
+    assert!(e.contains("--follow"), "{e}");
+}
+
+/// `runs get` for people: the error figures, the loop's timing and the overruns.
+#[test]
+fn runs_get_shows_the_error_figures_timing_and_overruns() {
+    let (d, id) = start_with_controller("runs-get", "syn-tde-linear");
+    let url = d.url();
+    let run = json(
+        &url,
+        &argv(&format!(
+            "runs start --controller {id} --clock realtime --duration 0.3 --heartbeat-window 60"
+        )),
+    );
+    let run_id = run["id"].as_str().unwrap();
+    let ended = json(&url, &["runs", "wait", run_id]);
+    let out = ctl(&url, &["runs", "get", run_id]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = |name: &str| {
+        text.lines()
+            .find(|l| l.trim_start().starts_with(name))
+            .unwrap_or_else(|| panic!("no `{name}` line in\n{text}"))
+            .to_owned()
+    };
+    let m = &ended["metrics"];
+    // The figures are the run's (joint 1), in the unit that suits them, four digits.
+    for (name, key) in [("RMS e", "rms_e_mm"), ("max |e|", "max_abs_e_mm")] {
+        let shown = line(name);
+        let words: Vec<&str> = shown.split_whitespace().collect();
+        let at = words
+            .iter()
+            .position(|w| w.parse::<f64>().is_ok())
+            .unwrap_or_else(|| panic!("{shown}"));
+        let value: f64 = words[at].parse().unwrap();
+        let to_mm = match words[at + 1].trim_end_matches(',') {
+            "mm" => 1.0,
+            "µm" => 1e-3,
+            "nm" => 1e-6,
+            other => panic!("unit {other} in {shown}"),
+        };
+        let want = m[key][0].as_f64().unwrap();
+        assert!(
+            (value * to_mm - want).abs() <= 5e-4 * want.abs(),
+            "{shown}: {value} vs {want} mm"
+        );
+    }
+    let t = &ended["timing"];
+    assert!(t["samples"].as_u64().unwrap() > 0, "{ended}");
+    let timing = line("loop timing");
+    assert!(
+        timing.contains("period error p50 ")
+            && timing.contains(&format!("over {} ticks", t["samples"])),
+        "{timing}"
+    );
+    assert_eq!(
+        line("overruns").split_whitespace().nth(1),
+        Some(t["overruns"].to_string().as_str())
+    );
+    assert!(line("AATE").contains("m"), "{text}");
+}

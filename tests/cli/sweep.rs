@@ -160,13 +160,40 @@ async fn a_spec_runs_as_a_sweep_and_its_shards_reduce_to_the_daemons_file() {
             figure.to_str().unwrap(),
         ],
     );
-    assert_eq!(drawn["lines"][0]["points"].as_u64(), Some(6));
+    // Two axes: a line per value of the second (switching), three points each, and x in
+    // log for the log axis.
+    let lines = drawn["lines"].as_array().unwrap();
+    let labels: Vec<&str> = lines.iter().map(|l| l["label"].as_str().unwrap()).collect();
+    assert_eq!(
+        labels,
+        ["stored: switching = sign", "stored: switching = sat:0.05"]
+    );
+    assert!(
+        lines.iter().all(|l| l["points"].as_u64() == Some(3)),
+        "{drawn}"
+    );
+    assert_eq!(drawn["log_x"], true);
     let svg = std::fs::read_to_string(dir.join("ksw.svg")).unwrap();
     assert!(
         svg.starts_with("<svg") && svg.contains("mean AATE"),
         "{}",
         &svg[..200.min(svg.len())]
     );
+    let doc = roxmltree::Document::parse(&svg).unwrap();
+    let texts: Vec<&str> = doc.descendants().filter_map(|n| n.text()).collect();
+    for label in labels.iter().chain(&["gains.ksw (log)"]) {
+        assert!(texts.contains(label), "no `{label}` in {texts:?}");
+    }
+    // Log ticks: the decades' labels between the values 2 and 20, 1e1 among them.
+    assert!(texts.contains(&"1.000e1"), "{texts:?}");
+    // Each line is drawn in its own colour, as many polylines as lines.
+    let strokes: Vec<&str> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("polyline") && n.attribute("stroke-width") == Some("2"))
+        .filter_map(|n| n.attribute("stroke"))
+        .collect();
+    assert_eq!(strokes.len(), 2, "{strokes:?}");
+    assert_ne!(strokes[0], strokes[1]);
     assert!(dir.join("ksw.png").exists());
     let e = failing(
         &url,

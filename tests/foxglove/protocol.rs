@@ -5,8 +5,8 @@
 //! recording's sample of that tick, byte for byte, and the events name the update's tick
 //! and the stop.
 //!
-//! The interpreter is `target/python-venv/bin/python` of the workspace (`.ci/run` makes
-//! it from tests/python/requirements.txt), or `CKCM_PYTHON`.
+//! The interpreter is `target/python-venv/bin/python` of the workspace (`scripts/test`
+//! makes it from tests/python/requirements.txt), or `CKCM_PYTHON`.
 
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
@@ -21,21 +21,59 @@ use ckcm_testkit::{Setup, grpc};
 use prost::Message as _;
 use serde_json::Value;
 
-/// The Python interpreter the test runs: `CKCM_PYTHON`, else the workspace's venv.
+/// The Python interpreter the test runs: `CKCM_PYTHON`, else the workspace's venv; a
+/// panic naming the command that makes it when there is none or it lacks the packages.
 fn python() -> PathBuf {
     if let Some(p) = std::env::var_os("CKCM_PYTHON") {
         return PathBuf::from(p);
     }
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
     let venv = root.join("target/python-venv/bin/python");
-    assert!(
-        venv.exists(),
-        "no Python for the Foxglove client test at {}: make it with \
-         `python3 -m venv target/python-venv && target/python-venv/bin/pip install -r tests/python/requirements.txt` \
-         in the workspace (as .ci/run does), or point CKCM_PYTHON at an interpreter with those packages",
-        venv.display()
-    );
+    if let Err(why) = venv_ready(&venv) {
+        panic!("{}", no_python_said(&venv, &why));
+    }
     venv
+}
+
+/// Whether `python` runs and imports what tests/python/requirements.txt brings (the
+/// reason when not).
+fn venv_ready(python: &std::path::Path) -> Result<(), String> {
+    let imports = "import google.protobuf, websockets";
+    match Command::new(python).args(["-c", imports]).output() {
+        Err(e) => Err(format!("it cannot run ({e})")),
+        Ok(out) if !out.status.success() => Err(format!(
+            "`{imports}` fails: {}",
+            String::from_utf8_lossy(&out.stderr).trim()
+        )),
+        Ok(_) => Ok(()),
+    }
+}
+
+/// What the test says when the venv is missing or incomplete.
+fn no_python_said(venv: &std::path::Path, why: &str) -> String {
+    format!(
+        "no Python for the Foxglove client test at {}: {why}; run `scripts/test --setup-only` \
+         in the workspace (it makes target/python-venv with tests/python/requirements.txt), \
+         or point CKCM_PYTHON at an interpreter with those packages",
+        venv.display()
+    )
+}
+
+#[test]
+fn a_missing_venv_is_said_with_the_command_that_makes_it() {
+    let dir = ckcm_testkit::ScratchDir::new("foxglove-no-venv");
+    let absent = dir.path().join("bin/python");
+    let why = venv_ready(&absent).expect_err("no interpreter there");
+    let said = no_python_said(&absent, &why);
+    assert!(said.contains("it cannot run ("), "{said}");
+    assert!(
+        said.contains("run `scripts/test --setup-only` in the workspace"),
+        "{said}"
+    );
+    // An interpreter without the packages is refused too, naming the import.
+    let bare = std::fs::canonicalize("/bin/sh").unwrap();
+    let why = venv_ready(&bare).expect_err("sh does not import websockets");
+    assert!(why.contains("import google.protobuf, websockets"), "{why}");
 }
 
 fn script() -> PathBuf {

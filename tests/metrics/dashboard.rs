@@ -144,11 +144,11 @@ async fn every_dashboard_query_parses_and_names_only_exported_series() {
         .unwrap()
         .write_all(rules.as_bytes())
         .unwrap();
-    let out = Command::new("promtool")
+    let out = Command::new(crate::prometheus_tool("promtool"))
         .args(["check", "rules"])
         .arg(&file)
         .output()
-        .expect("promtool (Debian package `prometheus`, which .ci/run installs)");
+        .expect("promtool runs (`scripts/test --setup-only` installs it)");
     assert!(
         out.status.success(),
         "promtool check rules:\n{}{}\n{rules}",

@@ -98,14 +98,14 @@ async fn a_scraper_beyond_the_connection_limit_is_served_once_a_slot_frees() {
 
 /// `promtool check metrics` on `text`: its exit status and what it said.
 fn promtool(text: &str) -> (bool, String) {
-    let mut child = Command::new("promtool")
+    let mut child = Command::new(crate::prometheus_tool("promtool"))
         .args(["check", "metrics"])
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap_or_else(|e| {
-            panic!("promtool (Debian package `prometheus`, which .ci/run installs) cannot run: {e}")
+            panic!("promtool cannot run ({e}): `scripts/test --setup-only` installs it")
         });
     child
         .stdin

@@ -5,6 +5,7 @@
 //! queries against the series it exports.
 
 use std::net::SocketAddr;
+use std::path::PathBuf;
 use std::time::Duration;
 
 use ckcm_proto::v1 as pb;
@@ -25,6 +26,31 @@ const SAMPLED_WITHIN: Duration = Duration::from_secs(15);
 async fn exclusive() -> tokio::sync::MutexGuard<'static, ()> {
     static REALTIME: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
     REALTIME.lock().await
+}
+
+/// A tool of Debian's `prometheus` package (`prometheus`, `promtool`) found on PATH, or
+/// a panic naming the command that installs it: the tests that need one fail saying
+/// what to run, never with a bare "No such file or directory".
+fn prometheus_tool(name: &str) -> PathBuf {
+    let path = std::env::var_os("PATH").unwrap_or_default();
+    std::env::split_paths(&path)
+        .map(|dir| dir.join(name))
+        .find(|candidate| candidate.is_file())
+        .unwrap_or_else(|| {
+            panic!(
+                "`{name}` is not on PATH: this test needs Debian's package `prometheus` \
+                 (prometheus and promtool); run `scripts/test --setup-only` from the \
+                 workspace to install it (or `apt-get install -y prometheus`)"
+            )
+        })
+}
+
+#[test]
+#[should_panic(
+    expected = "`no-such-promtool` is not on PATH: this test needs Debian's package `prometheus` (prometheus and promtool); run `scripts/test --setup-only`"
+)]
+fn a_missing_prometheus_tool_names_the_command_that_installs_it() {
+    prometheus_tool("no-such-promtool");
 }
 
 /// A daemon (the defaults: rig `sim0`, metrics on port 0) and a channel to it.

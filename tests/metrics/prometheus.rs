@@ -1,4 +1,4 @@
-//! A real Prometheus server (Debian's `prometheus` package, which .ci/run installs)
+//! A real Prometheus server (Debian's `prometheus` package, which scripts/test installs)
 //! started by the test on loopback with its own storage directory and a 1 s scrape
 //! interval, scraping an in-process daemon through a REALTIME run; the test asks
 //! Prometheus's HTTP API for the loop, run and RPC series. Readiness is Prometheus's
@@ -48,9 +48,12 @@ impl Prometheus {
         let config_file = dir.join("prometheus.yml");
         std::fs::write(&config_file, config).unwrap();
         let addr = free_port();
-        let child = Command::new("prometheus")
+        let child = Command::new(crate::prometheus_tool("prometheus"))
             .arg(format!("--config.file={}", config_file.display()))
-            .arg(format!("--storage.tsdb.path={}", dir.join("tsdb").display()))
+            .arg(format!(
+                "--storage.tsdb.path={}",
+                dir.join("tsdb").display()
+            ))
             .arg(format!("--web.listen-address={addr}"))
             .arg("--log.level=warn")
             .stdin(Stdio::null())
@@ -58,10 +61,7 @@ impl Prometheus {
             .stderr(Stdio::inherit())
             .spawn()
             .unwrap_or_else(|e| {
-                panic!(
-                    "cannot start `prometheus` ({e}): this test needs a real Prometheus server, \
-                     Debian's package `prometheus` (apt-get install -y prometheus; .ci/run installs it)"
-                )
+                panic!("cannot start `prometheus` ({e}): `scripts/test --setup-only` installs it")
             });
         let mut prometheus = Prometheus { child, addr };
         let deadline = Instant::now() + PROMETHEUS_WITHIN;

@@ -220,11 +220,18 @@ pub enum RunsCommand {
         #[arg(long, value_enum, default_value_t = Clock::Accelerated)]
         clock: Clock,
         /// Heartbeat window, s (0: the daemon's default). A REALTIME run halts when no
-        /// heartbeat comes for this long: follow it (`runs follow`) to keep it alive.
+        /// heartbeat comes for this long: `--follow` (or `runs follow`) keeps it alive.
         #[arg(long, default_value_t = 0.0)]
         heartbeat_window: f64,
         #[command(flatten)]
         simulation: Box<SimulationArgs>,
+        /// Then follow the run as `runs follow` does, heartbeating it from the start,
+        /// until it ends; exit 3 if it ended in a fault.
+        #[arg(long)]
+        follow: bool,
+        /// With --follow: every k-th tick.
+        #[arg(long, default_value_t = 100, requires = "follow")]
+        decimation: u32,
     },
     /// Stops a run.
     Stop {
@@ -262,7 +269,9 @@ pub enum RunsCommand {
         run: String,
     },
     /// Shows a run live — a progress bar (ACCELERATED) or live error figures (REALTIME)
-    /// on a terminal, one line per batch otherwise — and its final metrics at the end.
+    /// on a terminal, one line per batch otherwise — and its final metrics at the end;
+    /// heartbeats it while it follows; exit 3 if the run ended in a fault (any end but
+    /// COMPLETED and STOPPED).
     Follow {
         /// Run id (`latest`: the newest run).
         run: String,

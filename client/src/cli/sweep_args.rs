@@ -61,8 +61,9 @@ pub enum SweepCommand {
         out: PathBuf,
     },
     /// Draws a metric (mean over the joints, log scale) against an axis from results
-    /// files (a download, `ckcm-sweep`'s output, a reduce), one line per file, as
-    /// OUT.svg and OUT.png. No daemon.
+    /// files (a download, `ckcm-sweep`'s output, a reduce), one line per file and value
+    /// of the other axes, x in log for log-spaced values, as OUT.svg and OUT.png. No
+    /// daemon.
     Plot {
         /// Results files.
         #[arg(required = true)]
@@ -82,6 +83,9 @@ pub enum SweepCommand {
         /// Output path without extension (OUT.svg and OUT.png are written).
         #[arg(long)]
         out: PathBuf,
+        /// x on a log scale (without it: when the x values are log-spaced).
+        #[arg(long)]
+        log_x: bool,
     },
     /// Every sweep, newest first.
     List,

@@ -1,6 +1,7 @@
 //! `ckcmctl controllers create|get|list|set|delete`, and the `--set NAME=VALUE[,VALUE…]`
 //! assignments `set` applies to a controller's specification before sending it whole.
 
+use crate::stdout::{out, outln};
 use ckcm_proto::v1 as pb;
 use pb::controller_service_client::ControllerServiceClient;
 use serde_json::json;
@@ -18,7 +19,7 @@ fn show(c: &pb::Controller, json: bool) {
         return;
     }
     let spec = c.spec.clone().unwrap_or_default();
-    println!(
+    outln!(
         "{} on {}: {}, period {}{}",
         c.id,
         c.rig_id,
@@ -26,7 +27,7 @@ fn show(c: &pb::Controller, json: bool) {
         units::quantity(spec.period_s, "s"),
         output::clause(", running ", &c.active_run_id),
     );
-    print!("{}", output::spec_lines(&spec));
+    out!("{}", output::spec_lines(&spec));
 }
 
 /// The table of controllers.
@@ -111,12 +112,13 @@ pub async fn controllers(s: &Session, command: &ControllersCommand) -> Result<()
                     &json!({"controller": output::controller_json(&updated), "applied_to_run": reply.applied_to_run, "effective_tick": reply.effective_tick}),
                 );
             } else if reply.applied_to_run {
-                println!(
+                outln!(
                     "{}: updated; the running loop uses the new gains from tick {}",
-                    updated.id, reply.effective_tick
+                    updated.id,
+                    reply.effective_tick
                 );
             } else {
-                println!("{}: updated (not running)", updated.id);
+                outln!("{}: updated (not running)", updated.id);
             }
         }
         ControllersCommand::Delete { controller } => {
@@ -127,7 +129,7 @@ pub async fn controllers(s: &Session, command: &ControllersCommand) -> Result<()
             if s.json {
                 print_json(&json!({"deleted": controller}));
             } else {
-                println!("{controller}: deleted");
+                outln!("{controller}: deleted");
             }
         }
     }

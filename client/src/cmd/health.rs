@@ -1,5 +1,6 @@
 //! `ckcmctl health`: the daemon's gRPC health, with an exit status a probe can read.
 
+use crate::stdout::outln;
 use serde_json::json;
 use tonic_health::pb::health_check_response::ServingStatus;
 use tonic_health::pb::{HealthCheckRequest, health_client::HealthClient};
@@ -21,7 +22,7 @@ pub async fn health(s: &Session) -> Result<(), Failure> {
     if s.json {
         print_json(&json!({"server": s.server, "status": status}));
     } else {
-        println!("{}: {status}", s.server);
+        outln!("{}: {status}", s.server);
     }
     // A probe (a container HEALTHCHECK, a script) reads the exit status.
     if status != "SERVING" {

@@ -32,7 +32,7 @@ pub async fn run(cli: Cli, server_named: bool) -> Result<(), Failure> {
                 shell,
                 &mut Cli::command(),
                 "ckcmctl",
-                &mut std::io::stdout(),
+                &mut crate::stdout::Stdout,
             );
             Ok(())
         }
@@ -56,11 +56,21 @@ pub async fn run(cli: Cli, server_named: bool) -> Result<(), Failure> {
                 rows,
                 title,
                 out,
+                log_x,
             } = *c
             else {
                 unreachable!("matched above")
             };
-            sweep::plot(&files, &x, &metric, rows, &title, &out, json)
+            let request = sweep::PlotRequest {
+                files: &files,
+                x: &x,
+                metric: &metric,
+                rows,
+                title: &title,
+                out: &out,
+                log_x,
+            };
+            sweep::plot(request, json)
         }
         // `sweep plan` may start a private daemon, as `paper` does.
         Command::Sweep(c) if matches!(*c, crate::cli::SweepCommand::Plan { .. }) => {

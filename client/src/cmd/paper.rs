@@ -4,6 +4,7 @@
 //! named daemon, or on a private one when none is named and the default address does
 //! not answer.
 
+use crate::stdout::{out, outln};
 use ckcm_control::LawKind;
 use ckcm_control::paper::{MeasuredTables, render_tables};
 use ckcm_proto::v1 as pb;
@@ -125,7 +126,7 @@ async fn compare(ch: &Ch, p: &PaperArgs, options: &Options, json: bool) -> Resul
             {
                 eprintln!(
                     "the daemon cannot sweep now ({}); running the five laws one after another",
-                    s.message()
+                    crate::text::shown(s.message())
                 );
                 run(ch, options).await?
             }
@@ -133,9 +134,9 @@ async fn compare(ch: &Ch, p: &PaperArgs, options: &Options, json: bool) -> Resul
         }
     };
     if json {
-        println!("{}", json_report(options, &ended));
+        outln!("{}", json_report(options, &ended));
     } else {
-        print!("{}", tables(options, &ended));
+        out!("{}", tables(options, &ended));
     }
     if let Some(dir) = &p.out {
         let files = plot::plot_runs(ch, &ended, dir).await?;
@@ -279,7 +280,7 @@ pub async fn run_on_pool(channel: &Ch, o: &Options) -> Result<Vec<pb::Run>, Fail
             "{law} did not complete in sweep {}: {} {}",
             sweep.sweep_id,
             output::short_name(row.outcome, pb::SweepOutcome::as_str_name, "SWEEP_OUTCOME_"),
-            row.error
+            crate::text::shown(&row.error)
         )));
     }
     if rows.len() != LAWS.len() {

@@ -1,6 +1,7 @@
 //! `ckcmctl plot` and `paper --out`: reads ended runs' recordings over gRPC and draws
 //! the figures of [`crate::figures`] from them.
 
+use crate::stdout::out;
 use std::path::Path;
 
 use ckcm_proto::v1 as pb;
@@ -25,26 +26,36 @@ pub async fn plot(s: &Session, ids: &[String], out: &Path) -> Result<(), Failure
     if s.json {
         print_json(&json!({"files": files_json(&files)}));
     } else {
-        print!("{}", files_text(&files));
+        out!("{}", files_text(&files));
     }
     Ok(())
 }
 
 /// Every recorded sample of one ended run.
-async fn recorded_series(ch: &Ch, run_id: &str, label: &str) -> Result<Series, Failure> {
+async fn recorded_series(ch: &Ch, run: &pb::Run, label: &str) -> Result<Series, Failure> {
+    let run_id = run.id.as_str();
     let mut stream = RecordingServiceClient::new(ch.clone())
         .read_recording(pb::ReadRecordingRequest {
             run_id: run_id.to_owned(),
         })
         .await?
         .into_inner();
-    let mut series = Series::new(label);
+    let mut series = Series::new(label, law_place(run.law));
     while let Some(batch) = stream.message().await? {
         for s in &batch.samples {
             series.push(s);
         }
     }
     Ok(series)
+}
+
+/// The place of a law in the paper's order (its colour on the figures); past the five
+/// for a law this client does not know.
+fn law_place(law: i32) -> usize {
+    output::LAWS
+        .iter()
+        .position(|(l, _)| *l as i32 == law)
+        .unwrap_or(output::LAWS.len())
 }
 
 /// The legend label of a run: its law, with the run id when two runs share a law.
@@ -66,7 +77,7 @@ fn labels(runs: &[pb::Run]) -> Vec<String> {
 pub async fn plot_runs(ch: &Ch, runs: &[pb::Run], dir: &Path) -> Result<Vec<FigureFile>, Failure> {
     let mut series = Vec::with_capacity(runs.len());
     for (run, label) in runs.iter().zip(labels(runs)) {
-        series.push(recorded_series(ch, &run.id, &label).await?);
+        series.push(recorded_series(ch, run, &label).await?);
     }
     figures::write_all(dir, &series).map_err(|e| Failure::Other(format!("--out: {e}")))
 }

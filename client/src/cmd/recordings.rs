@@ -2,6 +2,7 @@
 //! recordings download` (its MCAP file), streamed from the daemon and written as each
 //! chunk arrives (nothing is held in memory).
 
+use crate::stdout::outln;
 use std::io::Write as _;
 use std::path::Path;
 
@@ -56,11 +57,8 @@ pub async fn recordings(s: &Session, command: &RecordingsCommand) -> Result<(), 
         ),
     };
     let Some(path) = out else {
-        let mut stdout = std::io::stdout().lock();
         while let Some(data) = chunks.next().await? {
-            stdout
-                .write_all(&data)
-                .map_err(|e| Failure::Other(e.to_string()))?;
+            crate::stdout::write_bytes(&data);
         }
         return Ok(());
     };
@@ -75,7 +73,7 @@ pub async fn recordings(s: &Session, command: &RecordingsCommand) -> Result<(), 
     if s.json {
         print_json(&json!({"run_id": run, "path": path, "bytes": written}));
     } else {
-        println!("wrote {written} bytes to {}", path.display());
+        outln!("wrote {written} bytes to {}", path.display());
     }
     Ok(())
 }
@@ -86,7 +84,7 @@ async fn download(s: &Session, run: &str, out: &Path) -> Result<(), Failure> {
     if s.json {
         print_json(&json!({"run_id": run, "path": out, "bytes": written}));
     } else {
-        println!("wrote {written} bytes to {}", out.display());
+        outln!("wrote {written} bytes to {}", out.display());
     }
     Ok(())
 }

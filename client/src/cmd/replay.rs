@@ -3,6 +3,7 @@
 //! ckcm-recording's replay, and says whether every sample matches bit for bit (exit 0),
 //! or where the first one differs (exit 1).
 
+use crate::stdout::outln;
 use std::path::{Path, PathBuf};
 
 use ckcm_recording::replay::{ReplayReport, replay as resimulate};
@@ -81,13 +82,18 @@ fn print_report(report: &ReplayReport, json: bool) {
         " (an interrupted recording: replayed up to its last sample)"
     };
     match &report.mismatch {
-        None => println!(
+        None => outln!(
             "replay {run}: {} samples, all match{interrupted}",
             report.recorded
         ),
-        Some(m) => println!(
+        Some(m) => outln!(
             "replay {run}: mismatch at tick {}, {}: recorded {}, replayed {} ({} of {} samples matched before it){interrupted}",
-            m.tick, m.field, m.recorded, m.replayed, report.compared, report.recorded
+            m.tick,
+            m.field,
+            m.recorded,
+            m.replayed,
+            report.compared,
+            report.recorded
         ),
     }
 }

@@ -1,5 +1,6 @@
 //! `ckcmctl rigs list|describe`.
 
+use crate::stdout::out;
 use ckcm_proto::v1 as pb;
 use pb::rig_service_client::RigServiceClient;
 
@@ -49,7 +50,7 @@ pub async fn rigs(s: &Session, command: &RigsCommand) -> Result<(), Failure> {
             if s.json {
                 print_json(&output::rig_json(&rig));
             } else {
-                print!("{}", output::rig_lines(&rig));
+                out!("{}", output::rig_lines(&rig));
             }
         }
     }

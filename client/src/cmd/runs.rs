@@ -1,6 +1,7 @@
 //! `ckcmctl runs start|stop|get|list|delete|wait|follow`; every run argument may be
 //! `latest`.
 
+use crate::stdout::{out, outln};
 use ckcm_proto::v1 as pb;
 use pb::run_service_client::RunServiceClient;
 
@@ -15,7 +16,7 @@ fn show(r: &pb::Run, json: bool) {
     if json {
         print_json(&output::run_json(r));
     } else {
-        print!("{}", output::run_rows(std::slice::from_ref(r)));
+        out!("{}", output::run_rows(std::slice::from_ref(r)));
     }
 }
 
@@ -30,6 +31,8 @@ pub async fn runs(s: &Session, command: &RunsCommand) -> Result<(), Failure> {
             clock,
             heartbeat_window,
             simulation,
+            follow,
+            decimation,
         } => {
             let request = pb::StartRunRequest {
                 controller_id: controller.clone(),
@@ -41,10 +44,17 @@ pub async fn runs(s: &Session, command: &RunsCommand) -> Result<(), Failure> {
                 lease_id: s.lease_id(),
             };
             let run = s.call(client.start_run(request)).await?;
+            if *follow {
+                // From tick 0: the samples between the start and the subscription too.
+                if !s.json {
+                    show(&run, false);
+                }
+                return follow::follow_run(&s.channel, run, *decimation, true, s.json).await;
+            }
             show(&run, s.json);
             if run.heartbeat_window_s > 0.0 && !s.json {
                 eprintln!(
-                    "{} needs a heartbeat every {} s or it halts: keep `ckcmctl runs follow {}` running",
+                    "{} needs a heartbeat every {} s or it halts: keep `ckcmctl runs follow {}` running (or start it with --follow)",
                     run.id, run.heartbeat_window_s, run.id
                 );
             }
@@ -60,7 +70,12 @@ pub async fn runs(s: &Session, command: &RunsCommand) -> Result<(), Failure> {
             let request = pb::GetRunRequest {
                 run_id: s.resolve_run(run).await?,
             };
-            show(&s.call(client.get_run(request)).await?, s.json);
+            let run = s.call(client.get_run(request)).await?;
+            if s.json {
+                print_json(&output::run_json(&run));
+            } else {
+                out!("{}", crate::run_lines::run_lines(&run));
+            }
         }
         RunsCommand::List {
             limit,
@@ -80,7 +95,7 @@ pub async fn runs(s: &Session, command: &RunsCommand) -> Result<(), Failure> {
             if s.json {
                 print_json(&serde_json::json!({"run_id": run_id, "bytes_freed": freed}));
             } else {
-                println!("deleted {run_id} ({freed} bytes freed)");
+                outln!("deleted {run_id} ({freed} bytes freed)");
             }
         }
         // Not bounded by --timeout: a run takes as long as it takes.

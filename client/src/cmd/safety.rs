@@ -1,6 +1,8 @@
 //! `ckcmctl estop`, `reset` and `lease`: the safety side of the API — the e-stop any
 //! operator may press, the explicit reset after it or after a trip, and rig leases.
 
+use crate::stdout::outln;
+use crate::text::shown;
 use std::time::Duration;
 
 use ckcm_proto::v1 as pb;
@@ -33,13 +35,13 @@ fn show_lease(l: &pb::Lease, json: bool) {
         print_json(&lease_json(l));
         return;
     }
-    println!(
+    outln!(
         "{} on {} held by {} (timeout {} s{})",
-        l.lease_id,
-        l.rig_id,
-        l.holder,
+        shown(&l.lease_id),
+        shown(&l.rig_id),
+        shown(&l.holder),
         l.timeout_s,
-        output::clause(", taken over from ", &l.taken_over_from)
+        output::clause(", taken over from ", &shown(&l.taken_over_from))
     );
 }
 
@@ -53,13 +55,13 @@ fn show_rig(r: &pb::Rig, json: bool) {
     let detail = match (&r.estop, &r.latched) {
         (Some(e), _) => format!(
             " — e-stop by {}{}",
-            e.by,
-            output::clause(", halted ", &e.run_id)
+            shown(&e.by),
+            output::clause(", halted ", &shown(&e.run_id))
         ),
-        (None, Some(l)) => format!(" — latched by {}: {}", l.run_id, l.fault),
+        (None, Some(l)) => format!(" — latched by {}: {}", shown(&l.run_id), shown(&l.fault)),
         (None, None) => String::new(),
     };
-    println!("{}: {state}{detail}", r.id);
+    outln!("{}: {state}{detail}", shown(&r.id));
 }
 
 /// `ckcmctl estop [RIG]`.
@@ -119,7 +121,7 @@ pub async fn lease(s: &Session, c: &LeaseCommand) -> Result<(), Failure> {
             if s.json {
                 print_json(&json!({"released": lease}));
             } else {
-                println!("{lease}: released");
+                outln!("{lease}: released");
             }
         }
         LeaseCommand::Hold(a) => {
@@ -137,7 +139,7 @@ pub async fn lease(s: &Session, c: &LeaseCommand) -> Result<(), Failure> {
             }
             s.call(client.release_lease(release(&l.lease_id))).await?;
             if !s.json {
-                println!("{}: released", l.lease_id);
+                outln!("{}: released", l.lease_id);
             }
         }
     }

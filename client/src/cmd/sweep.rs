@@ -3,6 +3,7 @@
 //! Lines file as it is), write the plan `ckcm-sweep` runs for Kubernetes shards, and
 //! reduce the shards' files into one (locally, no daemon).
 
+use crate::stdout::{out, outln};
 use std::io::{IsTerminal as _, Write as _};
 use std::path::Path;
 
@@ -61,7 +62,7 @@ pub async fn sweep(s: &Session, command: &SweepCommand) -> Result<(), Failure> {
                     &json!({"path": out, "points": plan.points, "shards": plan.shards, "digest": plan.digest}),
                 );
             } else {
-                println!(
+                outln!(
                     "wrote the plan of {} points in {} shards (digest {}) to {}",
                     plan.points,
                     plan.shards,
@@ -106,14 +107,35 @@ pub async fn sweep(s: &Session, command: &SweepCommand) -> Result<(), Failure> {
     }
 }
 
+/// What `ckcmctl sweep plot` draws (its arguments).
+pub struct PlotRequest<'a> {
+    /// Results files.
+    pub files: &'a [std::path::PathBuf],
+    /// The axis on x.
+    pub x: &'a str,
+    /// The metric on y.
+    pub metric: &'a str,
+    /// Only these rows.
+    pub rows: Option<std::ops::Range<u64>>,
+    /// The figure's title.
+    pub title: &'a str,
+    /// OUT.svg and OUT.png.
+    pub out: &'a Path,
+    /// x in log whatever its spacing.
+    pub log_x: bool,
+}
+
 /// `ckcmctl sweep plot`: a metric against axis `x`, a line per results file.
 pub fn plot(
-    files: &[std::path::PathBuf],
-    x: &str,
-    metric: &str,
-    rows: Option<std::ops::Range<u64>>,
-    title: &str,
-    out: &Path,
+    PlotRequest {
+        files,
+        x,
+        metric,
+        rows,
+        title,
+        out,
+        log_x,
+    }: PlotRequest,
     json: bool,
 ) -> Result<(), Failure> {
     use crate::figures::sweep_plot;
@@ -123,11 +145,12 @@ pub fn plot(
         ))
     })?;
     let rows = rows.unwrap_or(0..u64::MAX);
-    let lines = files
-        .iter()
-        .map(|f| sweep_plot::read_line(f, x, metric, rows.clone()))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(Failure::Other)?;
+    let mut lines = Vec::new();
+    for f in files {
+        lines.extend(sweep_plot::read_lines(f, x, metric, rows.clone()).map_err(Failure::Other)?);
+    }
+    let log_x =
+        log_x || sweep_plot::log_spaced(lines.iter().flat_map(|l| l.points.iter().map(|p| p.0)));
     let dir = out
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -136,20 +159,27 @@ pub fn plot(
         .file_name()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "sweep".into());
-    let written = sweep_plot::write(dir, &stem, title, x, y_label, &lines)
-        .map_err(|e| Failure::Other(e.to_string()))?;
+    let axes = sweep_plot::Axes {
+        title,
+        x,
+        y: y_label,
+        log_x,
+    };
+    let written =
+        sweep_plot::write(dir, &stem, &axes, &lines).map_err(|e| Failure::Other(e.to_string()))?;
     if json {
         print_json(&json!({
             "files": written.iter().map(|f| f.path.display().to_string()).collect::<Vec<_>>(),
+            "log_x": log_x,
             "lines": lines.iter().map(|l| json!({"label": l.label, "points": l.points.len(), "left_out": l.left_out.iter().map(|(i, w)| json!({"index": i, "outcome": w})).collect::<Vec<_>>()})).collect::<Vec<_>>(),
         }));
     } else {
         for f in &written {
-            println!("wrote {}", f.path.display());
+            outln!("wrote {}", f.path.display());
         }
         for l in &lines {
             for (i, w) in &l.left_out {
-                println!("{}: point {i} left out ({w})", l.label);
+                outln!("{}: point {i} left out ({w})", l.label);
             }
         }
     }
@@ -179,7 +209,7 @@ pub fn reduce(plan: &Path, dir: &Path, out: &Path, json: bool) -> Result<(), Fai
             &json!({"path": written, "points": checked.len(), "shards": checked.plan().shards, "digest": checked.digest()}),
         );
     } else {
-        println!(
+        outln!(
             "reduced {} shards of {} points into {}",
             checked.plan().shards,
             checked.len(),
@@ -272,7 +302,7 @@ pub(crate) async fn drop_preset(s: &Session, preset: Option<String>) {
         if let Err(e) = deleted {
             eprintln!(
                 "note: the preset controller {controller_id} made for the spec was not deleted: {}",
-                e.message()
+                crate::text::shown(e.message())
             );
         }
     }
@@ -333,9 +363,9 @@ fn show(s: &Session, w: &pb::Sweep) {
     if s.json {
         print_json(&sweep_json(w));
     } else {
-        print!("{}", table(&HEADER, &[row(w)]));
+        out!("{}", table(&HEADER, &[row(w)]));
         if !w.error.is_empty() {
-            println!("{}", w.error);
+            outln!("{}", crate::text::shown(&w.error));
         }
     }
 }
@@ -357,7 +387,7 @@ async fn watch(s: &Session, sweep: &str, from: u64) -> Result<(), Failure> {
         let Some(w) = update.sweep else { continue };
         if s.json {
             for r in &update.rows {
-                println!("{}", row_json(r, &w.axes));
+                outln!("{}", row_json(r, &w.axes));
             }
         } else if let Some(bar) = &bar {
             bar.set_length(w.points);
@@ -367,9 +397,15 @@ async fn watch(s: &Session, sweep: &str, from: u64) -> Result<(), Failure> {
                 w.halted, w.faulted, w.invalid
             ));
         } else if !update.rows.is_empty() {
-            println!(
+            outln!(
                 "{}: {}/{} done ({} completed, {} halted, {} faulted, {} invalid)",
-                w.sweep_id, w.done, w.points, w.completed, w.halted, w.faulted, w.invalid
+                w.sweep_id,
+                w.done,
+                w.points,
+                w.completed,
+                w.halted,
+                w.faulted,
+                w.invalid
             );
         }
         last = Some(w);
@@ -528,7 +564,7 @@ async fn export(
             ));
         };
         let written = save_file(stream, out).await?;
-        println!("wrote {written} bytes to {}", out.display());
+        outln!("wrote {written} bytes to {}", out.display());
         return Ok(());
     }
     let w = s
@@ -547,7 +583,7 @@ async fn export(
             std::fs::File::create(path)
                 .map_err(|e| Failure::Other(format!("--out {}: {e}", path.display())))?,
         )),
-        None => Box::new(std::io::stdout().lock()),
+        None => Box::new(crate::stdout::Stdout),
     };
     let io = |e: std::io::Error| Failure::Other(e.to_string());
     writeln!(sink, "{}", csv_header(&w.axes)).map_err(io)?;

@@ -2,6 +2,7 @@
 //! and `ckcmctl presets …` (the presets tunings stored: list, get with the objective's
 //! history, delete).
 
+use crate::stdout::{out, outln};
 use std::time::Duration;
 
 use ckcm_proto::v1 as pb;
@@ -92,12 +93,12 @@ fn show(s: &Session, t: &pb::Tuning) {
         print_json(&tuning_json(t));
         return;
     }
-    print!("{}", table(&TUNING_HEADER, &[tuning_row(t)]));
+    out!("{}", table(&TUNING_HEADER, &[tuning_row(t)]));
     for (target, v) in t.targets.iter().zip(&t.values) {
-        println!("  {target} = {v}");
+        outln!("  {target} = {v}");
     }
     if !t.error.is_empty() {
-        println!("{}", t.error);
+        outln!("{}", crate::text::shown(&t.error));
     }
 }
 
@@ -196,7 +197,7 @@ async fn follow_to_end(s: &Session, id: &str) -> Result<(), Failure> {
                 Err(Failure::Other(format!(
                     "tuning {id} ended {}: {}",
                     output::short_name(t.state, pb::TuningState::as_str_name, "TUNING_STATE_"),
-                    t.error
+                    crate::text::shown(&t.error)
                 )))
             };
         }
@@ -236,7 +237,7 @@ pub async fn presets(s: &Session, command: &PresetsCommand) -> Result<(), Failur
             if s.json {
                 print_json(&preset_json(&p));
             } else {
-                println!(
+                outln!(
                     "{} ({}, tuned by {} on the twin of {})",
                     p.name,
                     output::law_label(p.law),
@@ -244,9 +245,9 @@ pub async fn presets(s: &Session, command: &PresetsCommand) -> Result<(), Failur
                     p.rig_id
                 );
                 if let Some(spec) = &p.spec {
-                    print!("{}", output::spec_lines(spec));
+                    out!("{}", output::spec_lines(spec));
                 }
-                println!(
+                outln!(
                     "objective: start {} → best {}",
                     value_text(&p.start),
                     value_text(&p.best)
@@ -263,7 +264,7 @@ pub async fn presets(s: &Session, command: &PresetsCommand) -> Result<(), Failur
                         ]
                     })
                     .collect();
-                print!("{}", table(&["PHASE", "RUNS", "BEST", "STEP BEST"], &rows));
+                out!("{}", table(&["PHASE", "RUNS", "BEST", "STEP BEST"], &rows));
             }
             Ok(())
         }
@@ -273,7 +274,7 @@ pub async fn presets(s: &Session, command: &PresetsCommand) -> Result<(), Failur
             if s.json {
                 print_json(&json!({"deleted": name}));
             } else {
-                println!("deleted preset {name}");
+                outln!("deleted preset {name}");
             }
             Ok(())
         }

@@ -7,20 +7,37 @@ use plotters::prelude::*;
 use super::points::{envelope, range, thin};
 use super::series::Series;
 
-/// Colours of the five laws in the paper's order; more series cycle through them.
-const COLOURS: [RGBColor; 5] = [
+/// Colours of the five laws in the paper's order (docs/cli.md: LINEAR red, TDE-LINEAR
+/// orange, Syn-TDE-LINEAR green, Syn-TDE-SMC blue, Syn-TDE-NFTSMC purple), then those of
+/// laws the client does not know.
+const COLOURS: [RGBColor; 8] = [
     RGBColor(214, 39, 40),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
     RGBColor(31, 119, 180),
     RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
 ];
 
-fn colour(i: usize) -> RGBColor {
-    COLOURS[i % COLOURS.len()]
+/// The colour of the law at `law` in the paper's order.
+fn colour(law: usize) -> RGBColor {
+    COLOURS[law.min(COLOURS.len() - 1)]
 }
 
-/// One panel's lines: (label, colour index, points).
+/// A tick label with `decimals` decimals; a value that rounds to zero is `0.000`, never
+/// `-0.000` (plotters' ticks land a rounding error below zero).
+pub(super) fn tick(v: f64, decimals: usize) -> String {
+    let text = format!("{v:.decimals$}");
+    match text.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_owned(),
+        _ => text,
+    }
+}
+
+/// One panel's lines: (label, law, points), in drawing order: the paper's order of the
+/// laws, so the proposed law is drawn last, on top (stable for runs of one law).
 type Lines = Vec<(String, usize, Vec<(f64, f64)>)>;
 
 /// Draws one panel of time series.
@@ -45,14 +62,13 @@ fn time_panel<DB: DrawingBackend>(
         .y_desc(y_label)
         .label_style(("sans-serif", 16))
         .axis_desc_style(("sans-serif", 18))
-        .y_label_formatter(&|v| format!("{v:.3}"))
+        .y_label_formatter(&|v| tick(*v, 3))
         .draw()
         .map_err(|e| e.to_string())?;
-    // Last law first, so that a chattering sliding-mode force (the paper puts those
-    // last) does not hide the smooth lines under it; one-pixel lines, because plotters
-    // joins wider ones with mitres that spike out of the panel where a force turns back
-    // every tick.
-    for (_, c, points) in lines.iter().rev() {
+    // In the paper's order, the proposed law last, on top; one-pixel lines, because
+    // plotters joins wider ones with mitres that spike out of the panel where a force
+    // turns back every tick.
+    for (_, c, points) in lines {
         chart
             .draw_series(LineSeries::new(
                 points.iter().copied(),
@@ -125,16 +141,18 @@ impl Quantity {
 
     fn lines(self, series: &[Series], joint: usize, skip: Option<usize>) -> Lines {
         let (_, _, scale) = self.axis();
-        series
+        let mut lines: Lines = series
             .iter()
             .enumerate()
             .filter(|(i, _)| Some(*i) != skip)
-            .filter_map(|(i, s)| {
+            .filter_map(|(_, s)| {
                 let column = self.columns(s).get(joint)?;
                 let scaled: Vec<f64> = column.iter().map(|v| v * scale).collect();
-                Some((s.label.clone(), i, envelope(&s.t, &scaled)))
+                Some((s.label.clone(), s.law, envelope(&s.t, &scaled)))
             })
-            .collect()
+            .collect();
+        lines.sort_by_key(|(_, law, _)| *law);
+        lines
     }
 }
 
@@ -281,8 +299,11 @@ fn xy_figure<DB: DrawingBackend>(
         .map_err(|e| e.to_string())?
         .label("desired")
         .legend(move |(x, y)| legend_mark(x, y, BLACK));
-    for (i, (s, path)) in series.iter().zip(&paths).enumerate() {
-        let c = colour(i);
+    // In the paper's order, the proposed law last, on top.
+    let mut order: Vec<usize> = (0..series.len()).collect();
+    order.sort_by_key(|&i| series[i].law);
+    for (s, path) in order.iter().map(|&i| (&series[i], &paths[i])) {
+        let c = colour(s.law);
         chart
             .draw_series(LineSeries::new(path.iter().map(mm), c.stroke_width(1)))
             .map_err(|e| e.to_string())?
@@ -350,5 +371,38 @@ pub(super) fn draw_one<DB: DrawingBackend>(
             &per_joint(Quantity::Force).collect::<Vec<_>>(),
             1,
         ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_tick_that_rounds_to_zero_has_no_minus_sign() {
+        assert_eq!(tick(-1e-17, 3), "0.000");
+        assert_eq!(tick(-0.0, 3), "0.000");
+        assert_eq!(tick(-0.0004, 3), "0.000");
+        assert_eq!(tick(-0.0005001, 3), "-0.001");
+        assert_eq!(tick(-2.5, 1), "-2.5");
+        assert_eq!(tick(12.0, 3), "12.000");
+    }
+
+    #[test]
+    fn lines_are_coloured_and_ordered_by_law_not_by_argument() {
+        let mut proposed = Series::new("Syn-TDE-NFTSMC", 4);
+        let mut linear = Series::new("LINEAR", 0);
+        for (s, e) in [(&mut proposed, 0.001), (&mut linear, 0.002)] {
+            s.push(&ckcm_proto::v1::Sample {
+                t_s: 0.0,
+                e_m: vec![e, e],
+                ..Default::default()
+            });
+        }
+        let lines = Quantity::Tracking.lines(&[proposed, linear], 0, None);
+        let order: Vec<(&str, usize)> = lines.iter().map(|(l, c, _)| (l.as_str(), *c)).collect();
+        assert_eq!(order, [("LINEAR", 0), ("Syn-TDE-NFTSMC", 4)]);
+        assert_eq!(colour(4), RGBColor(148, 103, 189), "purple");
+        assert_eq!(colour(0), RGBColor(214, 39, 40), "red");
     }
 }

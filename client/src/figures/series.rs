@@ -8,6 +8,10 @@ use ckcm_proto::v1 as pb;
 pub struct Series {
     /// Legend label (the law's name).
     pub label: String,
+    /// The law's place in the paper's order (0 LINEAR … 4 Syn-TDE-NFTSMC): its colour,
+    /// and the order lines are drawn in (the proposed law last, on top); 5 and up for a
+    /// law the client does not know.
+    pub law: usize,
     /// Time, s.
     pub t: Vec<f64>,
     /// End-effector position, m.
@@ -43,10 +47,11 @@ fn point(v: &[f64]) -> (f64, f64) {
 }
 
 impl Series {
-    /// An empty series with this legend label.
-    pub fn new(label: impl Into<String>) -> Self {
+    /// An empty series with this legend label, of the law at `law` in the paper's order.
+    pub fn new(label: impl Into<String>, law: usize) -> Self {
         Self {
             label: label.into(),
+            law,
             ..Self::default()
         }
     }

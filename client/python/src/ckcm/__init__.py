@@ -14,7 +14,7 @@ The generated stubs are `ckcm.v1.ckcm_pb2` (messages, also as `ckcm.pb`) and
 docs/python.md describes every helper.
 """
 
-from . import gains, trajectory
+from . import gains, sweeps, trajectory
 from ._channel import DEFAULT_URL, Tls
 from .client import Client, Stubs, connect
 from .enums import (
@@ -99,5 +99,6 @@ __all__ = [
     "connect",
     "gains",
     "pb",
+    "sweeps",
     "trajectory",
 ]

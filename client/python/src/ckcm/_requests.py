@@ -42,10 +42,20 @@ def create_controller(
     preset: Law | str | int | None,
     spec: pb.ControllerSpec | None,
     switching: pb.Switching | SwitchingKind | str | None,
+    tuned_preset: str | None = None,
 ) -> pb.CreateControllerRequest:
-    """CreateController from a preset (with its switching function) or a whole spec."""
-    if (preset is None) == (spec is None):
-        raise ValueError("create_controller: give exactly one of preset (a law) or spec (gains and options)")
+    """CreateController from a law's preset (with its switching function), a whole spec,
+    or a preset a tuning stored."""
+    given = [preset is not None, spec is not None, tuned_preset is not None]
+    if sum(given) != 1:
+        raise ValueError(
+            "create_controller: give exactly one of preset (a law), spec (gains and options) "
+            "or tuned_preset (a tuning's preset name)"
+        )
+    if tuned_preset is not None:
+        if switching is not None:
+            raise ValueError("switching: applies to a law's preset; a tuned preset has its own")
+        return pb.CreateControllerRequest(rig_id=rig_id, tuned_preset=tuned_preset)
     if preset is None:
         assert spec is not None
         if switching is not None:

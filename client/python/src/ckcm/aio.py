@@ -180,9 +180,10 @@ class AsyncClient:
         *,
         spec: pb.ControllerSpec | None = None,
         switching: pb.Switching | SwitchingKind | str | None = None,
+        tuned_preset: str | None = None,
     ) -> pb.Controller:
-        """A controller from a preset or a spec."""
-        request = _requests.create_controller(rig_id, preset, spec, switching)
+        """A controller from a law's preset, a spec or a tuning's preset (`tuned_preset`)."""
+        request = _requests.create_controller(rig_id, preset, spec, switching, tuned_preset)
         return await self.call(self.controllers.CreateController, request)
 
     async def get_controller(self, controller_id: str) -> pb.Controller:

@@ -1,5 +1,5 @@
 """The sync client: `connect()` and `Client`, one method per call of the API (rigs,
-safety, leases, controllers, runs, recordings), each answering with the API's own
+safety, leases, controllers, runs, recordings; sweeps, tunings and presets in `jobs`), each answering with the API's own
 protobuf message or a handle (`Run`, `Lease`, `Recording`) and raising `CkcmError`
 subclasses for refusals."""
 
@@ -17,6 +17,7 @@ from . import _channel, _requests
 from ._channel import Tls
 from .enums import Clock, Law, RunState, SwitchingKind
 from .errors import CkcmError, Unavailable, error_for, from_rpc_error
+from .jobs import Jobs
 from .keepalive import KeepAlive
 from .lease import Lease
 from .recording import Recording
@@ -37,6 +38,8 @@ class Stubs:
         self.runs = rpc.RunServiceStub(channel)
         self.telemetry = rpc.TelemetryServiceStub(channel)
         self.recordings = rpc.RecordingServiceStub(channel)
+        self.sweeps = rpc.SweepServiceStub(channel)
+        self.tunings = rpc.TuningServiceStub(channel)
         self.health = health_pb2_grpc.HealthStub(channel)
 
 
@@ -79,8 +82,8 @@ def connect(
     return client
 
 
-class Client:
-    """A connection to one ckcmd. Use it as a context manager, or call `close()`: that
+class Client(Jobs):
+    """A connection to one ckcmd (its sweeps, tunings and presets: `Jobs`). Use it as a context manager, or call `close()`: that
     stops every heartbeat and lease retention this client started, then the channel."""
 
     def __init__(self, channel: grpc.Channel, url: str, timeout_s: float = 10.0) -> None:
@@ -195,11 +198,13 @@ class Client:
         *,
         spec: pb.ControllerSpec | None = None,
         switching: pb.Switching | SwitchingKind | str | None = None,
+        tuned_preset: str | None = None,
     ) -> pb.Controller:
         """A controller on `rig_id`: from a law's Table 2 preset (`Law.SYN_TDE_NFTSMC` or
-        `"syn-tde-nftsmc"`, with the sliding-mode `switching` if given), or from a whole
-        `spec` (`ckcm.gains.spec(ckcm.gains.linear(...))`)."""
-        request = _requests.create_controller(rig_id, preset, spec, switching)
+        `"syn-tde-nftsmc"`, with the sliding-mode `switching` if given), from a whole
+        `spec` (`ckcm.gains.spec(ckcm.gains.linear(...))`), or from a preset a tuning
+        stored (`tuned_preset="NAME"`, `list_presets()`): exactly one of the three."""
+        request = _requests.create_controller(rig_id, preset, spec, switching, tuned_preset)
         return self.call(self.stubs.controllers.CreateController, request)
 
     def get_controller(self, controller_id: str) -> pb.Controller:
