@@ -183,3 +183,93 @@ fn paper_out_and_plot_write_the_five_figures_as_svg_and_png() {
     let usage = ctl(&d.url(), &["plot", ids[0]]);
     assert_eq!(usage.status.code(), Some(2), "--out is required");
 }
+
+/// The data lines of an SVG figure (not black: the mesh and axes are), by stroke, in the
+/// order drawn; and every text.
+fn svg_lines_and_texts(path: &std::path::Path) -> (Vec<String>, Vec<String>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let doc = roxmltree::Document::parse(&text).unwrap();
+    let strokes = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("polyline"))
+        .filter_map(|n| n.attribute("stroke"))
+        .filter(|s| *s != "#000000")
+        .map(str::to_owned)
+        .collect();
+    let texts = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .filter_map(|n| n.text())
+        .map(|t| t.trim().to_owned())
+        .collect();
+    (strokes, texts)
+}
+
+/// Colours follow the law, not the order the runs are given in: LINEAR red, the
+/// proposed Syn-TDE-NFTSMC purple and drawn last, on top; legends in the paper's order;
+/// no tick reads `-0.000`.
+#[test]
+fn plot_colours_by_law_draws_the_proposed_law_on_top_and_has_no_negative_zero() {
+    let d = start("figures-by-law");
+    let url = d.url();
+    let mut runs = Vec::new();
+    for law in ["syn-tde-nftsmc", "linear"] {
+        let c = crate::json(&url, &["controllers", "create", "--law", law]);
+        let ctl_id = c["id"].as_str().unwrap();
+        let run = crate::json(
+            &url,
+            &["runs", "start", "--controller", ctl_id, "--duration", "0.5"],
+        );
+        let id = run["id"].as_str().unwrap().to_owned();
+        crate::json(&url, &["runs", "wait", &id]);
+        runs.push(id);
+    }
+    const RED: &str = "#D62728";
+    const PURPLE: &str = "#9467BD";
+    // The proposed law's run named first.
+    let dir = d.dir().join("by-law");
+    let out = ctl(
+        &url,
+        &["plot", &runs[0], &runs[1], "--out", dir.to_str().unwrap()],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for (stem, panels) in [
+        ("fig5_xy_path", 1),
+        ("fig6_tracking_errors", 2),
+        ("fig9_control_forces", 2),
+    ] {
+        let (strokes, texts) = svg_lines_and_texts(&dir.join(format!("{stem}.svg")));
+        let expected: Vec<&str> = (0..panels).flat_map(|_| [RED, PURPLE]).collect();
+        assert_eq!(strokes, expected, "{stem}: lines in drawing order");
+        let legend: Vec<&str> = texts
+            .iter()
+            .map(String::as_str)
+            .filter(|t| *t == "LINEAR" || *t == "Syn-TDE-NFTSMC")
+            .collect();
+        assert_eq!(
+            legend,
+            (0..panels)
+                .flat_map(|_| ["LINEAR", "Syn-TDE-NFTSMC"])
+                .collect::<Vec<_>>(),
+            "{stem}"
+        );
+        let zeros: Vec<&String> = texts
+            .iter()
+            .filter(|t| t.starts_with('-') && t[1..].parse::<f64>() == Ok(0.0))
+            .collect();
+        assert!(zeros.is_empty(), "{stem}: {zeros:?}");
+        if stem == "fig6_tracking_errors" {
+            assert!(texts.iter().any(|t| t == "0.000"), "{stem}: {texts:?}");
+        }
+    }
+    // Alone, the proposed law is still purple.
+    let alone = d.dir().join("alone");
+    let out = ctl(&url, &["plot", &runs[0], "--out", alone.to_str().unwrap()]);
+    assert!(out.status.success());
+    let (strokes, _) = svg_lines_and_texts(&alone.join("fig6_tracking_errors.svg"));
+    assert_eq!(strokes, [PURPLE, PURPLE]);
+}

@@ -64,16 +64,24 @@ fn a_reader_that_goes_away_ends_ckcmctl_by_sigpipe_without_a_word() {
 fn the_daemons_free_text_is_printed_with_control_characters_escaped() {
     let d = start("escapes");
     let url = d.url();
-    // A status message that echoes what the client sent.
-    let hostile = "sim\u{1b}[2J\u{1b}]0;owned\u{7}";
-    let out = ctl(&url, &["rigs", "describe", hostile]);
+    // A status message that echoes what the client sent: a sweep target.
+    let dir = ckcm_testkit::ScratchDir::new("escapes-spec");
+    let spec = dir.write(
+        "spec.toml",
+        "law = \"linear\"\nduration_s = 0.1\n[[axes]]\ntarget = \"gains.k\\u001b[2J\\u001b]0;owned\\u0007\"\nlist = [1.0]\n",
+    );
+    let out = ctl(&url, &["sweep", "start", spec.to_str().unwrap()]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert!(
         !stderr.contains('\u{1b}') && !stderr.contains('\u{7}'),
         "{stderr:?}"
     );
-    assert!(stderr.contains("sim\\x1b[2J\\x1b]0;owned\\x07"), "{stderr}");
+    assert!(
+        stderr.contains("gains.k\\x1b[2J\\x1b]0;owned\\x07"),
+        "{stderr}"
+    );
+    let hostile = "sim\u{1b}[2J\u{1b}]0;owned\u{7}";
     // An e-stop's `by`: refused by the daemon, or recorded and shown escaped.
     let out = ctl(&url, &["estop", "sim0", "--by", hostile]);
     let said = format!(

@@ -180,7 +180,11 @@ async fn a_spec_runs_as_a_sweep_and_its_shards_reduce_to_the_daemons_file() {
         &svg[..200.min(svg.len())]
     );
     let doc = roxmltree::Document::parse(&svg).unwrap();
-    let texts: Vec<&str> = doc.descendants().filter_map(|n| n.text()).collect();
+    let texts: Vec<&str> = doc
+        .descendants()
+        .filter_map(|n| n.text())
+        .map(str::trim)
+        .collect();
     for label in labels.iter().chain(&["gains.ksw (log)"]) {
         assert!(texts.contains(label), "no `{label}` in {texts:?}");
     }
