@@ -39,8 +39,11 @@ def test_a_sweep_of_listed_points_and_its_refusals(client: ckcm.Client) -> None:
     assert ended.state == ckcm.pb.SWEEP_STATE_COMPLETED and len(rows) == 2
     assert [r.values[1].number for r in rows] == [3.0, 4.0]
     with pytest.raises(ckcm.InvalidArgument) as caught:
-        client.start_sweep(sweeps.spec(base, [sweeps.values("gains.nope", [1])], duration_s=0.1))
-    assert caught.value.field is not None and "axes" in caught.value.field, caught.value
+        client.start_sweep(sweeps.spec(base, [sweeps.linear("gains.kp", 1.0, 2.0, 0)], duration_s=0.1))
+    assert caught.value.field == "spec.axes[0].values.count", caught.value
+    assert caught.value.violations[0].rule == "must be between 1 and 1000000, got 0"
+    # A refused sweep changed nothing.
+    assert len(client.list_sweeps()) == 1
     with pytest.raises(ckcm.NotFound):
         client.get_sweep("sweep-999999")
     with pytest.raises(ValueError, match="targets: required with points"):
