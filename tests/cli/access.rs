@@ -171,11 +171,10 @@ fn estop_reset_leases_and_the_follow_heartbeat_through_ckcmctl() {
         )
     };
     let short_run = ["runs", "start", "--controller", &id, "--duration", "0.1"];
-    // `runs follow` heartbeats: a 1 s REALTIME run with a 0.1 s window completes.
-    let run = j(&argv(&realtime("1")));
-    assert_eq!(run["heartbeat_window_s"], 0.1);
-    let run_id = run["id"].as_str().unwrap().to_owned();
-    let followed = j(&["runs", "follow", &run_id]);
+    // `runs start --follow` heartbeats from the reply on: a 1 s REALTIME run with a
+    // 0.1 s window completes (a separate `runs follow` may start after the window).
+    let followed = j(&argv(&format!("{} --follow", realtime("1"))));
+    assert_eq!(followed["run"]["heartbeat_window_s"], 0.1);
     assert_eq!(
         followed["run"]["end_reason"], "END_REASON_COMPLETED",
         "{followed}"

@@ -79,17 +79,20 @@ fn check_figures(files: &[(PathBuf, u32, u32)], labels: &[&str]) {
             let img = image::load_from_memory(&bytes).unwrap().to_rgb8();
             assert_eq!(img.dimensions(), (*w, *h));
             let fig8 = path.to_string_lossy().contains("fig8");
-            for (i, c) in LAW_COLOURS.iter().enumerate().take(labels.len()) {
+            for label in labels {
                 // LINEAR has no estimator, so Figure 8 has no line of it.
-                if fig8 && labels[i] == "LINEAR" {
+                if fig8 && *label == "LINEAR" {
                     continue;
                 }
+                // Each law in its own colour, whichever runs are drawn.
+                let law = LABELS.iter().position(|l| l == label).unwrap();
+                let c = &LAW_COLOURS[law];
                 let n = img.pixels().filter(|p| p.0 == *c).count();
                 assert!(
                     n > 100,
                     "{}: colour {c:?} of {} on {n} pixels",
                     path.display(),
-                    labels[i]
+                    label
                 );
             }
         }
