@@ -13,6 +13,7 @@ pub mod runs;
 pub mod safety;
 pub mod session;
 pub mod sweep;
+pub mod sweep_plot;
 pub mod tune;
 
 use clap::CommandFactory;
@@ -61,7 +62,7 @@ pub async fn run(cli: Cli, server_named: bool) -> Result<(), Failure> {
             else {
                 unreachable!("matched above")
             };
-            let request = sweep::PlotRequest {
+            let request = sweep_plot::PlotRequest {
                 files: &files,
                 x: &x,
                 metric: &metric,
@@ -70,7 +71,7 @@ pub async fn run(cli: Cli, server_named: bool) -> Result<(), Failure> {
                 out: &out,
                 log_x,
             };
-            sweep::plot(request, json)
+            sweep_plot::plot(request, json)
         }
         // `sweep plan` may start a private daemon, as `paper` does.
         Command::Sweep(c) if matches!(*c, crate::cli::SweepCommand::Plan { .. }) => {

@@ -95,7 +95,7 @@ fn show(s: &Session, t: &pb::Tuning) {
     }
     out!("{}", table(&TUNING_HEADER, &[tuning_row(t)]));
     for (target, v) in t.targets.iter().zip(&t.values) {
-        outln!("  {target} = {v}");
+        outln!("  {} = {v}", crate::text::shown(target));
     }
     if !t.error.is_empty() {
         outln!("{}", crate::text::shown(&t.error));
