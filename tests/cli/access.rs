@@ -163,18 +163,19 @@ fn estop_reset_leases_and_the_follow_heartbeat_through_ckcmctl() {
     let (d, id) = start_with_controller("safety", "syn-tde-nftsmc");
     let url = d.url();
     let j = |args: &[&str]| json(&url, args);
-    // A REALTIME run of `duration_s` with a 0.1 s heartbeat window.
+    // A REALTIME run of `duration_s` with a 0.3 s heartbeat window (0.1 s was lost under
+    // a load of 8 on 2 cores: the follower's beats at a quarter of it came late).
     let realtime = |duration_s: &str| {
         format!(
             "runs start --controller {id} --clock realtime --duration {duration_s} \
-             --heartbeat-window 0.1"
+             --heartbeat-window 0.3"
         )
     };
     let short_run = ["runs", "start", "--controller", &id, "--duration", "0.1"];
     // `runs start --follow` heartbeats from the reply on: a 1 s REALTIME run with a
-    // 0.1 s window completes (a separate `runs follow` may start after the window).
+    // 0.3 s window completes (a separate `runs follow` may start after the window).
     let followed = j(&argv(&format!("{} --follow", realtime("1"))));
-    assert_eq!(followed["run"]["heartbeat_window_s"], 0.1);
+    assert_eq!(followed["run"]["heartbeat_window_s"], 0.3);
     assert_eq!(
         followed["run"]["end_reason"], "END_REASON_COMPLETED",
         "{followed}"
