@@ -380,7 +380,7 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
                 .map(|h| h - h_hat),
             None => None,
         };
-        let sample = Sample {
+        let mut sample = Sample {
             tick: self.tick,
             t_s,
             q_d: desired.joint.q,
@@ -402,6 +402,7 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
             self.metrics.add(&sample);
         }
         self.tick += 1;
+        let advanced = halt.is_none() || holding;
         if let Some(halt) = halt {
             self.state = EngineState::Halted(halt);
             if holding {
@@ -416,7 +417,23 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
         } else if self.tick == self.ticks {
             self.state = EngineState::Finished;
         }
+        self.take_rig_answer(&mut sample.link, advanced);
         Some(sample)
+    }
+
+    /// A remote rig's answer to this tick's command, once the plant advanced: the force
+    /// its next STATE says it applied goes into the sample next to the commanded one
+    /// (NaN where the plant was not advanced or said nothing), and to the law's
+    /// time-delay estimate as the force really applied.
+    fn take_rig_answer(&mut self, link: &mut Option<ckcm_plant_sim::LinkTick>, advanced: bool) {
+        let Some(link) = link else { return };
+        link.rig_force_n = match self.plant.link_tick() {
+            Some(after) if advanced => after.rig_force_n,
+            _ => [f64::NAN; 2],
+        };
+        if advanced && let Some(applied) = self.plant.applied_force() {
+            self.controller.record_applied(&applied);
+        }
     }
 
     fn clip(&self, force: &Vector<N>) -> Vector<N> {

@@ -82,6 +82,7 @@ impl Plant<2> for Linked {
             rtt_s: f64::NAN,
             state_missing: self.missing && !self.hide_missing,
             rig_time_s: self.last.map_or(f64::NAN, |(_, t)| t),
+            rig_force_n: [f64::NAN; 2],
         })
     }
     fn sample_interval_s(&self) -> Option<f64> {

@@ -86,6 +86,11 @@ pub struct LinkTick {
     pub state_missing: bool,
     /// The rig's time of that STATE, s (the rig's own clock).
     pub rig_time_s: f64,
+    /// The force the rig says it applied in answer to this tick's command (the `force`
+    /// of the next STATE: the period it closes), N per joint; NaN where no such STATE
+    /// came (a missing state, the run's last tick). The engine fills it in once the
+    /// plant has advanced (see [`Plant::applied_force`]).
+    pub rig_force_n: [f64; 2],
 }
 
 /// A plant the engine can drive: force in, time step, measurement out.
@@ -119,6 +124,15 @@ pub trait Plant<const N: usize> {
     /// What the link did for the state [`Plant::measure`] returns now; `None` for a
     /// plant in the same process (the default).
     fn link_tick(&self) -> Option<LinkTick> {
+        None
+    }
+
+    /// The force the plant really applied over the last [`Plant::advance`], where it
+    /// reports one (a remote rig's STATE: the rig clips to its own limit, and repeats
+    /// its last force over a period without a command); `None` where it applied exactly
+    /// what [`Plant::apply_force`] gave it (the default), or it did not say (a missing
+    /// state). The engine gives it to the law's time-delay estimate.
+    fn applied_force(&self) -> Option<SVector<f64, N>> {
         None
     }
 

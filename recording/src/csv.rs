@@ -4,9 +4,11 @@ use ckcm_control::Vector;
 use ckcm_engine::Sample;
 
 /// The CSV header of [`csv_line`].
-pub const CSV_HEADER: &str = "tick,t_s,q_d1_m,q_d2_m,q1_m,q2_m,e1_m,e2_m,e_s1_m,e_s2_m,e_c1_m,e_c2_m,s1,s2,force1_n,force2_n,h_hat1_n,h_hat2_n,estimation_error1_n,estimation_error2_n,x_m,y_m,x_d_m,y_d_m\n";
+pub const CSV_HEADER: &str = "tick,t_s,q_d1_m,q_d2_m,q1_m,q2_m,e1_m,e2_m,e_s1_m,e_s2_m,e_c1_m,e_c2_m,s1,s2,force1_n,force2_n,h_hat1_n,h_hat2_n,estimation_error1_n,estimation_error2_n,x_m,y_m,x_d_m,y_d_m,rtt_s,state_missing,rig_time_s,rig_force1_n,rig_force2_n\n";
 
-/// One CSV line (empty cells where a law has no s, Ĥ or estimation error).
+/// One CSV line (empty cells where a law has no s, Ĥ or estimation error; a simulated
+/// rig's tick has empty link cells and `state_missing` 0, a remote rig's tick without a
+/// new echo an empty `rtt_s`).
 pub fn csv_line(s: &Sample<2>) -> String {
     use std::fmt::Write as _;
     fn pair(out: &mut String, v: Option<&Vector<2>>) {
@@ -28,6 +30,24 @@ pub fn csv_line(s: &Sample<2>) -> String {
     pair(&mut out, s.estimation_error.as_ref());
     pair(&mut out, Some(&s.x));
     pair(&mut out, Some(&s.x_d));
+    match s.link {
+        Some(l) => {
+            if !l.rtt_s.is_nan() {
+                let _ = write!(out, ",{}", l.rtt_s);
+            } else {
+                out.push(',');
+            }
+            let _ = write!(
+                out,
+                ",{},{},{},{}",
+                u8::from(l.state_missing),
+                l.rig_time_s,
+                l.rig_force_n[0],
+                l.rig_force_n[1]
+            );
+        }
+        None => out.push_str(",,0,,,"),
+    }
     out.push('\n');
     out
 }
@@ -50,16 +70,44 @@ mod tests {
         .unwrap();
         let line = csv_line(&engine.step().unwrap());
         let cells: Vec<&str> = line.trim_end().split(',').collect();
-        assert_eq!(cells.len(), 24);
+        assert_eq!(cells.len(), 29);
         assert_eq!(
             CSV_HEADER.trim_end().split(',').count(),
-            24,
+            29,
             "one header per cell"
         );
+        // A simulated rig: no round trip, no rig time, no rig force.
+        assert_eq!(&cells[24..29], ["", "0", "", "", ""]);
         // s, Ĥ and H − Ĥ are empty for LINEAR; the force is not.
         assert_eq!(&cells[12..14], ["", ""]);
         assert!(!cells[14].is_empty());
         assert_eq!(&cells[16..20], ["", "", "", ""]);
         assert_eq!(cells[0], "0");
+    }
+
+    #[test]
+    fn csv_carries_a_remote_rigs_link() {
+        let mut engine = paper_engine(
+            LawKind::Linear,
+            &PaperOptions {
+                duration_s: 0.01,
+                ..PaperOptions::default()
+            },
+        )
+        .unwrap();
+        let mut sample = engine.step().unwrap();
+        sample.link = Some(ckcm_plant_sim::LinkTick {
+            rtt_s: 0.000125,
+            state_missing: true,
+            rig_time_s: 3.5,
+            rig_force_n: [15.0, -15.0],
+        });
+        let line = csv_line(&sample);
+        let cells: Vec<&str> = line.trim_end().split(',').collect();
+        assert_eq!(&cells[24..29], ["0.000125", "1", "3.5", "15", "-15"]);
+        sample.link.as_mut().unwrap().rtt_s = f64::NAN;
+        let line = csv_line(&sample);
+        let cells: Vec<&str> = line.trim_end().split(',').collect();
+        assert_eq!(cells[24], "", "no new echo: no round trip");
     }
 }

@@ -52,6 +52,16 @@ struct SampleLine {
     estimation_error_n: Vec<Float>,
     x_m: [Float; 2],
     x_d_m: [Float; 2],
+    /// Remote rig: absent where unknown (no new echo) and on a simulated rig.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    rtt_s: Option<Float>,
+    state_missing: bool,
+    /// Remote rig: absent on a simulated rig.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    rig_time_s: Option<Float>,
+    /// Remote rig: two values (`"NaN"` where the rig said nothing); empty on a simulated
+    /// rig.
+    rig_force_n: Vec<Float>,
 }
 
 /// Appends one sample's line (with its `\n`) to `out`.
@@ -71,6 +81,12 @@ pub fn push_jsonl_sample(out: &mut String, s: &Sample<2>) {
         estimation_error_n: optional(s.estimation_error.as_ref()),
         x_m: pair(&s.x),
         x_d_m: pair(&s.x_d),
+        rtt_s: s.link.map(|l| l.rtt_s).filter(|r| !r.is_nan()).map(Float),
+        state_missing: s.link.is_some_and(|l| l.state_missing),
+        rig_time_s: s.link.map(|l| Float(l.rig_time_s)),
+        rig_force_n: s
+            .link
+            .map_or_else(Vec::new, |l| l.rig_force_n.map(Float).to_vec()),
     };
     // Serializing plain numbers, strings and lists cannot fail.
     out.push_str(&serde_json::to_string(&line).expect("a sample serializes"));
@@ -168,6 +184,50 @@ mod tests {
             }
             assert_eq!(floats(&json["s"]).len(), if k % 2 == 0 { 2 } else { 0 });
             assert!(floats(&json["h_hat_n"]).is_empty());
+            // A simulated rig's tick: no link fields but `state_missing: false`.
+            assert_eq!(json["state_missing"], false);
+            assert!(json.get("rtt_s").is_none() && json.get("rig_time_s").is_none());
+            assert!(floats(&json["rig_force_n"]).is_empty());
         }
+    }
+
+    #[test]
+    fn a_remote_rigs_sample_line_carries_its_link() {
+        let v = Vector::<2>::new(0.5, -0.25);
+        let mut sample = Sample {
+            tick: 7,
+            t_s: 0.007,
+            q_d: v,
+            q: v,
+            e: v,
+            e_s: v,
+            e_c: v,
+            s: None,
+            force: Vector::<2>::new(20.0, -20.0),
+            h_hat: None,
+            estimation_error: None,
+            x: v,
+            x_d: v,
+            link: Some(ckcm_plant_sim::LinkTick {
+                rtt_s: 1.25e-4,
+                state_missing: true,
+                rig_time_s: 12.5,
+                rig_force_n: [15.0, f64::NAN],
+            }),
+        };
+        let mut line = String::new();
+        push_jsonl_sample(&mut line, &sample);
+        let json: Value = serde_json::from_str(&line).unwrap();
+        assert_eq!(float(&json["rtt_s"]), 1.25e-4);
+        assert_eq!(json["state_missing"], true);
+        assert_eq!(float(&json["rig_time_s"]), 12.5);
+        let rig = floats(&json["rig_force_n"]);
+        assert!(rig[0] == 15.0 && rig[1].is_nan(), "{line}");
+        // No new echo: the round trip is left out, as the proto leaves it unset.
+        sample.link.as_mut().unwrap().rtt_s = f64::NAN;
+        let mut line = String::new();
+        push_jsonl_sample(&mut line, &sample);
+        let json: Value = serde_json::from_str(&line).unwrap();
+        assert!(json.get("rtt_s").is_none(), "{line}");
     }
 }

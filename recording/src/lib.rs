@@ -61,10 +61,14 @@ pub struct Manifest {
     pub run_id: String,
     /// Rig id.
     pub rig_id: String,
-    /// What drives the rig: `simulated` (the only kind so far; a version-2 file reads as
-    /// that). Only a simulated rig's run can be re-simulated.
-    #[serde(default = "simulated_rig")]
-    pub rig_kind: String,
+    /// What drives the rig: `simulated` or `remote` (a version-2 file reads as
+    /// `simulated`). Only a simulated rig's run can be re-simulated.
+    #[serde(default)]
+    pub rig_kind: RigKind,
+    /// A remote rig's terms of the run's session (version 4; `None` on a simulated rig):
+    /// what the rig agreed to in its WELCOME and what the run therefore used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link: Option<LinkTerms>,
     /// Controller id.
     pub controller_id: String,
     /// Law, gains and options.
@@ -94,18 +98,83 @@ pub struct Manifest {
     pub safe_state: SafeState,
 }
 
-/// The rig kind of a run on the in-process simulated CKCM.
+/// What drives a rig: the one enum of the rig's kind, from the configuration
+/// (`[rigs.ID] kind`) to the manifest (`rig_kind`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RigKind {
+    /// The in-process simulated 2-DOF CKCM.
+    #[default]
+    Simulated,
+    /// A rig behind the UDP rig protocol (docs/rig-protocol.md).
+    Remote,
+}
+
+impl RigKind {
+    /// Its name in the configuration and the manifest: `simulated` or `remote`.
+    pub fn name(self) -> &'static str {
+        match self {
+            RigKind::Simulated => RIG_KIND_SIMULATED,
+            RigKind::Remote => "remote",
+        }
+    }
+}
+
+impl std::fmt::Display for RigKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The name of the rig kind of a run on the in-process simulated CKCM.
 pub const RIG_KIND_SIMULATED: &str = "simulated";
 
-fn simulated_rig() -> String {
-    RIG_KIND_SIMULATED.to_owned()
+/// What a remote rig's session agreed to, as the run used it (docs/rig-protocol.md §2,
+/// WELCOME).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LinkTerms {
+    /// `lockstep` or `rig_clocked`.
+    pub mode: crate::outcome::LinkMode,
+    /// The control period the session runs at, ns.
+    pub period_ns: u32,
+    /// N: the WELCOME's `max_missed_in_row`, the one both sides applied (the rig latches
+    /// after N periods without a command, the daemon ends the run after N missing states).
+    pub max_missed_in_row: u16,
+    /// The rig's own actuator limit per joint, N (WELCOME). The run's `force_limit_n` is
+    /// the smaller of it and the daemon's, per joint.
+    #[serde(with = "bounds2")]
+    pub rig_force_limit_n: [f64; 2],
+    /// Whether the rig measures velocities (WELCOME capability bit 0).
+    pub rig_measures_velocity: bool,
+    /// Where the laws' joint velocity came from: `measured` (the rig's STATEs) or
+    /// `difference` (the backward difference of positions: the rig measures none, or the
+    /// controller asked for it).
+    pub velocity_source: ckcm_control::params::VelocitySource,
+}
+
+/// A pair of floats that reads back exactly, ±∞ and NaN included (each as
+/// `ckcm_engine::json_float::bound` writes it).
+mod bounds2 {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    #[derive(Serialize, Deserialize)]
+    struct Bound(#[serde(with = "ckcm_engine::json_float::bound")] f64);
+
+    pub fn serialize<S: Serializer>(v: &[f64; 2], s: S) -> Result<S::Ok, S::Error> {
+        v.map(Bound).serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
+        Ok(<[Bound; 2]>::deserialize(d)?.map(|b| b.0))
+    }
 }
 
 /// The format name every manifest carries.
 pub const FORMAT: &str = "ckcm-recording";
 /// The format version this build writes: 3 added the safety limits and the safe state
-/// to the manifest, and the `update` and `halt` events (version 2 is read too).
-pub const FORMAT_VERSION: u32 = 3;
+/// to the manifest, and the `update` and `halt` events; 4 the rig kind `remote` and a
+/// remote rig's `link` terms (versions 2 and 3 are read too).
+pub const FORMAT_VERSION: u32 = 4;
 
 impl Manifest {
     /// The manifest of one run in this build's format and version, naming this build as
@@ -135,8 +204,8 @@ impl Manifest {
             software: format!("ckcmd {}", env!("CARGO_PKG_VERSION")),
             run_id: run_id.to_owned(),
             rig_id: rig_id.to_owned(),
-            // The daemon builds only simulated engines so far.
-            rig_kind: RIG_KIND_SIMULATED.to_owned(),
+            rig_kind: RigKind::Simulated,
+            link: None,
             controller_id: controller_id.to_owned(),
             controller,
             plant,
@@ -150,6 +219,17 @@ impl Manifest {
             safety,
             safe_state,
         }
+    }
+
+    /// This manifest of a run on a remote rig with the session's `terms`: the kind
+    /// `remote`, the terms recorded, and the plant's velocity sensor as the rig's.
+    pub fn on_remote_rig(mut self, terms: Option<LinkTerms>) -> Self {
+        if let Some(terms) = terms {
+            self.rig_kind = RigKind::Remote;
+            self.plant.sensor.measures_velocity = terms.rig_measures_velocity;
+            self.link = Some(terms);
+        }
+        self
     }
 
     /// The run's limits: its duration, force limit, safety limits and safe state.

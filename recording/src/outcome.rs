@@ -211,15 +211,18 @@ pub struct MalformedCounts {
     pub crc: u64,
     /// Length field, type, dof, body length, or a field's value.
     pub layout: u64,
-    /// Valid, but of another session, another sender, or a type the daemon does not
-    /// take here.
+    /// Valid, but of another session, or a type the daemon does not take here.
     pub stale: u64,
+    /// From another address than the rig's (dropped before any other check; a file
+    /// written before it was counted reads 0).
+    #[serde(default)]
+    pub foreign: u64,
 }
 
 impl MalformedCounts {
     /// All kinds together.
     pub fn total(&self) -> u64 {
-        self.size + self.magic + self.version + self.crc + self.layout + self.stale
+        self.size + self.magic + self.version + self.crc + self.layout + self.stale + self.foreign
     }
 }
 

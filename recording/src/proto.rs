@@ -53,12 +53,18 @@ pub fn fill_proto(s: &Sample<2>, p: &mut pb::Sample) {
         rtt_s,
         state_missing,
         rig_time_s,
+        rig_force_n,
     } = p;
     *p_tick = *tick;
-    // A tick of a simulated rig has no link: both times absent, no missing state.
+    // A tick of a simulated rig has no link: both times absent, no missing state, no
+    // rig force.
     *rtt_s = link.map(|l| l.rtt_s).filter(|r| !r.is_nan());
     *state_missing = link.is_some_and(|l| l.state_missing);
     *rig_time_s = link.map(|l| l.rig_time_s);
+    rig_force_n.clear();
+    if let Some(l) = link {
+        rig_force_n.extend_from_slice(&l.rig_force_n);
+    }
     *p_t_s = *t_s;
     let set = |out: &mut Vec<f64>, x: Option<&Vector<2>>| {
         out.clear();
@@ -110,12 +116,26 @@ pub fn sample_from_proto(p: &pb::Sample) -> Result<Sample<2>, SampleDecodeError>
         rtt_s,
         state_missing,
         rig_time_s,
+        rig_force_n,
     } = p;
-    // The rig time is present exactly on the ticks of a remote rig.
+    // The rig time is present exactly on the ticks of a remote rig; its force too, but
+    // in a file written before it was recorded (NaN then).
+    let rig_force_n = match rig_force_n.as_slice() {
+        [] => [f64::NAN; 2],
+        [a, b] => [*a, *b],
+        other => {
+            return Err(SampleDecodeError {
+                field: "rig_force_n",
+                len: other.len(),
+                expected: "0 or 2",
+            });
+        }
+    };
     let link = rig_time_s.map(|rig_time_s| ckcm_plant_sim::LinkTick {
         rtt_s: rtt_s.unwrap_or(f64::NAN),
         state_missing: *state_missing,
         rig_time_s,
+        rig_force_n,
     });
     let v = |field: &'static str, x: &[f64]| match x {
         [a, b] => Ok(Vector::<2>::new(*a, *b)),

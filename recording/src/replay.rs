@@ -12,7 +12,9 @@
 use ckcm_control::Controller;
 use ckcm_engine::{ExternalHalt, Halt, Sample, SetupError};
 
-use super::{RIG_KIND_SIMULATED, Recording, UpdateEvent};
+use super::{Recording, RigKind, UpdateEvent};
+
+pub mod integrity;
 use crate::outcome::EndReason;
 
 /// The first place where the replay and the recording differ.
@@ -70,15 +72,22 @@ impl ReplayReport {
 /// Why a recording cannot be replayed at all.
 #[derive(Debug, thiserror::Error)]
 pub enum ReplayError {
-    /// Not a simulated rig: its plant's motion is not a function of the recording.
+    /// Not a simulated rig: its plant's motion is not a function of the recording. The
+    /// file's integrity is still checked ([`integrity::check`]).
     #[error(
-        "run `{run_id}` ran on a `{kind}` rig: only runs on a simulated rig can be re-simulated"
+        "run `{run_id}` ran on a `{kind}` rig: only runs on a simulated rig can be re-simulated; {}",
+        match integrity {
+            Ok(intact) => format!("its file is intact: {intact}"),
+            Err(defect) => format!("its file is damaged: {defect}"),
+        }
     )]
     NotSimulated {
         /// The run.
         run_id: String,
         /// The rig kind its manifest names.
-        kind: String,
+        kind: RigKind,
+        /// What the integrity check found.
+        integrity: Result<integrity::Intact, String>,
     },
     /// The manifest does not build an engine.
     #[error("run `{run_id}`: its manifest does not rebuild the engine: {source}")]
@@ -107,10 +116,11 @@ pub enum ReplayError {
 pub fn replay(recording: &Recording) -> Result<ReplayReport, ReplayError> {
     let manifest = &recording.manifest;
     let run_id = manifest.run_id.clone();
-    if manifest.rig_kind != RIG_KIND_SIMULATED {
+    if manifest.rig_kind != RigKind::Simulated {
         return Err(ReplayError::NotSimulated {
             run_id,
-            kind: manifest.rig_kind.clone(),
+            kind: manifest.rig_kind,
+            integrity: integrity::check(recording),
         });
     }
     let mut engine = manifest.engine().map_err(|source| ReplayError::Setup {

@@ -310,7 +310,12 @@ fn ticks_of_a_remote_plant_allocate_nothing() {
         (RemoteMode::Lockstep, 10_000u64),
         (RemoteMode::RigClocked, 1_000),
     ] {
-        let rig = RigServer::bind("127.0.0.1:0".parse().unwrap(), RigOptions::default())
+        // N = 1000 on both sides (the WELCOME's N is the one applied).
+        let rig_options = RigOptions {
+            max_missed_in_row_cap: 1000,
+            ..RigOptions::default()
+        };
+        let rig = RigServer::bind("127.0.0.1:0".parse().unwrap(), rig_options)
             .unwrap()
             .spawn();
         let remote = RemoteConfig {
@@ -320,6 +325,7 @@ fn ticks_of_a_remote_plant_allocate_nothing() {
             connect_timeout_ms: 500,
             lockstep_timeout_ms: 2000,
             lockstep_retry_ms: 20,
+            period_range_ms: [0.01, 1000.0],
         };
         let link = RigLink::start("noalloc", &remote, [100.0, 100.0]).unwrap();
         let give_up = std::time::Instant::now() + std::time::Duration::from_secs(10);

@@ -221,7 +221,7 @@ fn malformed(count: usize) -> Vec<Vec<u8>> {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn malformed_datagrams_at_the_link_socket_are_counted_and_change_nothing() {
+async fn datagrams_of_another_sender_at_the_link_socket_are_counted_and_change_nothing() {
     const COUNT: usize = 12_000;
     let rig = rig();
     let (_daemon, ch) = daemon("rig-malformed", &lab_toml(rig.local_addr(), "lockstep", "")).await;
@@ -277,6 +277,8 @@ async fn malformed_datagrams_at_the_link_socket_are_counted_and_change_nothing()
         end.metrics, clean.metrics,
         "the run is unchanged by the flood"
     );
+    // Sent from another port than the rig's: each is dropped unread as foreign (the
+    // checks by kind, from the rig's own address: tests/rig/scripted.rs).
     let l = end.link.unwrap();
     let kinds = [
         l.malformed_size,
@@ -286,21 +288,7 @@ async fn malformed_datagrams_at_the_link_socket_are_counted_and_change_nothing()
         l.malformed_layout,
         l.stale,
     ];
-    assert_eq!(
-        kinds.iter().sum::<u64>(),
-        COUNT as u64,
-        "every datagram counted: {l:?}"
-    );
-    assert_eq!(
-        (
-            l.malformed_size,
-            l.malformed_magic,
-            l.malformed_version,
-            l.malformed_crc,
-            l.stale
-        ),
-        (4_000, 2_000, 2_000, 2_000, 2_000),
-        "{l:?}"
-    );
+    assert_eq!(kinds, [0; 6], "{l:?}");
+    assert_eq!(l.foreign, COUNT as u64, "every datagram counted: {l:?}");
     rig.stop();
 }

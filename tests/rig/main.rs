@@ -15,6 +15,8 @@ use tonic::transport::Channel;
 mod equivalence;
 mod faults;
 mod lifecycle;
+mod scripted;
+mod terms;
 
 /// One rig-clocked REALTIME run at a time in this binary: each pair of a 1 kHz rig and
 /// its run thread spins the last 200 µs of every period, and three such pairs on a

@@ -30,8 +30,10 @@ const EXIT_CRASH: u8 = 3;
     about = "The simulated CKCM as a rig over UDP"
 )]
 struct Args {
-    /// Address to listen on (port 0: an ephemeral port).
-    #[arg(long, default_value = "0.0.0.0:7700")]
+    /// Address to listen on (port 0: an ephemeral port). Loopback by default: a rig
+    /// takes commands from whoever reaches its port first, so serving other hosts is a
+    /// choice made here (`--listen 0.0.0.0:7700`, or the address of one interface).
+    #[arg(long, default_value = "127.0.0.1:7700")]
     listen: SocketAddr,
     /// Modes accepted: both, rig-clocked or lockstep.
     #[arg(long, default_value = "both")]
@@ -42,6 +44,12 @@ struct Args {
     /// Cap on the HELLO's max_missed_in_row.
     #[arg(long, default_value_t = 20)]
     max_missed_in_row: u16,
+    /// Shortest period a HELLO may ask for, µs (10 to 1,000,000).
+    #[arg(long, default_value_t = 10)]
+    period_min_us: u32,
+    /// Longest period a HELLO may ask for, µs (the shortest to 1,000,000).
+    #[arg(long, default_value_t = 1_000_000)]
+    period_max_us: u32,
     /// TOML file of the simulated plant (SimConfig: model, legs, substeps, mass_scale,
     /// disturbance, sensor).
     #[arg(long)]
@@ -144,6 +152,13 @@ fn options(args: &Args) -> Result<RigOptions, Usage> {
         return Err(Usage("--max-missed-in-row: must be ≥ 1, got 0".into()));
     }
     options.max_missed_in_row_cap = args.max_missed_in_row;
+    let (lo, hi) = (args.period_min_us, args.period_max_us);
+    if !(10..=1_000_000).contains(&lo) || !(lo..=1_000_000).contains(&hi) {
+        return Err(Usage(format!(
+            "--period-min-us, --period-max-us: must be 10 ≤ min ≤ max ≤ 1000000 µs, got {lo} and {hi}"
+        )));
+    }
+    options.period_range_ns = [lo * 1_000, hi * 1_000];
     if let Some(path) = &args.config {
         let text = std::fs::read_to_string(path)
             .map_err(|e| Usage(format!("--config: cannot read {}: {e}", path.display())))?;

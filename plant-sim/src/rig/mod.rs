@@ -101,6 +101,9 @@ pub struct RigOptions {
     pub force_limit_n: [f64; 2],
     /// The rig applies min(HELLO's N, this).
     pub max_missed_in_row_cap: u16,
+    /// The periods the rig accepts, [shortest, longest] ns (default
+    /// [`MIN_PERIOD_NS`], [`MAX_PERIOD_NS`]); a HELLO outside gets REFUSE period.
+    pub period_range_ns: [u32; 2],
     /// Injected faults (default none).
     pub faults: FaultPlan,
     /// No valid datagram of the session for this long while IDLE or LATCHED closes it.
@@ -121,6 +124,7 @@ impl Default for RigOptions {
             dof: 2,
             force_limit_n: [DEFAULT_FORCE_LIMIT_N; 2],
             max_missed_in_row_cap: 20,
+            period_range_ns: [MIN_PERIOD_NS, MAX_PERIOD_NS],
             faults: FaultPlan::default(),
             session_timeout: Duration::from_secs(1),
             lockstep_liveness: Duration::from_secs(2),
@@ -151,6 +155,15 @@ impl RigOptions {
                     format!("must be finite and > 0, got {limit}"),
                 ));
             }
+        }
+        let [lo, hi] = self.period_range_ns;
+        if !(MIN_PERIOD_NS <= lo && lo <= hi && hi <= MAX_PERIOD_NS) {
+            errors.push((
+                "period_range_ns".into(),
+                format!(
+                    "must be [shortest, longest] within {MIN_PERIOD_NS}..={MAX_PERIOD_NS} ns, got [{lo}, {hi}]"
+                ),
+            ));
         }
         if self.max_missed_in_row_cap == 0 {
             errors.push(("max_missed_in_row_cap".into(), "must be ≥ 1, got 0".into()));

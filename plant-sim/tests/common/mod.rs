@@ -89,9 +89,22 @@ impl Client {
         newest
     }
 
+    /// HELLO, and the rig's answer to it: its WELCOME or REFUSE. STATEs on the way are
+    /// skipped (a rig-clocked rig of an open session sends one every period, so a second
+    /// HELLO's answer may queue behind idle STATEs).
     pub fn hello(&self, mode: Mode, max_missed: u16, period_ns: u32) -> Message {
         self.send(&hello(mode, max_missed, period_ns, 7));
-        self.recv()
+        self.handshake_answer()
+    }
+
+    /// The next WELCOME or REFUSE, skipping STATEs (panics after 3 s without a datagram).
+    pub fn handshake_answer(&self) -> Message {
+        loop {
+            match self.recv() {
+                Message::State(_) => continue,
+                answer => return answer,
+            }
+        }
     }
 
     pub fn start(&self, q0: &Vec2) {

@@ -195,13 +195,58 @@ fn a_recording_that_ends_early_is_a_mismatch_at_its_end() {
 }
 
 #[test]
-fn a_rig_that_is_not_simulated_is_refused() {
+fn a_rig_that_is_not_simulated_is_refused_and_its_file_checked() {
     let mut recording = simulate(manifest(), &[], None);
-    recording.manifest.rig_kind = "remote".into();
+    recording.manifest.rig_kind = crate::RigKind::Remote;
+    let n = recording.samples.len();
+    for s in &mut recording.samples {
+        s.link = Some(ckcm_plant_sim::LinkTick {
+            rtt_s: 1e-4,
+            state_missing: false,
+            rig_time_s: s.t_s + 5.0,
+            rig_force_n: [s.force[0], s.force[1]],
+        });
+    }
     let error = replay(&recording).unwrap_err().to_string();
     assert_eq!(
         error,
-        "run `run-9` ran on a `remote` rig: only runs on a simulated rig can be re-simulated"
+        format!(
+            "run `run-9` ran on a `remote` rig: only runs on a simulated rig can be re-simulated; its file is intact: {n} samples, ticks 0-{} in order, and its end record",
+            n - 1
+        )
+    );
+    // A sample lost from the middle, a sample without the rig's time, an end record
+    // that disagrees: each named.
+    let mut gap = recording.clone();
+    gap.samples.remove(10);
+    let error = replay(&gap).unwrap_err().to_string();
+    assert!(
+        error.ends_with("its file is damaged: sample 10 has tick 11, expected 10 (ticks must follow one another)"),
+        "{error}"
+    );
+    let mut bare = recording.clone();
+    bare.samples[3].link = None;
+    let error = replay(&bare).unwrap_err().to_string();
+    assert!(
+        error.ends_with("tick 3: a remote rig's sample without the rig's time (rig_time_s)"),
+        "{error}"
+    );
+    let mut short = recording.clone();
+    short.samples.truncate(n - 1);
+    let error = replay(&short).unwrap_err().to_string();
+    assert!(
+        error.ends_with(&format!(
+            "the end record says {n} ticks, the file holds samples up to tick {}",
+            n - 1
+        )),
+        "{error}"
+    );
+    let mut cut = recording.clone();
+    cut.end = None;
+    let error = replay(&cut).unwrap_err().to_string();
+    assert!(
+        error.ends_with("in order, no end record (interrupted)"),
+        "{error}"
     );
 }
 
@@ -241,7 +286,8 @@ fn a_version_2_manifest_reads_with_no_limits_and_zero_force() {
     let old: Manifest = serde_json::from_value(json).unwrap();
     assert_eq!(old.safety, SafetyLimits::unlimited());
     assert_eq!(old.safe_state, SafeState::ZeroForce);
-    assert_eq!(old.rig_kind, RIG_KIND_SIMULATED);
+    assert_eq!(old.rig_kind, crate::RigKind::Simulated);
+    assert_eq!(old.link, None);
     let written = serde_json::to_string(&manifest()).unwrap();
     assert!(written.contains(r#""leg_min_m":"-inf""#), "{written}");
     let back: Manifest = serde_json::from_str(&written).unwrap();

@@ -33,9 +33,12 @@ pub use self::auth::{AuthConfig, MIN_TOKEN_CHARS, Secret, TokenConfig};
 pub use self::foxglove::FoxgloveConfig;
 pub use self::metrics::MetricsConfig;
 pub use self::recording::{DEFAULT_MIN_FREE_BYTES, RecordingConfig};
-pub use self::remote::{MAX_MISSED_RANGE, RemoteConfig, RemoteMode, TIMEOUT_MS_RANGE};
+pub use self::remote::{
+    MAX_MISSED_RANGE, PERIOD_RANGE_MS, RemoteConfig, RemoteMode, TIMEOUT_MS_RANGE,
+};
 pub use self::rig::{
-    HOLD_S_RANGE, LimitsConfig, RigConfig, RigKindConfig, SafePolicy, SafeStateConfig, WorkspaceBox,
+    HOLD_S_RANGE, LimitsConfig, RigConfig, RigKind, RigKindConfig, SafePolicy, SafeStateConfig,
+    WorkspaceBox,
 };
 pub use self::server::{
     LogFormat, MAX_MESSAGE_BYTES, MAX_REALTIME_PRIORITY, MIN_MESSAGE_BYTES, ServerConfig,

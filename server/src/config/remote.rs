@@ -43,7 +43,17 @@ pub struct RemoteConfig {
     /// Lockstep: COMMAND k (or START) is sent again every this many ms until answered.
     #[serde(default = "default_retry_ms")]
     pub lockstep_retry_ms: u64,
+    /// The control periods the rig accepts, [shortest, longest] ms: a run at a period
+    /// outside it is refused before any HELLO, and the idle link handshakes inside it
+    /// (at 1 ms if it can, else the nearest end; a period refusal makes it try twice the
+    /// period, up to the longest, then from the shortest again).
+    #[serde(default = "default_period_range_ms")]
+    pub period_range_ms: [f64; 2],
 }
+
+/// The widest `period_range_ms`, ms: 10 µs (the shortest period ckcm-plant and the C
+/// rig accept) to 4,000 ms (a HELLO's `period_ns` is a u32 of ns: 4,294 ms at most).
+pub const PERIOD_RANGE_MS: (f64, f64) = (0.01, 4000.0);
 
 fn default_max_missed() -> u16 {
     20
@@ -54,6 +64,12 @@ fn default_timeout_ms() -> u64 {
 fn default_retry_ms() -> u64 {
     20
 }
+fn default_period_range_ms() -> [f64; 2] {
+    [0.01, 1000.0]
+}
+
+/// The period the idle link handshakes at first, ms (clamped into `period_range_ms`).
+const IDLE_PERIOD_MS: f64 = 1.0;
 
 impl RemoteConfig {
     /// The rig's address, resolved (the first address the name resolves to).
@@ -84,6 +100,28 @@ impl RemoteConfig {
         Duration::from_millis(self.lockstep_retry_ms)
     }
 
+    /// `period_range_ms` in ns, [shortest, longest].
+    pub fn period_range_ns(&self) -> [u32; 2] {
+        self.period_range_ms.map(|ms| (ms * 1e6).round() as u32)
+    }
+
+    /// The period the idle link's first HELLO asks for, ns: 1 ms, clamped into the range.
+    pub fn idle_period_ns(&self) -> u32 {
+        let [lo, hi] = self.period_range_ns();
+        ((IDLE_PERIOD_MS * 1e6) as u32).clamp(lo, hi)
+    }
+
+    /// The period to ask for after the rig refused `refused_ns` as a period: twice it, up
+    /// to the range's longest; after the longest, the shortest again.
+    pub fn next_period_ns(&self, refused_ns: u32) -> u32 {
+        let [lo, hi] = self.period_range_ns();
+        if refused_ns >= hi {
+            lo
+        } else {
+            refused_ns.saturating_mul(2).clamp(lo, hi)
+        }
+    }
+
     /// Records every rule `[rigs.{id}.remote]` breaks.
     pub(super) fn validate(&self, id: &str, errors: &mut Vec<String>) {
         if let Err(rule) = self.resolve() {
@@ -107,6 +145,15 @@ impl RemoteConfig {
                     "rigs.{id}.remote.{key}: must be between {lo} and {hi} ms, got {v}"
                 ));
             }
+        }
+        let [lo, hi] = self.period_range_ms;
+        let (min, max) = PERIOD_RANGE_MS;
+        if !(lo >= min && lo <= hi && hi <= max) {
+            errors.push(format!(
+                "rigs.{id}.remote.period_range_ms: must be [shortest, longest] with {min} ≤ shortest ≤ longest ≤ {max} ms, got [{}, {}]",
+                ckcm_control::params::short(lo),
+                ckcm_control::params::short(hi)
+            ));
         }
         if self.lockstep_retry_ms >= self.lockstep_timeout_ms {
             errors.push(format!(
@@ -141,6 +188,34 @@ mod tests {
             (20, 1000, 1000, 20)
         );
         assert_eq!(remote.resolve().unwrap().port(), 7700);
+        assert_eq!(remote.period_range_ms, [0.01, 1000.0]);
+        assert_eq!(remote.idle_period_ns(), 1_000_000);
+    }
+
+    #[test]
+    fn the_idle_period_is_chosen_inside_the_rigs_range() {
+        let c = load(
+            Some(&format!("{REMOTE}period_range_ms = [2.5, 20.0]\n")),
+            &[],
+            &Overrides::default(),
+        )
+        .unwrap();
+        let remote = c.rigs["lab"].remote.as_ref().unwrap();
+        assert_eq!(remote.period_range_ns(), [2_500_000, 20_000_000]);
+        // 1 ms is below the range: its shortest end; each refusal doubles, up to the
+        // longest, then from the shortest again.
+        assert_eq!(remote.idle_period_ns(), 2_500_000);
+        assert_eq!(remote.next_period_ns(2_500_000), 5_000_000);
+        assert_eq!(remote.next_period_ns(15_000_000), 20_000_000);
+        assert_eq!(remote.next_period_ns(20_000_000), 2_500_000);
+        for bad in ["[2.0, 1.0]", "[0.0, 1.0]", "[1.0, 5000.0]", "[nan, 1.0]"] {
+            let errors = errors_of(&format!("{REMOTE}period_range_ms = {bad}\n"), &[]);
+            assert_eq!(errors.len(), 1, "{bad}: {errors:?}");
+            assert!(
+                errors[0].starts_with("rigs.lab.remote.period_range_ms: must be [shortest, longest] with 0.01 ≤ shortest ≤ longest ≤ 4000 ms, got"),
+                "{errors:?}"
+            );
+        }
     }
 
     #[test]

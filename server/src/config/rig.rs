@@ -8,16 +8,14 @@ use serde::{Deserialize, Serialize};
 
 use super::remote::RemoteConfig;
 
-/// Kinds of rig.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum RigKindConfig {
-    /// The in-process simulated 2-DOF CKCM.
-    Simulated,
-    /// A rig behind the UDP rig protocol (`[rigs.ID.remote]`); `model` and `legs` still
-    /// describe its kinematics, for the reference and the limits.
-    Remote,
-}
+/// Kinds of rig: the recording's [`ckcm_recording::RigKind`], one enum from the
+/// configuration (`kind = "simulated"` or `"remote"`: a rig behind the UDP rig protocol,
+/// `[rigs.ID.remote]`, whose `model` and `legs` still describe its kinematics, for the
+/// reference and the limits) to the manifest's `rig_kind`.
+pub use ckcm_recording::RigKind;
+
+/// The configuration's name of [`RigKind`].
+pub type RigKindConfig = RigKind;
 
 /// `[rigs.ID]`: one rig. Every field but `kind` defaults: the plant as `SimConfig`'s
 /// defaults (Table 1, its substeps), the limits and safe state as theirs.

@@ -13,8 +13,8 @@ use ckcm_plant_sim::{SimConfig, TrajectorySpec};
 use tokio::sync::watch;
 
 use super::catalog::{Ending, recording_file};
-use super::registry::{Registry, RunEntry, RunRef};
 use super::free_space::check_free_space;
+use super::registry::{Registry, RunEntry, RunRef};
 use super::run_setup::{check_duration, merged_plant};
 use super::{Daemon, DaemonError, RunNotice, RunPage, RunPhase, RunQuery, RunView, StartRun};
 use crate::config::{DaemonConfig, HEARTBEAT_WINDOW_RANGE_S};
@@ -128,9 +128,10 @@ impl RunPlan {
         let o = request.simulation;
         let remote = remote_plant(rig_entry, &rig_id, &request, &o, controller_config.period_s)?;
         let plant = merged_plant(rig.sim_config(), &o, "simulation.")?;
+        let force_limit_n = crate::link::run_force_limit(remote.as_ref(), rig.force_limit_n);
         let limits = RunLimits::new(
             request.duration_s,
-            rig.force_limit_n,
+            force_limit_n,
             rig.safety_limits(),
             rig.safe_state.engine(controller_config.period_s),
         );
@@ -173,7 +174,7 @@ impl RunPlan {
             trajectory: request.trajectory,
             clock: request.clock,
             duration_s: request.duration_s,
-            force_limit_n: rig.force_limit_n,
+            force_limit_n,
             safety: limits.safety,
             safe_state: limits.safe_state,
             engine,
@@ -274,7 +275,8 @@ impl Daemon {
             unix_now(),
             plan.safety,
             plan.safe_state,
-        );
+        )
+        .on_remote_rig(plan.engine.plant().link_terms(&plan.controller));
         let writer = RecordingWriter::create_with_flush_interval(
             &recording_path,
             &manifest,

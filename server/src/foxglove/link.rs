@@ -104,6 +104,11 @@ mod tests {
             local_address: None,
             last_error: None,
             sessions: 2,
+            period_range_s: [1e-5, 1.0],
+            period_s: 1e-3,
+            terms: None,
+            daemon_force_limit_n: [100.0; 2],
+            foreign_datagrams: 0,
         };
         let json: serde_json::Value =
             serde_json::from_slice(&LiveLink::new("lab", &view, None, None).to_json()).unwrap();

@@ -28,7 +28,7 @@ use crate::config::{RemoteConfig, RemoteMode};
 use crate::outcome::LinkMode;
 
 pub use plant::RemotePlant;
-pub use session::Session;
+pub use session::{Session, Terms};
 pub use stats::{LinkStats, SUCCESS_WINDOW};
 
 /// How often the idle session sends KEEPALIVE (docs/rig-protocol.md §4).
@@ -95,6 +95,27 @@ pub struct LinkView {
     pub last_error: Option<String>,
     /// WELCOMEs so far.
     pub sessions: u64,
+    /// The periods the daemon asks of the rig, [shortest, longest], s
+    /// (`period_range_ms`).
+    pub period_range_s: [f64; 2],
+    /// The period the daemon's HELLOs ask for now, s (the open session's once connected).
+    pub period_s: f64,
+    /// The open session's terms (`None`: no session).
+    pub terms: Option<Terms>,
+    /// The daemon's own force limit per joint, N (`rigs.ID.force_limit_n`).
+    pub daemon_force_limit_n: [f64; 2],
+    /// Datagrams dropped as coming from another address than the rig's, since start.
+    pub foreign_datagrams: u64,
+}
+
+impl LinkView {
+    /// The force limit a run on the rig applies per joint: the smaller of the daemon's
+    /// and the rig's (WELCOME); the daemon's alone before a session.
+    pub fn force_limit_n(&self) -> [f64; 2] {
+        self.terms.map_or(self.daemon_force_limit_n, |t| {
+            t.force_limit_n(self.daemon_force_limit_n)
+        })
+    }
 }
 
 /// What the link shares between its idle thread, a run's plant and the handlers.
@@ -128,6 +149,31 @@ impl Shared {
         v.q = [s.q[0], s.q[1]];
         if s.status.has(Status::LATCHED) {
             self.faulted.store(true, Ordering::Release);
+        }
+    }
+
+    /// A handshake's outcome into the view: CONNECTED with the session's terms, or
+    /// DISCONNECTED with the reason.
+    fn note_handshake(
+        &self,
+        session: &Session,
+        result: &Result<ckcm_rig_protocol::Welcome, String>,
+    ) {
+        let mut v = self.view_mut();
+        v.period_s = f64::from(session.period_ns) * 1e-9;
+        v.foreign_datagrams = session.malformed.foreign;
+        match result {
+            Ok(_) => {
+                v.state = LinkState::Connected;
+                v.last_error = None;
+                v.sessions += 1;
+                v.terms = session.terms();
+            }
+            Err(e) => {
+                v.state = LinkState::Disconnected;
+                v.last_error = Some(e.clone());
+                v.terms = None;
+            }
         }
     }
 
@@ -197,12 +243,13 @@ impl RigLink {
         let peer = config
             .resolve()
             .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e))?;
-        let session = Session::open(
+        let mut session = Session::open(
             peer,
             wire_mode(config.mode),
             config.max_missed_in_row,
             force_limit_n,
         )?;
+        session.period_ns = config.idle_period_ns();
         let shared = Arc::new(Shared {
             view: Mutex::new(LinkView {
                 address: config.address.clone(),
@@ -215,6 +262,11 @@ impl RigLink {
                 local_address: session.local_addr(),
                 last_error: None,
                 sessions: 0,
+                period_range_s: config.period_range_ms.map(|ms| ms * 1e-3),
+                period_s: f64::from(session.period_ns) * 1e-9,
+                terms: None,
+                daemon_force_limit_n: force_limit_n,
+                foreign_datagrams: 0,
             }),
             slot: Mutex::new(Some(session)),
             returned: Condvar::new(),
@@ -224,10 +276,10 @@ impl RigLink {
             stop: AtomicBool::new(false),
         });
         let idle_shared = Arc::clone(&shared);
-        let connect_timeout = config.connect_timeout();
+        let idle_config = config.clone();
         let thread = std::thread::Builder::new()
             .name(format!("ckcm-link-{rig_id}"))
-            .spawn(move || idle_loop(&idle_shared, connect_timeout))?;
+            .spawn(move || idle_loop(&idle_shared, &idle_config))?;
         Ok(RigLink {
             config: config.clone(),
             force_limit_n,
@@ -276,33 +328,49 @@ impl RigLink {
         if state != LinkState::Connected {
             return Err(format!("its link is {}", state.name()));
         }
+        let period_ns = (period_s * 1e9).round();
+        let [lo, hi] = self.config.period_range_ns();
+        if !(period_ns >= f64::from(lo) && period_ns <= f64::from(hi)) {
+            let [lo_ms, hi_ms] = self.config.period_range_ms;
+            return Err(format!(
+                "the controller's period {} ms is outside the periods the rig accepts (remote.period_range_ms = [{}, {}] ms)",
+                ckcm_control::params::short(period_s * 1e3),
+                ckcm_control::params::short(lo_ms),
+                ckcm_control::params::short(hi_ms)
+            ));
+        }
+        let period_ns = period_ns as u32;
         let mut session = self
             .shared
             .take_first(self.config.connect_timeout() * 2)
             .ok_or("its link is busy")?;
-        let period_ns = (period_s * 1e9).round() as u32;
         if session.period_ns != period_ns || session.welcome.is_none() {
+            let idle_period_ns = session.period_ns;
             let shared = &self.shared;
-            if let Err(e) = session.handshake(period_ns, self.config.connect_timeout(), true, |s| {
+            let result = session.handshake(period_ns, self.config.connect_timeout(), true, |s| {
                 shared.note_state(s)
-            }) {
-                self.shared.view_mut().state = LinkState::Disconnected;
-                self.shared.view_mut().last_error = Some(e.clone());
+            });
+            shared.note_handshake(&session, &result);
+            if let Err(e) = result {
+                // The idle link opens its next session at the period that last worked.
+                session.period_ns = idle_period_ns;
                 self.shared.put(session);
                 return Err(format!("the HELLO at period {period_s} s failed: {e}"));
             }
-            self.shared.view_mut().sessions += 1;
         }
+        let terms = session.terms().ok_or("its session has no WELCOME")?;
         self.shared.running.store(true, Ordering::Release);
         Ok(RemotePlant::new(
             session,
             Arc::clone(&self.shared),
             Timeouts {
-                max_missed: self.config.max_missed_in_row,
+                // The N both sides apply: the rig's WELCOME may have lowered the HELLO's.
+                max_missed: terms.max_missed_in_row,
                 lockstep_timeout: self.config.lockstep_timeout(),
                 lockstep_retry: self.config.lockstep_retry(),
             },
             period_s,
+            terms,
         ))
     }
 
@@ -359,18 +427,25 @@ impl RigLink {
         })
     }
 
-    /// The rig's force limit as configured.
+    /// The rig's force limit as configured (the daemon's side; a run applies the
+    /// smaller of it and the rig's, see [`run_force_limit`]).
     pub fn force_limit_n(&self) -> [f64; 2] {
         self.force_limit_n
     }
 }
 
 impl Drop for RigLink {
+    /// The daemon is going away: the idle thread ends, and a connected rig gets BYE
+    /// (docs/rig-protocol.md §4) so that it is UNCONNECTED at once, not after its
+    /// session timeout. A run's plant has given the session back by now (STOP sent).
     fn drop(&mut self) {
         self.shared.stop.store(true, Ordering::Release);
         self.shared.returned.notify_all();
         if let Some(thread) = self.thread.take() {
             let _ = thread.join();
+        }
+        if let Some(mut session) = self.shared.slot().take() {
+            session.bye();
         }
     }
 }
@@ -389,11 +464,17 @@ fn link_mode(mode: RemoteMode) -> LinkMode {
     }
 }
 
-/// The idle thread: while no run holds the session, connect (HELLO every
-/// `connect_timeout`), then KEEPALIVE every 100 ms and read the idle STATEs; a silent
-/// rig is probed with the same session's HELLO and marked DISCONNECTED if it stays so.
-fn idle_loop(shared: &Shared, connect_timeout: Duration) {
+/// The idle thread: while no run holds the session, connect (a HELLO every
+/// `connect_timeout`; after a period refusal at once at the next period of the range,
+/// see [`RemoteConfig::next_period_ns`]), then KEEPALIVE every 100 ms and read the idle
+/// STATEs; a silent rig is probed with the same session's HELLO and marked DISCONNECTED
+/// if it stays so.
+fn idle_loop(shared: &Shared, config: &RemoteConfig) {
+    let connect_timeout = config.connect_timeout();
     let mut last_keepalive = Instant::now() - KEEPALIVE_EVERY;
+    // The period of the first HELLO of a round of period refusals: back at it, the whole
+    // range was refused, and the next HELLO waits for connect_timeout.
+    let mut round_from: Option<u32> = None;
     while !shared.stop.load(Ordering::Acquire) {
         if shared.wanted.load(Ordering::Acquire) {
             std::thread::sleep(IDLE_SLICE / 4);
@@ -412,25 +493,33 @@ fn idle_loop(shared: &Shared, connect_timeout: Duration) {
             let result = session.handshake(session.period_ns, connect_timeout, true, |s| {
                 shared.note_state(s)
             });
-            {
-                let mut v = shared.view_mut();
-                match &result {
-                    Ok(_) => {
-                        v.state = LinkState::Connected;
-                        v.last_error = None;
-                        v.sessions += 1;
-                    }
-                    Err(e) => {
-                        v.state = LinkState::Disconnected;
-                        v.last_error = Some(e.clone());
-                    }
+            shared.note_handshake(&session, &result);
+            let refused_period = session.refused_period();
+            if result.is_ok() {
+                round_from = None;
+            } else if refused_period {
+                let from = *round_from.get_or_insert(session.period_ns);
+                session.period_ns = config.next_period_ns(session.period_ns);
+                shared.view_mut().period_s = f64::from(session.period_ns) * 1e-9;
+                if session.period_ns != from {
+                    // Another period at once: a refusal answers at once.
+                    shared.put(session);
+                    continue;
                 }
             }
             shared.put(session);
             if result.is_err() {
-                // HELLO every connect_timeout: a refusal answers at once, so wait the rest.
-                let rest = connect_timeout.saturating_sub(started.elapsed());
-                std::thread::sleep(rest.min(Duration::from_millis(200)));
+                // A HELLO every connect_timeout: a refusal answers at once, so the rest of
+                // it is waited here (in slices, so that a run or a shutdown need not wait).
+                let next = started + connect_timeout;
+                while Instant::now() < next && !shared.stop.load(Ordering::Acquire) {
+                    if shared.wanted.load(Ordering::Acquire) {
+                        break;
+                    }
+                    std::thread::sleep(
+                        IDLE_SLICE.min(next.saturating_duration_since(Instant::now())),
+                    );
+                }
             }
             continue;
         }
@@ -445,10 +534,13 @@ fn idle_loop(shared: &Shared, connect_timeout: Duration) {
                 shared.note_state(&s);
             }
         }
+        shared.view_mut().foreign_datagrams = session.malformed.foreign;
         if session
             .last_heard
             .is_none_or(|t| t.elapsed() >= PROBE_AFTER)
         {
+            // A lockstep rig is silent while idle (docs/rig-protocol.md §4, "Liveness"):
+            // the same session's HELLO, answered by WELCOME, tells it is still there.
             let ok = session
                 .handshake(session.period_ns, connect_timeout, false, |s| {
                     shared.note_state(s)
@@ -458,6 +550,7 @@ fn idle_loop(shared: &Shared, connect_timeout: Duration) {
                 session.welcome = None;
                 let mut v = shared.view_mut();
                 v.state = LinkState::Disconnected;
+                v.terms = None;
                 v.last_error = Some(format!(
                     "the rig went silent for {} s",
                     PROBE_AFTER.as_secs()
@@ -488,6 +581,27 @@ impl RigPlant {
             RigPlant::Remote(p) => Some(p),
             RigPlant::Simulated(_) => None,
         }
+    }
+
+    /// A remote rig's session terms as a run with `controller` uses them, for its
+    /// manifest (`None` on the simulated rig).
+    pub fn link_terms(
+        &self,
+        controller: &ckcm_control::ControllerConfig,
+    ) -> Option<ckcm_recording::LinkTerms> {
+        self.remote().map(|p| p.link_terms(controller))
+    }
+}
+
+/// The force limit a run applies per joint: on a remote rig the smaller of the
+/// daemon's (`daemon`, `rigs.ID.force_limit_n`) and the rig's own (its WELCOME), so the
+/// daemon commands, records and counts saturation against the limit the rig really
+/// applies; on the simulated rig the daemon's.
+pub fn run_force_limit(remote: Option<&RemotePlant>, daemon: Option<[f64; 2]>) -> Option<[f64; 2]> {
+    match (remote, daemon) {
+        (Some(p), Some(daemon)) => Some(p.terms().force_limit_n(daemon)),
+        (Some(p), None) => Some(p.terms().rig_force_limit_n),
+        (None, daemon) => daemon,
     }
 }
 
@@ -539,6 +653,10 @@ impl Plant<2> for RigPlant {
     #[inline]
     fn sample_interval_s(&self) -> Option<f64> {
         delegate!(self, p => p.sample_interval_s())
+    }
+    #[inline]
+    fn applied_force(&self) -> Option<SVector<f64, 2>> {
+        delegate!(self, p => p.applied_force())
     }
 }
 

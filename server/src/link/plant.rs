@@ -15,7 +15,7 @@ use ckcm_rig_protocol::{
 };
 use nalgebra::SVector;
 
-use super::session::{DOF, Session};
+use super::session::{DOF, Session, Terms};
 use super::stats::LinkStats;
 use super::{Shared, Timeouts};
 use crate::outcome::{LinkMode, LinkSummary};
@@ -46,6 +46,10 @@ pub struct RemotePlant {
     malformed_at_start: crate::outcome::MalformedCounts,
     /// Rig-clocked: START again at this q0 in the first `advance` (see `start_at_rest`).
     restart_q0: Option<[f64; MAX_DOF]>,
+    /// What the session's WELCOME agreed.
+    terms: Terms,
+    /// Whether the last `advance` took a new STATE (its `force` is what the rig applied).
+    answered: bool,
 }
 
 impl RemotePlant {
@@ -56,6 +60,7 @@ impl RemotePlant {
         shared: Arc<Shared>,
         timeouts: Timeouts,
         period_s: f64,
+        terms: Terms,
     ) -> Self {
         let mode = match session.mode {
             Mode::RigClocked => LinkMode::RigClocked,
@@ -76,6 +81,7 @@ impl RemotePlant {
                 rtt_s: f64::NAN,
                 state_missing: false,
                 rig_time_s: f64::NAN,
+                rig_force_n: [f64::NAN; 2],
             },
             interarrival_ns: None,
             sample_interval_ns: None,
@@ -84,6 +90,38 @@ impl RemotePlant {
             failed: false,
             malformed_at_start,
             restart_q0: None,
+            terms,
+            answered: false,
+        }
+    }
+
+    /// What the session's WELCOME agreed.
+    pub fn terms(&self) -> Terms {
+        self.terms
+    }
+
+    /// The session's terms as a run with `controller` uses them, for its manifest: the
+    /// laws use the rig's velocities only if it measures them and the controller asks
+    /// for measured ones; else the backward difference.
+    pub fn link_terms(
+        &self,
+        controller: &ckcm_control::ControllerConfig,
+    ) -> ckcm_recording::LinkTerms {
+        use ckcm_control::params::VelocitySource;
+        let t = self.terms;
+        ckcm_recording::LinkTerms {
+            mode: match self.rig_clocked() {
+                true => LinkMode::RigClocked,
+                false => LinkMode::Lockstep,
+            },
+            period_ns: t.period_ns,
+            max_missed_in_row: t.max_missed_in_row,
+            rig_force_limit_n: t.rig_force_limit_n,
+            rig_measures_velocity: t.measures_velocity,
+            velocity_source: match (controller.velocity, t.measures_velocity) {
+                (VelocitySource::Measured, true) => VelocitySource::Measured,
+                _ => VelocitySource::Difference,
+            },
         }
     }
 
@@ -111,6 +149,7 @@ impl RemotePlant {
                 crc: now.crc - then.crc,
                 layout: now.layout - then.layout,
                 stale: now.stale - then.stale,
+                foreign: now.foreign - then.foreign,
             };
         }
         s
@@ -172,10 +211,14 @@ impl RemotePlant {
         self.wait_from = at;
         self.missing_in_row = 0;
         self.last = state;
+        let mut rig_force_n = [0.0; 2];
+        rig_force_n.copy_from_slice(&state.force[..DOF]);
+        self.answered = true;
         self.tick = LinkTick {
             rtt_s,
             state_missing: false,
             rig_time_s: state.rig_time_ns as f64 * 1e-9,
+            rig_force_n,
         };
     }
 
@@ -248,6 +291,7 @@ impl RemotePlant {
         self.sample_interval_ns = None;
         self.tick.state_missing = true;
         self.tick.rtt_s = f64::NAN;
+        self.tick.rig_force_n = [f64::NAN; 2];
         if self.missing_in_row >= u32::from(self.timeouts.max_missed) {
             self.failed = true;
             return Err(PlantError::LinkLost {
@@ -275,7 +319,9 @@ impl RemotePlant {
                     self.session().malformed.stale += 1;
                     continue;
                 }
-                if state.sequence == answered.wrapping_add(1) {
+                // STATE k + 1 answers COMMAND k; a higher sequence (a rig that skipped
+                // numbers) answers it too, the skipped ones counted lost (§6).
+                if state.sequence > answered {
                     self.take_state(state, at, answered);
                     return self.check_status(&state);
                 } else if state.sequence == answered {
@@ -287,6 +333,7 @@ impl RemotePlant {
             if Instant::now() >= give_up {
                 self.stats.missing_states += 1;
                 self.tick.state_missing = true;
+                self.tick.rig_force_n = [f64::NAN; 2];
                 self.failed = true;
                 return Err(PlantError::LinkLost {
                     time_s: self.time_s,
@@ -374,6 +421,7 @@ impl Plant<2> for RemotePlant {
         if let Some(q0) = self.restart_q0.take() {
             self.start(q0)?;
         }
+        self.answered = false;
         let result = match self.rig_clocked() {
             true => self.advance_rig_clocked(),
             false => self.advance_lockstep(),
@@ -396,6 +444,13 @@ impl Plant<2> for RemotePlant {
         self.session
             .as_ref()
             .is_some_and(Session::rig_measures_velocity)
+    }
+
+    /// The force the STATE the last `advance` took says was applied over the period it
+    /// closes; `None` after a missing state.
+    fn applied_force(&self) -> Option<SVector<f64, 2>> {
+        self.answered
+            .then(|| SVector::<f64, 2>::new(self.tick.rig_force_n[0], self.tick.rig_force_n[1]))
     }
 
     fn lumped_dynamics(&self, _mbar: &SVector<f64, 2>) -> Option<SVector<f64, 2>> {

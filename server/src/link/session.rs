@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use crate::outcome::MalformedCounts;
 use ckcm_rig_protocol::{
-    Hello, MAX_DATAGRAM, MAX_DOF, Message, Mode, State, Welcome, decode, encode,
+    Hello, MAX_DATAGRAM, MAX_DOF, Message, Mode, RefuseReason, State, Welcome, decode, encode,
 };
 
 use super::stats::count_malformed;
@@ -49,11 +49,36 @@ pub struct Session {
     pub(super) malformed: MalformedCounts,
     /// When the last valid datagram of the session arrived.
     pub(super) last_heard: Option<Instant>,
+    /// The header's n of the last REFUSE (the rig's own n, docs/rig-protocol.md §2).
+    refuse_dof: u8,
+    /// The reason of the last handshake's REFUSE, if it was refused.
+    last_refusal: Option<RefuseReason>,
+}
+
+/// What the session's WELCOME agreed, with the daemon's side: the terms a run uses.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Terms {
+    /// The period, ns (the HELLO's, which the WELCOME repeats).
+    pub period_ns: u32,
+    /// N: the smaller of the daemon's and the WELCOME's (the rig may only lower it).
+    pub max_missed_in_row: u16,
+    /// The rig's own actuator limit per joint, N (WELCOME).
+    pub rig_force_limit_n: [f64; DOF],
+    /// Whether the rig measures velocities (WELCOME capability bit 0).
+    pub measures_velocity: bool,
+}
+
+impl Terms {
+    /// The limit a run applies per joint: the smaller of the daemon's and the rig's.
+    pub fn force_limit_n(&self, daemon: [f64; DOF]) -> [f64; DOF] {
+        [0, 1].map(|i| daemon[i].min(self.rig_force_limit_n[i]))
+    }
 }
 
 impl Session {
-    /// A socket for a rig at `peer` (bound to the unspecified address of its family, an
-    /// ephemeral port), not yet connected.
+    /// A socket for a rig at `peer`, not yet connected: bound to an ephemeral port of the
+    /// local address the route toward `peer` leaves from (loopback for a rig on
+    /// loopback), never to every interface. Only `peer` is answered to and heard from.
     pub fn open(
         peer: SocketAddr,
         mode: Mode,
@@ -66,11 +91,7 @@ impl Session {
         // Best effort: a kernel cap (net.core.rmem_max) makes them smaller, not an error.
         let _ = socket.set_recv_buffer_size(SOCKET_BUFFER_BYTES);
         let _ = socket.set_send_buffer_size(SOCKET_BUFFER_BYTES);
-        let local: SocketAddr = match peer {
-            SocketAddr::V4(_) => (std::net::Ipv4Addr::UNSPECIFIED, 0).into(),
-            SocketAddr::V6(_) => (std::net::Ipv6Addr::UNSPECIFIED, 0).into(),
-        };
-        socket.bind(&local.into())?;
+        socket.bind(&route_toward(peer)?.into())?;
         // Every read is non-blocking; waits are poll(2)'s (see `recv_until`).
         socket.set_nonblocking(true)?;
         let mut force_limit = [0.0; MAX_DOF];
@@ -89,6 +110,8 @@ impl Session {
             rx: [0; MAX_DATAGRAM + 1],
             malformed: MalformedCounts::default(),
             last_heard: None,
+            refuse_dof: 0,
+            last_refusal: None,
         })
     }
 
@@ -165,7 +188,7 @@ impl Session {
     }
 
     fn receive_one(&mut self) -> Received {
-        let (n, _from) = match self.socket.recv_from(&mut self.rx) {
+        let (n, from) = match self.socket.recv_from(&mut self.rx) {
             Ok(got) => got,
             Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {
                 return Received::Nothing;
@@ -174,6 +197,12 @@ impl Session {
             Err(_) => return Received::Dropped,
         };
         let at = Instant::now();
+        // Only the rig's address and port are heard: a datagram from anywhere else is
+        // dropped unread, whatever session id it carries.
+        if from != self.peer {
+            self.malformed.foreign += 1;
+            return Received::Dropped;
+        }
         match decode(&self.rx[..n]) {
             Err(e) => {
                 count_malformed(&mut self.malformed, &e);
@@ -184,14 +213,35 @@ impl Session {
                     message,
                     Message::State(_) | Message::Welcome(_) | Message::Refuse(_)
                 );
-                if header.session != self.id || !from_rig || usize::from(header.dof) != DOF {
+                if header.session != self.id || !from_rig {
                     self.malformed.stale += 1;
+                    return Received::Dropped;
+                }
+                // A REFUSE carries the rig's own n (§2): a dof refusal has another one.
+                if let Message::Refuse(_) = message {
+                    self.refuse_dof = header.dof;
+                } else if usize::from(header.dof) != DOF {
+                    // Check 7: the session's n. A layout error, not another session's.
+                    self.malformed.layout += 1;
                     return Received::Dropped;
                 }
                 self.last_heard = Some(at);
                 Received::Message(message, at)
             }
         }
+    }
+
+    /// The session's terms, once a WELCOME opened it.
+    pub fn terms(&self) -> Option<Terms> {
+        let w = self.welcome?;
+        let mut rig_force_limit_n = [0.0; DOF];
+        rig_force_limit_n.copy_from_slice(&w.force_limit_n[..DOF]);
+        Some(Terms {
+            period_ns: self.period_ns,
+            max_missed_in_row: w.max_missed_in_row.min(self.max_missed),
+            rig_force_limit_n,
+            measures_velocity: w.capabilities & 1 != 0,
+        })
     }
 
     /// HELLO (a new session id when `new_id`) and its answer within `timeout`. On
@@ -209,6 +259,7 @@ impl Session {
             self.welcome = None;
         }
         self.period_ns = period_ns;
+        self.last_refusal = None;
         let stamp = self.stamp();
         self.send(&Message::Hello(Hello {
             mode: self.mode,
@@ -225,13 +276,28 @@ impl Session {
                     return Err("the rig's WELCOME does not offer the configured mode".into());
                 }
                 Message::Welcome(w) => {
+                    if let Err(rule) = check_welcome(&w, period_ns, self.max_missed) {
+                        self.welcome = None;
+                        return Err(format!("the rig's WELCOME is refused: {rule}"));
+                    }
                     self.welcome = Some(w);
                     return Ok(w);
                 }
                 Message::Refuse(r) => {
                     self.welcome = None;
+                    self.last_refusal = Some(r.reason);
+                    let joints = match r.reason {
+                        RefuseReason::Dof => format!(
+                            ": the rig has n = {}, the daemon drives n = {DOF}",
+                            self.refuse_dof
+                        ),
+                        RefuseReason::Period => {
+                            format!(": the HELLO asked for {period_ns} ns")
+                        }
+                        _ => String::new(),
+                    };
                     return Err(format!(
-                        "the rig refused the HELLO: {} (reason {}, rig protocol version {})",
+                        "the rig refused the HELLO: {}{joints} (reason {}, rig protocol version {})",
                         r.reason.describe(),
                         r.reason as u16,
                         r.rig_version
@@ -248,10 +314,66 @@ impl Session {
         ))
     }
 
+    /// Whether the last handshake was refused for its period (REFUSE reason 4).
+    pub fn refused_period(&self) -> bool {
+        self.last_refusal == Some(RefuseReason::Period)
+    }
+
     /// Whether the rig measures velocities (WELCOME capability bit 0).
     pub fn rig_measures_velocity(&self) -> bool {
         self.welcome.is_some_and(|w| w.capabilities & 1 != 0)
     }
+
+    /// BYE to a connected rig (the daemon is going away): the rig goes UNCONNECTED with
+    /// zero force at once instead of after its session timeout.
+    pub fn bye(&mut self) {
+        if self.welcome.take().is_some() {
+            let stamp = self.stamp();
+            self.send(&Message::Bye(stamp));
+        }
+    }
+}
+
+/// What a WELCOME must hold for the daemon to run on it (docs/rig-protocol.md §2): the
+/// HELLO's period, an N of at least 1 and at most the HELLO's, and a force limit per
+/// joint that is finite and > 0.
+fn check_welcome(w: &Welcome, period_ns: u32, max_missed: u16) -> Result<(), String> {
+    if w.period_ns != period_ns {
+        return Err(format!(
+            "period_ns must be the HELLO's {period_ns}, got {}",
+            w.period_ns
+        ));
+    }
+    if w.max_missed_in_row == 0 || w.max_missed_in_row > max_missed {
+        return Err(format!(
+            "max_missed_in_row must be between 1 and the HELLO's {max_missed}, got {}",
+            w.max_missed_in_row
+        ));
+    }
+    if let Some((i, v)) = w.force_limit_n[..DOF]
+        .iter()
+        .enumerate()
+        .find(|(_, v)| !(v.is_finite() && **v > 0.0))
+    {
+        return Err(format!(
+            "force_limit_n[{i}] must be finite and > 0, got {v}"
+        ));
+    }
+    Ok(())
+}
+
+/// The local address (port 0) the route toward `peer` leaves from: a UDP socket
+/// "connected" to it (no datagram is sent) is given that address by the kernel.
+fn route_toward(peer: SocketAddr) -> std::io::Result<SocketAddr> {
+    let unspecified: SocketAddr = match peer {
+        SocketAddr::V4(_) => (std::net::Ipv4Addr::UNSPECIFIED, 0).into(),
+        SocketAddr::V6(_) => (std::net::Ipv6Addr::UNSPECIFIED, 0).into(),
+    };
+    let probe = UdpSocket::bind(unspecified)?;
+    probe.connect(peer)?;
+    let mut local = probe.local_addr()?;
+    local.set_port(0);
+    Ok(local)
 }
 
 // On the stack for one receive, never stored: boxing would allocate per datagram.

@@ -12,8 +12,8 @@ use ckcm_rig_protocol::{
 use super::{Machine, Session, mode_name};
 use crate::Vec2;
 use crate::plant::Plant;
+use crate::rig::RigEvent;
 use crate::rig::impair::DelayLine;
-use crate::rig::{MAX_PERIOD_NS, MIN_PERIOD_NS, RigEvent};
 
 impl Machine {
     /// Handles one received datagram.
@@ -136,7 +136,9 @@ impl Machine {
         let limits = &hello.force_limit_n[..self.options.dof];
         let reason = if !self.options.modes.supports(hello.mode) {
             Some(RefuseReason::Mode)
-        } else if !(MIN_PERIOD_NS..=MAX_PERIOD_NS).contains(&hello.period_ns) {
+        } else if !(self.options.period_range_ns[0]..=self.options.period_range_ns[1])
+            .contains(&hello.period_ns)
+        {
             Some(RefuseReason::Period)
         } else if !limits.iter().all(|l| l.is_finite() && *l > 0.0) {
             Some(RefuseReason::ForceLimit)

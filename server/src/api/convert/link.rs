@@ -35,6 +35,11 @@ impl From<&LinkView> for pb::RigLink {
             local_address,
             last_error,
             sessions,
+            period_range_s,
+            period_s,
+            terms,
+            daemon_force_limit_n: _,
+            foreign_datagrams,
         } = v;
         pb::RigLink {
             address: address.clone(),
@@ -51,6 +56,19 @@ impl From<&LinkView> for pb::RigLink {
             local_address: local_address.map(|a| a.to_string()).unwrap_or_default(),
             last_error: last_error.clone().unwrap_or_default(),
             sessions: *sessions,
+            period_min_s: period_range_s[0],
+            period_max_s: period_range_s[1],
+            period_s: *period_s,
+            max_missed_in_row: terms.map(|t| u32::from(t.max_missed_in_row)),
+            rig_force_limit_n: terms.map_or_else(Vec::new, |t| t.rig_force_limit_n.to_vec()),
+            measures_velocity: terms.map(|t| t.measures_velocity),
+            force_limit_n: v.force_limit_n().to_vec(),
+            velocity_source: match terms {
+                Some(t) if t.measures_velocity => "measured".into(),
+                Some(_) => "difference".into(),
+                None => String::new(),
+            },
+            foreign_datagrams: *foreign_datagrams,
         }
     }
 }
@@ -92,6 +110,7 @@ pub(crate) fn run_link(s: &LinkSummary, local: Option<std::net::SocketAddr>) -> 
         malformed_crc: malformed.crc,
         malformed_layout: malformed.layout,
         stale: malformed.stale,
+        foreign: malformed.foreign,
         rig_missed_total,
         rig_late_total,
         rig_malformed_total,

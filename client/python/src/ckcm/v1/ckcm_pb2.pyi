@@ -406,7 +406,7 @@ class Rig(_message.Message):
     def __init__(self, id: _Optional[str] = ..., kind: _Optional[_Union[RigKind, str]] = ..., dof: _Optional[int] = ..., model: _Optional[_Union[PlantModel, _Mapping]] = ..., leg_min_m: _Optional[float] = ..., leg_max_m: _Optional[float] = ..., force_limit_n: _Optional[_Iterable[float]] = ..., substeps: _Optional[int] = ..., state: _Optional[_Union[RigState, str]] = ..., active_run_id: _Optional[str] = ..., estop: _Optional[_Union[EStopState, _Mapping]] = ..., latched: _Optional[_Union[LatchedFault, _Mapping]] = ..., lease: _Optional[_Union[Lease, _Mapping]] = ..., velocity_max_m_s: _Optional[float] = ..., condition_number_max: _Optional[float] = ..., tracking_error_max_m: _Optional[float] = ..., surface_max: _Optional[float] = ..., workspace_m: _Optional[_Iterable[float]] = ..., safe_state: _Optional[str] = ..., hold_s: _Optional[float] = ..., link: _Optional[_Union[RigLink, _Mapping]] = ...) -> None: ...
 
 class RigLink(_message.Message):
-    __slots__ = ("address", "mode", "state", "rig_time_s", "status_bits", "latch_reason", "q_m", "local_address", "last_error", "sessions")
+    __slots__ = ("address", "mode", "state", "rig_time_s", "status_bits", "latch_reason", "q_m", "local_address", "last_error", "sessions", "period_min_s", "period_max_s", "period_s", "max_missed_in_row", "rig_force_limit_n", "measures_velocity", "force_limit_n", "velocity_source", "foreign_datagrams")
     ADDRESS_FIELD_NUMBER: _ClassVar[int]
     MODE_FIELD_NUMBER: _ClassVar[int]
     STATE_FIELD_NUMBER: _ClassVar[int]
@@ -417,6 +417,15 @@ class RigLink(_message.Message):
     LOCAL_ADDRESS_FIELD_NUMBER: _ClassVar[int]
     LAST_ERROR_FIELD_NUMBER: _ClassVar[int]
     SESSIONS_FIELD_NUMBER: _ClassVar[int]
+    PERIOD_MIN_S_FIELD_NUMBER: _ClassVar[int]
+    PERIOD_MAX_S_FIELD_NUMBER: _ClassVar[int]
+    PERIOD_S_FIELD_NUMBER: _ClassVar[int]
+    MAX_MISSED_IN_ROW_FIELD_NUMBER: _ClassVar[int]
+    RIG_FORCE_LIMIT_N_FIELD_NUMBER: _ClassVar[int]
+    MEASURES_VELOCITY_FIELD_NUMBER: _ClassVar[int]
+    FORCE_LIMIT_N_FIELD_NUMBER: _ClassVar[int]
+    VELOCITY_SOURCE_FIELD_NUMBER: _ClassVar[int]
+    FOREIGN_DATAGRAMS_FIELD_NUMBER: _ClassVar[int]
     address: str
     mode: LinkMode
     state: LinkState
@@ -427,10 +436,19 @@ class RigLink(_message.Message):
     local_address: str
     last_error: str
     sessions: int
-    def __init__(self, address: _Optional[str] = ..., mode: _Optional[_Union[LinkMode, str]] = ..., state: _Optional[_Union[LinkState, str]] = ..., rig_time_s: _Optional[float] = ..., status_bits: _Optional[int] = ..., latch_reason: _Optional[int] = ..., q_m: _Optional[_Iterable[float]] = ..., local_address: _Optional[str] = ..., last_error: _Optional[str] = ..., sessions: _Optional[int] = ...) -> None: ...
+    period_min_s: float
+    period_max_s: float
+    period_s: float
+    max_missed_in_row: int
+    rig_force_limit_n: _containers.RepeatedScalarFieldContainer[float]
+    measures_velocity: bool
+    force_limit_n: _containers.RepeatedScalarFieldContainer[float]
+    velocity_source: str
+    foreign_datagrams: int
+    def __init__(self, address: _Optional[str] = ..., mode: _Optional[_Union[LinkMode, str]] = ..., state: _Optional[_Union[LinkState, str]] = ..., rig_time_s: _Optional[float] = ..., status_bits: _Optional[int] = ..., latch_reason: _Optional[int] = ..., q_m: _Optional[_Iterable[float]] = ..., local_address: _Optional[str] = ..., last_error: _Optional[str] = ..., sessions: _Optional[int] = ..., period_min_s: _Optional[float] = ..., period_max_s: _Optional[float] = ..., period_s: _Optional[float] = ..., max_missed_in_row: _Optional[int] = ..., rig_force_limit_n: _Optional[_Iterable[float]] = ..., measures_velocity: _Optional[bool] = ..., force_limit_n: _Optional[_Iterable[float]] = ..., velocity_source: _Optional[str] = ..., foreign_datagrams: _Optional[int] = ...) -> None: ...
 
 class RunLink(_message.Message):
-    __slots__ = ("mode", "rtt_samples", "rtt_p50_s", "rtt_p99_s", "rtt_max_s", "states_received", "missing_states", "lost", "duplicates", "reordered", "malformed_size", "malformed_magic", "malformed_version", "malformed_crc", "malformed_layout", "stale", "rig_missed_total", "rig_late_total", "rig_malformed_total", "success_rate", "resent_commands", "local_address")
+    __slots__ = ("mode", "rtt_samples", "rtt_p50_s", "rtt_p99_s", "rtt_max_s", "states_received", "missing_states", "lost", "duplicates", "reordered", "malformed_size", "malformed_magic", "malformed_version", "malformed_crc", "malformed_layout", "stale", "rig_missed_total", "rig_late_total", "rig_malformed_total", "success_rate", "resent_commands", "local_address", "foreign")
     MODE_FIELD_NUMBER: _ClassVar[int]
     RTT_SAMPLES_FIELD_NUMBER: _ClassVar[int]
     RTT_P50_S_FIELD_NUMBER: _ClassVar[int]
@@ -453,6 +471,7 @@ class RunLink(_message.Message):
     SUCCESS_RATE_FIELD_NUMBER: _ClassVar[int]
     RESENT_COMMANDS_FIELD_NUMBER: _ClassVar[int]
     LOCAL_ADDRESS_FIELD_NUMBER: _ClassVar[int]
+    FOREIGN_FIELD_NUMBER: _ClassVar[int]
     mode: LinkMode
     rtt_samples: int
     rtt_p50_s: float
@@ -475,7 +494,8 @@ class RunLink(_message.Message):
     success_rate: float
     resent_commands: int
     local_address: str
-    def __init__(self, mode: _Optional[_Union[LinkMode, str]] = ..., rtt_samples: _Optional[int] = ..., rtt_p50_s: _Optional[float] = ..., rtt_p99_s: _Optional[float] = ..., rtt_max_s: _Optional[float] = ..., states_received: _Optional[int] = ..., missing_states: _Optional[int] = ..., lost: _Optional[int] = ..., duplicates: _Optional[int] = ..., reordered: _Optional[int] = ..., malformed_size: _Optional[int] = ..., malformed_magic: _Optional[int] = ..., malformed_version: _Optional[int] = ..., malformed_crc: _Optional[int] = ..., malformed_layout: _Optional[int] = ..., stale: _Optional[int] = ..., rig_missed_total: _Optional[int] = ..., rig_late_total: _Optional[int] = ..., rig_malformed_total: _Optional[int] = ..., success_rate: _Optional[float] = ..., resent_commands: _Optional[int] = ..., local_address: _Optional[str] = ...) -> None: ...
+    foreign: int
+    def __init__(self, mode: _Optional[_Union[LinkMode, str]] = ..., rtt_samples: _Optional[int] = ..., rtt_p50_s: _Optional[float] = ..., rtt_p99_s: _Optional[float] = ..., rtt_max_s: _Optional[float] = ..., states_received: _Optional[int] = ..., missing_states: _Optional[int] = ..., lost: _Optional[int] = ..., duplicates: _Optional[int] = ..., reordered: _Optional[int] = ..., malformed_size: _Optional[int] = ..., malformed_magic: _Optional[int] = ..., malformed_version: _Optional[int] = ..., malformed_crc: _Optional[int] = ..., malformed_layout: _Optional[int] = ..., stale: _Optional[int] = ..., rig_missed_total: _Optional[int] = ..., rig_late_total: _Optional[int] = ..., rig_malformed_total: _Optional[int] = ..., success_rate: _Optional[float] = ..., resent_commands: _Optional[int] = ..., local_address: _Optional[str] = ..., foreign: _Optional[int] = ...) -> None: ...
 
 class EStopRequest(_message.Message):
     __slots__ = ("rig_id", "by")
@@ -1009,7 +1029,7 @@ class SubscribeRequest(_message.Message):
     def __init__(self, run_id: _Optional[str] = ..., decimation: _Optional[int] = ..., fields: _Optional[_Iterable[_Union[SampleField, str]]] = ..., from_start: _Optional[bool] = ...) -> None: ...
 
 class Sample(_message.Message):
-    __slots__ = ("tick", "t_s", "q_d_m", "q_m", "e_m", "e_s_m", "e_c_m", "s", "force_n", "h_hat_n", "estimation_error_n", "x_m", "x_d_m", "rtt_s", "state_missing", "rig_time_s")
+    __slots__ = ("tick", "t_s", "q_d_m", "q_m", "e_m", "e_s_m", "e_c_m", "s", "force_n", "h_hat_n", "estimation_error_n", "x_m", "x_d_m", "rtt_s", "state_missing", "rig_time_s", "rig_force_n")
     TICK_FIELD_NUMBER: _ClassVar[int]
     T_S_FIELD_NUMBER: _ClassVar[int]
     Q_D_M_FIELD_NUMBER: _ClassVar[int]
@@ -1026,6 +1046,7 @@ class Sample(_message.Message):
     RTT_S_FIELD_NUMBER: _ClassVar[int]
     STATE_MISSING_FIELD_NUMBER: _ClassVar[int]
     RIG_TIME_S_FIELD_NUMBER: _ClassVar[int]
+    RIG_FORCE_N_FIELD_NUMBER: _ClassVar[int]
     tick: int
     t_s: float
     q_d_m: _containers.RepeatedScalarFieldContainer[float]
@@ -1042,7 +1063,8 @@ class Sample(_message.Message):
     rtt_s: float
     state_missing: bool
     rig_time_s: float
-    def __init__(self, tick: _Optional[int] = ..., t_s: _Optional[float] = ..., q_d_m: _Optional[_Iterable[float]] = ..., q_m: _Optional[_Iterable[float]] = ..., e_m: _Optional[_Iterable[float]] = ..., e_s_m: _Optional[_Iterable[float]] = ..., e_c_m: _Optional[_Iterable[float]] = ..., s: _Optional[_Iterable[float]] = ..., force_n: _Optional[_Iterable[float]] = ..., h_hat_n: _Optional[_Iterable[float]] = ..., estimation_error_n: _Optional[_Iterable[float]] = ..., x_m: _Optional[_Iterable[float]] = ..., x_d_m: _Optional[_Iterable[float]] = ..., rtt_s: _Optional[float] = ..., state_missing: _Optional[bool] = ..., rig_time_s: _Optional[float] = ...) -> None: ...
+    rig_force_n: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, tick: _Optional[int] = ..., t_s: _Optional[float] = ..., q_d_m: _Optional[_Iterable[float]] = ..., q_m: _Optional[_Iterable[float]] = ..., e_m: _Optional[_Iterable[float]] = ..., e_s_m: _Optional[_Iterable[float]] = ..., e_c_m: _Optional[_Iterable[float]] = ..., s: _Optional[_Iterable[float]] = ..., force_n: _Optional[_Iterable[float]] = ..., h_hat_n: _Optional[_Iterable[float]] = ..., estimation_error_n: _Optional[_Iterable[float]] = ..., x_m: _Optional[_Iterable[float]] = ..., x_d_m: _Optional[_Iterable[float]] = ..., rtt_s: _Optional[float] = ..., state_missing: _Optional[bool] = ..., rig_time_s: _Optional[float] = ..., rig_force_n: _Optional[_Iterable[float]] = ...) -> None: ...
 
 class SampleBatch(_message.Message):
     __slots__ = ("first_sequence", "samples", "lost_before", "lost_total")
