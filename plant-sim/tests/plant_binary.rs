@@ -72,6 +72,10 @@ fn bad_flags_exit_64_naming_the_flag_and_the_rule() {
             "--config: cannot read",
         ),
         (&["--max-missed-in-row", "many"][..], "--max-missed-in-row"),
+        (
+            &["--period-min-us", "500", "--period-max-us", "100"][..],
+            "--period-min-us, --period-max-us: must be 10 ≤ min ≤ max ≤ 1000000 µs, got 500 and 100",
+        ),
     ] {
         let out = Command::new(env!("CARGO_BIN_EXE_ckcm-plant"))
             .args(args)
@@ -93,6 +97,17 @@ fn bad_flags_exit_64_naming_the_flag_and_the_rule() {
     assert_eq!(out.status.code(), Some(64));
     assert!(String::from_utf8_lossy(&out.stderr).contains("wheels"));
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn it_listens_on_loopback_unless_told_otherwise() {
+    let out = Command::new(env!("CARGO_BIN_EXE_ckcm-plant"))
+        .arg("--help")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let help = String::from_utf8_lossy(&out.stdout);
+    assert!(help.contains("[default: 127.0.0.1:7700]"), "{help}");
 }
 
 #[test]

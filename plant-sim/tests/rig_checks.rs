@@ -251,3 +251,37 @@ fn hellos_are_refused_with_their_reason_and_nothing_changes() {
     let c = handle.stop();
     assert_eq!((c.refused, c.sessions, c.state), (5, 1, "active"));
 }
+
+#[test]
+fn a_period_outside_the_rigs_range_is_refused() {
+    let (handle, addr) = serve(RigOptions {
+        period_range_ns: [2_000_000, 10_000_000],
+        ..RigOptions::default()
+    });
+    let client = Client::new(addr, 21);
+    assert_eq!(
+        refusal(client.hello(Mode::Lockstep, 20, 1_000_000)),
+        RefuseReason::Period
+    );
+    assert_eq!(
+        refusal(client.hello(Mode::Lockstep, 20, 10_000_001)),
+        RefuseReason::Period
+    );
+    let Message::Welcome(w) = client.hello(Mode::Lockstep, 20, 2_000_000) else {
+        panic!("no WELCOME at 2 ms")
+    };
+    assert_eq!(w.period_ns, 2_000_000);
+    let c = handle.stop();
+    assert_eq!((c.sessions, c.refused), (1, 2));
+    let bad = RigOptions {
+        period_range_ns: [5, 10],
+        ..RigOptions::default()
+    };
+    assert_eq!(
+        bad.validate(),
+        [(
+            "period_range_ns".to_string(),
+            "must be [shortest, longest] within 10000..=1000000000 ns, got [5, 10]".to_string()
+        )]
+    );
+}

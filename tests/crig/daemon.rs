@@ -139,3 +139,26 @@ async fn a_c_rig_of_another_protocol_version_is_refused() {
     assert_eq!(l.state(), pb::LinkState::Disconnected, "{l:?}");
     assert!(l.last_error.contains("no WELCOME"), "{}", l.last_error);
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_c_rig_of_another_number_of_joints_is_refused_as_such() {
+    // The C rig's REFUSE carries its own n in the header, as docs/rig-protocol.md §2
+    // says: the daemon takes it and names both numbers (it said "no WELCOME" before).
+    for dof in ["3", "1"] {
+        let mut rig = CRig::start("daemon-dof", &["--dof", dof]);
+        let (_daemon, ch) = daemon("crig-dof", &rig).await;
+        let l = grpc::link_until(&ch, "lab", "reported an error", |l| {
+            !l.last_error.is_empty()
+        })
+        .await;
+        assert_eq!(l.state(), pb::LinkState::Disconnected, "{l:?}");
+        assert_eq!(
+            l.last_error,
+            format!(
+                "the rig refused the HELLO: number of joints differs: the rig has n = {dof}, the daemon drives n = 2 (reason 2, rig protocol version 1)"
+            )
+        );
+        rig.expect_line("ckcm_rig refused reason=2 ");
+        assert_eq!(rig.terminate()["sessions"], "0");
+    }
+}
