@@ -426,13 +426,14 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
     /// (NaN where the plant was not advanced or said nothing), and to the law's
     /// time-delay estimate as the force really applied.
     fn take_rig_answer(&mut self, link: &mut Option<ckcm_plant_sim::LinkTick>, advanced: bool) {
-        let Some(link) = link else { return };
-        link.rig_force_n = match self.plant.link_tick() {
-            Some(after) if advanced => after.rig_force_n,
-            _ => [f64::NAN; 2],
-        };
         if advanced && let Some(applied) = self.plant.applied_force() {
             self.controller.record_applied(&applied);
+        }
+        if let Some(link) = link {
+            link.rig_force_n = match self.plant.link_tick() {
+                Some(after) if advanced => after.rig_force_n,
+                _ => [f64::NAN; 2],
+            };
         }
     }
 

@@ -252,3 +252,77 @@ fn a_burst_of_missing_states_is_one_long_interval_not_one_period() {
         "|H − Ĥ| assuming L {h_assuming} N vs with the interval {h_with} N"
     );
 }
+
+/// A plant whose actuators clip at ±`limit` N (as a rig clips to its own limit), telling
+/// the engine the force it really applied when `reports`.
+struct Clipping {
+    sim: SimulatedCkcm,
+    limit: f64,
+    reports: bool,
+    applied: Vector<2>,
+}
+
+impl Plant<2> for Clipping {
+    fn start_at_rest(&mut self, q: &Vector<2>) -> Result<(), PlantError> {
+        self.sim.start_at_rest(q)
+    }
+    fn apply_force(&mut self, force: &Vector<2>) {
+        self.applied = force.map(|f| f.clamp(-self.limit, self.limit));
+        self.sim.apply_force(&self.applied);
+    }
+    fn advance(&mut self, dt_s: f64) -> Result<(), PlantError> {
+        self.sim.advance(dt_s)
+    }
+    fn measure(&mut self) -> Measurement<2> {
+        self.sim.measure()
+    }
+    fn measures_velocity(&self) -> bool {
+        self.sim.measures_velocity()
+    }
+    fn lumped_dynamics(&self, mbar: &Vector<2>) -> Option<Vector<2>> {
+        self.sim.lumped_dynamics(mbar)
+    }
+    fn time_s(&self) -> f64 {
+        self.sim.time_s()
+    }
+    fn applied_force(&self) -> Option<Vector<2>> {
+        self.reports.then_some(self.applied)
+    }
+}
+
+#[test]
+fn the_tde_takes_the_force_the_plant_says_it_applied() {
+    // The law commands beyond what the actuators give (the engine's own limit is off, as
+    // when a rig's limit is below the daemon's): told the applied force, the estimate
+    // Ĥ = τ(t − L) − M̄ q̈ is built on the force that moved the plant.
+    let clipping = |reports| Clipping {
+        sim: SimulatedCkcm::new(SimConfig::default()).unwrap(),
+        limit: 10.0,
+        reports,
+        applied: Vector::<2>::zeros(),
+    };
+    let told = run(clipping(true), LawKind::TdeLinear);
+    let blind = run(clipping(false), LawKind::TdeLinear);
+    let clipped = told
+        .iter()
+        .filter(|s| s.force.iter().any(|f| f.abs() > 10.0))
+        .count();
+    assert!(
+        clipped > 10,
+        "the law asked beyond the limit on {clipped} ticks"
+    );
+    let worst = |samples: &[Sample<2>]| {
+        samples[100..]
+            .iter()
+            .filter_map(|s| s.estimation_error.map(|e| e.abs().max()))
+            .fold(0.0, f64::max)
+    };
+    let (told_err, blind_err) = (worst(&told), worst(&blind));
+    println!(
+        "worst |H − Ĥ| with the applied force {told_err:.3} N, with the commanded {blind_err:.3} N"
+    );
+    assert!(
+        told_err < 0.5 * blind_err,
+        "told {told_err} N, blind {blind_err} N"
+    );
+}

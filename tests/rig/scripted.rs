@@ -29,8 +29,8 @@ struct Script {
     bad_at: Option<u64>,
 }
 
-/// The daemon's datagrams the rig got: their type byte and arrival.
-type Log = Arc<Mutex<Vec<(u8, Instant)>>>;
+/// The daemon's datagrams the rig got: their type byte, session id and arrival.
+type Log = Arc<Mutex<Vec<(u8, u32, Instant)>>>;
 
 struct Scripted {
     addr: SocketAddr,
@@ -116,7 +116,9 @@ fn serve(socket: &UdpSocket, script: Script, log: &Log, stop: &AtomicBool) {
         let Ok((header, message)) = decode(&buf[..n]) else {
             continue;
         };
-        log.lock().unwrap().push((header.kind, Instant::now()));
+        log.lock()
+            .unwrap()
+            .push((header.kind, header.session, Instant::now()));
         let session = header.session;
         let mut send = |m: &Message, dof: usize| {
             let len = encode(m, session, dof, &mut out);
@@ -258,6 +260,33 @@ async fn after_a_refusal_the_next_hello_waits_connect_timeout() {
             gap.as_millis()
         );
     }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_silent_idle_lockstep_rig_is_probed_with_its_own_sessions_hello() {
+    // §4: KEEPALIVE is never answered and an idle lockstep rig sends nothing, so once a
+    // second the daemon sends the current session's HELLO; the WELCOME keeps the session.
+    let rig = Scripted::start(Script::default());
+    let (_daemon, ch) = daemon("rig-probe", &scripted_toml(&rig, "")).await;
+    grpc::wait_link(&ch, "lab", pb::LinkState::Connected).await;
+    let give_up = Instant::now() + Duration::from_secs(30);
+    while rig.received(1).len() < 3 {
+        assert!(Instant::now() < give_up, "no probe in 30 s");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    let hellos = rig.received(1);
+    assert!(
+        hellos.iter().all(|(s, _)| *s == hellos[0].0),
+        "every probe carries the session's id: {hellos:?}"
+    );
+    // KEEPALIVEs went between them, every 100 ms.
+    assert!(rig.arrivals(8).len() >= 5);
+    let l = grpc::rig_link(&ch, "lab").await;
+    assert_eq!(
+        (l.state(), l.sessions),
+        (pb::LinkState::Connected, 1),
+        "{l:?}"
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
