@@ -60,10 +60,15 @@ impl Scripted {
 
     /// When each datagram of type `kind` arrived.
     fn arrivals(&self, kind: u8) -> Vec<Instant> {
+        self.received(kind).into_iter().map(|(_, t)| t).collect()
+    }
+
+    /// The session id and arrival of each datagram of type `kind`.
+    fn received(&self, kind: u8) -> Vec<(u32, Instant)> {
         let log = self.log.lock().unwrap();
         log.iter()
-            .filter(|(k, _)| *k == kind)
-            .map(|(_, t)| *t)
+            .filter(|(k, _, _)| *k == kind)
+            .map(|(_, s, t)| (*s, *t))
             .collect()
     }
 }
