@@ -26,7 +26,7 @@ use ckcm_engine::{
     Halt, RunLimits, SafeState, SafetyLimits, Sample, SetupError, SimulatedEngine, simulated_engine,
 };
 
-pub use self::csv::{CSV_HEADER, csv_line};
+pub use self::csv::{CSV_HEADER, CSV_REMOTE_HEADER, csv_header, csv_line};
 pub use self::jsonl::{push_jsonl_event, push_jsonl_item, push_jsonl_sample};
 pub use self::proto::{SampleDecodeError, fill_proto, sample_from_proto, sample_to_proto};
 pub use self::reader::{RecordedEvent, RecordingItem, RecordingReader, read};

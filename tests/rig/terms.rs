@@ -16,6 +16,36 @@ fn recording_of(daemon: &Daemon, run_id: &str) -> ckcm_recording::Recording {
     ckcm_recording::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
+/// Run `run_id`'s recording exported as CSV, or as JSON Lines.
+async fn export(ch: &Channel, run_id: &str, jsonl: bool) -> String {
+    let mut client = pb::recording_service_client::RecordingServiceClient::new(ch.clone());
+    let mut text = Vec::new();
+    if jsonl {
+        let mut stream = client
+            .export_jsonl(pb::ExportJsonlRequest {
+                run_id: run_id.into(),
+            })
+            .await
+            .unwrap()
+            .into_inner();
+        while let Some(chunk) = stream.message().await.unwrap() {
+            text.extend_from_slice(&chunk.data);
+        }
+    } else {
+        let mut stream = client
+            .export_csv(pb::ExportCsvRequest {
+                run_id: run_id.into(),
+            })
+            .await
+            .unwrap()
+            .into_inner();
+        while let Some(chunk) = stream.message().await.unwrap() {
+            text.extend_from_slice(&chunk.data);
+        }
+    }
+    String::from_utf8(text).unwrap()
+}
+
 /// A controller of `spec` on `lab`.
 async fn create_controller(ch: &Channel, spec: pb::ControllerSpec) -> pb::Controller {
     pb::controller_service_client::ControllerServiceClient::new(ch.clone())
@@ -76,6 +106,40 @@ async fn the_rigs_force_limit_is_the_runs_and_its_applied_force_is_recorded() {
         // The rig applied exactly what was commanded: nothing beyond its limit was asked.
         assert_eq!(s.rig_force_n, s.force_n, "tick {}", s.tick);
     }
+    // The exports carry the link: CSV's five more columns, JSON Lines' fields.
+    let csv = export(&ch, &run.id, false).await;
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(
+        &header[24..],
+        [
+            "rtt_s",
+            "state_missing",
+            "rig_time_s",
+            "rig_force1_n",
+            "rig_force2_n"
+        ]
+    );
+    for (line, s) in lines.zip(&samples) {
+        let cells: Vec<&str> = line.split(',').collect();
+        assert_eq!(cells.len(), 29, "{line}");
+        assert_eq!(cells[26].parse::<f64>().unwrap(), s.rig_time_s.unwrap());
+        assert_eq!(cells[27].parse::<f64>().unwrap(), s.rig_force_n[0]);
+        assert_eq!(cells[25], if s.state_missing { "1" } else { "0" });
+    }
+    let jsonl = export(&ch, &run.id, true).await;
+    let tick_7: serde_json::Value = jsonl
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .find(|v| v["kind"] == "sample" && v["tick"] == 7)
+        .unwrap();
+    assert_eq!(tick_7["rig_time_s"].as_f64(), samples[7].rig_time_s);
+    assert_eq!(tick_7["state_missing"], false);
+    assert_eq!(
+        tick_7["rig_force_n"][1].as_f64(),
+        Some(samples[7].rig_force_n[1])
+    );
+    assert_eq!(tick_7["rtt_s"].as_f64(), samples[7].rtt_s);
     // The recording: a remote rig's run with its terms, the limit the run applied.
     let recording = recording_of(&daemon, &run.id);
     let m = &recording.manifest;

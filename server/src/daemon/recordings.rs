@@ -16,7 +16,7 @@ use tokio::sync::mpsc;
 
 use super::{Daemon, DaemonError};
 use crate::recorder::{
-    CSV_HEADER, RecordingItem, RecordingReader, csv_line, push_jsonl_event, push_jsonl_item,
+    RecordingItem, RecordingReader, csv_header, csv_line, push_jsonl_event, push_jsonl_item,
 };
 use crate::telemetry::{Hub, LiveBatch};
 
@@ -166,8 +166,9 @@ impl Daemon {
         E: From<DaemonError> + Send + 'static,
     {
         let reader = Self::open_reader(self.recording_path(run_id)?).await?;
+        let header = csv_header(reader.manifest().rig_kind);
         Ok(produce(convert, move |send| {
-            send_text(reader, CSV_HEADER.into(), send, |text, item| {
+            send_text(reader, header.into(), send, |text, item| {
                 if let RecordingItem::Sample(s) = item {
                     text.push_str(&csv_line(s));
                 }
