@@ -196,9 +196,11 @@ impl Daemon {
             None => None,
         };
         let plant = merged_plant(t.rig.sim_config(), &request.simulation, "simulation.")?;
+        // A remote rig's own force limit, where lower, is the run's (its WELCOME's).
+        let force_limit_n = crate::link::run_force_limit(remote.as_ref(), t.rig.force_limit_n);
         let limits = RunLimits::new(
             request.duration_s,
-            t.rig.force_limit_n,
+            force_limit_n,
             t.rig.safety_limits(),
             t.rig.safe_state.engine(period_s),
         );
@@ -238,11 +240,12 @@ impl Daemon {
             request.duration_s,
             engine.period_s(),
             total_ticks,
-            t.rig.force_limit_n,
+            force_limit_n,
             unix_now(),
             limits.safety,
             limits.safe_state,
-        );
+        )
+        .on_remote_rig(engine.plant().link_terms(&t.controller));
         let writer = RecordingWriter::create_with_flush_interval(
             &recording_path,
             &manifest,
