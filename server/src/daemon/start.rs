@@ -189,9 +189,14 @@ impl Daemon {
         let period_s = t.controller.period_s;
         let remote = match &t.link {
             Some(link) => Some(link.plant(period_s).map_err(|e| {
-                DaemonError::FailedPrecondition(format!(
-                    "rig `{rig_id}`: {e}; nothing starts on it until it is CONNECTED"
-                ))
+                // Only a link that is not CONNECTED is told to wait for it; a period the
+                // rig does not accept, or a failed handshake, says what it is.
+                let wait = if e.starts_with("its link is") {
+                    "; nothing starts on it until it is CONNECTED"
+                } else {
+                    ""
+                };
+                DaemonError::FailedPrecondition(format!("rig `{rig_id}`: {e}{wait}"))
             })?),
             None => None,
         };
