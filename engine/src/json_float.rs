@@ -1,7 +1,9 @@
 //! JSON has no NaN or ∞: serde_json writes a non-finite float as `null`. These read a
 //! `null` back as NaN, so a recording whose last tick saw a non-finite value (the tick
 //! that tripped the non-finite rule) still reads back whole. A limit, where ∞ means
-//! "none", is written through [`bound`] instead, which keeps ±∞ (as `"inf"`, `"-inf"`).
+//! "none", is written through [`bound`] instead, which keeps ±∞ (as `"inf"`, `"-inf"`);
+//! [`bounds`] and [`opt_bound`] do the same for a list and an optional float, for every
+//! computed float a stored file holds (scores, steps, times).
 
 use serde::{Deserialize, Deserializer};
 
@@ -78,6 +80,45 @@ pub mod bounds4 {
     }
 }
 
+/// A list of floats, each through [`bound`] (for `#[serde(with = …)]`).
+pub mod bounds {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    #[derive(Serialize, Deserialize)]
+    struct Bound(#[serde(with = "super::bound")] f64);
+
+    /// Writes each of `v` as [`super::bound`] does.
+    pub fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(v.iter().map(|x| Bound(*x)))
+    }
+
+    /// Reads what [`serialize`] wrote.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        Ok(Vec::<Bound>::deserialize(d)?
+            .into_iter()
+            .map(|b| b.0)
+            .collect())
+    }
+}
+
+/// An optional float through [`bound`] (`null` is `None`).
+pub mod opt_bound {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    #[derive(Serialize, Deserialize)]
+    struct Bound(#[serde(with = "super::bound")] f64);
+
+    /// Writes `v` as [`super::bound`] does, `None` as `null`.
+    pub fn serialize<S: Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+        v.map(Bound).serialize(s)
+    }
+
+    /// Reads what [`serialize`] wrote.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+        Ok(Option::<Bound>::deserialize(d)?.map(|b| b.0))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     #[derive(serde::Serialize, serde::Deserialize, Debug)]
@@ -131,5 +172,34 @@ mod tests {
         assert!(back.b[3].is_nan());
         let wrong = serde_json::from_str::<Limits>(r#"{"v":"big","b":[1,2,3,4]}"#);
         assert!(wrong.unwrap_err().to_string().contains(r#"got "big""#));
+    }
+
+    #[derive(serde::Serialize, serde::Deserialize, Debug)]
+    struct Lists {
+        #[serde(with = "super::bounds")]
+        v: Vec<f64>,
+        #[serde(with = "super::opt_bound")]
+        o: Option<f64>,
+        #[serde(with = "super::opt_bound")]
+        n: Option<f64>,
+    }
+
+    #[test]
+    fn lists_and_options_keep_their_infinities_and_nan() {
+        let lists = Lists {
+            v: vec![f64::INFINITY, f64::NEG_INFINITY, f64::NAN, 1.0 / 3.0],
+            o: Some(f64::NEG_INFINITY),
+            n: None,
+        };
+        let text = serde_json::to_string(&lists).unwrap();
+        assert_eq!(
+            text,
+            r#"{"v":["inf","-inf","nan",0.3333333333333333],"o":"-inf","n":null}"#
+        );
+        let back: Lists = serde_json::from_str(&text).unwrap();
+        assert_eq!(back.v[..2], [f64::INFINITY, f64::NEG_INFINITY]);
+        assert!(back.v[2].is_nan());
+        assert_eq!(back.v[3].to_bits(), (1.0f64 / 3.0).to_bits());
+        assert_eq!((back.o, back.n), (Some(f64::NEG_INFINITY), None));
     }
 }

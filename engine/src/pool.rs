@@ -2,12 +2,25 @@
 //! indices in order, run them, and the calling thread hands each result to its sink in
 //! index order. A worker runs ahead of the sink by at most `window` points, so the
 //! results waiting for an earlier, slower point are bounded (`window` of them), whatever
-//! the sweep's size.
+//! the sweep's size. A panic in a point's work or in the sink ends the pool (every
+//! worker stops, none is left waiting) and is raised again on the calling thread, so a
+//! job's own guard ([`panic_message`]) can end it FAILED instead of hanging.
 
+use std::any::Any;
 use std::collections::BTreeMap;
 use std::ops::Range;
+use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Condvar, Mutex, mpsc};
+
+/// The text of a panic's payload (what `panic!` was given), for a job's error.
+pub fn panic_message(payload: &(dyn Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| (*s).to_owned())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "a panic without a message".to_owned())
+}
 
 /// The workers to use by default: every core this process may run on.
 pub fn default_workers() -> usize {
@@ -23,7 +36,8 @@ struct Claims {
 /// Runs `work(i)` for every `i` in `indices` on `workers` threads (at least 1) and calls
 /// `sink(i, result)` in increasing `i`, on the calling thread. `work` returning `None`
 /// (a cancelled point) ends the pool: no later index is delivered. Once `cancel` is
-/// raised no new index is started. Returns how many were delivered.
+/// raised no new index is started. Returns how many were delivered. A panic in `work`
+/// or `sink` raises `cancel`, lets every worker end, and is raised again here.
 pub fn run_ordered<T: Send>(
     indices: Range<u64>,
     workers: usize,
@@ -39,11 +53,20 @@ pub fn run_ordered<T: Send>(
         delivered: indices.start,
     });
     let room = Condvar::new();
+    let panicked: Mutex<Option<Box<dyn Any + Send>>> = Mutex::new(None);
     let (tx, rx) = mpsc::sync_channel::<(u64, Option<T>)>(workers);
-    std::thread::scope(|scope| {
+    let keep = |payload: Box<dyn Any + Send>| {
+        panicked
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .get_or_insert(payload);
+        cancel.store(true, Ordering::Relaxed);
+    };
+    let delivered = std::thread::scope(|scope| {
         for w in 0..workers {
             let tx = tx.clone();
-            let (claims, room, work, indices) = (&claims, &room, &work, indices.clone());
+            let (claims, room, work, indices, keep) =
+                (&claims, &room, &work, indices.clone(), &keep);
             std::thread::Builder::new()
                 .name(format!("sweep-{w}"))
                 .spawn_scoped(scope, move || {
@@ -62,7 +85,14 @@ pub fn run_ordered<T: Send>(
                             c.next += 1;
                             c.next - 1
                         };
-                        let result = work(index);
+                        let result = match catch_unwind(AssertUnwindSafe(|| work(index))) {
+                            Ok(result) => result,
+                            Err(payload) => {
+                                keep(payload);
+                                room.notify_all();
+                                None
+                            }
+                        };
                         let stop = result.is_none();
                         if tx.send((index, result)).is_err() || stop {
                             break;
@@ -83,7 +113,11 @@ pub fn run_ordered<T: Send>(
             while let Some(result) = pending.remove(&next) {
                 match result {
                     Some(t) => {
-                        sink(next, t);
+                        if let Err(payload) = catch_unwind(AssertUnwindSafe(|| sink(next, t))) {
+                            keep(payload);
+                            ended = true;
+                            break;
+                        }
                         next += 1;
                     }
                     None => {
@@ -99,7 +133,11 @@ pub fn run_ordered<T: Send>(
         // Wake any worker still waiting for room so that it sees the end.
         room.notify_all();
         next - indices.start
-    })
+    });
+    if let Some(payload) = panicked.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        resume_unwind(payload);
+    }
+    delivered
 }
 
 #[cfg(test)]
@@ -161,6 +199,49 @@ mod tests {
             "ran {} ahead",
             max_ahead.load(Ordering::SeqCst)
         );
+    }
+
+    #[test]
+    fn a_panicking_point_ends_the_pool_and_is_raised_again_on_the_caller() {
+        for workers in [1, 3] {
+            let cancel = AtomicBool::new(false);
+            let started = AtomicU64::new(0);
+            let caught = std::panic::catch_unwind(AssertUnwindSafe(|| {
+                run_ordered(
+                    0..100_000,
+                    workers,
+                    4,
+                    &cancel,
+                    |i| {
+                        started.fetch_add(1, Ordering::SeqCst);
+                        if i == 7 {
+                            panic!("point {i} broke");
+                        }
+                        Some(i)
+                    },
+                    |_, _| {},
+                )
+            }));
+            let payload = caught.expect_err("the panic reaches the caller");
+            assert_eq!(panic_message(payload.as_ref()), "point 7 broke");
+            assert!(cancel.load(Ordering::SeqCst));
+            // Every worker stopped soon after: at most a window and the workers beyond.
+            assert!(started.load(Ordering::SeqCst) < 7 + 4 + 2 * workers as u64 + 1);
+        }
+    }
+
+    #[test]
+    fn a_panicking_sink_ends_the_pool_without_leaving_a_worker_waiting() {
+        let cancel = AtomicBool::new(false);
+        let caught = std::panic::catch_unwind(AssertUnwindSafe(|| {
+            run_ordered(0..100_000, 2, 2, &cancel, Some, |i, _| {
+                if i == 3 {
+                    panic!("sink broke at {i}");
+                }
+            })
+        }));
+        let payload = caught.expect_err("the panic reaches the caller");
+        assert_eq!(panic_message(payload.as_ref()), "sink broke at 3");
     }
 
     #[test]

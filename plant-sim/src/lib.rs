@@ -20,7 +20,7 @@ pub use dynamics::{Dynamics, ModelParams};
 pub use kinematics::{CartesianState, JointState, Kinematics, LegLimits, WorkspaceRule};
 pub use plant::{LinkTick, Measurement, Plant, PlantError};
 pub use sensor::SensorSpec;
-pub use sim::{SimConfig, SimulatedCkcm};
+pub use sim::{ABORT_CHECK_SUBSTEPS, SimConfig, SimulatedCkcm};
 pub use trajectory::{Trajectory, TrajectoryError, TrajectorySpec, WorkspaceViolation};
 
 /// A planar point or vector (x, y), m (or m/s, m/s²).

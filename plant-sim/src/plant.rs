@@ -75,6 +75,13 @@ pub enum PlantError {
         /// Why.
         reason: &'static str,
     },
+    /// The simulation was stopped between two substeps by its abort flag (a sweep's
+    /// point cancelled; see `SimulatedCkcm::abort_on`).
+    #[error("simulation aborted at t = {time_s} s")]
+    Aborted {
+        /// Simulated time at the start of the period, s.
+        time_s: f64,
+    },
 }
 
 /// What a remote plant's link did for one tick (the STATE the tick was computed on).

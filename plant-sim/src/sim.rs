@@ -1,6 +1,9 @@
 //! The in-process simulated CKCM: the repaired dynamics integrated by RK4 with a
 //! zero-order-hold force, plus disturbance, sensor and mass-mismatch options.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 
@@ -102,6 +105,29 @@ impl SimConfig {
     }
 }
 
+/// Substeps between two looks at a simulation's abort flag: a look is one relaxed
+/// atomic load, a substep one RK4 step (about a microsecond), so the flag is seen within
+/// about 0.1 ms of substeps however many a period has.
+pub const ABORT_CHECK_SUBSTEPS: u32 = 64;
+
+/// The flag an abortable simulation looks at between substeps (equal whatever it holds:
+/// it is no part of the plant's state).
+#[derive(Clone, Debug, Default)]
+struct AbortFlag(Option<Arc<AtomicBool>>);
+
+impl PartialEq for AbortFlag {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl AbortFlag {
+    #[inline]
+    fn raised(&self) -> bool {
+        self.0.as_ref().is_some_and(|f| f.load(Ordering::Relaxed))
+    }
+}
+
 /// The simulated 2-DOF CKCM.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimulatedCkcm {
@@ -113,6 +139,7 @@ pub struct SimulatedCkcm {
     time_s: f64,
     disturbance: Disturbance,
     sensor: Sensor,
+    abort: AbortFlag,
 }
 
 impl SimulatedCkcm {
@@ -134,7 +161,15 @@ impl SimulatedCkcm {
             time_s: 0.0,
             disturbance: Disturbance::new(config.disturbance),
             sensor: Sensor::new(config.sensor),
+            abort: AbortFlag::default(),
         })
+    }
+
+    /// The same plant, stopping [`Plant::advance`] with [`PlantError::Aborted`] within
+    /// [`ABORT_CHECK_SUBSTEPS`] substeps of `flag` being raised (a sweep's cancel).
+    pub fn abort_on(mut self, flag: Arc<AtomicBool>) -> Self {
+        self.abort = AbortFlag(Some(flag));
+        self
     }
 
     /// The configuration.
@@ -207,6 +242,9 @@ impl Plant<2> for SimulatedCkcm {
         let (truth, force, disturbance) = (&self.truth, self.force, &self.disturbance);
         let mut x = self.state;
         for i in 0..substeps {
+            if i % ABORT_CHECK_SUBSTEPS == ABORT_CHECK_SUBSTEPS - 1 && self.abort.raised() {
+                return Err(PlantError::Aborted { time_s: t0 });
+            }
             let t = t0 + f64::from(i) * h;
             x = rk4_step(&x, t, h, |t, q, v| {
                 truth.acceleration(q, v, &force, &disturbance.force(t))
@@ -265,6 +303,30 @@ mod tests {
 
     fn paper_centre() -> Vec2 {
         Kinematics::new(0.74, LegLimits::default()).inverse(&Vec2::new(0.3683, -0.4183))
+    }
+
+    #[test]
+    fn a_raised_abort_flag_stops_a_period_between_substeps() {
+        let flag = Arc::new(AtomicBool::new(false));
+        let config = SimConfig {
+            substeps: 1_000_000_000,
+            ..SimConfig::default()
+        };
+        let mut plant = SimulatedCkcm::new(config)
+            .unwrap()
+            .abort_on(Arc::clone(&flag));
+        plant.start_at_rest(&paper_centre()).unwrap();
+        flag.store(true, Ordering::Relaxed);
+        // A billion substeps would take minutes; the flag ends it at the first look.
+        assert_eq!(
+            plant.advance(1e-3),
+            Err(PlantError::Aborted { time_s: 0.0 })
+        );
+        let mut free = SimulatedCkcm::new(SimConfig::default())
+            .unwrap()
+            .abort_on(Arc::new(AtomicBool::new(false)));
+        free.start_at_rest(&paper_centre()).unwrap();
+        assert_eq!(free.advance(1e-3), Ok(()));
     }
 
     #[test]

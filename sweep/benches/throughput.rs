@@ -4,6 +4,7 @@
 //! alternating, and the median is printed with its ratio to the baseline.
 //! `cargo bench -p ckcm-sweep --bench throughput`.
 
+use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
@@ -56,7 +57,7 @@ fn pooled(plan: &CheckedPlan, workers: usize, round: usize) -> (u64, f64) {
         plan,
         0..plan.len(),
         workers,
-        &AtomicBool::new(false),
+        &Arc::new(AtomicBool::new(false)),
         &dir.join("r.jsonl"),
         |row| ticks += row.ticks,
     )

@@ -10,6 +10,7 @@
 //! `cargo run --release -p ckcm-sweep --example study -- --out study`
 
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
@@ -152,7 +153,7 @@ fn robustness(setup: &PointSetup, path: &std::path::Path, workers: usize) -> Res
         &plan,
         0..plan.len(),
         workers,
-        &AtomicBool::new(false),
+        &Arc::new(AtomicBool::new(false)),
         path,
         |_| {},
     )?;
@@ -202,7 +203,7 @@ fn main() -> Result<()> {
         };
         let started = Instant::now();
         let result =
-            tune(&spec, workers, &AtomicBool::new(false), |_| {}).with_context(|| name.clone())?;
+            tune(&spec, workers, &Arc::new(AtomicBool::new(false)), |_| {}).with_context(|| name.clone())?;
         eprintln!(
             "{name}: {} runs ({} refused) in {:.1} s: AATE {:.4} µm (Table 2: {:.4} µm)",
             result.runs,

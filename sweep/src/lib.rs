@@ -10,6 +10,7 @@
 pub mod axis;
 pub mod plan;
 pub mod point;
+pub mod priority;
 pub mod results;
 pub mod row;
 pub mod setup;
@@ -22,4 +23,4 @@ pub use axis::{Axis, AxisValues, Value};
 pub use plan::{Combine, PlanError, Point, SweepPlan};
 pub use point::run_point;
 pub use row::{Outcome, Row, RowMetrics};
-pub use setup::PointSetup;
+pub use setup::{PointCaps, PointSetup};

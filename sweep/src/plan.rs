@@ -8,8 +8,10 @@ use std::ops::Range;
 use serde::{Deserialize, Serialize};
 
 use crate::axis::{Axis, Value};
-use crate::setup::PointSetup;
+use crate::setup::{PointCaps, PointSetup};
 use crate::target;
+
+mod caps;
 
 /// The version of the plan format this code writes and reads.
 pub const PLAN_VERSION: u32 = 1;
@@ -19,6 +21,9 @@ pub const MAX_POINTS: u64 = 100_000_000;
 
 /// Most shards a plan may be cut into.
 pub const MAX_SHARDS: u64 = 10_000;
+
+/// Most axes a plan may have.
+pub const MAX_AXES: usize = 32;
 
 /// How the axes make points.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -78,6 +83,7 @@ pub struct CheckedPlan {
     paths: Vec<Vec<(String, Option<usize>)>>,
     base_json: serde_json::Value,
     count: u64,
+    caps: PointCaps,
 }
 
 impl SweepPlan {
@@ -115,6 +121,12 @@ impl SweepPlan {
         if self.axes.is_empty() {
             err("axes".into(), "must name at least one axis".into());
         }
+        if self.axes.len() > MAX_AXES {
+            err(
+                "axes".into(),
+                format!("must name at most {MAX_AXES} axes, got {}", self.axes.len()),
+            );
+        }
         let mut paths = Vec::new();
         let mut values = Vec::new();
         for (i, axis) in self.axes.iter().enumerate() {
@@ -148,6 +160,15 @@ impl SweepPlan {
                 err("points".into(), "must list at least one point".into());
             }
             for (p, point) in points.iter().enumerate() {
+                // A non-finite number would be written `null` in the row and could not
+                // be read back; it is never a value a setup takes.
+                for (a, v) in point.iter().enumerate() {
+                    if let Value::Number(x) = v
+                        && !x.is_finite()
+                    {
+                        err(format!("points[{p}][{a}]"), format!("must be finite, got {x}"));
+                    }
+                }
                 if point.len() != self.axes.len() {
                     err(
                         format!("points[{p}]"),
@@ -208,11 +229,23 @@ impl SweepPlan {
             paths,
             base_json,
             count,
+            caps: PointCaps::default(),
         })
     }
 }
 
 impl CheckedPlan {
+    /// The same plan, each point held to `caps` (a point past one is invalid).
+    pub fn with_caps(mut self, caps: PointCaps) -> CheckedPlan {
+        self.caps = caps;
+        self
+    }
+
+    /// The caps its points are held to.
+    pub fn caps(&self) -> PointCaps {
+        self.caps
+    }
+
     /// The plan.
     pub fn plan(&self) -> &SweepPlan {
         &self.plan
@@ -271,7 +304,12 @@ impl CheckedPlan {
             target::apply(&mut json, path, value)
                 .map_err(|e| format!("axes[{i}] ({}): {e}", self.plan.axes[i].target))?;
         }
-        serde_json::from_value(json).map_err(|e| format!("the point's setup: {e}"))
+        let setup: PointSetup =
+            serde_json::from_value(json).map_err(|e| format!("the point's setup: {e}"))?;
+        match self.caps.check(&setup) {
+            Some((field, rule)) => Err(format!("{field}: {rule}")),
+            None => Ok(setup),
+        }
     }
 
     /// A digest of what the plan computes (its base, axes, combination and points, not

@@ -8,8 +8,8 @@
 use std::fs::{self, File, OpenOptions};
 use std::io::{BufRead, BufReader, BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 
 use ckcm_engine::Sample;
 use serde::{Deserialize, Serialize};
@@ -258,7 +258,7 @@ pub fn run_to_file(
     plan: &CheckedPlan,
     range: std::ops::Range<u64>,
     workers: usize,
-    cancel: &AtomicBool,
+    cancel: &Arc<AtomicBool>,
     path: &Path,
     each: impl FnMut(&Row),
 ) -> Result<Option<PathBuf>, ResultsError> {
@@ -270,7 +270,7 @@ pub fn run_to_file(
 fn run_one(
     plan: &CheckedPlan,
     i: u64,
-    cancel: &AtomicBool,
+    cancel: &Arc<AtomicBool>,
     record: Option<&dyn RecordPoints>,
     failure: &Mutex<Option<String>>,
 ) -> Option<Row> {
@@ -313,7 +313,7 @@ pub fn run_recorded(
     plan: &CheckedPlan,
     range: std::ops::Range<u64>,
     workers: usize,
-    cancel: &AtomicBool,
+    cancel: &Arc<AtomicBool>,
     path: &Path,
     record: Option<&dyn RecordPoints>,
     mut each: impl FnMut(&Row),

@@ -3,6 +3,9 @@
 //! values. The daemon resolves a sweep's base into one from a rig and a controller, the
 //! same way it resolves a run; a plan file carries it, so `ckcm-sweep` needs no daemon.
 
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
 use ckcm_control::{ControllerConfig, LawKind};
 use ckcm_engine::reproduction::{PaperOptions, paper_controller};
 use ckcm_engine::{
@@ -10,6 +13,70 @@ use ckcm_engine::{
 };
 use ckcm_plant_sim::{SimConfig, TrajectorySpec};
 use serde::{Deserialize, Serialize};
+
+/// The caps every point is held to, as the daemon holds a run (its StartRun caps):
+/// RK4 substeps a period, ticks and seconds of a point. A point past one is invalid
+/// and never runs; the daemon's sweeps and tunings use its configured caps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointCaps {
+    /// Most RK4 substeps a period.
+    pub max_substeps: u32,
+    /// Most closed-loop ticks.
+    pub max_ticks: u64,
+    /// Longest run, s.
+    pub max_duration_s: f64,
+}
+
+/// [`PointCaps::max_substeps`] by default: StartRun's cap.
+pub const MAX_SUBSTEPS: u32 = 10_000;
+
+impl Default for PointCaps {
+    /// StartRun's default caps: 10,000 substeps, 36,000,000 ticks, 3,600 s.
+    fn default() -> Self {
+        PointCaps {
+            max_substeps: MAX_SUBSTEPS,
+            max_ticks: 36_000_000,
+            max_duration_s: 3600.0,
+        }
+    }
+}
+
+impl PointCaps {
+    /// What `setup` breaks of these caps, as (field, rule).
+    pub fn check(&self, setup: &PointSetup) -> Option<(String, String)> {
+        let substeps = setup.plant.substeps;
+        if substeps > self.max_substeps {
+            return Some((
+                "plant.substeps".into(),
+                format!(
+                    "must be ≤ {} (the cap of a run), got {substeps}",
+                    self.max_substeps
+                ),
+            ));
+        }
+        let (duration_s, period_s) = (setup.duration_s, setup.controller.period_s);
+        if !(duration_s.is_finite() && duration_s > 0.0 && duration_s <= self.max_duration_s) {
+            return Some((
+                "duration_s".into(),
+                format!(
+                    "must be finite, > 0 and ≤ {} s (the cap of a run), got {duration_s}",
+                    self.max_duration_s
+                ),
+            ));
+        }
+        let ticks = (duration_s / period_s).round();
+        if !(ticks <= self.max_ticks as f64) {
+            return Some((
+                "duration_s".into(),
+                format!(
+                    "{duration_s} s at the period {period_s} s is {ticks} ticks, more than {} (the cap of a run)",
+                    self.max_ticks
+                ),
+            ));
+        }
+        None
+    }
+}
 
 /// The base of every point of a sweep (and, with the axes' values put in, each point's).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -76,5 +143,11 @@ impl PointSetup {
             self.trajectory.clone(),
             self.limits(),
         )
+    }
+
+    /// [`PointSetup::engine`], its plant stopping between substeps once `abort` is
+    /// raised (a cancelled sweep stops within a period's first substeps).
+    pub fn abortable_engine(&self, abort: Arc<AtomicBool>) -> Result<SimulatedEngine, SetupError> {
+        Ok(self.engine()?.map_plant(|p| p.abort_on(abort)))
     }
 }

@@ -20,8 +20,31 @@ use serde_json::Value as Json;
 
 use crate::axis::Value;
 
+/// Most characters a target may have (the longest real one is under 60).
+pub const MAX_TARGET_CHARS: usize = 256;
+
+/// The most characters of one client-given text (a target, a word) a message quotes.
+pub const MAX_ECHO_CHARS: usize = 128;
+
+/// `text` as a message quotes it: whole up to [`MAX_ECHO_CHARS`] characters, else its
+/// first ones and `…`, so that no message grows with a request.
+pub fn echo(text: &str) -> String {
+    match text.char_indices().nth(MAX_ECHO_CHARS) {
+        None => text.to_owned(),
+        Some((cut, _)) => format!("{}…", &text[..cut]),
+    }
+}
+
 /// The full path of `target`, as segments with an optional index each.
 pub fn resolve(target: &str) -> Result<Vec<(String, Option<usize>)>, String> {
+    let chars = target.chars().count();
+    if chars > MAX_TARGET_CHARS {
+        return Err(format!(
+            "`{}`: is {chars} characters, more than {MAX_TARGET_CHARS}",
+            echo(target)
+        ));
+    }
+    let shown = echo(target);
     let full = match target.split_once('.') {
         _ if target == "seed" => return Ok(vec![("seed".into(), None)]),
         _ if target == "law" => return Ok(vec![("law".into(), None)]),
@@ -42,15 +65,17 @@ pub fn resolve(target: &str) -> Result<Vec<(String, Option<usize>)>, String> {
             Some((name, rest)) => {
                 let digits = rest
                     .strip_suffix(']')
-                    .ok_or_else(|| format!("`{target}`: an index is written `name[i]`"))?;
+                    .ok_or_else(|| format!("`{shown}`: an index is written `name[i]`"))?;
                 let i = digits
                     .parse::<usize>()
-                    .map_err(|_| format!("`{target}`: the index `{digits}` is not a number"))?;
+                    .map_err(|_| {
+                        format!("`{shown}`: the index `{}` is not a number", echo(digits))
+                    })?;
                 (name, Some(i))
             }
         };
         if name.is_empty() {
-            return Err(format!("`{target}`: an empty name in the path"));
+            return Err(format!("`{shown}`: an empty name in the path"));
         }
         segments.push((name.to_owned(), index));
     }
@@ -58,7 +83,8 @@ pub fn resolve(target: &str) -> Result<Vec<(String, Option<usize>)>, String> {
         "controller" | "plant" | "trajectory" | "duration_s" | "force_limit_n" | "safety"
         | "safe_state" => Ok(segments),
         other => Err(format!(
-            "`{target}`: `{other}` is not part of a point's setup (controller, plant, trajectory, duration_s, force_limit_n, safety, safe_state; or gains.NAME, switching, mass_scale, disturbance.…, sensor.…, seed)"
+            "`{shown}`: `{}` is not part of a point's setup (controller, plant, trajectory, duration_s, force_limit_n, safety, safe_state; or gains.NAME, switching, mass_scale, disturbance.…, sensor.…, seed)",
+            echo(other)
         )),
     }
 }
@@ -188,7 +214,7 @@ fn put_law(setup: &mut Json, value: &Value) -> Result<(), String> {
     let kind = LawKind::ALL
         .into_iter()
         .find(|k| k.name() == name)
-        .ok_or_else(|| format!("`law`: expected one of {}, got `{name}`", names()))?;
+        .ok_or_else(|| format!("`law`: expected one of {}, got `{}`", names(), echo(name)))?;
     let law = &mut setup["controller"]["law"];
     let switching: Option<Switching> = serde_json::from_value(law["switching"].clone()).ok();
     let joints = law["mbar"].as_array().map_or(2, Vec::len);
@@ -230,7 +256,7 @@ fn put(field: &mut Json, value: &Value, walked: &str) -> Result<(), String> {
         }
         Json::Object(_) => Err(at("is a group of fields; name one of them".into())),
         Json::Number(_) if matches!(value, Value::Text(_)) => {
-            Err(at(format!("takes a number, got `{value}`")))
+            Err(at(format!("takes a number, got `{}`", echo(&value.to_string()))))
         }
         Json::String(_) if matches!(value, Value::Number(_)) => {
             Err(at(format!("takes a word, got {value}")))
@@ -250,7 +276,7 @@ fn put(field: &mut Json, value: &Value, walked: &str) -> Result<(), String> {
 fn integral(value: &Value) -> Result<i64, String> {
     match value {
         Value::Number(x) if x.fract() == 0.0 && x.abs() < 9.0e15 => Ok(*x as i64),
-        other => Err(format!("takes an integer, got {other}")),
+        other => Err(format!("takes an integer, got {}", echo(&other.to_string()))),
     }
 }
 

@@ -3,6 +3,7 @@
 //! point is never evaluated, and a cancelled sweep keeps its finished rows.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use ckcm_control::{LawKind, LawParams};
@@ -54,7 +55,7 @@ fn a_grid_gives_the_rows_of_separate_runs_bit_for_bit() {
     .unwrap();
     let dir = scratch("grid");
     let path = dir.join("results.jsonl");
-    let cancel = AtomicBool::new(false);
+    let cancel = Arc::new(AtomicBool::new(false));
     let mut streamed = Vec::new();
     let written = results::run_to_file(&plan, 0..plan.len(), 2, &cancel, &path, |r| {
         streamed.push(r.index)
@@ -124,7 +125,7 @@ fn a_diverging_point_is_recorded_as_halted_and_the_sweep_completes() {
     .unwrap();
     let dir = scratch("halt");
     let path = dir.join("results.jsonl");
-    let cancel = AtomicBool::new(false);
+    let cancel = Arc::new(AtomicBool::new(false));
     results::run_to_file(&plan, 0..3, 2, &cancel, &path, |_| {})
         .unwrap()
         .unwrap();
@@ -165,7 +166,7 @@ fn an_invalid_point_is_never_evaluated_and_says_why() {
     .unwrap();
     let dir = scratch("invalid");
     let path = dir.join("results.jsonl");
-    results::run_to_file(&plan, 0..3, 1, &AtomicBool::new(false), &path, |_| {})
+    results::run_to_file(&plan, 0..3, 1, &Arc::new(AtomicBool::new(false)), &path, |_| {})
         .unwrap()
         .unwrap();
     let rows = read_rows(&path);
@@ -198,7 +199,7 @@ fn a_cancelled_sweep_keeps_the_rows_it_finished_in_its_partial_file() {
     .unwrap();
     let dir = scratch("cancel");
     let path = dir.join("results.jsonl");
-    let cancel = AtomicBool::new(false);
+    let cancel = Arc::new(AtomicBool::new(false));
     let out = results::run_to_file(&plan, 0..40, 2, &cancel, &path, |row| {
         if row.index == 4 {
             cancel.store(true, Ordering::Relaxed);

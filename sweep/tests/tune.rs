@@ -4,6 +4,7 @@
 //! in a fraction of the runs; candidates that break the law's rules are refused before
 //! they run and cost nothing; a tuning repeats with its seed.
 
+use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use ckcm_control::{LawKind, LawParams};
@@ -60,7 +61,7 @@ fn tuning_k_p_reaches_the_optimum_an_exhaustive_search_finds() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("grid.jsonl");
-    results::run_to_file(&grid, 0..241, 2, &AtomicBool::new(false), &path, |_| {})
+    results::run_to_file(&grid, 0..241, 2, &Arc::new(AtomicBool::new(false)), &path, |_| {})
         .unwrap()
         .unwrap();
     let (_, mut reader) = ResultsReader::open(&path).unwrap();
@@ -83,7 +84,7 @@ fn tuning_k_p_reaches_the_optimum_an_exhaustive_search_finds() {
         "an interior optimum: {best:?}"
     );
 
-    let result = tune(&kp_spec(60), 2, &AtomicBool::new(false), |_| {}).unwrap();
+    let result = tune(&kp_spec(60), 2, &Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
     assert!(result.runs <= 60, "{} runs", result.runs);
     let kp = result.values[0];
     let LawParams::TdeLinear(p) = &result.controller.law else {
@@ -129,7 +130,7 @@ fn tuning_k_p_reaches_the_optimum_an_exhaustive_search_finds() {
     );
     assert_eq!(result.history.last().unwrap().runs, result.runs);
     // The same seed, the same tuning (compared as JSON: NaN marks the steps without a σ).
-    let again = tune(&kp_spec(60), 2, &AtomicBool::new(false), |_| {}).unwrap();
+    let again = tune(&kp_spec(60), 2, &Arc::new(AtomicBool::new(false)), |_| {}).unwrap();
     assert_eq!(
         serde_json::to_string(&again).unwrap(),
         serde_json::to_string(&result).unwrap()
@@ -161,7 +162,7 @@ fn candidates_that_break_the_laws_rules_are_never_run() {
         seed: 1,
     };
     let mut steps = Vec::new();
-    let result = tune(&spec, 2, &AtomicBool::new(false), |s| steps.push(s.clone())).unwrap();
+    let result = tune(&spec, 2, &Arc::new(AtomicBool::new(false)), |s| steps.push(s.clone())).unwrap();
     assert!(result.refused > 0, "the search proposed refused exponents");
     assert_eq!(
         result.runs % 2,
@@ -192,7 +193,7 @@ fn a_bad_tuning_names_the_field_and_runs_nothing() {
         scale: Scale::Log,
         kind: Kind::Real,
     });
-    let e = tune(&spec, 1, &AtomicBool::new(false), |_| {
+    let e = tune(&spec, 1, &Arc::new(AtomicBool::new(false)), |_| {
         panic!("nothing runs")
     })
     .unwrap_err()

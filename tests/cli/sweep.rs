@@ -2,6 +2,7 @@
 //! shards run by `ckcm-sweep`'s engine and reduced by `ckcmctl sweep reduce` into the
 //! very file the daemon stored for the same spec, and the spec's errors.
 
+use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use ckcm_testkit::{Daemon, ScratchDir};
@@ -102,7 +103,7 @@ async fn a_spec_runs_as_a_sweep_and_its_shards_reduce_to_the_daemons_file() {
             &checked,
             range,
             1,
-            &AtomicBool::new(false),
+            &Arc::new(AtomicBool::new(false)),
             &ckcm_sweep::results::shard_file(&shards, shard),
             |_| {},
         )

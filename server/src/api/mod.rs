@@ -41,6 +41,7 @@ impl From<DaemonError> for Status {
             DaemonError::AlreadyExists(m) => Status::already_exists(m),
             DaemonError::Unavailable(m) => Status::unavailable(m),
             DaemonError::Internal(m) => Status::internal(m),
+            DaemonError::DataLoss(m) => Status::data_loss(m),
         }
     }
 }

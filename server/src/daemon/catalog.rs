@@ -13,10 +13,32 @@ use std::path::{Path, PathBuf};
 use ckcm_control::ControllerConfig;
 use ckcm_engine::MetricsAccumulator;
 
+use super::DaemonError;
 use super::views::RunPhase;
 use crate::config::RecordingConfig;
 use crate::recorder::{self, RecordingSummary};
 use crate::run::{ClockMode, FinalReport};
+
+/// A recording that does not read, as a request sees it: DATA_LOSS when the file is
+/// damaged (not a recording, a malformed record, cut short), INTERNAL for any other I/O
+/// failure (a permission, a device error). The message names the file and the cause.
+pub(super) fn read_error(e: recorder::RecordingError) -> DaemonError {
+    use std::io::ErrorKind;
+    match &e {
+        recorder::RecordingError::Format { .. } => {
+            DaemonError::DataLoss(format!("the recording is damaged: {e}"))
+        }
+        recorder::RecordingError::Io { source, .. }
+            if matches!(
+                source.kind(),
+                ErrorKind::UnexpectedEof | ErrorKind::InvalidData
+            ) =>
+        {
+            DaemonError::DataLoss(format!("the recording is damaged: {e}"))
+        }
+        recorder::RecordingError::Io { .. } => DaemonError::Internal(e.to_string()),
+    }
+}
 
 /// How an ended run ended.
 #[derive(Clone, Debug)]

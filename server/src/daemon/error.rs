@@ -56,6 +56,10 @@ pub enum DaemonError {
     /// Something failed on the daemon's side.
     #[error("{0}")]
     Internal(String),
+    /// A stored file (a recording, a preset) is damaged: it cannot be read as what it
+    /// should be. The message names the file and what is wrong.
+    #[error("{0}")]
+    DataLoss(String),
 }
 
 impl DaemonError {
@@ -64,6 +68,20 @@ impl DaemonError {
         DaemonError::NotFound {
             kind,
             id: id.to_owned(),
+        }
+    }
+
+    /// A failed write of `what` (a file the daemon stores): RESOURCE_EXHAUSTED when the
+    /// disk or the quota is full, INTERNAL otherwise; the message names `what` and the
+    /// cause.
+    pub fn storage(what: &str, e: &std::io::Error) -> Self {
+        use std::io::ErrorKind;
+        let message = format!("cannot write {what}: {e}");
+        match e.kind() {
+            ErrorKind::StorageFull | ErrorKind::QuotaExceeded | ErrorKind::FileTooLarge => {
+                DaemonError::ResourceExhausted(format!("{message}; free some space"))
+            }
+            _ => DaemonError::Internal(message),
         }
     }
 
@@ -95,5 +113,26 @@ mod tests {
         );
         let message = DaemonError::not_found("run", &long).to_string();
         assert_eq!(message, format!("run `{}…` not found", "r".repeat(128)));
+    }
+
+    #[test]
+    fn a_full_disk_is_resource_exhausted_and_other_write_errors_internal() {
+        let full = std::io::Error::from_raw_os_error(28); // ENOSPC
+        match DaemonError::storage("preset `p`", &full) {
+            DaemonError::ResourceExhausted(m) => {
+                assert!(m.starts_with("cannot write preset `p`: "), "{m}")
+            }
+            other => panic!("expected RESOURCE_EXHAUSTED, got {other:?}"),
+        }
+        let quota = std::io::Error::from_raw_os_error(122); // EDQUOT
+        assert!(matches!(
+            DaemonError::storage("x", &quota),
+            DaemonError::ResourceExhausted(_)
+        ));
+        let denied = std::io::Error::from_raw_os_error(13); // EACCES
+        assert!(matches!(
+            DaemonError::storage("x", &denied),
+            DaemonError::Internal(_)
+        ));
     }
 }

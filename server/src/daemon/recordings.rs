@@ -120,7 +120,7 @@ impl Daemon {
         tokio::task::spawn_blocking(move || RecordingReader::open(&path))
             .await
             .map_err(|e| internal(format!("recording reader failed: {e}")))?
-            .map_err(internal)
+            .map_err(super::catalog::read_error)
     }
 
     /// Every recorded sample of an ended run, in batches of [`FILE_BATCH`].
@@ -296,7 +296,7 @@ fn send_text(
 ) -> Result<(), Stop> {
     let mut text = first;
     for item in reader {
-        line(&mut text, &item.map_err(internal)?);
+        line(&mut text, &item.map_err(super::catalog::read_error)?);
         if text.len() >= TEXT_CHUNK {
             send(std::mem::replace(
                 &mut text,
@@ -333,7 +333,7 @@ fn send_batches(
     let mut closed_seen = false;
     loop {
         for item in reader.by_ref() {
-            let RecordingItem::Sample(s) = item.map_err(internal)? else {
+            let RecordingItem::Sample(s) = item.map_err(super::catalog::read_error)? else {
                 continue;
             };
             if s.tick >= from_tick && s.tick.is_multiple_of(d) {
@@ -360,7 +360,7 @@ fn send_batches(
         if !closed_seen {
             std::thread::sleep(FOLLOW_POLL);
         }
-        reader.resume().map_err(internal)?;
+        reader.resume().map_err(super::catalog::read_error)?;
     }
 }
 

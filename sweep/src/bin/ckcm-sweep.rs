@@ -5,6 +5,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
@@ -126,7 +127,7 @@ fn run(args: &Args) -> Result<(), Failure> {
             .map_err(Failure::Run)?;
     }
     let started = Instant::now();
-    let cancel = AtomicBool::new(false);
+    let cancel = Arc::new(AtomicBool::new(false));
     let mut counts = [0u64; 4];
     let mut ticks = 0u64;
     let written = results::run_to_file(&plan, range.clone(), workers, &cancel, &path, |row| {

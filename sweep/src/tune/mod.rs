@@ -5,11 +5,13 @@
 //! sweep pool, each a plain engine run; a candidate that breaks the law's rules is
 //! refused before it runs and costs nothing. The budget counts runs.
 
+mod check;
 pub mod cmaes;
 pub mod nelder_mead;
 pub mod objective;
 pub mod space;
 
+use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use ckcm_control::ControllerConfig;
@@ -17,7 +19,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::axis::{Axis, Value};
 use crate::plan::{PLAN_VERSION, SweepPlan};
-use crate::setup::PointSetup;
+use crate::setup::{PointCaps, PointSetup};
+pub use check::{check, check_capped};
+use check::{Prepared, prepare};
 use cmaes::CmaEs;
 use nelder_mead::NelderMead;
 use objective::{Objective, Score};
@@ -25,6 +29,23 @@ use space::Param;
 
 /// Most runs one tuning may spend.
 pub const MAX_BUDGET: u64 = 10_000_000;
+
+/// Most values one tuning may tune (CMA-ES keeps an n × n covariance).
+pub const MAX_PARAMS: usize = 64;
+
+/// Most candidates CMA-ES draws a generation (`population`).
+pub const MAX_POPULATION: usize = 1024;
+
+/// Most scenarios a tuning may average over, and most targets they may set.
+pub const MAX_SCENARIOS: usize = 10_000;
+
+/// Most scenario targets.
+pub const MAX_SCENARIO_TARGETS: usize = 64;
+
+/// Most runs one generation may hold at once (candidates × scenarios): each run's row
+/// is kept until the generation is scored, so this bounds a tuning's memory (about
+/// 1 KiB a row: 100 MiB at most).
+pub const MAX_GENERATION_RUNS: u64 = 100_000;
 
 /// A tuning: what to tune, on what, against what, for how many runs.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -46,7 +67,7 @@ pub struct TuneSpec {
     /// Runs to spend at most (each candidate costs one run per scenario).
     pub budget: u64,
     /// The share of the budget kept for the Nelder–Mead polish (0 to 0.9).
-    #[serde(default = "polish_share")]
+    #[serde(default = "polish_share", with = "ckcm_engine::json_float::bound")]
     pub polish_share: f64,
     /// CMA-ES's candidates a generation (0: 4 + ⌊3 ln n⌋, at least the workers).
     #[serde(default)]
@@ -68,8 +89,10 @@ pub struct Step {
     /// Runs spent so far.
     pub runs: u64,
     /// The best value so far.
+    #[serde(with = "ckcm_engine::json_float::bound")]
     pub best: f64,
-    /// The best value of this step's candidates.
+    /// The best value of this step's candidates (∞ when the law refused them all).
+    #[serde(with = "ckcm_engine::json_float::bound")]
     pub step_best: f64,
     /// CMA-ES's step size in the unit cube (NaN for Nelder–Mead).
     #[serde(with = "ckcm_engine::json_float::bound")]
@@ -92,6 +115,7 @@ pub enum Stopped {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TuneResult {
     /// The tuned values, in the params' order.
+    #[serde(with = "ckcm_engine::json_float::bounds")]
     pub values: Vec<f64>,
     /// Their score (the mean over the scenarios).
     pub best: Score,
@@ -117,10 +141,11 @@ pub struct TuneError(pub Vec<(String, String)>);
 /// Evaluates candidates: each against every scenario, on the pool.
 struct Evaluator<'a> {
     spec: &'a TuneSpec,
+    caps: PointCaps,
     targets: Vec<String>,
     scenarios: Vec<Vec<Value>>,
     workers: usize,
-    cancel: &'a AtomicBool,
+    cancel: &'a Arc<AtomicBool>,
     runs: u64,
     refused: u64,
     total_ticks: u64,
@@ -147,7 +172,8 @@ impl Evaluator<'_> {
         let Ok(setup) = serde_json::from_value::<PointSetup>(json) else {
             return false;
         };
-        ckcm_control::Controller::<2>::new(&setup.controller).is_ok()
+        self.caps.check(&setup).is_none()
+            && ckcm_control::Controller::<2>::new(&setup.controller).is_ok()
             && ckcm_plant_sim::SimulatedCkcm::new(setup.plant).is_ok()
     }
 
@@ -185,7 +211,8 @@ impl Evaluator<'_> {
             shards: 1,
         }
         .check()
-        .ok()?;
+        .ok()?
+        .with_caps(self.caps);
         let mut rows = Vec::with_capacity(plan.len() as usize);
         let done = ckcm_engine::pool::run_ordered(
             0..plan.len(),
@@ -233,119 +260,6 @@ fn seen(u: &[f64], score: &Option<Score>) -> f64 {
     }
 }
 
-/// What a checked spec gives the search: the tuned values' start, every target, the
-/// scenarios (the base alone when none), and the base as JSON.
-struct Prepared {
-    start: Vec<f64>,
-    targets: Vec<String>,
-    scenarios: Vec<Vec<Value>>,
-    base_json: serde_json::Value,
-}
-
-/// Checks every rule of `spec` without running anything.
-pub fn check(spec: &TuneSpec) -> Result<(), TuneError> {
-    prepare(spec).map(|_| ())
-}
-
-fn prepare(spec: &TuneSpec) -> Result<Prepared, TuneError> {
-    let mut errors = Vec::new();
-    if spec.params.is_empty() {
-        errors.push((
-            "params".to_owned(),
-            "must name at least one value to tune".to_owned(),
-        ));
-    }
-    for (i, p) in spec.params.iter().enumerate() {
-        if let Some((field, rule)) = p.check() {
-            errors.push((format!("params[{i}].{field}"), rule));
-        }
-    }
-    if !(1..=MAX_BUDGET).contains(&spec.budget) {
-        errors.push((
-            "budget".into(),
-            format!("must be 1 to {MAX_BUDGET} runs, got {}", spec.budget),
-        ));
-    }
-    if !(0.0..=0.9).contains(&spec.polish_share) {
-        errors.push((
-            "polish_share".into(),
-            format!("must be 0 to 0.9, got {}", spec.polish_share),
-        ));
-    }
-    for (i, s) in spec.scenarios.iter().enumerate() {
-        if s.len() != spec.scenario_targets.len() {
-            errors.push((
-                format!("scenarios[{i}]"),
-                format!(
-                    "must have one value per scenario target ({}), got {}",
-                    spec.scenario_targets.len(),
-                    s.len()
-                ),
-            ));
-        }
-    }
-    let scenarios = if spec.scenarios.is_empty() {
-        vec![Vec::new()]
-    } else {
-        spec.scenarios.clone()
-    };
-    let targets: Vec<String> = spec
-        .params
-        .iter()
-        .map(|p| p.target.clone())
-        .chain(spec.scenario_targets.iter().cloned())
-        .collect();
-    // The base's own values are the start; reading them checks every target too.
-    let base_json = serde_json::to_value(&spec.base)
-        .map_err(|e| TuneError(vec![("base".into(), e.to_string())]))?;
-    let mut start = Vec::new();
-    for (i, p) in spec.params.iter().enumerate() {
-        match crate::target::read(&base_json, &p.target) {
-            Ok(v) => start.push(v),
-            Err(e) => errors.push((format!("params[{i}].target"), e)),
-        }
-    }
-    let probe = SweepPlan {
-        version: PLAN_VERSION,
-        base: spec.base.clone(),
-        axes: targets
-            .iter()
-            .map(|t| Axis {
-                target: t.clone(),
-                values: None,
-            })
-            .collect(),
-        combine: crate::plan::Combine::Product,
-        points: Some(
-            scenarios
-                .iter()
-                .map(|s| {
-                    start
-                        .iter()
-                        .map(|x| Value::Number(*x))
-                        .chain(s.iter().cloned())
-                        .collect()
-                })
-                .collect(),
-        ),
-        shards: 1,
-    };
-    if errors.is_empty()
-        && let Err(e) = probe.check()
-    {
-        errors.extend(e.0);
-    }
-    if !errors.is_empty() {
-        return Err(TuneError(errors));
-    }
-    Ok(Prepared {
-        start,
-        targets,
-        scenarios,
-        base_json,
-    })
-}
-
 /// Takes the best of `scores` (of the unit points `us`) into `best`, clipped into the
 /// cube; returns this step's best value.
 fn take_best(us: &[Vec<f64>], scores: &[Option<Score>], best: &mut (Vec<f64>, Score)) -> f64 {
@@ -361,11 +275,23 @@ fn take_best(us: &[Vec<f64>], scores: &[Option<Score>], best: &mut (Vec<f64>, Sc
     step_best
 }
 
-/// Tunes `spec` on `workers` threads, calling `progress` after each step.
+/// Tunes `spec` on `workers` threads, calling `progress` after each step (every run
+/// held to the default [`PointCaps`]).
 pub fn tune(
     spec: &TuneSpec,
     workers: usize,
-    cancel: &AtomicBool,
+    cancel: &Arc<AtomicBool>,
+    progress: impl FnMut(&Step),
+) -> Result<TuneResult, TuneError> {
+    tune_capped(spec, PointCaps::default(), workers, cancel, progress)
+}
+
+/// [`tune`] with every run held to `caps` (a candidate past one is refused, never run).
+pub fn tune_capped(
+    spec: &TuneSpec,
+    caps: PointCaps,
+    workers: usize,
+    cancel: &Arc<AtomicBool>,
     mut progress: impl FnMut(&Step),
 ) -> Result<TuneResult, TuneError> {
     let Prepared {
@@ -373,10 +299,11 @@ pub fn tune(
         targets,
         scenarios,
         base_json,
-    } = prepare(spec)?;
+    } = prepare(spec, caps)?;
     let total_ticks = (spec.base.duration_s / spec.base.controller.period_s).round() as u64;
     let mut ev = Evaluator {
         spec,
+        caps,
         targets,
         scenarios,
         workers,
@@ -440,7 +367,11 @@ pub fn tune(
     let cma_budget = spec.budget.saturating_sub(polish_runs);
     let lambda = if spec.population == 0 {
         let n = spec.params.len() as f64;
-        (4 + (3.0 * n.ln()).floor() as usize).max(workers)
+        // As many as the workers, but never more runs a generation than the cap.
+        let most = (MAX_GENERATION_RUNS / per).max(1) as usize;
+        (4 + (3.0 * n.ln()).floor() as usize)
+            .max(workers.min(MAX_POPULATION))
+            .min(most)
     } else {
         spec.population
     };

@@ -13,12 +13,16 @@ use crate::row::{Outcome, Row};
 #[serde(default, deny_unknown_fields)]
 pub struct Objective {
     /// Per mm of mean AATE.
+    #[serde(with = "ckcm_engine::json_float::bound")]
     pub aate_weight: f64,
     /// Per N of mean |Δτ|.
+    #[serde(with = "ckcm_engine::json_float::bound")]
     pub chattering_weight: f64,
     /// Per unit of clipped fraction.
+    #[serde(with = "ckcm_engine::json_float::bound")]
     pub saturation_weight: f64,
     /// A halted or faulted run scores `halt_penalty × (2 − the fraction it ran)`.
+    #[serde(with = "ckcm_engine::json_float::bound")]
     pub halt_penalty: f64,
 }
 
@@ -37,12 +41,16 @@ impl Default for Objective {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Score {
     /// The weighted sum.
+    #[serde(with = "ckcm_engine::json_float::bound")]
     pub value: f64,
     /// Mean AATE over the joints, mm.
+    #[serde(with = "ckcm_engine::json_float::bound")]
     pub aate_mm: f64,
     /// Mean |Δτ| over the joints, N.
+    #[serde(with = "ckcm_engine::json_float::bound")]
     pub chattering_n: f64,
     /// Clipped joint-ticks over all joint-ticks.
+    #[serde(with = "ckcm_engine::json_float::bound")]
     pub saturated_fraction: f64,
     /// Runs that halted or faulted.
     pub halted: u64,

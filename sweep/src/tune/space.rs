@@ -39,8 +39,10 @@ pub struct Param {
     /// Its target (as an axis's, e.g. `gains.k1`, `switching.phi`).
     pub target: String,
     /// Lowest value.
+    #[serde(with = "ckcm_engine::json_float::bound")]
     pub low: f64,
     /// Highest value.
+    #[serde(with = "ckcm_engine::json_float::bound")]
     pub high: f64,
     /// Spread.
     #[serde(default)]
@@ -68,6 +70,12 @@ impl Param {
                 format!("must be > 0 on a log scale, got {}", self.low),
             ));
         }
+        if self.kind == Kind::Integer && self.low.ceil() > self.high.floor() {
+            return Some((
+                "high",
+                format!("no integer in [{}, {}]", self.low, self.high),
+            ));
+        }
         if self.kind == Kind::Odd {
             let (lo, hi) = (odd_at_least(self.low), odd_at_most(self.high));
             if lo > hi {
@@ -93,10 +101,14 @@ impl Param {
         };
         match self.kind {
             Kind::Real => x.clamp(self.low, self.high),
-            Kind::Integer => x.round().clamp(self.low.ceil(), self.high.floor()),
+            // `max` then `min`, never `clamp`: a range without an integer (refused by
+            // `check`) must not panic a tuning's thread.
+            Kind::Integer => x.round().max(self.low.ceil()).min(self.high.floor()),
             Kind::Odd => {
                 let nearest = 2.0 * ((x - 1.0) / 2.0).round() + 1.0;
-                nearest.clamp(odd_at_least(self.low), odd_at_most(self.high))
+                nearest
+                    .max(odd_at_least(self.low))
+                    .min(odd_at_most(self.high))
             }
         }
     }
@@ -167,5 +179,36 @@ mod tests {
             kind: Kind::Odd,
         };
         assert_eq!(bad.check().unwrap().0, "high");
+    }
+
+    #[test]
+    fn an_integer_range_without_an_integer_is_refused_and_never_panics() {
+        let p = Param {
+            target: "substeps".into(),
+            low: 1.2,
+            high: 1.8,
+            scale: Scale::Linear,
+            kind: Kind::Integer,
+        };
+        assert_eq!(
+            p.check(),
+            Some(("high", "no integer in [1.2, 1.8]".to_owned()))
+        );
+        // Unchecked, it still gives a value (the old `clamp` panicked here).
+        assert!(p.value(0.5).is_finite());
+        let one = Param {
+            low: 1.2,
+            high: 2.0,
+            ..p.clone()
+        };
+        assert_eq!(one.check(), None);
+        assert_eq!((one.value(0.0), one.value(1.0)), (2.0, 2.0));
+        let odd = Param {
+            kind: Kind::Odd,
+            low: 4.0,
+            high: 4.5,
+            ..p
+        };
+        assert!(odd.value(0.3).is_finite());
     }
 }

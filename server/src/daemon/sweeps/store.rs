@@ -4,7 +4,9 @@
 //! ended). Each is written whole under a temporary name and renamed, except the results,
 //! which grow a row at a time. At start the daemon rebuilds its sweep table from these;
 //! a sweep with no end file was cut short (INTERRUPTED), and its rows written so far are
-//! counted from its file.
+//! counted from its file. A file that does not read is logged with its path and reason.
+//! Ids are `sweep-NNNNNN`, and sort by their number (`sweep-1000000` after
+//! `sweep-999999`).
 
 use std::path::{Path, PathBuf};
 
@@ -13,6 +15,7 @@ use ckcm_sweep::results::{ResultsReader, partial_path};
 use serde::{Deserialize, Serialize};
 
 use super::{SweepPhase, SweepView};
+use crate::daemon::stored::{read_json, read_logged};
 
 /// The files of sweep `id` in `dir`.
 pub(super) struct SweepFiles {
@@ -51,6 +54,7 @@ pub(super) struct Meta {
     pub id: String,
     pub controller_id: String,
     pub rig_id: String,
+    #[serde(with = "ckcm_engine::json_float::bound")]
     pub created_unix_s: f64,
     pub workers: u32,
     /// Every point's ticks recorded (absent in files of before recordings: false).
@@ -62,6 +66,7 @@ pub(super) struct Meta {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(super) struct End {
     pub phase: SweepPhase,
+    #[serde(with = "ckcm_engine::json_float::bound")]
     pub ended_unix_s: f64,
     pub error: Option<String>,
     pub done: u64,
@@ -69,17 +74,11 @@ pub(super) struct End {
     pub ticks: u64,
 }
 
-/// Writes `value` as JSON to `path` through a temporary name.
-pub(super) fn write_json(path: &Path, value: &impl Serialize) -> std::io::Result<()> {
-    let tmp = path.with_extension("tmp");
-    let text = serde_json::to_string_pretty(value).map_err(std::io::Error::other)?;
-    std::fs::write(&tmp, text)?;
-    std::fs::File::open(&tmp)?.sync_all()?;
-    std::fs::rename(&tmp, path)
-}
-
-fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Option<T> {
-    serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
+/// The number of a `PREFIX-N` id, for ordering (an id without one sorts first).
+pub(in crate::daemon) fn id_number(id: &str) -> u64 {
+    id.rsplit_once('-')
+        .and_then(|(_, n)| n.parse().ok())
+        .unwrap_or(0)
 }
 
 /// The outcome word of a row as a count slot: completed, halted, faulted, invalid.
@@ -107,23 +106,33 @@ pub(super) fn scan(dir: &Path) -> Vec<SweepView> {
                 .map(str::to_owned)
         })
         .collect();
-    ids.sort();
+    ids.sort_by_key(|id| (id_number(id), id.clone()));
     let mut views = Vec::new();
     for id in ids {
         let files = SweepFiles::of(dir, &id);
-        let (Some(meta), Some(plan)) = (
-            read_json::<Meta>(&files.meta),
-            read_json::<SweepPlan>(&files.plan),
-        ) else {
-            tracing::warn!(sweep = %id, "skipping a sweep whose meta or plan file does not read");
-            continue;
+        let meta = match read_json::<Meta>(&files.meta) {
+            Ok(meta) => meta,
+            Err(reason) => {
+                tracing::warn!(sweep = %id, path = %files.meta.display(), %reason, "skipping a sweep whose meta file does not read; left in place");
+                continue;
+            }
         };
-        let Ok(plan) = plan.check() else {
-            tracing::warn!(sweep = %id, "skipping a sweep whose plan no longer checks");
-            continue;
+        let plan = match read_json::<SweepPlan>(&files.plan) {
+            Ok(plan) => plan,
+            Err(reason) => {
+                tracing::warn!(sweep = %id, path = %files.plan.display(), %reason, "skipping a sweep whose plan file does not read; left in place");
+                continue;
+            }
+        };
+        let plan = match plan.check() {
+            Ok(plan) => plan,
+            Err(e) => {
+                tracing::warn!(sweep = %id, path = %files.plan.display(), reason = %e, "skipping a sweep whose plan no longer checks; left in place");
+                continue;
+            }
         };
         let mut view = SweepView::new(&meta, &plan);
-        match read_json::<End>(&files.end) {
+        match read_logged::<End>(&files.end, "a sweep's end file") {
             Some(end) => view.end(&end),
             None => {
                 let (done, counts, ticks) = count_rows(&files.readable_results());
@@ -138,14 +147,29 @@ pub(super) fn scan(dir: &Path) -> Vec<SweepView> {
     views
 }
 
-/// The rows of a results file that read, by outcome, and their ticks.
+/// The rows of a results file that read, by outcome, and their ticks; where it stops
+/// reading before its end (a row cut by the kill, or damage) is logged.
 fn count_rows(path: &Path) -> (u64, [u64; 4], u64) {
     let (mut done, mut counts, mut ticks) = (0, [0u64; 4], 0);
-    if let Ok((_, mut reader)) = ResultsReader::open(path) {
-        while let Ok(Some(row)) = reader.next_row() {
-            done += 1;
-            counts[slot(row.outcome.word())] += 1;
-            ticks += row.ticks;
+    let mut reader = match ResultsReader::open(path) {
+        Ok((_, reader)) => reader,
+        Err(e) => {
+            tracing::warn!(path = %path.display(), reason = %e, "an interrupted sweep's results do not read; it shows no rows");
+            return (done, counts, ticks);
+        }
+    };
+    loop {
+        match reader.next_row() {
+            Ok(Some(row)) => {
+                done += 1;
+                counts[slot(row.outcome.word())] += 1;
+                ticks += row.ticks;
+            }
+            Ok(None) => break,
+            Err(e) => {
+                tracing::warn!(path = %path.display(), rows = done, reason = %e, "an interrupted sweep's results stop reading here; the rows before are counted");
+                break;
+            }
         }
     }
     (done, counts, ticks)
