@@ -1,4 +1,6 @@
-//! `[sweep]`: the daemon's sweep worker pool and its caps (docs/tuning.md).
+//! `[sweep]`: the daemon's sweep worker pool and its caps (docs/tuning.md). Sweep and
+//! tuning workers run SCHED_IDLE (nice 19 where refused), and by default leave one core
+//! to a REALTIME run.
 
 use serde::{Deserialize, Serialize};
 
@@ -14,7 +16,8 @@ pub const DEFAULT_MAX_ACTIVE: u32 = 1;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SweepConfig {
-    /// Worker threads of a sweep (0: every core the daemon may use).
+    /// Worker threads of a sweep (0: every core the daemon may use but one, at least
+    /// one: a REALTIME run keeps a core).
     pub workers: u32,
     /// Most points one sweep may have (up to 100,000,000).
     pub max_points: u64,
@@ -33,10 +36,12 @@ impl Default for SweepConfig {
 }
 
 impl SweepConfig {
-    /// The workers a sweep gets when it asks for none.
+    /// The workers a sweep gets when it asks for none: `sweep.workers`, or (0) every
+    /// core the daemon may use but one, at least one, so that a REALTIME run that may go
+    /// on any rig keeps a core of its own.
     pub fn workers(&self) -> usize {
         if self.workers == 0 {
-            ckcm_sweep::pool::default_workers()
+            workers_leaving_a_core(ckcm_sweep::pool::default_workers())
         } else {
             self.workers as usize
         }
@@ -63,5 +68,29 @@ impl SweepConfig {
                 self.max_active
             ));
         }
+    }
+}
+
+/// The default workers on `cores` cores: one fewer, at least one.
+pub fn workers_leaving_a_core(cores: usize) -> usize {
+    cores.saturating_sub(1).max(1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_default_workers_leave_a_core_to_a_realtime_run() {
+        assert_eq!(workers_leaving_a_core(1), 1);
+        assert_eq!(workers_leaving_a_core(2), 1);
+        assert_eq!(workers_leaving_a_core(16), 15);
+        let cores = ckcm_sweep::pool::default_workers();
+        assert_eq!(SweepConfig::default().workers(), cores.saturating_sub(1).max(1));
+        let set = SweepConfig {
+            workers: 7,
+            ..SweepConfig::default()
+        };
+        assert_eq!(set.workers(), 7);
     }
 }

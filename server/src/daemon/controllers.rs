@@ -1,26 +1,155 @@
 //! Controllers: create, read, list, update (live, at a tick boundary, when the
-//! controller runs) and delete.
+//! controller runs) and delete. Each is kept in the data dir
+//! (`DATA_DIR/controllers/ctl-N.json`: its id, rig and parameters, rewritten on each
+//! update, removed on delete) and read back at start, so a controller outlives a
+//! restart; `last-id.json` keeps the highest id ever handed out, so an id is never
+//! reused (a recording's controller id names one controller for good). A file that
+//! does not read, or names a rig the configuration no longer has, is logged with its
+//! path and reason and left in place.
 
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use ckcm_control::{Controller, ControllerConfig};
+use serde::{Deserialize, Serialize};
 
-use super::registry::{ControllerEntry, creation_order};
-use super::{ControllerView, Daemon, DaemonError, RunNotice};
+use super::registry::{ControllerEntry, Registry, creation_order};
+use super::{ControllerView, Daemon, DaemonError, RunNotice, stored};
+use crate::config::DaemonConfig;
 use crate::recorder::UpdateEvent;
 use crate::run::{RunCommand, UpdateRefused, UpdateReply};
 
+/// A controller as its file holds it.
+#[derive(Debug, Serialize, Deserialize)]
+struct Stored {
+    id: String,
+    rig_id: String,
+    config: ControllerConfig,
+}
+
+/// The highest id handed out.
+#[derive(Debug, Serialize, Deserialize)]
+struct LastId {
+    last: u64,
+}
+
+fn dir_of(config: &DaemonConfig) -> PathBuf {
+    config.server.data_dir.join("controllers")
+}
+
+fn file_of(dir: &Path, id: &str) -> PathBuf {
+    dir.join(format!("{id}.json"))
+}
+
+fn number_of(id: &str) -> Option<u64> {
+    id.strip_prefix("ctl-")?.parse().ok()
+}
+
+/// The controllers stored in `config`'s data dir whose rig `reg` has, and the first id
+/// number free: past every stored controller, the highest id ever handed out, and every
+/// controller id an earlier run's recording names.
+pub(super) fn load(config: &DaemonConfig, reg: &Registry) -> (Vec<(String, ControllerEntry)>, u64) {
+    let dir = dir_of(config);
+    let mut last = reg
+        .catalog
+        .runs()
+        .values()
+        .filter_map(|r| number_of(&r.controller_id))
+        .max()
+        .unwrap_or(0);
+    if let Some(l) = stored::read_logged::<LastId>(&dir.join("last-id.json"), "the controllers' last id") {
+        last = last.max(l.last);
+    }
+    let mut found = Vec::new();
+    let names = match std::fs::read_dir(&dir) {
+        Ok(entries) => entries
+            .filter_map(Result::ok)
+            .filter_map(|e| e.file_name().to_str().map(str::to_owned))
+            .filter(|n| n.starts_with("ctl-") && n.ends_with(".json"))
+            .collect::<Vec<_>>(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
+        Err(e) => {
+            tracing::error!(dir = %dir.display(), error = %e, "cannot list the stored controllers; none are loaded");
+            Vec::new()
+        }
+    };
+    for name in names {
+        let path = dir.join(&name);
+        let c = match stored::read_json::<Stored>(&path) {
+            Ok(c) => c,
+            Err(reason) => {
+                tracing::warn!(path = %path.display(), %reason, "a stored controller does not read; skipped, left in place");
+                continue;
+            }
+        };
+        let Some(n) = number_of(&c.id).filter(|_| name == format!("{}.json", c.id)) else {
+            tracing::warn!(path = %path.display(), id = %c.id, "a stored controller's id is not its file's name; skipped, left in place");
+            continue;
+        };
+        last = last.max(n);
+        if let Err(e) = Controller::<2>::new(&c.config) {
+            tracing::warn!(path = %path.display(), reason = %e, "a stored controller no longer validates; skipped, left in place");
+            continue;
+        }
+        if reg.rig(&c.rig_id).is_err() {
+            tracing::warn!(path = %path.display(), rig = %c.rig_id, "a stored controller's rig is not configured; skipped, left in place");
+            continue;
+        }
+        found.push((
+            c.id,
+            ControllerEntry {
+                rig_id: c.rig_id,
+                config: c.config,
+            },
+        ));
+    }
+    if !found.is_empty() {
+        tracing::info!(controllers = found.len(), dir = %dir.display(), "stored controllers loaded");
+    }
+    (found, last + 1)
+}
+
 impl Daemon {
-    /// Creates a controller on `rig_id` after validating `config` for the rig's joints.
+    /// Stores controller `id` (the highest id first, so that it is never handed out
+    /// again), under the free-space floor.
+    fn store_controller(
+        &self,
+        id: &str,
+        rig_id: &str,
+        config: &ControllerConfig,
+    ) -> Result<(), DaemonError> {
+        static STORING: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let _one_at_a_time = STORING.lock().unwrap_or_else(|p| p.into_inner());
+        let dir = dir_of(&self.config);
+        let floor = &self.config.recording;
+        if let Some(n) = number_of(id) {
+            let last = dir.join("last-id.json");
+            let known = stored::read_json::<LastId>(&last).map_or(0, |l| l.last);
+            if n > known {
+                stored::write_json(&last, &LastId { last: n }, floor, "the controllers' last id")?;
+            }
+        }
+        let c = Stored {
+            id: id.to_owned(),
+            rig_id: rig_id.to_owned(),
+            config: config.clone(),
+        };
+        stored::write_json(&file_of(&dir, id), &c, floor, &format!("controller `{id}`"))
+    }
+
+    /// Creates a controller on `rig_id` after validating `config` for the rig's joints,
+    /// and stores it (a controller that cannot be stored is not created).
     pub fn create_controller(
         &self,
         rig_id: &str,
         config: ControllerConfig,
     ) -> Result<ControllerView, DaemonError> {
         Controller::<2>::new(&config).map_err(|e| DaemonError::fields("", &e.0))?;
-        let mut reg = self.registry();
-        reg.rig(rig_id)?;
+        self.registry().rig(rig_id)?;
+        // Stored outside the registry's lock (a synced write); the rigs never change.
         let id = self.new_id("ctl");
+        self.store_controller(&id, rig_id, &config)?;
+        let mut reg = self.registry();
         reg.controllers.insert(
             id.clone(),
             ControllerEntry {
@@ -145,6 +274,12 @@ impl Daemon {
                 }
             },
         };
+        let rig_id = self.registry().controller(id)?.rig_id.clone();
+        if let Err(e) = self.store_controller(id, &rig_id, &config) {
+            // The loop has the new parameters already (when it runs); the stored ones
+            // are the old until the next update.
+            tracing::error!(controller = id, error = %e, "cannot store the controller's update; a restart would bring back its previous parameters");
+        }
         let mut reg = self.registry();
         if let (Some(run_id), Some(tick)) = (&run_id, effective) {
             let sequence = reg.note_update(run_id, config.clone());
@@ -172,6 +307,17 @@ impl Daemon {
             return Err(DaemonError::FailedPrecondition(format!(
                 "controller `{id}` is running in run `{run}`; stop the run first"
             )));
+        }
+        let path = file_of(&dir_of(&self.config), id);
+        match std::fs::remove_file(&path) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => {
+                return Err(DaemonError::Internal(format!(
+                    "cannot delete controller `{id}`'s file {}: {e}; it is kept",
+                    path.display()
+                )));
+            }
         }
         reg.controllers.remove(id);
         Ok(())

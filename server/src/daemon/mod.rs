@@ -25,6 +25,7 @@ mod replay;
 mod run_setup;
 mod runs;
 mod safety;
+mod stored;
 mod sweeps;
 mod tally;
 mod tunings;
@@ -68,13 +69,15 @@ impl Daemon {
     pub fn new(config: DaemonConfig) -> Arc<Self> {
         let catalog = Catalog::scan(config.server.data_dir.join("runs"));
         let mut registry = Registry::with_catalog(&config, catalog);
+        let (stored_controllers, first_id) = controllers::load(&config, &registry);
+        registry.controllers.extend(stored_controllers);
         let sweeps = sweeps::Sweeps::scan(config.server.data_dir.join("sweeps"));
         let tunings = tunings::Tunings::scan(&config.server.data_dir);
         apply_retention(&mut registry, &config);
         Arc::new(Daemon {
             registry: Mutex::new(registry),
             config,
-            next_id: AtomicU64::new(1),
+            next_id: AtomicU64::new(first_id),
             shutting_down: AtomicBool::new(false),
             notices: notices::Notices::new(),
             sweeps,
@@ -92,7 +95,8 @@ impl Daemon {
         reg
     }
 
-    /// A new id `{prefix}-{n}` (controllers, leases: not persisted), from one counter.
+    /// A new id `{prefix}-{n}` (controllers, stored, and leases), from one counter that
+    /// starts past every controller id ever handed out (see `controllers::load`).
     fn new_id(&self, prefix: &str) -> String {
         format!("{prefix}-{}", self.next_id.fetch_add(1, Ordering::Relaxed))
     }

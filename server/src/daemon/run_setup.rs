@@ -3,6 +3,7 @@
 
 use ckcm_control::params::short;
 use ckcm_plant_sim::SimConfig;
+use ckcm_sweep::PointCaps;
 
 use super::{DaemonError, SimulationOverrides};
 use crate::config::DaemonConfig;
@@ -34,6 +35,16 @@ pub(super) fn check_duration(
         }
     }
     Ok(())
+}
+
+/// The caps every point of a sweep or tuning is held to: a run's (`server.max_ticks`,
+/// `server.max_duration_s`, and the substeps StartRun allows).
+pub(super) fn point_caps(config: &DaemonConfig) -> PointCaps {
+    PointCaps {
+        max_substeps: SimulationOverrides::MAX_SUBSTEPS,
+        max_ticks: config.server.max_ticks,
+        max_duration_s: config.server.max_duration_s,
+    }
 }
 
 /// The rig's simulation `plant` with a request's overrides `o` put in, or the rules they

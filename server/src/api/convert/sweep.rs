@@ -25,12 +25,27 @@ pub(super) fn values(list: Vec<pb::SweepValue>) -> Result<Vec<Value>, FieldError
         .collect()
 }
 
+/// A target as the client gave it (field `field`): required, at most
+/// [`ckcm_sweep::target::MAX_TARGET_CHARS`] characters (never quoted back whole).
+pub(super) fn target(field: &str, target: String) -> Result<String, FieldError> {
+    let max = ckcm_sweep::target::MAX_TARGET_CHARS;
+    if target.is_empty() {
+        return Err(FieldError::new(field, "is required"));
+    }
+    let chars = target.chars().count();
+    if chars > max {
+        return Err(FieldError::new(
+            field,
+            format!("must be at most {max} characters, got {chars}"),
+        ));
+    }
+    Ok(target)
+}
+
 fn axis(a: pb::SweepAxis) -> Result<Axis, FieldError> {
     use pb::sweep_axis::Values;
-    let pb::SweepAxis { target, values: v } = a;
-    if target.is_empty() {
-        return Err(FieldError::new("target", "is required"));
-    }
+    let pb::SweepAxis { target: t, values: v } = a;
+    let target = target("target", t)?;
     let values = match v {
         None => None,
         Some(Values::List(l)) => Some(AxisValues::List {

@@ -7,7 +7,7 @@ use ckcm_sweep::tune::Step;
 use ckcm_sweep::tune::objective::{Objective, Score};
 use ckcm_sweep::tune::space::{Kind, Param, Scale};
 
-use super::sweep::values as sweep_values;
+use super::sweep::{target as sweep_target, values as sweep_values};
 use super::{AtField, FieldError, FromProto, ToProto, id};
 use crate::daemon::{PresetRecord, SimulationOverrides, TuneRequest, TuningPhase, TuningView};
 
@@ -46,20 +46,19 @@ impl TryFrom<pb::StartTuningRequest> for TuneRequest {
                         ));
                     }
                 };
-                if p.target.is_empty() {
-                    return Err(FieldError::new(
-                        format!("params[{i}].target"),
-                        "is required",
-                    ));
-                }
                 Ok(Param {
-                    target: p.target,
+                    target: sweep_target(&format!("params[{i}].target"), p.target)?,
                     low: p.low,
                     high: p.high,
                     scale: if p.log { Scale::Log } else { Scale::Linear },
                     kind,
                 })
             })
+            .collect::<Result<Vec<_>, _>>()?;
+        let scenario_targets = scenario_targets
+            .into_iter()
+            .enumerate()
+            .map(|(i, t)| sweep_target(&format!("scenario_targets[{i}]"), t))
             .collect::<Result<Vec<_>, _>>()?;
         let scenarios = scenarios
             .into_iter()

@@ -3,7 +3,9 @@
 //! run is (the controller, the rig's plant with the request's overrides, the rig's force
 //! limit, safety limits and safe state), so a point equals the run StartRun would make.
 //! A sweep never takes its rig and never touches a run thread. The table has its own
-//! lock, never held with the registry's; rows live only in the results file.
+//! lock, never held with the registry's; rows live only in the results file. Every point
+//! is held to the caps of a run (substeps, ticks, length: a sweep past one is refused at
+//! its start), and its workers run at the lowest CPU priority (SCHED_IDLE).
 
 mod follow;
 mod points;
@@ -24,10 +26,12 @@ use serde::{Deserialize, Serialize};
 use tokio::sync::watch;
 
 pub use follow::Follow;
+pub(super) use store::id_number;
 use store::{Meta, SweepFiles};
 
-use super::run_setup::{check_duration, merged_plant};
-use super::{Daemon, DaemonError, SimulationOverrides};
+use super::free_space::check_free_space;
+use super::run_setup::{check_duration, merged_plant, point_caps};
+use super::{Daemon, DaemonError, SimulationOverrides, stored};
 use crate::wall_clock::unix_now;
 
 /// A sweep as a client asks for it.
@@ -158,13 +162,7 @@ impl Sweeps {
         let mut entries = BTreeMap::new();
         let mut next = 1;
         for view in store::scan(&dir) {
-            if let Some(n) = view
-                .id
-                .strip_prefix("sweep-")
-                .and_then(|n| n.parse::<u64>().ok())
-            {
-                next = next.max(n + 1);
-            }
+            next = next.max(store::id_number(&view.id) + 1);
             entries.insert(
                 view.id.clone(),
                 SweepEntry {
@@ -207,6 +205,33 @@ impl Sweeps {
                 e.view.subscribe()
             })
             .collect()
+    }
+}
+
+/// INVALID_ARGUMENT from a plan's (field, rule) pairs, each field under `spec.`.
+fn spec_error(errors: &[(String, String)]) -> DaemonError {
+    DaemonError::InvalidArgument(
+        errors
+            .iter()
+            .map(|(f, r)| format!("spec.{f}: {r}"))
+            .collect::<Vec<_>>()
+            .join("; "),
+    )
+}
+
+/// Puts the calling sweep or tuning thread (`job`) at the lowest CPU priority, logging
+/// what it got.
+pub(super) fn lower_priority(job: &str) {
+    match ckcm_sweep::priority::lower_current_thread() {
+        ckcm_sweep::priority::Lowered::Idle => {
+            tracing::debug!(job, "sweep workers run SCHED_IDLE")
+        }
+        ckcm_sweep::priority::Lowered::Nice19(why) => {
+            tracing::info!(job, why, "sweep workers run at nice 19 (SCHED_IDLE refused)")
+        }
+        ckcm_sweep::priority::Lowered::Unchanged(why) => {
+            tracing::warn!(job, why, "sweep workers run at normal priority: SCHED_IDLE and nice 19 were refused")
+        }
     }
 }
 
@@ -289,14 +314,13 @@ impl Daemon {
             shards: shards.max(1),
         }
         .check()
-        .map_err(|e| {
-            DaemonError::InvalidArgument(
-                e.0.iter()
-                    .map(|(f, r)| format!("spec.{f}: {r}"))
-                    .collect::<Vec<_>>()
-                    .join("; "),
-            )
-        })?;
+        .map_err(|e| spec_error(&e.0))?
+        .with_caps(point_caps(&self.config));
+        // Every point is held to the caps of a run, before any runs.
+        let capped = plan.cap_errors();
+        if !capped.is_empty() {
+            return Err(spec_error(&capped));
+        }
         let max = self.config.sweep.max_points;
         if plan.len() > max {
             return Err(DaemonError::ResourceExhausted(format!(
@@ -332,6 +356,7 @@ impl Daemon {
         };
         let ResolvedPlan { plan, rig_id } = self.plan_sweep(request, 1)?;
         let sweeps = &self.sweeps;
+        check_free_space(&sweeps.dir, &self.config.recording)?;
         let mut entries = sweeps.entries();
         let going = entries
             .values()
@@ -345,7 +370,7 @@ impl Daemon {
             )));
         }
         std::fs::create_dir_all(&sweeps.dir).map_err(|e| {
-            DaemonError::Internal(format!("cannot make {}: {e}", sweeps.dir.display()))
+            DaemonError::storage(&format!("the sweeps' dir {}", sweeps.dir.display()), &e)
         })?;
         let (id, files) = loop {
             let id = format!("sweep-{:06}", sweeps.next.fetch_add(1, Ordering::Relaxed));
@@ -362,10 +387,9 @@ impl Daemon {
             workers: workers as u32,
             record_points,
         };
-        let store_err =
-            |e: std::io::Error| DaemonError::Internal(format!("cannot store sweep `{id}`: {e}"));
-        store::write_json(&files.plan, plan.plan()).map_err(store_err)?;
-        store::write_json(&files.meta, &meta).map_err(store_err)?;
+        let floor = &self.config.recording;
+        stored::write_json(&files.plan, plan.plan(), floor, &format!("sweep `{id}`'s plan"))?;
+        stored::write_json(&files.meta, &meta, floor, &format!("sweep `{id}`'s meta"))?;
         let view = SweepView::new(&meta, &plan);
         let sender = Arc::new(watch::channel(view.clone()).0);
         let cancel = Arc::new(AtomicBool::new(false));
@@ -375,8 +399,10 @@ impl Daemon {
             sweep_id: id.clone(),
             rig_id: meta.rig_id.clone(),
             controller_id: meta.controller_id.clone(),
+            floor: self.config.recording.clone(),
         });
         let job = runner::Job {
+            floor: self.config.recording.clone(),
             record,
             plan,
             files,
@@ -387,7 +413,11 @@ impl Daemon {
         };
         std::thread::Builder::new()
             .name(id.clone())
-            .spawn(move || runner::run(job))
+            .spawn(move || {
+                // The pool's threads inherit this: every point at the lowest priority.
+                lower_priority(&job.view.borrow().id);
+                runner::run(job)
+            })
             .map_err(|e| DaemonError::Internal(format!("cannot start sweep `{id}`: {e}")))?;
         // The thread is not joined: it ends by itself after its end file, and the view
         // says so (shutdown waits on that).
@@ -412,14 +442,13 @@ impl Daemon {
             .ok_or_else(|| not_found(id))
     }
 
-    /// Every sweep, newest first.
+    /// Every sweep, newest first (by the id's number: `sweep-1000000` before
+    /// `sweep-999999`).
     pub fn list_sweeps(&self) -> Vec<SweepView> {
         let entries = self.sweeps.entries();
-        entries
-            .values()
-            .rev()
-            .map(|e| e.view.borrow().clone())
-            .collect()
+        let mut list: Vec<SweepView> = entries.values().map(|e| e.view.borrow().clone()).collect();
+        list.sort_by_key(|v| std::cmp::Reverse((store::id_number(&v.id), v.id.clone())));
+        list
     }
 
     /// Cancels a going sweep (an ended one is returned as it is).

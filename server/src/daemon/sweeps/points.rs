@@ -10,6 +10,8 @@ use ckcm_engine::Sample;
 use ckcm_sweep::results::{PointRecording, RecordPoints};
 use ckcm_sweep::{Outcome, PointSetup, Row};
 
+use crate::config::RecordingConfig;
+use crate::daemon::free_space::check_free_space;
 use crate::recorder::outcome::{EndReason, EndRecord, end_reason};
 use crate::recorder::{Manifest, RecordingWriter};
 use crate::wall_clock::unix_now;
@@ -20,17 +22,29 @@ pub(super) struct PointRecorder {
     pub sweep_id: String,
     pub rig_id: String,
     pub controller_id: String,
+    /// The free-space floor, checked before each point's file and as it grows.
+    pub floor: RecordingConfig,
 }
+
+/// Samples between two looks at the free space while a point is recorded (a sample is
+/// about 200 bytes: some 800 KiB).
+const FLOOR_CHECK_SAMPLES: u64 = 4096;
 
 /// The file of point `index` in `dir`.
 pub(super) fn point_file(dir: &Path, index: u64) -> PathBuf {
     dir.join(format!("point-{index:06}.mcap"))
 }
 
-struct PointWriter(RecordingWriter);
+struct PointWriter {
+    writer: RecordingWriter,
+    dir: PathBuf,
+    floor: RecordingConfig,
+    samples: u64,
+}
 
 impl RecordPoints for PointRecorder {
     fn start(&self, index: u64, setup: &PointSetup) -> Result<Box<dyn PointRecording>, String> {
+        check_free_space(&self.dir, &self.floor).map_err(|e| e.to_string())?;
         let period_s = setup.controller.period_s;
         let manifest = Manifest::new(
             &format!("{}-point-{index:06}", self.sweep_id),
@@ -50,14 +64,25 @@ impl RecordPoints for PointRecorder {
         );
         let path = point_file(&self.dir, index);
         RecordingWriter::create(&path, &manifest)
-            .map(|w| Box::new(PointWriter(w)) as Box<dyn PointRecording>)
+            .map(|writer| {
+                Box::new(PointWriter {
+                    writer,
+                    dir: self.dir.clone(),
+                    floor: self.floor.clone(),
+                    samples: 0,
+                }) as Box<dyn PointRecording>
+            })
             .map_err(|e| e.to_string())
     }
 }
 
 impl PointRecording for PointWriter {
     fn sample(&mut self, sample: &Sample<2>) -> Result<(), String> {
-        self.0.sample(sample).map_err(|e| e.to_string())
+        self.samples += 1;
+        if self.samples.is_multiple_of(FLOOR_CHECK_SAMPLES) {
+            check_free_space(&self.dir, &self.floor).map_err(|e| e.to_string())?;
+        }
+        self.writer.sample(sample).map_err(|e| e.to_string())
     }
 
     fn finish(self: Box<Self>, row: &Row) -> Result<(), String> {
@@ -85,6 +110,9 @@ impl PointRecording for PointWriter {
             controller: None,
             link: None,
         };
-        self.0.finish(&end).map(|_| ()).map_err(|e| e.to_string())
+        self.writer
+            .finish(&end)
+            .map(|_| ())
+            .map_err(|e| e.to_string())
     }
 }

@@ -3,6 +3,10 @@
 //! counted with the sweeps against `sweep.max_active`; a completed tuning stores a named
 //! preset that CreateController can take. The table has its own lock, never held with
 //! the registry's; a tuning's history kept in memory is its last [`HISTORY_KEPT`] steps.
+//! Its runs are held to the caps of a run, its thread runs at the lowest CPU priority,
+//! and a panic in it ends the tuning FAILED with the panic's message (never RUNNING for
+//! good). Its progress is stored as it goes, so a killed daemon's tuning shows how far
+//! it had got.
 
 mod store;
 
@@ -10,22 +14,30 @@ use std::collections::{BTreeMap, VecDeque};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
 
 use ckcm_plant_sim::TrajectorySpec;
 use ckcm_sweep::Value;
 use ckcm_sweep::tune::objective::{Objective, Score};
 use ckcm_sweep::tune::space::Param;
-use ckcm_sweep::tune::{Step, TuneSpec};
+use ckcm_sweep::tune::{Step, TuneError, TuneResult, TuneSpec};
 use serde::{Deserialize, Serialize};
 
 pub use store::PresetRecord;
-use store::{Ended, Started};
+use store::{Ended, Progress, Started};
 
-use super::{Daemon, DaemonError, SimulationOverrides};
+use super::run_setup::point_caps;
+use super::sweeps::{id_number, lower_priority};
+use super::{Daemon, DaemonError, SimulationOverrides, stored};
+use crate::config::RecordingConfig;
 use crate::wall_clock::unix_now;
 
 /// Steps of a tuning's history a view holds (the preset keeps them all).
 pub const HISTORY_KEPT: usize = 1000;
+
+/// Least time between two writes of a tuning's progress file (the first step's and the
+/// end's are always written).
+const PROGRESS_EVERY: Duration = Duration::from_millis(250);
 
 /// A tuning as a client asks for it.
 #[derive(Clone, Debug, PartialEq)]
@@ -135,6 +147,13 @@ impl TuningView {
         }
     }
 
+    /// What a killed tuning's progress file says.
+    fn progress(&mut self, p: &Progress) {
+        self.runs = p.runs;
+        self.history = p.history.iter().cloned().collect();
+        self.best = None;
+    }
+
     fn end(&mut self, e: &Ended) {
         self.phase = e.phase;
         self.ended_unix_s = Some(e.ended_unix_s);
@@ -180,18 +199,26 @@ impl Tunings {
         let dir = data_dir.join("tunings");
         let mut entries = BTreeMap::new();
         let mut next = 1;
-        for id in store::stems(&dir, ".end.json") {
-            let Some(started) = store::read_json::<Started>(&store::tuning_file(&dir, &id)) else {
-                tracing::warn!(tuning = %id, "skipping a tuning file that does not read");
-                continue;
+        for id in store::stems(&dir, &[".end.json", ".progress.json"]) {
+            next = next.max(id_number(&id) + 1);
+            let path = store::tuning_file(&dir, &id);
+            let started = match stored::read_json::<Started>(&path) {
+                Ok(started) => started,
+                Err(reason) => {
+                    tracing::warn!(tuning = %id, path = %path.display(), %reason, "skipping a tuning whose file does not read; left in place");
+                    continue;
+                }
             };
-            if let Some(n) = id.strip_prefix("tune-").and_then(|n| n.parse::<u64>().ok()) {
-                next = next.max(n + 1);
-            }
             let mut view = TuningView::new(&started);
-            match store::read_json::<Ended>(&store::end_file(&dir, &id)) {
+            match stored::read_logged::<Ended>(&store::end_file(&dir, &id), "a tuning's end file") {
                 Some(end) => view.end(&end),
-                None => view.phase = TuningPhase::Interrupted,
+                None => {
+                    view.phase = TuningPhase::Interrupted;
+                    let progress = store::progress_file(&dir, &id);
+                    if let Some(p) = stored::read_logged::<Progress>(&progress, "a tuning's progress file") {
+                        view.progress(&p);
+                    }
+                }
             }
             entries.insert(
                 id,
@@ -291,8 +318,9 @@ impl Daemon {
             population: request.population,
             seed: request.seed,
         };
-        // Checked by the tuner's own rules, without running.
-        if let Err(e) = ckcm_sweep::tune::check(&spec) {
+        // Checked by the tuner's own rules, without running; every run within the
+        // caps of a run.
+        if let Err(e) = ckcm_sweep::tune::check_capped(&spec, point_caps(&self.config)) {
             return Err(DaemonError::InvalidArgument(
                 e.0.iter()
                     .map(|(f, r)| format!("{f}: {r}"))
@@ -302,14 +330,27 @@ impl Daemon {
         }
         let t = &self.tunings;
         let mut entries = lock(&t.entries);
-        let name_taken = store::preset_file(&t.presets_dir, &request.preset_name).exists()
-            || entries.values().any(|e| {
-                let v = lock(&e.view);
-                v.phase == TuningPhase::Running && v.preset_name == request.preset_name
-            });
-        if name_taken {
+        let preset_path = store::preset_file(&t.presets_dir, &request.preset_name);
+        if preset_path.exists() {
+            let damaged = match stored::read_json::<PresetRecord>(&preset_path) {
+                Ok(_) => String::new(),
+                Err(reason) => format!(
+                    " (its file {} is damaged: {reason}; DeletePreset removes it)",
+                    preset_path.display()
+                ),
+            };
             return Err(DaemonError::AlreadyExists(format!(
-                "preset_name: a preset `{}` exists (or is being tuned); choose another name or DeletePreset",
+                "preset_name: a preset `{}` exists{damaged}; choose another name or DeletePreset",
+                request.preset_name
+            )));
+        }
+        let being_tuned = entries.values().any(|e| {
+            let v = lock(&e.view);
+            v.phase == TuningPhase::Running && v.preset_name == request.preset_name
+        });
+        if being_tuned {
+            return Err(DaemonError::AlreadyExists(format!(
+                "preset_name: a preset `{}` is being tuned; choose another name",
                 request.preset_name
             )));
         }
@@ -330,6 +371,8 @@ impl Daemon {
                 break id;
             }
         };
+        let floor = self.config.recording.clone();
+        let caps = point_caps(&self.config);
         let started = Started {
             id: id.clone(),
             preset_name: request.preset_name,
@@ -339,15 +382,32 @@ impl Daemon {
             workers: workers as u32,
             spec,
         };
-        store::write_json(&store::tuning_file(&t.dir, &id), &started)
-            .map_err(|e| DaemonError::Internal(format!("cannot store tuning `{id}`: {e}")))?;
+        stored::write_json(
+            &store::tuning_file(&t.dir, &id),
+            &started,
+            &floor,
+            &format!("tuning `{id}`"),
+        )?;
         let view = Arc::new(Mutex::new(TuningView::new(&started)));
         let cancel = Arc::new(AtomicBool::new(false));
-        let (v, c) = (Arc::clone(&view), Arc::clone(&cancel));
-        let (dir, presets_dir) = (t.dir.clone(), t.presets_dir.clone());
+        let job = Job {
+            started,
+            workers,
+            cancel: Arc::clone(&cancel),
+            view: Arc::clone(&view),
+            dir: t.dir.clone(),
+            presets_dir: t.presets_dir.clone(),
+            floor,
+        };
         std::thread::Builder::new()
             .name(id.clone())
-            .spawn(move || run(started, workers, &c, &v, &dir, &presets_dir))
+            .spawn(move || {
+                // The pool's threads inherit this: every run at the lowest priority.
+                lower_priority(&job.started.id);
+                run(job, |spec, workers, cancel, progress| {
+                    ckcm_sweep::tune::tune_capped(spec, caps, workers, cancel, progress)
+                })
+            })
             .map_err(|e| DaemonError::Internal(format!("cannot start tuning `{id}`: {e}")))?;
         let first = lock(&view).clone();
         entries.insert(id, TuningEntry { view, cancel });
@@ -363,13 +423,14 @@ impl Daemon {
             .ok_or_else(|| not_found("tuning", id))
     }
 
-    /// Every tuning, newest first.
+    /// Every tuning, newest first (by the id's number).
     pub fn list_tunings(&self) -> Vec<TuningView> {
-        lock(&self.tunings.entries)
+        let mut list: Vec<TuningView> = lock(&self.tunings.entries)
             .values()
-            .rev()
             .map(|e| lock(&e.view).clone())
-            .collect()
+            .collect();
+        list.sort_by_key(|v| std::cmp::Reverse((id_number(&v.id), v.id.clone())));
+        list
     }
 
     /// Cancels a going tuning.
@@ -382,19 +443,30 @@ impl Daemon {
         Ok(lock(&e.view).clone())
     }
 
-    /// A stored preset.
+    /// A stored preset; DATA_LOSS, naming the file and what is wrong, when its file is
+    /// damaged (DeletePreset still removes it).
     pub fn get_preset(&self, name: &str) -> Result<PresetRecord, DaemonError> {
         check_name(name).map_err(|_| not_found("preset", name))?;
-        store::read_json(&store::preset_file(&self.tunings.presets_dir, name))
-            .ok_or_else(|| not_found("preset", name))
+        let path = store::preset_file(&self.tunings.presets_dir, name);
+        if !path.exists() {
+            return Err(not_found("preset", name));
+        }
+        stored::read_json(&path).map_err(|reason| {
+            tracing::warn!(preset = name, path = %path.display(), %reason, "a preset's file does not read");
+            DaemonError::DataLoss(format!(
+                "preset `{name}`: its file {} is damaged: {reason}; DeletePreset removes it",
+                path.display()
+            ))
+        })
     }
 
-    /// Every stored preset, by name.
+    /// Every stored preset that reads, by name; a damaged one is logged with its path
+    /// and reason (GetPreset says DATA_LOSS for it, DeletePreset removes it).
     pub fn list_presets(&self) -> Vec<PresetRecord> {
         let dir = &self.tunings.presets_dir;
-        store::stems(dir, ".tmp")
+        store::stems(dir, &[])
             .iter()
-            .filter_map(|n| store::read_json(&store::preset_file(dir, n)))
+            .filter_map(|n| stored::read_logged(&store::preset_file(dir, n), "a preset's file"))
             .collect()
     }
 
@@ -412,30 +484,78 @@ impl Daemon {
     }
 }
 
-/// A tuning's thread: tunes, stores the preset, writes the end.
-fn run(
+/// What a tuning's thread needs.
+struct Job {
     started: Started,
     workers: usize,
-    cancel: &AtomicBool,
-    view: &Mutex<TuningView>,
-    dir: &std::path::Path,
-    presets_dir: &std::path::Path,
+    cancel: Arc<AtomicBool>,
+    view: Arc<Mutex<TuningView>>,
+    dir: PathBuf,
+    presets_dir: PathBuf,
+    floor: RecordingConfig,
+}
+
+/// A tuning's thread: tunes with `tuner` (`ckcm_sweep::tune::tune_capped` in the
+/// daemon, a stand-in in tests; a panic in it is caught: the tuning ends FAILED with
+/// its message), stores its progress as it goes, then the preset and the end.
+fn run(
+    job: Job,
+    tuner: impl FnOnce(
+        &TuneSpec,
+        usize,
+        &Arc<AtomicBool>,
+        &mut dyn FnMut(&Step),
+    ) -> Result<TuneResult, TuneError>,
 ) {
-    let outcome = ckcm_sweep::tune::tune(&started.spec, workers, cancel, |step| {
-        let mut v = lock(view);
+    let Job {
+        started,
+        workers,
+        cancel,
+        view,
+        dir,
+        presets_dir,
+        floor,
+    } = job;
+    let progress_path = store::progress_file(&dir, &started.id);
+    let mut last_write: Option<Instant> = None;
+    let mut on_step = |step: &Step| {
+        let mut v = lock(&view);
         v.runs = step.runs;
         v.history.push_back(step.clone());
         if v.history.len() > HISTORY_KEPT {
             v.history.pop_front();
         }
-    });
+        if last_write.is_none_or(|t| t.elapsed() >= PROGRESS_EVERY) {
+            let progress = Progress {
+                runs: v.runs,
+                history: v.history.iter().cloned().collect(),
+            };
+            drop(v);
+            last_write = Some(Instant::now());
+            if let Err(e) = stored::write_json(&progress_path, &progress, &floor, "a tuning's progress") {
+                tracing::warn!(tuning = %started.id, error = %e, "cannot store the tuning's progress");
+            }
+        }
+    };
+    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        tuner(&started.spec, workers, &cancel, &mut on_step)
+    }));
     let (phase, error, result) = match outcome {
-        Ok(r) if r.stopped == ckcm_sweep::tune::Stopped::Cancelled => (
+        Err(payload) => {
+            let message = ckcm_sweep::pool::panic_message(payload.as_ref());
+            tracing::error!(tuning = %started.id, panic = %message, "a tuning's thread panicked; the tuning ends FAILED");
+            (
+                TuningPhase::Failed,
+                Some(format!("the tuning failed on a panic: {message}")),
+                None,
+            )
+        }
+        Ok(Ok(r)) if r.stopped == ckcm_sweep::tune::Stopped::Cancelled => (
             TuningPhase::Cancelled,
             Some("cancelled; no preset stored".to_owned()),
             Some(r),
         ),
-        Ok(r) => {
+        Ok(Ok(r)) => {
             let preset = PresetRecord {
                 name: started.preset_name.clone(),
                 controller: r.controller.clone(),
@@ -453,25 +573,21 @@ fn run(
                 history: r.history.clone(),
                 created_unix_s: unix_now(),
             };
-            match store::write_json(
-                &store::preset_file(presets_dir, &started.preset_name),
-                &preset,
-            ) {
+            let path = store::preset_file(&presets_dir, &started.preset_name);
+            let what = format!("preset `{}`", started.preset_name);
+            match stored::write_json(&path, &preset, &floor, &what) {
                 Ok(()) => (TuningPhase::Completed, None, Some(r)),
                 Err(e) => (
                     TuningPhase::Failed,
-                    Some(format!(
-                        "cannot store preset `{}`: {e}",
-                        started.preset_name
-                    )),
+                    Some(format!("cannot store {what}: {e}")),
                     Some(r),
                 ),
             }
         }
-        Err(e) if cancel.load(Ordering::Relaxed) => {
+        Ok(Err(e)) if cancel.load(Ordering::Relaxed) => {
             (TuningPhase::Cancelled, Some(e.to_string()), None)
         }
-        Err(e) => (TuningPhase::Failed, Some(e.to_string()), None),
+        Ok(Err(e)) => (TuningPhase::Failed, Some(e.to_string()), None),
     };
     let end = Ended {
         phase,
@@ -479,9 +595,15 @@ fn run(
         error,
         result,
     };
-    if let Err(e) = store::write_json(&store::end_file(dir, &started.id), &end) {
+    // The end is written whatever the floor says: it is small, and without it a
+    // restart would show the tuning INTERRUPTED.
+    let no_floor = RecordingConfig {
+        min_free_bytes: 0,
+        ..floor
+    };
+    if let Err(e) = stored::write_json(&store::end_file(&dir, &started.id), &end, &no_floor, "a tuning's end") {
         tracing::error!(tuning = %started.id, error = %e, "cannot write the tuning's end file");
     }
     tracing::info!(tuning = %started.id, phase = ?end.phase, "tuning ended");
-    lock(view).end(&end);
+    lock(&view).end(&end);
 }

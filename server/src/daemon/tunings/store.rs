@@ -1,8 +1,12 @@
 //! Where tunings and presets live on disk: `DATA_DIR/tunings/ID.json` (the request as
-//! resolved, written at start), `ID.end.json` (how it ended, with the result), and
+//! resolved, written at start), `ID.progress.json` (its runs, best and last steps so
+//! far, rewritten as it goes), `ID.end.json` (how it ended, with the result), and
 //! `DATA_DIR/presets/NAME.json` (a completed tuning's controller, scores and history).
-//! Each file is written whole under a temporary name and renamed; at start the daemon
-//! reads them back, and a tuning without an end file is INTERRUPTED.
+//! Each file is written whole under a temporary name and renamed (`super::super::stored`);
+//! every computed float (scores, steps, values, times) is kept exactly, ±∞ and NaN
+//! included. At start the daemon reads them back: a tuning without an end file is
+//! INTERRUPTED with the progress it had; a file that does not read is logged with its
+//! path and reason.
 
 use std::path::{Path, PathBuf};
 
@@ -20,6 +24,7 @@ pub(super) struct Started {
     pub preset_name: String,
     pub controller_id: String,
     pub rig_id: String,
+    #[serde(with = "ckcm_engine::json_float::bound")]
     pub created_unix_s: f64,
     pub workers: u32,
     pub spec: TuneSpec,
@@ -29,6 +34,7 @@ pub(super) struct Started {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(super) struct Ended {
     pub phase: TuningPhase,
+    #[serde(with = "ckcm_engine::json_float::bound")]
     pub ended_unix_s: f64,
     pub error: Option<String>,
     pub result: Option<TuneResult>,
@@ -48,6 +54,7 @@ pub struct PresetRecord {
     /// The tuned targets, and their values.
     pub targets: Vec<String>,
     /// The values.
+    #[serde(with = "ckcm_engine::json_float::bounds")]
     pub values: Vec<f64>,
     /// The base's score.
     pub start: Score,
@@ -56,7 +63,17 @@ pub struct PresetRecord {
     /// The objective's history.
     pub history: Vec<Step>,
     /// When it was stored.
+    #[serde(with = "ckcm_engine::json_float::bound")]
     pub created_unix_s: f64,
+}
+
+/// How far a tuning has got, rewritten as it goes: what an INTERRUPTED one shows.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub(super) struct Progress {
+    /// Runs spent.
+    pub runs: u64,
+    /// The last steps (at most [`super::HISTORY_KEPT`]).
+    pub history: Vec<Step>,
 }
 
 pub(super) fn tuning_file(dir: &Path, id: &str) -> PathBuf {
@@ -71,23 +88,13 @@ pub(super) fn preset_file(dir: &Path, name: &str) -> PathBuf {
     dir.join(format!("{name}.json"))
 }
 
-pub(super) fn write_json(path: &Path, value: &impl Serialize) -> std::io::Result<()> {
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir)?;
-    }
-    let tmp = path.with_extension("tmp");
-    let text = serde_json::to_string_pretty(value).map_err(std::io::Error::other)?;
-    std::fs::write(&tmp, text)?;
-    std::fs::File::open(&tmp)?.sync_all()?;
-    std::fs::rename(&tmp, path)
+pub(super) fn progress_file(dir: &Path, id: &str) -> PathBuf {
+    dir.join(format!("{id}.progress.json"))
 }
 
-pub(super) fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Option<T> {
-    serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
-}
-
-/// Every JSON file of `dir` whose name ends in `.json` but not `suffix_not`, by stem.
-pub(super) fn stems(dir: &Path, skip: &str) -> Vec<String> {
+/// Every JSON file of `dir` whose name ends in `.json` but not in any of `skip`, by
+/// stem.
+pub(super) fn stems(dir: &Path, skip: &[&str]) -> Vec<String> {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return Vec::new();
     };
@@ -95,7 +102,8 @@ pub(super) fn stems(dir: &Path, skip: &str) -> Vec<String> {
         .filter_map(|e| e.ok())
         .filter_map(|e| {
             let name = e.file_name().to_str()?.to_owned();
-            (!name.ends_with(skip)).then(|| name.strip_suffix(".json").map(str::to_owned))?
+            (!skip.iter().any(|s| name.ends_with(s)))
+                .then(|| name.strip_suffix(".json").map(str::to_owned))?
         })
         .collect();
     stems.sort();
