@@ -202,8 +202,8 @@ fn main() -> Result<()> {
             seed: args.seed,
         };
         let started = Instant::now();
-        let result =
-            tune(&spec, workers, &Arc::new(AtomicBool::new(false)), |_| {}).with_context(|| name.clone())?;
+        let result = tune(&spec, workers, &Arc::new(AtomicBool::new(false)), |_| {})
+            .with_context(|| name.clone())?;
         eprintln!(
             "{name}: {} runs ({} refused) in {:.1} s: AATE {:.4} µm (Table 2: {:.4} µm)",
             result.runs,

@@ -166,7 +166,10 @@ impl SweepPlan {
                     if let Value::Number(x) = v
                         && !x.is_finite()
                     {
-                        err(format!("points[{p}][{a}]"), format!("must be finite, got {x}"));
+                        err(
+                            format!("points[{p}][{a}]"),
+                            format!("must be finite, got {x}"),
+                        );
                     }
                 }
                 if point.len() != self.axes.len() {

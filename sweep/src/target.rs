@@ -66,11 +66,9 @@ pub fn resolve(target: &str) -> Result<Vec<(String, Option<usize>)>, String> {
                 let digits = rest
                     .strip_suffix(']')
                     .ok_or_else(|| format!("`{shown}`: an index is written `name[i]`"))?;
-                let i = digits
-                    .parse::<usize>()
-                    .map_err(|_| {
-                        format!("`{shown}`: the index `{}` is not a number", echo(digits))
-                    })?;
+                let i = digits.parse::<usize>().map_err(|_| {
+                    format!("`{shown}`: the index `{}` is not a number", echo(digits))
+                })?;
                 (name, Some(i))
             }
         };
@@ -255,9 +253,10 @@ fn put(field: &mut Json, value: &Value, walked: &str) -> Result<(), String> {
             Ok(())
         }
         Json::Object(_) => Err(at("is a group of fields; name one of them".into())),
-        Json::Number(_) if matches!(value, Value::Text(_)) => {
-            Err(at(format!("takes a number, got `{}`", echo(&value.to_string()))))
-        }
+        Json::Number(_) if matches!(value, Value::Text(_)) => Err(at(format!(
+            "takes a number, got `{}`",
+            echo(&value.to_string())
+        ))),
         Json::String(_) if matches!(value, Value::Number(_)) => {
             Err(at(format!("takes a word, got {value}")))
         }
@@ -276,7 +275,10 @@ fn put(field: &mut Json, value: &Value, walked: &str) -> Result<(), String> {
 fn integral(value: &Value) -> Result<i64, String> {
     match value {
         Value::Number(x) if x.fract() == 0.0 && x.abs() < 9.0e15 => Ok(*x as i64),
-        other => Err(format!("takes an integer, got {}", echo(&other.to_string()))),
+        other => Err(format!(
+            "takes an integer, got {}",
+            echo(&other.to_string())
+        )),
     }
 }
 

@@ -71,8 +71,14 @@ fn a_sweep_past_the_caps_of_a_run_is_refused_before_it_runs() {
         setup.clone().unwrap_err(),
         "plant.substeps: must be ≤ 10000 (the cap of a run), got 1000000000"
     );
-    let row = run_point(1, point.values, setup, &Arc::new(AtomicBool::new(false)), |_| {})
-        .unwrap();
+    let row = run_point(
+        1,
+        point.values,
+        setup,
+        &Arc::new(AtomicBool::new(false)),
+        |_| {},
+    )
+    .unwrap();
     assert_eq!((row.outcome.word(), row.ticks), ("invalid", 0));
 
     // A period axis against the length: 0.1 s at 1e-9 s is 1e8 ticks.
@@ -119,7 +125,12 @@ fn a_sweep_past_the_caps_of_a_run_is_refused_before_it_runs() {
     });
     let e = zip.cap_errors();
     assert_eq!(e[0].0, "axes[0], axes[1] (point 2)");
-    assert!(e[0].1.starts_with("duration_s: must be finite, > 0 and ≤ 1 s"), "{}", e[0].1);
+    assert!(
+        e[0].1
+            .starts_with("duration_s: must be finite, > 0 and ≤ 1 s"),
+        "{}",
+        e[0].1
+    );
     // Within the caps, nothing is said.
     let fine = SweepPlan::product(
         PointSetup::paper(LawKind::Linear, 0.1),
@@ -162,7 +173,9 @@ fn every_size_a_tuning_sets_has_its_cap() {
     // A 10-run budget cannot pay the base's own 100,000 scenarios.
     let mut s = spec(10);
     s.scenario_targets = vec!["seed".into()];
-    s.scenarios = (0..100_000).map(|i| vec![Value::Number(i as f64)]).collect();
+    s.scenarios = (0..100_000)
+        .map(|i| vec![Value::Number(i as f64)])
+        .collect();
     let r = rules(&s);
     assert!(
         r.contains(&(
@@ -175,7 +188,12 @@ fn every_size_a_tuning_sets_has_its_cap() {
     let r = rules(&s);
     assert_eq!(r.len(), 1, "{r:?}");
     assert_eq!(r[0].0, "budget");
-    assert!(r[0].1.starts_with("must be at least the scenarios' count (50)"), "{}", r[0].1);
+    assert!(
+        r[0].1
+            .starts_with("must be at least the scenarios' count (50)"),
+        "{}",
+        r[0].1
+    );
     // Candidates × scenarios a generation.
     s.budget = 1000;
     s.scenarios = (0..1000).map(|i| vec![Value::Number(i as f64)]).collect();
@@ -192,7 +210,11 @@ fn every_size_a_tuning_sets_has_its_cap() {
     // Too many tuned values.
     let mut s = spec(100);
     s.params = vec![s.params[0].clone(); 65];
-    assert!(rules(&s).iter().any(|(f, r)| f == "params" && r.contains("at most 64")));
+    assert!(
+        rules(&s)
+            .iter()
+            .any(|(f, r)| f == "params" && r.contains("at most 64"))
+    );
 }
 
 #[test]
@@ -222,7 +244,10 @@ fn a_tuned_range_past_the_caps_of_a_run_is_refused() {
     };
     assert_eq!(
         rules(&s),
-        [("params[0].high".to_owned(), "no integer in [1.2, 1.8]".to_owned())]
+        [(
+            "params[0].high".to_owned(),
+            "no integer in [1.2, 1.8]".to_owned()
+        )]
     );
 }
 
@@ -293,11 +318,17 @@ fn a_non_finite_listed_point_and_a_long_target_are_refused_briefly() {
             values: None,
         }],
     );
-    plan.points = Some(vec![vec![Value::Number(1.0)], vec![Value::Number(f64::NAN)]]);
+    plan.points = Some(vec![
+        vec![Value::Number(1.0)],
+        vec![Value::Number(f64::NAN)],
+    ]);
     let e = plan.check().unwrap_err();
     assert_eq!(
         e.0,
-        [("points[1][0]".to_owned(), "must be finite, got NaN".to_owned())]
+        [(
+            "points[1][0]".to_owned(),
+            "must be finite, got NaN".to_owned()
+        )]
     );
     let long = "x".repeat(4 << 20);
     let plan = SweepPlan::product(

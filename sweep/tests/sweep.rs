@@ -166,9 +166,16 @@ fn an_invalid_point_is_never_evaluated_and_says_why() {
     .unwrap();
     let dir = scratch("invalid");
     let path = dir.join("results.jsonl");
-    results::run_to_file(&plan, 0..3, 1, &Arc::new(AtomicBool::new(false)), &path, |_| {})
-        .unwrap()
-        .unwrap();
+    results::run_to_file(
+        &plan,
+        0..3,
+        1,
+        &Arc::new(AtomicBool::new(false)),
+        &path,
+        |_| {},
+    )
+    .unwrap()
+    .unwrap();
     let rows = read_rows(&path);
     assert_eq!(
         rows.iter().map(|r| r.outcome.word()).collect::<Vec<_>>(),

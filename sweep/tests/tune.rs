@@ -61,9 +61,16 @@ fn tuning_k_p_reaches_the_optimum_an_exhaustive_search_finds() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("grid.jsonl");
-    results::run_to_file(&grid, 0..241, 2, &Arc::new(AtomicBool::new(false)), &path, |_| {})
-        .unwrap()
-        .unwrap();
+    results::run_to_file(
+        &grid,
+        0..241,
+        2,
+        &Arc::new(AtomicBool::new(false)),
+        &path,
+        |_| {},
+    )
+    .unwrap()
+    .unwrap();
     let (_, mut reader) = ResultsReader::open(&path).unwrap();
     let mut best = (0.0, f64::INFINITY);
     let mut halted = 0;
@@ -162,7 +169,10 @@ fn candidates_that_break_the_laws_rules_are_never_run() {
         seed: 1,
     };
     let mut steps = Vec::new();
-    let result = tune(&spec, 2, &Arc::new(AtomicBool::new(false)), |s| steps.push(s.clone())).unwrap();
+    let result = tune(&spec, 2, &Arc::new(AtomicBool::new(false)), |s| {
+        steps.push(s.clone())
+    })
+    .unwrap();
     assert!(result.refused > 0, "the search proposed refused exponents");
     assert_eq!(
         result.runs % 2,

@@ -9,7 +9,9 @@ use pb::sweep_service_client::SweepServiceClient;
 use tonic::transport::Channel;
 
 mod api;
+mod bounds;
 mod life;
+mod stored;
 mod tuning;
 
 fn number(x: f64) -> pb::SweepValue {

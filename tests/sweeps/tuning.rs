@@ -38,7 +38,7 @@ fn request(controller_id: &str, preset: &str, budget: u64) -> pb::StartTuningReq
 }
 
 /// GetTuning until it has ended (a bounded wait on its state, not on time alone).
-async fn wait_tuning(ch: &Channel, id: &str) -> pb::Tuning {
+pub(crate) async fn wait_tuning(ch: &Channel, id: &str) -> pb::Tuning {
     let deadline = Instant::now() + Duration::from_secs(120);
     loop {
         let t = TuningServiceClient::new(ch.clone())

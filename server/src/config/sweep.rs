@@ -86,7 +86,10 @@ mod tests {
         assert_eq!(workers_leaving_a_core(2), 1);
         assert_eq!(workers_leaving_a_core(16), 15);
         let cores = ckcm_sweep::pool::default_workers();
-        assert_eq!(SweepConfig::default().workers(), cores.saturating_sub(1).max(1));
+        assert_eq!(
+            SweepConfig::default().workers(),
+            cores.saturating_sub(1).max(1)
+        );
         let set = SweepConfig {
             workers: 7,
             ..SweepConfig::default()

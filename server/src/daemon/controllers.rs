@@ -57,7 +57,9 @@ pub(super) fn load(config: &DaemonConfig, reg: &Registry) -> (Vec<(String, Contr
         .filter_map(|r| number_of(&r.controller_id))
         .max()
         .unwrap_or(0);
-    if let Some(l) = stored::read_logged::<LastId>(&dir.join("last-id.json"), "the controllers' last id") {
+    if let Some(l) =
+        stored::read_logged::<LastId>(&dir.join("last-id.json"), "the controllers' last id")
+    {
         last = last.max(l.last);
     }
     let mut found = Vec::new();
@@ -126,7 +128,12 @@ impl Daemon {
             let last = dir.join("last-id.json");
             let known = stored::read_json::<LastId>(&last).map_or(0, |l| l.last);
             if n > known {
-                stored::write_json(&last, &LastId { last: n }, floor, "the controllers' last id")?;
+                stored::write_json(
+                    &last,
+                    &LastId { last: n },
+                    floor,
+                    "the controllers' last id",
+                )?;
             }
         }
         let c = Stored {

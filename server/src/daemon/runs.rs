@@ -13,8 +13,8 @@ use ckcm_plant_sim::{SimConfig, TrajectorySpec};
 use tokio::sync::watch;
 
 use super::catalog::{Ending, recording_file};
-use super::registry::{Registry, RunEntry, RunRef};
 use super::free_space::check_free_space;
+use super::registry::{Registry, RunEntry, RunRef};
 use super::run_setup::{check_duration, merged_plant};
 use super::{Daemon, DaemonError, RunNotice, RunPage, RunPhase, RunQuery, RunView, StartRun};
 use crate::config::{DaemonConfig, HEARTBEAT_WINDOW_RANGE_S};

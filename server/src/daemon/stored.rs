@@ -76,7 +76,10 @@ mod tests {
         let reason = read_json::<Vec<f64>>(&path).unwrap_err();
         assert!(reason.contains("line 1"), "{reason}");
         assert_eq!(read_logged::<Vec<f64>>(&path, "a list"), None);
-        assert_eq!(read_logged::<Vec<f64>>(&dir.join("none.json"), "a list"), None);
+        assert_eq!(
+            read_logged::<Vec<f64>>(&dir.join("none.json"), "a list"),
+            None
+        );
         let huge_floor = RecordingConfig {
             min_free_bytes: u64::MAX,
             ..RecordingConfig::default()

@@ -72,8 +72,7 @@ impl CheckedPlan {
                     .zip(&self.values)
                     .map(|(k, v)| pick(k, v))
                     .collect();
-                worst(&mut std::iter::once((0, point.iter().collect())))
-                    .map(|(_, e)| (u64::MAX, e))
+                worst(&mut std::iter::once((0, point.iter().collect()))).map(|(_, e)| (u64::MAX, e))
             }
         };
         match found {
@@ -96,7 +95,10 @@ impl CheckedPlan {
     }
 
     /// What the caps say of (substeps, period, length).
-    fn caps_of(&self, (substeps, period_s, duration_s): (f64, f64, f64)) -> Option<(String, String)> {
+    fn caps_of(
+        &self,
+        (substeps, period_s, duration_s): (f64, f64, f64),
+    ) -> Option<(String, String)> {
         let mut probe = self.plan.base.clone();
         // Past u32, a substeps value is past every cap (and `apply` would refuse it).
         probe.plant.substeps = if substeps > f64::from(u32::MAX) {
@@ -108,7 +110,6 @@ impl CheckedPlan {
         probe.duration_s = duration_s;
         self.caps.check(&probe)
     }
-
 }
 
 /// A value the caps bound, by the path an axis sets.
@@ -130,4 +131,3 @@ impl Capped {
         }
     }
 }
-

@@ -209,4 +209,3 @@ pub(super) fn prepare(spec: &TuneSpec, caps: PointCaps) -> Result<Prepared, Tune
         base_json,
     })
 }
-

@@ -44,7 +44,10 @@ pub(super) fn target(field: &str, target: String) -> Result<String, FieldError> 
 
 fn axis(a: pb::SweepAxis) -> Result<Axis, FieldError> {
     use pb::sweep_axis::Values;
-    let pb::SweepAxis { target: t, values: v } = a;
+    let pb::SweepAxis {
+        target: t,
+        values: v,
+    } = a;
     let target = target("target", t)?;
     let values = match v {
         None => None,

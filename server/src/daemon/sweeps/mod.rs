@@ -227,10 +227,18 @@ pub(super) fn lower_priority(job: &str) {
             tracing::debug!(job, "sweep workers run SCHED_IDLE")
         }
         ckcm_sweep::priority::Lowered::Nice19(why) => {
-            tracing::info!(job, why, "sweep workers run at nice 19 (SCHED_IDLE refused)")
+            tracing::info!(
+                job,
+                why,
+                "sweep workers run at nice 19 (SCHED_IDLE refused)"
+            )
         }
         ckcm_sweep::priority::Lowered::Unchanged(why) => {
-            tracing::warn!(job, why, "sweep workers run at normal priority: SCHED_IDLE and nice 19 were refused")
+            tracing::warn!(
+                job,
+                why,
+                "sweep workers run at normal priority: SCHED_IDLE and nice 19 were refused"
+            )
         }
     }
 }
@@ -388,7 +396,12 @@ impl Daemon {
             record_points,
         };
         let floor = &self.config.recording;
-        stored::write_json(&files.plan, plan.plan(), floor, &format!("sweep `{id}`'s plan"))?;
+        stored::write_json(
+            &files.plan,
+            plan.plan(),
+            floor,
+            &format!("sweep `{id}`'s plan"),
+        )?;
         stored::write_json(&files.meta, &meta, floor, &format!("sweep `{id}`'s meta"))?;
         let view = SweepView::new(&meta, &plan);
         let sender = Arc::new(watch::channel(view.clone()).0);

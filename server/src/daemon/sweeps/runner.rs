@@ -82,7 +82,11 @@ pub(super) fn run_with(job: Job, work: Execute) {
     } = job;
     let record = record.as_ref().map(|r| r as &dyn RecordPoints);
     let recorded = record.is_some();
-    let dir = files.results.parent().map(Path::to_path_buf).unwrap_or_default();
+    let dir = files
+        .results
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default();
     let floor_failure: Mutex<Option<String>> = Mutex::new(None);
     let mut rows = 0u64;
     let mut each = |row: &Row| {

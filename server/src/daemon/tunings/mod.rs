@@ -215,7 +215,9 @@ impl Tunings {
                 None => {
                     view.phase = TuningPhase::Interrupted;
                     let progress = store::progress_file(&dir, &id);
-                    if let Some(p) = stored::read_logged::<Progress>(&progress, "a tuning's progress file") {
+                    if let Some(p) =
+                        stored::read_logged::<Progress>(&progress, "a tuning's progress file")
+                    {
                         view.progress(&p);
                     }
                 }
@@ -532,7 +534,9 @@ fn run(
             };
             drop(v);
             last_write = Some(Instant::now());
-            if let Err(e) = stored::write_json(&progress_path, &progress, &floor, "a tuning's progress") {
+            if let Err(e) =
+                stored::write_json(&progress_path, &progress, &floor, "a tuning's progress")
+            {
                 tracing::warn!(tuning = %started.id, error = %e, "cannot store the tuning's progress");
             }
         }
@@ -601,7 +605,12 @@ fn run(
         min_free_bytes: 0,
         ..floor
     };
-    if let Err(e) = stored::write_json(&store::end_file(&dir, &started.id), &end, &no_floor, "a tuning's end") {
+    if let Err(e) = stored::write_json(
+        &store::end_file(&dir, &started.id),
+        &end,
+        &no_floor,
+        "a tuning's end",
+    ) {
         tracing::error!(tuning = %started.id, error = %e, "cannot write the tuning's end file");
     }
     tracing::info!(tuning = %started.id, phase = ?end.phase, "tuning ended");
