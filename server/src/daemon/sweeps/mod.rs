@@ -11,6 +11,8 @@ mod follow;
 mod points;
 mod runner;
 mod store;
+#[cfg(test)]
+mod tests;
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;

@@ -8,36 +8,34 @@
 //! good). Its progress is stored as it goes, so a killed daemon's tuning shows how far
 //! it had got.
 
+mod job;
 mod store;
+#[cfg(test)]
+mod tests;
 
 use std::collections::{BTreeMap, VecDeque};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
-use std::time::{Duration, Instant};
 
 use ckcm_plant_sim::TrajectorySpec;
 use ckcm_sweep::Value;
 use ckcm_sweep::tune::objective::{Objective, Score};
 use ckcm_sweep::tune::space::Param;
-use ckcm_sweep::tune::{Step, TuneError, TuneResult, TuneSpec};
+use ckcm_sweep::tune::{Step, TuneSpec};
 use serde::{Deserialize, Serialize};
 
+use job::{Job, run};
 pub use store::PresetRecord;
 use store::{Ended, Progress, Started};
 
 use super::run_setup::point_caps;
 use super::sweeps::{id_number, lower_priority};
 use super::{Daemon, DaemonError, SimulationOverrides, stored};
-use crate::config::RecordingConfig;
 use crate::wall_clock::unix_now;
 
 /// Steps of a tuning's history a view holds (the preset keeps them all).
 pub const HISTORY_KEPT: usize = 1000;
-
-/// Least time between two writes of a tuning's progress file (the first step's and the
-/// end's are always written).
-const PROGRESS_EVERY: Duration = Duration::from_millis(250);
 
 /// A tuning as a client asks for it.
 #[derive(Clone, Debug, PartialEq)]
@@ -484,135 +482,4 @@ impl Daemon {
             ))),
         }
     }
-}
-
-/// What a tuning's thread needs.
-struct Job {
-    started: Started,
-    workers: usize,
-    cancel: Arc<AtomicBool>,
-    view: Arc<Mutex<TuningView>>,
-    dir: PathBuf,
-    presets_dir: PathBuf,
-    floor: RecordingConfig,
-}
-
-/// A tuning's thread: tunes with `tuner` (`ckcm_sweep::tune::tune_capped` in the
-/// daemon, a stand-in in tests; a panic in it is caught: the tuning ends FAILED with
-/// its message), stores its progress as it goes, then the preset and the end.
-fn run(
-    job: Job,
-    tuner: impl FnOnce(
-        &TuneSpec,
-        usize,
-        &Arc<AtomicBool>,
-        &mut dyn FnMut(&Step),
-    ) -> Result<TuneResult, TuneError>,
-) {
-    let Job {
-        started,
-        workers,
-        cancel,
-        view,
-        dir,
-        presets_dir,
-        floor,
-    } = job;
-    let progress_path = store::progress_file(&dir, &started.id);
-    let mut last_write: Option<Instant> = None;
-    let mut on_step = |step: &Step| {
-        let mut v = lock(&view);
-        v.runs = step.runs;
-        v.history.push_back(step.clone());
-        if v.history.len() > HISTORY_KEPT {
-            v.history.pop_front();
-        }
-        if last_write.is_none_or(|t| t.elapsed() >= PROGRESS_EVERY) {
-            let progress = Progress {
-                runs: v.runs,
-                history: v.history.iter().cloned().collect(),
-            };
-            drop(v);
-            last_write = Some(Instant::now());
-            if let Err(e) =
-                stored::write_json(&progress_path, &progress, &floor, "a tuning's progress")
-            {
-                tracing::warn!(tuning = %started.id, error = %e, "cannot store the tuning's progress");
-            }
-        }
-    };
-    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        tuner(&started.spec, workers, &cancel, &mut on_step)
-    }));
-    let (phase, error, result) = match outcome {
-        Err(payload) => {
-            let message = ckcm_sweep::pool::panic_message(payload.as_ref());
-            tracing::error!(tuning = %started.id, panic = %message, "a tuning's thread panicked; the tuning ends FAILED");
-            (
-                TuningPhase::Failed,
-                Some(format!("the tuning failed on a panic: {message}")),
-                None,
-            )
-        }
-        Ok(Ok(r)) if r.stopped == ckcm_sweep::tune::Stopped::Cancelled => (
-            TuningPhase::Cancelled,
-            Some("cancelled; no preset stored".to_owned()),
-            Some(r),
-        ),
-        Ok(Ok(r)) => {
-            let preset = PresetRecord {
-                name: started.preset_name.clone(),
-                controller: r.controller.clone(),
-                tuning_id: started.id.clone(),
-                rig_id: started.rig_id.clone(),
-                targets: started
-                    .spec
-                    .params
-                    .iter()
-                    .map(|p| p.target.clone())
-                    .collect(),
-                values: r.values.clone(),
-                start: r.start,
-                best: r.best,
-                history: r.history.clone(),
-                created_unix_s: unix_now(),
-            };
-            let path = store::preset_file(&presets_dir, &started.preset_name);
-            let what = format!("preset `{}`", started.preset_name);
-            match stored::write_json(&path, &preset, &floor, &what) {
-                Ok(()) => (TuningPhase::Completed, None, Some(r)),
-                Err(e) => (
-                    TuningPhase::Failed,
-                    Some(format!("cannot store {what}: {e}")),
-                    Some(r),
-                ),
-            }
-        }
-        Ok(Err(e)) if cancel.load(Ordering::Relaxed) => {
-            (TuningPhase::Cancelled, Some(e.to_string()), None)
-        }
-        Ok(Err(e)) => (TuningPhase::Failed, Some(e.to_string()), None),
-    };
-    let end = Ended {
-        phase,
-        ended_unix_s: unix_now(),
-        error,
-        result,
-    };
-    // The end is written whatever the floor says: it is small, and without it a
-    // restart would show the tuning INTERRUPTED.
-    let no_floor = RecordingConfig {
-        min_free_bytes: 0,
-        ..floor
-    };
-    if let Err(e) = stored::write_json(
-        &store::end_file(&dir, &started.id),
-        &end,
-        &no_floor,
-        "a tuning's end",
-    ) {
-        tracing::error!(tuning = %started.id, error = %e, "cannot write the tuning's end file");
-    }
-    tracing::info!(tuning = %started.id, phase = ?end.phase, "tuning ended");
-    lock(&view).end(&end);
 }
