@@ -3,7 +3,7 @@
 //! without an integer is refused and the next sweep runs, a sweep's axes are held to the
 //! caps of a run (substeps, ticks), a point of the heaviest substeps a run may have is
 //! cancelled and shut down promptly, a huge target is refused in a short message, and
-//! the free-space floor refuses a sweep, a tuning and a controller.
+//! the free-space floor refuses a sweep and a tuning (not a controller's small file).
 
 use std::time::Instant;
 
@@ -230,7 +230,7 @@ async fn a_sweep_of_the_heaviest_points_is_cancelled_and_shut_down_promptly() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn the_free_space_floor_refuses_a_controller_a_sweep_and_a_tuning() {
+async fn the_free_space_floor_refuses_a_sweep_and_a_tuning() {
     let shared = ScratchDir::new("bounds-floor-shared");
     let on_shared = |name, floor: u64| {
         let setup = Setup::new(name).toml(&format!("[recording]\nmin_free_bytes = {floor}\n"));
@@ -245,20 +245,15 @@ async fn the_free_space_floor_refuses_a_controller_a_sweep_and_a_tuning() {
     // A floor no disk meets.
     let second = on_shared("bounds-floor-2", i64::MAX as u64).start().await;
     let ch = second.channel().await;
-    let e = ControllerServiceClient::new(ch.clone())
+    // A controller's file (under 2 KiB) is not held to the floor.
+    ControllerServiceClient::new(ch.clone())
         .create_controller(pb::CreateControllerRequest {
             rig_id: "sim0".into(),
             source: Some(pb::create_controller_request::Source::Spec(spec_of)),
             preset_switching: None,
         })
         .await
-        .unwrap_err();
-    assert_eq!(e.code(), Code::ResourceExhausted, "{}", e.message());
-    assert!(
-        e.message().contains("recording.min_free_bytes"),
-        "{}",
-        e.message()
-    );
+        .unwrap();
     let e = start(&ch, spec(&base.id, 0.05, vec![list("gains.kd", &[150.0])]))
         .await
         .unwrap_err();
@@ -283,5 +278,5 @@ async fn the_free_space_floor_refuses_a_controller_a_sweep_and_a_tuning() {
         .await
         .unwrap()
         .into_inner();
-    assert_eq!(listed.controllers.len(), 1, "only the stored one");
+    assert_eq!(listed.controllers.len(), 2);
 }

@@ -113,7 +113,9 @@ pub(super) fn load(config: &DaemonConfig, reg: &Registry) -> (Vec<(String, Contr
 
 impl Daemon {
     /// Stores controller `id` (the highest id first, so that it is never handed out
-    /// again), under the free-space floor.
+    /// again). Not held to the free-space floor: the file is under 2 KiB, and a rig's
+    /// controllers must still be made and changed on a disk being freed (a full disk
+    /// is still RESOURCE_EXHAUSTED).
     fn store_controller(
         &self,
         id: &str,
@@ -123,7 +125,10 @@ impl Daemon {
         static STORING: std::sync::Mutex<()> = std::sync::Mutex::new(());
         let _one_at_a_time = STORING.lock().unwrap_or_else(|p| p.into_inner());
         let dir = dir_of(&self.config);
-        let floor = &self.config.recording;
+        let floor = &crate::config::RecordingConfig {
+            min_free_bytes: 0,
+            ..self.config.recording.clone()
+        };
         if let Some(n) = number_of(id) {
             let last = dir.join("last-id.json");
             let known = stored::read_json::<LastId>(&last).map_or(0, |l| l.last);
