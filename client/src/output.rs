@@ -49,6 +49,22 @@ pub fn clause(lead: &str, value: &str) -> String {
     }
 }
 
+/// Free text a client sent (an e-stop's `by`, a lease's holder, a fault) as a terminal
+/// may show it: every control character (escape codes included) written as `\u{1b}`,
+/// so that no text from the daemon can move the cursor, recolour or retitle the
+/// terminal.
+pub fn printable(text: &str) -> String {
+    text.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_unicode().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
+}
+
 /// The five laws in the paper's order, as the API names them and as the tables do.
 pub const LAWS: [(pb::Law, LawKind); 5] = [
     (pb::Law::Linear, LawKind::Linear),
@@ -186,19 +202,22 @@ pub fn rig_lines(r: &pb::Rig) -> String {
     if let Some(e) = &r.estop {
         rows.push((
             "e-stop",
-            format!("by {}{}", e.by, clause(", halted ", &e.run_id)),
+            format!("by {}{}", printable(&e.by), clause(", halted ", &e.run_id)),
         ));
     }
     if let Some(l) = &r.latched {
         let reason = short_name(l.end_reason, pb::EndReason::as_str_name, "END_REASON_");
-        rows.push(("latched", format!("{reason} in {}: {}", l.run_id, l.fault)));
+        rows.push((
+            "latched",
+            format!("{reason} in {}: {}", l.run_id, printable(&l.fault)),
+        ));
     }
     if let Some(l) = &r.lease {
         rows.push((
             "lease",
             format!(
                 "held by {} ({} timeout){}",
-                l.holder,
+                printable(&l.holder),
                 q(l.timeout_s, "s"),
                 if l.stale { ", stale" } else { "" }
             ),
@@ -498,6 +517,16 @@ pub fn run_rows(runs: &[pb::Run]) -> String {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn free_text_reaches_the_terminal_without_its_control_characters() {
+        assert_eq!(super::printable("op-1 (é)"), "op-1 (é)");
+        assert_eq!(
+            super::printable("\u{1b}[2J\u{1b}]0;pwned\u{7}evil\n"),
+            "\\u{1b}[2J\\u{1b}]0;pwned\\u{7}evil\\u{a}"
+        );
+        assert!(!super::printable("\u{9b}31m").chars().any(char::is_control));
+    }
+
     use super::*;
 
     #[test]

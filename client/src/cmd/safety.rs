@@ -53,10 +53,14 @@ fn show_rig(r: &pb::Rig, json: bool) {
     let detail = match (&r.estop, &r.latched) {
         (Some(e), _) => format!(
             " — e-stop by {}{}",
-            e.by,
+            output::printable(&e.by),
             output::clause(", halted ", &e.run_id)
         ),
-        (None, Some(l)) => format!(" — latched by {}: {}", l.run_id, l.fault),
+        (None, Some(l)) => format!(
+            " — latched by {}: {}",
+            l.run_id,
+            output::printable(&l.fault)
+        ),
         (None, None) => String::new(),
     };
     println!("{}: {state}{detail}", r.id);
