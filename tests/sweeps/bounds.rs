@@ -3,7 +3,8 @@
 //! without an integer is refused and the next sweep runs, a sweep's axes are held to the
 //! caps of a run (substeps, ticks), a point of the heaviest substeps a run may have is
 //! cancelled and shut down promptly, a huge target is refused in a short message, and
-//! the free-space floor refuses a sweep and a tuning (not a controller's small file).
+//! the free-space floor refuses a sweep and a tuning (not a controller's small file);
+//! SIGTERM stops the real daemon with such a point going.
 
 use std::time::Instant;
 
@@ -279,4 +280,33 @@ async fn the_free_space_floor_refuses_a_sweep_and_a_tuning() {
         .unwrap()
         .into_inner();
     assert_eq!(listed.controllers.len(), 2);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sigterm_stops_the_real_daemon_with_a_heavy_sweep_going() {
+    let mut daemon = Setup::new("bounds-sigterm")
+        .start_binary(env!("CARGO_BIN_EXE_ckcmd"))
+        .await;
+    let ch = daemon.channel().await;
+    let base = grpc::create_preset(&ch, "sim0", pb::Law::Linear).await;
+    let sweep = start(&ch, heavy(&base.id)).await.unwrap();
+    let mut stream = SweepServiceClient::new(ch.clone())
+        .watch_sweep(pb::WatchSweepRequest {
+            sweep_id: sweep.sweep_id.clone(),
+            from_index: 0,
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    // The first row: a heavy point is going now.
+    while stream.next().await.unwrap().unwrap().rows.is_empty() {}
+    let asked = Instant::now();
+    let status = tokio::task::spawn_blocking(move || daemon.terminate())
+        .await
+        .unwrap();
+    println!(
+        "figure: ckcmd exited {:.1} ms after SIGTERM with a point of 10,000 substeps a period going",
+        asked.elapsed().as_secs_f64() * 1e3
+    );
+    assert!(status.success(), "exit 0 on SIGTERM: {status}");
 }
