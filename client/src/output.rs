@@ -187,19 +187,26 @@ pub fn rig_lines(r: &pb::Rig) -> String {
     if let Some(e) = &r.estop {
         rows.push((
             "e-stop",
-            format!("by {}{}", e.by, clause(", halted ", &e.run_id)),
+            format!(
+                "by {}{}",
+                text::shown(&e.by),
+                clause(", halted ", &e.run_id)
+            ),
         ));
     }
     if let Some(l) = &r.latched {
         let reason = short_name(l.end_reason, pb::EndReason::as_str_name, "END_REASON_");
-        rows.push(("latched", format!("{reason} in {}: {}", l.run_id, l.fault)));
+        rows.push((
+            "latched",
+            format!("{reason} in {}: {}", l.run_id, text::shown(&l.fault)),
+        ));
     }
     if let Some(l) = &r.lease {
         rows.push((
             "lease",
             format!(
                 "held by {} ({} timeout){}",
-                l.holder,
+                text::shown(&l.holder),
                 q(l.timeout_s, "s"),
                 if l.stale { ", stale" } else { "" }
             ),

@@ -129,8 +129,8 @@ fn fill_catalog(runs: &Path, template: &Path, n: usize) {
     }
 }
 
-fn silent_rig() -> RigHandle {
-    RigServer::bind("127.0.0.1:0".parse().unwrap(), RigOptions::default())
+fn rig_at(address: std::net::SocketAddr) -> RigHandle {
+    RigServer::bind(address, RigOptions::default())
         .expect("bind the rig")
         .spawn()
 }
@@ -139,7 +139,7 @@ fn silent_rig() -> RigHandle {
 async fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let repeats = if quick { 5 } else { 30 };
-    let rig = silent_rig();
+    let mut rig = rig_at("127.0.0.1:0".parse().unwrap());
     let d: Daemon = Setup::new("bench-estop")
         .toml(&format!("{CONFIG}{}", lab(rig.local_addr())))
         .start()
@@ -172,10 +172,15 @@ async fn main() {
         };
         until_state(&ch, "lab", pb::RigState::Starting).await;
         sample(&ch, &sim0, &mut remote, || async {}).await;
+        let refused = start.await.unwrap();
         assert!(
-            start.await.unwrap().is_err(),
-            "the silent rig's start fails"
+            refused.is_err(),
+            "the silent rig's start fails: {refused:?}"
         );
+        // The rig is power-cycled on its address, as a lab would, and the link finds it.
+        let address = rig.local_addr();
+        rig.stop();
+        rig = rig_at(address);
         grpc::wait_link(&ch, "lab", pb::LinkState::Connected).await;
     }
     remote.print("another rig's start, its rig silent (3 s)", Some(base));
@@ -289,5 +294,5 @@ async fn main() {
         &format!("retention of a 20,000-run catalog ({churned} ends)"),
         Some(base),
     );
-    drop(rig);
+    rig.stop();
 }

@@ -33,6 +33,7 @@ mod run_setup;
 mod runs;
 mod safety;
 mod start;
+mod stored;
 mod sweeps;
 mod tally;
 mod tunings;
@@ -82,7 +83,9 @@ impl Daemon {
     pub fn new(config: DaemonConfig) -> Arc<Self> {
         let catalog = Catalog::scan(config.server.data_dir.join("runs"));
         let safety = rig_safety::SafetyPlane::new(config.rigs.keys());
-        let registry = Registry::with_catalog(&config, catalog, &safety);
+        let mut registry = Registry::with_catalog(&config, catalog, &safety);
+        let (stored_controllers, first_id) = controllers::load(&config, &registry);
+        registry.controllers.extend(stored_controllers);
         let sweeps = sweeps::Sweeps::scan(config.server.data_dir.join("sweeps"));
         let tunings = tunings::Tunings::scan(&config.server.data_dir);
         let janitor_bell = Arc::new(janitor::Bell::default());
@@ -92,7 +95,7 @@ impl Daemon {
             janitor_bell: Arc::clone(&janitor_bell),
             tidied: tokio::sync::watch::Sender::new(0),
             config,
-            next_id: AtomicU64::new(1),
+            next_id: AtomicU64::new(first_id),
             shutting_down: AtomicBool::new(false),
             notices: notices::Notices::new(),
             sweeps,
@@ -110,7 +113,8 @@ impl Daemon {
         self.registry.lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    /// A new id `{prefix}-{n}` (controllers, leases: not persisted), from one counter.
+    /// A new id `{prefix}-{n}` (controllers, stored, and leases), from one counter that
+    /// starts past every controller id ever handed out (see `controllers::load`).
     fn new_id(&self, prefix: &str) -> String {
         format!("{prefix}-{}", self.next_id.fetch_add(1, Ordering::Relaxed))
     }

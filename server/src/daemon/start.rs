@@ -256,7 +256,13 @@ impl Daemon {
             &manifest,
             self.config.recording.flush_interval(),
         )
-        .map_err(|e| DaemonError::Internal(e.to_string()))?;
+        .map_err(|e| match &e {
+            // A full disk is RESOURCE_EXHAUSTED, as for every file the daemon stores.
+            crate::recorder::RecordingError::Io { source, .. } => {
+                DaemonError::storage(&format!("the recording of run `{run_id}`"), source)
+            }
+            _ => DaemonError::Internal(e.to_string()),
+        })?;
         if let Err(e) = self.checkpoint(t) {
             drop(writer);
             if let Err(io) = std::fs::remove_file(&recording_path) {
