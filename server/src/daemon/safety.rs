@@ -22,20 +22,21 @@ use ckcm_engine::HaltRule;
 pub const MAX_NAME_CHARS: usize = 128;
 
 /// A free-text name as the daemon keeps and echoes it: control characters (terminal
-/// escape codes among them) written as escapes (`\u{1b}`), cut to [`MAX_NAME_CHARS`].
-/// An e-stop is never refused for its `by`: it is cleaned instead.
+/// escape codes among them) written as escapes (`\n`, `\r`, `\t`, `\x1b`: the form
+/// ckcmctl prints), cut to [`MAX_NAME_CHARS`]. An e-stop is never refused for its
+/// `by`: it is cleaned instead.
 pub fn clean_name(name: &str) -> String {
-    name.chars()
-        .flat_map(|c| {
-            let escaped: Vec<char> = if c.is_control() {
-                c.escape_unicode().collect()
-            } else {
-                vec![c]
-            };
-            escaped
-        })
-        .take(MAX_NAME_CHARS)
-        .collect()
+    let mut kept = String::with_capacity(name.len().min(4 * MAX_NAME_CHARS));
+    for c in name.chars() {
+        match c {
+            '\n' => kept.push_str("\\n"),
+            '\r' => kept.push_str("\\r"),
+            '\t' => kept.push_str("\\t"),
+            c if c.is_control() => kept.push_str(&format!("\\x{:02x}", u32::from(c))),
+            c => kept.push(c),
+        }
+    }
+    kept.chars().take(MAX_NAME_CHARS).collect()
 }
 
 impl Daemon {
@@ -262,7 +263,7 @@ mod tests {
         assert_eq!(clean_name("alice"), "alice");
         assert_eq!(
             clean_name("\u{1b}[2J\u{1b}]0;pwned\u{7}bob"),
-            "\\u{1b}[2J\\u{1b}]0;pwned\\u{7}bob"
+            "\\x1b[2J\\x1b]0;pwned\\x07bob"
         );
         assert!(!clean_name("a\nb\r\u{9b}c").chars().any(char::is_control));
         let long = "é".repeat(300);
@@ -284,7 +285,7 @@ mod tests {
             .await
             .unwrap();
         let estop = rigs[0].estop.as_ref().expect("latched");
-        assert_eq!(estop.by, "\\u{1b}[31mmallory");
+        assert_eq!(estop.by, "\\x1b[31mmallory");
         assert_eq!(estop.at_unix_s, 1.0);
     }
 }
