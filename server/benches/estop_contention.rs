@@ -75,16 +75,6 @@ async fn preset(ch: &Channel, rig: &str) -> String {
     grpc::create_preset(ch, rig, pb::Law::SynTdeNftsmc).await.id
 }
 
-async fn rig_state(ch: &Channel, rig: &str) -> i32 {
-    grpc::get_rig(ch, rig).await.unwrap().state
-}
-
-async fn until_state(ch: &Channel, rig: &str, state: pb::RigState) {
-    while rig_state(ch, rig).await != state as i32 {
-        tokio::time::sleep(Duration::from_millis(1)).await;
-    }
-}
-
 /// E-stops a going REALTIME run of `sim0` once `contend` has begun (it returns once its
 /// contention is in force and is awaited after the e-stop), and records the figures.
 async fn sample<F: Future<Output = ()>>(
@@ -170,7 +160,7 @@ async fn main() {
                 .await
             })
         };
-        until_state(&ch, "lab", pb::RigState::Starting).await;
+        grpc::wait_rig_state(&ch, "lab", pb::RigState::Starting).await;
         sample(&ch, &sim0, &mut remote, || async {}).await;
         let refused = start.await.unwrap();
         assert!(
@@ -196,7 +186,7 @@ async fn main() {
             )
             .await
         });
-        until_state(&ch, "sim1", pb::RigState::Starting).await;
+        grpc::wait_rig_state(&ch, "sim1", pb::RigState::Starting).await;
         sample(&ch, &sim0, &mut path, || async {}).await;
         let long = start.await.unwrap().unwrap();
         grpc::stop_run(&ch, &long.id, "").await.unwrap();
@@ -205,42 +195,11 @@ async fn main() {
     path.print("a 3.6 M-tick ACCELERATED start on sim1", Some(base));
 
     let mut sweep = Figures::default();
-    let id = {
-        use pb::sweep_service_client::SweepServiceClient;
-        let spec = pb::SweepSpec {
-            controller_id: sim1.clone(),
-            trajectory: Some(pb::Trajectory {
-                kind: Some(pb::trajectory::Kind::Paper(pb::trajectory::Paper {})),
-            }),
-            duration_s: 20.0,
-            axes: vec![pb::SweepAxis {
-                target: "seed".into(),
-                values: Some(pb::sweep_axis::Values::Integers(pb::SweepIntegers {
-                    first: 1,
-                    last: 100_000,
-                    step: 1,
-                })),
-            }],
-            ..Default::default()
-        };
-        SweepServiceClient::new(ch.clone())
-            .start_sweep(pb::StartSweepRequest {
-                spec: Some(spec),
-                workers: 0,
-                record_points: false,
-            })
-            .await
-            .unwrap()
-            .into_inner()
-            .sweep_id
-    };
+    let id = grpc::start_seed_sweep(&ch, &sim1, 100_000, 20.0).await;
     for _ in 0..repeats {
         sample(&ch, &sim0, &mut sweep, || async {}).await;
     }
-    pb::sweep_service_client::SweepServiceClient::new(ch.clone())
-        .cancel_sweep(pb::CancelSweepRequest { sweep_id: id })
-        .await
-        .unwrap();
+    grpc::cancel_sweep(&ch, &id).await;
     sweep.print("a sweep on every worker (sim1)", Some(base));
 
     // Retention: a second daemon on a data dir of 20,000 runs, at its max_runs, while

@@ -268,3 +268,68 @@ pub async fn recording(ch: &Channel, run_id: &str) -> Vec<pb::Sample> {
     }
     samples
 }
+
+/// Polls GetRig every 2 ms until rig `rig_id` is in `state`; panics after 60 s with the
+/// last view.
+pub async fn wait_rig_state(ch: &Channel, rig_id: &str, state: pb::RigState) {
+    let give_up = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    loop {
+        let now = get_rig(ch, rig_id).await.unwrap();
+        if now.state == state as i32 {
+            return;
+        }
+        assert!(
+            std::time::Instant::now() < give_up,
+            "rig {rig_id} never became {state:?}: {now:?}"
+        );
+        tokio::time::sleep(std::time::Duration::from_millis(2)).await;
+    }
+}
+
+/// Starts a sweep of seeds 1..=`points` of `duration_s` paper runs of `controller_id` on
+/// every sweep worker; returns its id.
+pub async fn start_seed_sweep(
+    ch: &Channel,
+    controller_id: &str,
+    points: i64,
+    duration_s: f64,
+) -> String {
+    use pb::sweep_service_client::SweepServiceClient;
+    let spec = pb::SweepSpec {
+        controller_id: controller_id.into(),
+        trajectory: Some(pb::Trajectory {
+            kind: Some(pb::trajectory::Kind::Paper(pb::trajectory::Paper {})),
+        }),
+        duration_s,
+        axes: vec![pb::SweepAxis {
+            target: "seed".into(),
+            values: Some(pb::sweep_axis::Values::Integers(pb::SweepIntegers {
+                first: 1,
+                last: points,
+                step: 1,
+            })),
+        }],
+        ..Default::default()
+    };
+    SweepServiceClient::new(ch.clone())
+        .start_sweep(pb::StartSweepRequest {
+            spec: Some(spec),
+            workers: 0,
+            record_points: false,
+        })
+        .await
+        .expect("the sweep starts")
+        .into_inner()
+        .sweep_id
+}
+
+/// Cancels sweep `sweep_id`.
+pub async fn cancel_sweep(ch: &Channel, sweep_id: &str) {
+    use pb::sweep_service_client::SweepServiceClient;
+    SweepServiceClient::new(ch.clone())
+        .cancel_sweep(pb::CancelSweepRequest {
+            sweep_id: sweep_id.into(),
+        })
+        .await
+        .expect("the sweep is cancelled");
+}

@@ -71,22 +71,6 @@ async fn daemon(name: &str, rig: &RigHandle) -> (Daemon, Channel) {
     (d, ch)
 }
 
-/// Polls GetRig every 2 ms until the rig is in `state` (panics after 60 s).
-async fn until_state(ch: &Channel, rig: &str, state: pb::RigState) {
-    let give_up = Instant::now() + Duration::from_secs(60);
-    loop {
-        let now = grpc::get_rig(ch, rig).await.unwrap();
-        if now.state == state as i32 {
-            return;
-        }
-        assert!(
-            Instant::now() < give_up,
-            "rig {rig} never became {state:?}: {now:?}"
-        );
-        tokio::time::sleep(Duration::from_millis(2)).await;
-    }
-}
-
 /// Heartbeats `run_id` every 20 ms until it has ended; returns the slowest reply, s.
 fn heartbeats(ch: &Channel, run_id: &str) -> tokio::task::JoinHandle<f64> {
     let mut runs = RunServiceClient::new(ch.clone());
@@ -161,7 +145,7 @@ async fn an_estop_and_heartbeats_never_wait_for_another_rigs_start_whose_rig_nev
         let ch = ch.clone();
         tokio::spawn(async move { start(&ch, realtime(&lab, 5.0, 60.0)).await })
     };
-    until_state(&ch, "lab", pb::RigState::Starting).await;
+    grpc::wait_rig_state(&ch, "lab", pb::RigState::Starting).await;
     // The lab's StartRun waits 3 s for a WELCOME that never comes: hold for a second of it
     // so the run's heartbeats would have lapsed (300 ms) behind a lock it held.
     tokio::time::sleep(Duration::from_secs(1)).await;
@@ -209,7 +193,7 @@ async fn an_estop_during_the_rigs_own_slow_start_latches_it_and_nothing_starts()
         let lab = lab.clone();
         tokio::spawn(async move { start(&ch, realtime(&lab, 5.0, 60.0)).await })
     };
-    until_state(&ch, "lab", pb::RigState::Starting).await;
+    grpc::wait_rig_state(&ch, "lab", pb::RigState::Starting).await;
     let (_, reply) = timed_estop(&ch, "lab").await;
     let latched = &reply.rigs[0];
     assert_eq!(latched.state, pb::RigState::Estopped as i32, "{latched:?}");
@@ -247,7 +231,7 @@ async fn an_estop_never_waits_for_a_long_accelerated_runs_path_check() {
             .await
         })
     };
-    until_state(&ch, "sim1", pb::RigState::Starting).await;
+    grpc::wait_rig_state(&ch, "sim1", pb::RigState::Starting).await;
     let (busy, _) = timed_estop(&ch, "sim0").await;
     let still_starting = grpc::get_rig(&ch, "sim1").await.unwrap().state;
     let slowest_beat = assert_estopped_in_time(&ch, &run, beats).await;
@@ -270,10 +254,10 @@ async fn an_estop_during_a_sweep_halts_within_two_ticks() {
     let idle = idle_estop(&ch).await;
     let (run, beats) = going_run(&ch).await;
     let base = controller(&ch, "sim1").await;
-    let sweep = crate::sweep_of(&ch, &base, 24).await;
+    let sweep = grpc::start_seed_sweep(&ch, &base, 24, 20.0).await;
     let (busy, _) = timed_estop(&ch, "sim0").await;
     let slowest_beat = assert_estopped_in_time(&ch, &run, beats).await;
-    crate::cancel_sweep(&ch, &sweep).await;
+    grpc::cancel_sweep(&ch, &sweep).await;
     eprintln!(
         "e-stop reply: idle {:.2} ms, during a sweep {:.2} ms; slowest heartbeat {:.2} ms",
         idle * 1e3,

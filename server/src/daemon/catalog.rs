@@ -266,9 +266,9 @@ impl Catalog {
         keep: impl Fn(&str) -> bool,
     ) -> Vec<Expired> {
         let mut taken = Vec::new();
-        let candidates: Vec<String> = self.runs.keys().filter(|id| !keep(id)).cloned().collect();
-        for id in candidates {
-            let run = &self.runs[&id];
+        // The oldest run not kept, again after each one taken: only the runs it takes and
+        // the few it keeps (latching ones) are visited, never the whole catalog.
+        while let Some((id, run)) = self.runs.iter().find(|(id, _)| !keep(id)) {
             let limit = if config
                 .max_age_s()
                 .is_some_and(|age| run.started_unix_s < now_unix_s - age)
@@ -283,8 +283,9 @@ impl Catalog {
                 // except by age, which only grows older further back.
                 break;
             };
+            let id = id.clone();
             let path = self.path(&id);
-            let run = self.take(&id).expect("listed above");
+            let run = self.take(&id).expect("found above");
             taken.push(Expired {
                 id,
                 path,
