@@ -9,6 +9,7 @@
 pub mod json_float;
 mod metrics;
 pub mod pool;
+mod recipe;
 mod reference;
 pub mod reproduction;
 mod safety;
@@ -16,10 +17,11 @@ mod sample;
 mod simulated;
 
 pub use metrics::{MetricsAccumulator, MetricsSummary};
+pub use recipe::RunRecipe;
 pub use reference::{Desired, PlanarReference, Reference};
 pub use safety::{ExternalHalt, Halt, HaltRule, SafetyLimits, TickValues};
 pub use sample::Sample;
-pub use simulated::{SetupError, SimulatedEngine, simulated_engine};
+pub use simulated::{RecipeEngine, SetupError, SimulatedEngine, simulated_engine};
 
 use ckcm_control::{ControlOutput, Controller, JointMeasurement, ValidationErrors, Vector};
 use ckcm_plant_sim::{Plant, PlantError, WorkspaceViolation};

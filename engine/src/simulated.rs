@@ -1,18 +1,21 @@
-//! Builds an engine over the in-process simulated CKCM from plain configuration: the
-//! one place where a plant, a controller and a trajectory spec become a runnable loop.
+//! The one engine builder: a plant (any [`Plant`], simulated or remote), a controller
+//! and a trajectory spec become a runnable loop, every value checked by the engine's own
+//! rules. [`crate::RunRecipe`] builds through it; so do the tests that hand it limits.
 
 use ckcm_control::{Controller, ControllerConfig, ValidationErrors};
 use ckcm_plant_sim::{
-    Kinematics, SimConfig, SimulatedCkcm, Trajectory, TrajectoryError, TrajectorySpec,
+    Kinematics, Plant, SimConfig, SimulatedCkcm, Trajectory, TrajectoryError, TrajectorySpec,
 };
 
 use super::{Engine, EngineError, PlanarReference, RunLimits};
 
-/// The engine of a simulated 2-DOF CKCM run.
-pub type SimulatedEngine = Engine<2, SimulatedCkcm, PlanarReference>;
+/// The engine of a 2-DOF CKCM run on plant `P`, tracking a planar reference.
+pub type RecipeEngine<P> = Engine<2, P, PlanarReference>;
 
-/// What was wrong with a simulated run's configuration; each variant lists every
-/// offending field.
+/// The engine of a simulated 2-DOF CKCM run.
+pub type SimulatedEngine = RecipeEngine<SimulatedCkcm>;
+
+/// What was wrong with a run's configuration; each variant lists every offending field.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SetupError {
     /// The plant configuration.
@@ -37,15 +40,16 @@ fn join(errors: &[(String, String)]) -> String {
         .join("; ")
 }
 
-/// A ready-to-run engine: validates everything, checks the path, starts the plant at
-/// rest on q_d(0).
-pub fn simulated_engine(
-    sim: SimConfig,
+/// A ready-to-run engine on `plant`, the reference on the kinematics of the model in
+/// `sim`: validates the controller and the trajectory, checks the path, starts the plant
+/// at rest on q_d(0).
+pub(crate) fn engine_over<P: Plant<2>>(
+    plant: P,
+    sim: &SimConfig,
     controller: &ControllerConfig,
     trajectory: TrajectorySpec,
     limits: RunLimits<2>,
-) -> Result<SimulatedEngine, SetupError> {
-    let plant = SimulatedCkcm::new(sim).map_err(SetupError::Plant)?;
+) -> Result<RecipeEngine<P>, SetupError> {
     let controller = Controller::<2>::new(controller)?;
     let trajectory = Trajectory::new(trajectory).map_err(SetupError::Trajectory)?;
     let reference = PlanarReference {
@@ -53,4 +57,16 @@ pub fn simulated_engine(
         kinematics: Kinematics::new(sim.model.d_m, sim.legs),
     };
     Ok(Engine::new(plant, controller, reference, limits)?)
+}
+
+/// A ready-to-run engine on the simulation of `sim` with these limits (what a
+/// [`crate::RunRecipe`] builds, for callers that hold limits rather than a recipe).
+pub fn simulated_engine(
+    sim: SimConfig,
+    controller: &ControllerConfig,
+    trajectory: TrajectorySpec,
+    limits: RunLimits<2>,
+) -> Result<SimulatedEngine, SetupError> {
+    let plant = SimulatedCkcm::new(sim).map_err(SetupError::Plant)?;
+    engine_over(plant, &sim, controller, trajectory, limits)
 }

@@ -22,9 +22,7 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 
 use crate::outcome::EndRecord;
-use ckcm_engine::{
-    Halt, RunLimits, SafeState, SafetyLimits, Sample, SetupError, SimulatedEngine, simulated_engine,
-};
+use ckcm_engine::{Halt, RunLimits, RunRecipe, Sample, SetupError, SimulatedEngine};
 
 pub use self::csv::{CSV_HEADER, CSV_REMOTE_HEADER, csv_header, csv_line};
 pub use self::jsonl::{push_jsonl_event, push_jsonl_item, push_jsonl_sample};
@@ -47,8 +45,9 @@ pub const EVENT_SCHEMA: &str = "ckcm.v1.RecordingEvent";
 pub const MANIFEST_METADATA: &str = "ckcm.manifest";
 
 /// What a run was started with: the first event of a recording and its `ckcm.manifest`
-/// metadata. It holds everything the run's engine was built from ([`Manifest::engine`]
-/// rebuilds it), so a simulated run can be re-simulated from its recording.
+/// metadata. It is the run's identity and its [`RunRecipe`] (everything the engine was
+/// built from: [`Manifest::engine`] rebuilds it), so a simulated run can be re-simulated
+/// from its recording. Both are flattened: the JSON is the one versions 2 to 4 wrote.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
     /// Always [`FORMAT`].
@@ -57,45 +56,40 @@ pub struct Manifest {
     pub version: u32,
     /// Software that wrote it.
     pub software: String,
+    /// Which run this is: its id, rig, rig kind, controller id, clock and start.
+    #[serde(flatten)]
+    pub identity: RunIdentity,
+    /// A remote rig's terms of the run's session (version 4; `None` on a simulated rig):
+    /// what the rig agreed to in its WELCOME and what the run therefore used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link: Option<LinkTerms>,
+    /// What the run is: controller, plant, trajectory, length, limits, safe state.
+    #[serde(flatten)]
+    pub recipe: RunRecipe,
+    /// Control period, s (the recipe's controller's).
+    pub period_s: f64,
+    /// Ticks planned (round(duration / period)).
+    pub total_ticks: u64,
+}
+
+/// Which run a manifest is of, apart from what it ran ([`RunRecipe`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunIdentity {
     /// Run id.
     pub run_id: String,
     /// Rig id.
     pub rig_id: String,
     /// What drives the rig: `simulated` or `remote` (a version-2 file reads as
-    /// `simulated`). Only a simulated rig's run can be re-simulated.
+    /// `simulated`). Only a simulated rig's run can be re-simulated. The daemon takes it
+    /// from the plant the run's engine drives, the one place that knows.
     #[serde(default)]
     pub rig_kind: RigKind,
-    /// A remote rig's terms of the run's session (version 4; `None` on a simulated rig):
-    /// what the rig agreed to in its WELCOME and what the run therefore used.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub link: Option<LinkTerms>,
     /// Controller id.
     pub controller_id: String,
-    /// Law, gains and options.
-    pub controller: ckcm_control::ControllerConfig,
-    /// Plant model and simulation options.
-    pub plant: ckcm_plant_sim::SimConfig,
-    /// Desired path.
-    pub trajectory: ckcm_plant_sim::TrajectorySpec,
     /// `realtime` or `accelerated`.
     pub clock: String,
-    /// Requested run length, s.
-    pub duration_s: f64,
-    /// Control period, s.
-    pub period_s: f64,
-    /// Ticks planned.
-    pub total_ticks: u64,
-    /// Force limit per joint, N (null: none).
-    pub force_limit_n: Option<[f64; 2]>,
     /// Wall-clock start, seconds since the Unix epoch.
     pub started_unix_s: f64,
-    /// The rig's per-tick safety limits (version 3; a version-2 file reads as no limit
-    /// but finiteness).
-    #[serde(default = "SafetyLimits::unlimited")]
-    pub safety: SafetyLimits,
-    /// What a halt applies (version 3; a version-2 file reads as zero force).
-    #[serde(default)]
-    pub safe_state: SafeState,
 }
 
 /// What drives a rig: the one enum of the rig's kind, from the configuration
@@ -177,56 +171,29 @@ pub const FORMAT: &str = "ckcm-recording";
 pub const FORMAT_VERSION: u32 = 4;
 
 impl Manifest {
-    /// The manifest of one run in this build's format and version, naming this build as
-    /// the software that wrote it.
-    // One argument per field of the manifest: a parameter struct would be a
-    // second copy of `Manifest`, and the format fields are what this constructor owns.
-    #[allow(clippy::too_many_arguments)]
-    pub fn new(
-        run_id: &str,
-        rig_id: &str,
-        controller_id: &str,
-        controller: ckcm_control::ControllerConfig,
-        plant: ckcm_plant_sim::SimConfig,
-        trajectory: ckcm_plant_sim::TrajectorySpec,
-        clock: &str,
-        duration_s: f64,
-        period_s: f64,
-        total_ticks: u64,
-        force_limit_n: Option<[f64; 2]>,
-        started_unix_s: f64,
-        safety: SafetyLimits,
-        safe_state: SafeState,
-    ) -> Self {
+    /// The manifest of run `identity` made from `recipe`, in this build's format and
+    /// version, naming this build as the software that wrote it. The period and the
+    /// tick count are the recipe's, as its engine counts them; no link terms (see
+    /// [`Manifest::with_link_terms`]).
+    pub fn new(identity: RunIdentity, recipe: RunRecipe) -> Self {
         Manifest {
             format: FORMAT.into(),
             version: FORMAT_VERSION,
             software: format!("ckcmd {}", env!("CARGO_PKG_VERSION")),
-            run_id: run_id.to_owned(),
-            rig_id: rig_id.to_owned(),
-            rig_kind: RigKind::Simulated,
+            identity,
             link: None,
-            controller_id: controller_id.to_owned(),
-            controller,
-            plant,
-            trajectory,
-            clock: clock.to_owned(),
-            duration_s,
-            period_s,
-            total_ticks,
-            force_limit_n,
-            started_unix_s,
-            safety,
-            safe_state,
+            period_s: recipe.period_s(),
+            total_ticks: recipe.total_ticks(),
+            recipe,
         }
     }
 
-    /// This manifest of a run on a remote rig with the session's `terms`: the kind
-    /// `remote`, the terms recorded, and the plant's velocity sensor as the rig's.
-    pub fn on_remote_rig(mut self, terms: Option<LinkTerms>) -> Self {
+    /// This manifest with a remote rig's session `terms` recorded, and the plant's
+    /// velocity sensor as the rig's. The rig kind is the identity's, never inferred
+    /// from the terms.
+    pub fn with_link_terms(mut self, terms: Option<LinkTerms>) -> Self {
         if let Some(terms) = terms {
-            self.rig_kind = RigKind::Remote;
-            self.plant.sensor.measures_velocity = terms.rig_measures_velocity;
+            self.recipe.plant.sensor.measures_velocity = terms.rig_measures_velocity;
             self.link = Some(terms);
         }
         self
@@ -234,23 +201,13 @@ impl Manifest {
 
     /// The run's limits: its duration, force limit, safety limits and safe state.
     pub fn limits(&self) -> RunLimits<2> {
-        RunLimits::new(
-            self.duration_s,
-            self.force_limit_n,
-            self.safety,
-            self.safe_state,
-        )
+        self.recipe.limits()
     }
 
     /// A fresh engine of the run, built the way the daemon built it (same plant,
-    /// controller, trajectory and limits, through [`simulated_engine`]).
+    /// controller, trajectory and limits, through [`RunRecipe::engine`]).
     pub fn engine(&self) -> Result<SimulatedEngine, SetupError> {
-        simulated_engine(
-            self.plant,
-            &self.controller,
-            self.trajectory.clone(),
-            self.limits(),
-        )
+        self.recipe.engine()
     }
 }
 

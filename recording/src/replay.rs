@@ -115,11 +115,11 @@ pub enum ReplayError {
 /// difference.
 pub fn replay(recording: &Recording) -> Result<ReplayReport, ReplayError> {
     let manifest = &recording.manifest;
-    let run_id = manifest.run_id.clone();
-    if manifest.rig_kind != RigKind::Simulated {
+    let run_id = manifest.identity.run_id.clone();
+    if manifest.identity.rig_kind != RigKind::Simulated {
         return Err(ReplayError::NotSimulated {
             run_id,
-            kind: manifest.rig_kind,
+            kind: manifest.identity.rig_kind,
             integrity: integrity::check(recording),
         });
     }

@@ -199,25 +199,32 @@ mod tests {
         };
         let mut engine = paper_engine(law, &options).unwrap();
         let (plant, path_spec) = (SimConfig::default(), TrajectorySpec::Paper);
-        let ticks = engine.total_ticks();
         let limit = Some([50.0; 2]);
         let ids = ("run-20260101-000000-000", "lab1", "ctl-7");
-        let (gains, period_s) = (paper_controller(law, &options), options.period_s);
+        let gains = paper_controller(law, &options);
         let manifest = Manifest::new(
-            ids.0,
-            ids.1,
-            ids.2,
-            gains,
-            plant,
-            path_spec,
-            "realtime",
-            duration_s,
-            period_s,
-            ticks,
-            limit,
-            1.8e9,
-            ckcm_engine::SafetyLimits::unlimited(),
-            ckcm_engine::SafeState::ZeroForce,
+            crate::RunIdentity {
+                run_id: String::from(ids.0),
+                rig_id: String::from(ids.1),
+                rig_kind: crate::RigKind::Simulated,
+                controller_id: String::from(ids.2),
+                clock: String::from("realtime"),
+                started_unix_s: 1.8e9,
+            },
+            ckcm_engine::RunRecipe {
+                controller: gains,
+                plant,
+                trajectory: path_spec,
+                duration_s,
+                force_limit_n: limit,
+                safety: ckcm_engine::SafetyLimits::unlimited(),
+                safe_state: ckcm_engine::SafeState::ZeroForce,
+            },
+        );
+        // The recipe's period and tick count are the engine's.
+        assert_eq!(
+            (manifest.period_s, manifest.total_ticks),
+            (options.period_s, engine.total_ticks())
         );
         let dir = std::env::temp_dir().join(format!("ckcm-summary-{}", std::process::id()));
         std::fs::remove_dir_all(&dir).ok();

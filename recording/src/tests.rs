@@ -22,20 +22,23 @@ pub(crate) fn paper_run(
     };
     let engine = paper_engine(kind, &options).unwrap();
     let manifest = Manifest::new(
-        "r1",
-        "sim0",
-        "c1",
-        paper_controller(kind, &options),
-        ckcm_plant_sim::SimConfig::default(),
-        ckcm_plant_sim::TrajectorySpec::Paper,
-        "accelerated",
-        duration_s,
-        options.period_s,
-        engine.total_ticks(),
-        None,
-        1_700_000_000.25,
-        ckcm_engine::SafetyLimits::unlimited(),
-        ckcm_engine::SafeState::ZeroForce,
+        crate::RunIdentity {
+            run_id: String::from("r1"),
+            rig_id: String::from("sim0"),
+            rig_kind: crate::RigKind::Simulated,
+            controller_id: String::from("c1"),
+            clock: String::from("accelerated"),
+            started_unix_s: 1_700_000_000.25,
+        },
+        ckcm_engine::RunRecipe {
+            controller: paper_controller(kind, &options),
+            plant: ckcm_plant_sim::SimConfig::default(),
+            trajectory: ckcm_plant_sim::TrajectorySpec::Paper,
+            duration_s,
+            force_limit_n: None,
+            safety: ckcm_engine::SafetyLimits::unlimited(),
+            safe_state: ckcm_engine::SafeState::ZeroForce,
+        },
     );
     let dir = std::env::temp_dir().join(format!("ckcm-recorder-{test}-{}", std::process::id()));
     std::fs::remove_dir_all(&dir).ok();

@@ -107,10 +107,13 @@ impl RecordingWriter {
         out.write_metadata(&Metadata {
             name: MANIFEST_METADATA.into(),
             metadata: BTreeMap::from([
-                ("run_id".into(), manifest.run_id.clone()),
-                ("rig_id".into(), manifest.rig_id.clone()),
-                ("controller_id".into(), manifest.controller_id.clone()),
-                ("clock".into(), manifest.clock.clone()),
+                ("run_id".into(), manifest.identity.run_id.clone()),
+                ("rig_id".into(), manifest.identity.rig_id.clone()),
+                (
+                    "controller_id".into(),
+                    manifest.identity.controller_id.clone(),
+                ),
+                ("clock".into(), manifest.identity.clock.clone()),
                 ("software".into(), manifest.software.clone()),
                 ("format".into(), manifest.format.clone()),
                 ("version".into(), manifest.version.to_string()),
@@ -123,7 +126,7 @@ impl RecordingWriter {
             out,
             samples_channel,
             events_channel,
-            start_ns: seconds_to_ns(manifest.started_unix_s),
+            start_ns: seconds_to_ns(manifest.identity.started_unix_s),
             period_s: manifest.period_s,
             flush_interval,
             last_flush: Instant::now(),

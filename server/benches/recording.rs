@@ -35,20 +35,23 @@ fn engine() -> SimulatedEngine {
 fn manifest(engine: &SimulatedEngine) -> Manifest {
     let options = PaperOptions::default();
     Manifest::new(
-        "bench",
-        "sim0",
-        "c1",
-        paper_controller(LAW, &options),
-        ckcm_plant_sim::SimConfig::default(),
-        ckcm_plant_sim::TrajectorySpec::Paper,
-        "accelerated",
-        DURATION_S,
-        options.period_s,
-        engine.total_ticks(),
-        None,
-        1_700_000_000.25,
-        ckcm_engine::SafetyLimits::unlimited(),
-        ckcm_engine::SafeState::ZeroForce,
+        ckcm_recording::RunIdentity {
+            run_id: String::from("bench"),
+            rig_id: String::from("sim0"),
+            rig_kind: ckcm_recording::RigKind::Simulated,
+            controller_id: String::from("c1"),
+            clock: String::from("accelerated"),
+            started_unix_s: 1_700_000_000.25,
+        },
+        ckcm_engine::RunRecipe {
+            controller: paper_controller(LAW, &options),
+            plant: ckcm_plant_sim::SimConfig::default(),
+            trajectory: ckcm_plant_sim::TrajectorySpec::Paper,
+            duration_s: DURATION_S,
+            force_limit_n: None,
+            safety: ckcm_engine::SafetyLimits::unlimited(),
+            safe_state: ckcm_engine::SafeState::ZeroForce,
+        },
     )
 }
 

@@ -308,7 +308,7 @@ fn toml_rig() -> RigConfig {
 fn ticks_of_a_remote_plant_allocate_nothing() {
     use ckcm_plant_sim::rig::{RigOptions, RigServer};
     use ckcm_server::config::{RemoteConfig, RemoteMode};
-    use ckcm_server::link::{LinkState, PlantChoice, RigLink, rig_engine};
+    use ckcm_server::link::{LinkState, RigLink, rig_engine};
     for (mode, ticks) in [
         (RemoteMode::Lockstep, 10_000u64),
         (RemoteMode::RigClocked, 1_000),
@@ -338,14 +338,16 @@ fn ticks_of_a_remote_plant_allocate_nothing() {
         }
         let options = PaperOptions::default();
         let plant = link.plant(options.period_s).unwrap();
-        let mut engine = rig_engine(
-            PlantChoice::Remote(plant),
-            SimConfig::default(),
-            &paper_controller(LawKind::Linear, &options),
-            TrajectorySpec::Paper,
-            RunLimits::unsaturated(ticks as f64 * options.period_s),
-        )
-        .expect("the rig starts");
+        let recipe = ckcm_engine::RunRecipe {
+            controller: paper_controller(LawKind::Linear, &options),
+            plant: SimConfig::default(),
+            trajectory: TrajectorySpec::Paper,
+            duration_s: ticks as f64 * options.period_s,
+            force_limit_n: None,
+            safety: ckcm_engine::SafetyLimits::unlimited(),
+            safe_state: SafeState::ZeroForce,
+        };
+        let mut engine = rig_engine(Some(plant), &recipe).expect("the rig starts");
         let mut checksum = 0.0;
         let ops = heap_operations(|| {
             while let Some(sample) = engine.step() {

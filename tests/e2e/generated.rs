@@ -40,20 +40,23 @@ pub fn recording(dir: &Path, id: &str, rig: &str, finished: bool) -> PathBuf {
         .as_secs_f64()
         - 3600.0;
     let manifest = Manifest::new(
-        id,
-        rig,
-        "ctl-1",
-        paper_controller(LawKind::Linear, &options),
-        ckcm_plant_sim::SimConfig::default(),
-        ckcm_plant_sim::TrajectorySpec::Paper,
-        "accelerated",
-        options.duration_s,
-        options.period_s,
-        engine.total_ticks(),
-        None,
-        an_hour_ago,
-        ckcm_engine::SafetyLimits::unlimited(),
-        ckcm_engine::SafeState::ZeroForce,
+        ckcm_recording::RunIdentity {
+            run_id: String::from(id),
+            rig_id: String::from(rig),
+            rig_kind: ckcm_recording::RigKind::Simulated,
+            controller_id: String::from("ctl-1"),
+            clock: String::from("accelerated"),
+            started_unix_s: an_hour_ago,
+        },
+        ckcm_engine::RunRecipe {
+            controller: paper_controller(LawKind::Linear, &options),
+            plant: ckcm_plant_sim::SimConfig::default(),
+            trajectory: ckcm_plant_sim::TrajectorySpec::Paper,
+            duration_s: options.duration_s,
+            force_limit_n: None,
+            safety: ckcm_engine::SafetyLimits::unlimited(),
+            safe_state: ckcm_engine::SafeState::ZeroForce,
+        },
     );
     let path = dir.join(format!("{id}.mcap"));
     let writing = dir.join(format!("{id}.writing"));

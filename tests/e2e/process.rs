@@ -59,8 +59,8 @@ async fn sigterm_mid_run_exits_zero_with_a_complete_recording_ending_in_shutdown
     for (k, s) in rec.samples.iter().enumerate() {
         assert_eq!(s.tick, k as u64);
     }
-    assert_eq!(rec.manifest.run_id, run.id);
-    assert_eq!(rec.manifest.clock, "realtime");
+    assert_eq!(rec.manifest.identity.run_id, run.id);
+    assert_eq!(rec.manifest.identity.clock, "realtime");
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -143,8 +143,8 @@ async fn the_rigs_force_limit_is_the_runs_and_its_applied_force_is_recorded() {
     // The recording: a remote rig's run with its terms, the limit the run applied.
     let recording = recording_of(&daemon, &run.id);
     let m = &recording.manifest;
-    assert_eq!(m.rig_kind, RigKind::Remote);
-    assert_eq!(m.force_limit_n, Some([15.0, 15.0]));
+    assert_eq!(m.identity.rig_kind, RigKind::Remote);
+    assert_eq!(m.recipe.force_limit_n, Some([15.0, 15.0]));
     let terms = m.link.expect("a remote run's terms");
     assert_eq!(terms.rig_force_limit_n, [15.0, 15.0]);
     assert_eq!(terms.max_missed_in_row, 20);
@@ -300,7 +300,7 @@ async fn a_rig_without_velocities_is_said_and_recorded_so() {
         ckcm_control::params::VelocitySource::Difference
     );
     assert!(
-        !m.plant.sensor.measures_velocity,
+        !m.recipe.plant.sensor.measures_velocity,
         "the manifest's sensor is the rig's"
     );
     blind.stop();

@@ -212,7 +212,7 @@ async fn recorded_points_replay_bit_for_bit_and_end_with_their_rows() {
             row.index
         );
         assert_eq!(
-            recording.manifest.run_id,
+            recording.manifest.identity.run_id,
             format!("{}-point-{:06}", sweep.sweep_id, row.index)
         );
         let end = recording.end.clone().expect("an end record");

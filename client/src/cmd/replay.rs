@@ -46,11 +46,11 @@ pub async fn replay(
 fn replay_file(run: &str, path: &Path, what: &str) -> Result<ReplayReport, Failure> {
     let recording = ckcm_recording::read(path)
         .map_err(|e| Failure::Other(format!("{what} {}: {e}", path.display())))?;
-    if recording.manifest.run_id != run {
+    if recording.manifest.identity.run_id != run {
         return Err(Failure::Other(format!(
             "{what} {} holds run `{}`, not `{run}`",
             path.display(),
-            recording.manifest.run_id
+            recording.manifest.identity.run_id
         )));
     }
     resimulate(&recording).map_err(|e| Failure::Other(format!("replay: {e}")))

@@ -38,7 +38,7 @@ impl std::fmt::Display for Intact {
 /// found, or `Err` naming the first defect.
 pub fn check(recording: &Recording) -> Result<Intact, String> {
     let period_s = recording.manifest.period_s;
-    let remote = recording.manifest.rig_kind == RigKind::Remote;
+    let remote = recording.manifest.identity.rig_kind == RigKind::Remote;
     // A queue overflow ends the run having dropped samples: gaps are expected then.
     let overflow = recording
         .end

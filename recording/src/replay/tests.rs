@@ -15,26 +15,29 @@ const DURATION_S: f64 = 2.0;
 fn manifest() -> Manifest {
     let options = PaperOptions::default();
     Manifest::new(
-        "run-9",
-        "sim0",
-        "ctl-1",
-        paper_controller(LawKind::SynTdeNftsmc, &options),
-        ckcm_plant_sim::SimConfig {
-            substeps: options.substeps,
-            ..Default::default()
+        crate::RunIdentity {
+            run_id: String::from("run-9"),
+            rig_id: String::from("sim0"),
+            rig_kind: crate::RigKind::Simulated,
+            controller_id: String::from("ctl-1"),
+            clock: String::from("accelerated"),
+            started_unix_s: 1_700_000_000.0,
         },
-        ckcm_plant_sim::TrajectorySpec::Paper,
-        "accelerated",
-        DURATION_S,
-        options.period_s,
-        (DURATION_S / options.period_s).round() as u64,
-        Some([100.0, 100.0]),
-        1_700_000_000.0,
-        SafetyLimits::unlimited(),
-        SafeState::Hold {
-            kp_n_per_m: 2000.0,
-            kd_n_s_per_m: 200.0,
-            ticks: 50,
+        ckcm_engine::RunRecipe {
+            controller: paper_controller(LawKind::SynTdeNftsmc, &options),
+            plant: ckcm_plant_sim::SimConfig {
+                substeps: options.substeps,
+                ..Default::default()
+            },
+            trajectory: ckcm_plant_sim::TrajectorySpec::Paper,
+            duration_s: DURATION_S,
+            force_limit_n: Some([100.0, 100.0]),
+            safety: SafetyLimits::unlimited(),
+            safe_state: SafeState::Hold {
+                kp_n_per_m: 2000.0,
+                kd_n_s_per_m: 200.0,
+                ticks: 50,
+            },
         },
     )
 }
@@ -198,7 +201,7 @@ fn a_recording_that_ends_early_is_a_mismatch_at_its_end() {
 #[test]
 fn a_rig_that_is_not_simulated_is_refused_and_its_file_checked() {
     let mut recording = simulate(manifest(), &[], None);
-    recording.manifest.rig_kind = crate::RigKind::Remote;
+    recording.manifest.identity.rig_kind = crate::RigKind::Remote;
     let n = recording.samples.len();
     for s in &mut recording.samples {
         s.link = Some(ckcm_plant_sim::LinkTick {
@@ -285,12 +288,87 @@ fn a_version_2_manifest_reads_with_no_limits_and_zero_force() {
     }
     object.insert("version".into(), 2.into());
     let old: Manifest = serde_json::from_value(json).unwrap();
-    assert_eq!(old.safety, SafetyLimits::unlimited());
-    assert_eq!(old.safe_state, SafeState::ZeroForce);
-    assert_eq!(old.rig_kind, crate::RigKind::Simulated);
+    assert_eq!(old.recipe.safety, SafetyLimits::unlimited());
+    assert_eq!(old.recipe.safe_state, SafeState::ZeroForce);
+    assert_eq!(old.identity.rig_kind, crate::RigKind::Simulated);
     assert_eq!(old.link, None);
     let written = serde_json::to_string(&manifest()).unwrap();
     assert!(written.contains(r#""leg_min_m":"-inf""#), "{written}");
     let back: Manifest = serde_json::from_str(&written).unwrap();
     assert_eq!(back, manifest());
+}
+
+/// The manifest of [`manifest`] as the build before `RunRecipe` wrote it (captured from
+/// main at 483dd22 with the 14-argument `Manifest::new`).
+const MANIFEST_V4_SIMULATED: &str = r#"{"format":"ckcm-recording","version":4,"software":"ckcmd 0.1.0","run_id":"run-9","rig_id":"sim0","rig_kind":"simulated","controller_id":"ctl-1","controller":{"law":{"kind":"syn-tde-nftsmc","mbar":[0.1,0.1],"p1":19,"q1":17,"p2":11,"q2":9,"k1":[25.0,25.0],"k2":[5.0,5.0],"k":[0.1,0.1],"ksw":[15.0,15.0],"alpha":[0.5,0.5],"switching":{"kind":"sign"}},"period_s":0.0009999,"sync":"cyclic","velocity":"measured","preload_n":null},"plant":{"model":{"m_kg":4.91,"m1_kg":0.59,"d_m":0.74,"ls_m":0.26,"viscous_n_s_per_m":[5.0,5.0],"coulomb_n":[5.0,5.0],"g_m_s2":9.81},"legs":{"min_m":0.26,"max_m":1.0},"substeps":10,"mass_scale":1.0,"disturbance":{"step":null,"sine":null,"noise":null},"sensor":{"measures_velocity":true,"position_resolution_m":0.0,"position_noise_std_m":0.0,"velocity_noise_std_m_s":0.0,"seed":0,"failure_at_s":null}},"trajectory":{"kind":"paper"},"clock":"accelerated","duration_s":2.0,"period_s":0.0009999,"total_ticks":2000,"force_limit_n":[100.0,100.0],"started_unix_s":1700000000.0,"safety":{"leg_min_m":"-inf","leg_max_m":"inf","velocity_max_m_s":"inf","workspace_m":["-inf","inf","-inf","inf"],"condition_number_max":"inf","tracking_error_max_m":"inf","surface_max":"inf"},"safe_state":{"policy":"hold","kp_n_per_m":2000.0,"kd_n_s_per_m":200.0,"ticks":50}}"#;
+
+/// The same manifest through that build's `on_remote_rig` (lockstep terms, a rig that
+/// measures no velocity, one joint unlimited).
+const MANIFEST_V4_REMOTE: &str = r#"{"format":"ckcm-recording","version":4,"software":"ckcmd 0.1.0","run_id":"run-9","rig_id":"sim0","rig_kind":"remote","link":{"mode":"lockstep","period_ns":1000000,"max_missed_in_row":5,"rig_force_limit_n":[80.0,"inf"],"rig_measures_velocity":false,"velocity_source":"difference"},"controller_id":"ctl-1","controller":{"law":{"kind":"syn-tde-nftsmc","mbar":[0.1,0.1],"p1":19,"q1":17,"p2":11,"q2":9,"k1":[25.0,25.0],"k2":[5.0,5.0],"k":[0.1,0.1],"ksw":[15.0,15.0],"alpha":[0.5,0.5],"switching":{"kind":"sign"}},"period_s":0.0009999,"sync":"cyclic","velocity":"measured","preload_n":null},"plant":{"model":{"m_kg":4.91,"m1_kg":0.59,"d_m":0.74,"ls_m":0.26,"viscous_n_s_per_m":[5.0,5.0],"coulomb_n":[5.0,5.0],"g_m_s2":9.81},"legs":{"min_m":0.26,"max_m":1.0},"substeps":10,"mass_scale":1.0,"disturbance":{"step":null,"sine":null,"noise":null},"sensor":{"measures_velocity":false,"position_resolution_m":0.0,"position_noise_std_m":0.0,"velocity_noise_std_m_s":0.0,"seed":0,"failure_at_s":null}},"trajectory":{"kind":"paper"},"clock":"accelerated","duration_s":2.0,"period_s":0.0009999,"total_ticks":2000,"force_limit_n":[100.0,100.0],"started_unix_s":1700000000.0,"safety":{"leg_min_m":"-inf","leg_max_m":"inf","velocity_max_m_s":"inf","workspace_m":["-inf","inf","-inf","inf"],"condition_number_max":"inf","tracking_error_max_m":"inf","surface_max":"inf"},"safe_state":{"policy":"hold","kp_n_per_m":2000.0,"kd_n_s_per_m":200.0,"ticks":50}}"#;
+
+fn remote_terms() -> crate::LinkTerms {
+    crate::LinkTerms {
+        mode: crate::outcome::LinkMode::Lockstep,
+        period_ns: 1_000_000,
+        max_missed_in_row: 5,
+        rig_force_limit_n: [80.0, f64::INFINITY],
+        rig_measures_velocity: false,
+        velocity_source: ckcm_control::params::VelocitySource::Difference,
+    }
+}
+
+fn remote_manifest() -> Manifest {
+    let mut m = manifest();
+    m.identity.rig_kind = crate::RigKind::Remote;
+    m.with_link_terms(Some(remote_terms()))
+}
+
+#[test]
+fn a_manifest_written_before_the_recipe_reads_back_and_replays() {
+    let old: Manifest = serde_json::from_str(MANIFEST_V4_SIMULATED).unwrap();
+    assert_eq!(old, manifest());
+    assert_eq!(old.recipe.total_ticks(), old.total_ticks);
+    // Written again, it is the same JSON object (same fields, same values).
+    let again = serde_json::to_value(&old).unwrap();
+    let before: serde_json::Value = serde_json::from_str(MANIFEST_V4_SIMULATED).unwrap();
+    assert_eq!(again, before);
+    let recording = simulate(old, &updates(), Some(1500));
+    let report = replay(&recording).unwrap();
+    assert_eq!(report.mismatch, None);
+    assert_eq!(report.compared, 1551);
+}
+
+#[test]
+fn a_remote_manifest_written_before_the_recipe_reads_back_the_same() {
+    let old: Manifest = serde_json::from_str(MANIFEST_V4_REMOTE).unwrap();
+    assert_eq!(old, remote_manifest());
+    assert_eq!(old.identity.rig_kind, crate::RigKind::Remote);
+    assert!(!old.recipe.plant.sensor.measures_velocity);
+    let before: serde_json::Value = serde_json::from_str(MANIFEST_V4_REMOTE).unwrap();
+    assert_eq!(serde_json::to_value(&old).unwrap(), before);
+}
+
+#[test]
+fn the_rig_kind_is_the_identity_s_with_or_without_terms() {
+    let mut m = manifest();
+    m.identity.rig_kind = crate::RigKind::Remote;
+    let without_terms = m.clone().with_link_terms(None);
+    assert_eq!(without_terms.identity.rig_kind, crate::RigKind::Remote);
+    assert_eq!(without_terms.link, None);
+    let simulated = manifest().with_link_terms(Some(remote_terms()));
+    assert_eq!(simulated.identity.rig_kind, crate::RigKind::Simulated);
+    let json = serde_json::to_string(&without_terms).unwrap();
+    assert!(json.contains(r#""rig_kind":"remote""#), "{json}");
+}
+
+#[test]
+fn a_manifest_keeps_fields_a_recipe_alone_would_refuse() {
+    // The recipe refuses unknown fields in a sweep plan; flattened in a manifest, the
+    // manifest's own fields and a later build's additions are not the recipe's business.
+    let mut json: serde_json::Value = serde_json::from_str(MANIFEST_V4_SIMULATED).unwrap();
+    json.as_object_mut()
+        .unwrap()
+        .insert("added_by_a_later_build".into(), 7.into());
+    let read: Manifest = serde_json::from_value(json).unwrap();
+    assert_eq!(read, manifest());
 }

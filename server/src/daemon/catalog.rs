@@ -109,7 +109,7 @@ impl EndedRun {
         } = summary;
         let (ending, spec, updates) = match end {
             Some(end) => {
-                let spec = end.controller.clone().unwrap_or(manifest.controller);
+                let spec = end.controller.clone().unwrap_or(manifest.recipe.controller);
                 let updates = end.updates;
                 let report = FinalReport {
                     reason: end.reason,
@@ -129,21 +129,21 @@ impl EndedRun {
                     ticks: samples,
                     metrics: Box::new(recovered_metrics.unwrap_or_default()),
                 },
-                manifest.controller,
+                manifest.recipe.controller,
                 0,
             ),
         };
         EndedRun {
-            rig_id: manifest.rig_id,
-            controller_id: manifest.controller_id,
-            clock: if manifest.clock == ClockMode::Realtime.name() {
+            rig_id: manifest.identity.rig_id,
+            controller_id: manifest.identity.controller_id,
+            clock: if manifest.identity.clock == ClockMode::Realtime.name() {
                 ClockMode::Realtime
             } else {
                 ClockMode::Accelerated
             },
             period_s: manifest.period_s,
             total_ticks: manifest.total_ticks,
-            started_unix_s: manifest.started_unix_s,
+            started_unix_s: manifest.identity.started_unix_s,
             recording_bytes,
             ending,
             spec,
@@ -322,8 +322,8 @@ fn summarize((id, path): &(String, PathBuf)) -> Option<(String, EndedRun)> {
         });
     match result {
         Ok((summary, bytes)) => {
-            if summary.manifest.run_id != *id {
-                tracing::warn!(path = %path.display(), manifest_run_id = %summary.manifest.run_id, "recording's file name and manifest disagree; listed under the file name");
+            if summary.manifest.identity.run_id != *id {
+                tracing::warn!(path = %path.display(), manifest_run_id = %summary.manifest.identity.run_id, "recording's file name and manifest disagree; listed under the file name");
             }
             Some((id.clone(), EndedRun::from_summary(summary, bytes)))
         }

@@ -21,11 +21,11 @@ use super::rig_safety::{CurrentRun, Reservation, RunSlot};
 use super::run_setup::{check_duration, merged_plant};
 use super::{Daemon, DaemonError, RunNotice, RunView, SimulationOverrides, StartRun};
 use crate::config::{HEARTBEAT_WINDOW_RANGE_S, RigConfig, RigKindConfig};
-use crate::link::{LinkState, PlantChoice, RigEngine, RigLink, rig_engine};
-use crate::recorder::{Manifest, RecordingWriter};
+use crate::link::{LinkState, RigEngine, RigLink, rig_engine};
+use crate::recorder::{Manifest, RecordingWriter, RunIdentity};
 use crate::run::{self, ClockMode, Deadman, RunStatus, Watchdogs};
 use crate::wall_clock::unix_now;
-use ckcm_engine::{EngineError, HaltRule, RunLimits, SetupError};
+use ckcm_engine::{EngineError, HaltRule, RunRecipe, SetupError};
 
 /// What the reserve hands the prepare: the request, checked, and copies of everything it
 /// needs, so the prepare reads nothing under a lock.
@@ -200,27 +200,17 @@ impl Daemon {
             })?),
             None => None,
         };
-        let plant = merged_plant(t.rig.sim_config(), &request.simulation, "simulation.")?;
-        // A remote rig's own force limit, where lower, is the run's (its WELCOME's).
-        let force_limit_n = crate::link::run_force_limit(remote.as_ref(), t.rig.force_limit_n);
-        let limits = RunLimits::new(
-            request.duration_s,
-            force_limit_n,
-            t.rig.safety_limits(),
-            t.rig.safe_state.engine(period_s),
-        );
-        let choice = match remote {
-            Some(p) => PlantChoice::Remote(p),
-            None => PlantChoice::Simulated(plant),
+        let recipe = RunRecipe {
+            controller: t.controller.clone(),
+            plant: merged_plant(t.rig.sim_config(), &request.simulation, "simulation.")?,
+            trajectory: request.trajectory.clone(),
+            duration_s: request.duration_s,
+            // A remote rig's own force limit, where lower, is the run's (its WELCOME's).
+            force_limit_n: crate::link::run_force_limit(remote.as_ref(), t.rig.force_limit_n),
+            safety: t.rig.safety_limits(),
+            safe_state: t.rig.safe_state.engine(period_s),
         };
-        let engine = rig_engine(
-            choice,
-            plant,
-            &t.controller,
-            request.trajectory.clone(),
-            limits,
-        )
-        .map_err(|e| setup_error(rig_id, e))?;
+        let engine = rig_engine(remote, &recipe).map_err(|e| setup_error(rig_id, e))?;
         self.checkpoint(t)?;
         let runs_dir = self.config.server.data_dir.join("runs");
         check_free_space(&runs_dir, &self.config.recording)?;
@@ -233,24 +223,16 @@ impl Daemon {
                 break (id, path);
             }
         };
-        let total_ticks = engine.total_ticks();
-        let manifest = Manifest::new(
-            &run_id,
-            rig_id,
-            &t.controller_id,
-            t.controller.clone(),
-            plant,
-            request.trajectory.clone(),
-            request.clock.name(),
-            request.duration_s,
-            engine.period_s(),
-            total_ticks,
-            force_limit_n,
-            unix_now(),
-            limits.safety,
-            limits.safe_state,
-        )
-        .on_remote_rig(engine.plant().link_terms(&t.controller));
+        let identity = RunIdentity {
+            run_id: run_id.clone(),
+            rig_id: rig_id.clone(),
+            rig_kind: engine.plant().kind(),
+            controller_id: t.controller_id.clone(),
+            clock: request.clock.name().to_owned(),
+            started_unix_s: unix_now(),
+        };
+        let link_terms = engine.plant().link_terms(&t.controller);
+        let manifest = Manifest::new(identity, recipe).with_link_terms(link_terms);
         let writer = RecordingWriter::create_with_flush_interval(
             &recording_path,
             &manifest,

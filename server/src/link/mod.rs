@@ -16,12 +16,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
-use ckcm_control::Controller;
-use ckcm_engine::{Engine, PlanarReference, RunLimits, SetupError};
-use ckcm_plant_sim::{
-    Kinematics, LinkTick, Measurement, Plant, PlantError, SimConfig, SimulatedCkcm, Trajectory,
-    TrajectorySpec,
-};
+use ckcm_engine::{Engine, PlanarReference, RunRecipe, SetupError};
+use ckcm_plant_sim::{LinkTick, Measurement, Plant, PlantError, SimulatedCkcm};
 use ckcm_rig_protocol::{Message, Mode, State, Status};
 use nalgebra::SVector;
 
@@ -479,6 +475,14 @@ impl RigPlant {
         }
     }
 
+    /// What drives this plant, for the run's manifest: the one source of its rig kind.
+    pub fn kind(&self) -> ckcm_recording::RigKind {
+        match self {
+            RigPlant::Simulated(_) => ckcm_recording::RigKind::Simulated,
+            RigPlant::Remote(_) => ckcm_recording::RigKind::Remote,
+        }
+    }
+
     /// A remote rig's session terms as a run with `controller` uses them, for its
     /// manifest (`None` on the simulated rig).
     pub fn link_terms(
@@ -556,36 +560,16 @@ impl Plant<2> for RigPlant {
     }
 }
 
-/// The plant of a run: the simulation of `sim`, or the remote rig's (`remote`, whose
-/// START happens when the engine puts it at rest).
-#[allow(clippy::large_enum_variant)]
-pub enum PlantChoice {
-    /// Simulate `sim` in the run thread.
-    Simulated(SimConfig),
-    /// Drive this remote plant.
-    Remote(RemotePlant),
-}
-
-/// A ready-to-run engine on `plant`, the kinematics of `sim` for its reference (as
-/// `ckcm_engine::simulated_engine` builds one for the simulated rig).
+/// A ready-to-run engine of `recipe` on the rig's plant: the `remote` rig's (whose START
+/// happens when the engine puts it at rest), or else the recipe's simulation in the run
+/// thread. Built by the recipe's one builder, as a replay or a sweep point builds its.
 pub fn rig_engine(
-    plant: PlantChoice,
-    sim: SimConfig,
-    controller: &ckcm_control::ControllerConfig,
-    trajectory: TrajectorySpec,
-    limits: RunLimits<2>,
+    remote: Option<RemotePlant>,
+    recipe: &RunRecipe,
 ) -> Result<RigEngine, SetupError> {
-    let plant = match plant {
-        PlantChoice::Simulated(sim) => {
-            RigPlant::Simulated(SimulatedCkcm::new(sim).map_err(SetupError::Plant)?)
-        }
-        PlantChoice::Remote(p) => RigPlant::Remote(p),
+    let plant = match remote {
+        Some(p) => RigPlant::Remote(p),
+        None => RigPlant::Simulated(recipe.simulated_plant()?),
     };
-    let controller = Controller::<2>::new(controller)?;
-    let trajectory = Trajectory::new(trajectory).map_err(SetupError::Trajectory)?;
-    let reference = PlanarReference {
-        trajectory,
-        kinematics: Kinematics::new(sim.model.d_m, sim.legs),
-    };
-    Ok(Engine::new(plant, controller, reference, limits)?)
+    recipe.engine_on(plant)
 }

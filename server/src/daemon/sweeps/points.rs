@@ -13,7 +13,7 @@ use ckcm_sweep::{Outcome, PointSetup, Row};
 use crate::config::RecordingConfig;
 use crate::daemon::free_space::check_free_space;
 use crate::recorder::outcome::{EndReason, EndRecord, end_reason};
-use crate::recorder::{Manifest, RecordingWriter};
+use crate::recorder::{Manifest, RecordingWriter, RigKind, RunIdentity};
 use crate::wall_clock::unix_now;
 
 /// The recordings of one sweep's points.
@@ -45,23 +45,16 @@ struct PointWriter {
 impl RecordPoints for PointRecorder {
     fn start(&self, index: u64, setup: &PointSetup) -> Result<Box<dyn PointRecording>, String> {
         check_free_space(&self.dir, &self.floor).map_err(|e| e.to_string())?;
-        let period_s = setup.controller.period_s;
-        let manifest = Manifest::new(
-            &format!("{}-point-{index:06}", self.sweep_id),
-            &self.rig_id,
-            &self.controller_id,
-            setup.controller.clone(),
-            setup.plant,
-            setup.trajectory.clone(),
-            "accelerated",
-            setup.duration_s,
-            period_s,
-            (setup.duration_s / period_s).round() as u64,
-            setup.force_limit_n,
-            unix_now(),
-            setup.safety,
-            setup.safe_state,
-        );
+        let identity = RunIdentity {
+            run_id: format!("{}-point-{index:06}", self.sweep_id),
+            rig_id: self.rig_id.clone(),
+            // A point runs on the rig's simulation twin, whatever drives the rig.
+            rig_kind: RigKind::Simulated,
+            controller_id: self.controller_id.clone(),
+            clock: "accelerated".into(),
+            started_unix_s: unix_now(),
+        };
+        let manifest = Manifest::new(identity, setup.clone());
         let path = point_file(&self.dir, index);
         RecordingWriter::create(&path, &manifest)
             .map(|writer| {

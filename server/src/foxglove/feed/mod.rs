@@ -268,7 +268,7 @@ impl RigFeed {
                 }
             }
         });
-        let started_unix_s = manifest.started_unix_s;
+        let started_unix_s = manifest.identity.started_unix_s;
         self.event(
             &events::manifest(manifest),
             log_time_ns(started_unix_s, 0.0),
@@ -280,8 +280,8 @@ impl RigFeed {
             period_s: manifest.period_s,
             cadence,
             scene: SceneBuilder::new(
-                CkcmGeometry::of_plant(&manifest.plant),
-                desired_path(&manifest.trajectory, manifest.duration_s),
+                CkcmGeometry::of_plant(&manifest.recipe.plant),
+                desired_path(&manifest.recipe.trajectory, manifest.recipe.duration_s),
             ),
             items,
             reader,

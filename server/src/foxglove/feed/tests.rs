@@ -73,13 +73,13 @@ fn feed(daemon: Arc<Daemon>, subscribed: bool) -> (RigFeed, Arc<Collect>, Arc<Co
 fn run_of(manifest: &Manifest, feed: &RigFeed) -> Followed {
     let (_, items) = mpsc::channel(1);
     Followed {
-        run_id: manifest.run_id.clone(),
-        started_unix_s: manifest.started_unix_s,
+        run_id: manifest.identity.run_id.clone(),
+        started_unix_s: manifest.identity.started_unix_s,
         period_s: manifest.period_s,
         cadence: Cadence::new(manifest.period_s, feed.sample_rate_hz),
         scene: SceneBuilder::new(
-            CkcmGeometry::of_plant(&manifest.plant),
-            desired_path(&manifest.trajectory, manifest.duration_s),
+            CkcmGeometry::of_plant(&manifest.recipe.plant),
+            desired_path(&manifest.recipe.trajectory, manifest.recipe.duration_s),
         ),
         items,
         reader: tokio::spawn(async {}),
@@ -165,7 +165,7 @@ async fn a_batch_goes_out_with_its_scenes_and_its_losses_and_the_deliverys_count
         assert_eq!(s, crate::recorder::sample_to_proto(&samples[i * 4]));
         assert_eq!(
             *at,
-            log_time_ns(manifest.started_unix_s, samples[i * 4].t_s)
+            log_time_ns(manifest.identity.started_unix_s, samples[i * 4].t_s)
         );
     }
     // Scenes at ticks 0 and 32 (every 32nd at 250 Hz of 1 kHz), the path with the first.
@@ -173,7 +173,7 @@ async fn a_batch_goes_out_with_its_scenes_and_its_losses_and_the_deliverys_count
     assert_eq!(scenes.len(), 2);
     assert_eq!(
         scenes[1].1,
-        log_time_ns(manifest.started_unix_s, samples[32].t_s)
+        log_time_ns(manifest.identity.started_unix_s, samples[32].t_s)
     );
     let first = foxglove::messages::SceneUpdate::decode(scenes[0].2.as_slice()).unwrap();
     assert!(
