@@ -32,7 +32,7 @@ fn engine() -> SimulatedEngine {
     paper_engine(LAW, &options).expect("the paper engine builds")
 }
 
-fn manifest(engine: &SimulatedEngine) -> Manifest {
+fn manifest() -> Manifest {
     let options = PaperOptions::default();
     Manifest::new(
         ckcm_recording::RunIdentity {
@@ -175,7 +175,7 @@ fn in_process(reps: usize, scratch: &Path) -> (f64, f64) {
     let mut times: Vec<Duration> = (0..reps)
         .map(|_| {
             let mut e = engine();
-            let m = manifest(&e);
+            let m = manifest();
             let t0 = Instant::now();
             let mut writer = RecordingWriter::create(&path, &m).expect("create");
             let mut n = 0u64;
@@ -197,7 +197,7 @@ fn in_process(reps: usize, scratch: &Path) -> (f64, f64) {
     let mut e = engine();
     let mut samples = Vec::with_capacity(e.total_ticks() as usize);
     e.run_to_end(|s| samples.push(*s));
-    let (m, end) = (manifest(&e), end_record(&e, samples.len() as u64));
+    let (m, end) = (manifest(), end_record(&e, samples.len() as u64));
     let mut times: Vec<Duration> = (0..reps)
         .map(|_| write_all(&path, &m, &samples, &end).0)
         .collect();

@@ -166,7 +166,7 @@ impl Daemon {
         E: From<DaemonError> + Send + 'static,
     {
         let reader = Self::open_reader(self.recording_path(run_id)?).await?;
-        let header = csv_header(reader.manifest().rig_kind);
+        let header = csv_header(reader.manifest().identity.rig_kind);
         Ok(produce(convert, move |send| {
             send_text(reader, header.into(), send, |text, item| {
                 if let RecordingItem::Sample(s) = item {
