@@ -1,7 +1,7 @@
 //! What an axis varies: a target path into a point's setup (its `RunRecipe`, the one a
 //! run's manifest records), and how one value is put there. Paths are the recipe's own
-//! field names, with short forms for what sweeps
-//! vary most (`gains.kp` = `controller.law.kp`):
+//! field names, with short forms for what sweeps vary most (`gains.kp` =
+//! `controller.law.kp`):
 //!
 //! | short form | full path |
 //! |---|---|
