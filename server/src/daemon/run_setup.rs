@@ -1,8 +1,10 @@
-//! What a run and a sweep (or tuning) share in resolving their setup: the caps on a run's
-//! length, and the rig's plant with a request's simulation options put in.
+//! What a run and a sweep (or tuning) share in resolving their recipe: the caps on a
+//! run's length, the rig's plant with a request's simulation options put in, and the
+//! status of a recipe whose engine cannot be built.
 
 use ckcm_control::params::short;
-use ckcm_plant_sim::SimConfig;
+use ckcm_engine::{EngineError, SetupError};
+use ckcm_plant_sim::{PlantError, SimConfig};
 use ckcm_sweep::PointCaps;
 
 use super::{DaemonError, SimulationOverrides};
@@ -69,4 +71,35 @@ pub(super) fn merged_plant(
         plant.substeps = substeps;
     }
     Ok(plant)
+}
+
+/// The status of an engine that could not be built for rig `rig_id`, its fields named
+/// under `prefix` (`""` for StartRun, `spec.` for a sweep's or tuning's base): a bad
+/// value is INVALID_ARGUMENT; a remote rig that cannot start is UNAVAILABLE, one
+/// e-stopped, faulted or lost FAILED_PRECONDITION.
+pub(super) fn setup_error(rig_id: &str, prefix: &str, e: SetupError) -> DaemonError {
+    match e {
+        SetupError::Plant(errors) => DaemonError::InvalidArgument(
+            errors
+                .iter()
+                .map(|(f, r)| format!("{prefix}simulation.{f}: {r}"))
+                .collect::<Vec<_>>()
+                .join("; "),
+        ),
+        SetupError::Controller(errors) => {
+            DaemonError::fields(&format!("{prefix}controller."), &errors.0)
+        }
+        SetupError::Engine(EngineError::Plant(e @ PlantError::RigStart { .. })) => {
+            DaemonError::Unavailable(format!("rig `{rig_id}`: {e}"))
+        }
+        SetupError::Engine(EngineError::Plant(
+            e @ (PlantError::RigEstop { .. }
+            | PlantError::RigFault { .. }
+            | PlantError::LinkLost { .. }),
+        )) => DaemonError::FailedPrecondition(format!("rig `{rig_id}`: {e}")),
+        other => DaemonError::InvalidArgument(match prefix.strip_suffix('.') {
+            Some(under) => format!("{under}: {other}"),
+            None => other.to_string(),
+        }),
+    }
 }

@@ -12,20 +12,19 @@ use std::time::Duration;
 
 use ckcm_control::ControllerConfig;
 use ckcm_control::params::short;
-use ckcm_plant_sim::PlantError;
 
 use super::catalog::recording_file;
 use super::free_space::check_free_space;
 use super::registry::{RigEntry, RunEntry};
 use super::rig_safety::{CurrentRun, Reservation, RunSlot};
-use super::run_setup::{check_duration, merged_plant};
+use super::run_setup::{check_duration, merged_plant, setup_error};
 use super::{Daemon, DaemonError, RunNotice, RunView, SimulationOverrides, StartRun};
 use crate::config::{HEARTBEAT_WINDOW_RANGE_S, RigConfig, RigKindConfig};
 use crate::link::{LinkState, RigEngine, RigLink, rig_engine};
 use crate::recorder::{Manifest, RecordingWriter, RunIdentity};
 use crate::run::{self, ClockMode, Deadman, RunStatus, Watchdogs};
 use crate::wall_clock::unix_now;
-use ckcm_engine::{EngineError, HaltRule, RunRecipe, SetupError};
+use ckcm_engine::{HaltRule, RunRecipe};
 
 /// What the reserve hands the prepare: the request, checked, and copies of everything it
 /// needs, so the prepare reads nothing under a lock.
@@ -210,7 +209,7 @@ impl Daemon {
             safety: t.rig.safety_limits(),
             safe_state: t.rig.safe_state.engine(period_s),
         };
-        let engine = rig_engine(remote, &recipe).map_err(|e| setup_error(rig_id, e))?;
+        let engine = rig_engine(remote, &recipe).map_err(|e| setup_error(rig_id, "", e))?;
         self.checkpoint(t)?;
         let runs_dir = self.config.server.data_dir.join("runs");
         check_free_space(&runs_dir, &self.config.recording)?;
@@ -414,29 +413,6 @@ fn check_remote_request(
         )));
     }
     Ok(())
-}
-
-/// The status of an engine that could not be built for rig `rig_id`.
-fn setup_error(rig_id: &str, e: SetupError) -> DaemonError {
-    match e {
-        SetupError::Plant(errors) => DaemonError::InvalidArgument(
-            errors
-                .iter()
-                .map(|(f, r)| format!("simulation.{f}: {r}"))
-                .collect::<Vec<_>>()
-                .join("; "),
-        ),
-        SetupError::Controller(errors) => DaemonError::fields("controller.", &errors.0),
-        SetupError::Engine(EngineError::Plant(e @ PlantError::RigStart { .. })) => {
-            DaemonError::Unavailable(format!("rig `{rig_id}`: {e}"))
-        }
-        SetupError::Engine(EngineError::Plant(
-            e @ (PlantError::RigEstop { .. }
-            | PlantError::RigFault { .. }
-            | PlantError::LinkLost { .. }),
-        )) => DaemonError::FailedPrecondition(format!("rig `{rig_id}`: {e}")),
-        other => DaemonError::InvalidArgument(other.to_string()),
-    }
 }
 
 #[cfg(test)]

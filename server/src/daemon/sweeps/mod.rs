@@ -20,7 +20,6 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 
 use ckcm_control::ControllerConfig;
-use ckcm_engine::SetupError;
 use ckcm_plant_sim::TrajectorySpec;
 use ckcm_sweep::plan::{CheckedPlan, PLAN_VERSION};
 use ckcm_sweep::{Axis, Combine, PointSetup, SweepPlan, Value};
@@ -32,7 +31,7 @@ pub(super) use store::id_number;
 use store::{Meta, SweepFiles};
 
 use super::free_space::check_free_space;
-use super::run_setup::{check_duration, merged_plant, point_caps};
+use super::run_setup::{check_duration, merged_plant, point_caps, setup_error};
 use super::{Daemon, DaemonError, SimulationOverrides, stored};
 use crate::wall_clock::unix_now;
 
@@ -288,17 +287,8 @@ impl Daemon {
             safety: rig.safety_limits(),
         };
         // A base that cannot run would make every point invalid: refuse it up front.
-        base.engine().map_err(|e| match e {
-            SetupError::Plant(errors) => DaemonError::InvalidArgument(
-                errors
-                    .iter()
-                    .map(|(f, r)| format!("spec.simulation.{f}: {r}"))
-                    .collect::<Vec<_>>()
-                    .join("; "),
-            ),
-            SetupError::Controller(errors) => DaemonError::fields("spec.controller.", &errors.0),
-            other => DaemonError::InvalidArgument(format!("spec: {other}")),
-        })?;
+        base.engine()
+            .map_err(|e| setup_error(&rig_id, "spec.", e))?;
         Ok((base, rig_id))
     }
 
