@@ -1,11 +1,9 @@
 //! A controller instance: the synchronization subsystem, the TDE history and one law,
 //! stepped once per control period.
 
+use crate::field::{FieldError, FieldErrors};
 use crate::laws::{Law, LawInput};
-use crate::params::{
-    ControllerConfig, FieldError, LawKind, ValidationErrors, VelocitySource, coupling_for,
-    to_vector,
-};
+use crate::params::{ControllerConfig, LawKind, VelocitySource, coupling_for, to_vector};
 use crate::tde::TimeDelayEstimator;
 use crate::{Matrix, Vector};
 
@@ -64,7 +62,7 @@ pub struct Controller<const N: usize> {
 
 impl<const N: usize> Controller<N> {
     /// Validates `config` for `N` joints and precomputes everything a tick needs.
-    pub fn new(config: &ControllerConfig) -> Result<Self, ValidationErrors> {
+    pub fn new(config: &ControllerConfig) -> Result<Self, FieldErrors> {
         let built = Built::<N>::from_config(config)?;
         let preload = config
             .preload_n
@@ -112,19 +110,19 @@ impl<const N: usize> Controller<N> {
     /// Replaces the law and its gains, all at once, keeping the TDE history so that the
     /// next tick continues smoothly. The period, which sets the TDE delay, cannot change.
     /// A rejected configuration changes nothing.
-    pub fn reconfigure(&mut self, config: &ControllerConfig) -> Result<(), ValidationErrors> {
+    pub fn reconfigure(&mut self, config: &ControllerConfig) -> Result<(), FieldErrors> {
         let mut built = Built::<N>::from_config(config);
         if config.period_s != self.config.period_s {
-            let error = FieldError {
-                field: "period_s".into(),
-                rule: format!(
+            let error = FieldError::new(
+                "period_s",
+                format!(
                     "cannot change on a running controller (is {}, asked {})",
                     self.config.period_s, config.period_s
                 ),
-            };
+            );
             match &mut built {
-                Ok(_) => built = Err(ValidationErrors(vec![error])),
-                Err(errors) => errors.0.push(error),
+                Ok(_) => built = Err(error.into()),
+                Err(errors) => errors.extend([error]),
             }
         }
         let built = built?;
@@ -252,14 +250,14 @@ struct Built<const N: usize> {
 }
 
 impl<const N: usize> Built<N> {
-    fn from_config(config: &ControllerConfig) -> Result<Self, ValidationErrors> {
+    fn from_config(config: &ControllerConfig) -> Result<Self, FieldErrors> {
         config.validate(N)?;
         let (sync, coupling) = coupling_for::<N>(config.law.alpha(), config.sync);
         let law = Law::build(&config.law, &coupling).ok_or_else(|| {
-            ValidationErrors(vec![FieldError {
-                field: "k2".into(),
-                rule: "K2 (I + αC) must be invertible, with a finite inverse".into(),
-            }])
+            FieldErrors::new(
+                "k2",
+                "K2 (I + αC) must be invertible, with a finite inverse",
+            )
         })?;
         Ok(Built {
             law,

@@ -10,6 +10,7 @@
 //! with Time-Delay Estimation").
 
 pub mod controller;
+pub mod field;
 pub mod laws;
 pub mod paper;
 pub mod params;
@@ -18,9 +19,10 @@ pub mod sync;
 pub mod tde;
 
 pub use controller::{ControlOutput, Controller, JointMeasurement, JointReference};
+pub use field::{AtField, FieldError, FieldErrors};
 pub use params::{
-    ControllerConfig, FieldError, LawKind, LawParams, LinearParams, NftsmcParams, SmcParams,
-    SynLinearParams, ValidationErrors, VelocitySource,
+    ControllerConfig, LawKind, LawParams, LinearParams, NftsmcParams, SmcParams, SynLinearParams,
+    VelocitySource,
 };
 pub use power::Switching;
 pub use sync::SyncKind;

@@ -7,6 +7,7 @@ use std::fmt;
 
 use serde::{Deserialize, Serialize};
 
+use crate::field::FieldErrors;
 use crate::power::Switching;
 use crate::sync::{
     SyncKind, coupling_is_positive_definite, coupling_matrix, is_positive_definite, sync_matrix,
@@ -325,10 +326,10 @@ impl ControllerConfig {
     }
 
     /// Checks every rule for a controller of `n` joints and lists every violation.
-    pub fn validate(&self, n: usize) -> Result<(), ValidationErrors> {
+    pub fn validate(&self, n: usize) -> Result<(), FieldErrors> {
         let mut errs = Checker {
             n,
-            errors: Vec::new(),
+            errors: FieldErrors::none(),
         };
         if n < 2 {
             errs.push(
@@ -386,58 +387,18 @@ impl ControllerConfig {
                 errs.switching(p.switching);
             }
         }
-        if errs.errors.is_empty() {
-            Ok(())
-        } else {
-            Err(ValidationErrors(errs.errors))
-        }
-    }
-}
-
-/// One violated rule: which field, and what the rule is.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("{field}: {rule}")]
-pub struct FieldError {
-    /// The field, as named in the configuration (`k1[0]`, `p2`, `period_s`, …).
-    pub field: String,
-    /// The rule it breaks, with the offending value.
-    pub rule: String,
-}
-
-/// Every rule a configuration breaks (never empty).
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-pub struct ValidationErrors(pub Vec<FieldError>);
-
-impl fmt::Display for ValidationErrors {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        for (i, e) in self.0.iter().enumerate() {
-            if i > 0 {
-                f.write_str("; ")?;
-            }
-            write!(f, "{e}")?;
-        }
-        Ok(())
-    }
-}
-
-impl ValidationErrors {
-    /// Whether some error names exactly `field`.
-    pub fn names(&self, field: &str) -> bool {
-        self.0.iter().any(|e| e.field == field)
+        errs.errors.into_result()
     }
 }
 
 struct Checker {
     n: usize,
-    errors: Vec<FieldError>,
+    errors: FieldErrors,
 }
 
 impl Checker {
     fn push(&mut self, field: impl Into<String>, rule: impl Into<String>) {
-        self.errors.push(FieldError {
-            field: field.into(),
-            rule: rule.into(),
-        });
+        self.errors.push(field, rule);
     }
 
     /// Checks the length; returns whether it is right.

@@ -242,7 +242,7 @@ fn preload_is_the_force_before_t0() {
 
 fn rejects(config: &ControllerConfig, field: &str, rule_part: &str) {
     let err = Controller::<2>::new(config).unwrap_err();
-    let hit = err.0.iter().find(|e| e.field == field);
+    let hit = err.iter().find(|e| e.field == field);
     assert!(
         hit.is_some_and(|e| e.rule.contains(rule_part)),
         "expected {field} ({rule_part}), got: {err}"
@@ -326,7 +326,7 @@ fn every_validation_rule_names_its_field() {
         p.kd[1] = f64::NAN;
     }
     let err = c.validate(2).unwrap_err();
-    assert_eq!(err.0.len(), 3, "{err}");
+    assert_eq!(err.len(), 3, "{err}");
     assert!(
         err.to_string()
             .contains("period_s: must be finite and > 0, got -1"),

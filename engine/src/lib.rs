@@ -21,7 +21,7 @@ pub use safety::{ExternalHalt, Halt, HaltRule, SafetyLimits, TickValues};
 pub use sample::Sample;
 pub use simulated::{SetupError, SimulatedEngine, simulated_engine};
 
-use ckcm_control::{ControlOutput, Controller, JointMeasurement, ValidationErrors, Vector};
+use ckcm_control::{ControlOutput, Controller, FieldErrors, JointMeasurement, Vector};
 use ckcm_plant_sim::{Plant, PlantError, WorkspaceViolation};
 
 /// How long a run lasts and how hard the actuators may push.
@@ -115,7 +115,7 @@ pub enum EngineError {
     Plant(#[from] PlantError),
     /// A controller update was rejected.
     #[error(transparent)]
-    Parameters(#[from] ValidationErrors),
+    Parameters(#[from] FieldErrors),
     /// The desired path itself breaks a safety limit of the rig.
     #[error(
         "trajectory: the desired path breaks a limit at t = {t_s} s: {rule} (value {value}, bound {bound})"

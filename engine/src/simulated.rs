@@ -1,10 +1,8 @@
 //! Builds an engine over the in-process simulated CKCM from plain configuration: the
 //! one place where a plant, a controller and a trajectory spec become a runnable loop.
 
-use ckcm_control::{Controller, ControllerConfig, ValidationErrors};
-use ckcm_plant_sim::{
-    Kinematics, SimConfig, SimulatedCkcm, Trajectory, TrajectoryError, TrajectorySpec,
-};
+use ckcm_control::{Controller, ControllerConfig, FieldErrors};
+use ckcm_plant_sim::{Kinematics, SimConfig, SimulatedCkcm, Trajectory, TrajectorySpec};
 
 use super::{Engine, EngineError, PlanarReference, RunLimits};
 
@@ -16,25 +14,17 @@ pub type SimulatedEngine = Engine<2, SimulatedCkcm, PlanarReference>;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SetupError {
     /// The plant configuration.
-    #[error("plant: {}", join(.0))]
-    Plant(Vec<(String, String)>),
+    #[error("plant: {0}")]
+    Plant(FieldErrors),
     /// The controller configuration.
     #[error("controller: {0}")]
-    Controller(#[from] ValidationErrors),
-    /// The trajectory specification.
-    #[error("{}", .0.iter().map(ToString::to_string).collect::<Vec<_>>().join("; "))]
-    Trajectory(Vec<TrajectoryError>),
+    Controller(#[from] FieldErrors),
+    /// The trajectory specification (its fields name `trajectory.…`).
+    #[error("{0}")]
+    Trajectory(FieldErrors),
     /// The run itself (duration, limits, workspace, start).
     #[error(transparent)]
     Engine(#[from] EngineError),
-}
-
-fn join(errors: &[(String, String)]) -> String {
-    errors
-        .iter()
-        .map(|(field, rule)| format!("{field}: {rule}"))
-        .collect::<Vec<_>>()
-        .join("; ")
 }
 
 /// A ready-to-run engine: validates everything, checks the path, starts the plant at

@@ -391,7 +391,7 @@ mod simulated_options {
             RunLimits::unsaturated(1.0),
         ) {
             Err(SetupError::Plant(errors)) => {
-                let fields: Vec<_> = errors.iter().map(|(f, _)| f.as_str()).collect();
+                let fields: Vec<_> = errors.iter().map(|e| e.field.as_str()).collect();
                 assert_eq!(fields, ["substeps", "mass_scale"]);
             }
             other => panic!("{:?}", other.err()),

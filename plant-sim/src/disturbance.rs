@@ -1,5 +1,6 @@
 //! External disturbance forces τ_d of (5): a step, a sine and seeded noise, summed.
 
+use ckcm_control::FieldErrors;
 use serde::{Deserialize, Serialize};
 
 use crate::Vec2;
@@ -55,8 +56,8 @@ pub struct DisturbanceSpec {
 
 impl DisturbanceSpec {
     /// Every rule this specification breaks, as (field, rule) pairs.
-    pub fn validate(&self) -> Vec<(String, String)> {
-        let mut errors = Vec::new();
+    pub fn validate(&self) -> FieldErrors {
+        let mut errors = FieldErrors::none();
         let mut finite = |field: String, v: f64, nonneg: bool| {
             if !v.is_finite() || (nonneg && v < 0.0) {
                 let rule = if nonneg {
@@ -64,7 +65,7 @@ impl DisturbanceSpec {
                 } else {
                     "must be finite"
                 };
-                errors.push((field, format!("{rule}, got {v}")));
+                errors.push(field, format!("{rule}, got {v}"));
             }
         };
         if let Some(s) = &self.step {
@@ -203,7 +204,7 @@ mod tests {
             }),
             ..Default::default()
         };
-        let fields: Vec<_> = spec.validate().into_iter().map(|(f, _)| f).collect();
+        let fields: Vec<_> = spec.validate().into_iter().map(|e| e.field).collect();
         assert_eq!(
             fields,
             ["disturbance.step.start_s", "disturbance.step.force_n[0]"]

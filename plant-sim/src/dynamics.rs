@@ -14,6 +14,8 @@
 //!    C q̇ is quadratic in velocity and in newtons.
 //! 6. Joints are prismatic: forces in N; Table 1's friction units read as N·s/m and N.
 
+use ckcm_control::FieldErrors;
+
 use serde::{Deserialize, Serialize};
 
 use crate::{Mat2, Vec2};
@@ -69,11 +71,11 @@ pub struct DynamicsTerms {
 
 impl ModelParams {
     /// Every rule these parameters break, as (field, rule) pairs.
-    pub fn validate(&self) -> Vec<(String, String)> {
-        let mut errors = Vec::new();
+    pub fn validate(&self) -> FieldErrors {
+        let mut errors = FieldErrors::none();
         let mut positive = |field: &str, v: f64| {
             if !(v.is_finite() && v > 0.0) {
-                errors.push((field.to_owned(), format!("must be finite and > 0, got {v}")));
+                errors.push(field.to_owned(), format!("must be finite and > 0, got {v}"));
             }
         };
         positive("m_kg", self.m_kg);
@@ -87,10 +89,10 @@ impl ModelParams {
                 ("coulomb_n", self.coulomb_n[i]),
             ] {
                 if !(v.is_finite() && v >= 0.0) {
-                    errors.push((
+                    errors.push(
                         format!("{name}[{i}]"),
                         format!("must be finite and ≥ 0, got {v}"),
-                    ));
+                    );
                 }
             }
         }
@@ -495,8 +497,8 @@ mod tests {
         };
         let errors = bad.validate();
         assert_eq!(errors.len(), 2);
-        assert_eq!(errors[0].0, "m1_kg");
-        assert_eq!(errors[1].0, "coulomb_n[1]");
+        assert_eq!(errors[0].field, "m1_kg");
+        assert_eq!(errors[1].field, "coulomb_n[1]");
         assert!(ModelParams::default().validate().is_empty());
     }
 }

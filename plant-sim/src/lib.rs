@@ -21,7 +21,7 @@ pub use kinematics::{CartesianState, JointState, Kinematics, LegLimits, Workspac
 pub use plant::{LinkTick, Measurement, Plant, PlantError};
 pub use sensor::SensorSpec;
 pub use sim::{ABORT_CHECK_SUBSTEPS, SimConfig, SimulatedCkcm};
-pub use trajectory::{Trajectory, TrajectoryError, TrajectorySpec, WorkspaceViolation};
+pub use trajectory::{Trajectory, TrajectorySpec, WorkspaceViolation};
 
 /// A planar point or vector (x, y), m (or m/s, m/s²).
 pub type Vec2 = nalgebra::Vector2<f64>;

@@ -1,6 +1,7 @@
 //! The simulated joint sensors: ideal by default, with optional quantization and seeded
 //! Gaussian noise on positions and velocities.
 
+use ckcm_control::{FieldError, FieldErrors};
 use serde::{Deserialize, Serialize};
 
 use crate::Vec2;
@@ -51,7 +52,7 @@ impl Default for SensorSpec {
 
 impl SensorSpec {
     /// Every rule this specification breaks, as (field, rule) pairs.
-    pub fn validate(&self) -> Vec<(String, String)> {
+    pub fn validate(&self) -> FieldErrors {
         [
             ("sensor.position_resolution_m", self.position_resolution_m),
             ("sensor.position_noise_std_m", self.position_noise_std_m),
@@ -59,13 +60,13 @@ impl SensorSpec {
         ]
         .into_iter()
         .filter(|(_, v)| !(v.is_finite() && *v >= 0.0))
-        .map(|(f, v)| (f.to_owned(), format!("must be finite and ≥ 0, got {v}")))
+        .map(|(f, v)| FieldError::new(f, format!("must be finite and ≥ 0, got {v}")))
         .chain(
             self.failure_at_s
                 .filter(|t| !(t.is_finite() && *t >= 0.0))
                 .map(|t| {
-                    (
-                        "sensor.failure_at_s".to_owned(),
+                    FieldError::new(
+                        "sensor.failure_at_s",
                         format!("must be finite and ≥ 0, got {t}"),
                     )
                 }),
@@ -154,7 +155,7 @@ mod tests {
             failure_at_s: Some(f64::NAN),
             ..Default::default()
         };
-        assert_eq!(bad.validate()[0].0, "sensor.failure_at_s");
+        assert_eq!(bad.validate()[0].field, "sensor.failure_at_s");
     }
 
     #[test]

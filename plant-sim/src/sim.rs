@@ -1,6 +1,7 @@
 //! The in-process simulated CKCM: the repaired dynamics integrated by RK4 with a
 //! zero-order-hold force, plus disturbance, sensor and mass-mismatch options.
 
+use ckcm_control::FieldErrors;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -67,37 +68,32 @@ impl Default for SimConfig {
 
 impl SimConfig {
     /// Every rule this configuration breaks, as (field, rule) pairs with full field paths.
-    pub fn validate(&self) -> Vec<(String, String)> {
-        let mut errors: Vec<(String, String)> = self
-            .model
-            .validate()
-            .into_iter()
-            .map(|(f, r)| (format!("model.{f}"), r))
-            .collect();
+    pub fn validate(&self) -> FieldErrors {
+        let mut errors = self.model.validate().at("model");
         let legs = self.legs;
         if !(legs.min_m.is_finite() && legs.min_m > 0.0) {
-            errors.push((
-                "legs.min_m".into(),
+            errors.push(
+                "legs.min_m",
                 format!("must be finite and > 0, got {}", legs.min_m),
-            ));
+            );
         }
         if !(legs.max_m.is_finite() && legs.max_m > legs.min_m) {
-            errors.push((
-                "legs.max_m".into(),
+            errors.push(
+                "legs.max_m",
                 format!(
                     "must be finite and > legs.min_m ({}), got {}",
                     legs.min_m, legs.max_m
                 ),
-            ));
+            );
         }
         if self.substeps == 0 {
-            errors.push(("substeps".into(), "must be ≥ 1, got 0".into()));
+            errors.push("substeps", "must be ≥ 1, got 0");
         }
         if !(self.mass_scale.is_finite() && self.mass_scale > 0.0) {
-            errors.push((
-                "mass_scale".into(),
+            errors.push(
+                "mass_scale",
                 format!("must be finite and > 0, got {}", self.mass_scale),
-            ));
+            );
         }
         errors.extend(self.disturbance.validate());
         errors.extend(self.sensor.validate());
@@ -144,7 +140,7 @@ pub struct SimulatedCkcm {
 
 impl SimulatedCkcm {
     /// A simulated rig; every invalid field is listed in the error.
-    pub fn new(config: SimConfig) -> Result<Self, Vec<(String, String)>> {
+    pub fn new(config: SimConfig) -> Result<Self, FieldErrors> {
         let errors = config.validate();
         if !errors.is_empty() {
             return Err(errors);
@@ -423,7 +419,7 @@ mod tests {
         let fields: Vec<_> = SimulatedCkcm::new(config)
             .unwrap_err()
             .into_iter()
-            .map(|(f, _)| f)
+            .map(|e| e.field)
             .collect();
         assert_eq!(fields, ["substeps", "mass_scale"]);
     }

@@ -3,6 +3,7 @@
 
 use std::f64::consts::{FRAC_PI_2, PI};
 
+use ckcm_control::{FieldError, FieldErrors};
 use serde::{Deserialize, Serialize};
 
 use crate::Vec2;
@@ -76,16 +77,6 @@ impl TrajectorySpec {
     }
 }
 
-/// A trajectory specification breaks a rule (not the workspace: see [`WorkspaceViolation`]).
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{field}: {rule}")]
-pub struct TrajectoryError {
-    /// The field, e.g. `trajectory.radius_m` or `trajectory.points[2].time_s`.
-    pub field: String,
-    /// The rule it breaks.
-    pub rule: String,
-}
-
 /// Where and how a trajectory leaves the workspace.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 #[error(
@@ -111,8 +102,8 @@ pub struct Trajectory {
 
 impl Trajectory {
     /// Validates `spec` (finite values, positive durations, increasing waypoint times).
-    pub fn new(spec: TrajectorySpec) -> Result<Self, Vec<TrajectoryError>> {
-        let mut errors = Vec::new();
+    pub fn new(spec: TrajectorySpec) -> Result<Self, FieldErrors> {
+        let mut errors: Vec<FieldError> = Vec::new();
         let mut check = |field: String, v: f64, positive: bool| {
             if !v.is_finite() || (positive && !(v > 0.0)) {
                 let rule = if positive {
@@ -120,7 +111,7 @@ impl Trajectory {
                 } else {
                     "must be finite"
                 };
-                errors.push(TrajectoryError {
+                errors.push(FieldError {
                     field,
                     rule: format!("{rule}, got {v}"),
                 });
@@ -171,13 +162,13 @@ impl Trajectory {
                     );
                 }
                 if points.len() < 2 {
-                    errors.push(TrajectoryError {
+                    errors.push(FieldError {
                         field: "trajectory.points".into(),
                         rule: format!("needs at least 2 waypoints, got {}", points.len()),
                     });
                 } else {
                     if points[0].time_s != 0.0 {
-                        errors.push(TrajectoryError {
+                        errors.push(FieldError {
                             field: "trajectory.points[0].time_s".into(),
                             rule: format!(
                                 "the first waypoint must be at 0 s, got {}",
@@ -187,7 +178,7 @@ impl Trajectory {
                     }
                     for (i, pair) in points.windows(2).enumerate() {
                         if !(pair[1].time_s > pair[0].time_s) {
-                            errors.push(TrajectoryError {
+                            errors.push(FieldError {
                                 field: format!("trajectory.points[{}].time_s", i + 1),
                                 rule: format!(
                                     "waypoint times must strictly increase, got {} after {}",
@@ -199,11 +190,8 @@ impl Trajectory {
                 }
             }
         }
-        if errors.is_empty() {
-            Ok(Trajectory { spec })
-        } else {
-            Err(errors)
-        }
+        errors.into_iter().collect::<FieldErrors>().into_result()?;
+        Ok(Trajectory { spec })
     }
 
     /// The specification.

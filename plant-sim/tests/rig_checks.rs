@@ -278,10 +278,7 @@ fn a_period_outside_the_rigs_range_is_refused() {
         ..RigOptions::default()
     };
     assert_eq!(
-        bad.validate(),
-        [(
-            "period_range_ns".to_string(),
-            "must be [shortest, longest] within 10000..=1000000000 ns, got [5, 10]".to_string()
-        )]
+        bad.validate().to_string(),
+        "period_range_ns: must be [shortest, longest] within 10000..=1000000000 ns, got [5, 10]"
     );
 }

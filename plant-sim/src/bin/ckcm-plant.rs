@@ -166,12 +166,7 @@ fn options(args: &Args) -> Result<RigOptions, Usage> {
             .map_err(|e| Usage(format!("--config: {}: {e}", path.display())))?;
         let errors = sim.validate();
         if !errors.is_empty() {
-            let list: Vec<String> = errors.iter().map(|(f, r)| format!("{f}: {r}")).collect();
-            return Err(Usage(format!(
-                "--config: {}: {}",
-                path.display(),
-                list.join("; ")
-            )));
+            return Err(Usage(format!("--config: {}: {errors}", path.display())));
         }
         options.sim = sim;
     }

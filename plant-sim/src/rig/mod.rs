@@ -4,6 +4,8 @@
 //! a named std thread; [`RigHandle`] watches and steers it. `ckcm-plant` is this module
 //! behind a command line; the tests use it directly. The per-period path allocates nothing.
 
+use ckcm_control::FieldErrors;
+
 pub mod impair;
 mod machine;
 mod serve;
@@ -135,48 +137,39 @@ impl Default for RigOptions {
 
 impl RigOptions {
     /// Every rule these options break, as (field, rule) pairs.
-    pub fn validate(&self) -> Vec<(String, String)> {
-        let mut errors: Vec<(String, String)> = self
-            .sim
-            .validate()
-            .into_iter()
-            .map(|(f, r)| (format!("sim.{f}"), r))
-            .collect();
+    pub fn validate(&self) -> FieldErrors {
+        let mut errors = self.sim.validate().at("sim");
         if self.dof != 2 {
-            errors.push((
-                "dof".into(),
-                format!("must be 2 (the CKCM), got {}", self.dof),
-            ));
+            errors.push("dof", format!("must be 2 (the CKCM), got {}", self.dof));
         }
         for (i, limit) in self.force_limit_n.iter().enumerate() {
             if !(limit.is_finite() && *limit > 0.0) {
-                errors.push((
+                errors.push(
                     format!("force_limit_n[{i}]"),
                     format!("must be finite and > 0, got {limit}"),
-                ));
+                );
             }
         }
         let [lo, hi] = self.period_range_ns;
         if !(MIN_PERIOD_NS <= lo && lo <= hi && hi <= MAX_PERIOD_NS) {
-            errors.push((
-                "period_range_ns".into(),
+            errors.push(
+                "period_range_ns",
                 format!(
                     "must be [shortest, longest] within {MIN_PERIOD_NS}..={MAX_PERIOD_NS} ns, got [{lo}, {hi}]"
-                ),
-            ));
+                ));
         }
         if self.max_missed_in_row_cap == 0 {
-            errors.push(("max_missed_in_row_cap".into(), "must be ≥ 1, got 0".into()));
+            errors.push("max_missed_in_row_cap", "must be ≥ 1, got 0");
         }
         if !self.modes.rig_clocked && !self.modes.lockstep {
-            errors.push(("modes".into(), "at least one mode must be supported".into()));
+            errors.push("modes", "at least one mode must be supported");
         }
         for (dir, imp) in [
             ("faults.outgoing", self.faults.outgoing),
             ("faults.incoming", self.faults.incoming),
         ] {
             for (f, r) in imp.validate() {
-                errors.push((format!("{dir}.{f}"), r));
+                errors.push(format!("{dir}.{f}"), r);
             }
         }
         for (field, d) in [
@@ -184,7 +177,7 @@ impl RigOptions {
             ("lockstep_liveness", self.lockstep_liveness),
         ] {
             if d.is_zero() {
-                errors.push((field.into(), "must be > 0".into()));
+                errors.push(field, "must be > 0");
             }
         }
         errors
@@ -290,10 +283,9 @@ impl RigServer {
     pub fn bind(addr: SocketAddr, options: RigOptions) -> std::io::Result<RigServer> {
         let errors = options.validate();
         if !errors.is_empty() {
-            let text: Vec<String> = errors.iter().map(|(f, r)| format!("{f}: {r}")).collect();
             return Err(std::io::Error::new(
                 std::io::ErrorKind::InvalidInput,
-                text.join("; "),
+                errors.to_string(),
             ));
         }
         let socket = UdpSocket::bind(addr)?;

@@ -3,7 +3,9 @@
 use ckcm_proto::v1 as pb;
 use tonic::Request;
 
-use super::convert::{ControllerSource, CreateController, UpdateController, id, optional_id};
+use super::convert::{
+    ControllerSource, CreateController, IntoStatus, UpdateController, id, optional_id,
+};
 use super::{Api, Reply, caller_name, reply};
 
 #[tonic::async_trait]
@@ -12,7 +14,7 @@ impl pb::controller_service_server::ControllerService for Api {
         &self,
         request: Request<pb::CreateControllerRequest>,
     ) -> Reply<pb::Controller> {
-        let CreateController { rig_id, source } = request.into_inner().try_into()?;
+        let CreateController { rig_id, source } = request.into_inner().try_into().into_status()?;
         let config = match source {
             ControllerSource::Config(config) => *config,
             ControllerSource::Tuned(name) => self.daemon.get_preset(&name)?.controller,
@@ -26,7 +28,7 @@ impl pb::controller_service_server::ControllerService for Api {
         request: Request<pb::GetControllerRequest>,
     ) -> Reply<pb::Controller> {
         let pb::GetControllerRequest { controller_id } = request.into_inner();
-        let controller_id = id("controller_id", controller_id)?;
+        let controller_id = id("controller_id", controller_id).into_status()?;
         let view = self.daemon.get_controller(&controller_id)?;
         reply(&view)
     }
@@ -36,7 +38,7 @@ impl pb::controller_service_server::ControllerService for Api {
         request: Request<pb::ListControllersRequest>,
     ) -> Reply<pb::ListControllersResponse> {
         let pb::ListControllersRequest { rig_id } = request.into_inner();
-        let rig_id = optional_id("rig_id", rig_id)?;
+        let rig_id = optional_id("rig_id", rig_id).into_status()?;
         let controllers = self
             .daemon
             .list_controllers(rig_id.as_deref())
@@ -55,7 +57,7 @@ impl pb::controller_service_server::ControllerService for Api {
             controller_id,
             config,
             lease_id,
-        } = request.try_into()?;
+        } = request.try_into().into_status()?;
         // The recording's update event names the token; without auth, `anonymous`.
         let caller = caller_name(&extensions, "");
         let (view, effective) = self
@@ -74,7 +76,7 @@ impl pb::controller_service_server::ControllerService for Api {
         request: Request<pb::DeleteControllerRequest>,
     ) -> Reply<pb::DeleteControllerResponse> {
         let pb::DeleteControllerRequest { controller_id } = request.into_inner();
-        let controller_id = id("controller_id", controller_id)?;
+        let controller_id = id("controller_id", controller_id).into_status()?;
         self.daemon.delete_controller(&controller_id)?;
         reply(pb::DeleteControllerResponse {})
     }

@@ -6,7 +6,7 @@ use ckcm_proto::v1 as pb;
 use tokio_stream::wrappers::ReceiverStream;
 use tonic::{Request, Response, Status};
 
-use super::convert::{FieldMask, id};
+use super::convert::{FieldMask, IntoStatus, id};
 use super::{Api, Reply};
 
 type Piped<M> = ReceiverStream<Result<M, Status>>;
@@ -23,7 +23,7 @@ impl pb::recording_service_server::RecordingService for Api {
         request: Request<pb::ReadRecordingRequest>,
     ) -> Reply<Self::ReadRecordingStream> {
         let pb::ReadRecordingRequest { run_id } = request.into_inner();
-        let run_id = id("run_id", run_id)?;
+        let run_id = id("run_id", run_id).into_status()?;
         let batches = self
             .daemon
             .recorded_batches(&run_id, |b| FieldMask::ALL.batch(&b))
@@ -36,7 +36,7 @@ impl pb::recording_service_server::RecordingService for Api {
         request: Request<pb::ExportCsvRequest>,
     ) -> Reply<Self::ExportCsvStream> {
         let pb::ExportCsvRequest { run_id } = request.into_inner();
-        let run_id = id("run_id", run_id)?;
+        let run_id = id("run_id", run_id).into_status()?;
         let chunks = self
             .daemon
             .export_csv(&run_id, |text| pb::CsvChunk {
@@ -51,7 +51,7 @@ impl pb::recording_service_server::RecordingService for Api {
         request: Request<pb::ExportJsonlRequest>,
     ) -> Reply<Self::ExportJsonlStream> {
         let pb::ExportJsonlRequest { run_id } = request.into_inner();
-        let run_id = id("run_id", run_id)?;
+        let run_id = id("run_id", run_id).into_status()?;
         let chunks = self
             .daemon
             .export_jsonl(&run_id, |text| pb::JsonlChunk {
@@ -66,7 +66,7 @@ impl pb::recording_service_server::RecordingService for Api {
         request: Request<pb::DownloadRecordingRequest>,
     ) -> Reply<Self::DownloadRecordingStream> {
         let pb::DownloadRecordingRequest { run_id } = request.into_inner();
-        let run_id = id("run_id", run_id)?;
+        let run_id = id("run_id", run_id).into_status()?;
         let file = self
             .daemon
             .recording_file(&run_id, |piece| pb::FileChunk {

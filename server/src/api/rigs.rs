@@ -3,7 +3,7 @@
 use ckcm_proto::v1 as pb;
 use tonic::Request;
 
-use super::convert::id;
+use super::convert::{IntoStatus, id};
 use super::{Api, Reply, reply};
 
 #[tonic::async_trait]
@@ -19,7 +19,7 @@ impl pb::rig_service_server::RigService for Api {
 
     async fn get_rig(&self, request: Request<pb::GetRigRequest>) -> Reply<pb::Rig> {
         let pb::GetRigRequest { rig_id } = request.into_inner();
-        let rig_id = id("rig_id", rig_id)?;
+        let rig_id = id("rig_id", rig_id).into_status()?;
         let view = self.daemon.get_rig(&rig_id)?;
         reply(&view)
     }

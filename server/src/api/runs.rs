@@ -6,14 +6,14 @@ use std::sync::Arc;
 use ckcm_proto::v1 as pb;
 use tonic::{Request, Status};
 
-use super::convert::{id, optional_id};
+use super::convert::{IntoStatus, id, optional_id};
 use super::{Api, Reply, reply};
 use crate::daemon::{RunQuery, StartRun};
 
 #[tonic::async_trait]
 impl pb::run_service_server::RunService for Api {
     async fn start_run(&self, request: Request<pb::StartRunRequest>) -> Reply<pb::Run> {
-        let start = StartRun::try_from(request.into_inner())?;
+        let start = StartRun::try_from(request.into_inner()).into_status()?;
         let daemon = Arc::clone(&self.daemon);
         // Setting a run up checks every tick of its path: keep that off the async workers.
         let view = tokio::task::spawn_blocking(move || daemon.start_run(start))
@@ -24,8 +24,8 @@ impl pb::run_service_server::RunService for Api {
 
     async fn stop_run(&self, request: Request<pb::StopRunRequest>) -> Reply<pb::Run> {
         let pb::StopRunRequest { run_id, lease_id } = request.into_inner();
-        let run_id = id("run_id", run_id)?;
-        let lease_id = optional_id("lease_id", lease_id)?;
+        let run_id = id("run_id", run_id).into_status()?;
+        let lease_id = optional_id("lease_id", lease_id).into_status()?;
         let view = self.daemon.stop_run(&run_id, lease_id.as_deref())?;
         reply(&view)
     }
@@ -35,7 +35,7 @@ impl pb::run_service_server::RunService for Api {
         request: Request<pb::HeartbeatRequest>,
     ) -> Reply<pb::HeartbeatResponse> {
         let pb::HeartbeatRequest { run_id } = request.into_inner();
-        let run_id = id("run_id", run_id)?;
+        let run_id = id("run_id", run_id).into_status()?;
         let (ticks_done, window) = self.daemon.heartbeat(&run_id)?;
         reply(pb::HeartbeatResponse {
             window_s: window.unwrap_or(0.0),
@@ -45,7 +45,7 @@ impl pb::run_service_server::RunService for Api {
 
     async fn get_run(&self, request: Request<pb::GetRunRequest>) -> Reply<pb::Run> {
         let pb::GetRunRequest { run_id } = request.into_inner();
-        let run_id = id("run_id", run_id)?;
+        let run_id = id("run_id", run_id).into_status()?;
         let view = self.daemon.get_run(&run_id)?;
         reply(&view)
     }
@@ -54,7 +54,7 @@ impl pb::run_service_server::RunService for Api {
         &self,
         request: Request<pb::ListRunsRequest>,
     ) -> Reply<pb::ListRunsResponse> {
-        let query = RunQuery::try_from(request.into_inner())?;
+        let query = RunQuery::try_from(request.into_inner()).into_status()?;
         reply(pb::ListRunsResponse::from(self.daemon.list_runs(&query)))
     }
 
@@ -63,7 +63,7 @@ impl pb::run_service_server::RunService for Api {
         request: Request<pb::DeleteRunRequest>,
     ) -> Reply<pb::DeleteRunResponse> {
         let pb::DeleteRunRequest { run_id } = request.into_inner();
-        let run_id = id("run_id", run_id)?;
+        let run_id = id("run_id", run_id).into_status()?;
         let daemon = Arc::clone(&self.daemon);
         // Unlinking a file may wait on the disk: off the async workers.
         let bytes_freed = tokio::task::spawn_blocking(move || daemon.delete_run(&run_id))
@@ -74,7 +74,7 @@ impl pb::run_service_server::RunService for Api {
 
     async fn wait_run(&self, request: Request<pb::WaitRunRequest>) -> Reply<pb::Run> {
         let pb::WaitRunRequest { run_id } = request.into_inner();
-        let run_id = id("run_id", run_id)?;
+        let run_id = id("run_id", run_id).into_status()?;
         let view = self.daemon.wait_run(&run_id).await?;
         reply(&view)
     }

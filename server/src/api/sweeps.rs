@@ -6,7 +6,7 @@ use tokio::sync::mpsc;
 use tokio_stream::wrappers::ReceiverStream;
 use tonic::{Request, Response, Status};
 
-use super::convert::{ToProto, id};
+use super::convert::{IntoStatus, ToProto, id};
 use super::{Api, Reply};
 use crate::daemon::{Follow, SweepRequest};
 
@@ -19,7 +19,9 @@ const STREAM_MESSAGES: usize = 8;
 
 fn request_of(spec: Option<pb::SweepSpec>) -> Result<SweepRequest, Status> {
     let spec = spec.ok_or_else(|| Status::invalid_argument("spec: is required"))?;
-    Ok(SweepRequest::try_from(spec).map_err(|e| e.at("spec"))?)
+    Ok(SweepRequest::try_from(spec)
+        .map_err(|e| e.at("spec"))
+        .into_status()?)
 }
 
 /// Streams `follow`'s rows (and, when `updates`, the sweep's state with each batch and
@@ -102,7 +104,7 @@ impl pb::sweep_service_server::SweepService for Api {
 
     async fn get_sweep(&self, request: Request<pb::GetSweepRequest>) -> Reply<pb::Sweep> {
         let pb::GetSweepRequest { sweep_id } = request.into_inner();
-        let sweep_id = id("sweep_id", sweep_id)?;
+        let sweep_id = id("sweep_id", sweep_id).into_status()?;
         Ok(Response::new(self.daemon.get_sweep(&sweep_id)?.into()))
     }
 
@@ -121,7 +123,7 @@ impl pb::sweep_service_server::SweepService for Api {
 
     async fn cancel_sweep(&self, request: Request<pb::CancelSweepRequest>) -> Reply<pb::Sweep> {
         let pb::CancelSweepRequest { sweep_id } = request.into_inner();
-        let sweep_id = id("sweep_id", sweep_id)?;
+        let sweep_id = id("sweep_id", sweep_id).into_status()?;
         Ok(Response::new(self.daemon.cancel_sweep(&sweep_id)?.into()))
     }
 
@@ -133,7 +135,7 @@ impl pb::sweep_service_server::SweepService for Api {
             sweep_id,
             from_index,
         } = request.into_inner();
-        let sweep_id = id("sweep_id", sweep_id)?;
+        let sweep_id = id("sweep_id", sweep_id).into_status()?;
         let follow = self.daemon.follow_sweep(&sweep_id, from_index, true)?;
         let rx = stream(follow, |f, rows| pb::SweepUpdate {
             sweep: Some(f.view().into()),
@@ -147,7 +149,7 @@ impl pb::sweep_service_server::SweepService for Api {
         request: Request<pb::ReadSweepResultsRequest>,
     ) -> Reply<Self::ReadSweepResultsStream> {
         let pb::ReadSweepResultsRequest { sweep_id } = request.into_inner();
-        let sweep_id = id("sweep_id", sweep_id)?;
+        let sweep_id = id("sweep_id", sweep_id).into_status()?;
         let follow = self.daemon.follow_sweep(&sweep_id, 0, false)?;
         let rx = stream(follow, |_, rows| pb::SweepRowBatch { rows });
         Ok(Response::new(ReceiverStream::new(rx)))
@@ -158,7 +160,7 @@ impl pb::sweep_service_server::SweepService for Api {
         request: Request<pb::DownloadSweepResultsRequest>,
     ) -> Reply<Self::DownloadSweepResultsStream> {
         let pb::DownloadSweepResultsRequest { sweep_id } = request.into_inner();
-        let sweep_id = id("sweep_id", sweep_id)?;
+        let sweep_id = id("sweep_id", sweep_id).into_status()?;
         let path = self.daemon.sweep_results_path(&sweep_id)?;
         let file = self
             .daemon

@@ -8,7 +8,7 @@ use tokio::sync::mpsc;
 use tokio_stream::wrappers::ReceiverStream;
 use tonic::{Request, Response, Status};
 
-use super::convert::{FieldMask, SubscribeArgs};
+use super::convert::{FieldMask, IntoStatus, SubscribeArgs};
 use super::{Api, Reply};
 use crate::daemon::{Replay, ReplayItem, RunEnd};
 
@@ -42,7 +42,7 @@ impl pb::telemetry_service_server::TelemetryService for Api {
         &self,
         request: Request<pb::SubscribeRequest>,
     ) -> Reply<Self::SubscribeStream> {
-        let SubscribeArgs { replay, mask } = request.into_inner().try_into()?;
+        let SubscribeArgs { replay, mask } = request.into_inner().try_into().into_status()?;
         let mut replay = Replay::open(Arc::clone(&self.daemon), replay)?;
         let (tx, rx) = mpsc::channel(crate::daemon::STREAM_CAPACITY);
         tokio::spawn(async move {

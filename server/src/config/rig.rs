@@ -210,8 +210,8 @@ impl RigConfig {
                 "rigs.{id}: rig ids use letters, digits, `-` and `_` only"
             ));
         }
-        for (field, rule) in self.sim_config().validate() {
-            errors.push(format!("rigs.{id}.{field}: {rule}"));
+        for e in self.sim_config().validate().at(&format!("rigs.{id}")) {
+            errors.push(e.to_string());
         }
         match self.force_limit_n {
             Some(limits) => {

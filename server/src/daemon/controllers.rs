@@ -156,7 +156,7 @@ impl Daemon {
         rig_id: &str,
         config: ControllerConfig,
     ) -> Result<ControllerView, DaemonError> {
-        Controller::<2>::new(&config).map_err(|e| DaemonError::fields("", &e.0))?;
+        Controller::<2>::new(&config)?;
         self.registry().rig(rig_id)?;
         // Stored outside the registry's lock (a synced write); the rigs never change.
         let id = self.new_id("ctl");
@@ -205,8 +205,7 @@ impl Daemon {
         lease_id: Option<&str>,
         caller: &str,
     ) -> Result<(ControllerView, Option<u64>), DaemonError> {
-        let built =
-            Controller::<2>::new(&config).map_err(|e| DaemonError::fields("spec.", &e.0))?;
+        let built = Controller::<2>::new(&config).map_err(|e| e.at("spec"))?;
         let pending = {
             let reg = self.registry();
             let entry = reg.controller(id)?;

@@ -3,7 +3,7 @@
 
 use std::fmt;
 
-use ckcm_control::FieldError;
+use ckcm_control::FieldErrors;
 
 /// The most characters of one client-given value (an id, a name) a message quotes.
 pub const MAX_ECHO_CHARS: usize = 128;
@@ -84,16 +84,13 @@ impl DaemonError {
             _ => DaemonError::Internal(message),
         }
     }
+}
 
-    /// INVALID_ARGUMENT from field errors, prefixing each field with `prefix`.
-    pub fn fields(prefix: &str, errors: &[FieldError]) -> Self {
-        DaemonError::InvalidArgument(
-            errors
-                .iter()
-                .map(|e| format!("{prefix}{}: {}", e.field, e.rule))
-                .collect::<Vec<_>>()
-                .join("; "),
-        )
+/// INVALID_ARGUMENT naming each field and its rule (`key: rule; …`); a caller that knows
+/// where the checked value sits prefixes first (`errors.at("spec")`).
+impl From<FieldErrors> for DaemonError {
+    fn from(e: FieldErrors) -> Self {
+        DaemonError::InvalidArgument(e.to_string())
     }
 }
 
@@ -113,6 +110,19 @@ mod tests {
         );
         let message = DaemonError::not_found("run", &long).to_string();
         assert_eq!(message, format!("run `{}…` not found", "r".repeat(128)));
+    }
+
+    #[test]
+    fn field_errors_are_invalid_argument_with_their_key_rule_message() {
+        let mut e = FieldErrors::new("k1[0]", "must be finite and > 0, got 0");
+        e.push("", "is required");
+        assert_eq!(
+            DaemonError::from(e.at("spec.controller")),
+            DaemonError::InvalidArgument(
+                "spec.controller.k1[0]: must be finite and > 0, got 0; spec.controller: is required"
+                    .into()
+            )
+        );
     }
 
     #[test]

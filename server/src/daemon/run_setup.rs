@@ -48,16 +48,13 @@ pub(super) fn point_caps(config: &DaemonConfig) -> PointCaps {
 }
 
 /// The rig's simulation `plant` with a request's overrides `o` put in, or the rules they
-/// break (named under `prefix`). Runs and sweeps merge them the same way.
+/// break (named under `prefix`, e.g. `simulation`). Runs and sweeps merge them the same way.
 pub(super) fn merged_plant(
     mut plant: SimConfig,
     o: &SimulationOverrides,
     prefix: &str,
 ) -> Result<SimConfig, DaemonError> {
-    let override_errors = o.validate();
-    if !override_errors.is_empty() {
-        return Err(DaemonError::fields(prefix, &override_errors));
-    }
+    o.validate().map_err(|e| e.at(prefix))?;
     if let Some(scale) = o.mass_scale {
         plant.mass_scale = scale;
     }

@@ -200,7 +200,7 @@ impl Daemon {
             })?),
             None => None,
         };
-        let plant = merged_plant(t.rig.sim_config(), &request.simulation, "simulation.")?;
+        let plant = merged_plant(t.rig.sim_config(), &request.simulation, "simulation")?;
         // A remote rig's own force limit, where lower, is the run's (its WELCOME's).
         let force_limit_n = crate::link::run_force_limit(remote.as_ref(), t.rig.force_limit_n);
         let limits = RunLimits::new(
@@ -437,14 +437,8 @@ fn check_remote_request(
 /// The status of an engine that could not be built for rig `rig_id`.
 fn setup_error(rig_id: &str, e: SetupError) -> DaemonError {
     match e {
-        SetupError::Plant(errors) => DaemonError::InvalidArgument(
-            errors
-                .iter()
-                .map(|(f, r)| format!("simulation.{f}: {r}"))
-                .collect::<Vec<_>>()
-                .join("; "),
-        ),
-        SetupError::Controller(errors) => DaemonError::fields("controller.", &errors.0),
+        SetupError::Plant(errors) => errors.at("simulation").into(),
+        SetupError::Controller(errors) => errors.at("controller").into(),
         SetupError::Engine(EngineError::Plant(e @ PlantError::RigStart { .. })) => {
             DaemonError::Unavailable(format!("rig `{rig_id}`: {e}"))
         }

@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-use ckcm_control::{ControllerConfig, FieldError, LawKind};
+use ckcm_control::{ControllerConfig, FieldErrors, LawKind};
 use ckcm_plant_sim::{DisturbanceSpec, SensorSpec, TrajectorySpec};
 
 use crate::config::RigConfig;
@@ -242,13 +242,13 @@ impl SimulationOverrides {
 
     /// Every rule these overrides break on their own, by field; the values they share
     /// with the rig's configuration are the plant's to check once merged into it.
-    pub fn validate(&self) -> Vec<FieldError> {
+    pub fn validate(&self) -> Result<(), FieldErrors> {
         match self.substeps {
-            Some(n) if n > Self::MAX_SUBSTEPS => vec![FieldError {
-                field: "substeps".into(),
-                rule: format!("must be ≤ {} (0: the rig's), got {n}", Self::MAX_SUBSTEPS),
-            }],
-            _ => Vec::new(),
+            Some(n) if n > Self::MAX_SUBSTEPS => Err(FieldErrors::new(
+                "substeps",
+                format!("must be ≤ {} (0: the rig's), got {n}", Self::MAX_SUBSTEPS),
+            )),
+            _ => Ok(()),
         }
     }
 }

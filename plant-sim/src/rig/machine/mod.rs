@@ -3,6 +3,8 @@
 //! and the STATE it sends. No socket and no clock reads here: the caller passes `now` and
 //! the delay line the replies go out through.
 
+use ckcm_control::FieldErrors;
+
 use std::net::SocketAddr;
 use std::sync::mpsc::SyncSender;
 use std::time::{Duration, Instant};
@@ -92,7 +94,7 @@ impl Machine {
         options: RigOptions,
         events: Option<SyncSender<RigEvent>>,
         now: Instant,
-    ) -> Result<Self, Vec<(String, String)>> {
+    ) -> Result<Self, FieldErrors> {
         let mut plant = SimulatedCkcm::new(options.sim)?;
         let kinematics = Kinematics::new(options.sim.model.d_m, options.sim.legs);
         let rest = kinematics.inverse(&Vec2::new(IDLE_REST_XY.0, IDLE_REST_XY.1));

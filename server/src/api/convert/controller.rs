@@ -15,12 +15,12 @@ use ckcm_proto::v1 as pb;
 use pb::law_gains::Gains;
 
 use super::enums::known;
-use super::{AtField, FieldError, FromProto, ToProto, id, optional_id, required};
+use super::{AtField, FieldErrors, FromProto, ToProto, id, optional_id, required};
 use crate::daemon::ControllerView;
 
 /// Absent: sign. `phi` must be finite, and > 0 for SAT and TANH.
 impl FromProto<Option<pb::Switching>> for Switching {
-    fn from_proto(s: Option<pb::Switching>) -> Result<Self, FieldError> {
+    fn from_proto(s: Option<pb::Switching>) -> Result<Self, FieldErrors> {
         let Some(pb::Switching { kind, phi }) = s else {
             return Ok(Switching::Sign);
         };
@@ -36,7 +36,7 @@ impl FromProto<Option<pb::Switching>> for Switching {
             } else {
                 "must be finite (it is unused with KIND_SIGN)"
             };
-            return Err(FieldError::new(
+            return Err(FieldErrors::new(
                 "phi",
                 format!("{rule}, got {}", short(phi)),
             ));
@@ -86,14 +86,13 @@ fn spec_field(kind: LawKind, field: &str) -> String {
 }
 
 /// Every rule `config` breaks for a 2-DOF rig, named by ControllerSpec field.
-fn check(config: &ControllerConfig) -> Result<(), FieldError> {
+fn check(config: &ControllerConfig) -> Result<(), FieldErrors> {
     match Controller::<2>::new(config) {
         Ok(_) => Ok(()),
         Err(errors) => {
             let kind = config.law.kind();
-            FieldError::all(
+            FieldErrors::all(
                 errors
-                    .0
                     .into_iter()
                     .map(|e| (spec_field(kind, &e.field), e.rule)),
             )
@@ -101,7 +100,7 @@ fn check(config: &ControllerConfig) -> Result<(), FieldError> {
     }
 }
 
-fn law_from_proto(gains: Gains) -> Result<LawParams, FieldError> {
+fn law_from_proto(gains: Gains) -> Result<LawParams, FieldErrors> {
     Ok(match gains {
         Gains::Linear(pb::LinearGains { mbar_kg, kp, kd }) => LawParams::Linear(LinearParams {
             mbar: mbar_kg,
@@ -171,7 +170,7 @@ fn law_from_proto(gains: Gains) -> Result<LawParams, FieldError> {
 
 /// A specification, validated for a 2-DOF rig.
 impl FromProto<pb::ControllerSpec> for ControllerConfig {
-    fn from_proto(spec: pb::ControllerSpec) -> Result<Self, FieldError> {
+    fn from_proto(spec: pb::ControllerSpec) -> Result<Self, FieldErrors> {
         let pb::ControllerSpec {
             gains,
             period_s,
@@ -180,7 +179,7 @@ impl FromProto<pb::ControllerSpec> for ControllerConfig {
             preload_n,
         } = spec;
         let gains = gains.and_then(|pb::LawGains { gains }| gains).ok_or_else(|| {
-            FieldError::new(
+            FieldErrors::new(
                 "gains",
                 "one law's gains are required (linear, tde_linear, syn_tde_linear, syn_tde_smc or syn_tde_nftsmc)",
             )
@@ -273,9 +272,9 @@ pub struct CreateController {
 }
 
 impl TryFrom<pb::CreateControllerRequest> for CreateController {
-    type Error = FieldError;
+    type Error = FieldErrors;
 
-    fn try_from(req: pb::CreateControllerRequest) -> Result<Self, FieldError> {
+    fn try_from(req: pb::CreateControllerRequest) -> Result<Self, FieldErrors> {
         use pb::create_controller_request::Source;
         let pb::CreateControllerRequest {
             rig_id,
@@ -296,7 +295,7 @@ impl TryFrom<pb::CreateControllerRequest> for CreateController {
             Some(Source::Spec(spec)) => ControllerConfig::from_proto(spec).at("spec")?,
             Some(Source::TunedPreset(name)) => {
                 if name.is_empty() {
-                    return Err(FieldError::new("tuned_preset", "must name a preset"));
+                    return Err(FieldErrors::new("tuned_preset", "must name a preset"));
                 }
                 return Ok(CreateController {
                     rig_id,
@@ -304,7 +303,7 @@ impl TryFrom<pb::CreateControllerRequest> for CreateController {
                 });
             }
             None => {
-                return Err(FieldError::new(
+                return Err(FieldErrors::new(
                     "source",
                     "give `preset` (a law), `spec` (explicit gains) or `tuned_preset` (a tuning's preset)",
                 ));
@@ -329,9 +328,9 @@ pub struct UpdateController {
 }
 
 impl TryFrom<pb::UpdateControllerRequest> for UpdateController {
-    type Error = FieldError;
+    type Error = FieldErrors;
 
-    fn try_from(req: pb::UpdateControllerRequest) -> Result<Self, FieldError> {
+    fn try_from(req: pb::UpdateControllerRequest) -> Result<Self, FieldErrors> {
         let pb::UpdateControllerRequest {
             controller_id,
             spec,
@@ -372,7 +371,7 @@ impl From<&ControllerView> for pb::Controller {
 mod tests {
     use super::*;
 
-    fn create(req: &pb::CreateControllerRequest) -> Result<ControllerConfig, FieldError> {
+    fn create(req: &pb::CreateControllerRequest) -> Result<ControllerConfig, FieldErrors> {
         CreateController::try_from(req.clone()).map(|c| match c.source {
             ControllerSource::Config(config) => *config,
             ControllerSource::Tuned(name) => panic!("a tuned preset `{name}`"),
@@ -434,7 +433,7 @@ mod tests {
         );
     }
 
-    fn message(e: FieldError) -> String {
+    fn message(e: FieldErrors) -> String {
         e.to_string()
     }
 

@@ -5,18 +5,18 @@ use ckcm_control::{LawKind, SyncKind, VelocitySource};
 use ckcm_engine::HaltRule;
 use ckcm_proto::v1 as pb;
 
-use super::{FieldError, FromProto, ToProto};
+use super::{FieldErrors, FromProto, ToProto};
 use crate::run::{ClockMode, EndReason};
 
 impl FromProto<i32> for LawKind {
-    fn from_proto(value: i32) -> Result<Self, FieldError> {
+    fn from_proto(value: i32) -> Result<Self, FieldErrors> {
         match pb::Law::try_from(value) {
             Ok(pb::Law::Linear) => Ok(LawKind::Linear),
             Ok(pb::Law::TdeLinear) => Ok(LawKind::TdeLinear),
             Ok(pb::Law::SynTdeLinear) => Ok(LawKind::SynTdeLinear),
             Ok(pb::Law::SynTdeSmc) => Ok(LawKind::SynTdeSmc),
             Ok(pb::Law::SynTdeNftsmc) => Ok(LawKind::SynTdeNftsmc),
-            Ok(pb::Law::Unspecified) | Err(_) => Err(FieldError::new(
+            Ok(pb::Law::Unspecified) | Err(_) => Err(FieldErrors::new(
                 "",
                 format!(
                     "must be one of LAW_LINEAR, LAW_TDE_LINEAR, LAW_SYN_TDE_LINEAR, LAW_SYN_TDE_SMC, LAW_SYN_TDE_NFTSMC, got {value}"
@@ -41,13 +41,13 @@ impl ToProto for LawKind {
 }
 
 /// The proto enum `E` a raw value names; else the rule "unknown `what` `value`".
-pub(super) fn known<E: TryFrom<i32>>(value: i32, what: &str) -> Result<E, FieldError> {
-    E::try_from(value).map_err(|_| FieldError::new("", format!("unknown {what} {value}")))
+pub(super) fn known<E: TryFrom<i32>>(value: i32, what: &str) -> Result<E, FieldErrors> {
+    E::try_from(value).map_err(|_| FieldErrors::new("", format!("unknown {what} {value}")))
 }
 
 /// Unspecified is the default, cyclic.
 impl FromProto<i32> for SyncKind {
-    fn from_proto(value: i32) -> Result<Self, FieldError> {
+    fn from_proto(value: i32) -> Result<Self, FieldErrors> {
         Ok(match known(value, "sync matrix")? {
             pb::SyncMatrix::Unspecified | pb::SyncMatrix::Cyclic => SyncKind::Cyclic,
             pb::SyncMatrix::Tridiagonal => SyncKind::Tridiagonal,
@@ -68,7 +68,7 @@ impl ToProto for SyncKind {
 
 /// Unspecified is the default, measured.
 impl FromProto<i32> for VelocitySource {
-    fn from_proto(value: i32) -> Result<Self, FieldError> {
+    fn from_proto(value: i32) -> Result<Self, FieldErrors> {
         Ok(match known(value, "velocity source")? {
             pb::VelocitySource::Unspecified | pb::VelocitySource::Measured => {
                 VelocitySource::Measured
@@ -91,11 +91,11 @@ impl ToProto for VelocitySource {
 
 /// A run has no default pacing: unspecified is refused.
 impl FromProto<i32> for ClockMode {
-    fn from_proto(value: i32) -> Result<Self, FieldError> {
+    fn from_proto(value: i32) -> Result<Self, FieldErrors> {
         match pb::Clock::try_from(value) {
             Ok(pb::Clock::Realtime) => Ok(ClockMode::Realtime),
             Ok(pb::Clock::Accelerated) => Ok(ClockMode::Accelerated),
-            _ => Err(FieldError::new(
+            _ => Err(FieldErrors::new(
                 "",
                 format!("must be CLOCK_REALTIME or CLOCK_ACCELERATED, got {value}"),
             )),

@@ -1,7 +1,7 @@
 //! The ids a request names (rig, controller, run, lease): checked before any lookup, so
 //! that a daemon message quoting one quotes at most [`MAX_ID_BYTES`] printable bytes.
 
-use super::FieldError;
+use super::FieldErrors;
 use crate::api::given;
 
 /// The longest id a request may carry, bytes.
@@ -11,9 +11,9 @@ pub const MAX_ID_BYTES: usize = 128;
 /// the field), or at most [`MAX_ID_BYTES`] bytes of printable ASCII without space (`!`
 /// 0x21 to `~` 0x7E). The rule quotes the id's length or the offending byte, never the
 /// id itself.
-pub fn id(field: &str, value: String) -> Result<String, FieldError> {
+pub fn id(field: &str, value: String) -> Result<String, FieldErrors> {
     if value.len() > MAX_ID_BYTES {
-        return Err(FieldError::new(
+        return Err(FieldErrors::new(
             field,
             format!(
                 "an id is at most {MAX_ID_BYTES} bytes, got {} bytes",
@@ -22,7 +22,7 @@ pub fn id(field: &str, value: String) -> Result<String, FieldError> {
         ));
     }
     if let Some(at) = value.bytes().position(|b| !b.is_ascii_graphic()) {
-        return Err(FieldError::new(
+        return Err(FieldErrors::new(
             field,
             format!(
                 "an id is printable ASCII without space (`!` to `~`), got byte 0x{:02X} at offset {at}",
@@ -34,7 +34,7 @@ pub fn id(field: &str, value: String) -> Result<String, FieldError> {
 }
 
 /// [`id`] for a field where empty means none.
-pub fn optional_id(field: &str, value: String) -> Result<Option<String>, FieldError> {
+pub fn optional_id(field: &str, value: String) -> Result<Option<String>, FieldErrors> {
     id(field, value).map(given)
 }
 

@@ -9,7 +9,7 @@
 use ckcm_plant_sim::TrajectorySpec;
 use ckcm_proto::v1 as pb;
 
-use super::{AtField, FieldError, FromProto, id, optional_id};
+use super::{AtField, FieldErrors, FromProto, id, optional_id};
 use crate::api::or_default;
 use crate::daemon::{RunPage, RunPhase, RunQuery, SimulationOverrides, StartRun};
 use crate::run::ClockMode;
@@ -22,9 +22,9 @@ pub const MAX_PAGE_SIZE: usize = 1000;
 /// Checked in field order: page size, rig, states, order, then the token (which must
 /// fit the filter and order).
 impl TryFrom<pb::ListRunsRequest> for RunQuery {
-    type Error = FieldError;
+    type Error = FieldErrors;
 
-    fn try_from(req: pb::ListRunsRequest) -> Result<Self, FieldError> {
+    fn try_from(req: pb::ListRunsRequest) -> Result<Self, FieldErrors> {
         let pb::ListRunsRequest {
             page_size,
             page_token,
@@ -36,7 +36,7 @@ impl TryFrom<pb::ListRunsRequest> for RunQuery {
             0 => DEFAULT_PAGE_SIZE,
             n if n <= MAX_PAGE_SIZE => n,
             n => {
-                return Err(FieldError::new(
+                return Err(FieldErrors::new(
                     "page_size",
                     format!("must be 1-{MAX_PAGE_SIZE} (0: {DEFAULT_PAGE_SIZE}), got {n}"),
                 ));
@@ -50,7 +50,7 @@ impl TryFrom<pb::ListRunsRequest> for RunQuery {
                 Ok(pb::RunState::Ended) => RunPhase::Ended,
                 Ok(pb::RunState::Interrupted) => RunPhase::Interrupted,
                 _ => {
-                    return Err(FieldError::new(
+                    return Err(FieldErrors::new(
                         format!("states[{i}]"),
                         format!(
                             "must be RUN_STATE_RUNNING, RUN_STATE_ENDED or RUN_STATE_INTERRUPTED, got {state}"
@@ -67,7 +67,7 @@ impl TryFrom<pb::ListRunsRequest> for RunQuery {
             Ok(pb::RunOrder::Unspecified | pb::RunOrder::OldestFirst) => false,
             Ok(pb::RunOrder::NewestFirst) => true,
             Err(_) => {
-                return Err(FieldError::new(
+                return Err(FieldErrors::new(
                     "order",
                     format!(
                         "must be RUN_ORDER_OLDEST_FIRST or RUN_ORDER_NEWEST_FIRST, got {order}"
@@ -147,9 +147,9 @@ fn page_token(query: &RunQuery, last_id: &str) -> String {
 }
 
 /// The last id a token of `query`'s filter and order carries.
-fn last_id_of(query: &RunQuery, token: &str) -> Result<String, FieldError> {
+fn last_id_of(query: &RunQuery, token: &str) -> Result<String, FieldErrors> {
     let not_issued = || {
-        FieldError::new(
+        FieldErrors::new(
             "page_token",
             format!(
                 "not a token this daemon issued (pass `next_page_token` of the previous reply as is), got {} bytes",
@@ -175,7 +175,7 @@ fn last_id_of(query: &RunQuery, token: &str) -> Result<String, FieldError> {
         return Err(not_issued());
     }
     if filter != filter_key(query) {
-        return Err(FieldError::new(
+        return Err(FieldErrors::new(
             "page_token",
             "was issued for another filter or order (rig_id, states, order must stay as on the first page)",
         ));
@@ -186,9 +186,9 @@ fn last_id_of(query: &RunQuery, token: &str) -> Result<String, FieldError> {
 /// Checked field by field in request order: trajectory, clock, simulation (the
 /// duration, heartbeat window and caps are the daemon's, against its configuration).
 impl TryFrom<pb::StartRunRequest> for StartRun {
-    type Error = FieldError;
+    type Error = FieldErrors;
 
-    fn try_from(req: pb::StartRunRequest) -> Result<Self, FieldError> {
+    fn try_from(req: pb::StartRunRequest) -> Result<Self, FieldErrors> {
         let pb::StartRunRequest {
             controller_id,
             trajectory,

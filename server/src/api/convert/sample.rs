@@ -4,7 +4,7 @@
 use ckcm_engine::Sample;
 use ckcm_proto::v1 as pb;
 
-use super::{AtField, FieldError, id};
+use super::{AtField, FieldErrors, id};
 use crate::daemon::ReplayRequest;
 use crate::telemetry::LiveBatch;
 
@@ -63,9 +63,9 @@ impl FieldMask {
 
 /// A request's field list (empty: all).
 impl TryFrom<&[i32]> for FieldMask {
-    type Error = FieldError;
+    type Error = FieldErrors;
 
-    fn try_from(fields: &[i32]) -> Result<Self, FieldError> {
+    fn try_from(fields: &[i32]) -> Result<Self, FieldErrors> {
         if fields.is_empty() {
             return Ok(FieldMask::ALL);
         }
@@ -73,7 +73,7 @@ impl TryFrom<&[i32]> for FieldMask {
         for (i, f) in fields.iter().enumerate() {
             match pb::SampleField::try_from(*f) {
                 Ok(pb::SampleField::Unspecified) | Err(_) => {
-                    return Err(FieldError::new(
+                    return Err(FieldErrors::new(
                         format!("[{i}]"),
                         format!("unknown sample field {f}"),
                     ));
@@ -95,9 +95,9 @@ pub struct SubscribeArgs {
 }
 
 impl TryFrom<pb::SubscribeRequest> for SubscribeArgs {
-    type Error = FieldError;
+    type Error = FieldErrors;
 
-    fn try_from(req: pb::SubscribeRequest) -> Result<Self, FieldError> {
+    fn try_from(req: pb::SubscribeRequest) -> Result<Self, FieldErrors> {
         let pb::SubscribeRequest {
             run_id,
             decimation,

@@ -6,15 +6,15 @@ use ckcm_plant_sim::disturbance::{NoiseDisturbance, SineDisturbance, StepDisturb
 use ckcm_plant_sim::{DisturbanceSpec, SensorSpec};
 use ckcm_proto::v1 as pb;
 
-use super::{AtField, FieldError};
+use super::{AtField, FieldErrors};
 use crate::daemon::SimulationOverrides;
 
 /// One value per joint, or none (the option is off).
-fn pair(values: &[f64]) -> Result<Option<[f64; 2]>, FieldError> {
+fn pair(values: &[f64]) -> Result<Option<[f64; 2]>, FieldErrors> {
     match values {
         [] => Ok(None),
         [a, b] => Ok(Some([*a, *b])),
-        other => Err(FieldError::new(
+        other => Err(FieldErrors::new(
             "",
             format!(
                 "must have 2 entries (one per joint) or none, got {}",
@@ -26,7 +26,7 @@ fn pair(values: &[f64]) -> Result<Option<[f64; 2]>, FieldError> {
 
 /// Every rule the values of the options break, by field: a value is checked even where
 /// the option it belongs to is off, and the overrides' own rules are listed with them.
-fn check(o: &pb::SimulationOptions, substeps: Option<u32>) -> Result<(), FieldError> {
+fn check(o: &pb::SimulationOptions, substeps: Option<u32>) -> Result<(), FieldErrors> {
     let mut errors = Vec::new();
     let mut check = |field: String, v: f64, nonneg: bool| {
         if !(v.is_finite() && (!nonneg || v >= 0.0)) {
@@ -75,16 +75,19 @@ fn check(o: &pb::SimulationOptions, substeps: Option<u32>) -> Result<(), FieldEr
         substeps,
         ..SimulationOverrides::default()
     };
-    errors.extend(own.validate().into_iter().map(|e| (e.field, e.rule)));
-    FieldError::all(errors)
+    let mut errors = FieldErrors::all(errors).err().unwrap_or_default();
+    if let Err(own) = own.validate() {
+        errors.append(own);
+    }
+    errors.into_result()
 }
 
 /// Zero (proto3's absent) means "keep the rig's value" for `mass_scale` and `substeps`;
 /// the sensor model applies when any of its values is given.
 impl TryFrom<pb::SimulationOptions> for SimulationOverrides {
-    type Error = FieldError;
+    type Error = FieldErrors;
 
-    fn try_from(o: pb::SimulationOptions) -> Result<Self, FieldError> {
+    fn try_from(o: pb::SimulationOptions) -> Result<Self, FieldErrors> {
         let substeps = (o.substeps != 0).then_some(o.substeps);
         check(&o, substeps)?;
         let pb::SimulationOptions {
@@ -144,7 +147,7 @@ impl TryFrom<pb::SimulationOptions> for SimulationOverrides {
 mod tests {
     use super::*;
 
-    fn convert(o: pb::SimulationOptions) -> Result<SimulationOverrides, FieldError> {
+    fn convert(o: pb::SimulationOptions) -> Result<SimulationOverrides, FieldErrors> {
         SimulationOverrides::try_from(o).at("simulation")
     }
 

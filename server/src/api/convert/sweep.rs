@@ -6,19 +6,19 @@ use ckcm_proto::v1 as pb;
 use ckcm_sweep::{Axis, AxisValues, Combine, Outcome, Row, Value};
 
 use super::views::metrics;
-use super::{AtField, FieldError, FromProto, ToProto, id};
+use super::{AtField, FieldErrors, FromProto, ToProto, id};
 use crate::daemon::{ResolvedPlan, SimulationOverrides, SweepPhase, SweepRequest, SweepView};
 
-fn value(v: pb::SweepValue) -> Result<Value, FieldError> {
+fn value(v: pb::SweepValue) -> Result<Value, FieldErrors> {
     match v.value {
         Some(pb::sweep_value::Value::Number(x)) => Ok(Value::Number(x)),
         Some(pb::sweep_value::Value::Text(t)) => Ok(Value::Text(t)),
-        None => Err(FieldError::new("", "must be a number or a text")),
+        None => Err(FieldErrors::new("", "must be a number or a text")),
     }
 }
 
 /// A list of values, each named by its index.
-pub(super) fn values(list: Vec<pb::SweepValue>) -> Result<Vec<Value>, FieldError> {
+pub(super) fn values(list: Vec<pb::SweepValue>) -> Result<Vec<Value>, FieldErrors> {
     list.into_iter()
         .enumerate()
         .map(|(i, v)| value(v).at(&format!("[{i}]")))
@@ -27,14 +27,14 @@ pub(super) fn values(list: Vec<pb::SweepValue>) -> Result<Vec<Value>, FieldError
 
 /// A target as the client gave it (field `field`): required, at most
 /// [`ckcm_sweep::target::MAX_TARGET_CHARS`] characters (never quoted back whole).
-pub(super) fn target(field: &str, target: String) -> Result<String, FieldError> {
+pub(super) fn target(field: &str, target: String) -> Result<String, FieldErrors> {
     let max = ckcm_sweep::target::MAX_TARGET_CHARS;
     if target.is_empty() {
-        return Err(FieldError::new(field, "is required"));
+        return Err(FieldErrors::new(field, "is required"));
     }
     let chars = target.chars().count();
     if chars > max {
-        return Err(FieldError::new(
+        return Err(FieldErrors::new(
             field,
             format!("must be at most {max} characters, got {chars}"),
         ));
@@ -42,7 +42,7 @@ pub(super) fn target(field: &str, target: String) -> Result<String, FieldError> 
     Ok(target)
 }
 
-fn axis(a: pb::SweepAxis) -> Result<Axis, FieldError> {
+fn axis(a: pb::SweepAxis) -> Result<Axis, FieldErrors> {
     use pb::sweep_axis::Values;
     let pb::SweepAxis {
         target: t,
@@ -81,9 +81,9 @@ fn axis(a: pb::SweepAxis) -> Result<Axis, FieldError> {
 }
 
 impl TryFrom<pb::SweepSpec> for SweepRequest {
-    type Error = FieldError;
+    type Error = FieldErrors;
 
-    fn try_from(spec: pb::SweepSpec) -> Result<Self, FieldError> {
+    fn try_from(spec: pb::SweepSpec) -> Result<Self, FieldErrors> {
         let pb::SweepSpec {
             controller_id,
             trajectory,
@@ -97,7 +97,7 @@ impl TryFrom<pb::SweepSpec> for SweepRequest {
             Ok(pb::SweepCombine::Product) => Combine::Product,
             Ok(pb::SweepCombine::Zip) => Combine::Zip,
             Err(_) => {
-                return Err(FieldError::new(
+                return Err(FieldErrors::new(
                     "combine",
                     format!("must be SWEEP_COMBINE_PRODUCT or SWEEP_COMBINE_ZIP, got {combine}"),
                 ));

@@ -7,11 +7,11 @@ use ckcm_plant_sim::{Trajectory, TrajectorySpec};
 use ckcm_proto::v1 as pb;
 use pb::trajectory::Kind;
 
-use super::{AtField, FieldError, FromProto, required};
+use super::{AtField, FieldErrors, FromProto, required};
 
 /// A point; absent is refused.
 impl FromProto<Option<pb::Point>> for [f64; 2] {
-    fn from_proto(p: Option<pb::Point>) -> Result<Self, FieldError> {
+    fn from_proto(p: Option<pb::Point>) -> Result<Self, FieldErrors> {
         let pb::Point { x_m, y_m } = required(p)?;
         Ok([x_m, y_m])
     }
@@ -26,7 +26,7 @@ fn trajectory_field(kind: &str, field: &str) -> String {
     format!("{kind}.{rest}")
 }
 
-fn waypoints(points: Vec<pb::Waypoint>) -> Result<Vec<Waypoint>, FieldError> {
+fn waypoints(points: Vec<pb::Waypoint>) -> Result<Vec<Waypoint>, FieldErrors> {
     points
         .into_iter()
         .enumerate()
@@ -42,10 +42,10 @@ fn waypoints(points: Vec<pb::Waypoint>) -> Result<Vec<Waypoint>, FieldError> {
 
 /// A path, validated.
 impl FromProto<pb::Trajectory> for TrajectorySpec {
-    fn from_proto(t: pb::Trajectory) -> Result<Self, FieldError> {
+    fn from_proto(t: pb::Trajectory) -> Result<Self, FieldErrors> {
         let pb::Trajectory { kind } = t;
         let kind = kind.ok_or_else(|| {
-            FieldError::new(
+            FieldErrors::new(
                 "",
                 "one of paper, circle, line, minimum_jerk or waypoints is required",
             )
@@ -99,7 +99,7 @@ impl FromProto<pb::Trajectory> for TrajectorySpec {
             ),
         };
         if let Err(errors) = Trajectory::new(spec.clone()) {
-            FieldError::all(
+            FieldErrors::all(
                 errors
                     .into_iter()
                     .map(|e| (trajectory_field(name, &e.field), e.rule)),

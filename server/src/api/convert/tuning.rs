@@ -8,13 +8,13 @@ use ckcm_sweep::tune::objective::{Objective, Score};
 use ckcm_sweep::tune::space::{Kind, Param, Scale};
 
 use super::sweep::{target as sweep_target, values as sweep_values};
-use super::{AtField, FieldError, FromProto, ToProto, id};
+use super::{AtField, FieldErrors, FromProto, ToProto, id};
 use crate::daemon::{PresetRecord, SimulationOverrides, TuneRequest, TuningPhase, TuningView};
 
 impl TryFrom<pb::StartTuningRequest> for TuneRequest {
-    type Error = FieldError;
+    type Error = FieldErrors;
 
-    fn try_from(r: pb::StartTuningRequest) -> Result<Self, FieldError> {
+    fn try_from(r: pb::StartTuningRequest) -> Result<Self, FieldErrors> {
         let pb::StartTuningRequest {
             controller_id,
             trajectory,
@@ -40,7 +40,7 @@ impl TryFrom<pb::StartTuningRequest> for TuneRequest {
                     Ok(pb::TuneKind::Integer) => Kind::Integer,
                     Ok(pb::TuneKind::Odd) => Kind::Odd,
                     Err(_) => {
-                        return Err(FieldError::new(
+                        return Err(FieldErrors::new(
                             format!("params[{i}].kind"),
                             format!("must be a TuneKind, got {}", p.kind),
                         ));
@@ -93,7 +93,7 @@ impl TryFrom<pb::StartTuningRequest> for TuneRequest {
             ("objective.halt_penalty", objective.halt_penalty),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(FieldError::new(
+                return Err(FieldErrors::new(
                     name,
                     format!("must be finite and ≥ 0, got {v}"),
                 ));

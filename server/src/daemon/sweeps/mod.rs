@@ -277,7 +277,7 @@ impl Daemon {
             Some(controller.period_s),
             "spec.duration_s",
         )?;
-        let plant = merged_plant(rig.sim_config(), simulation, "spec.simulation.")?;
+        let plant = merged_plant(rig.sim_config(), simulation, "spec.simulation")?;
         let base = PointSetup {
             safe_state: rig.safe_state.engine(controller.period_s),
             controller,
@@ -289,14 +289,8 @@ impl Daemon {
         };
         // A base that cannot run would make every point invalid: refuse it up front.
         base.engine().map_err(|e| match e {
-            SetupError::Plant(errors) => DaemonError::InvalidArgument(
-                errors
-                    .iter()
-                    .map(|(f, r)| format!("spec.simulation.{f}: {r}"))
-                    .collect::<Vec<_>>()
-                    .join("; "),
-            ),
-            SetupError::Controller(errors) => DaemonError::fields("spec.controller.", &errors.0),
+            SetupError::Plant(errors) => errors.at("spec.simulation").into(),
+            SetupError::Controller(errors) => errors.at("spec.controller").into(),
             other => DaemonError::InvalidArgument(format!("spec: {other}")),
         })?;
         Ok((base, rig_id))
