@@ -1,6 +1,7 @@
 //! `[auth]`: the bearer tokens, each with a name and a typed [`Role`], given inline or
 //! by environment variable; kept as [`Secret`]s that never print.
 
+use ckcm_control::FieldErrors;
 use std::collections::HashMap;
 
 use serde::{Deserialize, Serialize};
@@ -85,53 +86,58 @@ impl AuthConfig {
 
     /// Reads each `auth.tokens[i].token_env` from `env`; a missing or empty variable
     /// is an error.
-    pub(super) fn resolve_token_env(&mut self, env: &HashMap<String, String>) -> Vec<String> {
-        let mut errors = Vec::new();
+    pub(super) fn resolve_token_env(&mut self, env: &HashMap<String, String>) -> FieldErrors {
+        let mut errors = FieldErrors::none();
         for (i, t) in self.tokens.iter_mut().enumerate() {
             let (Some(var), None) = (&t.token_env, &t.token) else {
                 continue;
             };
             match env.get(var) {
                 Some(v) if !v.is_empty() => t.resolved = Some(Secret::new(v.clone())),
-                Some(_) => errors.push(format!(
-                    "auth.tokens[{i}].token_env: environment variable {var} is empty"
-                )),
-                None => errors.push(format!(
-                    "auth.tokens[{i}].token_env: environment variable {var} is not set"
-                )),
+                Some(_) => errors.push(
+                    format!("auth.tokens[{i}].token_env"),
+                    format!("environment variable {var} is empty"),
+                ),
+                None => errors.push(
+                    format!("auth.tokens[{i}].token_env"),
+                    format!("environment variable {var} is not set"),
+                ),
             }
         }
         errors
     }
 
     /// Records every rule `[auth]` breaks (the roles were checked on deserialize).
-    pub(super) fn validate(&self, errors: &mut Vec<String>) {
+    pub(super) fn validate(&self, errors: &mut FieldErrors) {
         let mut names = HashMap::new();
         let mut tokens: Vec<(usize, &Secret)> = Vec::new();
         for (i, t) in self.tokens.iter().enumerate() {
             let key = format!("auth.tokens[{i}]");
             if t.name.is_empty() {
-                errors.push(format!("{key}.name: must not be empty"));
+                errors.push(format!("{key}.name"), "must not be empty");
             } else if let Some(first) = names.insert(t.name.as_str(), i) {
-                errors.push(format!(
-                    "{key}.name: duplicate name `{}` (also auth.tokens[{first}])",
-                    t.name
-                ));
+                errors.push(
+                    format!("{key}.name"),
+                    format!("duplicate name `{}` (also auth.tokens[{first}])", t.name),
+                );
                 names.insert(t.name.as_str(), first);
             }
             match (&t.token, &t.token_env) {
                 (Some(_), Some(_)) => {
-                    errors.push(format!(
-                        "{key}: give exactly one of token and token_env, not both"
-                    ));
+                    errors.push(
+                        format!("{key}"),
+                        "give exactly one of token and token_env, not both",
+                    );
                     continue;
                 }
-                (None, None) => errors.push(format!(
-                    "{key}: give exactly one of token (the value) and token_env (a variable holding it)"
-                )),
-                (None, Some(var)) if var.is_empty() => {
-                    errors.push(format!("{key}.token_env: must name an environment variable"))
-                }
+                (None, None) => errors.push(
+                    format!("{key}"),
+                    "give exactly one of token (the value) and token_env (a variable holding it)",
+                ),
+                (None, Some(var)) if var.is_empty() => errors.push(
+                    format!("{key}.token_env"),
+                    "must name an environment variable",
+                ),
                 _ => {}
             }
             let field = if t.token.is_some() {
@@ -142,18 +148,19 @@ impl AuthConfig {
             let Some(secret) = t.secret() else { continue };
             let chars = secret.expose().chars().count();
             if chars < MIN_TOKEN_CHARS {
-                errors.push(format!(
-                    "{key}.{field}: tokens must be at least {MIN_TOKEN_CHARS} characters, got {chars} (make one with `openssl rand -hex 32`)"
+                errors.push(format!("{key}.{field}"), format!("tokens must be at least {MIN_TOKEN_CHARS} characters, got {chars} (make one with `openssl rand -hex 32`)"
                 ));
             } else if secret.expose().chars().any(|c| !c.is_ascii_graphic()) {
-                errors.push(format!(
-                    "{key}.{field}: tokens are printable ASCII without spaces"
-                ));
+                errors.push(
+                    format!("{key}.{field}"),
+                    "tokens are printable ASCII without spaces",
+                );
             }
             if let Some((first, _)) = tokens.iter().find(|(_, s)| *s == secret) {
-                errors.push(format!(
-                    "{key}.{field}: same token as auth.tokens[{first}]; every holder needs their own"
-                ));
+                errors.push(
+                    format!("{key}.{field}"),
+                    format!("same token as auth.tokens[{first}]; every holder needs their own"),
+                );
             } else {
                 tokens.push((i, secret));
             }

@@ -1,6 +1,7 @@
 //! `[foxglove]`: where ckcmd serves the Foxglove WebSocket live view, and at what rate
 //! it sends each run's samples (docs/foxglove.md).
 
+use ckcm_control::FieldErrors;
 use std::net::SocketAddr;
 
 use ckcm_control::params::short;
@@ -59,7 +60,7 @@ impl FoxgloveConfig {
     pub(super) fn validate<'a>(
         &self,
         rigs: impl IntoIterator<Item = &'a String>,
-        errors: &mut Vec<String>,
+        errors: &mut FieldErrors,
     ) {
         super::side_listener::validate(
             "foxglove",
@@ -71,28 +72,37 @@ impl FoxgloveConfig {
         );
         let hz = self.sample_rate_hz;
         if !(hz.is_finite() && hz > 0.0 && hz <= MAX_SAMPLE_RATE_HZ) {
-            errors.push(format!(
-                "foxglove.sample_rate_hz: must be above 0 and at most {} Hz, got {}",
-                short(MAX_SAMPLE_RATE_HZ),
-                short(hz)
-            ));
+            errors.push(
+                "foxglove.sample_rate_hz",
+                format!(
+                    "must be above 0 and at most {} Hz, got {}",
+                    short(MAX_SAMPLE_RATE_HZ),
+                    short(hz)
+                ),
+            );
         }
         let queue = self.client_queue_messages;
         if !CLIENT_QUEUE_MESSAGES_RANGE.contains(&queue) {
-            errors.push(format!(
-                "foxglove.client_queue_messages: must be {} to {} messages, got {queue}",
-                CLIENT_QUEUE_MESSAGES_RANGE.start(),
-                CLIENT_QUEUE_MESSAGES_RANGE.end()
-            ));
+            errors.push(
+                "foxglove.client_queue_messages",
+                format!(
+                    "must be {} to {} messages, got {queue}",
+                    CLIENT_QUEUE_MESSAGES_RANGE.start(),
+                    CLIENT_QUEUE_MESSAGES_RANGE.end()
+                ),
+            );
         }
         if let Some(rig) = &self.rig {
             let rigs: Vec<&String> = rigs.into_iter().collect();
             if !rigs.contains(&rig) {
                 let known: Vec<&str> = rigs.iter().map(|r| r.as_str()).collect();
-                errors.push(format!(
-                    "foxglove.rig: must name a configured rig ({}), got `{rig}`",
-                    known.join(", ")
-                ));
+                errors.push(
+                    "foxglove.rig",
+                    format!(
+                        "must name a configured rig ({}), got `{rig}`",
+                        known.join(", ")
+                    ),
+                );
             }
         }
     }

@@ -1,5 +1,6 @@
 //! `[metrics]`: where ckcmd serves its Prometheus `/metrics` endpoint (docs/metrics.md).
 
+use ckcm_control::FieldErrors;
 use std::net::SocketAddr;
 
 use serde::{Deserialize, Serialize};
@@ -32,7 +33,7 @@ impl Default for MetricsConfig {
 
 impl MetricsConfig {
     /// Records every rule `[metrics]` breaks.
-    pub(super) fn validate(&self, errors: &mut Vec<String>) {
+    pub(super) fn validate(&self, errors: &mut FieldErrors) {
         super::side_listener::validate(
             "metrics",
             self.enabled,

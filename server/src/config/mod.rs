@@ -20,6 +20,7 @@ mod side_listener;
 pub mod sweep;
 pub mod tls;
 
+use ckcm_control::FieldErrors;
 use ckcm_control::params::short;
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
@@ -226,14 +227,17 @@ fn layers(
     file: Option<&Path>,
     env: &HashMap<String, String>,
     overrides: &Overrides,
-) -> Result<config::Config, Vec<String>> {
+) -> Result<config::Config, FieldErrors> {
     let mut builder = config::Config::builder().add_source(config::File::from_str(
         DEFAULTS_TOML,
         config::FileFormat::Toml,
     ));
     if let Some(path) = file {
         if !path.exists() {
-            return Err(vec![format!("--config: no such file: {}", path.display())]);
+            return Err(FieldErrors::new(
+                "--config",
+                format!("no such file: {}", path.display()),
+            ));
         }
         builder = builder
             .add_source(config::File::from(path.to_path_buf()).format(config::FileFormat::Toml));
@@ -268,7 +272,7 @@ fn layers(
         .and_then(|b| b.set_override_option("metrics.listen", overrides.metrics_listen.clone()))
         .and_then(|b| b.set_override_option("foxglove.listen", overrides.foxglove_listen.clone()))
         .and_then(|b| b.build());
-    built.map_err(|e| vec![format!("config: {e}")])
+    built.map_err(|e| FieldErrors::new("config", e.to_string()))
 }
 
 impl DaemonConfig {
@@ -278,10 +282,10 @@ impl DaemonConfig {
         file: Option<&Path>,
         env: impl IntoIterator<Item = (String, String)>,
         overrides: &Overrides,
-    ) -> Result<DaemonConfig, Vec<String>> {
+    ) -> Result<DaemonConfig, FieldErrors> {
         let env: HashMap<String, String> = env.into_iter().collect();
         let layered = layers(file, &env, overrides)?;
-        let mut errors = Vec::new();
+        let mut errors = FieldErrors::none();
         let mut stand_ins = Vec::new();
         for typed in typed_strings(&layered) {
             // Not there, or not a string: deserializing reports it.
@@ -289,7 +293,7 @@ impl DaemonConfig {
                 continue;
             };
             if let Err(rule) = (typed.check)(&value) {
-                errors.push(format!("{}: {rule}", typed.key));
+                errors.push(typed.key.clone(), rule);
                 stand_ins.push((typed.key, typed.stand_in));
             }
         }
@@ -307,17 +311,14 @@ impl DaemonConfig {
         let mut config = match checked.and_then(|c| c.try_deserialize::<DaemonConfig>()) {
             Ok(config) => config,
             Err(e) => {
-                errors.push(format!("config: {e}"));
+                errors.push("config", format!("{e}"));
                 return Err(errors);
             }
         };
-        errors.extend(config.auth.resolve_token_env(&env));
-        errors.extend(config.validate());
-        if errors.is_empty() {
-            Ok(config)
-        } else {
-            Err(errors)
-        }
+        errors.append(config.auth.resolve_token_env(&env));
+        errors.append(config.validate());
+        errors.into_result()?;
+        Ok(config)
     }
 
     /// The configured tokens as `(name, role, token)`, for the authenticator (validated).
@@ -331,16 +332,19 @@ impl DaemonConfig {
         self.auth.tokens.is_empty() && !self.server.listen.ip().is_loopback()
     }
 
-    /// Every rule the configuration breaks, as `field: rule` lines.
-    pub fn validate(&self) -> Vec<String> {
-        let mut errors = Vec::new();
+    /// Every rule the configuration breaks, by field (empty: none).
+    pub fn validate(&self) -> FieldErrors {
+        let mut errors = FieldErrors::none();
         if self.serves_remote_unauthenticated() && !self.server.allow_unauthenticated_remote {
-            errors.push(format!(
-                "server.listen: `{}` is not a loopback address and no auth.tokens are configured; \
+            errors.push(
+                "server.listen",
+                format!(
+                    "`{}` is not a loopback address and no auth.tokens are configured; \
                  anyone who can reach it could command the rig: configure [auth] tokens, or set \
                  server.allow_unauthenticated_remote = true (--allow-unauthenticated-remote)",
-                self.server.listen
-            ));
+                    self.server.listen
+                ),
+            );
         }
         self.server.validate(&mut errors);
         self.auth.validate(&mut errors);
@@ -348,7 +352,7 @@ impl DaemonConfig {
         self.metrics.validate(&mut errors);
         self.foxglove.validate(self.rigs.keys(), &mut errors);
         self.sweep.validate(&mut errors);
-        errors.extend(self.tls.validate());
+        errors.append(self.tls.validate());
         for (key, v, (lo, hi)) in [
             (
                 "heartbeat_window_s",
@@ -362,14 +366,14 @@ impl DaemonConfig {
             ),
         ] {
             if !(v.is_finite() && v >= lo && v <= hi) {
-                errors.push(format!(
-                    "safety.{key}: must be between {lo} and {hi} s, got {}",
-                    short(v)
-                ));
+                errors.push(
+                    format!("safety.{key}"),
+                    format!("must be between {lo} and {hi} s, got {}", short(v)),
+                );
             }
         }
         if self.rigs.is_empty() {
-            errors.push("rigs: at least one rig must be configured".into());
+            errors.push("rigs", "at least one rig must be configured");
         }
         for (id, rig) in &self.rigs {
             rig.validate(id, &mut errors);

@@ -3,6 +3,7 @@
 //! RECORDING_FAILED, so StartRun refuses to begin one when the data dir is already nearly
 //! full; the retention limits remove the oldest ended runs.
 
+use ckcm_control::FieldErrors;
 use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
@@ -71,26 +72,35 @@ impl RecordingConfig {
     }
 
     /// Records every rule `[recording]` breaks.
-    pub fn validate(&self, errors: &mut Vec<String>) {
+    pub fn validate(&self, errors: &mut FieldErrors) {
         if !FLUSH_INTERVAL_RANGE_MS.contains(&self.flush_interval_ms) {
-            errors.push(format!(
-                "recording.flush_interval_ms: must be {} to {} ms, got {}",
-                FLUSH_INTERVAL_RANGE_MS.start(),
-                FLUSH_INTERVAL_RANGE_MS.end(),
-                self.flush_interval_ms
-            ));
+            errors.push(
+                "recording.flush_interval_ms",
+                format!(
+                    "must be {} to {} ms, got {}",
+                    FLUSH_INTERVAL_RANGE_MS.start(),
+                    FLUSH_INTERVAL_RANGE_MS.end(),
+                    self.flush_interval_ms
+                ),
+            );
         }
         if self.max_runs > MAX_RUNS_CAP {
-            errors.push(format!(
-                "recording.max_runs: must be ≤ {MAX_RUNS_CAP} (0: no limit), got {}",
-                self.max_runs
-            ));
+            errors.push(
+                "recording.max_runs",
+                format!(
+                    "must be ≤ {MAX_RUNS_CAP} (0: no limit), got {}",
+                    self.max_runs
+                ),
+            );
         }
         if self.max_age_days > MAX_AGE_DAYS_CAP {
-            errors.push(format!(
-                "recording.max_age_days: must be ≤ {MAX_AGE_DAYS_CAP} (0: no limit), got {}",
-                self.max_age_days
-            ));
+            errors.push(
+                "recording.max_age_days",
+                format!(
+                    "must be ≤ {MAX_AGE_DAYS_CAP} (0: no limit), got {}",
+                    self.max_age_days
+                ),
+            );
         }
     }
 
@@ -121,7 +131,7 @@ mod tests {
     fn the_flush_interval_defaults_to_100_ms_and_must_be_1_ms_to_a_minute() {
         let config = RecordingConfig::default();
         assert_eq!(config.flush_interval(), Duration::from_millis(100));
-        let mut errors = Vec::new();
+        let mut errors = FieldErrors::none();
         config.validate(&mut errors);
         assert!(errors.is_empty());
         for bad in [0, 60_001] {
@@ -132,7 +142,7 @@ mod tests {
             .validate(&mut errors);
         }
         assert_eq!(
-            errors,
+            errors.iter().map(ToString::to_string).collect::<Vec<_>>(),
             [
                 "recording.flush_interval_ms: must be 1 to 60000 ms, got 0",
                 "recording.flush_interval_ms: must be 1 to 60000 ms, got 60001"
@@ -170,7 +180,7 @@ mod tests {
         )
         .unwrap_err();
         assert_eq!(
-            errors,
+            errors.iter().map(ToString::to_string).collect::<Vec<_>>(),
             [
                 "recording.max_runs: must be ≤ 1000000 (0: no limit), got 1000001",
                 "recording.max_age_days: must be ≤ 36500 (0: no limit), got 36501"

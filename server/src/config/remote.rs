@@ -1,6 +1,7 @@
 //! `[rigs.ID.remote]`: where a remote rig is and how its link behaves (docs/daemon.md,
 //! "Remote rigs"; the protocol is docs/rig-protocol.md).
 
+use ckcm_control::FieldErrors;
 use std::net::{SocketAddr, ToSocketAddrs};
 use std::time::Duration;
 
@@ -123,16 +124,19 @@ impl RemoteConfig {
     }
 
     /// Records every rule `[rigs.{id}.remote]` breaks.
-    pub(super) fn validate(&self, id: &str, errors: &mut Vec<String>) {
+    pub(super) fn validate(&self, id: &str, errors: &mut FieldErrors) {
         if let Err(rule) = self.resolve() {
-            errors.push(format!("rigs.{id}.remote.address: {rule}"));
+            errors.push(format!("rigs.{id}.remote.address"), format!("{rule}"));
         }
         let (lo, hi) = MAX_MISSED_RANGE;
         if !(lo..=hi).contains(&self.max_missed_in_row) {
-            errors.push(format!(
-                "rigs.{id}.remote.max_missed_in_row: must be between {lo} and {hi}, got {}",
-                self.max_missed_in_row
-            ));
+            errors.push(
+                format!("rigs.{id}.remote.max_missed_in_row"),
+                format!(
+                    "must be between {lo} and {hi}, got {}",
+                    self.max_missed_in_row
+                ),
+            );
         }
         let (lo, hi) = TIMEOUT_MS_RANGE;
         for (key, v) in [
@@ -141,25 +145,28 @@ impl RemoteConfig {
             ("lockstep_retry_ms", self.lockstep_retry_ms),
         ] {
             if !(lo..=hi).contains(&v) {
-                errors.push(format!(
-                    "rigs.{id}.remote.{key}: must be between {lo} and {hi} ms, got {v}"
-                ));
+                errors.push(
+                    format!("rigs.{id}.remote.{key}"),
+                    format!("must be between {lo} and {hi} ms, got {v}"),
+                );
             }
         }
         let [lo, hi] = self.period_range_ms;
         let (min, max) = PERIOD_RANGE_MS;
         if !(lo >= min && lo <= hi && hi <= max) {
-            errors.push(format!(
-                "rigs.{id}.remote.period_range_ms: must be [shortest, longest] with {min} ≤ shortest ≤ longest ≤ {max} ms, got [{}, {}]",
+            errors.push(format!("rigs.{id}.remote.period_range_ms"), format!("must be [shortest, longest] with {min} ≤ shortest ≤ longest ≤ {max} ms, got [{}, {}]",
                 ckcm_control::params::short(lo),
                 ckcm_control::params::short(hi)
             ));
         }
         if self.lockstep_retry_ms >= self.lockstep_timeout_ms {
-            errors.push(format!(
-                "rigs.{id}.remote.lockstep_retry_ms: must be below lockstep_timeout_ms ({}), got {}",
-                self.lockstep_timeout_ms, self.lockstep_retry_ms
-            ));
+            errors.push(
+                format!("rigs.{id}.remote.lockstep_retry_ms"),
+                format!(
+                    "must be below lockstep_timeout_ms ({}), got {}",
+                    self.lockstep_timeout_ms, self.lockstep_retry_ms
+                ),
+            );
         }
     }
 }

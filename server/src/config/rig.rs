@@ -2,6 +2,7 @@
 //! their conversions into what the engine runs (`SimConfig`, `SafetyLimits`,
 //! `SafeState`).
 
+use ckcm_control::FieldErrors;
 use ckcm_control::params::short;
 use ckcm_plant_sim::{LegLimits, ModelParams, SimConfig};
 use serde::{Deserialize, Serialize};
@@ -200,51 +201,56 @@ impl RigConfig {
     }
 
     /// Records every rule `[rigs.{id}]` breaks.
-    pub(super) fn validate(&self, id: &str, errors: &mut Vec<String>) {
+    pub(super) fn validate(&self, id: &str, errors: &mut FieldErrors) {
         if id.is_empty()
             || !id
                 .chars()
                 .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
         {
-            errors.push(format!(
-                "rigs.{id}: rig ids use letters, digits, `-` and `_` only"
-            ));
+            errors.push(
+                format!("rigs.{id}"),
+                "rig ids use letters, digits, `-` and `_` only",
+            );
         }
-        for e in self.sim_config().validate().at(&format!("rigs.{id}")) {
-            errors.push(e.to_string());
-        }
+        errors.append(self.sim_config().validate().at(&format!("rigs.{id}")));
         match self.force_limit_n {
             Some(limits) => {
                 for (i, v) in limits.iter().enumerate() {
                     if !(v.is_finite() && *v > 0.0) {
-                        errors.push(format!(
-                            "rigs.{id}.force_limit_n[{i}]: must be finite and > 0 (every rig has a force limit), got {}",
-                            short(*v)
-                        ));
+                        errors.push(
+                            format!("rigs.{id}.force_limit_n[{i}]"),
+                            format!(
+                                "must be finite and > 0 (every rig has a force limit), got {}",
+                                short(*v)
+                            ),
+                        );
                     }
                 }
             }
-            None => errors.push(format!(
-                "rigs.{id}.force_limit_n: is required (a finite force limit per joint, N)"
-            )),
+            None => errors.push(
+                format!("rigs.{id}.force_limit_n"),
+                "is required (a finite force limit per joint, N)",
+            ),
         }
         self.limits.validate(id, errors);
         self.safe_state.validate(id, errors);
         match (self.kind, &self.remote) {
             (RigKindConfig::Remote, Some(remote)) => remote.validate(id, errors),
-            (RigKindConfig::Remote, None) => errors.push(format!(
-                "rigs.{id}.remote: is required for kind = \"remote\" (address, mode)"
-            )),
-            (RigKindConfig::Simulated, Some(_)) => errors.push(format!(
-                "rigs.{id}.remote: only a rig of kind = \"remote\" has a [remote] section"
-            )),
+            (RigKindConfig::Remote, None) => errors.push(
+                format!("rigs.{id}.remote"),
+                "is required for kind = \"remote\" (address, mode)",
+            ),
+            (RigKindConfig::Simulated, Some(_)) => errors.push(
+                format!("rigs.{id}.remote"),
+                "only a rig of kind = \"remote\" has a [remote] section",
+            ),
             (RigKindConfig::Simulated, None) => {}
         }
     }
 }
 
 impl LimitsConfig {
-    fn validate(&self, id: &str, errors: &mut Vec<String>) {
+    fn validate(&self, id: &str, errors: &mut FieldErrors) {
         for (key, v) in [
             ("velocity_max_m_s", self.velocity_max_m_s),
             ("condition_number_max", self.condition_number_max),
@@ -253,17 +259,20 @@ impl LimitsConfig {
         ] {
             // ∞ turns a check off; NaN or a bound ≤ 0 would trip every tick.
             if !(v > 0.0) {
-                errors.push(format!(
-                    "rigs.{id}.limits.{key}: must be > 0 (inf: off), got {}",
-                    short(v)
-                ));
+                errors.push(
+                    format!("rigs.{id}.limits.{key}"),
+                    format!("must be > 0 (inf: off), got {}", short(v)),
+                );
             }
         }
         if self.condition_number_max > 0.0 && self.condition_number_max < 1.0 {
-            errors.push(format!(
-                "rigs.{id}.limits.condition_number_max: a condition number is ≥ 1, got {}",
-                short(self.condition_number_max)
-            ));
+            errors.push(
+                format!("rigs.{id}.limits.condition_number_max"),
+                format!(
+                    "a condition number is ≥ 1, got {}",
+                    short(self.condition_number_max)
+                ),
+            );
         }
         if let Some(b) = self.workspace_m {
             for (key, v) in [
@@ -273,43 +282,49 @@ impl LimitsConfig {
                 ("y_max", b.y_max),
             ] {
                 if !v.is_finite() {
-                    errors.push(format!(
-                        "rigs.{id}.limits.workspace_m.{key}: must be finite, got {}",
-                        short(v)
-                    ));
+                    errors.push(
+                        format!("rigs.{id}.limits.workspace_m.{key}"),
+                        format!("must be finite, got {}", short(v)),
+                    );
                 }
             }
             if !(b.x_min < b.x_max && b.y_min < b.y_max) {
-                errors.push(format!(
-                    "rigs.{id}.limits.workspace_m: needs x_min < x_max and y_min < y_max, got x {}..{}, y {}..{}",
-                    short(b.x_min),
-                    short(b.x_max),
-                    short(b.y_min),
-                    short(b.y_max)
-                ));
+                errors.push(
+                    format!("rigs.{id}.limits.workspace_m"),
+                    format!(
+                        "needs x_min < x_max and y_min < y_max, got x {}..{}, y {}..{}",
+                        short(b.x_min),
+                        short(b.x_max),
+                        short(b.y_min),
+                        short(b.y_max)
+                    ),
+                );
             }
         }
     }
 }
 
 impl SafeStateConfig {
-    fn validate(&self, id: &str, errors: &mut Vec<String>) {
+    fn validate(&self, id: &str, errors: &mut FieldErrors) {
         let (lo, hi) = HOLD_S_RANGE;
         if !(self.hold_s.is_finite() && (lo..=hi).contains(&self.hold_s)) {
-            errors.push(format!(
-                "rigs.{id}.safe_state.hold_s: must be between {lo} and {hi} s, got {}",
-                short(self.hold_s)
-            ));
+            errors.push(
+                format!("rigs.{id}.safe_state.hold_s"),
+                format!(
+                    "must be between {lo} and {hi} s, got {}",
+                    short(self.hold_s)
+                ),
+            );
         }
         for (key, v) in [
             ("kp_n_per_m", self.kp_n_per_m),
             ("kd_n_s_per_m", self.kd_n_s_per_m),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                errors.push(format!(
-                    "rigs.{id}.safe_state.{key}: must be finite and ≥ 0, got {}",
-                    short(v)
-                ));
+                errors.push(
+                    format!("rigs.{id}.safe_state.{key}"),
+                    format!("must be finite and ≥ 0, got {}", short(v)),
+                );
             }
         }
     }
@@ -352,7 +367,7 @@ mod tests {
             &[],
         );
         assert_eq!(
-            errors,
+            errors.iter().map(ToString::to_string).collect::<Vec<_>>(),
             [
                 "rigs.sim0.limits.surface_max: must be > 0 (inf: off), got 0",
                 "rigs.sim0.limits.condition_number_max: a condition number is ≥ 1, got 0.5",
@@ -373,7 +388,7 @@ mod tests {
             &[],
         );
         assert_eq!(
-            errors,
+            errors.iter().map(ToString::to_string).collect::<Vec<_>>(),
             [
                 "rigs.sim0.force_limit_n[0]: must be finite and > 0 (every rig has a force limit), got inf",
                 "rigs.sim0.force_limit_n[1]: must be finite and > 0 (every rig has a force limit), got -1e308",
@@ -381,10 +396,10 @@ mod tests {
         );
         let mut rig = c.rigs["sim0"].clone();
         rig.force_limit_n = None;
-        let mut errors = Vec::new();
+        let mut errors = FieldErrors::none();
         rig.validate("sim0", &mut errors);
         assert_eq!(
-            errors,
+            errors.iter().map(ToString::to_string).collect::<Vec<_>>(),
             ["rigs.sim0.force_limit_n: is required (a finite force limit per joint, N)"]
         );
     }

@@ -1,6 +1,7 @@
 //! `[server]`: where ckcmd listens, where recordings go, and the daemon-wide caps and
 //! message-size limits; the address is a `SocketAddr` from the moment it is read.
 
+use ckcm_control::FieldErrors;
 use ckcm_control::params::short;
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -84,53 +85,65 @@ pub(super) fn deserialize_listen<'de, D: Deserializer<'de>>(d: D) -> Result<Sock
 
 impl ServerConfig {
     /// Records every rule `[server]` breaks that needs no other section.
-    pub(super) fn validate(&self, errors: &mut Vec<String>) {
+    pub(super) fn validate(&self, errors: &mut FieldErrors) {
         if !(MIN_MESSAGE_BYTES..=MAX_MESSAGE_BYTES).contains(&self.max_message_bytes) {
-            errors.push(format!(
-                "server.max_message_bytes: must be {MIN_MESSAGE_BYTES} ({} KiB) to {MAX_MESSAGE_BYTES} ({} MiB), got {}",
-                MIN_MESSAGE_BYTES / KIB,
-                MAX_MESSAGE_BYTES / MIB,
-                self.max_message_bytes
-            ));
+            errors.push(
+                "server.max_message_bytes",
+                format!(
+                    "must be {MIN_MESSAGE_BYTES} ({} KiB) to {MAX_MESSAGE_BYTES} ({} MiB), got {}",
+                    MIN_MESSAGE_BYTES / KIB,
+                    MAX_MESSAGE_BYTES / MIB,
+                    self.max_message_bytes
+                ),
+            );
         }
         if self.data_dir.as_os_str().is_empty() {
-            errors.push("server.data_dir: must not be empty".into());
+            errors.push("server.data_dir", "must not be empty");
         }
         if self.max_accelerated_runs == 0 {
-            errors.push("server.max_accelerated_runs: must be ≥ 1, got 0".into());
+            errors.push("server.max_accelerated_runs", "must be ≥ 1, got 0");
         }
         if self.max_ticks == 0 {
-            errors.push("server.max_ticks: must be ≥ 1, got 0".into());
+            errors.push("server.max_ticks", "must be ≥ 1, got 0");
         }
         if !(self.max_duration_s.is_finite() && self.max_duration_s > 0.0) {
-            errors.push(format!(
-                "server.max_duration_s: must be finite and > 0, got {}",
-                short(self.max_duration_s)
-            ));
+            errors.push(
+                "server.max_duration_s",
+                format!("must be finite and > 0, got {}", short(self.max_duration_s)),
+            );
         }
         if !(self.live_history_s.is_finite()
             && self.live_history_s > 0.0
             && self.live_history_s <= MAX_LIVE_HISTORY_S)
         {
-            errors.push(format!(
-                "server.live_history_s: must be finite, > 0 and ≤ {} s, got {}",
-                short(MAX_LIVE_HISTORY_S),
-                short(self.live_history_s)
-            ));
+            errors.push(
+                "server.live_history_s",
+                format!(
+                    "must be finite, > 0 and ≤ {} s, got {}",
+                    short(MAX_LIVE_HISTORY_S),
+                    short(self.live_history_s)
+                ),
+            );
         }
         validate_cpu_affinity(&self.cpu_affinity, machine_cpu_count(), errors);
         if let Some(us) = self.cpu_wakeup_latency_us
             && us > MAX_CPU_WAKEUP_LATENCY_US
         {
-            errors.push(format!(
-                "server.cpu_wakeup_latency_us: must be 0-{MAX_CPU_WAKEUP_LATENCY_US} µs (or absent: no request), got {us}"
-            ));
+            errors.push(
+                "server.cpu_wakeup_latency_us",
+                format!(
+                    "must be 0-{MAX_CPU_WAKEUP_LATENCY_US} µs (or absent: no request), got {us}"
+                ),
+            );
         }
         if self.realtime_priority > MAX_REALTIME_PRIORITY {
-            errors.push(format!(
-                "server.realtime_priority: must be 0 (off) or a SCHED_FIFO priority 1-{MAX_REALTIME_PRIORITY}, got {}",
-                self.realtime_priority
-            ));
+            errors.push(
+                "server.realtime_priority",
+                format!(
+                    "must be 0 (off) or a SCHED_FIFO priority 1-{MAX_REALTIME_PRIORITY}, got {}",
+                    self.realtime_priority
+                ),
+            );
         }
     }
 }
@@ -140,17 +153,23 @@ pub const MAX_CPU_WAKEUP_LATENCY_US: u32 = 10_000;
 
 /// Records every entry of `server.cpu_affinity` that is not a CPU of a machine with
 /// `cpu_count` CPUs, or that repeats an earlier one.
-fn validate_cpu_affinity(cpus: &[usize], cpu_count: usize, errors: &mut Vec<String>) {
+fn validate_cpu_affinity(cpus: &[usize], cpu_count: usize, errors: &mut FieldErrors) {
     for (i, &cpu) in cpus.iter().enumerate() {
         if cpu >= cpu_count {
-            errors.push(format!(
-                "server.cpu_affinity[{i}]: must be a CPU index below this machine's {cpu_count} CPUs (0-{}), got {cpu}",
-                cpu_count.saturating_sub(1)
-            ));
+            errors.push(
+                format!("server.cpu_affinity[{i}]"),
+                format!(
+                    "must be a CPU index below this machine's {cpu_count} CPUs (0-{}), got {cpu}",
+                    cpu_count.saturating_sub(1)
+                ),
+            );
         } else if let Some(first) = cpus[..i].iter().position(|&c| c == cpu) {
-            errors.push(format!(
-                "server.cpu_affinity[{i}]: must not repeat a CPU, got {cpu} again (also server.cpu_affinity[{first}])"
-            ));
+            errors.push(
+                format!("server.cpu_affinity[{i}]"),
+                format!(
+                    "must not repeat a CPU, got {cpu} again (also server.cpu_affinity[{first}])"
+                ),
+            );
         }
     }
 }
@@ -271,7 +290,7 @@ mod tests {
             &[],
         );
         assert_eq!(
-            errors,
+            errors.iter().map(ToString::to_string).collect::<Vec<_>>(),
             [
                 "server.listen: must be an IP address and port such as 127.0.0.1:50051, got `localhost`",
                 "server.max_ticks: must be ≥ 1, got 0",
@@ -313,17 +332,17 @@ mod tests {
 
     #[test]
     fn cpu_affinity_names_each_bad_entry_and_its_rule() {
-        let mut errors = Vec::new();
+        let mut errors = FieldErrors::none();
         validate_cpu_affinity(&[0, 4, 2, 0, 2, 3], 4, &mut errors);
         assert_eq!(
-            errors,
+            errors.iter().map(ToString::to_string).collect::<Vec<_>>(),
             [
                 "server.cpu_affinity[1]: must be a CPU index below this machine's 4 CPUs (0-3), got 4",
                 "server.cpu_affinity[3]: must not repeat a CPU, got 0 again (also server.cpu_affinity[0])",
                 "server.cpu_affinity[4]: must not repeat a CPU, got 2 again (also server.cpu_affinity[2])",
             ]
         );
-        let mut errors = Vec::new();
+        let mut errors = FieldErrors::none();
         validate_cpu_affinity(&[], 1, &mut errors);
         validate_cpu_affinity(&[3, 0, 1], 4, &mut errors);
         assert!(errors.is_empty(), "{errors:?}");
@@ -349,7 +368,7 @@ mod tests {
         assert!(c.server.lock_memory);
         let errors = errors_of(&format!("[server]\ncpu_affinity = [0, {n}, 0]\n"), &[]);
         assert_eq!(
-            errors,
+            errors.iter().map(ToString::to_string).collect::<Vec<_>>(),
             [
                 format!(
                     "server.cpu_affinity[1]: must be a CPU index below this machine's {n} CPUs (0-{}), got {n}",

@@ -2,6 +2,7 @@
 //! tuning workers run SCHED_IDLE (nice 19 where refused), and by default leave one core
 //! to a REALTIME run.
 
+use ckcm_control::FieldErrors;
 use serde::{Deserialize, Serialize};
 
 /// Most workers `sweep.workers` may name.
@@ -48,25 +49,28 @@ impl SweepConfig {
     }
 
     /// Records every rule `[sweep]` breaks.
-    pub(super) fn validate(&self, errors: &mut Vec<String>) {
+    pub(super) fn validate(&self, errors: &mut FieldErrors) {
         if self.workers > MAX_WORKERS {
-            errors.push(format!(
-                "sweep.workers: must be 0 (every core) to {MAX_WORKERS}, got {}",
-                self.workers
-            ));
+            errors.push(
+                "sweep.workers",
+                format!(
+                    "must be 0 (every core) to {MAX_WORKERS}, got {}",
+                    self.workers
+                ),
+            );
         }
         let max = ckcm_sweep::plan::MAX_POINTS;
         if !(1..=max).contains(&self.max_points) {
-            errors.push(format!(
-                "sweep.max_points: must be 1 to {max}, got {}",
-                self.max_points
-            ));
+            errors.push(
+                "sweep.max_points",
+                format!("must be 1 to {max}, got {}", self.max_points),
+            );
         }
         if !(1..=64).contains(&self.max_active) {
-            errors.push(format!(
-                "sweep.max_active: must be 1 to 64, got {}",
-                self.max_active
-            ));
+            errors.push(
+                "sweep.max_active",
+                format!("must be 1 to 64, got {}", self.max_active),
+            );
         }
     }
 }

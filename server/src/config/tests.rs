@@ -10,6 +10,7 @@ pub(crate) fn load(
     env: &[(&str, &str)],
     overrides: &Overrides,
 ) -> Result<DaemonConfig, Vec<String>> {
+    // Each error as the daemon prints it (`key: rule`), so the tests read as the user does.
     let dir = std::env::temp_dir().join(format!("ckcm-config-test-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = toml.map(|text| {
@@ -25,6 +26,7 @@ pub(crate) fn load(
         env.iter().map(|(k, v)| (k.to_string(), v.to_string())),
         overrides,
     )
+    .map_err(|errors| errors.iter().map(ToString::to_string).collect())
 }
 
 /// The flags of `ckcmd --listen ADDR`.
@@ -170,7 +172,10 @@ fn typos_are_errors_not_silent_defaults() {
         &Overrides::default(),
     )
     .unwrap_err();
-    assert!(missing[0].starts_with("--config"), "{missing:?}");
+    assert!(
+        missing[0].to_string().starts_with("--config"),
+        "{missing:?}"
+    );
 }
 
 #[test]

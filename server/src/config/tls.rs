@@ -2,6 +2,7 @@
 //! missing or broken certificate is a configuration error (exit 64), and the same files
 //! become tonic's rustls `ServerTlsConfig` at bind.
 
+use ckcm_control::FieldErrors;
 use std::path::{Path, PathBuf};
 
 use rustls_pki_types::pem::PemObject as _;
@@ -50,27 +51,27 @@ impl TlsConfig {
     }
 
     /// Every rule `[tls]` breaks, as `field: rule` lines (reads the files).
-    pub fn validate(&self) -> Vec<String> {
-        let mut errors = Vec::new();
+    pub fn validate(&self) -> FieldErrors {
+        let mut errors = FieldErrors::none();
         match (&self.cert_path, &self.key_path) {
             (Some(_), None) => {
-                errors.push("tls.key_path: must be set together with tls.cert_path".into())
+                errors.push("tls.key_path", "must be set together with tls.cert_path")
             }
             (None, Some(_)) => {
-                errors.push("tls.cert_path: must be set together with tls.key_path".into())
+                errors.push("tls.cert_path", "must be set together with tls.key_path")
             }
             _ => {}
         }
         if self.client_ca_path.is_some() && !self.enabled() {
             errors.push(
-                "tls.client_ca_path: client certificates need TLS: set tls.cert_path and tls.key_path"
-                    .into(),
+                "tls.client_ca_path",
+                "client certificates need TLS: set tls.cert_path and tls.key_path",
             );
         }
         if self.require_client_cert.is_some() && self.client_ca_path.is_none() {
             errors.push(
-                "tls.require_client_cert: needs tls.client_ca_path (the CA that signs client certificates)"
-                    .into(),
+                "tls.require_client_cert",
+                "needs tls.client_ca_path (the CA that signs client certificates)",
             );
         }
         let mut files_ok = true;
@@ -90,10 +91,13 @@ impl TlsConfig {
             && let Ok(Some(config)) = self.server_tls_config()
             && let Err(e) = tonic::transport::Server::builder().tls_config(config)
         {
-            errors.push(format!(
-                "tls.key_path: the certificate and key do not make a TLS identity: {}",
-                error_chain(&e)
-            ));
+            errors.push(
+                "tls.key_path",
+                format!(
+                    "the certificate and key do not make a TLS identity: {}",
+                    error_chain(&e)
+                ),
+            );
         }
         errors
     }
@@ -118,7 +122,7 @@ impl TlsConfig {
 
 /// Reads `path` and applies `parse`; records `key: rule` on failure.
 fn check(
-    errors: &mut Vec<String>,
+    errors: &mut FieldErrors,
     key: &str,
     path: &Path,
     parse: fn(&[u8]) -> Result<(), String>,
@@ -129,7 +133,7 @@ fn check(
     match outcome {
         Ok(()) => true,
         Err(e) => {
-            errors.push(format!("{key}: {e}"));
+            errors.push(format!("{key}"), format!("{e}"));
             false
         }
     }
