@@ -86,7 +86,7 @@ async fn main() {
 
         let lease = d.acquire_lease("sim0", "a", Some(60.0), false).unwrap();
         let mut r = request(&id, 30.0, 60.0);
-        r.lease_id = Some(lease.id.clone());
+        r.lease_id = Some(lease.id.to_string());
         let run = d.start_run(r).unwrap();
         until_tick(&d, &run.id, 100 + 37 * i).await;
         let new = d.acquire_lease("sim0", "b", Some(60.0), true).unwrap();

@@ -14,7 +14,7 @@ use ckcm_control::{Controller, ControllerConfig};
 use serde::{Deserialize, Serialize};
 
 use super::registry::{ControllerEntry, Registry, creation_order};
-use super::{ControllerView, Daemon, DaemonError, RunNotice, stored};
+use super::{ControllerId, ControllerView, Daemon, DaemonError, Id, RunNotice, stored};
 use crate::config::DaemonConfig;
 use crate::recorder::UpdateEvent;
 use crate::run::{RunCommand, UpdateRefused, UpdateReply};
@@ -48,7 +48,10 @@ fn number_of(id: &str) -> Option<u64> {
 /// The controllers stored in `config`'s data dir whose rig `reg` has, and the first id
 /// number free: past every stored controller, the highest id ever handed out, and every
 /// controller id an earlier run's recording names.
-pub(super) fn load(config: &DaemonConfig, reg: &Registry) -> (Vec<(String, ControllerEntry)>, u64) {
+pub(super) fn load(
+    config: &DaemonConfig,
+    reg: &Registry,
+) -> (Vec<(ControllerId, ControllerEntry)>, u64) {
     let dir = dir_of(config);
     let mut last = reg
         .catalog
@@ -97,8 +100,9 @@ pub(super) fn load(config: &DaemonConfig, reg: &Registry) -> (Vec<(String, Contr
             tracing::warn!(path = %path.display(), rig = %c.rig_id, "a stored controller's rig is not configured; skipped, left in place");
             continue;
         }
+        // Checked above: `ctl-N`, the name of its file.
         found.push((
-            c.id,
+            ControllerId::from_checked(c.id),
             ControllerEntry {
                 rig_id: c.rig_id,
                 config: c.config,
@@ -159,7 +163,7 @@ impl Daemon {
         Controller::<2>::new(&config)?;
         self.registry().rig(rig_id)?;
         // Stored outside the registry's lock (a synced write); the rigs never change.
-        let id = self.new_id("ctl");
+        let id: ControllerId = self.new_id("ctl");
         self.store_controller(&id, rig_id, &config)?;
         let mut reg = self.registry();
         reg.controllers.insert(
@@ -318,7 +322,7 @@ impl Daemon {
     /// Deletes a controller that is not running (or being started): its entry goes under
     /// the registry lock, its file outside it (the entry is put back if that fails).
     pub fn delete_controller(&self, id: &str) -> Result<(), DaemonError> {
-        let entry = {
+        let (key, entry) = {
             let mut reg = self.registry();
             reg.controller(id)?;
             if let Some(run) = reg.active_run_of_controller(id) {
@@ -331,14 +335,14 @@ impl Daemon {
                     "controller `{id}`: a run of it is starting on rig `{rig}`; stop the run first"
                 )));
             }
-            reg.controllers.remove(id).expect("looked up above")
+            reg.controllers.remove_entry(id).expect("looked up above")
         };
         let path = file_of(&dir_of(&self.config), id);
         match std::fs::remove_file(&path) {
             Ok(()) => Ok(()),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
             Err(e) => {
-                self.registry().controllers.insert(id.to_owned(), entry);
+                self.registry().controllers.insert(key, entry);
                 Err(DaemonError::Internal(format!(
                     "cannot delete controller `{id}`'s file {}: {e}; it is kept",
                     path.display()

@@ -5,6 +5,8 @@ use std::fmt;
 
 use ckcm_control::FieldErrors;
 
+use super::ids::Id;
+
 /// The most characters of one client-given value (an id, a name) a message quotes.
 pub const MAX_ECHO_CHARS: usize = 128;
 
@@ -36,7 +38,7 @@ pub enum DaemonError {
     /// No such id.
     #[error("{kind} `{}` not found", echo(.id))]
     NotFound {
-        /// rig, controller, run or lease.
+        /// The id's kind ([`Id::KIND`]): rig, controller, run, lease, sweep, tuning, preset.
         kind: &'static str,
         /// The id asked for.
         id: String,
@@ -63,10 +65,10 @@ pub enum DaemonError {
 }
 
 impl DaemonError {
-    /// NOT_FOUND: there is no `kind` (rig, controller, run, lease) with this `id`.
-    pub fn not_found(kind: &'static str, id: &str) -> Self {
+    /// NOT_FOUND: there is no id `id` of the kind `I` names (`rig`, `run`, …).
+    pub fn not_found<I: Id>(id: &str) -> Self {
         DaemonError::NotFound {
-            kind,
+            kind: I::KIND,
             id: id.to_owned(),
         }
     }
@@ -108,7 +110,7 @@ mod tests {
             echo(&long).to_string(),
             format!("{}…", "r".repeat(MAX_ECHO_CHARS))
         );
-        let message = DaemonError::not_found("run", &long).to_string();
+        let message = DaemonError::not_found::<crate::daemon::RunId>(&long).to_string();
         assert_eq!(message, format!("run `{}…` not found", "r".repeat(128)));
     }
 

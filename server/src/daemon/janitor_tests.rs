@@ -26,7 +26,8 @@ fn daemon(dir: &ScratchDir) -> (Arc<Daemon>, String) {
     let ctl = d
         .create_controller("sim0", ControllerConfig::paper(LawKind::Linear, 2))
         .unwrap()
-        .id;
+        .id
+        .into_string();
     (d, ctl)
 }
 

@@ -23,6 +23,7 @@ mod catalog;
 mod controllers;
 mod error;
 mod free_space;
+pub mod ids;
 mod janitor;
 mod notices;
 mod recordings;
@@ -48,6 +49,7 @@ use ckcm_engine::HaltRule;
 use registry::Registry;
 
 pub use error::DaemonError;
+pub use ids::{ControllerId, Id, LeaseId, PresetId, RigId, RunId, SweepId, TuningId};
 pub use notices::{NOTICE_CAPACITY, RunNotice};
 pub use recordings::{FILE_PIECE, FilePiece, Produced, REPLAY_BATCH, STREAM_CAPACITY};
 pub use replay::{Replay, ReplayItem, ReplayRequest, RunEnd};
@@ -113,10 +115,13 @@ impl Daemon {
         self.registry.lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    /// A new id `{prefix}-{n}` (controllers, stored, and leases), from one counter that
+    /// A new id `{prefix}-{n}` of kind `I` (controllers, stored, and leases), from one counter that
     /// starts past every controller id ever handed out (see `controllers::load`).
-    fn new_id(&self, prefix: &str) -> String {
-        format!("{prefix}-{}", self.next_id.fetch_add(1, Ordering::Relaxed))
+    fn new_id<I: Id>(&self, prefix: &str) -> I {
+        I::from_checked(format!(
+            "{prefix}-{}",
+            self.next_id.fetch_add(1, Ordering::Relaxed)
+        ))
     }
 
     fn shutting_down(&self) -> bool {

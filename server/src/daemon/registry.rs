@@ -7,6 +7,7 @@
 //! [`super`]): nothing here waits or spawns; the only lock taken here is a rig's
 //! [`RigSafety`] (registry → rig, never the other way).
 
+use std::borrow::Borrow;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -15,6 +16,7 @@ use ckcm_control::ControllerConfig;
 
 use super::catalog::{Catalog, EndedRun, Ending, run_id};
 use super::error::DaemonError;
+use super::ids::{ControllerId, Id, RigId, RunId};
 use super::rig_safety::{RigSafety, SafetyPlane};
 use super::tally::RigTotals;
 use super::views::{ControllerView, Latch, RigView, RunView};
@@ -34,23 +36,21 @@ pub(super) fn creation_order(id: &str) -> u64 {
         .unwrap_or(u64::MAX)
 }
 
-/// The entry `id` of `map`, or NOT_FOUND naming `kind`.
-fn entry<'a, T>(
-    map: &'a BTreeMap<String, T>,
-    kind: &'static str,
+/// The entry `id` of `map`, or NOT_FOUND naming the kind of `I`.
+fn entry<'a, I: Id + Ord + Borrow<str>, T>(
+    map: &'a BTreeMap<I, T>,
     id: &str,
 ) -> Result<&'a T, DaemonError> {
-    map.get(id).ok_or_else(|| DaemonError::not_found(kind, id))
+    map.get(id).ok_or_else(|| DaemonError::not_found::<I>(id))
 }
 
-/// The entry `id` of `map` to change, or NOT_FOUND naming `kind`.
-fn entry_mut<'a, T>(
-    map: &'a mut BTreeMap<String, T>,
-    kind: &'static str,
+/// The entry `id` of `map` to change, or NOT_FOUND naming the kind of `I`.
+fn entry_mut<'a, I: Id + Ord + Borrow<str>, T>(
+    map: &'a mut BTreeMap<I, T>,
     id: &str,
 ) -> Result<&'a mut T, DaemonError> {
     map.get_mut(id)
-        .ok_or_else(|| DaemonError::not_found(kind, id))
+        .ok_or_else(|| DaemonError::not_found::<I>(id))
 }
 
 /// A configured rig and what happened on it.
@@ -138,8 +138,8 @@ pub(super) enum RunRef<'a> {
 
 /// Every rig, controller and run, by id.
 pub(super) struct Registry {
-    pub(super) rigs: BTreeMap<String, RigEntry>,
-    pub(super) controllers: BTreeMap<String, ControllerEntry>,
+    pub(super) rigs: BTreeMap<RigId, RigEntry>,
+    pub(super) controllers: BTreeMap<ControllerId, ControllerEntry>,
     /// Going runs (and just-ended ones until [`Registry::reap`] moves them).
     pub(super) runs: BTreeMap<String, RunEntry>,
     /// Ended runs, of this life and earlier ones.
@@ -183,7 +183,8 @@ impl Registry {
                     totals: RigTotals::default(),
                     last_link: None,
                 };
-                (id.clone(), entry)
+                // Checked by the configuration (`rigs.<id>`).
+                (RigId::from_checked(id.clone()), entry)
             })
             .collect();
         // The newest id of this format decides; older builds' ids (`run-2`) cannot clash.
@@ -234,7 +235,7 @@ impl Registry {
             // Final: the loop and the drain thread are done with them.
             let side = entry.handle.status.side();
             let ended = entry.into_ended(end.clone(), *bytes);
-            if let Some(rig) = self.rigs.get_mut(&ended.rig_id) {
+            if let Some(rig) = self.rigs.get_mut(ended.rig_id.as_str()) {
                 rig.totals
                     .fold_ended(&side, end, ended.telemetry_dropped, ended.recording_bytes);
                 rig.last_link = side.link.or(rig.last_link);
@@ -249,7 +250,7 @@ impl Registry {
         match (self.runs.get(id), self.catalog.get(id)) {
             (Some(going), _) => Ok(RunRef::Going(going)),
             (None, Some(ended)) => Ok(RunRef::Ended(ended)),
-            (None, None) => Err(DaemonError::not_found("run", id)),
+            (None, None) => Err(DaemonError::not_found::<RunId>(id)),
         }
     }
 
@@ -263,22 +264,22 @@ impl Registry {
 
     /// The rig `id`, or NOT_FOUND.
     pub(super) fn rig(&self, id: &str) -> Result<&RigEntry, DaemonError> {
-        entry(&self.rigs, "rig", id)
+        entry(&self.rigs, id)
     }
 
     /// The rig `id` to change, or NOT_FOUND.
     pub(super) fn rig_mut(&mut self, id: &str) -> Result<&mut RigEntry, DaemonError> {
-        entry_mut(&mut self.rigs, "rig", id)
+        entry_mut(&mut self.rigs, id)
     }
 
     /// The controller `id`, or NOT_FOUND.
     pub(super) fn controller(&self, id: &str) -> Result<&ControllerEntry, DaemonError> {
-        entry(&self.controllers, "controller", id)
+        entry(&self.controllers, id)
     }
 
     /// The controller `id` to change, or NOT_FOUND.
     pub(super) fn controller_mut(&mut self, id: &str) -> Result<&mut ControllerEntry, DaemonError> {
-        entry_mut(&mut self.controllers, "controller", id)
+        entry_mut(&mut self.controllers, id)
     }
 
     /// The run going on the rig, if any.
@@ -378,9 +379,12 @@ impl Registry {
 
     /// The controller `id` as handlers see it.
     pub(super) fn controller_view(&self, id: &str) -> Result<ControllerView, DaemonError> {
-        let c = self.controller(id)?;
+        let (key, c) = self
+            .controllers
+            .get_key_value(id)
+            .ok_or_else(|| DaemonError::not_found::<ControllerId>(id))?;
         Ok(ControllerView {
-            id: id.to_owned(),
+            id: key.clone(),
             rig_id: c.rig_id.clone(),
             config: c.config.clone(),
             active_run: self.active_run_of_controller(id).map(str::to_owned),
@@ -427,7 +431,7 @@ impl Registry {
             lease_id: r.lease_id.clone(),
             link_local_address: self
                 .rigs
-                .get(&r.rig_id)
+                .get(r.rig_id.as_str())
                 .and_then(|rig| rig.link.as_ref())
                 .and_then(|l| l.view().local_address),
             ..base

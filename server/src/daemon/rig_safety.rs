@@ -14,6 +14,7 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Instant;
 
 use super::error::{DaemonError, echo};
+use super::ids::LeaseId;
 use super::views::{EstopRecord, LeaseView};
 use crate::run::{ClockMode, Deadman, RunStatus};
 
@@ -75,7 +76,7 @@ impl CurrentRun {
 
 /// A rig's lease: who holds it and the timer its retains reset.
 pub(super) struct LeaseEntry {
-    pub(super) id: String,
+    pub(super) id: LeaseId,
     pub(super) holder: String,
     pub(super) timer: Arc<Deadman>,
     pub(super) acquired_unix_s: f64,

@@ -12,7 +12,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use super::rig_safety::{LeaseEntry, RunSlot};
-use super::{Daemon, DaemonError, EstopRecord, LeaseView, RigView};
+use super::{Daemon, DaemonError, EstopRecord, LeaseId, LeaseView, RigId, RigView};
 use crate::config::LEASE_TIMEOUT_RANGE_S;
 use crate::run::Deadman;
 use crate::wall_clock::unix_now;
@@ -58,7 +58,7 @@ impl Daemon {
                     .safety
                     .rigs()
                     .find(|(r, _)| r.as_str() == id)
-                    .ok_or_else(|| DaemonError::not_found("rig", id))?;
+                    .ok_or_else(|| DaemonError::not_found::<RigId>(id))?;
                 vec![(id, rig)]
             }
             None => self.safety.rigs().collect(),
@@ -172,7 +172,7 @@ impl Daemon {
         let rig = self
             .safety
             .rig(rig_id)
-            .ok_or_else(|| DaemonError::not_found("rig", rig_id))?;
+            .ok_or_else(|| DaemonError::not_found::<RigId>(rig_id))?;
         let mut state = rig.lock();
         let mut taken_over_from = None;
         if let Some(old) = state.live_lease() {
@@ -218,7 +218,7 @@ impl Daemon {
         let (rig_id, state) = self
             .safety
             .find_lease(lease_id)
-            .ok_or_else(|| DaemonError::not_found("lease", lease_id))?;
+            .ok_or_else(|| DaemonError::not_found::<LeaseId>(lease_id))?;
         let lease = state.lease.as_ref().expect("found by its id");
         if !lease.timer.beat() {
             return Err(DaemonError::FailedPrecondition(format!(
@@ -234,7 +234,7 @@ impl Daemon {
         let (_, mut state) = self
             .safety
             .find_lease(lease_id)
-            .ok_or_else(|| DaemonError::not_found("lease", lease_id))?;
+            .ok_or_else(|| DaemonError::not_found::<LeaseId>(lease_id))?;
         match &state.run {
             RunSlot::Current(run) if run.running() && run.lease_id.as_deref() == Some(lease_id) => {
                 return Err(DaemonError::FailedPrecondition(format!(

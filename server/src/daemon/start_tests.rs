@@ -24,7 +24,8 @@ fn daemon(dir: &ScratchDir) -> (Arc<Daemon>, String) {
     let ctl = d
         .create_controller("sim0", ControllerConfig::paper(LawKind::SynTdeNftsmc, 2))
         .expect("paper gains")
-        .id;
+        .id
+        .into_string();
     (d, ctl)
 }
 
@@ -154,7 +155,9 @@ fn an_unknown_controller_or_a_duration_past_the_cap_is_refused_before_anything_i
     let (d, ctl) = daemon(&dir);
     assert_eq!(
         d.start_run(request("ctl-9", ClockMode::Accelerated)).err(),
-        Some(DaemonError::not_found("controller", "ctl-9"))
+        Some(DaemonError::not_found::<crate::daemon::ControllerId>(
+            "ctl-9"
+        ))
     );
     let mut start = request(&ctl, ClockMode::Accelerated);
     start.duration_s = d.config().server.max_duration_s * 2.0;

@@ -195,7 +195,7 @@ impl Daemon {
                     }
                 }
                 RigObservation {
-                    rig_id: id.clone(),
+                    rig_id: id.to_string(),
                     state: view.state(),
                     estop_latched: view.estop.is_some(),
                     fault_latched: view.latch.is_some(),

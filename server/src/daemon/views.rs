@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use ckcm_control::{ControllerConfig, FieldErrors, LawKind};
 use ckcm_plant_sim::{DisturbanceSpec, SensorSpec, TrajectorySpec};
 
+use super::ids::{ControllerId, LeaseId};
 use crate::config::RigConfig;
 use crate::link::{LinkState, LinkView};
 use crate::run::{ClockMode, EndReason, FinalReport, LiveSnapshot};
@@ -122,7 +123,7 @@ pub struct Latch {
 #[derive(Clone, Debug, PartialEq)]
 pub struct LeaseView {
     /// Lease id (the credential commands carry).
-    pub id: String,
+    pub id: LeaseId,
     /// Rig.
     pub rig_id: String,
     /// Who holds it.
@@ -143,7 +144,7 @@ pub struct LeaseView {
 #[derive(Clone, Debug)]
 pub struct ControllerView {
     /// Id.
-    pub id: String,
+    pub id: ControllerId,
     /// Its rig.
     pub rig_id: String,
     /// Law, gains, options.

@@ -358,7 +358,7 @@ impl From<&ControllerView> for pb::Controller {
             active_run,
         } = c;
         pb::Controller {
-            id: id.clone(),
+            id: id.to_string(),
             rig_id: rig_id.clone(),
             law: config.law.kind().to_proto().into(),
             spec: Some(config.to_proto()),

@@ -100,7 +100,7 @@ impl From<&LeaseView> for pb::Lease {
             taken_over_from,
         } = l;
         pb::Lease {
-            lease_id: id.clone(),
+            lease_id: id.to_string(),
             rig_id: rig_id.clone(),
             holder: holder.clone(),
             timeout_s: *timeout_s,
