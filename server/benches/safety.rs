@@ -10,7 +10,7 @@ use ckcm_control::LawKind;
 use ckcm_engine::reproduction::{PaperOptions, paper_controller};
 use ckcm_plant_sim::TrajectorySpec;
 use ckcm_server::config::{DaemonConfig, Overrides};
-use ckcm_server::daemon::{Daemon, SimulationOverrides, StartRun};
+use ckcm_server::daemon::{ControllerId, Daemon, Id, SimulationOverrides, StartRun};
 use ckcm_server::run::ClockMode;
 
 fn daemon(dir: &std::path::Path) -> Arc<Daemon> {
@@ -23,7 +23,7 @@ fn daemon(dir: &std::path::Path) -> Arc<Daemon> {
 
 fn request(controller_id: &str, duration_s: f64, window_s: f64) -> StartRun {
     StartRun {
-        controller_id: controller_id.into(),
+        controller_id: ControllerId::from_checked(controller_id.to_owned()),
         trajectory: TrajectorySpec::Paper,
         duration_s,
         clock: ClockMode::Realtime,
@@ -86,7 +86,7 @@ async fn main() {
 
         let lease = d.acquire_lease("sim0", "a", Some(60.0), false).unwrap();
         let mut r = request(&id, 30.0, 60.0);
-        r.lease_id = Some(lease.id.to_string());
+        r.lease_id = Some(lease.id.clone());
         let run = d.start_run(r).unwrap();
         until_tick(&d, &run.id, 100 + 37 * i).await;
         let new = d.acquire_lease("sim0", "b", Some(60.0), true).unwrap();

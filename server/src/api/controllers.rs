@@ -1,5 +1,6 @@
 //! ControllerService: controllers on rigs, and live gain updates.
 
+use crate::daemon::{ControllerId, RigId};
 use ckcm_proto::v1 as pb;
 use tonic::Request;
 
@@ -28,7 +29,7 @@ impl pb::controller_service_server::ControllerService for Api {
         request: Request<pb::GetControllerRequest>,
     ) -> Reply<pb::Controller> {
         let pb::GetControllerRequest { controller_id } = request.into_inner();
-        let controller_id = id("controller_id", controller_id).into_status()?;
+        let controller_id = id::<ControllerId>("controller_id", controller_id).into_status()?;
         let view = self.daemon.get_controller(&controller_id)?;
         reply(&view)
     }
@@ -38,7 +39,7 @@ impl pb::controller_service_server::ControllerService for Api {
         request: Request<pb::ListControllersRequest>,
     ) -> Reply<pb::ListControllersResponse> {
         let pb::ListControllersRequest { rig_id } = request.into_inner();
-        let rig_id = optional_id("rig_id", rig_id).into_status()?;
+        let rig_id = optional_id::<RigId>("rig_id", rig_id).into_status()?;
         let controllers = self
             .daemon
             .list_controllers(rig_id.as_deref())
@@ -76,7 +77,7 @@ impl pb::controller_service_server::ControllerService for Api {
         request: Request<pb::DeleteControllerRequest>,
     ) -> Reply<pb::DeleteControllerResponse> {
         let pb::DeleteControllerRequest { controller_id } = request.into_inner();
-        let controller_id = id("controller_id", controller_id).into_status()?;
+        let controller_id = id::<ControllerId>("controller_id", controller_id).into_status()?;
         self.daemon.delete_controller(&controller_id)?;
         reply(pb::DeleteControllerResponse {})
     }

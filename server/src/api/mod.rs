@@ -54,11 +54,6 @@ fn reply<M>(answer: impl Into<M>) -> Reply<M> {
     Ok(Response::new(answer.into()))
 }
 
-/// A proto3 string where empty means "none".
-fn given(s: String) -> Option<String> {
-    (!s.is_empty()).then_some(s)
-}
-
 /// A proto double where 0 means "the configured default".
 fn or_default(v: f64) -> Option<f64> {
     (v != 0.0).then_some(v)

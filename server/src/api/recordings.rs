@@ -2,6 +2,7 @@
 //! the MCAP file itself. The daemon's producers read the file as the client consumes
 //! and convert each item with the function given here (`crate::daemon::Produced`).
 
+use crate::daemon::RunId;
 use ckcm_proto::v1 as pb;
 use tokio_stream::wrappers::ReceiverStream;
 use tonic::{Request, Response, Status};
@@ -23,7 +24,7 @@ impl pb::recording_service_server::RecordingService for Api {
         request: Request<pb::ReadRecordingRequest>,
     ) -> Reply<Self::ReadRecordingStream> {
         let pb::ReadRecordingRequest { run_id } = request.into_inner();
-        let run_id = id("run_id", run_id).into_status()?;
+        let run_id = id::<RunId>("run_id", run_id).into_status()?;
         let batches = self
             .daemon
             .recorded_batches(&run_id, |b| FieldMask::ALL.batch(&b))
@@ -36,7 +37,7 @@ impl pb::recording_service_server::RecordingService for Api {
         request: Request<pb::ExportCsvRequest>,
     ) -> Reply<Self::ExportCsvStream> {
         let pb::ExportCsvRequest { run_id } = request.into_inner();
-        let run_id = id("run_id", run_id).into_status()?;
+        let run_id = id::<RunId>("run_id", run_id).into_status()?;
         let chunks = self
             .daemon
             .export_csv(&run_id, |text| pb::CsvChunk {
@@ -51,7 +52,7 @@ impl pb::recording_service_server::RecordingService for Api {
         request: Request<pb::ExportJsonlRequest>,
     ) -> Reply<Self::ExportJsonlStream> {
         let pb::ExportJsonlRequest { run_id } = request.into_inner();
-        let run_id = id("run_id", run_id).into_status()?;
+        let run_id = id::<RunId>("run_id", run_id).into_status()?;
         let chunks = self
             .daemon
             .export_jsonl(&run_id, |text| pb::JsonlChunk {
@@ -66,7 +67,7 @@ impl pb::recording_service_server::RecordingService for Api {
         request: Request<pb::DownloadRecordingRequest>,
     ) -> Reply<Self::DownloadRecordingStream> {
         let pb::DownloadRecordingRequest { run_id } = request.into_inner();
-        let run_id = id("run_id", run_id).into_status()?;
+        let run_id = id::<RunId>("run_id", run_id).into_status()?;
         let file = self
             .daemon
             .recording_file(&run_id, |piece| pb::FileChunk {

@@ -1,5 +1,6 @@
 //! RigService: the rigs and their state.
 
+use crate::daemon::RigId;
 use ckcm_proto::v1 as pb;
 use tonic::Request;
 
@@ -19,7 +20,7 @@ impl pb::rig_service_server::RigService for Api {
 
     async fn get_rig(&self, request: Request<pb::GetRigRequest>) -> Reply<pb::Rig> {
         let pb::GetRigRequest { rig_id } = request.into_inner();
-        let rig_id = id("rig_id", rig_id).into_status()?;
+        let rig_id = id::<RigId>("rig_id", rig_id).into_status()?;
         let view = self.daemon.get_rig(&rig_id)?;
         reply(&view)
     }

@@ -1,6 +1,7 @@
 //! RunService: starting, stopping, watching and keeping runs alive; listing them in
 //! pages and deleting ended ones.
 
+use crate::daemon::{LeaseId, RunId};
 use std::sync::Arc;
 
 use ckcm_proto::v1 as pb;
@@ -24,8 +25,8 @@ impl pb::run_service_server::RunService for Api {
 
     async fn stop_run(&self, request: Request<pb::StopRunRequest>) -> Reply<pb::Run> {
         let pb::StopRunRequest { run_id, lease_id } = request.into_inner();
-        let run_id = id("run_id", run_id).into_status()?;
-        let lease_id = optional_id("lease_id", lease_id).into_status()?;
+        let run_id = id::<RunId>("run_id", run_id).into_status()?;
+        let lease_id = optional_id::<LeaseId>("lease_id", lease_id).into_status()?;
         let view = self.daemon.stop_run(&run_id, lease_id.as_deref())?;
         reply(&view)
     }
@@ -35,7 +36,7 @@ impl pb::run_service_server::RunService for Api {
         request: Request<pb::HeartbeatRequest>,
     ) -> Reply<pb::HeartbeatResponse> {
         let pb::HeartbeatRequest { run_id } = request.into_inner();
-        let run_id = id("run_id", run_id).into_status()?;
+        let run_id = id::<RunId>("run_id", run_id).into_status()?;
         let (ticks_done, window) = self.daemon.heartbeat(&run_id)?;
         reply(pb::HeartbeatResponse {
             window_s: window.unwrap_or(0.0),
@@ -45,7 +46,7 @@ impl pb::run_service_server::RunService for Api {
 
     async fn get_run(&self, request: Request<pb::GetRunRequest>) -> Reply<pb::Run> {
         let pb::GetRunRequest { run_id } = request.into_inner();
-        let run_id = id("run_id", run_id).into_status()?;
+        let run_id = id::<RunId>("run_id", run_id).into_status()?;
         let view = self.daemon.get_run(&run_id)?;
         reply(&view)
     }
@@ -63,7 +64,7 @@ impl pb::run_service_server::RunService for Api {
         request: Request<pb::DeleteRunRequest>,
     ) -> Reply<pb::DeleteRunResponse> {
         let pb::DeleteRunRequest { run_id } = request.into_inner();
-        let run_id = id("run_id", run_id).into_status()?;
+        let run_id = id::<RunId>("run_id", run_id).into_status()?;
         let daemon = Arc::clone(&self.daemon);
         // Unlinking a file may wait on the disk: off the async workers.
         let bytes_freed = tokio::task::spawn_blocking(move || daemon.delete_run(&run_id))
@@ -74,7 +75,7 @@ impl pb::run_service_server::RunService for Api {
 
     async fn wait_run(&self, request: Request<pb::WaitRunRequest>) -> Reply<pb::Run> {
         let pb::WaitRunRequest { run_id } = request.into_inner();
-        let run_id = id("run_id", run_id).into_status()?;
+        let run_id = id::<RunId>("run_id", run_id).into_status()?;
         let view = self.daemon.wait_run(&run_id).await?;
         reply(&view)
     }

@@ -1,6 +1,7 @@
 //! SafetyService: the e-stop, resets, and rig leases. Who pressed, reset or holds is
 //! the authenticated caller when there is one (see [`super::caller_name`]).
 
+use crate::daemon::{LeaseId, RigId};
 use ckcm_proto::v1 as pb;
 use tonic::Request;
 
@@ -13,7 +14,7 @@ impl pb::safety_service_server::SafetyService for Api {
         // The halt record keeps when the request arrived, before anything else is done.
         let arrived_unix_s = crate::wall_clock::unix_now();
         let (_, extensions, pb::EStopRequest { rig_id, by }) = request.into_parts();
-        let rig_id = optional_id("rig_id", rig_id).into_status()?;
+        let rig_id = optional_id::<RigId>("rig_id", rig_id).into_status()?;
         let by = caller_name(&extensions, &by);
         let rigs = self
             .daemon
@@ -27,7 +28,7 @@ impl pb::safety_service_server::SafetyService for Api {
 
     async fn reset_rig(&self, request: Request<pb::ResetRigRequest>) -> Reply<pb::Rig> {
         let (_, extensions, pb::ResetRigRequest { rig_id, by }) = request.into_parts();
-        let rig_id = id("rig_id", rig_id).into_status()?;
+        let rig_id = id::<RigId>("rig_id", rig_id).into_status()?;
         let by = caller_name(&extensions, &by);
         let view = self.daemon.reset_rig(&rig_id, &by)?;
         reply(&view)
@@ -41,7 +42,7 @@ impl pb::safety_service_server::SafetyService for Api {
             timeout_s,
             take_over,
         } = message;
-        let rig_id = id("rig_id", rig_id).into_status()?;
+        let rig_id = id::<RigId>("rig_id", rig_id).into_status()?;
         let holder = caller_name(&extensions, &holder);
         let view = self
             .daemon
@@ -51,7 +52,7 @@ impl pb::safety_service_server::SafetyService for Api {
 
     async fn retain_lease(&self, request: Request<pb::RetainLeaseRequest>) -> Reply<pb::Lease> {
         let pb::RetainLeaseRequest { lease_id } = request.into_inner();
-        let lease_id = id("lease_id", lease_id).into_status()?;
+        let lease_id = id::<LeaseId>("lease_id", lease_id).into_status()?;
         let view = self.daemon.retain_lease(&lease_id)?;
         reply(&view)
     }
@@ -61,7 +62,7 @@ impl pb::safety_service_server::SafetyService for Api {
         request: Request<pb::ReleaseLeaseRequest>,
     ) -> Reply<pb::ReleaseLeaseResponse> {
         let pb::ReleaseLeaseRequest { lease_id } = request.into_inner();
-        let lease_id = id("lease_id", lease_id).into_status()?;
+        let lease_id = id::<LeaseId>("lease_id", lease_id).into_status()?;
         self.daemon.release_lease(&lease_id)?;
         reply(pb::ReleaseLeaseResponse {})
     }

@@ -1,6 +1,7 @@
 //! SweepService: starting, planning, reading, cancelling and following sweeps; their
 //! rows streamed from the results file (never held by the daemon), a batch at a time.
 
+use crate::daemon::SweepId;
 use ckcm_proto::v1 as pb;
 use tokio::sync::mpsc;
 use tokio_stream::wrappers::ReceiverStream;
@@ -104,7 +105,7 @@ impl pb::sweep_service_server::SweepService for Api {
 
     async fn get_sweep(&self, request: Request<pb::GetSweepRequest>) -> Reply<pb::Sweep> {
         let pb::GetSweepRequest { sweep_id } = request.into_inner();
-        let sweep_id = id("sweep_id", sweep_id).into_status()?;
+        let sweep_id = id::<SweepId>("sweep_id", sweep_id).into_status()?;
         Ok(Response::new(self.daemon.get_sweep(&sweep_id)?.into()))
     }
 
@@ -123,7 +124,7 @@ impl pb::sweep_service_server::SweepService for Api {
 
     async fn cancel_sweep(&self, request: Request<pb::CancelSweepRequest>) -> Reply<pb::Sweep> {
         let pb::CancelSweepRequest { sweep_id } = request.into_inner();
-        let sweep_id = id("sweep_id", sweep_id).into_status()?;
+        let sweep_id = id::<SweepId>("sweep_id", sweep_id).into_status()?;
         Ok(Response::new(self.daemon.cancel_sweep(&sweep_id)?.into()))
     }
 
@@ -135,7 +136,7 @@ impl pb::sweep_service_server::SweepService for Api {
             sweep_id,
             from_index,
         } = request.into_inner();
-        let sweep_id = id("sweep_id", sweep_id).into_status()?;
+        let sweep_id = id::<SweepId>("sweep_id", sweep_id).into_status()?;
         let follow = self.daemon.follow_sweep(&sweep_id, from_index, true)?;
         let rx = stream(follow, |f, rows| pb::SweepUpdate {
             sweep: Some(f.view().into()),
@@ -149,7 +150,7 @@ impl pb::sweep_service_server::SweepService for Api {
         request: Request<pb::ReadSweepResultsRequest>,
     ) -> Reply<Self::ReadSweepResultsStream> {
         let pb::ReadSweepResultsRequest { sweep_id } = request.into_inner();
-        let sweep_id = id("sweep_id", sweep_id).into_status()?;
+        let sweep_id = id::<SweepId>("sweep_id", sweep_id).into_status()?;
         let follow = self.daemon.follow_sweep(&sweep_id, 0, false)?;
         let rx = stream(follow, |_, rows| pb::SweepRowBatch { rows });
         Ok(Response::new(ReceiverStream::new(rx)))
@@ -160,7 +161,7 @@ impl pb::sweep_service_server::SweepService for Api {
         request: Request<pb::DownloadSweepResultsRequest>,
     ) -> Reply<Self::DownloadSweepResultsStream> {
         let pb::DownloadSweepResultsRequest { sweep_id } = request.into_inner();
-        let sweep_id = id("sweep_id", sweep_id).into_status()?;
+        let sweep_id = id::<SweepId>("sweep_id", sweep_id).into_status()?;
         let path = self.daemon.sweep_results_path(&sweep_id)?;
         let file = self
             .daemon

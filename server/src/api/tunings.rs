@@ -1,5 +1,6 @@
 //! TuningService: starting, reading and cancelling tunings; the presets they store.
 
+use crate::daemon::{PresetId, TuningId};
 use std::sync::Arc;
 
 use ckcm_proto::v1 as pb;
@@ -23,7 +24,7 @@ impl pb::tuning_service_server::TuningService for Api {
 
     async fn get_tuning(&self, request: Request<pb::GetTuningRequest>) -> Reply<pb::Tuning> {
         let pb::GetTuningRequest { tuning_id } = request.into_inner();
-        let tuning_id = id("tuning_id", tuning_id).into_status()?;
+        let tuning_id = id::<TuningId>("tuning_id", tuning_id).into_status()?;
         Ok(Response::new(self.daemon.get_tuning(&tuning_id)?.into()))
     }
 
@@ -42,13 +43,13 @@ impl pb::tuning_service_server::TuningService for Api {
 
     async fn cancel_tuning(&self, request: Request<pb::CancelTuningRequest>) -> Reply<pb::Tuning> {
         let pb::CancelTuningRequest { tuning_id } = request.into_inner();
-        let tuning_id = id("tuning_id", tuning_id).into_status()?;
+        let tuning_id = id::<TuningId>("tuning_id", tuning_id).into_status()?;
         Ok(Response::new(self.daemon.cancel_tuning(&tuning_id)?.into()))
     }
 
     async fn get_preset(&self, request: Request<pb::GetPresetRequest>) -> Reply<pb::Preset> {
         let pb::GetPresetRequest { name } = request.into_inner();
-        let name = id("name", name).into_status()?;
+        let name = id::<PresetId>("name", name).into_status()?;
         Ok(Response::new(pb::Preset::from(
             &self.daemon.get_preset(&name)?,
         )))
@@ -72,7 +73,7 @@ impl pb::tuning_service_server::TuningService for Api {
         request: Request<pb::DeletePresetRequest>,
     ) -> Reply<pb::DeletePresetResponse> {
         let pb::DeletePresetRequest { name } = request.into_inner();
-        let name = id("name", name).into_status()?;
+        let name = id::<PresetId>("name", name).into_status()?;
         self.daemon.delete_preset(&name)?;
         Ok(Response::new(pb::DeletePresetResponse {}))
     }

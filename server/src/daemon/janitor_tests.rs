@@ -5,7 +5,7 @@
 use std::sync::Arc;
 
 use crate::config::{DaemonConfig, Overrides};
-use crate::daemon::{Daemon, RunQuery, SimulationOverrides, StartRun};
+use crate::daemon::{ControllerId, Daemon, Id, RunQuery, SimulationOverrides, StartRun};
 use crate::run::ClockMode;
 use ckcm_control::{ControllerConfig, LawKind};
 use ckcm_plant_sim::TrajectorySpec;
@@ -34,7 +34,7 @@ fn daemon(dir: &ScratchDir) -> (Arc<Daemon>, String) {
 async fn run(d: &Daemon, ctl: &str) -> String {
     let view = d
         .start_run(StartRun {
-            controller_id: ctl.into(),
+            controller_id: ControllerId::from_checked(ctl.to_owned()),
             trajectory: TrajectorySpec::Paper,
             duration_s: 0.02,
             clock: ClockMode::Accelerated,

@@ -14,7 +14,7 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Instant;
 
 use super::error::{DaemonError, echo};
-use super::ids::LeaseId;
+use super::ids::{ControllerId, LeaseId};
 use super::views::{EstopRecord, LeaseView};
 use crate::run::{ClockMode, Deadman, RunStatus};
 
@@ -54,9 +54,9 @@ pub(super) enum RunSlot {
 pub(super) struct Reservation {
     /// Tells this start from a later one.
     pub(super) token: u64,
-    pub(super) controller_id: String,
+    pub(super) controller_id: ControllerId,
     pub(super) clock: ClockMode,
-    pub(super) lease_id: Option<String>,
+    pub(super) lease_id: Option<LeaseId>,
     pub(super) status: Arc<RunStatus>,
 }
 

@@ -171,7 +171,7 @@ impl Daemon {
             rig_id: rig_id.clone(),
             token,
             status,
-            controller_id: request.controller_id.clone(),
+            controller_id: request.controller_id.to_string(),
             controller: controller_config,
             rig: rig_entry.config.clone(),
             link: rig_entry.link.clone(),
@@ -320,7 +320,7 @@ impl Daemon {
             recording_path,
             handle,
             heartbeat,
-            lease_id: t.request.lease_id.clone(),
+            lease_id: t.request.lease_id.clone().map(String::from),
             spec: t.controller.clone(),
             updates: 0,
         })

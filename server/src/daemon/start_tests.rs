@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use super::*;
 use crate::config::{DaemonConfig, Overrides};
-use crate::daemon::RigState;
+use crate::daemon::{ControllerId, Id, RigState};
 use crate::run::EndReason;
 use ckcm_control::LawKind;
 use ckcm_plant_sim::TrajectorySpec;
@@ -31,7 +31,7 @@ fn daemon(dir: &ScratchDir) -> (Arc<Daemon>, String) {
 
 fn request(controller_id: &str, clock: ClockMode) -> StartRun {
     StartRun {
-        controller_id: controller_id.into(),
+        controller_id: ControllerId::from_checked(controller_id.to_owned()),
         trajectory: TrajectorySpec::Paper,
         duration_s: 0.1,
         clock,

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use ckcm_control::{ControllerConfig, FieldErrors, LawKind};
 use ckcm_plant_sim::{DisturbanceSpec, SensorSpec, TrajectorySpec};
 
-use super::ids::{ControllerId, LeaseId};
+use super::ids::{ControllerId, LeaseId, RigId};
 use crate::config::RigConfig;
 use crate::link::{LinkState, LinkView};
 use crate::run::{ClockMode, EndReason, FinalReport, LiveSnapshot};
@@ -207,7 +207,7 @@ pub struct RunView {
 #[derive(Clone, Debug)]
 pub struct StartRun {
     /// Which controller.
-    pub controller_id: String,
+    pub controller_id: ControllerId,
     /// Desired path.
     pub trajectory: TrajectorySpec,
     /// Length, s.
@@ -219,7 +219,7 @@ pub struct StartRun {
     /// Heartbeat window, s (`None`: the configured default).
     pub heartbeat_window_s: Option<f64>,
     /// The lease the caller holds on the rig, if any.
-    pub lease_id: Option<String>,
+    pub lease_id: Option<LeaseId>,
 }
 
 /// Per-run options of a simulated rig.
@@ -274,7 +274,7 @@ pub struct RunQuery {
     /// order (a key, not an offset, so runs added or deleted meanwhile shift nothing).
     pub after: Option<String>,
     /// Only this rig's runs.
-    pub rig_id: Option<String>,
+    pub rig_id: Option<RigId>,
     /// Only runs in one of these phases (empty: every phase).
     pub phases: Vec<RunPhase>,
     /// Newest first (else oldest first).

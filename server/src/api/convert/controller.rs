@@ -6,6 +6,7 @@
 //! and every rule is reported under its request field. The daemon builds it again from
 //! the same configuration: that check cannot disagree with this one.
 
+use crate::daemon::{ControllerId, LeaseId, RigId};
 use ckcm_control::params::short;
 use ckcm_control::{
     Controller, ControllerConfig, LawKind, LawParams, LinearParams, NftsmcParams, SmcParams,
@@ -266,7 +267,7 @@ pub enum ControllerSource {
 #[derive(Clone, Debug, PartialEq)]
 pub struct CreateController {
     /// The rig.
-    pub rig_id: String,
+    pub rig_id: RigId,
     /// What it is made of.
     pub source: ControllerSource,
 }
@@ -281,7 +282,7 @@ impl TryFrom<pb::CreateControllerRequest> for CreateController {
             source,
             preset_switching,
         } = req;
-        let rig_id = id("rig_id", rig_id)?;
+        let rig_id = id::<RigId>("rig_id", rig_id)?;
         // Checked whenever given, so that no bad value is taken silently.
         let preset_switching = Switching::from_proto(preset_switching).at("preset_switching")?;
         let config = match source {
@@ -320,11 +321,11 @@ impl TryFrom<pb::CreateControllerRequest> for CreateController {
 #[derive(Clone, Debug, PartialEq)]
 pub struct UpdateController {
     /// The controller.
-    pub controller_id: String,
+    pub controller_id: ControllerId,
     /// Its new configuration, validated.
     pub config: ControllerConfig,
     /// The lease the caller holds on the controller's rig.
-    pub lease_id: Option<String>,
+    pub lease_id: Option<LeaseId>,
 }
 
 impl TryFrom<pb::UpdateControllerRequest> for UpdateController {
@@ -336,8 +337,8 @@ impl TryFrom<pb::UpdateControllerRequest> for UpdateController {
             spec,
             lease_id,
         } = req;
-        let controller_id = id("controller_id", controller_id)?;
-        let lease_id = optional_id("lease_id", lease_id)?;
+        let controller_id = id::<ControllerId>("controller_id", controller_id)?;
+        let lease_id = optional_id::<LeaseId>("lease_id", lease_id)?;
         let config = required(spec)
             .and_then(ControllerConfig::from_proto)
             .at("spec")?;

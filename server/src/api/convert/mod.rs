@@ -31,7 +31,7 @@ use crate::daemon::DaemonError;
 
 /// A conversion's result in a handler: its field errors as INVALID_ARGUMENT. The orphan
 /// rule forbids `From<FieldErrors> for Status` (both types are foreign here), so `?`
-/// needs this one step: `id("rig_id", rig_id).into_status()?`.
+/// needs this one step: `id::<RigId>("rig_id", rig_id).into_status()?`.
 pub trait IntoStatus<T> {
     /// The value, or the errors as the status the daemon answers them with.
     fn into_status(self) -> Result<T, tonic::Status>;

@@ -6,6 +6,7 @@
 //! a check: `hex(filter) hex(id) hex(check)`. A token edited, made up, or used with
 //! another filter or order is INVALID_ARGUMENT naming `page_token`.
 
+use crate::daemon::{ControllerId, LeaseId, RigId, RunId};
 use ckcm_plant_sim::TrajectorySpec;
 use ckcm_proto::v1 as pb;
 
@@ -42,7 +43,7 @@ impl TryFrom<pb::ListRunsRequest> for RunQuery {
                 ));
             }
         };
-        let rig_id = optional_id("rig_id", rig_id)?;
+        let rig_id = optional_id::<RigId>("rig_id", rig_id)?;
         let mut phases = Vec::with_capacity(states.len());
         for (i, state) in states.into_iter().enumerate() {
             let phase = match pb::RunState::try_from(state) {
@@ -180,7 +181,7 @@ fn last_id_of(query: &RunQuery, token: &str) -> Result<String, FieldErrors> {
             "was issued for another filter or order (rig_id, states, order must stay as on the first page)",
         ));
     }
-    id("page_token", last_id)
+    id::<RunId>("page_token", last_id).map(String::from)
 }
 
 /// Checked field by field in request order: trajectory, clock, simulation (the
@@ -199,7 +200,7 @@ impl TryFrom<pb::StartRunRequest> for StartRun {
             lease_id,
         } = req;
         Ok(StartRun {
-            controller_id: id("controller_id", controller_id)?,
+            controller_id: id::<ControllerId>("controller_id", controller_id)?,
             // An absent trajectory and one without a kind break the same rule.
             trajectory: TrajectorySpec::from_proto(trajectory.unwrap_or_default())
                 .at("trajectory")?,
@@ -211,7 +212,7 @@ impl TryFrom<pb::StartRunRequest> for StartRun {
                 .at("simulation")?
                 .unwrap_or_default(),
             heartbeat_window_s: or_default(heartbeat_window_s),
-            lease_id: optional_id("lease_id", lease_id)?,
+            lease_id: optional_id::<LeaseId>("lease_id", lease_id)?,
         })
     }
 }

@@ -1,6 +1,7 @@
 //! Samples on the wire: the field selection of a subscription, and samples and batches
 //! with only the selected fields.
 
+use crate::daemon::RunId;
 use ckcm_engine::Sample;
 use ckcm_proto::v1 as pb;
 
@@ -104,11 +105,11 @@ impl TryFrom<pb::SubscribeRequest> for SubscribeArgs {
             fields,
             from_start,
         } = req;
-        let run_id = id("run_id", run_id)?;
+        let run_id = id::<RunId>("run_id", run_id)?;
         Ok(SubscribeArgs {
             mask: FieldMask::try_from(fields.as_slice()).at("fields")?,
             replay: ReplayRequest {
-                run_id,
+                run_id: run_id.into_string(),
                 // 0 (absent) is every sample.
                 decimation: u64::from(decimation.max(1)),
                 from_start,

@@ -1,6 +1,7 @@
 //! SweepService's messages: a spec into a [`SweepRequest`] (fields named as the client
 //! spelled them, e.g. `spec.axes[1].linear.count`), and a sweep, a row and a plan out.
 
+use crate::daemon::ControllerId;
 use ckcm_plant_sim::TrajectorySpec;
 use ckcm_proto::v1 as pb;
 use ckcm_sweep::{Axis, AxisValues, Combine, Outcome, Row, Value};
@@ -120,7 +121,7 @@ impl TryFrom<pb::SweepSpec> for SweepRequest {
             )
         };
         Ok(SweepRequest {
-            controller_id: id("controller_id", controller_id)?,
+            controller_id: id::<ControllerId>("controller_id", controller_id)?.into_string(),
             trajectory: TrajectorySpec::from_proto(trajectory.unwrap_or_default())
                 .at("trajectory")?,
             duration_s,

@@ -1,6 +1,7 @@
 //! TuningService's messages: a StartTuning request into a [`TuneRequest`] (fields named
 //! as the client spelled them), and a tuning, a score, a step and a preset out.
 
+use crate::daemon::ControllerId;
 use ckcm_plant_sim::TrajectorySpec;
 use ckcm_proto::v1 as pb;
 use ckcm_sweep::tune::Step;
@@ -100,7 +101,7 @@ impl TryFrom<pb::StartTuningRequest> for TuneRequest {
             }
         }
         Ok(TuneRequest {
-            controller_id: id("controller_id", controller_id)?,
+            controller_id: id::<ControllerId>("controller_id", controller_id)?.into_string(),
             trajectory: TrajectorySpec::from_proto(trajectory.unwrap_or_default())
                 .at("trajectory")?,
             duration_s,

@@ -33,7 +33,7 @@ use store::{Meta, SweepFiles};
 
 use super::free_space::check_free_space;
 use super::run_setup::{check_duration, merged_plant, point_caps};
-use super::{Daemon, DaemonError, SimulationOverrides, stored};
+use super::{Daemon, DaemonError, SimulationOverrides, SweepId, stored};
 use crate::wall_clock::unix_now;
 
 /// A sweep as a client asks for it.
@@ -245,13 +245,6 @@ pub(super) fn lower_priority(job: &str) {
     }
 }
 
-fn not_found(id: &str) -> DaemonError {
-    DaemonError::NotFound {
-        kind: "sweep",
-        id: id.to_owned(),
-    }
-}
-
 impl Daemon {
     /// The base of a sweep or tuning: the controller `controller_id` on the simulation
     /// twin of its rig (the rig's plant with `simulation` over it, its force limit,
@@ -448,7 +441,7 @@ impl Daemon {
         entries
             .get(id)
             .map(|e| e.view.borrow().clone())
-            .ok_or_else(|| not_found(id))
+            .ok_or_else(|| DaemonError::not_found::<SweepId>(id))
     }
 
     /// Every sweep, newest first (by the id's number: `sweep-1000000` before
@@ -463,7 +456,9 @@ impl Daemon {
     /// Cancels a going sweep (an ended one is returned as it is).
     pub fn cancel_sweep(&self, id: &str) -> Result<SweepView, DaemonError> {
         let mut entries = self.sweeps.entries();
-        let entry = entries.get_mut(id).ok_or_else(|| not_found(id))?;
+        let entry = entries
+            .get_mut(id)
+            .ok_or_else(|| DaemonError::not_found::<SweepId>(id))?;
         if entry.view.borrow().phase == SweepPhase::Running {
             *entry
                 .cancel_reason
@@ -482,7 +477,9 @@ impl Daemon {
         live: bool,
     ) -> Result<Follow, DaemonError> {
         let entries = self.sweeps.entries();
-        let entry = entries.get(id).ok_or_else(|| not_found(id))?;
+        let entry = entries
+            .get(id)
+            .ok_or_else(|| DaemonError::not_found::<SweepId>(id))?;
         let files = SweepFiles::of(&self.sweeps.dir, id);
         Follow::open(
             files.readable_results(),
@@ -496,7 +493,9 @@ impl Daemon {
     /// The path of sweep `id`'s results file as it is now.
     pub fn sweep_results_path(&self, id: &str) -> Result<PathBuf, DaemonError> {
         let entries = self.sweeps.entries();
-        entries.get(id).ok_or_else(|| not_found(id))?;
+        entries
+            .get(id)
+            .ok_or_else(|| DaemonError::not_found::<SweepId>(id))?;
         Ok(SweepFiles::of(&self.sweeps.dir, id).readable_results())
     }
 }

@@ -31,7 +31,7 @@ use store::{Ended, Progress, Started};
 
 use super::run_setup::point_caps;
 use super::sweeps::{id_number, lower_priority};
-use super::{Daemon, DaemonError, SimulationOverrides, stored};
+use super::{Daemon, DaemonError, PresetId, SimulationOverrides, TuningId, stored};
 use crate::wall_clock::unix_now;
 
 /// Steps of a tuning's history a view holds (the preset keeps them all).
@@ -252,13 +252,6 @@ impl Tunings {
     }
 }
 
-fn not_found(kind: &'static str, id: &str) -> DaemonError {
-    DaemonError::NotFound {
-        kind,
-        id: id.to_owned(),
-    }
-}
-
 fn check_name(name: &str) -> Result<(), DaemonError> {
     let ok = (1..=64).contains(&name.len())
         && name
@@ -420,7 +413,7 @@ impl Daemon {
         entries
             .get(id)
             .map(|e| lock(&e.view).clone())
-            .ok_or_else(|| not_found("tuning", id))
+            .ok_or_else(|| DaemonError::not_found::<TuningId>(id))
     }
 
     /// Every tuning, newest first (by the id's number).
@@ -436,7 +429,9 @@ impl Daemon {
     /// Cancels a going tuning.
     pub fn cancel_tuning(&self, id: &str) -> Result<TuningView, DaemonError> {
         let entries = lock(&self.tunings.entries);
-        let e = entries.get(id).ok_or_else(|| not_found("tuning", id))?;
+        let e = entries
+            .get(id)
+            .ok_or_else(|| DaemonError::not_found::<TuningId>(id))?;
         if lock(&e.view).phase == TuningPhase::Running {
             e.cancel.store(true, Ordering::Relaxed);
         }
@@ -446,10 +441,10 @@ impl Daemon {
     /// A stored preset; DATA_LOSS, naming the file and what is wrong, when its file is
     /// damaged (DeletePreset still removes it).
     pub fn get_preset(&self, name: &str) -> Result<PresetRecord, DaemonError> {
-        check_name(name).map_err(|_| not_found("preset", name))?;
+        check_name(name).map_err(|_| DaemonError::not_found::<PresetId>(name))?;
         let path = store::preset_file(&self.tunings.presets_dir, name);
         if !path.exists() {
-            return Err(not_found("preset", name));
+            return Err(DaemonError::not_found::<PresetId>(name));
         }
         stored::read_json(&path).map_err(|reason| {
             tracing::warn!(preset = name, path = %path.display(), %reason, "a preset's file does not read");
@@ -472,11 +467,13 @@ impl Daemon {
 
     /// Deletes a stored preset (controllers made from it keep their gains).
     pub fn delete_preset(&self, name: &str) -> Result<(), DaemonError> {
-        check_name(name).map_err(|_| not_found("preset", name))?;
+        check_name(name).map_err(|_| DaemonError::not_found::<PresetId>(name))?;
         let path = store::preset_file(&self.tunings.presets_dir, name);
         match std::fs::remove_file(&path) {
             Ok(()) => Ok(()),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Err(not_found("preset", name)),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                Err(DaemonError::not_found::<PresetId>(name))
+            }
             Err(e) => Err(DaemonError::Internal(format!(
                 "cannot delete preset `{name}`: {e}"
             ))),

@@ -102,7 +102,7 @@ async fn ended_run(daemon: &Arc<Daemon>) -> (Manifest, RunEnd, Vec<Sample<2>>) {
     let mut notices = daemon.run_notices();
     let run = daemon
         .start_run(StartRun {
-            controller_id: controller.id.into_string(),
+            controller_id: controller.id,
             trajectory: TrajectorySpec::Paper,
             duration_s: 0.1,
             clock: ClockMode::Accelerated,
@@ -252,7 +252,7 @@ async fn a_run_nobody_watched_is_followed_from_the_moment_someone_subscribes() {
     // Slowed (2000 substeps a tick) so that it is still going when the client comes.
     let run = daemon
         .start_run(StartRun {
-            controller_id: controller.id.into_string(),
+            controller_id: controller.id,
             trajectory: TrajectorySpec::Paper,
             duration_s: 30.0,
             clock: ClockMode::Accelerated,
