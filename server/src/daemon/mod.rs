@@ -115,8 +115,9 @@ impl Daemon {
         self.registry.lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    /// A new id `{prefix}-{n}` of kind `I` (controllers, stored, and leases), from one counter that
-    /// starts past every controller id ever handed out (see `controllers::load`).
+    /// A new id `{prefix}-{n}` of kind `I` (controllers, stored, and leases), from one
+    /// counter that starts past every controller id ever handed out (see
+    /// `controllers::load`).
     fn new_id<I: Id>(&self, prefix: &str) -> I {
         I::from_checked(format!(
             "{prefix}-{}",
