@@ -352,7 +352,10 @@ impl Registry {
 
     /// The rig `id` as handlers see it.
     pub(super) fn rig_view(&self, id: &str) -> Result<RigView, DaemonError> {
-        let rig = self.rig(id)?;
+        let (key, rig) = self
+            .rigs
+            .get_key_value(id)
+            .ok_or_else(|| DaemonError::not_found::<RigId>(id))?;
         let active_run = self.active_run_of_rig(id).map(str::to_owned);
         let (estop, lease, starting) = {
             let safety = rig.safety.lock();
@@ -363,7 +366,7 @@ impl Registry {
             )
         };
         Ok(RigView {
-            id: id.to_owned(),
+            id: key.clone(),
             config: rig.config.clone(),
             latch: active_run
                 .is_none()

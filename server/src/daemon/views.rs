@@ -17,7 +17,7 @@ use ckcm_engine::Halt;
 #[derive(Clone, Debug)]
 pub struct RigView {
     /// Id.
-    pub id: String,
+    pub id: RigId,
     /// Configuration.
     pub config: RigConfig,
     /// The run going on it.

@@ -24,7 +24,7 @@ impl From<&RigView> for pb::Rig {
         let m = &config.model;
         let limits = &config.limits;
         pb::Rig {
-            id: id.clone(),
+            id: id.to_string(),
             kind: match link {
                 Some(_) => pb::RigKind::Remote,
                 None => pb::RigKind::Simulated,
