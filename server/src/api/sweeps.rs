@@ -20,9 +20,9 @@ const STREAM_MESSAGES: usize = 8;
 
 fn request_of(spec: Option<pb::SweepSpec>) -> Result<SweepRequest, Status> {
     let spec = spec.ok_or_else(|| Status::invalid_argument("spec: is required"))?;
-    Ok(SweepRequest::try_from(spec)
+    SweepRequest::try_from(spec)
         .map_err(|e| e.at("spec"))
-        .into_status()?)
+        .into_status()
 }
 
 /// Streams `follow`'s rows (and, when `updates`, the sweep's state with each batch and

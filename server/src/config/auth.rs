@@ -125,13 +125,13 @@ impl AuthConfig {
             match (&t.token, &t.token_env) {
                 (Some(_), Some(_)) => {
                     errors.push(
-                        format!("{key}"),
+                        key.as_str(),
                         "give exactly one of token and token_env, not both",
                     );
                     continue;
                 }
                 (None, None) => errors.push(
-                    format!("{key}"),
+                    key.as_str(),
                     "give exactly one of token (the value) and token_env (a variable holding it)",
                 ),
                 (None, Some(var)) if var.is_empty() => errors.push(

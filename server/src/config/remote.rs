@@ -126,7 +126,7 @@ impl RemoteConfig {
     /// Records every rule `[rigs.{id}.remote]` breaks.
     pub(super) fn validate(&self, id: &str, errors: &mut FieldErrors) {
         if let Err(rule) = self.resolve() {
-            errors.push(format!("rigs.{id}.remote.address"), format!("{rule}"));
+            errors.push(format!("rigs.{id}.remote.address"), rule);
         }
         let (lo, hi) = MAX_MISSED_RANGE;
         if !(lo..=hi).contains(&self.max_missed_in_row) {

@@ -133,7 +133,7 @@ fn check(
     match outcome {
         Ok(()) => true,
         Err(e) => {
-            errors.push(format!("{key}"), format!("{e}"));
+            errors.push(key, e);
             false
         }
     }
