@@ -3,7 +3,9 @@
 
 use std::fmt;
 
-use ckcm_control::FieldError;
+use ckcm_control::FieldErrors;
+
+use super::ids::Id;
 
 /// The most characters of one client-given value (an id, a name) a message quotes.
 pub const MAX_ECHO_CHARS: usize = 128;
@@ -36,7 +38,7 @@ pub enum DaemonError {
     /// No such id.
     #[error("{kind} `{}` not found", echo(.id))]
     NotFound {
-        /// rig, controller, run or lease.
+        /// The id's kind ([`Id::KIND`]): rig, controller, run, lease, sweep, tuning, preset.
         kind: &'static str,
         /// The id asked for.
         id: String,
@@ -63,10 +65,10 @@ pub enum DaemonError {
 }
 
 impl DaemonError {
-    /// NOT_FOUND: there is no `kind` (rig, controller, run, lease) with this `id`.
-    pub fn not_found(kind: &'static str, id: &str) -> Self {
+    /// NOT_FOUND: there is no id `id` of the kind `I` names (`rig`, `run`, …).
+    pub fn not_found<I: Id>(id: &str) -> Self {
         DaemonError::NotFound {
-            kind,
+            kind: I::KIND,
             id: id.to_owned(),
         }
     }
@@ -84,16 +86,13 @@ impl DaemonError {
             _ => DaemonError::Internal(message),
         }
     }
+}
 
-    /// INVALID_ARGUMENT from field errors, prefixing each field with `prefix`.
-    pub fn fields(prefix: &str, errors: &[FieldError]) -> Self {
-        DaemonError::InvalidArgument(
-            errors
-                .iter()
-                .map(|e| format!("{prefix}{}: {}", e.field, e.rule))
-                .collect::<Vec<_>>()
-                .join("; "),
-        )
+/// INVALID_ARGUMENT naming each field and its rule (`key: rule; …`); a caller that knows
+/// where the checked value sits prefixes first (`errors.at("spec")`).
+impl From<FieldErrors> for DaemonError {
+    fn from(e: FieldErrors) -> Self {
+        DaemonError::InvalidArgument(e.to_string())
     }
 }
 
@@ -111,8 +110,21 @@ mod tests {
             echo(&long).to_string(),
             format!("{}…", "r".repeat(MAX_ECHO_CHARS))
         );
-        let message = DaemonError::not_found("run", &long).to_string();
+        let message = DaemonError::not_found::<crate::daemon::RunId>(&long).to_string();
         assert_eq!(message, format!("run `{}…` not found", "r".repeat(128)));
+    }
+
+    #[test]
+    fn field_errors_are_invalid_argument_with_their_key_rule_message() {
+        let mut e = FieldErrors::new("k1[0]", "must be finite and > 0, got 0");
+        e.push("", "is required");
+        assert_eq!(
+            DaemonError::from(e.at("spec.controller")),
+            DaemonError::InvalidArgument(
+                "spec.controller.k1[0]: must be finite and > 0, got 0; spec.controller: is required"
+                    .into()
+            )
+        );
     }
 
     #[test]

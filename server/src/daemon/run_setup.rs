@@ -50,16 +50,13 @@ pub(super) fn point_caps(config: &DaemonConfig) -> PointCaps {
 }
 
 /// The rig's simulation `plant` with a request's overrides `o` put in, or the rules they
-/// break (named under `prefix`). Runs and sweeps merge them the same way.
+/// break (named under `prefix`, e.g. `simulation`). Runs and sweeps merge them the same way.
 pub(super) fn merged_plant(
     mut plant: SimConfig,
     o: &SimulationOverrides,
     prefix: &str,
 ) -> Result<SimConfig, DaemonError> {
-    let override_errors = o.validate();
-    if !override_errors.is_empty() {
-        return Err(DaemonError::fields(prefix, &override_errors));
-    }
+    o.validate().map_err(|e| e.at(prefix))?;
     if let Some(scale) = o.mass_scale {
         plant.mass_scale = scale;
     }
@@ -74,21 +71,13 @@ pub(super) fn merged_plant(
 }
 
 /// The status of an engine that could not be built for rig `rig_id`, its fields named
-/// under `prefix` (`""` for StartRun, `spec.` for a sweep's or tuning's base): a bad
+/// under `prefix` (`""` for StartRun, `spec` for a sweep's or tuning's base): a bad
 /// value is INVALID_ARGUMENT; a remote rig that cannot start is UNAVAILABLE, one
 /// e-stopped, faulted or lost FAILED_PRECONDITION.
 pub(super) fn setup_error(rig_id: &str, prefix: &str, e: SetupError) -> DaemonError {
     match e {
-        SetupError::Plant(errors) => DaemonError::InvalidArgument(
-            errors
-                .iter()
-                .map(|(f, r)| format!("{prefix}simulation.{f}: {r}"))
-                .collect::<Vec<_>>()
-                .join("; "),
-        ),
-        SetupError::Controller(errors) => {
-            DaemonError::fields(&format!("{prefix}controller."), &errors.0)
-        }
+        SetupError::Plant(errors) => errors.at("simulation").at(prefix).into(),
+        SetupError::Controller(errors) => errors.at("controller").at(prefix).into(),
         SetupError::Engine(EngineError::Plant(e @ PlantError::RigStart { .. })) => {
             DaemonError::Unavailable(format!("rig `{rig_id}`: {e}"))
         }
@@ -97,9 +86,7 @@ pub(super) fn setup_error(rig_id: &str, prefix: &str, e: SetupError) -> DaemonEr
             | PlantError::RigFault { .. }
             | PlantError::LinkLost { .. }),
         )) => DaemonError::FailedPrecondition(format!("rig `{rig_id}`: {e}")),
-        other => DaemonError::InvalidArgument(match prefix.strip_suffix('.') {
-            Some(under) => format!("{under}: {other}"),
-            None => other.to_string(),
-        }),
+        other if prefix.is_empty() => DaemonError::InvalidArgument(other.to_string()),
+        other => DaemonError::InvalidArgument(format!("{prefix}: {other}")),
     }
 }

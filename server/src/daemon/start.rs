@@ -170,7 +170,7 @@ impl Daemon {
             rig_id: rig_id.clone(),
             token,
             status,
-            controller_id: request.controller_id.clone(),
+            controller_id: request.controller_id.to_string(),
             controller: controller_config,
             rig: rig_entry.config.clone(),
             link: rig_entry.link.clone(),
@@ -201,7 +201,7 @@ impl Daemon {
         };
         let recipe = RunRecipe {
             controller: t.controller.clone(),
-            plant: merged_plant(t.rig.sim_config(), &request.simulation, "simulation.")?,
+            plant: merged_plant(t.rig.sim_config(), &request.simulation, "simulation")?,
             trajectory: request.trajectory.clone(),
             duration_s: request.duration_s,
             // A remote rig's own force limit, where lower, is the run's (its WELCOME's).
@@ -301,7 +301,7 @@ impl Daemon {
             recording_path,
             handle,
             heartbeat,
-            lease_id: t.request.lease_id.clone(),
+            lease_id: t.request.lease_id.clone().map(String::from),
             spec: t.controller.clone(),
             updates: 0,
         })

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use super::*;
 use crate::config::{DaemonConfig, Overrides};
-use crate::daemon::RigState;
+use crate::daemon::{ControllerId, Id, RigState};
 use crate::run::EndReason;
 use ckcm_control::LawKind;
 use ckcm_plant_sim::TrajectorySpec;
@@ -24,13 +24,14 @@ fn daemon(dir: &ScratchDir) -> (Arc<Daemon>, String) {
     let ctl = d
         .create_controller("sim0", ControllerConfig::paper(LawKind::SynTdeNftsmc, 2))
         .expect("paper gains")
-        .id;
+        .id
+        .into_string();
     (d, ctl)
 }
 
 fn request(controller_id: &str, clock: ClockMode) -> StartRun {
     StartRun {
-        controller_id: controller_id.into(),
+        controller_id: ControllerId::from_checked(controller_id.to_owned()),
         trajectory: TrajectorySpec::Paper,
         duration_s: 0.1,
         clock,
@@ -154,7 +155,9 @@ fn an_unknown_controller_or_a_duration_past_the_cap_is_refused_before_anything_i
     let (d, ctl) = daemon(&dir);
     assert_eq!(
         d.start_run(request("ctl-9", ClockMode::Accelerated)).err(),
-        Some(DaemonError::not_found("controller", "ctl-9"))
+        Some(DaemonError::not_found::<crate::daemon::ControllerId>(
+            "ctl-9"
+        ))
     );
     let mut start = request(&ctl, ClockMode::Accelerated);
     start.duration_s = d.config().server.max_duration_s * 2.0;

@@ -4,9 +4,10 @@
 
 use std::path::PathBuf;
 
-use ckcm_control::{ControllerConfig, FieldError, LawKind};
+use ckcm_control::{ControllerConfig, FieldErrors, LawKind};
 use ckcm_plant_sim::{DisturbanceSpec, SensorSpec, TrajectorySpec};
 
+use super::ids::{ControllerId, LeaseId, RigId};
 use crate::config::RigConfig;
 use crate::link::{LinkState, LinkView};
 use crate::run::{ClockMode, EndReason, FinalReport, LiveSnapshot};
@@ -16,7 +17,7 @@ use ckcm_engine::Halt;
 #[derive(Clone, Debug)]
 pub struct RigView {
     /// Id.
-    pub id: String,
+    pub id: RigId,
     /// Configuration.
     pub config: RigConfig,
     /// The run going on it.
@@ -122,7 +123,7 @@ pub struct Latch {
 #[derive(Clone, Debug, PartialEq)]
 pub struct LeaseView {
     /// Lease id (the credential commands carry).
-    pub id: String,
+    pub id: LeaseId,
     /// Rig.
     pub rig_id: String,
     /// Who holds it.
@@ -143,7 +144,7 @@ pub struct LeaseView {
 #[derive(Clone, Debug)]
 pub struct ControllerView {
     /// Id.
-    pub id: String,
+    pub id: ControllerId,
     /// Its rig.
     pub rig_id: String,
     /// Law, gains, options.
@@ -206,7 +207,7 @@ pub struct RunView {
 #[derive(Clone, Debug)]
 pub struct StartRun {
     /// Which controller.
-    pub controller_id: String,
+    pub controller_id: ControllerId,
     /// Desired path.
     pub trajectory: TrajectorySpec,
     /// Length, s.
@@ -218,7 +219,7 @@ pub struct StartRun {
     /// Heartbeat window, s (`None`: the configured default).
     pub heartbeat_window_s: Option<f64>,
     /// The lease the caller holds on the rig, if any.
-    pub lease_id: Option<String>,
+    pub lease_id: Option<LeaseId>,
 }
 
 /// Per-run options of a simulated rig.
@@ -242,13 +243,13 @@ impl SimulationOverrides {
 
     /// Every rule these overrides break on their own, by field; the values they share
     /// with the rig's configuration are the plant's to check once merged into it.
-    pub fn validate(&self) -> Vec<FieldError> {
+    pub fn validate(&self) -> Result<(), FieldErrors> {
         match self.substeps {
-            Some(n) if n > Self::MAX_SUBSTEPS => vec![FieldError {
-                field: "substeps".into(),
-                rule: format!("must be ≤ {} (0: the rig's), got {n}", Self::MAX_SUBSTEPS),
-            }],
-            _ => Vec::new(),
+            Some(n) if n > Self::MAX_SUBSTEPS => Err(FieldErrors::new(
+                "substeps",
+                format!("must be ≤ {} (0: the rig's), got {n}", Self::MAX_SUBSTEPS),
+            )),
+            _ => Ok(()),
         }
     }
 }
@@ -273,7 +274,7 @@ pub struct RunQuery {
     /// order (a key, not an offset, so runs added or deleted meanwhile shift nothing).
     pub after: Option<String>,
     /// Only this rig's runs.
-    pub rig_id: Option<String>,
+    pub rig_id: Option<RigId>,
     /// Only runs in one of these phases (empty: every phase).
     pub phases: Vec<RunPhase>,
     /// Newest first (else oldest first).

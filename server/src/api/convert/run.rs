@@ -6,10 +6,11 @@
 //! a check: `hex(filter) hex(id) hex(check)`. A token edited, made up, or used with
 //! another filter or order is INVALID_ARGUMENT naming `page_token`.
 
+use crate::daemon::{ControllerId, LeaseId, RigId, RunId};
 use ckcm_plant_sim::TrajectorySpec;
 use ckcm_proto::v1 as pb;
 
-use super::{AtField, FieldError, FromProto, id, optional_id};
+use super::{AtField, FieldErrors, FromProto, id, optional_id};
 use crate::api::or_default;
 use crate::daemon::{RunPage, RunPhase, RunQuery, SimulationOverrides, StartRun};
 use crate::run::ClockMode;
@@ -22,9 +23,9 @@ pub const MAX_PAGE_SIZE: usize = 1000;
 /// Checked in field order: page size, rig, states, order, then the token (which must
 /// fit the filter and order).
 impl TryFrom<pb::ListRunsRequest> for RunQuery {
-    type Error = FieldError;
+    type Error = FieldErrors;
 
-    fn try_from(req: pb::ListRunsRequest) -> Result<Self, FieldError> {
+    fn try_from(req: pb::ListRunsRequest) -> Result<Self, FieldErrors> {
         let pb::ListRunsRequest {
             page_size,
             page_token,
@@ -36,13 +37,13 @@ impl TryFrom<pb::ListRunsRequest> for RunQuery {
             0 => DEFAULT_PAGE_SIZE,
             n if n <= MAX_PAGE_SIZE => n,
             n => {
-                return Err(FieldError::new(
+                return Err(FieldErrors::new(
                     "page_size",
                     format!("must be 1-{MAX_PAGE_SIZE} (0: {DEFAULT_PAGE_SIZE}), got {n}"),
                 ));
             }
         };
-        let rig_id = optional_id("rig_id", rig_id)?;
+        let rig_id = optional_id::<RigId>("rig_id", rig_id)?;
         let mut phases = Vec::with_capacity(states.len());
         for (i, state) in states.into_iter().enumerate() {
             let phase = match pb::RunState::try_from(state) {
@@ -50,7 +51,7 @@ impl TryFrom<pb::ListRunsRequest> for RunQuery {
                 Ok(pb::RunState::Ended) => RunPhase::Ended,
                 Ok(pb::RunState::Interrupted) => RunPhase::Interrupted,
                 _ => {
-                    return Err(FieldError::new(
+                    return Err(FieldErrors::new(
                         format!("states[{i}]"),
                         format!(
                             "must be RUN_STATE_RUNNING, RUN_STATE_ENDED or RUN_STATE_INTERRUPTED, got {state}"
@@ -67,7 +68,7 @@ impl TryFrom<pb::ListRunsRequest> for RunQuery {
             Ok(pb::RunOrder::Unspecified | pb::RunOrder::OldestFirst) => false,
             Ok(pb::RunOrder::NewestFirst) => true,
             Err(_) => {
-                return Err(FieldError::new(
+                return Err(FieldErrors::new(
                     "order",
                     format!(
                         "must be RUN_ORDER_OLDEST_FIRST or RUN_ORDER_NEWEST_FIRST, got {order}"
@@ -147,9 +148,9 @@ fn page_token(query: &RunQuery, last_id: &str) -> String {
 }
 
 /// The last id a token of `query`'s filter and order carries.
-fn last_id_of(query: &RunQuery, token: &str) -> Result<String, FieldError> {
+fn last_id_of(query: &RunQuery, token: &str) -> Result<String, FieldErrors> {
     let not_issued = || {
-        FieldError::new(
+        FieldErrors::new(
             "page_token",
             format!(
                 "not a token this daemon issued (pass `next_page_token` of the previous reply as is), got {} bytes",
@@ -175,20 +176,20 @@ fn last_id_of(query: &RunQuery, token: &str) -> Result<String, FieldError> {
         return Err(not_issued());
     }
     if filter != filter_key(query) {
-        return Err(FieldError::new(
+        return Err(FieldErrors::new(
             "page_token",
             "was issued for another filter or order (rig_id, states, order must stay as on the first page)",
         ));
     }
-    id("page_token", last_id)
+    id::<RunId>("page_token", last_id).map(String::from)
 }
 
 /// Checked field by field in request order: trajectory, clock, simulation (the
 /// duration, heartbeat window and caps are the daemon's, against its configuration).
 impl TryFrom<pb::StartRunRequest> for StartRun {
-    type Error = FieldError;
+    type Error = FieldErrors;
 
-    fn try_from(req: pb::StartRunRequest) -> Result<Self, FieldError> {
+    fn try_from(req: pb::StartRunRequest) -> Result<Self, FieldErrors> {
         let pb::StartRunRequest {
             controller_id,
             trajectory,
@@ -199,7 +200,7 @@ impl TryFrom<pb::StartRunRequest> for StartRun {
             lease_id,
         } = req;
         Ok(StartRun {
-            controller_id: id("controller_id", controller_id)?,
+            controller_id: id::<ControllerId>("controller_id", controller_id)?,
             // An absent trajectory and one without a kind break the same rule.
             trajectory: TrajectorySpec::from_proto(trajectory.unwrap_or_default())
                 .at("trajectory")?,
@@ -211,7 +212,7 @@ impl TryFrom<pb::StartRunRequest> for StartRun {
                 .at("simulation")?
                 .unwrap_or_default(),
             heartbeat_window_s: or_default(heartbeat_window_s),
-            lease_id: optional_id("lease_id", lease_id)?,
+            lease_id: optional_id::<LeaseId>("lease_id", lease_id)?,
         })
     }
 }

@@ -1,10 +1,11 @@
 //! Samples on the wire: the field selection of a subscription, and samples and batches
 //! with only the selected fields.
 
+use crate::daemon::RunId;
 use ckcm_engine::Sample;
 use ckcm_proto::v1 as pb;
 
-use super::{AtField, FieldError, id};
+use super::{AtField, FieldErrors, id};
 use crate::daemon::ReplayRequest;
 use crate::telemetry::LiveBatch;
 
@@ -63,9 +64,9 @@ impl FieldMask {
 
 /// A request's field list (empty: all).
 impl TryFrom<&[i32]> for FieldMask {
-    type Error = FieldError;
+    type Error = FieldErrors;
 
-    fn try_from(fields: &[i32]) -> Result<Self, FieldError> {
+    fn try_from(fields: &[i32]) -> Result<Self, FieldErrors> {
         if fields.is_empty() {
             return Ok(FieldMask::ALL);
         }
@@ -73,7 +74,7 @@ impl TryFrom<&[i32]> for FieldMask {
         for (i, f) in fields.iter().enumerate() {
             match pb::SampleField::try_from(*f) {
                 Ok(pb::SampleField::Unspecified) | Err(_) => {
-                    return Err(FieldError::new(
+                    return Err(FieldErrors::new(
                         format!("[{i}]"),
                         format!("unknown sample field {f}"),
                     ));
@@ -95,20 +96,20 @@ pub struct SubscribeArgs {
 }
 
 impl TryFrom<pb::SubscribeRequest> for SubscribeArgs {
-    type Error = FieldError;
+    type Error = FieldErrors;
 
-    fn try_from(req: pb::SubscribeRequest) -> Result<Self, FieldError> {
+    fn try_from(req: pb::SubscribeRequest) -> Result<Self, FieldErrors> {
         let pb::SubscribeRequest {
             run_id,
             decimation,
             fields,
             from_start,
         } = req;
-        let run_id = id("run_id", run_id)?;
+        let run_id = id::<RunId>("run_id", run_id)?;
         Ok(SubscribeArgs {
             mask: FieldMask::try_from(fields.as_slice()).at("fields")?,
             replay: ReplayRequest {
-                run_id,
+                run_id: run_id.into_string(),
                 // 0 (absent) is every sample.
                 decimation: u64::from(decimation.max(1)),
                 from_start,

@@ -1,6 +1,7 @@
 //! TuningService's messages: a StartTuning request into a [`TuneRequest`] (fields named
 //! as the client spelled them), and a tuning, a score, a step and a preset out.
 
+use crate::daemon::ControllerId;
 use ckcm_plant_sim::TrajectorySpec;
 use ckcm_proto::v1 as pb;
 use ckcm_sweep::tune::Step;
@@ -8,13 +9,13 @@ use ckcm_sweep::tune::objective::{Objective, Score};
 use ckcm_sweep::tune::space::{Kind, Param, Scale};
 
 use super::sweep::{target as sweep_target, values as sweep_values};
-use super::{AtField, FieldError, FromProto, ToProto, id};
+use super::{AtField, FieldErrors, FromProto, ToProto, id};
 use crate::daemon::{PresetRecord, SimulationOverrides, TuneRequest, TuningPhase, TuningView};
 
 impl TryFrom<pb::StartTuningRequest> for TuneRequest {
-    type Error = FieldError;
+    type Error = FieldErrors;
 
-    fn try_from(r: pb::StartTuningRequest) -> Result<Self, FieldError> {
+    fn try_from(r: pb::StartTuningRequest) -> Result<Self, FieldErrors> {
         let pb::StartTuningRequest {
             controller_id,
             trajectory,
@@ -40,7 +41,7 @@ impl TryFrom<pb::StartTuningRequest> for TuneRequest {
                     Ok(pb::TuneKind::Integer) => Kind::Integer,
                     Ok(pb::TuneKind::Odd) => Kind::Odd,
                     Err(_) => {
-                        return Err(FieldError::new(
+                        return Err(FieldErrors::new(
                             format!("params[{i}].kind"),
                             format!("must be a TuneKind, got {}", p.kind),
                         ));
@@ -93,14 +94,14 @@ impl TryFrom<pb::StartTuningRequest> for TuneRequest {
             ("objective.halt_penalty", objective.halt_penalty),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(FieldError::new(
+                return Err(FieldErrors::new(
                     name,
                     format!("must be finite and ≥ 0, got {v}"),
                 ));
             }
         }
         Ok(TuneRequest {
-            controller_id: id("controller_id", controller_id)?,
+            controller_id: id::<ControllerId>("controller_id", controller_id)?.into_string(),
             trajectory: TrajectorySpec::from_proto(trajectory.unwrap_or_default())
                 .at("trajectory")?,
             duration_s,

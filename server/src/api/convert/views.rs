@@ -24,7 +24,7 @@ impl From<&RigView> for pb::Rig {
         let m = &config.model;
         let limits = &config.limits;
         pb::Rig {
-            id: id.clone(),
+            id: id.to_string(),
             kind: match link {
                 Some(_) => pb::RigKind::Remote,
                 None => pb::RigKind::Simulated,
@@ -100,7 +100,7 @@ impl From<&LeaseView> for pb::Lease {
             taken_over_from,
         } = l;
         pb::Lease {
-            lease_id: id.clone(),
+            lease_id: id.to_string(),
             rig_id: rig_id.clone(),
             holder: holder.clone(),
             timeout_s: *timeout_s,
