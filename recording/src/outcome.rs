@@ -4,6 +4,8 @@
 //! It depends only on the engine's halt and metrics types. The daemon's `outcome` module
 //! re-exports it for the run threads; the recording's end event stores it.
 
+use std::ops::{AddAssign, Sub};
+
 use serde::{Deserialize, Deserializer, Serialize};
 
 use ckcm_engine::{Halt, HaltRule, MetricsSummary};
@@ -226,8 +228,72 @@ impl MalformedCounts {
     }
 }
 
+impl AddAssign for MalformedCounts {
+    fn add_assign(&mut self, other: MalformedCounts) {
+        self.size += other.size;
+        self.magic += other.magic;
+        self.version += other.version;
+        self.crc += other.crc;
+        self.layout += other.layout;
+        self.stale += other.stale;
+        self.foreign += other.foreign;
+    }
+}
+
+/// The counts since `earlier` (a session's counts less those at a run's start).
+impl Sub for MalformedCounts {
+    type Output = MalformedCounts;
+
+    fn sub(self, earlier: MalformedCounts) -> MalformedCounts {
+        MalformedCounts {
+            size: self.size - earlier.size,
+            magic: self.magic - earlier.magic,
+            version: self.version - earlier.version,
+            crc: self.crc - earlier.crc,
+            layout: self.layout - earlier.layout,
+            stale: self.stale - earlier.stale,
+            foreign: self.foreign - earlier.foreign,
+        }
+    }
+}
+
+/// The counts of a remote rig's link that add up, run after run: the one field list
+/// that a run's statistics ([`LinkSummary`]), the run thread's link statistics, the
+/// loop's side counters, the daemon's per-rig totals and the metrics share.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LinkCounters {
+    /// STATEs used.
+    pub states_received: u64,
+    /// Ticks with no new STATE by their deadline.
+    pub missing_states: u64,
+    /// Sequences skipped.
+    pub lost: u64,
+    /// STATEs repeating the last sequence.
+    pub duplicates: u64,
+    /// STATEs older than the last one used.
+    pub reordered: u64,
+    /// Dropped datagrams, by kind.
+    pub malformed: MalformedCounts,
+    /// Lockstep COMMANDs sent again.
+    pub resent_commands: u64,
+}
+
+impl AddAssign for LinkCounters {
+    fn add_assign(&mut self, other: LinkCounters) {
+        self.states_received += other.states_received;
+        self.missing_states += other.missing_states;
+        self.lost += other.lost;
+        self.duplicates += other.duplicates;
+        self.reordered += other.reordered;
+        self.malformed += other.malformed;
+        self.resent_commands += other.resent_commands;
+    }
+}
+
 /// A run's link statistics on a remote rig (`Copy`: the run loop publishes it without
-/// allocating).
+/// allocating): its counters, and the gauges (round trips, the rig's own totals, the
+/// success rate) that do not add up over runs. Stored flat, as before the counters had
+/// a type of their own.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LinkSummary {
     /// The link's mode.
@@ -243,18 +309,9 @@ pub struct LinkSummary {
     /// Maximum, s.
     #[serde(with = "ckcm_engine::json_float::bound")]
     pub rtt_max_s: f64,
-    /// STATEs used.
-    pub states_received: u64,
-    /// Ticks with no new STATE by their deadline.
-    pub missing_states: u64,
-    /// Sequences skipped.
-    pub lost: u64,
-    /// STATEs repeating the last sequence.
-    pub duplicates: u64,
-    /// STATEs older than the last one used.
-    pub reordered: u64,
-    /// Dropped datagrams, by kind.
-    pub malformed: MalformedCounts,
+    /// STATEs, misses, losses, malformed datagrams, resent COMMANDs.
+    #[serde(flatten)]
+    pub counters: LinkCounters,
     /// The rig's `missed_total` in its last STATE.
     pub rig_missed_total: u64,
     /// The rig's `late_total`.
@@ -264,8 +321,6 @@ pub struct LinkSummary {
     /// Share of the last 100 ticks whose COMMAND the rig applied.
     #[serde(with = "ckcm_engine::json_float::bound")]
     pub success_rate: f64,
-    /// Lockstep COMMANDs sent again.
-    pub resent_commands: u64,
 }
 
 /// The end reason of a halt rule.
@@ -324,5 +379,74 @@ mod tests {
             let stored = serde_json::to_string(reason).unwrap();
             assert_eq!(stored, format!("\"{}\"", reason.name()));
         }
+    }
+
+    /// A run's link statistics as today's code wrote them (the counters flat among the
+    /// gauges, NaN round trips as `"nan"`).
+    const OLD_LINK_JSON: &str = r#"{"mode":"lockstep","rtt_samples":0,"rtt_p50_s":"nan","rtt_p99_s":"nan","rtt_max_s":"nan","states_received":12,"missing_states":3,"lost":2,"duplicates":1,"reordered":4,"malformed":{"size":1,"magic":0,"version":0,"crc":2,"layout":0,"stale":5},"rig_missed_total":7,"rig_late_total":8,"rig_malformed_total":9,"success_rate":0.75,"resent_commands":6}"#;
+
+    #[test]
+    fn a_link_summary_written_before_its_counters_had_a_type_reads_and_writes_flat() {
+        let link: LinkSummary = serde_json::from_str(OLD_LINK_JSON).unwrap();
+        assert_eq!(link.mode, LinkMode::Lockstep);
+        assert!(link.rtt_p50_s.is_nan() && link.rtt_max_s.is_nan());
+        let c = link.counters;
+        assert_eq!(
+            (
+                c.states_received,
+                c.missing_states,
+                c.lost,
+                c.duplicates,
+                c.reordered
+            ),
+            (12, 3, 2, 1, 4)
+        );
+        assert_eq!(
+            (c.resent_commands, c.malformed.total(), c.malformed.foreign),
+            (6, 8, 0)
+        );
+        assert_eq!((link.rig_missed_total, link.success_rate), (7, 0.75));
+        // Written back, every field keeps its flat name.
+        let again: serde_json::Value = serde_json::to_value(link).unwrap();
+        let old: serde_json::Value = serde_json::from_str(OLD_LINK_JSON).unwrap();
+        for (key, value) in old.as_object().unwrap() {
+            if key != "malformed" {
+                assert_eq!(&again[key], value, "{key}");
+            }
+        }
+        assert_eq!(again["malformed"]["crc"], 2);
+    }
+
+    #[test]
+    fn link_counters_add_field_by_field_and_malformed_ones_subtract() {
+        let one = LinkCounters {
+            states_received: 10,
+            missing_states: 1,
+            lost: 2,
+            duplicates: 3,
+            reordered: 4,
+            malformed: MalformedCounts {
+                size: 1,
+                stale: 2,
+                foreign: 3,
+                ..MalformedCounts::default()
+            },
+            resent_commands: 5,
+        };
+        let mut sum = LinkCounters::default();
+        sum += one;
+        sum += one;
+        assert_eq!(
+            (
+                sum.states_received,
+                sum.missing_states,
+                sum.lost,
+                sum.duplicates
+            ),
+            (20, 2, 4, 6)
+        );
+        assert_eq!((sum.reordered, sum.resent_commands), (8, 10));
+        assert_eq!((sum.malformed.stale, sum.malformed.total()), (4, 12));
+        assert_eq!(sum.malformed - one.malformed, one.malformed);
     }
 }

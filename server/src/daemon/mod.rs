@@ -52,7 +52,7 @@ pub use notices::{NOTICE_CAPACITY, RunNotice};
 pub use recordings::{FILE_PIECE, FilePiece, Produced, REPLAY_BATCH, STREAM_CAPACITY};
 pub use replay::{Replay, ReplayItem, ReplayRequest, RunEnd};
 pub use sweeps::{Follow, ResolvedPlan, SweepPhase, SweepRequest, SweepView};
-pub use tally::{GoingRun, LinkTotals, Observation, RigObservation, RigTotals};
+pub use tally::{GoingRun, Observation, RigObservation, RigTotals};
 pub use tunings::{PresetRecord, TuneRequest, TuningPhase, TuningView};
 pub use views::{
     ControllerView, EstopRecord, Latch, LeaseView, RigState, RigView, RunPage, RunPhase, RunQuery,

@@ -20,7 +20,7 @@ use super::tally::RigTotals;
 use super::views::{ControllerView, Latch, RigView, RunView};
 use crate::config::{DaemonConfig, RigConfig, RigKindConfig};
 use crate::link::RigLink;
-use crate::run::{ClockMode, Deadman, FinalReport, LinkCounts, LiveSnapshot, RunHandle};
+use crate::run::{ClockMode, Deadman, FinalReport, LiveSnapshot, RunHandle};
 use crate::wall_clock::unix_now;
 use ckcm_engine::MetricsAccumulator;
 
@@ -70,7 +70,7 @@ pub(super) struct RigEntry {
     /// What happened on it over the daemon's life (ended runs folded in at their reap).
     pub(super) totals: RigTotals,
     /// The link statistics of its last ended run that had a link.
-    pub(super) last_link: Option<LinkCounts>,
+    pub(super) last_link: Option<crate::outcome::LinkSummary>,
 }
 
 /// A controller: its rig and its parameters.

@@ -12,38 +12,8 @@ use super::Daemon;
 use super::registry::{RunEntry, file_bytes};
 use super::views::{RigState, RigView};
 use crate::link::LinkState;
-use crate::run::{ClockMode, EndReason, FinalReport, LinkCounts, PeriodErrorCounts, SideSnapshot};
-
-/// A remote rig's link counts, summed over its runs.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct LinkTotals {
-    /// STATEs used.
-    pub states_received: u64,
-    /// Ticks with no new STATE by their deadline.
-    pub missing_states: u64,
-    /// Sequences skipped.
-    pub lost: u64,
-    /// STATEs repeating the last sequence.
-    pub duplicates: u64,
-    /// STATEs older than the last one used.
-    pub reordered: u64,
-    /// Datagrams dropped by the protocol's checks.
-    pub malformed: u64,
-    /// Lockstep COMMANDs sent again.
-    pub resent_commands: u64,
-}
-
-impl LinkTotals {
-    fn add(&mut self, c: &LinkCounts) {
-        self.states_received += c.states_received;
-        self.missing_states += c.missing_states;
-        self.lost += c.lost;
-        self.duplicates += c.duplicates;
-        self.reordered += c.reordered;
-        self.malformed += c.malformed;
-        self.resent_commands += c.resent_commands;
-    }
-}
+use crate::outcome::{LinkCounters, LinkSummary};
+use crate::run::{ClockMode, EndReason, FinalReport, PeriodErrorCounts, SideSnapshot};
 
 /// One rig's totals over the daemon's life.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -69,7 +39,7 @@ pub struct RigTotals {
     /// Runs whose recording could not be written completely.
     pub recording_failures: u64,
     /// Link counts (remote rigs).
-    pub link: LinkTotals,
+    pub link: LinkCounters,
 }
 
 impl RigTotals {
@@ -86,7 +56,7 @@ impl RigTotals {
         self.telemetry_dropped += telemetry_dropped;
         self.recording_bytes += recording_bytes;
         if let Some(link) = &side.link {
-            self.link.add(link);
+            self.link += link.counters;
         }
     }
 
@@ -142,7 +112,7 @@ pub struct RigObservation {
     /// The going run.
     pub going: Option<GoingRun>,
     /// The link statistics of the going run, or else of the last run that had one.
-    pub last_link: Option<LinkCounts>,
+    pub last_link: Option<LinkSummary>,
 }
 
 /// Every rig, observed at one instant.

@@ -142,15 +142,7 @@ impl RemotePlant {
         let mut s = self.stats.summary();
         if let Some(session) = &self.session {
             let (now, then) = (session.malformed, self.malformed_at_start);
-            s.malformed = crate::outcome::MalformedCounts {
-                size: now.size - then.size,
-                magic: now.magic - then.magic,
-                version: now.version - then.version,
-                crc: now.crc - then.crc,
-                layout: now.layout - then.layout,
-                stale: now.stale - then.stale,
-                foreign: now.foreign - then.foreign,
-            };
+            s.counters.malformed = now - then;
         }
         s
     }
@@ -201,12 +193,14 @@ impl RemotePlant {
             self.stats.record_tick(state.answered_sequence == answered);
         }
         self.stats.record_rig(&state);
-        self.stats.states_received += 1;
-        if state.sequence > self.last.sequence.wrapping_add(1) && self.stats.states_received > 1 {
-            self.stats.lost += state.sequence - self.last.sequence - 1;
+        self.stats.counters.states_received += 1;
+        if state.sequence > self.last.sequence.wrapping_add(1)
+            && self.stats.counters.states_received > 1
+        {
+            self.stats.counters.lost += state.sequence - self.last.sequence - 1;
         }
         self.interarrival_ns = Some(at.saturating_duration_since(self.wait_from).as_nanos() as u64);
-        self.sample_interval_ns = (self.rig_clocked() && self.stats.states_received > 1)
+        self.sample_interval_ns = (self.rig_clocked() && self.stats.counters.states_received > 1)
             .then(|| state.rig_time_ns.saturating_sub(self.last.rig_time_ns));
         self.wait_from = at;
         self.missing_in_row = 0;
@@ -275,15 +269,15 @@ impl RemotePlant {
         if state.sequence > floor {
             *newest = Some((state, at));
         } else if state.sequence == floor {
-            self.stats.duplicates += 1;
+            self.stats.counters.duplicates += 1;
         } else {
-            self.stats.reordered += 1;
+            self.stats.counters.reordered += 1;
         }
     }
 
     /// No STATE by the deadline: the wait ended at `ended`, the next one counts from it.
     fn missing(&mut self, ended: Instant) -> Result<(), PlantError> {
-        self.stats.missing_states += 1;
+        self.stats.counters.missing_states += 1;
         self.stats.record_tick(false);
         self.missing_in_row += 1;
         self.wait_from = ended;
@@ -325,13 +319,13 @@ impl RemotePlant {
                     self.take_state(state, at, answered);
                     return self.check_status(&state);
                 } else if state.sequence == answered {
-                    self.stats.duplicates += 1;
+                    self.stats.counters.duplicates += 1;
                 } else {
-                    self.stats.reordered += 1;
+                    self.stats.counters.reordered += 1;
                 }
             }
             if Instant::now() >= give_up {
-                self.stats.missing_states += 1;
+                self.stats.counters.missing_states += 1;
                 self.tick.state_missing = true;
                 self.tick.rig_force_n = [f64::NAN; 2];
                 self.failed = true;
@@ -341,7 +335,7 @@ impl RemotePlant {
                     rig_latched: false,
                 });
             }
-            self.stats.resent_commands += 1;
+            self.stats.counters.resent_commands += 1;
         }
     }
 
@@ -367,7 +361,7 @@ impl RemotePlant {
                     self.wait_from = at;
                     self.take_state(state, at, NO_SEQUENCE);
                     self.sample_interval_ns = None;
-                    self.stats.lost = 0;
+                    self.stats.counters.lost = 0;
                     self.time_s = 0.0;
                     return self.check_status(&state);
                 }

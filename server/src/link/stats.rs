@@ -4,7 +4,7 @@
 
 use hdrhistogram::Histogram;
 
-use crate::outcome::{LinkMode, LinkSummary, MalformedCounts};
+use crate::outcome::{LinkCounters, LinkMode, LinkSummary, MalformedCounts};
 use ckcm_rig_protocol::{DecodeError, State};
 
 /// Ticks the success rate is over (as libfranka's `control_command_success_rate`).
@@ -15,13 +15,9 @@ pub struct LinkStats {
     mode: LinkMode,
     rtt: Histogram<u64>,
     rtt_max_ns: u64,
-    pub(super) states_received: u64,
-    pub(super) missing_states: u64,
-    pub(super) lost: u64,
-    pub(super) duplicates: u64,
-    pub(super) reordered: u64,
-    pub(super) resent_commands: u64,
-    pub(super) malformed: MalformedCounts,
+    /// STATEs, misses, losses and resent COMMANDs (the malformed datagrams are the
+    /// session's: the plant fills them in).
+    pub(super) counters: LinkCounters,
     /// Bit i: whether the command of the i-th last tick was applied.
     success: u128,
     ticks: u64,
@@ -35,13 +31,7 @@ impl LinkStats {
             mode,
             rtt: Histogram::new_with_bounds(1, 100_000_000_000, 2).expect("valid bounds"),
             rtt_max_ns: 0,
-            states_received: 0,
-            missing_states: 0,
-            lost: 0,
-            duplicates: 0,
-            reordered: 0,
-            resent_commands: 0,
-            malformed: MalformedCounts::default(),
+            counters: LinkCounters::default(),
             success: 0,
             ticks: 0,
             rig: (0, 0, 0),
@@ -95,17 +85,11 @@ impl LinkStats {
                 true => f64::NAN,
                 false => self.rtt_max_ns as f64 * 1e-9,
             },
-            states_received: self.states_received,
-            missing_states: self.missing_states,
-            lost: self.lost,
-            duplicates: self.duplicates,
-            reordered: self.reordered,
-            malformed: self.malformed,
+            counters: self.counters,
             rig_missed_total: self.rig.0,
             rig_late_total: self.rig.1,
             rig_malformed_total: self.rig.2,
             success_rate: self.success_rate(),
-            resent_commands: self.resent_commands,
         }
     }
 }

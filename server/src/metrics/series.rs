@@ -15,7 +15,8 @@ use super::encode::{counters, flag, gauges};
 use super::viewers::ViewerReading;
 use crate::daemon::{Observation, RigObservation, RigState};
 use crate::link::LinkState;
-use crate::run::{EndReason, LinkCounts, PERIOD_ERROR_BOUNDS_NS, PeriodErrorCounts};
+use crate::outcome::LinkSummary;
+use crate::run::{EndReason, PERIOD_ERROR_BOUNDS_NS, PeriodErrorCounts};
 
 /// What the sampler observed at one instant.
 #[derive(Clone, Debug, Default)]
@@ -83,7 +84,7 @@ type Rig<'a> = [(&'static str, &'a str); 1];
 /// A per-rig counter's name, help and how its value is read.
 type RigCounter = (&'static str, &'static str, fn(&RigObservation) -> u64);
 /// A link gauge's name, help and how its value is read.
-type LinkGauge = (&'static str, &'static str, fn(&LinkCounts) -> f64);
+type LinkGauge = (&'static str, &'static str, fn(&LinkSummary) -> f64);
 
 fn rig(r: &RigObservation) -> Rig<'_> {
     [("rig", r.rig_id.as_str())]
@@ -336,7 +337,7 @@ fn encode_links(e: &mut DescriptorEncoder, rigs: &[RigObservation]) -> fmt::Resu
         (
             "ckcm_link_malformed",
             "Datagrams dropped by the rig protocol's checks",
-            |r| r.totals.link.malformed,
+            |r| r.totals.link.malformed.total(),
         ),
         (
             "ckcm_link_resent_commands",

@@ -14,6 +14,7 @@
 
 mod deadman;
 mod drain;
+mod pacer;
 mod pacing;
 mod realtime;
 mod side;
@@ -38,8 +39,8 @@ pub use deadman::Deadman;
 pub use drain::SampleSink;
 pub use realtime::{Achieved, RealtimePolicy};
 pub use side::{
-    LinkCounts, PERIOD_ERROR_BOUNDS_NS, PERIOD_ERROR_BUCKETS, PeriodErrorCounts, SideCounters,
-    SideSnapshot, period_error_bucket,
+    PERIOD_ERROR_BOUNDS_NS, PERIOD_ERROR_BUCKETS, PeriodErrorCounts, SideCounters, SideSnapshot,
+    period_error_bucket,
 };
 pub use status::{FinalReport, LiveSnapshot, RunStatus};
 

@@ -1,6 +1,6 @@
-//! The run loop: one tick per iteration, paced by absolute deadlines for a REALTIME run
-//! (sleep, then spin the last stretch, so lateness never accumulates), as fast as the
-//! drain allows for an ACCELERATED one; and the period-error statistics it keeps.
+//! The run loop: one tick per iteration, paced by its [`Pacer`] (absolute deadlines for
+//! a REALTIME run, the rig's STATEs on a rig-clocked rig, as fast as the drain allows for
+//! an ACCELERATED one), which keeps the period-error statistics.
 //!
 //! Runs on the run's own OS thread. Per tick it neither allocates, nor logs, nor takes a
 //! lock it could wait on: commands come through `try_recv`, outside halts through one
@@ -9,12 +9,11 @@
 
 use std::sync::atomic::Ordering;
 use std::sync::mpsc::Receiver;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use crossbeam_queue::ArrayQueue;
-use hdrhistogram::Histogram;
 
-use super::side::SideCounters;
+use super::pacer::{MonotonicClock, Pacer, Pacing};
 use super::status::RunStatus;
 use super::{ClockMode, EventQueue, Watchdogs, apply_command};
 use crate::link::RigEngine;
@@ -28,51 +27,6 @@ const PUBLISH_EVERY: u64 = 64;
 /// Ticks between two recomputations of the timing percentiles (a scan of the
 /// histogram's buckets, tens of microseconds: kept rare so it never costs a deadline).
 const TIMING_EVERY: u64 = 4096;
-/// The last stretch before a deadline is spun, not slept (sleep overshoots by ~50-100 µs).
-const SPIN_WINDOW: Duration = Duration::from_micros(200);
-
-/// Period-error statistics of a REALTIME loop; fixed-size once created.
-struct Timing {
-    histogram: Histogram<u64>,
-    max_ns: u64,
-    overruns: u64,
-    missed: u64,
-}
-
-impl Timing {
-    fn new() -> Self {
-        Timing {
-            // 1 ns to 100 s at 2 significant digits (1 % resolution): allocated here,
-            // never resized.
-            histogram: Histogram::new_with_bounds(1, 100_000_000_000, 2).expect("valid bounds"),
-            max_ns: 0,
-            overruns: 0,
-            missed: 0,
-        }
-    }
-
-    /// Records one tick's period error here and in the run's side buckets.
-    #[inline]
-    fn record(&mut self, error_ns: u64, side: &SideCounters) {
-        self.histogram.saturating_record(error_ns.max(1));
-        self.max_ns = self.max_ns.max(error_ns);
-        side.record_period_error(error_ns);
-    }
-
-    fn stats(&self) -> TimingStats {
-        let q = |p: f64| self.histogram.value_at_quantile(p) as f64 * 1e-9;
-        TimingStats {
-            samples: self.histogram.len(),
-            p50_s: q(0.5),
-            p99_s: q(0.99),
-            p999_s: q(0.999),
-            max_s: self.max_ns as f64 * 1e-9,
-            overruns: self.overruns,
-            missed_ticks: self.missed,
-        }
-    }
-}
-
 /// How a loop ended.
 pub(super) struct Outcome {
     pub(super) reason: EndReason,
@@ -102,23 +56,36 @@ pub(super) fn run_loop(
     watchdogs: &Watchdogs,
 ) -> Outcome {
     let period = Duration::from_secs_f64(engine.period_s());
-    let mut timing = Timing::new();
-    let start = Instant::now() + period;
+    // A rig-clocked rig paces the run: the loop waits on its STATEs (in the plant's
+    // advance), not on its own deadlines, and its period error is the STATE
+    // inter-arrival's distance from the period.
+    let rig_paced = engine.plant().remote().is_some_and(|p| p.rig_clocked());
+    let mode = match clock {
+        _ if rig_paced => Pacing::RigPaced,
+        ClockMode::Realtime => Pacing::Periodic,
+        ClockMode::Accelerated => Pacing::Unpaced,
+    };
+    let mut pacer = Pacer::new(MonotonicClock, mode, period);
     let now_unix_s = unix_now();
     if let Ok(mut started) = status.started_unix_s.lock() {
-        *started = now_unix_s + (start - Instant::now()).as_secs_f64();
+        *started = now_unix_s
+            + pacer
+                .start()
+                .saturating_duration_since(pacer.now())
+                .as_secs_f64();
     }
     let mut timing_snapshot = TimingStats::default();
     let mut link_snapshot = engine.plant().remote().map(|p| p.summary());
-    let mut publish = |engine: &RigEngine, timing: &Timing| {
+    let mut publish = |engine: &RigEngine, pacer: &Pacer<MonotonicClock>| {
         if engine.tick().is_multiple_of(TIMING_EVERY) {
-            timing_snapshot = timing.stats();
+            timing_snapshot = pacer.stats();
             link_snapshot = engine.plant().remote().map(|p| p.summary());
             if let Some(link) = &link_snapshot {
                 status.side.publish_link(link);
             }
         }
-        status.side.publish_timing(timing.overruns, timing.missed);
+        let (overruns, missed) = pacer.counts();
+        status.side.publish_timing(overruns, missed);
         if let Ok(mut live) = status.live.try_lock() {
             live.metrics = *engine.metrics();
             live.timing = timing_snapshot;
@@ -126,30 +93,11 @@ pub(super) fn run_loop(
             live.link = link_snapshot;
         }
     };
-    // A rig-clocked rig paces the run: the loop waits on its STATEs (in the plant's
-    // advance), not on its own deadlines, and its period error is the STATE
-    // inter-arrival's distance from the period.
-    let rig_paced = engine.plant().remote().is_some_and(|p| p.rig_clocked());
-    let period_ns = period.as_nanos() as u64;
     let watched = watchdogs.any();
     let mut updates_taken = 0;
     let outcome = 'ticks: loop {
         let tick = engine.tick();
-        if clock == ClockMode::Realtime && !rig_paced {
-            let deadline = start + period.mul_f64(tick as f64);
-            let now = Instant::now();
-            if now + SPIN_WINDOW < deadline {
-                std::thread::sleep(deadline - now - SPIN_WINDOW);
-            }
-            while Instant::now() < deadline {
-                std::hint::spin_loop();
-            }
-            let late = Instant::now() - deadline;
-            timing.record(late.as_nanos() as u64, &status.side);
-            if late >= period {
-                timing.missed += 1;
-            }
-        }
+        pacer.wait(tick, &status.side);
         // Updates swap in here, before the tick is computed: the replay of a recording
         // swaps them in at the same point.
         while let Ok(command) = commands.try_recv() {
@@ -165,7 +113,7 @@ pub(super) fn run_loop(
                 bound: f64::NAN,
                 requested_unix_s,
             }),
-            None if watched => watchdogs.lapsed(Instant::now(), tick),
+            None if watched => watchdogs.lapsed(pacer.now(), tick),
             None => None,
         };
         let Some(mut sample) = engine.step_with(external) else {
@@ -188,18 +136,13 @@ pub(super) fn run_loop(
             }
         }
         status.ticks_done.store(engine.tick(), Ordering::Relaxed);
-        if rig_paced && let Some(plant) = engine.plant().remote() {
-            match plant.interarrival_ns() {
-                Some(ns) => timing.record(ns.abs_diff(period_ns), &status.side),
-                None => timing.missed += 1,
-            }
-        } else if clock == ClockMode::Realtime
-            && Instant::now() > start + period.mul_f64(engine.tick() as f64)
-        {
-            timing.overruns += 1;
-        }
+        pacer.done(
+            engine.tick(),
+            || engine.plant().remote().and_then(|p| p.interarrival_ns()),
+            &status.side,
+        );
         if engine.tick().is_multiple_of(PUBLISH_EVERY) {
-            publish(&engine, &timing);
+            publish(&engine, &pacer);
         }
         if !engine.state().is_stepping() {
             break ending(engine.state());
@@ -211,11 +154,12 @@ pub(super) fn run_loop(
     if let Some(link) = &final_link {
         status.side.publish_link(link);
     }
-    status.side.publish_timing(timing.overruns, timing.missed);
+    let (overruns, missed) = pacer.counts();
+    status.side.publish_timing(overruns, missed);
     // The final snapshot must land: wait for the lock this once.
     if let Ok(mut live) = status.live.lock() {
         live.metrics = *engine.metrics();
-        live.timing = timing.stats();
+        live.timing = pacer.stats();
         live.saturated_ticks = engine.saturated_ticks();
         live.link = final_link;
     }

@@ -9,7 +9,7 @@
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
-use crate::outcome::LinkSummary;
+use crate::outcome::{LinkCounters, LinkMode, LinkSummary, MalformedCounts};
 
 /// Upper bounds of the period-error buckets, ns (`le`, inclusive); one more bucket
 /// above the last holds the rest (+Inf). From 1 µs (a spin-loop deadline's jitter on
@@ -70,35 +70,6 @@ impl PeriodErrorCounts {
     }
 }
 
-/// A remote rig's link statistics as the loop last published them.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct LinkCounts {
-    /// Round trips measured.
-    pub rtt_samples: u64,
-    /// Round-trip median, s (NaN before a round trip).
-    pub rtt_p50_s: f64,
-    /// 99th percentile, s.
-    pub rtt_p99_s: f64,
-    /// Maximum, s.
-    pub rtt_max_s: f64,
-    /// STATEs used.
-    pub states_received: u64,
-    /// Ticks with no new STATE by their deadline.
-    pub missing_states: u64,
-    /// Sequences skipped.
-    pub lost: u64,
-    /// STATEs repeating the last sequence.
-    pub duplicates: u64,
-    /// STATEs older than the last one used.
-    pub reordered: u64,
-    /// Datagrams dropped by the protocol's checks, every kind.
-    pub malformed: u64,
-    /// Lockstep COMMANDs sent again.
-    pub resent_commands: u64,
-    /// Share of the last 100 ticks whose COMMAND the rig applied (NaN before a tick).
-    pub success_rate: f64,
-}
-
 /// Everything [`SideCounters`] holds, copied out.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SideSnapshot {
@@ -109,7 +80,7 @@ pub struct SideSnapshot {
     /// Ticks that started a whole period or more late (or, rig-clocked, had no STATE).
     pub missed_ticks: u64,
     /// The link's statistics, on a remote rig.
-    pub link: Option<LinkCounts>,
+    pub link: Option<LinkSummary>,
 }
 
 /// Stores an f64 in an atomic's bits.
@@ -127,21 +98,132 @@ impl AtomicF64 {
     }
 }
 
-/// The link counters' cells.
-struct LinkCells {
-    present: AtomicBool,
-    rtt_samples: AtomicU64,
-    rtt_p50_s: AtomicF64,
-    rtt_p99_s: AtomicF64,
-    rtt_max_s: AtomicF64,
+/// A [`LinkCounters`]' cells.
+#[derive(Default)]
+struct CounterCells {
     states_received: AtomicU64,
     missing_states: AtomicU64,
     lost: AtomicU64,
     duplicates: AtomicU64,
     reordered: AtomicU64,
-    malformed: AtomicU64,
+    malformed: [AtomicU64; 7],
     resent_commands: AtomicU64,
+}
+
+impl CounterCells {
+    fn store(&self, c: &LinkCounters) {
+        let m = &c.malformed;
+        let malformed = [
+            m.size, m.magic, m.version, m.crc, m.layout, m.stale, m.foreign,
+        ];
+        for (cell, v) in self.malformed.iter().zip(malformed) {
+            cell.store(v, Ordering::Relaxed);
+        }
+        self.states_received
+            .store(c.states_received, Ordering::Relaxed);
+        self.missing_states
+            .store(c.missing_states, Ordering::Relaxed);
+        self.lost.store(c.lost, Ordering::Relaxed);
+        self.duplicates.store(c.duplicates, Ordering::Relaxed);
+        self.reordered.store(c.reordered, Ordering::Relaxed);
+        self.resent_commands
+            .store(c.resent_commands, Ordering::Relaxed);
+    }
+
+    fn load(&self) -> LinkCounters {
+        let [size, magic, version, crc, layout, stale, foreign] =
+            std::array::from_fn(|i| self.malformed[i].load(Ordering::Relaxed));
+        LinkCounters {
+            states_received: self.states_received.load(Ordering::Relaxed),
+            missing_states: self.missing_states.load(Ordering::Relaxed),
+            lost: self.lost.load(Ordering::Relaxed),
+            duplicates: self.duplicates.load(Ordering::Relaxed),
+            reordered: self.reordered.load(Ordering::Relaxed),
+            malformed: MalformedCounts {
+                size,
+                magic,
+                version,
+                crc,
+                layout,
+                stale,
+                foreign,
+            },
+            resent_commands: self.resent_commands.load(Ordering::Relaxed),
+        }
+    }
+}
+
+/// A [`LinkSummary`]'s cells (`present` once one was published).
+struct LinkCells {
+    present: AtomicBool,
+    lockstep: AtomicBool,
+    rtt_samples: AtomicU64,
+    rtt_p50_s: AtomicF64,
+    rtt_p99_s: AtomicF64,
+    rtt_max_s: AtomicF64,
+    counters: CounterCells,
+    rig_totals: [AtomicU64; 3],
     success_rate: AtomicF64,
+}
+
+impl LinkCells {
+    fn new() -> Self {
+        LinkCells {
+            present: AtomicBool::new(false),
+            lockstep: AtomicBool::new(false),
+            rtt_samples: AtomicU64::new(0),
+            rtt_p50_s: AtomicF64::new(f64::NAN),
+            rtt_p99_s: AtomicF64::new(f64::NAN),
+            rtt_max_s: AtomicF64::new(f64::NAN),
+            counters: CounterCells::default(),
+            rig_totals: std::array::from_fn(|_| AtomicU64::new(0)),
+            success_rate: AtomicF64::new(f64::NAN),
+        }
+    }
+
+    fn store(&self, link: &LinkSummary) {
+        self.lockstep
+            .store(link.mode == LinkMode::Lockstep, Ordering::Relaxed);
+        self.rtt_samples.store(link.rtt_samples, Ordering::Relaxed);
+        self.rtt_p50_s.store(link.rtt_p50_s);
+        self.rtt_p99_s.store(link.rtt_p99_s);
+        self.rtt_max_s.store(link.rtt_max_s);
+        self.counters.store(&link.counters);
+        let rig = [
+            link.rig_missed_total,
+            link.rig_late_total,
+            link.rig_malformed_total,
+        ];
+        for (cell, v) in self.rig_totals.iter().zip(rig) {
+            cell.store(v, Ordering::Relaxed);
+        }
+        self.success_rate.store(link.success_rate);
+        self.present.store(true, Ordering::Release);
+    }
+
+    fn load(&self) -> Option<LinkSummary> {
+        if !self.present.load(Ordering::Acquire) {
+            return None;
+        }
+        let [rig_missed_total, rig_late_total, rig_malformed_total] =
+            std::array::from_fn(|i| self.rig_totals[i].load(Ordering::Relaxed));
+        Some(LinkSummary {
+            mode: if self.lockstep.load(Ordering::Relaxed) {
+                LinkMode::Lockstep
+            } else {
+                LinkMode::RigClocked
+            },
+            rtt_samples: self.rtt_samples.load(Ordering::Relaxed),
+            rtt_p50_s: self.rtt_p50_s.load(),
+            rtt_p99_s: self.rtt_p99_s.load(),
+            rtt_max_s: self.rtt_max_s.load(),
+            counters: self.counters.load(),
+            rig_missed_total,
+            rig_late_total,
+            rig_malformed_total,
+            success_rate: self.success_rate.load(),
+        })
+    }
 }
 
 /// The run's side counters: written by its loop thread only (relaxed stores and adds on
@@ -170,21 +252,7 @@ impl SideCounters {
             sum_ns: AtomicU64::new(0),
             overruns: AtomicU64::new(0),
             missed_ticks: AtomicU64::new(0),
-            link: LinkCells {
-                present: AtomicBool::new(false),
-                rtt_samples: AtomicU64::new(0),
-                rtt_p50_s: AtomicF64::new(f64::NAN),
-                rtt_p99_s: AtomicF64::new(f64::NAN),
-                rtt_max_s: AtomicF64::new(f64::NAN),
-                states_received: AtomicU64::new(0),
-                missing_states: AtomicU64::new(0),
-                lost: AtomicU64::new(0),
-                duplicates: AtomicU64::new(0),
-                reordered: AtomicU64::new(0),
-                malformed: AtomicU64::new(0),
-                resent_commands: AtomicU64::new(0),
-                success_rate: AtomicF64::new(f64::NAN),
-            },
+            link: LinkCells::new(),
         }
     }
 
@@ -206,42 +274,11 @@ impl SideCounters {
     /// Publishes a remote rig's link statistics.
     #[inline]
     pub fn publish_link(&self, link: &LinkSummary) {
-        let c = &self.link;
-        c.rtt_samples.store(link.rtt_samples, Ordering::Relaxed);
-        c.rtt_p50_s.store(link.rtt_p50_s);
-        c.rtt_p99_s.store(link.rtt_p99_s);
-        c.rtt_max_s.store(link.rtt_max_s);
-        c.states_received
-            .store(link.states_received, Ordering::Relaxed);
-        c.missing_states
-            .store(link.missing_states, Ordering::Relaxed);
-        c.lost.store(link.lost, Ordering::Relaxed);
-        c.duplicates.store(link.duplicates, Ordering::Relaxed);
-        c.reordered.store(link.reordered, Ordering::Relaxed);
-        c.malformed.store(link.malformed.total(), Ordering::Relaxed);
-        c.resent_commands
-            .store(link.resent_commands, Ordering::Relaxed);
-        c.success_rate.store(link.success_rate);
-        c.present.store(true, Ordering::Release);
+        self.link.store(link);
     }
 
     /// The counts now.
     pub fn snapshot(&self) -> SideSnapshot {
-        let c = &self.link;
-        let link = c.present.load(Ordering::Acquire).then(|| LinkCounts {
-            rtt_samples: c.rtt_samples.load(Ordering::Relaxed),
-            rtt_p50_s: c.rtt_p50_s.load(),
-            rtt_p99_s: c.rtt_p99_s.load(),
-            rtt_max_s: c.rtt_max_s.load(),
-            states_received: c.states_received.load(Ordering::Relaxed),
-            missing_states: c.missing_states.load(Ordering::Relaxed),
-            lost: c.lost.load(Ordering::Relaxed),
-            duplicates: c.duplicates.load(Ordering::Relaxed),
-            reordered: c.reordered.load(Ordering::Relaxed),
-            malformed: c.malformed.load(Ordering::Relaxed),
-            resent_commands: c.resent_commands.load(Ordering::Relaxed),
-            success_rate: c.success_rate.load(),
-        });
         SideSnapshot {
             period_error: PeriodErrorCounts {
                 buckets: std::array::from_fn(|i| self.buckets[i].load(Ordering::Relaxed)),
@@ -249,7 +286,7 @@ impl SideCounters {
             },
             overruns: self.overruns.load(Ordering::Relaxed),
             missed_ticks: self.missed_ticks.load(Ordering::Relaxed),
-            link,
+            link: self.link.load(),
         }
     }
 }
@@ -257,7 +294,6 @@ impl SideCounters {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::outcome::{LinkMode, MalformedCounts};
 
     #[test]
     fn each_error_lands_in_the_first_bucket_whose_bound_it_does_not_exceed() {
@@ -292,41 +328,36 @@ mod tests {
     }
 
     #[test]
-    fn link_statistics_appear_once_published() {
+    fn link_statistics_appear_once_published_whole() {
         let side = SideCounters::new();
-        side.publish_link(&LinkSummary {
-            mode: LinkMode::RigClocked,
+        let published = LinkSummary {
+            mode: LinkMode::Lockstep,
             rtt_samples: 7,
             rtt_p50_s: 50e-6,
             rtt_p99_s: 90e-6,
             rtt_max_s: 1e-3,
-            states_received: 7,
-            missing_states: 3,
-            lost: 2,
-            duplicates: 1,
-            reordered: 1,
-            malformed: MalformedCounts {
-                crc: 2,
-                magic: 1,
-                ..MalformedCounts::default()
+            counters: LinkCounters {
+                states_received: 7,
+                missing_states: 3,
+                lost: 2,
+                duplicates: 1,
+                reordered: 1,
+                malformed: MalformedCounts {
+                    crc: 2,
+                    magic: 1,
+                    foreign: 5,
+                    ..MalformedCounts::default()
+                },
+                resent_commands: 4,
             },
-            rig_missed_total: 0,
-            rig_late_total: 0,
-            rig_malformed_total: 0,
+            rig_missed_total: 9,
+            rig_late_total: 8,
+            rig_malformed_total: 6,
             success_rate: 0.7,
-            resent_commands: 4,
-        });
+        };
+        side.publish_link(&published);
         let link = side.snapshot().link.expect("published");
-        assert_eq!(
-            (
-                link.rtt_samples,
-                link.missing_states,
-                link.lost,
-                link.malformed
-            ),
-            (7, 3, 2, 3)
-        );
-        assert_eq!((link.rtt_p99_s, link.success_rate), (90e-6, 0.7));
-        assert_eq!(link.resent_commands, 4);
+        assert_eq!(link, published, "every field goes through the cells");
+        assert_eq!(link.counters.malformed.total(), 8);
     }
 }

@@ -3,7 +3,7 @@
 use ckcm_proto::v1 as pb;
 
 use crate::link::{LinkState, LinkView};
-use crate::outcome::{LinkMode, LinkSummary};
+use crate::outcome::{LinkCounters, LinkMode, LinkSummary};
 
 fn mode(m: LinkMode) -> pb::LinkMode {
     match m {
@@ -81,17 +81,20 @@ pub(crate) fn run_link(s: &LinkSummary, local: Option<std::net::SocketAddr>) -> 
         rtt_p50_s,
         rtt_p99_s,
         rtt_max_s,
-        states_received,
-        missing_states,
-        lost,
-        duplicates,
-        reordered,
-        malformed,
+        counters:
+            LinkCounters {
+                states_received,
+                missing_states,
+                lost,
+                duplicates,
+                reordered,
+                malformed,
+                resent_commands,
+            },
         rig_missed_total,
         rig_late_total,
         rig_malformed_total,
         success_rate,
-        resent_commands,
     } = *s;
     pb::RunLink {
         mode: mode(m).into(),
