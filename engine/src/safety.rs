@@ -211,6 +211,41 @@ pub struct Halt {
     pub requested_unix_s: f64,
 }
 
+/// A halt in words: the rule, where, and the values (the API's `Halt.description`, a
+/// run's fault).
+impl std::fmt::Display for Halt {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} at tick {} (triggered at tick {}",
+            self.rule.describe(),
+            self.tick,
+            self.trigger_tick
+        )?;
+        if self.requested_unix_s.is_finite() {
+            write!(
+                f,
+                ", requested at {:.6} s since the Unix epoch",
+                self.requested_unix_s
+            )?;
+        }
+        f.write_str(")")?;
+        if let Some(j) = self.joint {
+            write!(f, " joint {}", j + 1)?;
+        }
+        match self.rule {
+            HaltRule::HeartbeatLost | HaltRule::LeaseLost => write!(
+                f,
+                ": noticed {:.6} s after its {:.3} s window",
+                self.value, self.bound
+            ),
+            HaltRule::NonFinite => write!(f, ": value {}", self.value),
+            r if r.is_trip() => write!(f, ": value {}, bound {}", self.value, self.bound),
+            _ => Ok(()),
+        }
+    }
+}
+
 /// An outside cause handed to a tick.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ExternalHalt {

@@ -102,11 +102,15 @@ pub enum EndReason {
     RigEstop,
     /// A remote rig reported a fault of its own.
     RigFault,
+    /// The daemon was killed mid-run: the recording has no end record (an earlier
+    /// life's run, found at start); its ticks and metrics are those of the samples
+    /// recovered. Never written to a file.
+    Interrupted,
 }
 
 impl EndReason {
     /// Every end reason, in declaration order.
-    pub const ALL: [EndReason; 14] = [
+    pub const ALL: [EndReason; 15] = [
         EndReason::Completed,
         EndReason::Stopped,
         EndReason::Fault,
@@ -121,6 +125,7 @@ impl EndReason {
         EndReason::PlantLinkLost,
         EndReason::RigEstop,
         EndReason::RigFault,
+        EndReason::Interrupted,
     ];
 
     /// Its place in [`EndReason::ALL`].
@@ -146,6 +151,7 @@ impl EndReason {
             EndReason::PlantLinkLost => "plant_link_lost",
             EndReason::RigEstop => "rig_estop",
             EndReason::RigFault => "rig_fault",
+            EndReason::Interrupted => "interrupted",
         }
     }
 
@@ -153,12 +159,18 @@ impl EndReason {
     pub fn latches(self) -> bool {
         !matches!(
             self,
-            EndReason::Completed | EndReason::Stopped | EndReason::Shutdown
+            EndReason::Completed
+                | EndReason::Stopped
+                | EndReason::Shutdown
+                | EndReason::Interrupted
         )
     }
 }
 
-/// The end of a run as a recording's last line stores it.
+/// The end of a run: the one type the run loop produces (its cause and final figures),
+/// the drain thread completes (updates, the recording's error) and stores as the
+/// recording's last line, the daemon keeps in its catalog and reports; an earlier life's
+/// run without an end line is one too ([`EndRecord::interrupted`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EndRecord {
     /// Why the run ended.
@@ -188,6 +200,44 @@ pub struct EndRecord {
     /// The link statistics of a run on a remote rig (`None`: a simulated rig).
     #[serde(default)]
     pub link: Option<LinkSummary>,
+    /// Set if the recording could not be written completely (then this record is not
+    /// in the file: never stored, absent from every file).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recording_error: Option<String>,
+}
+
+impl EndRecord {
+    /// An end of `reason`, with its fault and halt, before the figures are filled in.
+    pub fn new(reason: EndReason, fault: Option<String>, halt: Option<Halt>) -> Self {
+        EndRecord {
+            reason,
+            fault,
+            ticks: 0,
+            metrics: ckcm_engine::MetricsAccumulator::<2>::new().summary(),
+            timing: TimingStats::default(),
+            halt,
+            saturated_ticks: [0; 2],
+            updates: 0,
+            controller: None,
+            link: None,
+            recording_error: None,
+        }
+    }
+
+    /// The end of a run whose daemon was killed: `ticks` complete samples recovered,
+    /// with their `metrics`; no timing, halt or link.
+    pub fn interrupted(ticks: u64, metrics: MetricsSummary) -> Self {
+        EndRecord {
+            ticks,
+            metrics,
+            ..EndRecord::new(EndReason::Interrupted, None, None)
+        }
+    }
+
+    /// Whether this is an interrupted run's end.
+    pub fn is_interrupted(&self) -> bool {
+        self.reason == EndReason::Interrupted
+    }
 }
 
 /// Who keeps time on a remote rig's link.
@@ -323,7 +373,8 @@ pub struct LinkSummary {
     pub success_rate: f64,
 }
 
-/// The end reason of a halt rule.
+/// The end reason of a halt rule: every rule by name (a new rule fails to compile until
+/// it is mapped); the safety limits' trips are LIMIT_TRIP.
 pub fn end_reason(rule: HaltRule) -> EndReason {
     match rule {
         HaltRule::EStop => EndReason::Estop,
@@ -333,39 +384,14 @@ pub fn end_reason(rule: HaltRule) -> EndReason {
         HaltRule::Stopped => EndReason::Stopped,
         HaltRule::Shutdown => EndReason::Shutdown,
         HaltRule::RecordingFailed => EndReason::RecordingFailed,
-        _ => EndReason::LimitTrip,
+        HaltRule::NonFinite
+        | HaltRule::LegLength
+        | HaltRule::Velocity
+        | HaltRule::Workspace
+        | HaltRule::Singularity
+        | HaltRule::TrackingDivergence
+        | HaltRule::SurfaceDivergence => EndReason::LimitTrip,
     }
-}
-
-/// A halt in words: the rule, where, and the values.
-pub fn describe_halt(halt: &Halt) -> String {
-    let joint = halt
-        .joint
-        .map(|j| format!(" joint {}", j + 1))
-        .unwrap_or_default();
-    let values = match halt.rule {
-        HaltRule::HeartbeatLost | HaltRule::LeaseLost => format!(
-            ": noticed {:.6} s after its {:.3} s window",
-            halt.value, halt.bound
-        ),
-        HaltRule::NonFinite => format!(": value {}", halt.value),
-        r if r.is_trip() => format!(": value {}, bound {}", halt.value, halt.bound),
-        _ => String::new(),
-    };
-    let requested = if halt.requested_unix_s.is_finite() {
-        format!(
-            ", requested at {:.6} s since the Unix epoch",
-            halt.requested_unix_s
-        )
-    } else {
-        String::new()
-    };
-    format!(
-        "{} at tick {} (triggered at tick {}{requested}){joint}{values}",
-        halt.rule.describe(),
-        halt.tick,
-        halt.trigger_tick
-    )
 }
 
 #[cfg(test)]
@@ -448,5 +474,113 @@ mod tests {
         assert_eq!((sum.reordered, sum.resent_commands), (8, 10));
         assert_eq!((sum.malformed.stale, sum.malformed.total()), (4, 12));
         assert_eq!(sum.malformed - one.malformed, one.malformed);
+    }
+
+    /// An end line as today's daemon writes it: a halted run on a lockstep rig, the
+    /// metrics with a NaN written as `null`, no `recording_error` field.
+    const OLD_END_JSON: &str = r#"{"reason":"limit_trip","fault":"leg length limit at tick 41","ticks":42,"metrics":{"aate_mm":[1.5,null],"aase_mm":[0.1,0.2],"aace_mm":[0.3,0.4],"aaee_n":null,"rms_e_mm":[1.0,2.0],"max_abs_e_mm":[3.0,4.0],"max_abs_force_n":12.5,"chattering_n":[0.0,0.0]},"timing":{"samples":42,"p50_s":1e-5,"p99_s":2e-5,"p999_s":3e-5,"max_s":4e-5,"overruns":1,"missed_ticks":0},"halt":{"rule":"leg_length","tick":41,"trigger_tick":41,"joint":1,"value":0.61,"bound":0.6},"saturated_ticks":[3,0],"updates":0,"controller":null,"link":{"mode":"lockstep","rtt_samples":40,"rtt_p50_s":5e-5,"rtt_p99_s":9e-5,"rtt_max_s":1e-4,"states_received":41,"missing_states":1,"lost":0,"duplicates":0,"reordered":0,"malformed":{"size":0,"magic":0,"version":0,"crc":0,"layout":0,"stale":0},"rig_missed_total":0,"rig_late_total":0,"rig_malformed_total":0,"success_rate":1.0,"resent_commands":2}}"#;
+
+    #[test]
+    fn an_end_line_of_todays_daemon_reads_and_writes_back_without_a_recording_error() {
+        let end: EndRecord = serde_json::from_str(OLD_END_JSON).unwrap();
+        assert_eq!(
+            (end.reason, end.ticks, end.updates),
+            (EndReason::LimitTrip, 42, 0)
+        );
+        assert!(end.metrics.aate_mm[1].is_nan());
+        assert_eq!(end.timing.overruns, 1);
+        let halt = end.halt.expect("a halt");
+        assert_eq!((halt.rule, halt.joint), (HaltRule::LegLength, Some(1)));
+        assert!(halt.requested_unix_s.is_nan(), "older than the field");
+        let link = end.link.expect("a link");
+        assert_eq!(
+            (link.counters.missing_states, link.counters.resent_commands),
+            (1, 2)
+        );
+        assert_eq!(end.recording_error, None);
+        assert!(!end.is_interrupted());
+        let written = serde_json::to_value(&end).unwrap();
+        assert!(written.get("recording_error").is_none(), "{written}");
+        let back: EndRecord = serde_json::from_value(written).unwrap();
+        assert_eq!(
+            (back.reason, back.ticks, back.link),
+            (end.reason, end.ticks, end.link)
+        );
+    }
+
+    #[test]
+    fn an_interrupted_end_has_the_recovered_figures_and_latches_nothing() {
+        let metrics = ckcm_engine::MetricsAccumulator::<2>::new().summary();
+        let end = EndRecord::interrupted(17, metrics);
+        assert!(end.is_interrupted());
+        assert_eq!(
+            (end.ticks, end.fault.as_deref(), end.halt),
+            (17, None, None)
+        );
+        assert_eq!(end.timing, TimingStats::default());
+        assert!(!EndReason::Interrupted.latches());
+        assert_eq!(EndReason::Interrupted.name(), "interrupted");
+        assert_eq!(EndReason::ALL.last(), Some(&EndReason::Interrupted));
+    }
+
+    #[test]
+    fn every_trip_ends_limit_trip_and_every_outside_cause_its_own_reason() {
+        for rule in HaltRule::ALL {
+            let reason = end_reason(rule);
+            assert_eq!(reason == EndReason::LimitTrip, rule.is_trip(), "{rule:?}");
+        }
+        assert_eq!(end_reason(HaltRule::Shutdown), EndReason::Shutdown);
+        assert_eq!(end_reason(HaltRule::LeaseRevoked), EndReason::LeaseRevoked);
+        assert_eq!(
+            end_reason(HaltRule::RecordingFailed),
+            EndReason::RecordingFailed
+        );
+    }
+
+    #[test]
+    fn a_halt_displays_its_rule_ticks_joint_and_values() {
+        let trip = Halt {
+            rule: HaltRule::LegLength,
+            tick: 41,
+            trigger_tick: 41,
+            joint: Some(1),
+            value: 0.61,
+            bound: 0.6,
+            requested_unix_s: f64::NAN,
+        };
+        assert_eq!(
+            trip.to_string(),
+            format!(
+                "{} at tick 41 (triggered at tick 41) joint 2: value 0.61, bound 0.6",
+                HaltRule::LegLength.describe()
+            )
+        );
+        let lapse = Halt {
+            rule: HaltRule::HeartbeatLost,
+            joint: None,
+            value: 0.0125,
+            bound: 0.5,
+            requested_unix_s: 1.5,
+            ..trip
+        };
+        assert_eq!(
+            lapse.to_string(),
+            format!(
+                "{} at tick 41 (triggered at tick 41, requested at 1.500000 s since the Unix epoch): noticed 0.012500 s after its 0.500 s window",
+                HaltRule::HeartbeatLost.describe()
+            )
+        );
+        let stop = Halt {
+            rule: HaltRule::Stopped,
+            ..lapse
+        };
+        assert_eq!(
+            stop.to_string(),
+            format!(
+                "{} at tick 41 (triggered at tick 41, requested at 1.500000 s since the Unix epoch)",
+                HaltRule::Stopped.describe()
+            ),
+            "no values for a stop"
+        );
     }
 }

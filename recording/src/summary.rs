@@ -238,6 +238,7 @@ mod tests {
             updates: 3,
             controller: None,
             link: None,
+            recording_error: None,
         };
         writer.finish(&end).unwrap();
         // The fast path answers: the same as reading the whole file.

@@ -75,6 +75,7 @@ pub(crate) fn end_record(engine: &SimulatedEngine, ticks: u64) -> EndRecord {
         updates: 0,
         controller: None,
         link: None,
+        recording_error: None,
     }
 }
 

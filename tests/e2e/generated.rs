@@ -75,6 +75,7 @@ pub fn recording(dir: &Path, id: &str, rig: &str, finished: bool) -> PathBuf {
             updates: 0,
             controller: None,
             link: None,
+            recording_error: None,
         };
         writer.finish(&end).unwrap();
         std::fs::rename(&writing, &path).unwrap();

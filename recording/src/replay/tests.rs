@@ -104,6 +104,7 @@ fn simulate(manifest: Manifest, updates: &[UpdateEvent], stop_at: Option<u64>) -
         updates: updates.len() as u64,
         controller: updates.last().map(|u| u.controller.clone()),
         link: None,
+        recording_error: None,
     };
     Recording {
         manifest,

@@ -11,13 +11,12 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use ckcm_control::ControllerConfig;
-use ckcm_engine::MetricsAccumulator;
 
 use super::DaemonError;
 use super::views::RunPhase;
 use crate::config::RecordingConfig;
 use crate::recorder::{self, RecordingSummary};
-use crate::run::{ClockMode, FinalReport};
+use crate::run::{ClockMode, EndRecord};
 
 /// A recording that does not read, as a request sees it: DATA_LOSS when the file is
 /// damaged (not a recording, a malformed record, cut short), INTERNAL for any other I/O
@@ -40,29 +39,6 @@ pub(super) fn read_error(e: recorder::RecordingError) -> DaemonError {
     }
 }
 
-/// How an ended run ended.
-#[derive(Clone, Debug)]
-pub(super) enum Ending {
-    /// Its recording has an end record (or, this life, its threads reported one).
-    Ended(Box<FinalReport>),
-    /// Its daemon was killed: the recording has no end; `ticks` complete samples were
-    /// recovered, with their metrics.
-    Interrupted {
-        ticks: u64,
-        metrics: Box<MetricsAccumulator<2>>,
-    },
-}
-
-impl Ending {
-    /// The phase ListRuns filters on.
-    pub(super) fn phase(&self) -> RunPhase {
-        match self {
-            Ending::Ended(_) => RunPhase::Ended,
-            Ending::Interrupted { .. } => RunPhase::Interrupted,
-        }
-    }
-}
-
 /// What the catalog keeps of an ended run: what `Run` reports, nothing more (the file
 /// holds the rest).
 #[derive(Clone, Debug)]
@@ -75,7 +51,9 @@ pub(super) struct EndedRun {
     pub(super) started_unix_s: f64,
     /// The recording's size, bytes.
     pub(super) recording_bytes: u64,
-    pub(super) ending: Ending,
+    /// How it ended: its end record or, its daemon killed, [`crate::outcome::EndReason::Interrupted`]
+    /// with the ticks and metrics of the samples recovered.
+    pub(super) ending: Box<EndRecord>,
     /// The law, gains and options in effect at the end.
     pub(super) spec: ControllerConfig,
     pub(super) updates: u64,
@@ -89,14 +67,20 @@ pub(super) struct EndedRun {
 impl EndedRun {
     /// Ticks the run did (an interrupted one: the samples recovered).
     pub(super) fn ticks(&self) -> u64 {
-        match &self.ending {
-            Ending::Ended(end) => end.ticks,
-            Ending::Interrupted { ticks, .. } => *ticks,
-        }
+        self.ending.ticks
     }
 
     pub(super) fn interrupted(&self) -> bool {
-        matches!(self.ending, Ending::Interrupted { .. })
+        self.ending.is_interrupted()
+    }
+
+    /// The phase ListRuns filters on.
+    pub(super) fn phase(&self) -> RunPhase {
+        if self.interrupted() {
+            RunPhase::Interrupted
+        } else {
+            RunPhase::Ended
+        }
     }
 
     /// The record of an earlier run, from its recording's summary.
@@ -111,24 +95,10 @@ impl EndedRun {
             Some(end) => {
                 let spec = end.controller.clone().unwrap_or(manifest.controller);
                 let updates = end.updates;
-                let report = FinalReport {
-                    reason: end.reason,
-                    fault: end.fault,
-                    ticks: end.ticks,
-                    metrics: end.metrics,
-                    timing: end.timing,
-                    recording_error: None,
-                    halt: end.halt,
-                    saturated_ticks: end.saturated_ticks,
-                    link: end.link,
-                };
-                (Ending::Ended(Box::new(report)), spec, updates)
+                (end, spec, updates)
             }
             None => (
-                Ending::Interrupted {
-                    ticks: samples,
-                    metrics: Box::new(recovered_metrics.unwrap_or_default()),
-                },
+                EndRecord::interrupted(samples, recovered_metrics.unwrap_or_default().summary()),
                 manifest.controller,
                 0,
             ),
@@ -145,7 +115,7 @@ impl EndedRun {
             total_ticks: manifest.total_ticks,
             started_unix_s: manifest.started_unix_s,
             recording_bytes,
-            ending,
+            ending: Box::new(ending),
             spec,
             updates,
             heartbeat_window_s: None,

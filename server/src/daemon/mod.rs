@@ -193,9 +193,11 @@ impl Daemon {
                 .ended()
                 .is_some_and(|e| e.recording_error.is_some())
         });
-        let ended = reg.catalog.runs().iter().filter(
-            |(_, r)| matches!(&r.ending, catalog::Ending::Ended(e) if e.recording_error.is_some()),
-        );
+        let ended = reg
+            .catalog
+            .runs()
+            .iter()
+            .filter(|(_, r)| r.ending.recording_error.is_some());
         let mut unrecorded: Vec<String> = going
             .map(|(id, _)| id.clone())
             .chain(ended.map(|(id, _)| id.clone()))

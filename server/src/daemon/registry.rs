@@ -13,14 +13,14 @@ use std::sync::Arc;
 
 use ckcm_control::ControllerConfig;
 
-use super::catalog::{Catalog, EndedRun, Ending, run_id};
+use super::catalog::{Catalog, EndedRun, run_id};
 use super::error::DaemonError;
 use super::rig_safety::{RigSafety, SafetyPlane};
 use super::tally::RigTotals;
 use super::views::{ControllerView, Latch, RigView, RunView};
 use crate::config::{DaemonConfig, RigConfig, RigKindConfig};
 use crate::link::RigLink;
-use crate::run::{ClockMode, Deadman, FinalReport, LiveSnapshot, RunHandle};
+use crate::run::{ClockMode, Deadman, EndRecord, LiveSnapshot, RunHandle};
 use crate::wall_clock::unix_now;
 use ckcm_engine::MetricsAccumulator;
 
@@ -103,7 +103,7 @@ impl RunEntry {
     }
 
     /// The compact record of this run, ended with `end`: its threads, hub and timers go.
-    fn into_ended(self, end: FinalReport, recording_bytes: u64) -> EndedRun {
+    fn into_ended(self, end: EndRecord, recording_bytes: u64) -> EndedRun {
         let status = &self.handle.status;
         EndedRun {
             recording_bytes,
@@ -112,7 +112,7 @@ impl RunEntry {
             realtime_cpus: status.pinned_cpus().to_vec(),
             telemetry_dropped: self.handle.hub.dropped(),
             heartbeat_window_s: self.heartbeat.as_ref().map(|h| h.window().as_secs_f64()),
-            ending: Ending::Ended(Box::new(end)),
+            ending: Box::new(end),
             rig_id: self.rig_id,
             controller_id: self.controller_id,
             clock: self.clock,
@@ -219,7 +219,7 @@ impl Registry {
     /// Moves the ended runs of `sizes` (id, recording bytes) to the catalog as compact
     /// records; returns how many.
     pub(super) fn reap(&mut self, sizes: &[(String, u64)]) -> usize {
-        let ended: Vec<(String, u64, FinalReport)> = sizes
+        let ended: Vec<(String, u64, EndRecord)> = sizes
             .iter()
             .filter_map(|(id, bytes)| {
                 Some((
@@ -301,10 +301,7 @@ impl Registry {
         }
         let end = match self.lookup(run_id).ok()? {
             RunRef::Going(r) => r.handle.status.ended()?,
-            RunRef::Ended(r) => match &r.ending {
-                Ending::Ended(end) => (**end).clone(),
-                Ending::Interrupted { .. } => return None,
-            },
+            RunRef::Ended(r) => (*r.ending).clone(),
         };
         end.reason.latches().then(|| Latch {
             run_id: run_id.clone(),
@@ -416,7 +413,6 @@ impl Registry {
             ticks_done: status.ticks_done(),
             live: status.live(),
             ended: status.ended(),
-            interrupted: false,
             telemetry_dropped: r.handle.hub.dropped(),
             recording_bytes: file_bytes(&r.recording_path),
             recording_path: r.recording_path.clone(),
@@ -461,7 +457,6 @@ fn base_view(
             link: None,
         },
         ended: None,
-        interrupted: false,
         telemetry_dropped: 0,
         recording_path: PathBuf::new(),
         recording_bytes: 0,
@@ -476,27 +471,18 @@ fn base_view(
 
 /// The view of the ended run `id`, whose file is `recording_path`.
 pub(super) fn ended_view(id: &str, r: &EndedRun, recording_path: PathBuf) -> RunView {
-    let (ended, metrics, saturated_ticks) = match &r.ending {
-        Ending::Ended(end) => (
-            Some((**end).clone()),
-            MetricsAccumulator::new(),
-            end.saturated_ticks,
-        ),
-        Ending::Interrupted { metrics, .. } => (None, **metrics, [0; 2]),
-    };
     RunView {
         clock: r.clock,
         period_s: r.period_s,
         total_ticks: r.total_ticks,
         ticks_done: r.ticks(),
         live: LiveSnapshot {
-            metrics,
+            metrics: MetricsAccumulator::new(),
             timing: Default::default(),
-            saturated_ticks,
+            saturated_ticks: r.ending.saturated_ticks,
             link: None,
         },
-        ended,
-        interrupted: r.interrupted(),
+        ended: Some((*r.ending).clone()),
         telemetry_dropped: r.telemetry_dropped,
         recording_path,
         recording_bytes: r.recording_bytes,

@@ -16,7 +16,7 @@ use tokio::sync::watch;
 
 use super::recordings::Produced;
 use super::{Daemon, DaemonError, REPLAY_BATCH, RunView};
-use crate::run::FinalReport;
+use crate::run::EndRecord;
 use crate::telemetry::{CatchUp, Hub, LiveBatch, Subscription};
 
 /// Batches a subscriber's live channel holds before it starts losing samples.
@@ -73,7 +73,7 @@ pub struct Replay {
     daemon: Arc<Daemon>,
     request: ReplayRequest,
     hub: Arc<Hub>,
-    end: watch::Receiver<Option<FinalReport>>,
+    end: watch::Receiver<Option<EndRecord>>,
     /// The first tick owed.
     start_tick: u64,
     /// The next tick not yet offered while catching up.

@@ -8,10 +8,10 @@ use std::sync::Arc;
 
 use tokio::sync::watch;
 
-use super::catalog::{Ending, delete_file};
+use super::catalog::delete_file;
 use super::registry::{RunEntry, RunRef};
 use super::{Daemon, DaemonError, RunPage, RunPhase, RunQuery, RunView};
-use crate::run::FinalReport;
+use crate::run::EndRecord;
 use crate::telemetry::Hub;
 use crate::wall_clock::unix_now;
 use ckcm_engine::HaltRule;
@@ -44,7 +44,7 @@ impl Daemon {
             .catalog
             .runs()
             .iter()
-            .filter(|(_, r)| wanted(&r.rig_id, r.ending.phase()))
+            .filter(|(_, r)| wanted(&r.rig_id, r.phase()))
             .map(|(id, _)| id);
         let total_size = (going.clone().count() + ended.clone().count()) as u64;
         let range = match (&query.after, query.newest_first) {
@@ -58,7 +58,7 @@ impl Daemon {
         let page = query.page_size + 1;
         let catalog_ids = reg.catalog.runs().range::<str, _>(range);
         let catalog_ids = catalog_ids
-            .filter(|(_, r)| wanted(&r.rig_id, r.ending.phase()))
+            .filter(|(_, r)| wanted(&r.rig_id, r.phase()))
             .map(|(id, _)| id);
         if query.newest_first {
             ids.extend(catalog_ids.rev().take(page));
@@ -167,14 +167,15 @@ impl Daemon {
                     }
                 })
             }
-            RunRef::Ended(r) => DaemonError::FailedPrecondition(match &r.ending {
-                Ending::Ended(end) => format!(
-                    "run `{id}` has ended ({:?}); nothing to keep alive",
-                    end.reason
-                ),
-                Ending::Interrupted { .. } => format!(
+            RunRef::Ended(r) => DaemonError::FailedPrecondition(if r.interrupted() {
+                format!(
                     "run `{id}` was interrupted (an earlier daemon was killed); nothing to keep alive"
-                ),
+                )
+            } else {
+                format!(
+                    "run `{id}` has ended ({:?}); nothing to keep alive",
+                    r.ending.reason
+                )
             }),
         })
     }
@@ -204,7 +205,7 @@ impl Daemon {
     pub fn telemetry(
         &self,
         id: &str,
-    ) -> Result<(Arc<Hub>, watch::Receiver<Option<FinalReport>>), DaemonError> {
+    ) -> Result<(Arc<Hub>, watch::Receiver<Option<EndRecord>>), DaemonError> {
         let (end, hub) = self.end_watch(id)?;
         Ok((hub, end))
     }
@@ -214,28 +215,15 @@ impl Daemon {
     fn end_watch(
         &self,
         id: &str,
-    ) -> Result<(watch::Receiver<Option<FinalReport>>, Arc<Hub>), DaemonError> {
+    ) -> Result<(watch::Receiver<Option<EndRecord>>, Arc<Hub>), DaemonError> {
         let reg = self.registry();
         let ended = match reg.lookup(id)? {
             RunRef::Going(run) => {
                 return Ok((run.handle.status.watch_end(), Arc::clone(&run.handle.hub)));
             }
-            RunRef::Ended(r) => match &r.ending {
-                Ending::Ended(end) => (**end).clone(),
-                // Only the watch's "ended" matters to readers (they take the run's
-                // state from GetRun, INTERRUPTED): a report of what was recovered.
-                Ending::Interrupted { ticks, metrics } => FinalReport {
-                    reason: crate::run::EndReason::Shutdown,
-                    fault: Some("interrupted: an earlier daemon was killed mid-run".into()),
-                    ticks: *ticks,
-                    metrics: metrics.summary(),
-                    timing: Default::default(),
-                    recording_error: None,
-                    halt: None,
-                    saturated_ticks: [0; 2],
-                    link: None,
-                },
-            },
+            // An interrupted run's end is what was recovered (readers take its state
+            // from GetRun, INTERRUPTED).
+            RunRef::Ended(r) => (*r.ending).clone(),
         };
         let hub = Hub::new(0);
         hub.close();
@@ -245,7 +233,7 @@ impl Daemon {
     /// The recording file of an ended or interrupted run: the one way to a run's file.
     pub fn recording_path(&self, id: &str) -> Result<PathBuf, DaemonError> {
         let view = self.get_run(id)?;
-        if view.ended.is_none() && !view.interrupted {
+        if view.ended.is_none() {
             return Err(DaemonError::FailedPrecondition(format!(
                 "run `{id}` is still going; its recording is complete when it ends (subscribe with from_start for the samples so far)"
             )));

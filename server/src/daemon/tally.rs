@@ -13,7 +13,7 @@ use super::registry::{RunEntry, file_bytes};
 use super::views::{RigState, RigView};
 use crate::link::LinkState;
 use crate::outcome::{LinkCounters, LinkSummary};
-use crate::run::{ClockMode, EndReason, FinalReport, PeriodErrorCounts, SideSnapshot};
+use crate::run::{ClockMode, EndReason, EndRecord, PeriodErrorCounts, SideSnapshot};
 
 /// One rig's totals over the daemon's life.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -64,7 +64,7 @@ impl RigTotals {
     pub(super) fn fold_ended(
         &mut self,
         side: &SideSnapshot,
-        end: &FinalReport,
+        end: &EndRecord,
         telemetry_dropped: u64,
         recording_bytes: u64,
     ) {

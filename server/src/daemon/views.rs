@@ -9,7 +9,7 @@ use ckcm_plant_sim::{DisturbanceSpec, SensorSpec, TrajectorySpec};
 
 use crate::config::RigConfig;
 use crate::link::{LinkState, LinkView};
-use crate::run::{ClockMode, EndReason, FinalReport, LiveSnapshot};
+use crate::run::{ClockMode, EndReason, EndRecord, LiveSnapshot};
 use ckcm_engine::Halt;
 
 /// A rig as the daemon sees it.
@@ -177,11 +177,10 @@ pub struct RunView {
     pub ticks_done: u64,
     /// Live metrics and timing.
     pub live: LiveSnapshot,
-    /// Set once ended (`None` for an interrupted run too).
-    pub ended: Option<FinalReport>,
-    /// Its daemon was killed: the recording has no end; `ticks_done` and `live.metrics`
-    /// are those of the samples recovered.
-    pub interrupted: bool,
+    /// Set once ended; an interrupted run's (its daemon was killed, the recording has no
+    /// end) is [`EndReason::Interrupted`] with the ticks and metrics of the samples
+    /// recovered.
+    pub ended: Option<EndRecord>,
     /// Samples lost by slow subscribers.
     pub telemetry_dropped: u64,
     /// Recording file.

@@ -50,18 +50,12 @@ pub fn halt(halt: &Halt) -> Vec<u8> {
 /// The `end` event of an ended run (`None` while it goes): its end record as the
 /// recording's end event holds it.
 pub fn end(run: &RunView) -> Option<Vec<u8>> {
-    let ended = run.ended.as_ref()?;
+    let ended = run.ended.as_ref().filter(|e| !e.is_interrupted())?;
     let record = EndRecord {
-        reason: ended.reason,
-        fault: ended.fault.clone(),
-        ticks: ended.ticks,
-        metrics: ended.metrics.clone(),
-        timing: ended.timing,
-        halt: ended.halt,
-        saturated_ticks: ended.saturated_ticks,
         updates: run.updates,
         controller: (run.updates > 0).then(|| run.spec.clone()),
-        link: ended.link,
+        recording_error: None,
+        ..ended.clone()
     };
     Some(json(&Event::End {
         tick: ended.ticks,

@@ -177,12 +177,16 @@ fn encode_runs(e: &mut DescriptorEncoder, rigs: &[RigObservation]) -> fmt::Resul
     let ended: Vec<_> = rigs
         .iter()
         .flat_map(|r| {
-            EndReason::ALL.iter().map(move |reason| {
-                (
-                    [("rig", r.rig_id.as_str()), ("reason", reason.name())],
-                    r.totals.ended(*reason),
-                )
-            })
+            // An interrupted run is one of an earlier life, never ended in this one.
+            EndReason::ALL
+                .iter()
+                .filter(|reason| **reason != EndReason::Interrupted)
+                .map(move |reason| {
+                    (
+                        [("rig", r.rig_id.as_str()), ("reason", reason.name())],
+                        r.totals.ended(*reason),
+                    )
+                })
         })
         .collect();
     counters(

@@ -19,8 +19,7 @@ use std::time::Duration;
 use crossbeam_queue::ArrayQueue;
 
 use super::EventQueue;
-use super::pacing::Outcome;
-use super::status::{FinalReport, RunStatus};
+use super::status::RunStatus;
 use crate::outcome::{EndReason, EndRecord};
 use crate::recorder::{RecordingWriter, UpdateEvent};
 use crate::telemetry::Hub;
@@ -64,26 +63,33 @@ impl SampleSink for RecordingWriter {
 }
 
 /// The drain thread's whole life: drain until the loop is done, then end the run with
-/// the loop's outcome (a loop thread that died without one ends it as a fault), made
+/// the loop's end (a loop thread that died without one ends it as a fault), made
 /// RECORDING_FAILED by a recording error where the run would otherwise have completed.
 pub(super) fn drain_and_finish<W: SampleSink>(
     queues: (&ArrayQueue<Sample<2>>, &EventQueue),
     status: &RunStatus,
     hub: &Hub,
     writer: W,
-    outcome: &Receiver<Outcome>,
+    outcome: &Receiver<EndRecord>,
 ) {
     let mut drained = drain(queues, status, hub, Some(writer));
-    let Outcome {
-        reason,
-        fault,
-        halt,
-    } = outcome.recv().unwrap_or(Outcome {
-        reason: EndReason::Fault,
-        fault: Some("run thread ended without an outcome".into()),
-        halt: None,
+    let mut end = outcome.recv().unwrap_or_else(|_| {
+        // The loop's figures as it last published them.
+        let live = status.live();
+        EndRecord {
+            ticks: status.ticks_done(),
+            metrics: live.metrics.summary(),
+            timing: live.timing,
+            saturated_ticks: live.saturated_ticks,
+            link: live.link,
+            ..EndRecord::new(
+                EndReason::Fault,
+                Some("run thread ended without an outcome".into()),
+                None,
+            )
+        }
     });
-    if let Some(halt) = &halt {
+    if let Some(halt) = &end.halt {
         drained.write(halt.tick, status, |w| w.halt(halt));
     }
     let Drained {
@@ -92,40 +98,20 @@ pub(super) fn drain_and_finish<W: SampleSink>(
         updates,
         controller,
     } = drained;
-    let (mut reason, mut fault) = blame(reason, fault, recording_error.as_deref());
-    let live = status.live();
-    let end = EndRecord {
-        reason,
-        fault: fault.clone(),
-        ticks: status.ticks_done(),
-        metrics: live.metrics.summary(),
-        timing: live.timing,
-        halt,
-        saturated_ticks: live.saturated_ticks,
-        updates,
-        controller,
-        link: live.link,
-    };
+    (end.reason, end.fault) = blame(end.reason, end.fault.take(), recording_error.as_deref());
+    end.updates = updates;
+    end.controller = controller;
     if let Some(w) = writer
         && let Err(e) = w.finish(&end)
     {
         tracing::error!(error = %e, "recording could not be closed");
-        (reason, fault) = blame(reason, fault, Some(&e));
+        (end.reason, end.fault) = blame(end.reason, end.fault.take(), Some(&e));
         recording_error = Some(e);
     }
+    end.recording_error = recording_error;
     hub.close();
-    tracing::info!(reason = ?reason, ticks = end.ticks, "run ended");
-    status.ended.send_replace(Some(FinalReport {
-        reason,
-        fault,
-        ticks: end.ticks,
-        metrics: end.metrics,
-        timing: end.timing,
-        recording_error,
-        halt,
-        saturated_ticks: live.saturated_ticks,
-        link: live.link,
-    }));
+    tracing::info!(reason = ?end.reason, ticks = end.ticks, "run ended");
+    status.ended.send_replace(Some(end));
     status.ring_end_hook();
 }
 

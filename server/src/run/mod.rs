@@ -34,7 +34,7 @@ use crate::telemetry::{Hub, SampleQueue};
 use ckcm_engine::{Engine, ExternalHalt, HaltRule, PlanarReference};
 use ckcm_plant_sim::Plant;
 
-pub use crate::outcome::{EndReason, EndRecord, TimingStats, describe_halt, end_reason};
+pub use crate::outcome::{EndReason, EndRecord, TimingStats, end_reason};
 pub use deadman::Deadman;
 pub use drain::SampleSink;
 pub use realtime::{Achieved, RealtimePolicy};
@@ -42,7 +42,7 @@ pub use side::{
     PERIOD_ERROR_BOUNDS_NS, PERIOD_ERROR_BUCKETS, PeriodErrorCounts, SideCounters, SideSnapshot,
     period_error_bucket,
 };
-pub use status::{FinalReport, LiveSnapshot, RunStatus};
+pub use status::{LiveSnapshot, RunStatus};
 
 /// How a run is paced.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -222,7 +222,7 @@ pub fn spawn(
     let hub = Arc::new(Hub::new(ring_capacity));
     let queue: SampleQueue = Arc::new(ArrayQueue::new(QUEUE_CAPACITY));
     let events: Arc<EventQueue> = Arc::new(ArrayQueue::new(EVENT_QUEUE_CAPACITY));
-    let (outcome_tx, outcome_rx) = std::sync::mpsc::channel::<pacing::Outcome>();
+    let (outcome_tx, outcome_rx) = std::sync::mpsc::channel::<EndRecord>();
 
     let span = tracing::info_span!("run", run_id = %run_id, law = %engine.controller().kind(), clock = clock.name());
     let loop_status = Arc::clone(&status);
@@ -249,7 +249,7 @@ pub fn spawn(
                 period_s = engine.period_s(),
                 "run started"
             );
-            let outcome = pacing::run_loop(
+            let end = pacing::run_loop(
                 engine,
                 clock,
                 &rx,
@@ -257,11 +257,11 @@ pub fn spawn(
                 &loop_status,
                 &watchdogs,
             );
-            if let Some(halt) = &outcome.halt {
+            if let Some(halt) = &end.halt {
                 tracing::warn!(rule = ?halt.rule, tick = halt.tick, trigger_tick = halt.trigger_tick, value = halt.value, bound = halt.bound, "run halted: safe state applied");
             }
             loop_status.loop_finished.store(true, Ordering::Release);
-            let _ = outcome_tx.send(outcome);
+            let _ = outcome_tx.send(end);
         })?;
 
     // Bounded: a thread that cannot be scheduled for a second reports false, not a hang.

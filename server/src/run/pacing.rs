@@ -17,9 +17,9 @@ use super::pacer::{MonotonicClock, Pacer, Pacing};
 use super::status::RunStatus;
 use super::{ClockMode, EventQueue, Watchdogs, apply_command};
 use crate::link::RigEngine;
-use crate::outcome::{EndReason, TimingStats, describe_halt, end_reason};
+use crate::outcome::{EndReason, EndRecord, TimingStats, end_reason};
 use crate::wall_clock::unix_now;
-use ckcm_engine::{EngineState, ExternalHalt, Halt, HaltRule, Sample};
+use ckcm_engine::{EngineState, ExternalHalt, HaltRule, Sample};
 use ckcm_plant_sim::PlantError;
 
 /// Ticks between two publications of live metrics and timing.
@@ -27,23 +27,6 @@ const PUBLISH_EVERY: u64 = 64;
 /// Ticks between two recomputations of the timing percentiles (a scan of the
 /// histogram's buckets, tens of microseconds: kept rare so it never costs a deadline).
 const TIMING_EVERY: u64 = 4096;
-/// How a loop ended.
-pub(super) struct Outcome {
-    pub(super) reason: EndReason,
-    pub(super) fault: Option<String>,
-    pub(super) halt: Option<Halt>,
-}
-
-impl Outcome {
-    pub(super) fn plain(reason: EndReason, fault: Option<String>) -> Self {
-        Outcome {
-            reason,
-            fault,
-            halt: None,
-        }
-    }
-}
-
 /// Runs `engine` to its end, pushing every sample into `queue` and every update it takes
 /// into `events` (before its tick's sample); applies the safe state last and publishes
 /// the final snapshot.
@@ -54,7 +37,7 @@ pub(super) fn run_loop(
     (queue, events): (&ArrayQueue<Sample<2>>, &EventQueue),
     status: &RunStatus,
     watchdogs: &Watchdogs,
-) -> Outcome {
+) -> EndRecord {
     let period = Duration::from_secs_f64(engine.period_s());
     // A rig-clocked rig paces the run: the loop waits on its STATEs (in the plant's
     // advance), not on its own deadlines, and its period error is the STATE
@@ -95,7 +78,7 @@ pub(super) fn run_loop(
     };
     let watched = watchdogs.any();
     let mut updates_taken = 0;
-    let outcome = 'ticks: loop {
+    let mut end = 'ticks: loop {
         let tick = engine.tick();
         pacer.wait(tick, &status.side);
         // Updates swap in here, before the tick is computed: the replay of a recording
@@ -128,9 +111,10 @@ pub(super) fn run_loop(
                     std::thread::yield_now();
                 }
                 Err(_) => {
-                    break 'ticks Outcome::plain(
+                    break 'ticks EndRecord::new(
                         EndReason::Overflow,
                         Some("telemetry queue overflow".into()),
+                        None,
                     );
                 }
             }
@@ -163,11 +147,16 @@ pub(super) fn run_loop(
         live.saturated_ticks = engine.saturated_ticks();
         live.link = final_link;
     }
-    outcome
+    end.ticks = engine.tick();
+    end.metrics = engine.metrics().summary();
+    end.timing = pacer.stats();
+    end.saturated_ticks = engine.saturated_ticks();
+    end.link = final_link;
+    end
 }
 
-/// The outcome of an engine that stopped running.
-fn ending(state: EngineState) -> Outcome {
+/// The cause of an engine's end (its figures are filled in after the safe state).
+fn ending(state: EngineState) -> EndRecord {
     match state {
         EngineState::Faulted(fault) => {
             let reason = match fault {
@@ -178,14 +167,16 @@ fn ending(state: EngineState) -> Outcome {
                 PlantError::RigFault { .. } => EndReason::RigFault,
                 _ => EndReason::Fault,
             };
-            Outcome::plain(reason, Some(fault.to_string()))
+            EndRecord::new(reason, Some(fault.to_string()), None)
         }
-        EngineState::Halted(halt) | EngineState::Holding(halt) => Outcome {
-            reason: end_reason(halt.rule),
-            fault: (halt.rule != HaltRule::Stopped && halt.rule != HaltRule::Shutdown)
-                .then(|| describe_halt(&halt)),
-            halt: Some(halt),
-        },
-        EngineState::Running | EngineState::Finished => Outcome::plain(EndReason::Completed, None),
+        EngineState::Halted(halt) | EngineState::Holding(halt) => EndRecord::new(
+            end_reason(halt.rule),
+            (halt.rule != HaltRule::Stopped && halt.rule != HaltRule::Shutdown)
+                .then(|| halt.to_string()),
+            Some(halt),
+        ),
+        EngineState::Running | EngineState::Finished => {
+            EndRecord::new(EndReason::Completed, None, None)
+        }
     }
 }

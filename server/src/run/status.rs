@@ -1,5 +1,5 @@
 //! What a run shares between its loop thread, its drain thread and the request
-//! handlers: progress counters, the live snapshot, the final report, and the halt cell.
+//! handlers: progress counters, the live snapshot, the run's end, and the halt cell.
 //!
 //! Locking: the counters and the halt cell are atomics. The loop publishes the live
 //! snapshot with `try_lock` (it never waits on a handler), except once at its end; the
@@ -13,8 +13,8 @@ use std::sync::{Mutex, OnceLock};
 use tokio::sync::watch;
 
 use super::side::{SideCounters, SideSnapshot};
-use crate::outcome::{EndReason, LinkSummary, TimingStats};
-use ckcm_engine::{Halt, HaltRule, MetricsAccumulator, MetricsSummary};
+use crate::outcome::{EndRecord, LinkSummary, TimingStats};
+use ckcm_engine::{HaltRule, MetricsAccumulator};
 
 /// What the loop publishes while it runs (`Copy`: published with `try_lock`, no
 /// allocation).
@@ -24,29 +24,6 @@ pub struct LiveSnapshot {
     pub metrics: MetricsAccumulator<2>,
     /// Loop timing so far.
     pub timing: TimingStats,
-    /// Ticks with a saturated force, per joint.
-    pub saturated_ticks: [u64; 2],
-    /// Link statistics on a remote rig.
-    pub link: Option<LinkSummary>,
-}
-
-/// The end of a run, once its recording is closed.
-#[derive(Clone, Debug, PartialEq)]
-pub struct FinalReport {
-    /// Why it ended.
-    pub reason: EndReason,
-    /// The plant fault, if any.
-    pub fault: Option<String>,
-    /// Ticks run.
-    pub ticks: u64,
-    /// Final metrics.
-    pub metrics: MetricsSummary,
-    /// Loop timing.
-    pub timing: TimingStats,
-    /// Set if the recording could not be written completely.
-    pub recording_error: Option<String>,
-    /// Why the safe state was applied, for every end but completion and plant faults.
-    pub halt: Option<Halt>,
     /// Ticks with a saturated force, per joint.
     pub saturated_ticks: [u64; 2],
     /// Link statistics on a remote rig.
@@ -64,7 +41,7 @@ pub struct RunStatus {
     pub(super) live: Mutex<LiveSnapshot>,
     /// Period-error buckets, overruns and link counts, lock-free (see [`super::side`]).
     pub(super) side: SideCounters,
-    pub(super) ended: watch::Sender<Option<FinalReport>>,
+    pub(super) ended: watch::Sender<Option<EndRecord>>,
     /// A [`HaltRule::code`] asked from outside (0: none); the first one wins.
     halt_request: AtomicU8,
     /// The loop's tick count when that request came.
@@ -161,7 +138,7 @@ impl RunStatus {
     }
 
     /// The final report, once the run has ended and its recording is closed.
-    pub fn ended(&self) -> Option<FinalReport> {
+    pub fn ended(&self) -> Option<EndRecord> {
         self.ended.borrow().clone()
     }
 
@@ -208,7 +185,7 @@ impl RunStatus {
     }
 
     /// A receiver that sees the final report when it comes.
-    pub fn watch_end(&self) -> watch::Receiver<Option<FinalReport>> {
+    pub fn watch_end(&self) -> watch::Receiver<Option<EndRecord>> {
         self.ended.subscribe()
     }
 }

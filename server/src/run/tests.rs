@@ -49,7 +49,7 @@ impl SampleSink for FailingSink {
 }
 
 /// Runs a paper engine of `duration_s` with `sink` to its end.
-fn run_with(clock: ClockMode, duration_s: f64, sink: FailingSink) -> FinalReport {
+fn run_with(clock: ClockMode, duration_s: f64, sink: FailingSink) -> EndRecord {
     let options = PaperOptions {
         duration_s,
         ..PaperOptions::default()

@@ -154,6 +154,9 @@ impl ToProto for EndReason {
             EndReason::PlantLinkLost => pb::EndReason::PlantLinkLost,
             EndReason::RigEstop => pb::EndReason::RigEstop,
             EndReason::RigFault => pb::EndReason::RigFault,
+            // The proto has no such reason: an interrupted run is a run state
+            // (RUN_STATE_INTERRUPTED) whose end reason stays UNSPECIFIED, as before.
+            EndReason::Interrupted => pb::EndReason::Unspecified,
         }
     }
 }

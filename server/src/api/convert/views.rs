@@ -7,7 +7,7 @@ use ckcm_proto::v1 as pb;
 use super::ToProto;
 use crate::config::SafePolicy;
 use crate::daemon::{LeaseView, RigState, RigView, RunView};
-use crate::run::{TimingStats, describe_halt};
+use crate::run::{EndReason, TimingStats};
 
 impl From<&RigView> for pb::Rig {
     fn from(r: &RigView) -> Self {
@@ -124,7 +124,7 @@ impl ToProto for Halt {
             joint: self.joint.map_or(0, |j| j as u32 + 1),
             value: self.value,
             bound: self.bound,
-            description: describe_halt(self),
+            description: self.to_string(),
             requested_unix_s: if self.requested_unix_s.is_finite() {
                 self.requested_unix_s
             } else {
@@ -166,11 +166,20 @@ impl ToProto for TimingStats {
     }
 }
 
-/// A going run reports its live figures, an ended one its final report, an interrupted
-/// one the figures of the samples recovered.
+/// A going run reports its live figures, an ended one its end record, an interrupted
+/// one the figures of the samples recovered (state INTERRUPTED, no end reason, no fault,
+/// no timing).
 impl From<&RunView> for pb::Run {
     fn from(r: &RunView) -> Self {
         let (state, reason, fault, summary, timing, ticks) = match &r.ended {
+            Some(end) if end.reason == EndReason::Interrupted => (
+                pb::RunState::Interrupted,
+                pb::EndReason::Unspecified,
+                String::new(),
+                end.metrics.clone(),
+                end.timing,
+                end.ticks,
+            ),
             Some(end) => (
                 pb::RunState::Ended,
                 end.reason.to_proto(),
@@ -179,13 +188,8 @@ impl From<&RunView> for pb::Run {
                 end.timing,
                 end.ticks,
             ),
-            // Interrupted: the metrics of the samples recovered; no reason, no timing.
             None => (
-                if r.interrupted {
-                    pb::RunState::Interrupted
-                } else {
-                    pb::RunState::Running
-                },
+                pb::RunState::Running,
                 pb::EndReason::Unspecified,
                 String::new(),
                 r.live.metrics.summary(),

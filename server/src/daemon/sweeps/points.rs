@@ -109,6 +109,7 @@ impl PointRecording for PointWriter {
             updates: 0,
             controller: None,
             link: None,
+            recording_error: None,
         };
         self.writer
             .finish(&end)
