@@ -2,7 +2,7 @@
 //! recording (every sample) and the telemetry hub, and the updates the loop took from
 //! its event queue to the recording, each just before the sample of its effective tick;
 //! then, once the loop has finished, writes the halt (if any) and the end event, closes
-//! the hub and publishes the final report.
+//! the hub and publishes the run's end record.
 //!
 //! It wires the recorder and the telemetry hub together, so neither knows the other (nor
 //! the run threads). It takes the hub's lock once per chunk and never the registry's.

@@ -3,7 +3,7 @@
 //!
 //! Locking: the counters and the halt cell are atomics. The loop publishes the live
 //! snapshot with `try_lock` (it never waits on a handler), except once at its end; the
-//! start time's lock is taken once by the loop, before its first tick. The final report
+//! start time's lock is taken once by the loop, before its first tick. The end record
 //! goes out through a `watch` channel, which handlers await. Observers that must take no
 //! lock the loop takes read its [`SideCounters`] instead of the live snapshot.
 
@@ -48,7 +48,7 @@ pub struct RunStatus {
     halt_trigger_tick: AtomicU64,
     /// The wall time that request arrived at the daemon, as `f64` bits (NaN: not given).
     halt_requested_unix_bits: AtomicU64,
-    /// Called once by the drain thread after the final report is out (the daemon's
+    /// Called once by the drain thread after the end record is out (the daemon's
     /// janitor bell): set before the threads start.
     end_hook: OnceLock<Box<dyn Fn() + Send + Sync>>,
 }
@@ -85,7 +85,7 @@ impl RunStatus {
         }
     }
 
-    /// Sets what the drain thread calls once the run has ended (its final report out);
+    /// Sets what the drain thread calls once the run has ended (its end record out);
     /// `false` if one was set already.
     pub fn set_end_hook(&self, hook: Box<dyn Fn() + Send + Sync>) -> bool {
         self.end_hook.set(hook).is_ok()
@@ -137,7 +137,7 @@ impl RunStatus {
         self.side.snapshot()
     }
 
-    /// The final report, once the run has ended and its recording is closed.
+    /// The end record, once the run has ended and its recording is closed.
     pub fn ended(&self) -> Option<EndRecord> {
         self.ended.borrow().clone()
     }
@@ -184,7 +184,7 @@ impl RunStatus {
         ))
     }
 
-    /// A receiver that sees the final report when it comes.
+    /// A receiver that sees the end record when it comes.
     pub fn watch_end(&self) -> watch::Receiver<Option<EndRecord>> {
         self.ended.subscribe()
     }
