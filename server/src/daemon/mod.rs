@@ -54,7 +54,7 @@ pub use notices::{NOTICE_CAPACITY, RunNotice};
 pub use recordings::{FILE_PIECE, FilePiece, Produced, REPLAY_BATCH, STREAM_CAPACITY};
 pub use replay::{Replay, ReplayItem, ReplayRequest, RunEnd};
 pub use sweeps::{Follow, ResolvedPlan, SweepPhase, SweepRequest, SweepView};
-pub use tally::{GoingRun, LinkTotals, Observation, RigObservation, RigTotals};
+pub use tally::{GoingRun, Observation, RigObservation, RigTotals};
 pub use tunings::{PresetRecord, TuneRequest, TuningPhase, TuningView};
 pub use views::{
     ControllerView, EstopRecord, Latch, LeaseView, RigState, RigView, RunPage, RunPhase, RunQuery,
@@ -199,9 +199,11 @@ impl Daemon {
                 .ended()
                 .is_some_and(|e| e.recording_error.is_some())
         });
-        let ended = reg.catalog.runs().iter().filter(
-            |(_, r)| matches!(&r.ending, catalog::Ending::Ended(e) if e.recording_error.is_some()),
-        );
+        let ended = reg
+            .catalog
+            .runs()
+            .iter()
+            .filter(|(_, r)| r.ending.recording_error.is_some());
         let mut unrecorded: Vec<String> = going
             .map(|(id, _)| id.clone())
             .chain(ended.map(|(id, _)| id.clone()))
