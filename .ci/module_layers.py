@@ -22,27 +22,29 @@ ALLOWED = {
     "lib": {"*"},
     "serve": {"*"},
     "router": {"*"},
-    "api": {"daemon", "run", "link", "telemetry", "recorder", "outcome", "config", "auth", "wall_clock"},
+    "api": {"sync", "daemon", "run", "link", "telemetry", "recorder", "outcome", "config", "auth", "wall_clock"},
     # The side listeners read the daemon from beside the API, as a client would.
     # metrics names the router for one thing: the list of methods served (its bounded
     # RPC labels).
-    "metrics": {"daemon", "run", "link", "telemetry", "recorder", "outcome", "config", "wall_clock", "router"},
+    "metrics": {"sync", "daemon", "run", "link", "telemetry", "recorder", "outcome", "config", "wall_clock", "router"},
     # Foxglove keeps its clients and drops in the metrics' ViewerCounters (a leaf type the
     # metrics endpoint reads): foxglove → metrics, never the other way.
-    "foxglove": {"daemon", "run", "link", "telemetry", "recorder", "outcome", "config", "wall_clock", "metrics"},
-    "daemon": {"run", "link", "telemetry", "recorder", "outcome", "config", "wall_clock", "memory"},
-    "run": {"link", "telemetry", "recorder", "outcome", "wall_clock"},
+    "foxglove": {"sync", "daemon", "run", "link", "telemetry", "recorder", "outcome", "config", "wall_clock", "metrics"},
+    "daemon": {"sync", "run", "link", "telemetry", "recorder", "outcome", "config", "wall_clock", "memory"},
+    "run": {"sync", "link", "telemetry", "recorder", "outcome", "wall_clock"},
     # Remote rigs: the UDP session, the remote plant and its statistics, below the run
     # threads (whose plant it is) and beside the engine.
-    "link": {"outcome", "config"},
-    "telemetry": {"wall_clock"},
-    "recorder": {"outcome", "wall_clock"},
+    "link": {"sync", "outcome", "config"},
+    "telemetry": {"sync", "wall_clock"},
+    "recorder": {"sync", "outcome", "wall_clock"},
     # The run's end types, below both the run threads and the recording's end line.
-    "outcome": set(),
-    "config": {"auth"},
-    "auth": set(),
-    "wall_clock": set(),
-    "memory": set(),
+    "outcome": {"sync"},
+    "config": {"sync", "auth"},
+    "auth": {"sync"},
+    "wall_clock": {"sync"},
+    "memory": {"sync"},
+    # The one poison-tolerant `Mutex::lock` (a leaf every module may name).
+    "sync": set(),
 }
 # Modules that may speak proto. The recorder too, for one purpose: the recording format
 # IS the proto message (`/samples` carries ckcm.v1.Sample with the proto's descriptor set

@@ -16,6 +16,7 @@ pub mod recorder;
 pub mod router;
 pub mod run;
 mod serve;
+mod sync;
 pub mod telemetry;
 pub mod wall_clock;
 

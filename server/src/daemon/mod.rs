@@ -24,6 +24,7 @@ mod controllers;
 mod error;
 mod free_space;
 mod janitor;
+mod jobs;
 mod notices;
 mod recordings;
 mod registry;
@@ -48,12 +49,13 @@ use ckcm_engine::HaltRule;
 use registry::Registry;
 
 pub use error::DaemonError;
+pub use jobs::{JobBase, JobPhase};
 pub use notices::{NOTICE_CAPACITY, RunNotice};
 pub use recordings::{FILE_PIECE, FilePiece, Produced, REPLAY_BATCH, STREAM_CAPACITY};
 pub use replay::{Replay, ReplayItem, ReplayRequest, RunEnd};
-pub use sweeps::{Follow, ResolvedPlan, SweepPhase, SweepRequest, SweepView};
+pub use sweeps::{Follow, ResolvedPlan, SweepRequest, SweepView};
 pub use tally::{GoingRun, LinkTotals, Observation, RigObservation, RigTotals};
-pub use tunings::{PresetRecord, TuneRequest, TuningPhase, TuningView};
+pub use tunings::{PresetRecord, TuneRequest, TuningView};
 pub use views::{
     ControllerView, EstopRecord, Latch, LeaseView, RigState, RigView, RunPage, RunPhase, RunQuery,
     RunView, SimulationOverrides, StartRun,
@@ -75,6 +77,10 @@ pub struct Daemon {
     notices: notices::Notices,
     sweeps: sweeps::Sweeps,
     tunings: tunings::Tunings,
+    /// Held by a sweep's or a tuning's start across its check of `sweep.max_active`
+    /// (over both tables) and its insert: one start at a time, and the two tables'
+    /// locks are never taken in both orders.
+    job_starts: Mutex<()>,
 }
 
 impl Daemon {
@@ -86,7 +92,7 @@ impl Daemon {
         let mut registry = Registry::with_catalog(&config, catalog, &safety);
         let (stored_controllers, first_id) = controllers::load(&config, &registry);
         registry.controllers.extend(stored_controllers);
-        let sweeps = sweeps::Sweeps::scan(config.server.data_dir.join("sweeps"));
+        let sweeps = sweeps::scan(config.server.data_dir.join("sweeps"));
         let tunings = tunings::Tunings::scan(&config.server.data_dir);
         let janitor_bell = Arc::new(janitor::Bell::default());
         let daemon = Arc::new(Daemon {
@@ -100,6 +106,7 @@ impl Daemon {
             notices: notices::Notices::new(),
             sweeps,
             tunings,
+            job_starts: Mutex::new(()),
         });
         // The earlier lives' runs beyond the limits go before the daemon serves.
         daemon.tidy();
@@ -173,19 +180,15 @@ impl Daemon {
                 })
                 .collect()
         };
-        // Sweeps after the runs' halts are asked for: a run's safe stop comes first.
+        // Sweeps and tunings after the runs' halts are asked for: a run's safe stop
+        // comes first. Each stops within its points' next thousand ticks.
         let sweeps = self.sweeps.cancel_all("the daemon shut down");
+        let tunings = self.tunings.cancel_all("the daemon shut down");
         for mut w in watches {
             let _ = w.wait_for(Option::is_some).await;
         }
-        self.tunings.cancel_all();
-        for mut s in sweeps {
-            let _ = s.wait_for(|v| v.phase != SweepPhase::Running).await;
-        }
-        // A tuning stops within a generation's points' next thousand ticks.
-        while self.tunings.going() > 0 {
-            tokio::time::sleep(std::time::Duration::from_millis(10)).await;
-        }
+        jobs::ended(sweeps).await;
+        jobs::ended(tunings).await;
         let reg = self.registry();
         let going = reg.runs.iter().filter(|(_, r)| {
             r.handle

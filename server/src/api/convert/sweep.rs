@@ -7,7 +7,9 @@ use ckcm_sweep::{Axis, AxisValues, Combine, Outcome, Row, Value};
 
 use super::views::metrics;
 use super::{AtField, FieldError, FromProto, ToProto, id};
-use crate::daemon::{ResolvedPlan, SimulationOverrides, SweepPhase, SweepRequest, SweepView};
+use crate::daemon::{
+    JobBase, JobPhase, ResolvedPlan, SimulationOverrides, SweepRequest, SweepView,
+};
 
 fn value(v: pb::SweepValue) -> Result<Value, FieldError> {
     match v.value {
@@ -120,20 +122,31 @@ impl TryFrom<pb::SweepSpec> for SweepRequest {
             )
         };
         Ok(SweepRequest {
-            controller_id: id("controller_id", controller_id)?,
-            trajectory: TrajectorySpec::from_proto(trajectory.unwrap_or_default())
-                .at("trajectory")?,
-            duration_s,
-            simulation: simulation
-                .map(SimulationOverrides::try_from)
-                .transpose()
-                .at("simulation")?
-                .unwrap_or_default(),
+            base: job_base(controller_id, trajectory, duration_s, simulation)?,
             axes,
             combine,
             points,
         })
     }
+}
+
+/// The base of a sweep or a tuning from its request's four shared fields.
+pub(super) fn job_base(
+    controller_id: String,
+    trajectory: Option<pb::Trajectory>,
+    duration_s: f64,
+    simulation: Option<pb::SimulationOptions>,
+) -> Result<JobBase, FieldError> {
+    Ok(JobBase {
+        controller_id: id("controller_id", controller_id)?,
+        trajectory: TrajectorySpec::from_proto(trajectory.unwrap_or_default()).at("trajectory")?,
+        duration_s,
+        simulation: simulation
+            .map(SimulationOverrides::try_from)
+            .transpose()
+            .at("simulation")?
+            .unwrap_or_default(),
+    })
 }
 
 /// The proto form of a value.
@@ -149,11 +162,11 @@ pub fn sweep_value(v: &Value) -> pb::SweepValue {
 impl From<&SweepView> for pb::Sweep {
     fn from(v: &SweepView) -> Self {
         let state = match v.phase {
-            SweepPhase::Running => pb::SweepState::Running,
-            SweepPhase::Completed => pb::SweepState::Completed,
-            SweepPhase::Cancelled => pb::SweepState::Cancelled,
-            SweepPhase::Failed => pb::SweepState::Failed,
-            SweepPhase::Interrupted => pb::SweepState::Interrupted,
+            JobPhase::Running => pb::SweepState::Running,
+            JobPhase::Completed => pb::SweepState::Completed,
+            JobPhase::Cancelled => pb::SweepState::Cancelled,
+            JobPhase::Failed => pb::SweepState::Failed,
+            JobPhase::Interrupted => pb::SweepState::Interrupted,
         };
         pb::Sweep {
             sweep_id: v.id.clone(),

@@ -1,15 +1,14 @@
 //! TuningService's messages: a StartTuning request into a [`TuneRequest`] (fields named
 //! as the client spelled them), and a tuning, a score, a step and a preset out.
 
-use ckcm_plant_sim::TrajectorySpec;
 use ckcm_proto::v1 as pb;
 use ckcm_sweep::tune::Step;
 use ckcm_sweep::tune::objective::{Objective, Score};
 use ckcm_sweep::tune::space::{Kind, Param, Scale};
 
-use super::sweep::{target as sweep_target, values as sweep_values};
-use super::{AtField, FieldError, FromProto, ToProto, id};
-use crate::daemon::{PresetRecord, SimulationOverrides, TuneRequest, TuningPhase, TuningView};
+use super::sweep::{job_base, target as sweep_target, values as sweep_values};
+use super::{AtField, FieldError, ToProto};
+use crate::daemon::{JobPhase, PresetRecord, TuneRequest, TuningView};
 
 impl TryFrom<pb::StartTuningRequest> for TuneRequest {
     type Error = FieldError;
@@ -100,15 +99,7 @@ impl TryFrom<pb::StartTuningRequest> for TuneRequest {
             }
         }
         Ok(TuneRequest {
-            controller_id: id("controller_id", controller_id)?,
-            trajectory: TrajectorySpec::from_proto(trajectory.unwrap_or_default())
-                .at("trajectory")?,
-            duration_s,
-            simulation: simulation
-                .map(SimulationOverrides::try_from)
-                .transpose()
-                .at("simulation")?
-                .unwrap_or_default(),
+            base: job_base(controller_id, trajectory, duration_s, simulation)?,
             params,
             scenario_targets,
             scenarios,
@@ -154,11 +145,11 @@ impl ToProto for Step {
 impl From<&TuningView> for pb::Tuning {
     fn from(v: &TuningView) -> Self {
         let state = match v.phase {
-            TuningPhase::Running => pb::TuningState::Running,
-            TuningPhase::Completed => pb::TuningState::Completed,
-            TuningPhase::Cancelled => pb::TuningState::Cancelled,
-            TuningPhase::Failed => pb::TuningState::Failed,
-            TuningPhase::Interrupted => pb::TuningState::Interrupted,
+            JobPhase::Running => pb::TuningState::Running,
+            JobPhase::Completed => pb::TuningState::Completed,
+            JobPhase::Cancelled => pb::TuningState::Cancelled,
+            JobPhase::Failed => pb::TuningState::Failed,
+            JobPhase::Interrupted => pb::TuningState::Interrupted,
         };
         pb::Tuning {
             tuning_id: v.id.clone(),

@@ -13,8 +13,9 @@ use ckcm_sweep::Row;
 use ckcm_sweep::results::{Header, MAX_LINE_BYTES};
 use tokio::sync::watch;
 
-use super::{SweepPhase, SweepView};
+use super::SweepView;
 use crate::daemon::DaemonError;
+use crate::daemon::jobs::JobPhase;
 
 /// A reader of one sweep's rows.
 pub struct Follow {
@@ -121,14 +122,14 @@ impl Follow {
     /// a live one has read every row of an ended sweep.
     pub fn exhausted(&self) -> bool {
         let view = self.view.borrow();
-        !self.live || (view.phase != SweepPhase::Running && self.rows_read >= view.done)
+        !self.live || (view.phase != JobPhase::Running && self.rows_read >= view.done)
     }
 
     /// Waits until the sweep's view changes (a row written or the end); returns at once
     /// when nothing more is to come from the file as it is.
     pub async fn changed(&mut self) {
         let done = self.view.borrow().done;
-        if done > self.rows_read || self.view.borrow().phase != SweepPhase::Running {
+        if done > self.rows_read || self.view.borrow().phase != JobPhase::Running {
             return;
         }
         let _ = self.view.changed().await;

@@ -14,24 +14,20 @@ mod store;
 #[cfg(test)]
 mod tests;
 
-use std::collections::BTreeMap;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Mutex, MutexGuard};
+use std::sync::Arc;
 
 use ckcm_control::ControllerConfig;
 use ckcm_engine::SetupError;
 use ckcm_plant_sim::TrajectorySpec;
 use ckcm_sweep::plan::{CheckedPlan, PLAN_VERSION};
 use ckcm_sweep::{Axis, Combine, PointSetup, SweepPlan, Value};
-use serde::{Deserialize, Serialize};
-use tokio::sync::watch;
 
 pub use follow::Follow;
-pub(super) use store::id_number;
 use store::{Meta, SweepFiles};
 
 use super::free_space::check_free_space;
+use super::jobs::{self, JobBase, JobHandle, JobPhase, JobView, Jobs, lower_priority};
 use super::run_setup::{check_duration, merged_plant, point_caps};
 use super::{Daemon, DaemonError, SimulationOverrides, stored};
 use crate::wall_clock::unix_now;
@@ -39,14 +35,8 @@ use crate::wall_clock::unix_now;
 /// A sweep as a client asks for it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SweepRequest {
-    /// The base controller (its rig gives the plant and the limits).
-    pub controller_id: String,
-    /// The desired path.
-    pub trajectory: TrajectorySpec,
-    /// Each point's run length, s.
-    pub duration_s: f64,
-    /// The base's simulation options.
-    pub simulation: SimulationOverrides,
+    /// The base: controller, path, each point's length, simulation options.
+    pub base: JobBase,
     /// The axes.
     pub axes: Vec<Axis>,
     /// How they combine.
@@ -55,29 +45,13 @@ pub struct SweepRequest {
     pub points: Option<Vec<Vec<Value>>>,
 }
 
-/// Where a sweep is in its life.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SweepPhase {
-    /// Points are running.
-    Running,
-    /// Every point has its row.
-    Completed,
-    /// Cancelled or shut down; its rows done are kept.
-    Cancelled,
-    /// Its results file could not be written.
-    Failed,
-    /// Found at start without an end.
-    Interrupted,
-}
-
 /// A sweep as handlers see it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SweepView {
     /// Its id.
     pub id: String,
     /// Where it is.
-    pub phase: SweepPhase,
+    pub phase: JobPhase,
     /// Its points.
     pub points: u64,
     /// Rows written so far.
@@ -110,7 +84,7 @@ impl SweepView {
     fn new(meta: &Meta, plan: &CheckedPlan) -> SweepView {
         SweepView {
             id: meta.id.clone(),
-            phase: SweepPhase::Running,
+            phase: JobPhase::Running,
             points: plan.len(),
             done: 0,
             counts: [0; 4],
@@ -145,69 +119,22 @@ pub struct ResolvedPlan {
     pub rig_id: String,
 }
 
-struct SweepEntry {
-    view: Arc<watch::Sender<SweepView>>,
-    cancel: Arc<AtomicBool>,
-    cancel_reason: Arc<Mutex<Option<String>>>,
+impl JobView for SweepView {
+    fn id(&self) -> &str {
+        &self.id
+    }
+    fn phase(&self) -> JobPhase {
+        self.phase
+    }
 }
 
 /// The daemon's sweeps.
-pub(super) struct Sweeps {
-    dir: PathBuf,
-    entries: Mutex<BTreeMap<String, SweepEntry>>,
-    next: AtomicU64,
-}
+pub(super) type Sweeps = Jobs<SweepView>;
 
-impl Sweeps {
-    /// The sweeps found in `dir`.
-    pub fn scan(dir: PathBuf) -> Sweeps {
-        let mut entries = BTreeMap::new();
-        let mut next = 1;
-        for view in store::scan(&dir) {
-            next = next.max(store::id_number(&view.id) + 1);
-            entries.insert(
-                view.id.clone(),
-                SweepEntry {
-                    view: Arc::new(watch::channel(view).0),
-                    cancel: Arc::new(AtomicBool::new(true)),
-                    cancel_reason: Arc::default(),
-                },
-            );
-        }
-        Sweeps {
-            dir,
-            entries: Mutex::new(entries),
-            next: AtomicU64::new(next),
-        }
-    }
-
-    fn entries(&self) -> MutexGuard<'_, BTreeMap<String, SweepEntry>> {
-        self.entries.lock().unwrap_or_else(|p| p.into_inner())
-    }
-
-    /// Sweeps going now.
-    pub fn going(&self) -> usize {
-        self.entries()
-            .values()
-            .filter(|e| e.view.borrow().phase == SweepPhase::Running)
-            .count()
-    }
-
-    /// Cancels every going sweep with `reason`; the receivers see each one end (its
-    /// points stop within about a thousand ticks).
-    pub fn cancel_all(&self, reason: &str) -> Vec<watch::Receiver<SweepView>> {
-        let entries = self.entries();
-        entries
-            .values()
-            .filter(|e| e.view.borrow().phase == SweepPhase::Running)
-            .map(|e| {
-                *e.cancel_reason.lock().unwrap_or_else(|p| p.into_inner()) =
-                    Some(reason.to_owned());
-                e.cancel.store(true, Ordering::Relaxed);
-                e.view.subscribe()
-            })
-            .collect()
-    }
+/// The sweeps found in `dir`.
+pub(super) fn scan(dir: PathBuf) -> Sweeps {
+    let found = store::scan(&dir);
+    Jobs::new("sweep", "sweep", dir, found)
 }
 
 /// INVALID_ARGUMENT from a plan's (field, rule) pairs, each field under `spec.`.
@@ -219,37 +146,6 @@ fn spec_error(errors: &[(String, String)]) -> DaemonError {
             .collect::<Vec<_>>()
             .join("; "),
     )
-}
-
-/// Puts the calling sweep or tuning thread (`job`) at the lowest CPU priority, logging
-/// what it got.
-pub(super) fn lower_priority(job: &str) {
-    match ckcm_sweep::priority::lower_current_thread() {
-        ckcm_sweep::priority::Lowered::Idle => {
-            tracing::debug!(job, "sweep workers run SCHED_IDLE")
-        }
-        ckcm_sweep::priority::Lowered::Nice19(why) => {
-            tracing::info!(
-                job,
-                why,
-                "sweep workers run at nice 19 (SCHED_IDLE refused)"
-            )
-        }
-        ckcm_sweep::priority::Lowered::Unchanged(why) => {
-            tracing::warn!(
-                job,
-                why,
-                "sweep workers run at normal priority: SCHED_IDLE and nice 19 were refused"
-            )
-        }
-    }
-}
-
-fn not_found(id: &str) -> DaemonError {
-    DaemonError::NotFound {
-        kind: "sweep",
-        id: id.to_owned(),
-    }
 }
 
 impl Daemon {
@@ -310,10 +206,10 @@ impl Daemon {
         shards: u64,
     ) -> Result<ResolvedPlan, DaemonError> {
         let (base, rig_id) = self.resolve_base(
-            &request.controller_id,
-            &request.trajectory,
-            request.duration_s,
-            &request.simulation,
+            &request.base.controller_id,
+            &request.base.trajectory,
+            request.base.duration_s,
+            &request.base.simulation,
         )?;
         let plan = SweepPlan {
             version: PLAN_VERSION,
@@ -354,44 +250,27 @@ impl Daemon {
                 "the daemon is shutting down".into(),
             ));
         }
-        let most = self.config.sweep.workers();
-        let workers = match workers {
-            None => most,
-            Some(w) if (w as usize) <= most => w as usize,
-            Some(w) => {
-                return Err(DaemonError::InvalidArgument(format!(
-                    "workers: must be 0 (sweep.workers) to {most} (sweep.workers), got {w}"
-                )));
-            }
-        };
+        let workers = jobs::workers(workers, self.config.sweep.workers())?;
         let ResolvedPlan { plan, rig_id } = self.plan_sweep(request, 1)?;
         let sweeps = &self.sweeps;
-        check_free_space(&sweeps.dir, &self.config.recording)?;
-        let mut entries = sweeps.entries();
-        let going = entries
-            .values()
-            .filter(|e| e.view.borrow().phase == SweepPhase::Running)
-            .count()
-            + self.tunings.going();
-        let cap = self.config.sweep.max_active as usize;
-        if going >= cap {
-            return Err(DaemonError::ResourceExhausted(format!(
-                "{going} sweeps and tunings are going, the configured cap (sweep.max_active) is {cap}"
-            )));
-        }
-        std::fs::create_dir_all(&sweeps.dir).map_err(|e| {
-            DaemonError::storage(&format!("the sweeps' dir {}", sweeps.dir.display()), &e)
+        check_free_space(sweeps.dir(), &self.config.recording)?;
+        let _one_start = crate::sync::lock(&self.job_starts);
+        let mut table = sweeps.lock();
+        jobs::check_cap(
+            table.going() + self.tunings.going(),
+            self.config.sweep.max_active as usize,
+        )?;
+        std::fs::create_dir_all(sweeps.dir()).map_err(|e| {
+            DaemonError::storage(&format!("the sweeps' dir {}", sweeps.dir().display()), &e)
         })?;
-        let (id, files) = loop {
-            let id = format!("sweep-{:06}", sweeps.next.fetch_add(1, Ordering::Relaxed));
-            let files = SweepFiles::of(&sweeps.dir, &id);
-            if !files.meta.exists() && !files.plan.exists() {
-                break (id, files);
-            }
-        };
+        let id = table.mint(|id| {
+            let files = SweepFiles::of(sweeps.dir(), id);
+            files.meta.exists() || files.plan.exists()
+        });
+        let files = SweepFiles::of(sweeps.dir(), &id);
         let meta = Meta {
             id: id.clone(),
-            controller_id: request.controller_id.clone(),
+            controller_id: request.base.controller_id.clone(),
             rig_id,
             created_unix_s: unix_now(),
             workers: workers as u32,
@@ -406,9 +285,7 @@ impl Daemon {
         )?;
         stored::write_json(&files.meta, &meta, floor, &format!("sweep `{id}`'s meta"))?;
         let view = SweepView::new(&meta, &plan);
-        let sender = Arc::new(watch::channel(view.clone()).0);
-        let cancel = Arc::new(AtomicBool::new(false));
-        let cancel_reason = Arc::new(Mutex::new(None));
+        let handle = JobHandle::new(view.clone());
         let record = record_points.then(|| points::PointRecorder {
             dir: files.points.clone(),
             sweep_id: id.clone(),
@@ -422,9 +299,9 @@ impl Daemon {
             plan,
             files,
             workers,
-            cancel: Arc::clone(&cancel),
-            cancel_reason: Arc::clone(&cancel_reason),
-            view: Arc::clone(&sender),
+            cancel: Arc::clone(&handle.cancel),
+            cancel_reason: Arc::clone(&handle.cancel_reason),
+            view: Arc::clone(&handle.view),
         };
         std::thread::Builder::new()
             .name(id.clone())
@@ -437,47 +314,24 @@ impl Daemon {
         // The thread is not joined: it ends by itself after its end file, and the view
         // says so (shutdown waits on that).
         tracing::info!(sweep = %id, points = view.points, workers, "sweep started");
-        entries.insert(
-            id,
-            SweepEntry {
-                view: sender,
-                cancel,
-                cancel_reason,
-            },
-        );
+        table.insert(id, handle);
         Ok(view)
     }
 
     /// One sweep.
     pub fn get_sweep(&self, id: &str) -> Result<SweepView, DaemonError> {
-        let entries = self.sweeps.entries();
-        entries
-            .get(id)
-            .map(|e| e.view.borrow().clone())
-            .ok_or_else(|| not_found(id))
+        self.sweeps.get(id)
     }
 
     /// Every sweep, newest first (by the id's number: `sweep-1000000` before
     /// `sweep-999999`).
     pub fn list_sweeps(&self) -> Vec<SweepView> {
-        let entries = self.sweeps.entries();
-        let mut list: Vec<SweepView> = entries.values().map(|e| e.view.borrow().clone()).collect();
-        list.sort_by_key(|v| std::cmp::Reverse((store::id_number(&v.id), v.id.clone())));
-        list
+        self.sweeps.list()
     }
 
     /// Cancels a going sweep (an ended one is returned as it is).
     pub fn cancel_sweep(&self, id: &str) -> Result<SweepView, DaemonError> {
-        let mut entries = self.sweeps.entries();
-        let entry = entries.get_mut(id).ok_or_else(|| not_found(id))?;
-        if entry.view.borrow().phase == SweepPhase::Running {
-            *entry
-                .cancel_reason
-                .lock()
-                .unwrap_or_else(|p| p.into_inner()) = Some("cancelled by CancelSweep".into());
-            entry.cancel.store(true, Ordering::Relaxed);
-        }
-        Ok(entry.view.borrow().clone())
+        self.sweeps.cancel(id, "cancelled by CancelSweep")
     }
 
     /// Follows sweep `id`'s rows from `from_index` (see [`Follow`]).
@@ -487,13 +341,12 @@ impl Daemon {
         from_index: u64,
         live: bool,
     ) -> Result<Follow, DaemonError> {
-        let entries = self.sweeps.entries();
-        let entry = entries.get(id).ok_or_else(|| not_found(id))?;
-        let files = SweepFiles::of(&self.sweeps.dir, id);
+        let view = self.sweeps.with(id, |e| e.view.subscribe())?;
+        let files = SweepFiles::of(self.sweeps.dir(), id);
         Follow::open(
             files.readable_results(),
             files.results.clone(),
-            entry.view.subscribe(),
+            view,
             from_index,
             live,
         )
@@ -501,8 +354,7 @@ impl Daemon {
 
     /// The path of sweep `id`'s results file as it is now.
     pub fn sweep_results_path(&self, id: &str) -> Result<PathBuf, DaemonError> {
-        let entries = self.sweeps.entries();
-        entries.get(id).ok_or_else(|| not_found(id))?;
-        Ok(SweepFiles::of(&self.sweeps.dir, id).readable_results())
+        self.sweeps.with(id, |_| ())?;
+        Ok(SweepFiles::of(self.sweeps.dir(), id).readable_results())
     }
 }

@@ -16,10 +16,11 @@ use ckcm_sweep::results::{self, RecordPoints, ResultsError};
 use ckcm_sweep::{Row, pool};
 use tokio::sync::watch;
 
+use super::SweepView;
 use super::store::{self, End, SweepFiles};
-use super::{SweepPhase, SweepView};
 use crate::config::RecordingConfig;
 use crate::daemon::free_space::check_free_space;
+use crate::daemon::jobs::JobPhase;
 use crate::daemon::stored;
 use crate::wall_clock::unix_now;
 
@@ -117,18 +118,18 @@ pub(super) fn run_with(job: Job, work: Execute) {
             let message = pool::panic_message(payload.as_ref());
             tracing::error!(sweep = %view.borrow().id, panic = %message, "a sweep's thread panicked; the sweep ends FAILED");
             (
-                SweepPhase::Failed,
+                JobPhase::Failed,
                 Some(format!("the sweep failed on a panic: {message}")),
             )
         }
-        Ok(Err(e)) => (SweepPhase::Failed, Some(e.to_string())),
+        Ok(Err(e)) => (JobPhase::Failed, Some(e.to_string())),
         Ok(Ok(_)) if floor_failure.is_some() => (
-            SweepPhase::Failed,
+            JobPhase::Failed,
             floor_failure.map(|m| format!("RESOURCE_EXHAUSTED: {m}")),
         ),
-        Ok(Ok(Some(_))) => (SweepPhase::Completed, None),
+        Ok(Ok(Some(_))) => (JobPhase::Completed, None),
         Ok(Ok(None)) => (
-            SweepPhase::Cancelled,
+            JobPhase::Cancelled,
             cancel_reason
                 .lock()
                 .unwrap_or_else(|p| p.into_inner())

@@ -14,7 +14,8 @@ use ckcm_sweep::SweepPlan;
 use ckcm_sweep::results::{ResultsReader, partial_path};
 use serde::{Deserialize, Serialize};
 
-use super::{SweepPhase, SweepView};
+use super::SweepView;
+use crate::daemon::jobs::{JobPhase, id_number};
 use crate::daemon::stored::{read_json, read_logged};
 
 /// The files of sweep `id` in `dir`.
@@ -65,20 +66,13 @@ pub(super) struct Meta {
 /// How a sweep ended.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(super) struct End {
-    pub phase: SweepPhase,
+    pub phase: JobPhase,
     #[serde(with = "ckcm_engine::json_float::bound")]
     pub ended_unix_s: f64,
     pub error: Option<String>,
     pub done: u64,
     pub counts: [u64; 4],
     pub ticks: u64,
-}
-
-/// The number of a `PREFIX-N` id, for ordering (an id without one sorts first).
-pub(in crate::daemon) fn id_number(id: &str) -> u64 {
-    id.rsplit_once('-')
-        .and_then(|(_, n)| n.parse().ok())
-        .unwrap_or(0)
 }
 
 /// The outcome word of a row as a count slot: completed, halted, faulted, invalid.
@@ -136,7 +130,7 @@ pub(super) fn scan(dir: &Path) -> Vec<SweepView> {
             Some(end) => view.end(&end),
             None => {
                 let (done, counts, ticks) = count_rows(&files.readable_results());
-                view.phase = SweepPhase::Interrupted;
+                view.phase = JobPhase::Interrupted;
                 view.done = done;
                 view.counts = counts;
                 view.ticks = ticks;

@@ -10,10 +10,11 @@ use ckcm_control::LawKind;
 use ckcm_sweep::{Axis, AxisValues, PointSetup, SweepPlan, Value};
 use tokio::sync::watch;
 
+use super::SweepView;
 use super::runner::{Job, run, run_with};
 use super::store::{End, Meta, SweepFiles};
-use super::{SweepPhase, SweepView};
 use crate::config::{DaemonConfig, Overrides, RecordingConfig};
+use crate::daemon::jobs::JobPhase;
 use crate::daemon::{Daemon, stored};
 
 fn scratch(name: &str) -> std::path::PathBuf {
@@ -82,13 +83,13 @@ fn a_panic_in_a_sweep_ends_it_failed_with_its_message() {
     let (job, view) = job(&dir, 3, no_floor());
     run_with(job, |_, _, _, _, _, _| panic!("a point broke"));
     let v = view.borrow().clone();
-    assert_eq!(v.phase, SweepPhase::Failed);
+    assert_eq!(v.phase, JobPhase::Failed);
     assert_eq!(
         v.error.as_deref(),
         Some("the sweep failed on a panic: a point broke")
     );
     let end: End = stored::read_json(&SweepFiles::of(&dir, "sweep-000001").end).unwrap();
-    assert_eq!(end.phase, SweepPhase::Failed);
+    assert_eq!(end.phase, JobPhase::Failed);
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -102,7 +103,7 @@ fn a_sweep_under_the_free_space_floor_ends_failed_saying_so() {
     let (job, view) = job(&dir, 200, floor);
     run(job);
     let v = view.borrow().clone();
-    assert_eq!(v.phase, SweepPhase::Failed);
+    assert_eq!(v.phase, JobPhase::Failed);
     let error = v.error.unwrap();
     assert!(
         error.starts_with("RESOURCE_EXHAUSTED: the data dir")
@@ -128,7 +129,7 @@ fn sweeps_past_999999_are_listed_newest_first_with_their_times_exact() {
         stored::write_json(&files.plan, &p, &no_floor(), "plan").unwrap();
         stored::write_json(&files.meta, &meta(id, t), &no_floor(), "meta").unwrap();
         let end = End {
-            phase: SweepPhase::Completed,
+            phase: JobPhase::Completed,
             ended_unix_s: f64::NEG_INFINITY,
             error: None,
             done: 1,
@@ -146,13 +147,7 @@ fn sweeps_past_999999_are_listed_newest_first_with_their_times_exact() {
     assert!(list[0].created_unix_s.is_nan());
     assert_eq!(list[1].created_unix_s, f64::INFINITY);
     assert_eq!(list[1].ended_unix_s, Some(f64::NEG_INFINITY));
-    assert_eq!(list[1].phase, SweepPhase::Completed);
-    assert_eq!(
-        daemon
-            .sweeps
-            .next
-            .load(std::sync::atomic::Ordering::Relaxed),
-        1_000_001
-    );
+    assert_eq!(list[1].phase, JobPhase::Completed);
+    assert_eq!(daemon.sweeps.lock().mint(|_| false), "sweep-1000001");
     std::fs::remove_dir_all(&data).ok();
 }

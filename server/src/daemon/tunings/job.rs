@@ -10,8 +10,9 @@ use std::time::{Duration, Instant};
 use ckcm_sweep::tune::{Step, TuneError, TuneResult, TuneSpec};
 
 use super::store::{self, Ended, Progress, Started};
-use super::{HISTORY_KEPT, PresetRecord, TuningPhase, TuningView, lock};
+use super::{HISTORY_KEPT, PresetRecord, TuningView};
 use crate::config::RecordingConfig;
+use crate::daemon::jobs::JobPhase;
 use crate::daemon::stored;
 use crate::wall_clock::unix_now;
 
@@ -24,7 +25,7 @@ pub(super) struct Job {
     pub started: Started,
     pub workers: usize,
     pub cancel: Arc<AtomicBool>,
-    pub view: Arc<std::sync::Mutex<TuningView>>,
+    pub view: Arc<tokio::sync::watch::Sender<TuningView>>,
     pub dir: PathBuf,
     pub presets_dir: PathBuf,
     pub floor: RecordingConfig,
@@ -54,18 +55,22 @@ pub(super) fn run(
     let progress_path = store::progress_file(&dir, &started.id);
     let mut last_write: Option<Instant> = None;
     let mut on_step = |step: &Step| {
-        let mut v = lock(&view);
-        v.runs = step.runs;
-        v.history.push_back(step.clone());
-        if v.history.len() > HISTORY_KEPT {
-            v.history.pop_front();
-        }
-        if last_write.is_none_or(|t| t.elapsed() >= PROGRESS_EVERY) {
-            let progress = Progress {
-                runs: v.runs,
-                history: v.history.iter().cloned().collect(),
-            };
-            drop(v);
+        let due = last_write.is_none_or(|t| t.elapsed() >= PROGRESS_EVERY);
+        let mut progress = None;
+        view.send_modify(|v| {
+            v.runs = step.runs;
+            v.history.push_back(step.clone());
+            if v.history.len() > HISTORY_KEPT {
+                v.history.pop_front();
+            }
+            if due {
+                progress = Some(Progress {
+                    runs: v.runs,
+                    history: v.history.iter().cloned().collect(),
+                });
+            }
+        });
+        if let Some(progress) = progress {
             last_write = Some(Instant::now());
             if let Err(e) =
                 stored::write_json(&progress_path, &progress, &floor, "a tuning's progress")
@@ -82,13 +87,13 @@ pub(super) fn run(
             let message = ckcm_sweep::pool::panic_message(payload.as_ref());
             tracing::error!(tuning = %started.id, panic = %message, "a tuning's thread panicked; the tuning ends FAILED");
             (
-                TuningPhase::Failed,
+                JobPhase::Failed,
                 Some(format!("the tuning failed on a panic: {message}")),
                 None,
             )
         }
         Ok(Ok(r)) if r.stopped == ckcm_sweep::tune::Stopped::Cancelled => (
-            TuningPhase::Cancelled,
+            JobPhase::Cancelled,
             Some("cancelled; no preset stored".to_owned()),
             Some(r),
         ),
@@ -113,18 +118,18 @@ pub(super) fn run(
             let path = store::preset_file(&presets_dir, &started.preset_name);
             let what = format!("preset `{}`", started.preset_name);
             match stored::write_json(&path, &preset, &floor, &what) {
-                Ok(()) => (TuningPhase::Completed, None, Some(r)),
+                Ok(()) => (JobPhase::Completed, None, Some(r)),
                 Err(e) => (
-                    TuningPhase::Failed,
+                    JobPhase::Failed,
                     Some(format!("cannot store {what}: {e}")),
                     Some(r),
                 ),
             }
         }
         Ok(Err(e)) if cancel.load(Ordering::Relaxed) => {
-            (TuningPhase::Cancelled, Some(e.to_string()), None)
+            (JobPhase::Cancelled, Some(e.to_string()), None)
         }
-        Ok(Err(e)) => (TuningPhase::Failed, Some(e.to_string()), None),
+        Ok(Err(e)) => (JobPhase::Failed, Some(e.to_string()), None),
     };
     let end = Ended {
         phase,
@@ -147,5 +152,5 @@ pub(super) fn run(
         tracing::error!(tuning = %started.id, error = %e, "cannot write the tuning's end file");
     }
     tracing::info!(tuning = %started.id, phase = ?end.phase, "tuning ended");
-    lock(&view).end(&end);
+    view.send_modify(|v| v.end(&end));
 }

@@ -13,25 +13,23 @@ mod store;
 #[cfg(test)]
 mod tests;
 
-use std::collections::{BTreeMap, VecDeque};
+use std::collections::VecDeque;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Mutex, MutexGuard};
+use std::sync::Arc;
 
-use ckcm_plant_sim::TrajectorySpec;
 use ckcm_sweep::Value;
 use ckcm_sweep::tune::objective::{Objective, Score};
 use ckcm_sweep::tune::space::Param;
 use ckcm_sweep::tune::{Step, TuneSpec};
-use serde::{Deserialize, Serialize};
+use tokio::sync::watch;
 
 use job::{Job, run};
 pub use store::PresetRecord;
 use store::{Ended, Progress, Started};
 
+use super::jobs::{self, JobBase, JobHandle, JobPhase, JobView, Jobs, lower_priority};
 use super::run_setup::point_caps;
-use super::sweeps::{id_number, lower_priority};
-use super::{Daemon, DaemonError, SimulationOverrides, stored};
+use super::{Daemon, DaemonError, stored};
 use crate::wall_clock::unix_now;
 
 /// Steps of a tuning's history a view holds (the preset keeps them all).
@@ -40,14 +38,8 @@ pub const HISTORY_KEPT: usize = 1000;
 /// A tuning as a client asks for it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TuneRequest {
-    /// The base controller.
-    pub controller_id: String,
-    /// The desired path.
-    pub trajectory: TrajectorySpec,
-    /// Each run's length, s.
-    pub duration_s: f64,
-    /// The base's simulation options.
-    pub simulation: SimulationOverrides,
+    /// The base: controller, path, each run's length, simulation options.
+    pub base: JobBase,
     /// The tuned values.
     pub params: Vec<Param>,
     /// What the scenarios set.
@@ -70,29 +62,13 @@ pub struct TuneRequest {
     pub workers: Option<u32>,
 }
 
-/// Where a tuning is.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum TuningPhase {
-    /// Searching.
-    Running,
-    /// Its preset is stored.
-    Completed,
-    /// Cancelled or shut down.
-    Cancelled,
-    /// It could not run or store its preset.
-    Failed,
-    /// Found at start without an end.
-    Interrupted,
-}
-
 /// A tuning as handlers see it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TuningView {
     /// Its id.
     pub id: String,
     /// Where it is.
-    pub phase: TuningPhase,
+    pub phase: JobPhase,
     /// The preset it stores.
     pub preset_name: String,
     /// The base controller.
@@ -127,7 +103,7 @@ impl TuningView {
     fn new(s: &Started) -> TuningView {
         TuningView {
             id: s.id.clone(),
-            phase: TuningPhase::Running,
+            phase: JobPhase::Running,
             preset_name: s.preset_name.clone(),
             controller_id: s.controller_id.clone(),
             rig_id: s.rig_id.clone(),
@@ -174,31 +150,27 @@ impl TuningView {
     }
 }
 
-struct TuningEntry {
-    view: Arc<Mutex<TuningView>>,
-    cancel: Arc<AtomicBool>,
+impl JobView for TuningView {
+    fn id(&self) -> &str {
+        &self.id
+    }
+    fn phase(&self) -> JobPhase {
+        self.phase
+    }
 }
 
 /// The daemon's tunings and presets.
 pub(super) struct Tunings {
-    dir: PathBuf,
+    table: Jobs<TuningView>,
     presets_dir: PathBuf,
-    entries: Mutex<BTreeMap<String, TuningEntry>>,
-    next: AtomicU64,
-}
-
-fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
-    m.lock().unwrap_or_else(|p| p.into_inner())
 }
 
 impl Tunings {
     /// The tunings found in `data_dir`.
     pub fn scan(data_dir: &std::path::Path) -> Tunings {
         let dir = data_dir.join("tunings");
-        let mut entries = BTreeMap::new();
-        let mut next = 1;
+        let mut found = Vec::new();
         for id in store::stems(&dir, &[".end.json", ".progress.json"]) {
-            next = next.max(id_number(&id) + 1);
             let path = store::tuning_file(&dir, &id);
             let started = match stored::read_json::<Started>(&path) {
                 Ok(started) => started,
@@ -211,7 +183,7 @@ impl Tunings {
             match stored::read_logged::<Ended>(&store::end_file(&dir, &id), "a tuning's end file") {
                 Some(end) => view.end(&end),
                 None => {
-                    view.phase = TuningPhase::Interrupted;
+                    view.phase = JobPhase::Interrupted;
                     let progress = store::progress_file(&dir, &id);
                     if let Some(p) =
                         stored::read_logged::<Progress>(&progress, "a tuning's progress file")
@@ -220,35 +192,23 @@ impl Tunings {
                     }
                 }
             }
-            entries.insert(
-                id,
-                TuningEntry {
-                    view: Arc::new(Mutex::new(view)),
-                    cancel: Arc::new(AtomicBool::new(true)),
-                },
-            );
+            found.push(view);
         }
         Tunings {
             presets_dir: data_dir.join("presets"),
-            dir,
-            entries: Mutex::new(entries),
-            next: AtomicU64::new(next),
+            table: Jobs::new("tuning", "tune", dir, found),
         }
     }
 
     /// Tunings going now.
     pub fn going(&self) -> usize {
-        lock(&self.entries)
-            .values()
-            .filter(|e| lock(&e.view).phase == TuningPhase::Running)
-            .count()
+        self.table.going()
     }
 
-    /// Cancels every going tuning (at shutdown).
-    pub fn cancel_all(&self) {
-        for e in lock(&self.entries).values() {
-            e.cancel.store(true, Ordering::Relaxed);
-        }
+    /// Cancels every going tuning with `reason` (at shutdown); the receivers see each
+    /// one end.
+    pub fn cancel_all(&self, reason: &str) -> Vec<watch::Receiver<TuningView>> {
+        self.table.cancel_all(reason)
     }
 }
 
@@ -284,16 +244,7 @@ impl Daemon {
             ));
         }
         check_name(&request.preset_name)?;
-        let most = self.config.sweep.workers();
-        let workers = match request.workers {
-            None => most,
-            Some(w) if (w as usize) <= most => w as usize,
-            Some(w) => {
-                return Err(DaemonError::InvalidArgument(format!(
-                    "workers: must be 0 (sweep.workers) to {most}, got {w}"
-                )));
-            }
-        };
+        let workers = jobs::workers(request.workers, self.config.sweep.workers())?;
         let max = self.config.sweep.max_points;
         if request.budget > max {
             return Err(DaemonError::ResourceExhausted(format!(
@@ -302,10 +253,10 @@ impl Daemon {
             )));
         }
         let (base, rig_id) = self.resolve_base(
-            &request.controller_id,
-            &request.trajectory,
-            request.duration_s,
-            &request.simulation,
+            &request.base.controller_id,
+            &request.base.trajectory,
+            request.base.duration_s,
+            &request.base.simulation,
         )?;
         let spec = TuneSpec {
             base,
@@ -329,7 +280,8 @@ impl Daemon {
             ));
         }
         let t = &self.tunings;
-        let mut entries = lock(&t.entries);
+        let _one_start = crate::sync::lock(&self.job_starts);
+        let mut table = t.table.lock();
         let preset_path = store::preset_file(&t.presets_dir, &request.preset_name);
         if preset_path.exists() {
             let damaged = match stored::read_json::<PresetRecord>(&preset_path) {
@@ -344,58 +296,44 @@ impl Daemon {
                 request.preset_name
             )));
         }
-        let being_tuned = entries.values().any(|e| {
-            let v = lock(&e.view);
-            v.phase == TuningPhase::Running && v.preset_name == request.preset_name
-        });
+        let being_tuned = table.any_going(|v| v.preset_name == request.preset_name);
         if being_tuned {
             return Err(DaemonError::AlreadyExists(format!(
                 "preset_name: a preset `{}` is being tuned; choose another name",
                 request.preset_name
             )));
         }
-        let going = entries
-            .values()
-            .filter(|e| lock(&e.view).phase == TuningPhase::Running)
-            .count()
-            + self.sweeps.going();
-        let cap = self.config.sweep.max_active as usize;
-        if going >= cap {
-            return Err(DaemonError::ResourceExhausted(format!(
-                "{going} sweeps and tunings are going, the configured cap (sweep.max_active) is {cap}"
-            )));
-        }
-        let id = loop {
-            let id = format!("tune-{:06}", t.next.fetch_add(1, Ordering::Relaxed));
-            if !store::tuning_file(&t.dir, &id).exists() {
-                break id;
-            }
-        };
+        jobs::check_cap(
+            table.going() + self.sweeps.going(),
+            self.config.sweep.max_active as usize,
+        )?;
+        let dir = t.table.dir();
+        let id = table.mint(|id| store::tuning_file(dir, id).exists());
         let floor = self.config.recording.clone();
         let caps = point_caps(&self.config);
         let started = Started {
             id: id.clone(),
             preset_name: request.preset_name,
-            controller_id: request.controller_id,
+            controller_id: request.base.controller_id,
             rig_id,
             created_unix_s: unix_now(),
             workers: workers as u32,
             spec,
         };
         stored::write_json(
-            &store::tuning_file(&t.dir, &id),
+            &store::tuning_file(dir, &id),
             &started,
             &floor,
             &format!("tuning `{id}`"),
         )?;
-        let view = Arc::new(Mutex::new(TuningView::new(&started)));
-        let cancel = Arc::new(AtomicBool::new(false));
+        let first = TuningView::new(&started);
+        let handle = JobHandle::new(first.clone());
         let job = Job {
             started,
             workers,
-            cancel: Arc::clone(&cancel),
-            view: Arc::clone(&view),
-            dir: t.dir.clone(),
+            cancel: Arc::clone(&handle.cancel),
+            view: Arc::clone(&handle.view),
+            dir: dir.to_owned(),
             presets_dir: t.presets_dir.clone(),
             floor,
         };
@@ -409,38 +347,23 @@ impl Daemon {
                 })
             })
             .map_err(|e| DaemonError::Internal(format!("cannot start tuning `{id}`: {e}")))?;
-        let first = lock(&view).clone();
-        entries.insert(id, TuningEntry { view, cancel });
+        table.insert(id, handle);
         Ok(first)
     }
 
     /// One tuning.
     pub fn get_tuning(&self, id: &str) -> Result<TuningView, DaemonError> {
-        let entries = lock(&self.tunings.entries);
-        entries
-            .get(id)
-            .map(|e| lock(&e.view).clone())
-            .ok_or_else(|| not_found("tuning", id))
+        self.tunings.table.get(id)
     }
 
     /// Every tuning, newest first (by the id's number).
     pub fn list_tunings(&self) -> Vec<TuningView> {
-        let mut list: Vec<TuningView> = lock(&self.tunings.entries)
-            .values()
-            .map(|e| lock(&e.view).clone())
-            .collect();
-        list.sort_by_key(|v| std::cmp::Reverse((id_number(&v.id), v.id.clone())));
-        list
+        self.tunings.table.list()
     }
 
-    /// Cancels a going tuning.
+    /// Cancels a going tuning (an ended one is returned as it is).
     pub fn cancel_tuning(&self, id: &str) -> Result<TuningView, DaemonError> {
-        let entries = lock(&self.tunings.entries);
-        let e = entries.get(id).ok_or_else(|| not_found("tuning", id))?;
-        if lock(&e.view).phase == TuningPhase::Running {
-            e.cancel.store(true, Ordering::Relaxed);
-        }
-        Ok(lock(&e.view).clone())
+        self.tunings.table.cancel(id, "cancelled by CancelTuning")
     }
 
     /// A stored preset; DATA_LOSS, naming the file and what is wrong, when its file is

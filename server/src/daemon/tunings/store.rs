@@ -15,7 +15,7 @@ use ckcm_sweep::tune::objective::Score;
 use ckcm_sweep::tune::{Step, TuneResult, TuneSpec};
 use serde::{Deserialize, Serialize};
 
-use super::TuningPhase;
+use crate::daemon::jobs::JobPhase;
 
 /// A tuning as started.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -33,7 +33,7 @@ pub(super) struct Started {
 /// How a tuning ended.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(super) struct Ended {
-    pub phase: TuningPhase,
+    pub phase: JobPhase,
     #[serde(with = "ckcm_engine::json_float::bound")]
     pub ended_unix_s: f64,
     pub error: Option<String>,

@@ -2,8 +2,8 @@
 //! its message, every float a tuning's files hold reads back (±∞ and NaN included),
 //! and ids past 999,999 keep their order.
 
+use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
-use std::sync::{Arc, Mutex};
 
 use ckcm_control::LawKind;
 use ckcm_sweep::PointSetup;
@@ -13,8 +13,9 @@ use ckcm_sweep::tune::{Step, Stopped, TuneResult, TuneSpec};
 
 use super::job::{Job, run};
 use super::store::{self, Ended, Progress, Started};
-use super::{PresetRecord, TuningPhase, TuningView, Tunings};
+use super::{PresetRecord, TuningView, Tunings};
 use crate::config::{DaemonConfig, Overrides, RecordingConfig};
+use crate::daemon::jobs::JobPhase;
 use crate::daemon::{Daemon, stored};
 
 fn scratch(name: &str) -> std::path::PathBuf {
@@ -106,7 +107,7 @@ fn every_float_a_tunings_files_hold_reads_back_infinities_and_nan_included() {
         stopped: Stopped::Budget,
     };
     let end = Ended {
-        phase: TuningPhase::Completed,
+        phase: JobPhase::Completed,
         ended_unix_s: f64::NEG_INFINITY,
         error: None,
         result: Some(result.clone()),
@@ -151,13 +152,12 @@ fn every_float_a_tunings_files_hold_reads_back_infinities_and_nan_included() {
     assert_eq!(text(&back), text(&preset));
 
     let tunings = Tunings::scan(&data);
-    let entries = super::lock(&tunings.entries);
-    let done = super::lock(&entries["tune-000001"].view).clone();
-    assert_eq!(done.phase, TuningPhase::Completed);
+    let done = tunings.table.get("tune-000001").unwrap();
+    assert_eq!(done.phase, JobPhase::Completed);
     assert_eq!((done.runs, done.refused), (60, 3));
     assert_eq!(text(&done.best), text(&Some(odd_score())));
-    let interrupted = super::lock(&entries["tune-000002"].view).clone();
-    assert_eq!(interrupted.phase, TuningPhase::Interrupted);
+    let interrupted = tunings.table.get("tune-000002").unwrap();
+    assert_eq!(interrupted.phase, JobPhase::Interrupted);
     assert_eq!(interrupted.runs, 12, "its progress, not 0");
     assert_eq!(text(&interrupted.history), text(&progress.history));
     std::fs::remove_dir_all(&data).ok();
@@ -167,7 +167,7 @@ fn every_float_a_tunings_files_hold_reads_back_infinities_and_nan_included() {
 fn a_panic_in_the_tuner_ends_the_tuning_failed_with_its_message() {
     let dir = scratch("panic");
     let s = started("tune-000001", 1.0);
-    let view = Arc::new(Mutex::new(TuningView::new(&s)));
+    let view = Arc::new(tokio::sync::watch::channel(TuningView::new(&s)).0);
     let job = Job {
         started: s,
         workers: 1,
@@ -181,15 +181,15 @@ fn a_panic_in_the_tuner_ends_the_tuning_failed_with_its_message() {
         progress(&odd_step(3));
         panic!("min > max in clamp")
     });
-    let v = view.lock().unwrap().clone();
-    assert_eq!(v.phase, TuningPhase::Failed);
+    let v = view.borrow().clone();
+    assert_eq!(v.phase, JobPhase::Failed);
     assert_eq!(
         v.error.as_deref(),
         Some("the tuning failed on a panic: min > max in clamp")
     );
     let end: Ended =
         stored::read_json(&store::end_file(&dir.join("tunings"), "tune-000001")).unwrap();
-    assert_eq!(end.phase, TuningPhase::Failed);
+    assert_eq!(end.phase, JobPhase::Failed);
     let progress: Progress =
         stored::read_json(&store::progress_file(&dir.join("tunings"), "tune-000001")).unwrap();
     assert_eq!(progress.runs, 3);
@@ -209,12 +209,6 @@ fn tunings_past_999999_are_listed_newest_first_and_numbered_on() {
     let daemon = Daemon::new(config);
     let ids: Vec<String> = daemon.list_tunings().into_iter().map(|t| t.id).collect();
     assert_eq!(ids, ["tune-1000000", "tune-999999", "tune-000002"]);
-    assert_eq!(
-        daemon
-            .tunings
-            .next
-            .load(std::sync::atomic::Ordering::Relaxed),
-        1_000_001
-    );
+    assert_eq!(daemon.tunings.table.lock().mint(|_| false), "tune-1000001");
     std::fs::remove_dir_all(&data).ok();
 }
