@@ -9,6 +9,7 @@ mod connect;
 mod failure;
 mod figures;
 mod follow;
+mod job_spec;
 mod local_daemon;
 mod output;
 mod run_lines;

@@ -10,65 +10,21 @@ use std::path::Path;
 use ckcm_proto::v1 as pb;
 use serde::Deserialize;
 
-/// The spec file.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SpecFile {
-    /// The base controller's id; or `law` (and `rig`, `switching`) for a preset.
-    pub controller: Option<String>,
-    /// A law whose Table 2 preset is the base (a controller made for the sweep).
-    pub law: Option<String>,
-    /// The rig of `law`'s preset.
-    #[serde(default = "sim0")]
-    pub rig: String,
-    /// `law`'s switching function (sliding-mode laws): sign, sat:PHI, tanh:PHI.
-    pub switching: Option<String>,
-    /// Each point's run length, s.
-    pub duration_s: f64,
-    /// `product` (default) or `zip`.
-    #[serde(default)]
-    pub combine: Option<String>,
-    /// The base's simulation options (the StartRun ones).
-    #[serde(default)]
-    pub simulation: Simulation,
-    /// The axes.
-    #[serde(default)]
-    pub axes: Vec<AxisFile>,
-    /// The points one by one (one value per axis).
-    #[serde(default)]
-    pub points: Vec<Vec<ValueFile>>,
-}
+use crate::job_spec::{ValueFile, job_spec_file, points, read_file, value};
 
-fn sim0() -> String {
-    "sim0".into()
-}
-
-/// The base's simulation options.
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Simulation {
-    mass_scale: Option<f64>,
-    step_force_n: Option<Vec<f64>>,
-    step_start_s: Option<f64>,
-    sine_amplitude_n: Option<Vec<f64>>,
-    sine_frequency_hz: Option<f64>,
-    sine_phase_rad: Option<f64>,
-    noise_std_n: Option<Vec<f64>>,
-    position_resolution_m: Option<f64>,
-    position_noise_std_m: Option<f64>,
-    velocity_noise_std_m_s: Option<f64>,
-    seed: Option<u64>,
-    substeps: Option<u32>,
-}
-
-/// A value: a number or a word.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(untagged)]
-pub enum ValueFile {
-    /// A number.
-    Number(f64),
-    /// A word.
-    Text(String),
+job_spec_file! {
+    /// The spec file.
+    pub struct SpecFile {
+        /// `product` (default) or `zip`.
+        #[serde(default)]
+        pub combine: Option<String>,
+        /// The axes.
+        #[serde(default)]
+        pub axes: Vec<AxisFile>,
+        /// The points one by one (one value per axis).
+        #[serde(default)]
+        pub points: Vec<Vec<ValueFile>>,
+    }
 }
 
 /// A range: `first`, `last`, `count`.
@@ -117,27 +73,6 @@ pub struct AxisFile {
 /// Reads `path` (TOML, or JSON for `.json`).
 pub fn read(path: &Path) -> Result<SpecFile, String> {
     read_file(path)
-}
-
-/// Reads a spec file of either kind (TOML, or JSON for `.json`), strictly.
-pub fn read_file<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let parsed = if path.extension().is_some_and(|e| e == "json") {
-        serde_json::from_str(&text).map_err(|e| e.to_string())
-    } else {
-        toml::from_str(&text).map_err(|e| e.to_string())
-    };
-    parsed.map_err(|e| format!("{}: {e}", path.display()))
-}
-
-/// The proto form of a value.
-pub fn value(v: &ValueFile) -> pb::SweepValue {
-    pb::SweepValue {
-        value: Some(match v {
-            ValueFile::Number(x) => pb::sweep_value::Value::Number(*x),
-            ValueFile::Text(t) => pb::sweep_value::Value::Text(t.clone()),
-        }),
-    }
 }
 
 impl AxisFile {
@@ -229,36 +164,8 @@ impl SpecFile {
                 .map(|(i, a)| a.to_proto(i))
                 .collect::<Result<_, _>>()?,
             combine: combine.into(),
-            points: self
-                .points
-                .iter()
-                .map(|p| pb::SweepPoint {
-                    values: p.iter().map(value).collect(),
-                })
-                .collect(),
+            points: points(&self.points),
         })
-    }
-}
-
-impl Simulation {
-    /// The StartRun options these are.
-    pub fn to_proto(&self) -> pb::SimulationOptions {
-        let s = self;
-        pb::SimulationOptions {
-            mass_scale: s.mass_scale.unwrap_or(0.0),
-            step_force_n: s.step_force_n.clone().unwrap_or_default(),
-            step_start_s: s.step_start_s.unwrap_or(0.0),
-            sine_amplitude_n: s.sine_amplitude_n.clone().unwrap_or_default(),
-            sine_frequency_hz: s.sine_frequency_hz.unwrap_or(0.0),
-            sine_phase_rad: s.sine_phase_rad.unwrap_or(0.0),
-            noise_std_n: s.noise_std_n.clone().unwrap_or_default(),
-            position_resolution_m: s.position_resolution_m.unwrap_or(0.0),
-            position_noise_std_m: s.position_noise_std_m.unwrap_or(0.0),
-            velocity_noise_std_m_s: s.velocity_noise_std_m_s.unwrap_or(0.0),
-            seed: s.seed.unwrap_or(0),
-            substeps: s.substeps.unwrap_or(0),
-            sensor_failure_at_s: None,
-        }
     }
 }
 

@@ -8,50 +8,32 @@ use std::path::Path;
 use ckcm_proto::v1 as pb;
 use serde::Deserialize;
 
-use crate::sweep_spec::{Simulation, ValueFile, value};
+use crate::job_spec::{ValueFile, job_spec_file, points, read_file};
 
-/// The spec file.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TuneFile {
-    /// The base controller's id; or `law` for a preset.
-    pub controller: Option<String>,
-    /// A law whose Table 2 preset is the base (and the start).
-    pub law: Option<String>,
-    /// The rig of `law`'s preset.
-    #[serde(default = "sim0")]
-    pub rig: String,
-    /// `law`'s switching function: sign, sat:PHI, tanh:PHI.
-    pub switching: Option<String>,
-    /// Each run's length, s.
-    pub duration_s: f64,
-    /// Runs to spend at most.
-    pub budget: u64,
-    /// The preset the tuning stores.
-    pub preset: String,
-    /// The optimizers' seed.
-    #[serde(default)]
-    pub seed: u64,
-    /// The share of the budget for the Nelder–Mead polish.
-    pub polish_share: Option<f64>,
-    /// CMA-ES's population (0: default).
-    #[serde(default)]
-    pub population: u32,
-    /// The base's simulation options.
-    #[serde(default)]
-    pub simulation: Simulation,
-    /// The objective's weights.
-    #[serde(default)]
-    pub objective: ObjectiveFile,
-    /// The tuned values.
-    pub params: Vec<ParamFile>,
-    /// The scenarios a candidate is averaged over.
-    #[serde(default)]
-    pub scenarios: ScenariosFile,
-}
-
-fn sim0() -> String {
-    "sim0".into()
+job_spec_file! {
+    /// The spec file.
+    pub struct TuneFile {
+        /// Runs to spend at most.
+        pub budget: u64,
+        /// The preset the tuning stores.
+        pub preset: String,
+        /// The optimizers' seed.
+        #[serde(default)]
+        pub seed: u64,
+        /// The share of the budget for the Nelder–Mead polish.
+        pub polish_share: Option<f64>,
+        /// CMA-ES's population (0: default).
+        #[serde(default)]
+        pub population: u32,
+        /// The objective's weights.
+        #[serde(default)]
+        pub objective: ObjectiveFile,
+        /// The tuned values.
+        pub params: Vec<ParamFile>,
+        /// The scenarios a candidate is averaged over.
+        #[serde(default)]
+        pub scenarios: ScenariosFile,
+    }
 }
 
 /// The objective's weights (absent: AATE alone).
@@ -94,7 +76,7 @@ pub struct ScenariosFile {
 
 /// Reads `path`.
 pub fn read(path: &Path) -> Result<TuneFile, String> {
-    crate::sweep_spec::read_file(path)
+    read_file(path)
 }
 
 impl TuneFile {
@@ -137,14 +119,7 @@ impl TuneFile {
             simulation: Some(self.simulation.to_proto()),
             params,
             scenario_targets: self.scenarios.targets.clone(),
-            scenarios: self
-                .scenarios
-                .points
-                .iter()
-                .map(|p| pb::SweepPoint {
-                    values: p.iter().map(value).collect(),
-                })
-                .collect(),
+            scenarios: points(&self.scenarios.points),
             objective: Some(pb::TuneObjective {
                 aate_weight: o.aate_weight,
                 chattering_weight: o.chattering_weight,
