@@ -61,6 +61,7 @@ impl LocalDaemon {
             .read_line(&mut line)
             .await
             .map_err(|e| format!("cannot read ckcmd's address: {e}"))?;
+        // ckcm_server::READINESS_PREFIX, spelled again: ckcmctl speaks only the proto.
         let Some(addr) = line.trim().strip_prefix("ckcmd listening on ") else {
             let status = child.wait().await.ok();
             return Err(format!(

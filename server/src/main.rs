@@ -227,12 +227,12 @@ async fn bind_and_serve(config: DaemonConfig, exit_on_stdin_eof: bool) -> anyhow
     // the side listeners first, then the gRPC line, which says that everything serves.
     let ready = |at: &ckcm_server::Listening| {
         if let Some(metrics) = at.metrics {
-            println!("ckcmd metrics on {metrics}");
+            println!("{}{metrics}", ckcm_server::METRICS_PREFIX);
         }
         if let Some(foxglove) = at.foxglove {
-            println!("ckcmd foxglove on {foxglove}");
+            println!("{}{foxglove}", ckcm_server::FOXGLOVE_PREFIX);
         }
-        println!("ckcmd listening on {}", at.grpc);
+        println!("{}{}", ckcm_server::READINESS_PREFIX, at.grpc);
     };
     ckcm_server::serve_with_ready(config, listener, shutdown, ready).await?;
     Ok(())

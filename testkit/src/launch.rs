@@ -15,12 +15,8 @@ use tonic::transport::Channel;
 use crate::connect::Connector;
 use crate::scratch::ScratchDir;
 
-/// What ckcmd prints on its readiness line (the last of its start), before the address.
-pub const READINESS_PREFIX: &str = "ckcmd listening on ";
-/// What ckcmd prints before its readiness line when `[metrics]` serves.
-pub const METRICS_PREFIX: &str = "ckcmd metrics on ";
-/// What ckcmd prints before its readiness line when `[foxglove]` serves.
-pub const FOXGLOVE_PREFIX: &str = "ckcmd foxglove on ";
+/// ckcmd's readiness lines, as the binary prints them (defined once, in the server).
+pub use ckcm_server::{FOXGLOVE_PREFIX, METRICS_PREFIX, READINESS_PREFIX};
 
 /// The side listeners' addresses a setup leaves to the kernel (port 0), so that daemons
 /// of tests running at once never contend for the default ports: each unless the test

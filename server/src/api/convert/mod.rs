@@ -21,9 +21,8 @@ mod views;
 use std::fmt;
 
 pub use controller::{ControllerSource, CreateController, UpdateController};
-pub use ids::{MAX_ID_BYTES, id, optional_id};
+pub use ids::{id, optional_id};
 pub use sample::{FieldMask, SubscribeArgs};
-pub use sweep::sweep_value;
 
 use crate::daemon::DaemonError;
 
