@@ -1,5 +1,6 @@
 //! The `ckcm.v1` gRPC API: messages, service clients and servers generated from
-//! `proto/ckcm/v1/ckcm.proto`, and its encoded file descriptor set for reflection.
+//! `proto/ckcm/v1/*.proto` (one file a service, one package; `ckcm.proto` imports them
+//! all), and its encoded file descriptor set (every file) for reflection and recordings.
 
 #![allow(missing_docs)]
 

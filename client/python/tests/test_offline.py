@@ -38,6 +38,17 @@ def test_checked_in_stubs_equal_a_fresh_generation(tmp_path: pathlib.Path) -> No
         )
 
 
+def test_ckcm_pb2_and_ckcm_pb2_grpc_hold_every_file_of_the_package() -> None:
+    from ckcm.v1 import ckcm_pb2_grpc, sweeps_pb2, telemetry_pb2
+
+    # One name from each end of the split: the umbrella modules re-export them all.
+    assert pb.Sample is telemetry_pb2.Sample
+    assert pb.SweepSpec is sweeps_pb2.SweepSpec
+    assert pb.END_REASON_COMPLETED == 1
+    for service in ("Rig", "Safety", "Controller", "Run", "Telemetry", "Recording", "Sweep", "Tuning"):
+        assert hasattr(ckcm_pb2_grpc, f"{service}ServiceStub"), service
+
+
 def test_the_package_ships_its_type_information() -> None:
     installed = pathlib.Path(ckcm.__file__).parent
     assert (installed / "py.typed").is_file()
@@ -45,13 +56,15 @@ def test_the_package_ships_its_type_information() -> None:
 
 
 def test_every_enum_matches_the_descriptor() -> None:
+    # The package is several files (ckcm_pb2 imports them all): look names up in the pool.
+    pool = pb.DESCRIPTOR.pool
     for enum in enums.ALL:
         name = enum.proto_name()
         if "." in name:
             outer, inner = name.split(".")
-            descriptor = pb.DESCRIPTOR.message_types_by_name[outer].enum_types_by_name[inner]
+            descriptor = pool.FindMessageTypeByName(f"ckcm.v1.{outer}").enum_types_by_name[inner]
         else:
-            descriptor = pb.DESCRIPTOR.enum_types_by_name[name]
+            descriptor = pool.FindEnumTypeByName(f"ckcm.v1.{name}")
         proto = {v.name[len(enum.proto_prefix()) :]: v.number for v in descriptor.values}
         ours = {m.name: m.value for m in enum}
         # Law and Clock leave UNSPECIFIED out: it is never a value to send.

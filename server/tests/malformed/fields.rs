@@ -1,10 +1,10 @@
-//! The field paths of each request (from ckcm.proto) that a rejection may name, and
+//! The field paths of each request (from proto/ckcm/v1/*.proto) that a rejection may name, and
 //! the numbers of a request that must all be finite when it is accepted.
 
 use super::*;
 
 // ---------------------------------------------------------------------------------------
-// Field paths of each request, from ckcm.proto (`[]` stands for any index)
+// Field paths of each request, from proto/ckcm/v1/*.proto (`[]` stands for any index)
 // ---------------------------------------------------------------------------------------
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

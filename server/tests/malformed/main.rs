@@ -6,7 +6,7 @@
 //! - a rejection is INVALID_ARGUMENT, NOT_FOUND, FAILED_PRECONDITION, RESOURCE_EXHAUSTED
 //!   or OUT_OF_RANGE;
 //! - an INVALID_ARGUMENT message is `field: rule` parts joined by `; `, each field a real
-//!   field path of that request (the lists below are derived from ckcm.proto);
+//!   field path of that request (the lists below are derived from proto/ckcm/v1/*.proto);
 //! - a rejection changes nothing: rigs, controllers (ids and specs) and runs (ids and
 //!   configuration) listed before and after are the same;
 //! - an accepted request holds no NaN or infinity.
