@@ -115,7 +115,7 @@ impl Hub {
     }
 
     fn lock(&self) -> std::sync::MutexGuard<'_, HubInner> {
-        self.inner.lock().unwrap_or_else(|p| p.into_inner())
+        crate::sync::lock(&self.inner)
     }
 
     fn register(inner: &mut HubInner, decimation: u64, capacity: usize) -> Subscription {

@@ -123,7 +123,7 @@ impl Daemon {
         config: &ControllerConfig,
     ) -> Result<(), DaemonError> {
         static STORING: std::sync::Mutex<()> = std::sync::Mutex::new(());
-        let _one_at_a_time = STORING.lock().unwrap_or_else(|p| p.into_inner());
+        let _one_at_a_time = crate::sync::lock(&STORING);
         let dir = dir_of(&self.config);
         let floor = &crate::config::RecordingConfig {
             min_free_bytes: 0,

@@ -28,7 +28,7 @@ pub(super) struct Bell {
 impl Bell {
     /// Wakes the janitor (never blocks for long: the lock guards one flag).
     pub(super) fn ring(&self) {
-        *self.rung.lock().unwrap_or_else(|p| p.into_inner()) = true;
+        *crate::sync::lock(&self.rung) = true;
         self.wake.notify_one();
     }
 
@@ -40,7 +40,7 @@ impl Bell {
 
     /// Waits for a ring or `timeout`; `false` once closed.
     fn wait(&self, timeout: Duration) -> bool {
-        let rung = self.rung.lock().unwrap_or_else(|p| p.into_inner());
+        let rung = crate::sync::lock(&self.rung);
         let (mut rung, _) = self
             .wake
             .wait_timeout_while(rung, timeout, |r| {

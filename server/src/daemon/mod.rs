@@ -117,7 +117,7 @@ impl Daemon {
     /// The registry, locked (a poisoned lock is taken as is). Held only for in-memory
     /// work: see the locking note above.
     fn registry(&self) -> MutexGuard<'_, Registry> {
-        self.registry.lock().unwrap_or_else(|p| p.into_inner())
+        crate::sync::lock(&self.registry)
     }
 
     /// A new id `{prefix}-{n}` (controllers, stored, and leases), from one counter that

@@ -164,7 +164,7 @@ impl RigSafety {
     /// The rig's state, locked (a poisoned lock is taken as is: every field stays
     /// consistent on its own).
     pub(super) fn lock(&self) -> MutexGuard<'_, SafetyState> {
-        self.state.lock().unwrap_or_else(|p| p.into_inner())
+        crate::sync::lock(&self.state)
     }
 
     /// Counts an e-stop that latched the rig.

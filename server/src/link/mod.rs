@@ -127,11 +127,11 @@ pub struct Shared {
 
 impl Shared {
     fn view_mut(&self) -> std::sync::MutexGuard<'_, LinkView> {
-        self.view.lock().unwrap_or_else(|p| p.into_inner())
+        crate::sync::lock(&self.view)
     }
 
     fn slot(&self) -> std::sync::MutexGuard<'_, Option<Session>> {
-        self.slot.lock().unwrap_or_else(|p| p.into_inner())
+        crate::sync::lock(&self.slot)
     }
 
     fn note_state(&self, s: &State) {

@@ -69,7 +69,7 @@ impl MetricsServer {
     /// `ckcm_viewer_clients{viewer=name}` and `ckcm_viewer_dropped_samples_total`, from
     /// the next sample on. `name` is a fixed word of the code: a label value.
     pub fn attach_viewer(&self, name: &'static str, counters: Arc<ViewerCounters>) {
-        let mut viewers = self.viewers.lock().unwrap_or_else(|p| p.into_inner());
+        let mut viewers = crate::sync::lock(&self.viewers);
         viewers.retain(|(n, _)| *n != name);
         viewers.push((name, counters));
     }

@@ -39,10 +39,7 @@ impl Sampler {
     /// Observes once and stores it.
     pub fn sample(&mut self) {
         let observation = self.daemon.observe();
-        let viewers = self
-            .viewers
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
+        let viewers = crate::sync::lock(&self.viewers)
             .iter()
             .map(|(name, counters)| (*name, counters.reading()))
             .collect();

@@ -37,15 +37,12 @@ pub struct DaemonSeries {
 impl DaemonSeries {
     /// Replaces what scrapes see.
     pub fn store(&self, exposed: Exposed) {
-        *self.latest.lock().unwrap_or_else(|p| p.into_inner()) = exposed;
+        *crate::sync::lock(&self.latest) = exposed;
     }
 
     /// What scrapes see now.
     pub fn latest(&self) -> Exposed {
-        self.latest
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .clone()
+        crate::sync::lock(&self.latest).clone()
     }
 }
 

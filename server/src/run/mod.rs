@@ -216,8 +216,7 @@ pub fn spawn(
 ) -> std::io::Result<RunHandle> {
     let (commands, rx) = std::sync::mpsc::sync_channel(16);
     // A run on a remote rig shows its link (mode, STATE 0) from the StartRun reply on.
-    status.live.lock().unwrap_or_else(|p| p.into_inner()).link =
-        engine.plant().remote().map(|p| p.summary());
+    crate::sync::lock(&status.live).link = engine.plant().remote().map(|p| p.summary());
     let hub = Arc::new(Hub::new(ring_capacity));
     let queue: SampleQueue = Arc::new(ArrayQueue::new(QUEUE_CAPACITY));
     let events: Arc<EventQueue> = Arc::new(ArrayQueue::new(EVENT_QUEUE_CAPACITY));

@@ -123,10 +123,7 @@ impl RunStatus {
 
     /// Wall-clock time of tick 0's deadline, s since the Unix epoch (0 until the loop starts).
     pub fn started_unix_s(&self) -> f64 {
-        *self
-            .started_unix_s
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
+        *crate::sync::lock(&self.started_unix_s)
     }
 
     /// Whether the run thread got SCHED_FIFO priority.
@@ -151,7 +148,7 @@ impl RunStatus {
 
     /// The latest live snapshot.
     pub fn live(&self) -> LiveSnapshot {
-        *self.live.lock().unwrap_or_else(|p| p.into_inner())
+        *crate::sync::lock(&self.live)
     }
 
     /// The loop's side counters now (atomics only: never waits, never makes the loop

@@ -100,10 +100,7 @@ pub(super) fn run_with(job: Job, work: Execute) {
         if (recorded || rows.is_multiple_of(FLOOR_CHECK_ROWS))
             && let Err(e) = check_free_space(&dir, &floor)
         {
-            floor_failure
-                .lock()
-                .unwrap_or_else(|p| p.into_inner())
-                .get_or_insert(e.to_string());
+            crate::sync::lock(&floor_failure).get_or_insert(e.to_string());
             cancel.store(true, Ordering::Relaxed);
         }
     };
@@ -130,10 +127,7 @@ pub(super) fn run_with(job: Job, work: Execute) {
         Ok(Ok(Some(_))) => (JobPhase::Completed, None),
         Ok(Ok(None)) => (
             JobPhase::Cancelled,
-            cancel_reason
-                .lock()
-                .unwrap_or_else(|p| p.into_inner())
-                .clone(),
+            crate::sync::lock(&cancel_reason).clone(),
         ),
     };
     let snapshot = view.borrow().clone();
