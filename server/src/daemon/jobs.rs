@@ -49,12 +49,65 @@ pub struct JobBase {
     pub simulation: SimulationOverrides,
 }
 
-/// What the table needs of a job's view.
-pub(super) trait JobView: Clone + Send + Sync + 'static {
+/// What every sweep's and tuning's view says of its life: who, on what, when, and how it
+/// ended.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JobStatus {
     /// Its id.
-    fn id(&self) -> &str;
+    pub id: String,
     /// Where it is.
-    fn phase(&self) -> JobPhase;
+    pub phase: JobPhase,
+    /// The base controller.
+    pub controller_id: String,
+    /// That controller's rig.
+    pub rig_id: String,
+    /// When it started.
+    pub created_unix_s: f64,
+    /// When it ended.
+    pub ended_unix_s: Option<f64>,
+    /// Why it was cancelled or failed.
+    pub error: Option<String>,
+}
+
+impl JobStatus {
+    /// A job RUNNING since `created_unix_s`.
+    pub(super) fn running(
+        id: &str,
+        controller_id: &str,
+        rig_id: &str,
+        created_unix_s: f64,
+    ) -> Self {
+        JobStatus {
+            id: id.to_owned(),
+            phase: JobPhase::Running,
+            controller_id: controller_id.to_owned(),
+            rig_id: rig_id.to_owned(),
+            created_unix_s,
+            ended_unix_s: None,
+            error: None,
+        }
+    }
+
+    /// The job ended in `phase` at `ended_unix_s`, with `error`.
+    pub(super) fn end(&mut self, phase: JobPhase, ended_unix_s: f64, error: Option<String>) {
+        self.phase = phase;
+        self.ended_unix_s = Some(ended_unix_s);
+        self.error = error;
+    }
+}
+
+/// What the table needs of a job's view: its status.
+pub(super) trait JobView: Clone + Send + Sync + 'static {
+    /// Its status.
+    fn status(&self) -> &JobStatus;
+    /// Its id.
+    fn id(&self) -> &str {
+        &self.status().id
+    }
+    /// Where it is.
+    fn phase(&self) -> JobPhase {
+        self.status().phase
+    }
 }
 
 /// One job of a table: its view (the job's thread sends to it), the flag its thread
@@ -304,24 +357,19 @@ mod tests {
 
     #[derive(Clone, Debug, PartialEq)]
     struct View {
-        id: String,
-        phase: JobPhase,
+        status: JobStatus,
     }
 
     impl JobView for View {
-        fn id(&self) -> &str {
-            &self.id
-        }
-        fn phase(&self) -> JobPhase {
-            self.phase
+        fn status(&self) -> &JobStatus {
+            &self.status
         }
     }
 
     fn view(id: &str, phase: JobPhase) -> View {
-        View {
-            id: id.into(),
-            phase,
-        }
+        let mut status = JobStatus::running(id, "ctl-1", "sim0", 1.0);
+        status.phase = phase;
+        View { status }
     }
 
     fn table() -> Jobs<View> {
@@ -340,7 +388,7 @@ mod tests {
     #[test]
     fn ids_are_minted_past_every_one_found_and_listed_newest_first() {
         let jobs = table();
-        let ids: Vec<String> = jobs.list().into_iter().map(|v| v.id).collect();
+        let ids: Vec<String> = jobs.list().into_iter().map(|v| v.status.id).collect();
         assert_eq!(ids, ["sweep-1000000", "sweep-999999", "sweep-000002"]);
         let locked = jobs.lock();
         assert_eq!(locked.mint(|_| false), "sweep-1000001");
@@ -353,7 +401,7 @@ mod tests {
         let jobs = table();
         assert_eq!(jobs.going(), 0);
         let v = jobs.cancel("sweep-999999", "by hand").unwrap();
-        assert_eq!(v.phase, JobPhase::Completed);
+        assert_eq!(v.phase(), JobPhase::Completed);
         let reason = jobs
             .with("sweep-999999", |e| {
                 crate::sync::lock(&e.cancel_reason).clone()
@@ -388,13 +436,32 @@ mod tests {
             let waiting = tokio::spawn(ended(watches));
             tokio::task::yield_now().await;
             assert!(!waiting.is_finished());
-            sender.send_modify(|v| v.phase = JobPhase::Cancelled);
+            sender.send_modify(|v| v.status.end(JobPhase::Cancelled, 2.0, None));
             tokio::time::timeout(std::time::Duration::from_secs(5), waiting)
                 .await
                 .unwrap()
                 .unwrap();
         });
         assert_eq!(jobs.going(), 0);
+    }
+
+    #[test]
+    fn a_status_runs_then_ends_with_its_time_and_error() {
+        let mut s = JobStatus::running("tune-000001", "ctl-2", "sim1", 10.5);
+        assert_eq!(
+            (s.phase, s.ended_unix_s, s.error.as_deref()),
+            (JobPhase::Running, None, None)
+        );
+        s.end(JobPhase::Failed, 12.0, Some("disk full".into()));
+        assert_eq!(
+            (
+                s.phase,
+                s.ended_unix_s,
+                s.error.as_deref(),
+                s.created_unix_s
+            ),
+            (JobPhase::Failed, Some(12.0), Some("disk full"), 10.5)
+        );
     }
 
     #[test]

@@ -161,7 +161,7 @@ pub fn sweep_value(v: &Value) -> pb::SweepValue {
 
 impl From<&SweepView> for pb::Sweep {
     fn from(v: &SweepView) -> Self {
-        let state = match v.phase {
+        let state = match v.status.phase {
             JobPhase::Running => pb::SweepState::Running,
             JobPhase::Completed => pb::SweepState::Completed,
             JobPhase::Cancelled => pb::SweepState::Cancelled,
@@ -169,7 +169,7 @@ impl From<&SweepView> for pb::Sweep {
             JobPhase::Interrupted => pb::SweepState::Interrupted,
         };
         pb::Sweep {
-            sweep_id: v.id.clone(),
+            sweep_id: v.status.id.clone(),
             state: state.into(),
             points: v.points,
             done: v.done,
@@ -181,11 +181,11 @@ impl From<&SweepView> for pb::Sweep {
             workers: v.workers,
             axes: v.axes.clone(),
             digest: v.digest.clone(),
-            controller_id: v.controller_id.clone(),
-            rig_id: v.rig_id.clone(),
-            created_unix_s: v.created_unix_s,
-            ended_unix_s: v.ended_unix_s.unwrap_or(0.0),
-            error: v.error.clone().unwrap_or_default(),
+            controller_id: v.status.controller_id.clone(),
+            rig_id: v.status.rig_id.clone(),
+            created_unix_s: v.status.created_unix_s,
+            ended_unix_s: v.status.ended_unix_s.unwrap_or(0.0),
+            error: v.status.error.clone().unwrap_or_default(),
             recorded: v.recorded,
         }
     }

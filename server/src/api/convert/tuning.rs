@@ -144,7 +144,7 @@ impl ToProto for Step {
 
 impl From<&TuningView> for pb::Tuning {
     fn from(v: &TuningView) -> Self {
-        let state = match v.phase {
+        let state = match v.status.phase {
             JobPhase::Running => pb::TuningState::Running,
             JobPhase::Completed => pb::TuningState::Completed,
             JobPhase::Cancelled => pb::TuningState::Cancelled,
@@ -152,11 +152,11 @@ impl From<&TuningView> for pb::Tuning {
             JobPhase::Interrupted => pb::TuningState::Interrupted,
         };
         pb::Tuning {
-            tuning_id: v.id.clone(),
+            tuning_id: v.status.id.clone(),
             state: state.into(),
             preset_name: v.preset_name.clone(),
-            controller_id: v.controller_id.clone(),
-            rig_id: v.rig_id.clone(),
+            controller_id: v.status.controller_id.clone(),
+            rig_id: v.status.rig_id.clone(),
             budget: v.budget,
             runs: v.runs,
             refused: v.refused,
@@ -165,9 +165,9 @@ impl From<&TuningView> for pb::Tuning {
             best: v.best.map(|s| s.to_proto()),
             values: v.values.clone(),
             history: v.history.iter().map(ToProto::to_proto).collect(),
-            error: v.error.clone().unwrap_or_default(),
-            created_unix_s: v.created_unix_s,
-            ended_unix_s: v.ended_unix_s.unwrap_or(0.0),
+            error: v.status.error.clone().unwrap_or_default(),
+            created_unix_s: v.status.created_unix_s,
+            ended_unix_s: v.status.ended_unix_s.unwrap_or(0.0),
         }
     }
 }

@@ -122,14 +122,14 @@ impl Follow {
     /// a live one has read every row of an ended sweep.
     pub fn exhausted(&self) -> bool {
         let view = self.view.borrow();
-        !self.live || (view.phase != JobPhase::Running && self.rows_read >= view.done)
+        !self.live || (view.status.phase != JobPhase::Running && self.rows_read >= view.done)
     }
 
     /// Waits until the sweep's view changes (a row written or the end); returns at once
     /// when nothing more is to come from the file as it is.
     pub async fn changed(&mut self) {
         let done = self.view.borrow().done;
-        if done > self.rows_read || self.view.borrow().phase != JobPhase::Running {
+        if done > self.rows_read || self.view.borrow().status.phase != JobPhase::Running {
             return;
         }
         let _ = self.view.changed().await;

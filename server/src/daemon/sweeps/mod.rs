@@ -27,7 +27,7 @@ pub use follow::Follow;
 use store::{Meta, SweepFiles};
 
 use super::free_space::check_free_space;
-use super::jobs::{self, JobBase, JobHandle, JobPhase, JobView, Jobs, lower_priority};
+use super::jobs::{self, JobBase, JobHandle, JobStatus, JobView, Jobs, lower_priority};
 use super::run_setup::{check_duration, merged_plant, point_caps};
 use super::{Daemon, DaemonError, SimulationOverrides, stored};
 use crate::wall_clock::unix_now;
@@ -48,10 +48,8 @@ pub struct SweepRequest {
 /// A sweep as handlers see it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SweepView {
-    /// Its id.
-    pub id: String,
-    /// Where it is.
-    pub phase: JobPhase,
+    /// Its id, phase, base controller and rig, times and error.
+    pub status: JobStatus,
     /// Its points.
     pub points: u64,
     /// Rows written so far.
@@ -66,16 +64,6 @@ pub struct SweepView {
     pub axes: Vec<String>,
     /// Its plan's digest.
     pub digest: String,
-    /// The base controller.
-    pub controller_id: String,
-    /// That controller's rig.
-    pub rig_id: String,
-    /// When it started.
-    pub created_unix_s: f64,
-    /// When it ended.
-    pub ended_unix_s: Option<f64>,
-    /// Why it was cancelled or failed.
-    pub error: Option<String>,
     /// Its points' ticks are recorded.
     pub recorded: bool,
 }
@@ -83,8 +71,12 @@ pub struct SweepView {
 impl SweepView {
     fn new(meta: &Meta, plan: &CheckedPlan) -> SweepView {
         SweepView {
-            id: meta.id.clone(),
-            phase: JobPhase::Running,
+            status: JobStatus::running(
+                &meta.id,
+                &meta.controller_id,
+                &meta.rig_id,
+                meta.created_unix_s,
+            ),
             points: plan.len(),
             done: 0,
             counts: [0; 4],
@@ -92,19 +84,13 @@ impl SweepView {
             workers: meta.workers,
             axes: plan.targets(),
             digest: plan.digest(),
-            controller_id: meta.controller_id.clone(),
-            rig_id: meta.rig_id.clone(),
-            created_unix_s: meta.created_unix_s,
-            ended_unix_s: None,
-            error: None,
             recorded: meta.record_points,
         }
     }
 
     fn end(&mut self, end: &store::End) {
-        self.phase = end.phase;
-        self.ended_unix_s = Some(end.ended_unix_s);
-        self.error = end.error.clone();
+        self.status
+            .end(end.phase, end.ended_unix_s, end.error.clone());
         self.done = end.done;
         self.counts = end.counts;
         self.ticks = end.ticks;
@@ -120,11 +106,8 @@ pub struct ResolvedPlan {
 }
 
 impl JobView for SweepView {
-    fn id(&self) -> &str {
-        &self.id
-    }
-    fn phase(&self) -> JobPhase {
-        self.phase
+    fn status(&self) -> &JobStatus {
+        &self.status
     }
 }
 
@@ -307,7 +290,7 @@ impl Daemon {
             .name(id.clone())
             .spawn(move || {
                 // The pool's threads inherit this: every point at the lowest priority.
-                lower_priority(&job.view.borrow().id);
+                lower_priority(&job.view.borrow().status.id);
                 runner::run(job)
             })
             .map_err(|e| DaemonError::Internal(format!("cannot start sweep `{id}`: {e}")))?;

@@ -113,7 +113,7 @@ pub(super) fn run_with(job: Job, work: Execute) {
     let (phase, error) = match outcome {
         Err(payload) => {
             let message = pool::panic_message(payload.as_ref());
-            tracing::error!(sweep = %view.borrow().id, panic = %message, "a sweep's thread panicked; the sweep ends FAILED");
+            tracing::error!(sweep = %view.borrow().status.id, panic = %message, "a sweep's thread panicked; the sweep ends FAILED");
             (
                 JobPhase::Failed,
                 Some(format!("the sweep failed on a panic: {message}")),
@@ -146,8 +146,8 @@ pub(super) fn run_with(job: Job, work: Execute) {
         ..floor
     };
     if let Err(e) = stored::write_json(&files.end, &end, &no_floor, "the sweep's end file") {
-        tracing::error!(sweep = %snapshot.id, error = %e, "cannot write the sweep's end file; a restart will show it INTERRUPTED");
+        tracing::error!(sweep = %snapshot.status.id, error = %e, "cannot write the sweep's end file; a restart will show it INTERRUPTED");
     }
-    tracing::info!(sweep = %snapshot.id, phase = ?end.phase, done = end.done, points = snapshot.points, "sweep ended");
+    tracing::info!(sweep = %snapshot.status.id, phase = ?end.phase, done = end.done, points = snapshot.points, "sweep ended");
     view.send_modify(|v| v.end(&end));
 }

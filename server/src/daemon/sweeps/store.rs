@@ -130,7 +130,7 @@ pub(super) fn scan(dir: &Path) -> Vec<SweepView> {
             Some(end) => view.end(&end),
             None => {
                 let (done, counts, ticks) = count_rows(&files.readable_results());
-                view.phase = JobPhase::Interrupted;
+                view.status.phase = JobPhase::Interrupted;
                 view.done = done;
                 view.counts = counts;
                 view.ticks = ticks;

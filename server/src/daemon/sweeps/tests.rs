@@ -83,9 +83,9 @@ fn a_panic_in_a_sweep_ends_it_failed_with_its_message() {
     let (job, view) = job(&dir, 3, no_floor());
     run_with(job, |_, _, _, _, _, _| panic!("a point broke"));
     let v = view.borrow().clone();
-    assert_eq!(v.phase, JobPhase::Failed);
+    assert_eq!(v.status.phase, JobPhase::Failed);
     assert_eq!(
-        v.error.as_deref(),
+        v.status.error.as_deref(),
         Some("the sweep failed on a panic: a point broke")
     );
     let end: End = stored::read_json(&SweepFiles::of(&dir, "sweep-000001").end).unwrap();
@@ -103,8 +103,8 @@ fn a_sweep_under_the_free_space_floor_ends_failed_saying_so() {
     let (job, view) = job(&dir, 200, floor);
     run(job);
     let v = view.borrow().clone();
-    assert_eq!(v.phase, JobPhase::Failed);
-    let error = v.error.unwrap();
+    assert_eq!(v.status.phase, JobPhase::Failed);
+    let error = v.status.error.unwrap();
     assert!(
         error.starts_with("RESOURCE_EXHAUSTED: the data dir")
             && error.contains("recording.min_free_bytes"),
@@ -142,12 +142,12 @@ fn sweeps_past_999999_are_listed_newest_first_with_their_times_exact() {
     config.server.data_dir = data.clone();
     let daemon = Daemon::new(config);
     let list = daemon.list_sweeps();
-    let ids: Vec<&str> = list.iter().map(|v| v.id.as_str()).collect();
+    let ids: Vec<&str> = list.iter().map(|v| v.status.id.as_str()).collect();
     assert_eq!(ids, ["sweep-1000000", "sweep-999999", "sweep-000002"]);
-    assert!(list[0].created_unix_s.is_nan());
-    assert_eq!(list[1].created_unix_s, f64::INFINITY);
-    assert_eq!(list[1].ended_unix_s, Some(f64::NEG_INFINITY));
-    assert_eq!(list[1].phase, JobPhase::Completed);
+    assert!(list[0].status.created_unix_s.is_nan());
+    assert_eq!(list[1].status.created_unix_s, f64::INFINITY);
+    assert_eq!(list[1].status.ended_unix_s, Some(f64::NEG_INFINITY));
+    assert_eq!(list[1].status.phase, JobPhase::Completed);
     assert_eq!(daemon.sweeps.lock().mint(|_| false), "sweep-1000001");
     std::fs::remove_dir_all(&data).ok();
 }

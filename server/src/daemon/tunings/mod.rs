@@ -27,7 +27,7 @@ use job::{Job, run};
 pub use store::PresetRecord;
 use store::{Ended, Progress, Started};
 
-use super::jobs::{self, JobBase, JobHandle, JobPhase, JobView, Jobs, lower_priority};
+use super::jobs::{self, JobBase, JobHandle, JobPhase, JobStatus, JobView, Jobs, lower_priority};
 use super::run_setup::point_caps;
 use super::{Daemon, DaemonError, stored};
 use crate::wall_clock::unix_now;
@@ -65,16 +65,10 @@ pub struct TuneRequest {
 /// A tuning as handlers see it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TuningView {
-    /// Its id.
-    pub id: String,
-    /// Where it is.
-    pub phase: JobPhase,
+    /// Its id, phase, base controller and rig, times and error.
+    pub status: JobStatus,
     /// The preset it stores.
     pub preset_name: String,
-    /// The base controller.
-    pub controller_id: String,
-    /// Its rig.
-    pub rig_id: String,
     /// Runs at most.
     pub budget: u64,
     /// Runs spent.
@@ -91,22 +85,13 @@ pub struct TuningView {
     pub values: Vec<f64>,
     /// The last steps.
     pub history: VecDeque<Step>,
-    /// Why it failed or was cancelled.
-    pub error: Option<String>,
-    /// When it started.
-    pub created_unix_s: f64,
-    /// When it ended.
-    pub ended_unix_s: Option<f64>,
 }
 
 impl TuningView {
     fn new(s: &Started) -> TuningView {
         TuningView {
-            id: s.id.clone(),
-            phase: JobPhase::Running,
+            status: JobStatus::running(&s.id, &s.controller_id, &s.rig_id, s.created_unix_s),
             preset_name: s.preset_name.clone(),
-            controller_id: s.controller_id.clone(),
-            rig_id: s.rig_id.clone(),
             budget: s.spec.budget,
             runs: 0,
             refused: 0,
@@ -115,9 +100,6 @@ impl TuningView {
             best: None,
             values: Vec::new(),
             history: VecDeque::new(),
-            error: None,
-            created_unix_s: s.created_unix_s,
-            ended_unix_s: None,
         }
     }
 
@@ -129,9 +111,7 @@ impl TuningView {
     }
 
     fn end(&mut self, e: &Ended) {
-        self.phase = e.phase;
-        self.ended_unix_s = Some(e.ended_unix_s);
-        self.error = e.error.clone();
+        self.status.end(e.phase, e.ended_unix_s, e.error.clone());
         if let Some(r) = &e.result {
             self.runs = r.runs;
             self.refused = r.refused;
@@ -151,11 +131,8 @@ impl TuningView {
 }
 
 impl JobView for TuningView {
-    fn id(&self) -> &str {
-        &self.id
-    }
-    fn phase(&self) -> JobPhase {
-        self.phase
+    fn status(&self) -> &JobStatus {
+        &self.status
     }
 }
 
@@ -183,7 +160,7 @@ impl Tunings {
             match stored::read_logged::<Ended>(&store::end_file(&dir, &id), "a tuning's end file") {
                 Some(end) => view.end(&end),
                 None => {
-                    view.phase = JobPhase::Interrupted;
+                    view.status.phase = JobPhase::Interrupted;
                     let progress = store::progress_file(&dir, &id);
                     if let Some(p) =
                         stored::read_logged::<Progress>(&progress, "a tuning's progress file")

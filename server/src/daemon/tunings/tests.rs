@@ -153,11 +153,11 @@ fn every_float_a_tunings_files_hold_reads_back_infinities_and_nan_included() {
 
     let tunings = Tunings::scan(&data);
     let done = tunings.table.get("tune-000001").unwrap();
-    assert_eq!(done.phase, JobPhase::Completed);
+    assert_eq!(done.status.phase, JobPhase::Completed);
     assert_eq!((done.runs, done.refused), (60, 3));
     assert_eq!(text(&done.best), text(&Some(odd_score())));
     let interrupted = tunings.table.get("tune-000002").unwrap();
-    assert_eq!(interrupted.phase, JobPhase::Interrupted);
+    assert_eq!(interrupted.status.phase, JobPhase::Interrupted);
     assert_eq!(interrupted.runs, 12, "its progress, not 0");
     assert_eq!(text(&interrupted.history), text(&progress.history));
     std::fs::remove_dir_all(&data).ok();
@@ -182,9 +182,9 @@ fn a_panic_in_the_tuner_ends_the_tuning_failed_with_its_message() {
         panic!("min > max in clamp")
     });
     let v = view.borrow().clone();
-    assert_eq!(v.phase, JobPhase::Failed);
+    assert_eq!(v.status.phase, JobPhase::Failed);
     assert_eq!(
-        v.error.as_deref(),
+        v.status.error.as_deref(),
         Some("the tuning failed on a panic: min > max in clamp")
     );
     let end: Ended =
@@ -207,7 +207,11 @@ fn tunings_past_999999_are_listed_newest_first_and_numbered_on() {
     let mut config = DaemonConfig::load(None, std::iter::empty(), &Overrides::default()).unwrap();
     config.server.data_dir = data.clone();
     let daemon = Daemon::new(config);
-    let ids: Vec<String> = daemon.list_tunings().into_iter().map(|t| t.id).collect();
+    let ids: Vec<String> = daemon
+        .list_tunings()
+        .into_iter()
+        .map(|t| t.status.id)
+        .collect();
     assert_eq!(ids, ["tune-1000000", "tune-999999", "tune-000002"]);
     assert_eq!(daemon.tunings.table.lock().mint(|_| false), "tune-1000001");
     std::fs::remove_dir_all(&data).ok();
