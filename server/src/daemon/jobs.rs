@@ -96,6 +96,22 @@ impl JobStatus {
     }
 }
 
+impl super::Daemon {
+    /// The base of a sweep or tuning resolved as StartRun resolves a run (the one
+    /// resolution, `Daemon::resolve_base` in `sweeps`), and the controller's rig.
+    pub(super) fn resolve_job_base(
+        &self,
+        base: &JobBase,
+    ) -> Result<(ckcm_sweep::PointSetup, String), DaemonError> {
+        self.resolve_base(
+            &base.controller_id,
+            &base.trajectory,
+            base.duration_s,
+            &base.simulation,
+        )
+    }
+}
+
 /// What the table needs of a job's view: its status.
 pub(super) trait JobView: Clone + Send + Sync + 'static {
     /// Its status.

@@ -188,12 +188,7 @@ impl Daemon {
         request: &SweepRequest,
         shards: u64,
     ) -> Result<ResolvedPlan, DaemonError> {
-        let (base, rig_id) = self.resolve_base(
-            &request.base.controller_id,
-            &request.base.trajectory,
-            request.base.duration_s,
-            &request.base.simulation,
-        )?;
+        let (base, rig_id) = self.resolve_job_base(&request.base)?;
         let plan = SweepPlan {
             version: PLAN_VERSION,
             base,

@@ -229,12 +229,7 @@ impl Daemon {
                 request.budget
             )));
         }
-        let (base, rig_id) = self.resolve_base(
-            &request.base.controller_id,
-            &request.base.trajectory,
-            request.base.duration_s,
-            &request.base.simulation,
-        )?;
+        let (base, rig_id) = self.resolve_job_base(&request.base)?;
         let spec = TuneSpec {
             base,
             params: request.params,
