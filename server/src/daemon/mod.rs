@@ -25,6 +25,7 @@ mod error;
 mod free_space;
 pub mod ids;
 mod janitor;
+mod jobs;
 mod notices;
 mod recordings;
 mod registry;
@@ -49,13 +50,14 @@ use ckcm_engine::HaltRule;
 use registry::Registry;
 
 pub use error::DaemonError;
+pub use jobs::{JobBase, JobPhase};
 pub use ids::{ControllerId, Id, LeaseId, PresetId, RigId, RunId, SweepId, TuningId};
 pub use notices::{NOTICE_CAPACITY, RunNotice};
 pub use recordings::{FILE_PIECE, FilePiece, Produced, REPLAY_BATCH, STREAM_CAPACITY};
 pub use replay::{Replay, ReplayItem, ReplayRequest, RunEnd};
-pub use sweeps::{Follow, ResolvedPlan, SweepPhase, SweepRequest, SweepView};
+pub use sweeps::{Follow, ResolvedPlan, SweepRequest, SweepView};
 pub use tally::{GoingRun, Observation, RigObservation, RigTotals};
-pub use tunings::{PresetRecord, TuneRequest, TuningPhase, TuningView};
+pub use tunings::{PresetRecord, TuneRequest, TuningView};
 pub use views::{
     ControllerView, EstopRecord, Latch, LeaseView, RigState, RigView, RunPage, RunPhase, RunQuery,
     RunView, SimulationOverrides, StartRun,
@@ -77,6 +79,10 @@ pub struct Daemon {
     notices: notices::Notices,
     sweeps: sweeps::Sweeps,
     tunings: tunings::Tunings,
+    /// Held by a sweep's or a tuning's start across its check of `sweep.max_active`
+    /// (over both tables) and its insert: one start at a time, and the two tables'
+    /// locks are never taken in both orders.
+    job_starts: Mutex<()>,
 }
 
 impl Daemon {
@@ -88,7 +94,7 @@ impl Daemon {
         let mut registry = Registry::with_catalog(&config, catalog, &safety);
         let (stored_controllers, first_id) = controllers::load(&config, &registry);
         registry.controllers.extend(stored_controllers);
-        let sweeps = sweeps::Sweeps::scan(config.server.data_dir.join("sweeps"));
+        let sweeps = sweeps::scan(config.server.data_dir.join("sweeps"));
         let tunings = tunings::Tunings::scan(&config.server.data_dir);
         let janitor_bell = Arc::new(janitor::Bell::default());
         let daemon = Arc::new(Daemon {
@@ -102,6 +108,7 @@ impl Daemon {
             notices: notices::Notices::new(),
             sweeps,
             tunings,
+            job_starts: Mutex::new(()),
         });
         // The earlier lives' runs beyond the limits go before the daemon serves.
         daemon.tidy();
@@ -112,7 +119,7 @@ impl Daemon {
     /// The registry, locked (a poisoned lock is taken as is). Held only for in-memory
     /// work: see the locking note above.
     fn registry(&self) -> MutexGuard<'_, Registry> {
-        self.registry.lock().unwrap_or_else(|p| p.into_inner())
+        crate::sync::lock(&self.registry)
     }
 
     /// A new id `{prefix}-{n}` of kind `I` (controllers, stored, and leases), from one
@@ -179,19 +186,15 @@ impl Daemon {
                 })
                 .collect()
         };
-        // Sweeps after the runs' halts are asked for: a run's safe stop comes first.
+        // Sweeps and tunings after the runs' halts are asked for: a run's safe stop
+        // comes first. Each stops within its points' next thousand ticks.
         let sweeps = self.sweeps.cancel_all("the daemon shut down");
+        let tunings = self.tunings.cancel_all("the daemon shut down");
         for mut w in watches {
             let _ = w.wait_for(Option::is_some).await;
         }
-        self.tunings.cancel_all();
-        for mut s in sweeps {
-            let _ = s.wait_for(|v| v.phase != SweepPhase::Running).await;
-        }
-        // A tuning stops within a generation's points' next thousand ticks.
-        while self.tunings.going() > 0 {
-            tokio::time::sleep(std::time::Duration::from_millis(10)).await;
-        }
+        jobs::ended(sweeps).await;
+        jobs::ended(tunings).await;
         let reg = self.registry();
         let going = reg.runs.iter().filter(|(_, r)| {
             r.handle

@@ -21,9 +21,8 @@ mod tuning;
 mod views;
 
 pub use controller::{ControllerSource, CreateController, UpdateController};
-pub use ids::{MAX_ID_BYTES, id, optional_id};
+pub use ids::{id, optional_id};
 pub use sample::{FieldMask, SubscribeArgs};
-pub use sweep::sweep_value;
 
 pub use ckcm_control::{AtField, FieldErrors};
 

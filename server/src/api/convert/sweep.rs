@@ -8,7 +8,9 @@ use ckcm_sweep::{Axis, AxisValues, Combine, Outcome, Row, Value};
 
 use super::views::metrics;
 use super::{AtField, FieldErrors, FromProto, ToProto, id};
-use crate::daemon::{ResolvedPlan, SimulationOverrides, SweepPhase, SweepRequest, SweepView};
+use crate::daemon::{
+    JobBase, JobPhase, ResolvedPlan, SimulationOverrides, SweepRequest, SweepView,
+};
 
 fn value(v: pb::SweepValue) -> Result<Value, FieldErrors> {
     match v.value {
@@ -121,20 +123,31 @@ impl TryFrom<pb::SweepSpec> for SweepRequest {
             )
         };
         Ok(SweepRequest {
-            controller_id: id::<ControllerId>("controller_id", controller_id)?.into_string(),
-            trajectory: TrajectorySpec::from_proto(trajectory.unwrap_or_default())
-                .at("trajectory")?,
-            duration_s,
-            simulation: simulation
-                .map(SimulationOverrides::try_from)
-                .transpose()
-                .at("simulation")?
-                .unwrap_or_default(),
+            base: job_base(controller_id, trajectory, duration_s, simulation)?,
             axes,
             combine,
             points,
         })
     }
+}
+
+/// The base of a sweep or a tuning from its request's four shared fields.
+pub(super) fn job_base(
+    controller_id: String,
+    trajectory: Option<pb::Trajectory>,
+    duration_s: f64,
+    simulation: Option<pb::SimulationOptions>,
+) -> Result<JobBase, FieldErrors> {
+    Ok(JobBase {
+        controller_id: id::<ControllerId>("controller_id", controller_id)?,
+        trajectory: TrajectorySpec::from_proto(trajectory.unwrap_or_default()).at("trajectory")?,
+        duration_s,
+        simulation: simulation
+            .map(SimulationOverrides::try_from)
+            .transpose()
+            .at("simulation")?
+            .unwrap_or_default(),
+    })
 }
 
 /// The proto form of a value.
@@ -149,15 +162,15 @@ pub fn sweep_value(v: &Value) -> pb::SweepValue {
 
 impl From<&SweepView> for pb::Sweep {
     fn from(v: &SweepView) -> Self {
-        let state = match v.phase {
-            SweepPhase::Running => pb::SweepState::Running,
-            SweepPhase::Completed => pb::SweepState::Completed,
-            SweepPhase::Cancelled => pb::SweepState::Cancelled,
-            SweepPhase::Failed => pb::SweepState::Failed,
-            SweepPhase::Interrupted => pb::SweepState::Interrupted,
+        let state = match v.status.phase {
+            JobPhase::Running => pb::SweepState::Running,
+            JobPhase::Completed => pb::SweepState::Completed,
+            JobPhase::Cancelled => pb::SweepState::Cancelled,
+            JobPhase::Failed => pb::SweepState::Failed,
+            JobPhase::Interrupted => pb::SweepState::Interrupted,
         };
         pb::Sweep {
-            sweep_id: v.id.clone(),
+            sweep_id: v.status.id.clone(),
             state: state.into(),
             points: v.points,
             done: v.done,
@@ -169,11 +182,11 @@ impl From<&SweepView> for pb::Sweep {
             workers: v.workers,
             axes: v.axes.clone(),
             digest: v.digest.clone(),
-            controller_id: v.controller_id.clone(),
-            rig_id: v.rig_id.clone(),
-            created_unix_s: v.created_unix_s,
-            ended_unix_s: v.ended_unix_s.unwrap_or(0.0),
-            error: v.error.clone().unwrap_or_default(),
+            controller_id: v.status.controller_id.clone(),
+            rig_id: v.status.rig_id.clone(),
+            created_unix_s: v.status.created_unix_s,
+            ended_unix_s: v.status.ended_unix_s.unwrap_or(0.0),
+            error: v.status.error.clone().unwrap_or_default(),
             recorded: v.recorded,
         }
     }

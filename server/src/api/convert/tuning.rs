@@ -1,16 +1,14 @@
 //! TuningService's messages: a StartTuning request into a [`TuneRequest`] (fields named
 //! as the client spelled them), and a tuning, a score, a step and a preset out.
 
-use crate::daemon::ControllerId;
-use ckcm_plant_sim::TrajectorySpec;
 use ckcm_proto::v1 as pb;
 use ckcm_sweep::tune::Step;
 use ckcm_sweep::tune::objective::{Objective, Score};
 use ckcm_sweep::tune::space::{Kind, Param, Scale};
 
-use super::sweep::{target as sweep_target, values as sweep_values};
-use super::{AtField, FieldErrors, FromProto, ToProto, id};
-use crate::daemon::{PresetRecord, SimulationOverrides, TuneRequest, TuningPhase, TuningView};
+use super::sweep::{job_base, target as sweep_target, values as sweep_values};
+use super::{AtField, FieldErrors, ToProto};
+use crate::daemon::{JobPhase, PresetRecord, TuneRequest, TuningView};
 
 impl TryFrom<pb::StartTuningRequest> for TuneRequest {
     type Error = FieldErrors;
@@ -101,15 +99,7 @@ impl TryFrom<pb::StartTuningRequest> for TuneRequest {
             }
         }
         Ok(TuneRequest {
-            controller_id: id::<ControllerId>("controller_id", controller_id)?.into_string(),
-            trajectory: TrajectorySpec::from_proto(trajectory.unwrap_or_default())
-                .at("trajectory")?,
-            duration_s,
-            simulation: simulation
-                .map(SimulationOverrides::try_from)
-                .transpose()
-                .at("simulation")?
-                .unwrap_or_default(),
+            base: job_base(controller_id, trajectory, duration_s, simulation)?,
             params,
             scenario_targets,
             scenarios,
@@ -154,19 +144,19 @@ impl ToProto for Step {
 
 impl From<&TuningView> for pb::Tuning {
     fn from(v: &TuningView) -> Self {
-        let state = match v.phase {
-            TuningPhase::Running => pb::TuningState::Running,
-            TuningPhase::Completed => pb::TuningState::Completed,
-            TuningPhase::Cancelled => pb::TuningState::Cancelled,
-            TuningPhase::Failed => pb::TuningState::Failed,
-            TuningPhase::Interrupted => pb::TuningState::Interrupted,
+        let state = match v.status.phase {
+            JobPhase::Running => pb::TuningState::Running,
+            JobPhase::Completed => pb::TuningState::Completed,
+            JobPhase::Cancelled => pb::TuningState::Cancelled,
+            JobPhase::Failed => pb::TuningState::Failed,
+            JobPhase::Interrupted => pb::TuningState::Interrupted,
         };
         pb::Tuning {
-            tuning_id: v.id.clone(),
+            tuning_id: v.status.id.clone(),
             state: state.into(),
             preset_name: v.preset_name.clone(),
-            controller_id: v.controller_id.clone(),
-            rig_id: v.rig_id.clone(),
+            controller_id: v.status.controller_id.clone(),
+            rig_id: v.status.rig_id.clone(),
             budget: v.budget,
             runs: v.runs,
             refused: v.refused,
@@ -175,9 +165,9 @@ impl From<&TuningView> for pb::Tuning {
             best: v.best.map(|s| s.to_proto()),
             values: v.values.clone(),
             history: v.history.iter().map(ToProto::to_proto).collect(),
-            error: v.error.clone().unwrap_or_default(),
-            created_unix_s: v.created_unix_s,
-            ended_unix_s: v.ended_unix_s.unwrap_or(0.0),
+            error: v.status.error.clone().unwrap_or_default(),
+            created_unix_s: v.status.created_unix_s,
+            ended_unix_s: v.status.ended_unix_s.unwrap_or(0.0),
         }
     }
 }

@@ -16,10 +16,11 @@ use ckcm_sweep::results::{self, RecordPoints, ResultsError};
 use ckcm_sweep::{Row, pool};
 use tokio::sync::watch;
 
+use super::SweepView;
 use super::store::{self, End, SweepFiles};
-use super::{SweepPhase, SweepView};
 use crate::config::RecordingConfig;
 use crate::daemon::free_space::check_free_space;
+use crate::daemon::jobs::JobPhase;
 use crate::daemon::stored;
 use crate::wall_clock::unix_now;
 
@@ -99,10 +100,7 @@ pub(super) fn run_with(job: Job, work: Execute) {
         if (recorded || rows.is_multiple_of(FLOOR_CHECK_ROWS))
             && let Err(e) = check_free_space(&dir, &floor)
         {
-            floor_failure
-                .lock()
-                .unwrap_or_else(|p| p.into_inner())
-                .get_or_insert(e.to_string());
+            crate::sync::lock(&floor_failure).get_or_insert(e.to_string());
             cancel.store(true, Ordering::Relaxed);
         }
     };
@@ -115,24 +113,21 @@ pub(super) fn run_with(job: Job, work: Execute) {
     let (phase, error) = match outcome {
         Err(payload) => {
             let message = pool::panic_message(payload.as_ref());
-            tracing::error!(sweep = %view.borrow().id, panic = %message, "a sweep's thread panicked; the sweep ends FAILED");
+            tracing::error!(sweep = %view.borrow().status.id, panic = %message, "a sweep's thread panicked; the sweep ends FAILED");
             (
-                SweepPhase::Failed,
+                JobPhase::Failed,
                 Some(format!("the sweep failed on a panic: {message}")),
             )
         }
-        Ok(Err(e)) => (SweepPhase::Failed, Some(e.to_string())),
+        Ok(Err(e)) => (JobPhase::Failed, Some(e.to_string())),
         Ok(Ok(_)) if floor_failure.is_some() => (
-            SweepPhase::Failed,
+            JobPhase::Failed,
             floor_failure.map(|m| format!("RESOURCE_EXHAUSTED: {m}")),
         ),
-        Ok(Ok(Some(_))) => (SweepPhase::Completed, None),
+        Ok(Ok(Some(_))) => (JobPhase::Completed, None),
         Ok(Ok(None)) => (
-            SweepPhase::Cancelled,
-            cancel_reason
-                .lock()
-                .unwrap_or_else(|p| p.into_inner())
-                .clone(),
+            JobPhase::Cancelled,
+            crate::sync::lock(&cancel_reason).clone(),
         ),
     };
     let snapshot = view.borrow().clone();
@@ -151,8 +146,8 @@ pub(super) fn run_with(job: Job, work: Execute) {
         ..floor
     };
     if let Err(e) = stored::write_json(&files.end, &end, &no_floor, "the sweep's end file") {
-        tracing::error!(sweep = %snapshot.id, error = %e, "cannot write the sweep's end file; a restart will show it INTERRUPTED");
+        tracing::error!(sweep = %snapshot.status.id, error = %e, "cannot write the sweep's end file; a restart will show it INTERRUPTED");
     }
-    tracing::info!(sweep = %snapshot.id, phase = ?end.phase, done = end.done, points = snapshot.points, "sweep ended");
+    tracing::info!(sweep = %snapshot.status.id, phase = ?end.phase, done = end.done, points = snapshot.points, "sweep ended");
     view.send_modify(|v| v.end(&end));
 }
