@@ -215,11 +215,7 @@ impl<V: JobView> JobsLocked<'_, V> {
 impl<V: JobView> Jobs<V> {
     /// A table (ids `prefix-NNNNNN`, files in `dir`) holding the jobs `found` on disk;
     /// new ids are numbered past theirs.
-    pub fn new(
-        prefix: &'static str,
-        dir: PathBuf,
-        found: impl IntoIterator<Item = V>,
-    ) -> Jobs<V> {
+    pub fn new(prefix: &'static str, dir: PathBuf, found: impl IntoIterator<Item = V>) -> Jobs<V> {
         let mut entries = BTreeMap::new();
         let mut next = 1;
         for view in found {

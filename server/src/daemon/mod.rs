@@ -50,8 +50,8 @@ use ckcm_engine::HaltRule;
 use registry::Registry;
 
 pub use error::DaemonError;
-pub use jobs::{JobBase, JobPhase};
 pub use ids::{ControllerId, Id, LeaseId, PresetId, RigId, RunId, SweepId, TuningId};
+pub use jobs::{JobBase, JobPhase};
 pub use notices::{NOTICE_CAPACITY, RunNotice};
 pub use recordings::{FILE_PIECE, FilePiece, Produced, REPLAY_BATCH, STREAM_CAPACITY};
 pub use replay::{Replay, ReplayItem, ReplayRequest, RunEnd};
