@@ -1,9 +1,9 @@
 //! What a run shares between its loop thread, its drain thread and the request
-//! handlers: progress counters, the live snapshot, the final report, and the halt cell.
+//! handlers: progress counters, the live snapshot, the run's end, and the halt cell.
 //!
 //! Locking: the counters and the halt cell are atomics. The loop publishes the live
 //! snapshot with `try_lock` (it never waits on a handler), except once at its end; the
-//! start time's lock is taken once by the loop, before its first tick. The final report
+//! start time's lock is taken once by the loop, before its first tick. The end record
 //! goes out through a `watch` channel, which handlers await. Observers that must take no
 //! lock the loop takes read its [`SideCounters`] instead of the live snapshot.
 
@@ -13,8 +13,8 @@ use std::sync::{Mutex, OnceLock};
 use tokio::sync::watch;
 
 use super::side::{SideCounters, SideSnapshot};
-use crate::outcome::{EndReason, LinkSummary, TimingStats};
-use ckcm_engine::{Halt, HaltRule, MetricsAccumulator, MetricsSummary};
+use crate::outcome::{EndRecord, LinkSummary, TimingStats};
+use ckcm_engine::{HaltRule, MetricsAccumulator};
 
 /// What the loop publishes while it runs (`Copy`: published with `try_lock`, no
 /// allocation).
@@ -24,29 +24,6 @@ pub struct LiveSnapshot {
     pub metrics: MetricsAccumulator<2>,
     /// Loop timing so far.
     pub timing: TimingStats,
-    /// Ticks with a saturated force, per joint.
-    pub saturated_ticks: [u64; 2],
-    /// Link statistics on a remote rig.
-    pub link: Option<LinkSummary>,
-}
-
-/// The end of a run, once its recording is closed.
-#[derive(Clone, Debug, PartialEq)]
-pub struct FinalReport {
-    /// Why it ended.
-    pub reason: EndReason,
-    /// The plant fault, if any.
-    pub fault: Option<String>,
-    /// Ticks run.
-    pub ticks: u64,
-    /// Final metrics.
-    pub metrics: MetricsSummary,
-    /// Loop timing.
-    pub timing: TimingStats,
-    /// Set if the recording could not be written completely.
-    pub recording_error: Option<String>,
-    /// Why the safe state was applied, for every end but completion and plant faults.
-    pub halt: Option<Halt>,
     /// Ticks with a saturated force, per joint.
     pub saturated_ticks: [u64; 2],
     /// Link statistics on a remote rig.
@@ -64,14 +41,14 @@ pub struct RunStatus {
     pub(super) live: Mutex<LiveSnapshot>,
     /// Period-error buckets, overruns and link counts, lock-free (see [`super::side`]).
     pub(super) side: SideCounters,
-    pub(super) ended: watch::Sender<Option<FinalReport>>,
+    pub(super) ended: watch::Sender<Option<EndRecord>>,
     /// A [`HaltRule::code`] asked from outside (0: none); the first one wins.
     halt_request: AtomicU8,
     /// The loop's tick count when that request came.
     halt_trigger_tick: AtomicU64,
     /// The wall time that request arrived at the daemon, as `f64` bits (NaN: not given).
     halt_requested_unix_bits: AtomicU64,
-    /// Called once by the drain thread after the final report is out (the daemon's
+    /// Called once by the drain thread after the end record is out (the daemon's
     /// janitor bell): set before the threads start.
     end_hook: OnceLock<Box<dyn Fn() + Send + Sync>>,
 }
@@ -108,7 +85,7 @@ impl RunStatus {
         }
     }
 
-    /// Sets what the drain thread calls once the run has ended (its final report out);
+    /// Sets what the drain thread calls once the run has ended (its end record out);
     /// `false` if one was set already.
     pub fn set_end_hook(&self, hook: Box<dyn Fn() + Send + Sync>) -> bool {
         self.end_hook.set(hook).is_ok()
@@ -123,10 +100,7 @@ impl RunStatus {
 
     /// Wall-clock time of tick 0's deadline, s since the Unix epoch (0 until the loop starts).
     pub fn started_unix_s(&self) -> f64 {
-        *self
-            .started_unix_s
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
+        *crate::sync::lock(&self.started_unix_s)
     }
 
     /// Whether the run thread got SCHED_FIFO priority.
@@ -151,7 +125,7 @@ impl RunStatus {
 
     /// The latest live snapshot.
     pub fn live(&self) -> LiveSnapshot {
-        *self.live.lock().unwrap_or_else(|p| p.into_inner())
+        *crate::sync::lock(&self.live)
     }
 
     /// The loop's side counters now (atomics only: never waits, never makes the loop
@@ -160,8 +134,8 @@ impl RunStatus {
         self.side.snapshot()
     }
 
-    /// The final report, once the run has ended and its recording is closed.
-    pub fn ended(&self) -> Option<FinalReport> {
+    /// The end record, once the run has ended and its recording is closed.
+    pub fn ended(&self) -> Option<EndRecord> {
         self.ended.borrow().clone()
     }
 
@@ -207,8 +181,8 @@ impl RunStatus {
         ))
     }
 
-    /// A receiver that sees the final report when it comes.
-    pub fn watch_end(&self) -> watch::Receiver<Option<FinalReport>> {
+    /// A receiver that sees the end record when it comes.
+    pub fn watch_end(&self) -> watch::Receiver<Option<EndRecord>> {
         self.ended.subscribe()
     }
 }
