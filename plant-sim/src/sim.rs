@@ -12,7 +12,7 @@ use crate::disturbance::{Disturbance, DisturbanceSpec};
 use crate::dynamics::{Dynamics, ModelParams};
 use crate::integrator::{PhaseState, rk4_step};
 use crate::kinematics::{Kinematics, LegLimits};
-use crate::plant::{Measurement, Plant, PlantError};
+use ckcm_plant_interface::{Measurement, Plant, PlantError};
 use crate::sensor::{Sensor, SensorSpec};
 
 /// Default number of RK4 substeps per control period.

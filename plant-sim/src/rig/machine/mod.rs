@@ -16,7 +16,7 @@ mod receive;
 
 use super::impair::DelayLine;
 use super::{RigCounters, RigEvent, RigOptions};
-use crate::plant::Plant;
+use ckcm_plant_interface::Plant;
 use crate::sim::SimulatedCkcm;
 use crate::{Vec2, kinematics::Kinematics};
 

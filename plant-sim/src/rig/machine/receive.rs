@@ -11,7 +11,7 @@ use ckcm_rig_protocol::{
 
 use super::{Machine, Session, mode_name};
 use crate::Vec2;
-use crate::plant::Plant;
+use ckcm_plant_interface::Plant;
 use crate::rig::RigEvent;
 use crate::rig::impair::DelayLine;
 

@@ -1,4 +1,6 @@
-//! The `Plant` trait that the closed-loop engine drives, for simulated and real rigs alike.
+//! The plant contract: the `Plant` trait the closed-loop engine drives, and what crosses it,
+//! implemented alike by the simulator (`ckcm-plant-sim`) and by real hardware (ckcmd's remote
+//! rig plant), so neither owns the other's interface.
 
 use nalgebra::SVector;
 
@@ -76,7 +78,7 @@ pub enum PlantError {
         reason: &'static str,
     },
     /// The simulation was stopped between two substeps by its abort flag (a sweep's
-    /// point cancelled; see `SimulatedCkcm::abort_on`).
+    /// point cancelled; see `ckcm_plant_sim::SimulatedCkcm::abort_on`).
     #[error("simulation aborted at t = {time_s} s")]
     Aborted {
         /// Simulated time at the start of the period, s.
