@@ -4,7 +4,10 @@ server/src/**/*.rs, maps each file to its top-level module, draws the graph of w
 top-level module names which, and fails on an edge against the agreed order
 (api → daemon → run → link → {telemetry, recorder} → outcome → ckcm-engine) or on any cycle. Also checks
 that ckcm-engine depends on neither tokio nor tonic, and that proto types (`pb::`,
-`ckcm_proto`) stop at api/ and the router.
+`ckcm_proto`) stop at api/ and the router; and that each workspace crate's normal
+dependencies on other workspace crates keep to the crate layers (CRATE_LAYERS): the plant
+contract (`ckcm-plant-interface`) and the laws below everything, the simulator and the rig's
+wire protocol beside each other, nothing below the server naming it.
 
 Usage: python3 .ci/module_layers.py [--dot]   (--dot prints the graph in Graphviz form)
 """
@@ -49,6 +52,46 @@ ALLOWED = {
 # as schema), and recorder/proto.rs holds the one Sample <-> pb::Sample mapping.
 # Foxglove too: its sample channel carries ckcm.v1.Sample, as the recording does.
 PROTO_OK = {"main", "lib", "serve", "router", "api", "recorder", "foxglove"}
+
+# What each workspace crate may depend on (its [dependencies]; dev-dependencies are free).
+CRATE_LAYERS = {
+    "control": set(),
+    "plant-interface": set(),
+    "rig-protocol": set(),
+    "proto": set(),
+    "plant-sim": {"ckcm-plant-interface", "ckcm-rig-protocol"},
+    "engine": {"ckcm-control", "ckcm-plant-interface", "ckcm-plant-sim"},
+    "recording": {"ckcm-control", "ckcm-engine", "ckcm-plant-interface", "ckcm-plant-sim", "ckcm-proto"},
+    "sweep": {"ckcm-control", "ckcm-engine", "ckcm-plant-interface", "ckcm-plant-sim"},
+    "server": {
+        "ckcm-control", "ckcm-engine", "ckcm-plant-interface", "ckcm-plant-sim", "ckcm-proto",
+        "ckcm-recording", "ckcm-rig-protocol", "ckcm-sweep",
+    },
+    # ckcmctl speaks only the proto to the daemon; the recording and sweep crates serve its
+    # offline commands (replay, a local sweep shard).
+    "client": {"ckcm-control", "ckcm-proto", "ckcm-recording", "ckcm-sweep"},
+    "testkit": {"ckcm-control", "ckcm-plant-interface", "ckcm-plant-sim", "ckcm-proto", "ckcm-server"},
+}
+
+
+def crate_layer_problems() -> list[str]:
+    import tomllib
+
+    problems = []
+    members = tomllib.loads((ROOT / "Cargo.toml").read_text())["workspace"]["members"]
+    for member in members:
+        allowed = CRATE_LAYERS.get(member)
+        if allowed is None:
+            problems.append(f"crate `{member}` is not in CRATE_LAYERS")
+            continue
+        manifest = tomllib.loads((ROOT / member / "Cargo.toml").read_text())
+        for dep in sorted(manifest.get("dependencies", {})):
+            if dep.startswith("ckcm-") and dep not in allowed:
+                problems.append(
+                    f"{member}/Cargo.toml depends on {dep} (allowed: {', '.join(sorted(allowed)) or 'no workspace crate'})"
+                )
+    return problems
+
 
 USE_RE = re.compile(r"\bcrate::([a-z_][a-z0-9_]*)")
 PROTO_RE = re.compile(r"\bckcm_proto\b")
@@ -111,6 +154,7 @@ def main() -> int:
     for node in sorted(graph):
         if node not in state:
             visit(node, [node])
+    problems.extend(crate_layer_problems())
     engine_toml = (ROOT / "engine" / "Cargo.toml").read_text()
     for forbidden in ("tokio", "tonic"):
         if re.search(rf"^\s*{forbidden}[\w-]*\s*[.=]", engine_toml, re.M):
