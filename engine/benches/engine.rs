@@ -8,7 +8,8 @@ use ckcm_control::{
     Controller, ControllerConfig, JointMeasurement, JointReference, LawKind, Vector,
 };
 use ckcm_engine::reproduction::{PaperOptions, paper_engine};
-use ckcm_plant_sim::{Plant, SimConfig, SimulatedCkcm};
+use ckcm_plant_interface::Plant;
+use ckcm_plant_sim::{SimConfig, SimulatedCkcm};
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 
 fn tick(c: &mut Criterion) {

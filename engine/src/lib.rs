@@ -24,7 +24,8 @@ pub use sample::Sample;
 pub use simulated::{RecipeEngine, SetupError, SimulatedEngine, simulated_engine};
 
 use ckcm_control::{ControlOutput, Controller, FieldErrors, JointMeasurement, Vector};
-use ckcm_plant_sim::{Plant, PlantError, WorkspaceViolation};
+use ckcm_plant_interface::{Plant, PlantError};
+use ckcm_plant_sim::WorkspaceViolation;
 
 /// How long a run lasts and how hard the actuators may push.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -428,7 +429,11 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
     /// its next STATE says it applied goes into the sample next to the commanded one
     /// (NaN where the plant was not advanced or said nothing), and to the law's
     /// time-delay estimate as the force really applied.
-    fn take_rig_answer(&mut self, link: &mut Option<ckcm_plant_sim::LinkTick>, advanced: bool) {
+    fn take_rig_answer(
+        &mut self,
+        link: &mut Option<ckcm_plant_interface::LinkTick>,
+        advanced: bool,
+    ) {
         if advanced && let Some(applied) = self.plant.applied_force() {
             self.controller.record_applied(&applied);
         }

@@ -7,7 +7,8 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use ckcm_control::{ControllerConfig, LawKind};
-use ckcm_plant_sim::{Plant, SimConfig, SimulatedCkcm, TrajectorySpec};
+use ckcm_plant_interface::Plant;
+use ckcm_plant_sim::{SimConfig, SimulatedCkcm, TrajectorySpec};
 use serde::{Deserialize, Serialize};
 
 use crate::reproduction::{PaperOptions, paper_controller};

@@ -82,7 +82,7 @@ pub enum ReproductionError {
         /// The law.
         scheme: &'static str,
         /// What happened.
-        fault: ckcm_plant_sim::PlantError,
+        fault: ckcm_plant_interface::PlantError,
     },
 }
 

@@ -1,7 +1,7 @@
 //! The one record a tick emits: every signal of the loop at t_k.
 
 use ckcm_control::Vector;
-use ckcm_plant_sim::LinkTick;
+use ckcm_plant_interface::LinkTick;
 
 /// Everything the loop saw and did at one tick (`Copy`: emitting it never allocates).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -3,7 +3,8 @@
 //! rules. [`crate::RunRecipe`] builds through it; so do the tests that hand it limits.
 
 use ckcm_control::{Controller, ControllerConfig, FieldErrors};
-use ckcm_plant_sim::{Kinematics, Plant, SimConfig, SimulatedCkcm, Trajectory, TrajectorySpec};
+use ckcm_plant_interface::Plant;
+use ckcm_plant_sim::{Kinematics, SimConfig, SimulatedCkcm, Trajectory, TrajectorySpec};
 
 use super::{Engine, EngineError, PlanarReference, RunLimits};
 

@@ -4,9 +4,9 @@
 use ckcm_control::{Controller, ControllerConfig, LawKind, LawParams, Vector};
 use ckcm_engine::reproduction::{PaperOptions, paper_engine};
 use ckcm_engine::{Engine, EngineError, EngineState, PlanarReference, RunLimits};
+use ckcm_plant_interface::Plant;
 use ckcm_plant_sim::{
-    Kinematics, LegLimits, Plant, SimConfig, SimulatedCkcm, Trajectory, TrajectorySpec,
-    WorkspaceRule,
+    Kinematics, LegLimits, SimConfig, SimulatedCkcm, Trajectory, TrajectorySpec, WorkspaceRule,
 };
 
 fn reference(spec: TrajectorySpec) -> PlanarReference {

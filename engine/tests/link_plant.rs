@@ -4,10 +4,8 @@
 
 use ckcm_control::{Controller, ControllerConfig, LawKind, Vector};
 use ckcm_engine::{Engine, EngineState, PlanarReference, RunLimits, Sample};
-use ckcm_plant_sim::{
-    Kinematics, LegLimits, LinkTick, Measurement, Plant, PlantError, SimConfig, SimulatedCkcm,
-    Trajectory, TrajectorySpec,
-};
+use ckcm_plant_interface::{LinkTick, Measurement, Plant, PlantError};
+use ckcm_plant_sim::{Kinematics, LegLimits, SimConfig, SimulatedCkcm, Trajectory, TrajectorySpec};
 
 /// The simulation seen through a link: out of every `lose_every` measurements the first
 /// `burst` do not arrive (the last one is returned again, flagged missing unless

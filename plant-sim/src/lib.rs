@@ -17,7 +17,6 @@ pub mod trajectory;
 pub use disturbance::DisturbanceSpec;
 pub use dynamics::{Dynamics, ModelParams};
 pub use kinematics::{CartesianState, JointState, Kinematics, LegLimits, WorkspaceRule};
-pub use ckcm_plant_interface::{LinkTick, Measurement, Plant, PlantError};
 pub use sensor::SensorSpec;
 pub use sim::{ABORT_CHECK_SUBSTEPS, SimConfig, SimulatedCkcm};
 pub use trajectory::{Trajectory, TrajectorySpec, WorkspaceViolation};

@@ -13,8 +13,8 @@ use crate::disturbance::{Disturbance, DisturbanceSpec};
 use crate::dynamics::{Dynamics, ModelParams};
 use crate::integrator::{PhaseState, rk4_step};
 use crate::kinematics::{Kinematics, LegLimits};
-use ckcm_plant_interface::{Measurement, Plant, PlantError};
 use crate::sensor::{Sensor, SensorSpec};
+use ckcm_plant_interface::{Measurement, Plant, PlantError};
 
 /// Default number of RK4 substeps per control period.
 pub const DEFAULT_SUBSTEPS: u32 = 10;

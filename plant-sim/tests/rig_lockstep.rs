@@ -5,8 +5,9 @@ mod common;
 
 use std::net::SocketAddr;
 
+use ckcm_plant_interface::Plant;
 use ckcm_plant_sim::rig::{RigOptions, RigServer};
-use ckcm_plant_sim::{Plant, SimConfig, SimulatedCkcm, Vec2};
+use ckcm_plant_sim::{SimConfig, SimulatedCkcm, Vec2};
 use ckcm_rig_protocol::{Message, Mode, State, Status};
 use common::{Client, paper_q0};
 

@@ -103,7 +103,7 @@ mod tests {
         )
         .unwrap();
         let mut sample = engine.step().unwrap();
-        sample.link = Some(ckcm_plant_sim::LinkTick {
+        sample.link = Some(ckcm_plant_interface::LinkTick {
             rtt_s: 0.000125,
             state_missing: true,
             rig_time_s: 3.5,

@@ -208,7 +208,7 @@ mod tests {
             estimation_error: None,
             x: v,
             x_d: v,
-            link: Some(ckcm_plant_sim::LinkTick {
+            link: Some(ckcm_plant_interface::LinkTick {
                 rtt_s: 1.25e-4,
                 state_missing: true,
                 rig_time_s: 12.5,

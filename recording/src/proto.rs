@@ -131,7 +131,7 @@ pub fn sample_from_proto(p: &pb::Sample) -> Result<Sample<2>, SampleDecodeError>
             });
         }
     };
-    let link = rig_time_s.map(|rig_time_s| ckcm_plant_sim::LinkTick {
+    let link = rig_time_s.map(|rig_time_s| ckcm_plant_interface::LinkTick {
         rtt_s: rtt_s.unwrap_or(f64::NAN),
         state_missing: *state_missing,
         rig_time_s,

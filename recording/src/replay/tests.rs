@@ -205,7 +205,7 @@ fn a_rig_that_is_not_simulated_is_refused_and_its_file_checked() {
     recording.manifest.identity.rig_kind = crate::RigKind::Remote;
     let n = recording.samples.len();
     for s in &mut recording.samples {
-        s.link = Some(ckcm_plant_sim::LinkTick {
+        s.link = Some(ckcm_plant_interface::LinkTick {
             rtt_s: 1e-4,
             state_missing: false,
             rig_time_s: s.t_s + 5.0,

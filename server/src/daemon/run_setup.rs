@@ -4,7 +4,8 @@
 
 use ckcm_control::params::short;
 use ckcm_engine::{EngineError, SetupError};
-use ckcm_plant_sim::{PlantError, SimConfig};
+use ckcm_plant_interface::PlantError;
+use ckcm_plant_sim::SimConfig;
 use ckcm_sweep::PointCaps;
 
 use super::{DaemonError, SimulationOverrides};

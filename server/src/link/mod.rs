@@ -17,7 +17,8 @@ use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 use ckcm_engine::{Engine, PlanarReference, RunRecipe, SetupError};
-use ckcm_plant_sim::{LinkTick, Measurement, Plant, PlantError, SimulatedCkcm};
+use ckcm_plant_interface::{LinkTick, Measurement, Plant, PlantError};
+use ckcm_plant_sim::SimulatedCkcm;
 use ckcm_rig_protocol::{Message, Mode, State, Status};
 use nalgebra::SVector;
 

@@ -9,7 +9,7 @@
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use ckcm_plant_sim::{LinkTick, Measurement, Plant, PlantError};
+use ckcm_plant_interface::{LinkTick, Measurement, Plant, PlantError};
 use ckcm_rig_protocol::{
     Command, CommandMode, MAX_DOF, Message, Mode, NO_SEQUENCE, Start, State, Status,
 };

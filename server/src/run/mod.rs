@@ -32,7 +32,7 @@ use crate::link::RigEngine;
 use crate::recorder::UpdateEvent;
 use crate::telemetry::{Hub, SampleQueue};
 use ckcm_engine::{Engine, ExternalHalt, HaltRule, PlanarReference};
-use ckcm_plant_sim::Plant;
+use ckcm_plant_interface::Plant;
 
 pub use crate::outcome::{EndReason, EndRecord, TimingStats, end_reason};
 pub use deadman::Deadman;

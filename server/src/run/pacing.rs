@@ -20,7 +20,7 @@ use crate::link::RigEngine;
 use crate::outcome::{EndReason, EndRecord, TimingStats, end_reason};
 use crate::wall_clock::unix_now;
 use ckcm_engine::{EngineState, ExternalHalt, HaltRule, Sample};
-use ckcm_plant_sim::PlantError;
+use ckcm_plant_interface::PlantError;
 
 /// Ticks between two publications of live metrics and timing.
 const PUBLISH_EVERY: u64 = 64;

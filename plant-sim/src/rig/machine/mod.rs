@@ -18,9 +18,9 @@ mod receive;
 
 use super::impair::DelayLine;
 use super::{RigCounters, RigEvent, RigOptions};
-use ckcm_plant_interface::Plant;
 use crate::sim::SimulatedCkcm;
 use crate::{Vec2, kinematics::Kinematics};
+use ckcm_plant_interface::Plant;
 
 /// Most overdue period boundaries run back to back (each with its STATE) after the loop
 /// fell behind; the delay line holds 64 datagrams.

@@ -11,9 +11,9 @@ use ckcm_rig_protocol::{
 
 use super::{Machine, Session, mode_name};
 use crate::Vec2;
-use ckcm_plant_interface::Plant;
 use crate::rig::RigEvent;
 use crate::rig::impair::DelayLine;
+use ckcm_plant_interface::Plant;
 
 impl Machine {
     /// Handles one received datagram.
