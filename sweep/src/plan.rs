@@ -3,6 +3,7 @@
 //! many shards it is cut into. Point `i`'s values come from `i` alone, so a plan never
 //! expands its points in memory; a shard is a contiguous range of indices.
 
+use ckcm_control::FieldErrors;
 use std::ops::Range;
 
 use serde::{Deserialize, Serialize};
@@ -63,8 +64,8 @@ fn one() -> u64 {
 
 /// What is wrong with a plan: every broken rule, each naming its field.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{}", .0.iter().map(|(f, r)| format!("{f}: {r}")).collect::<Vec<_>>().join("; "))]
-pub struct PlanError(pub Vec<(String, String)>);
+#[error("{0}")]
+pub struct PlanError(pub FieldErrors);
 
 /// One point of a plan.
 #[derive(Clone, Debug, PartialEq)]
@@ -101,8 +102,8 @@ impl SweepPlan {
 
     /// Checks every rule and readies the plan to give points.
     pub fn check(self) -> Result<CheckedPlan, PlanError> {
-        let mut errors = Vec::new();
-        let mut err = |field: String, rule: String| errors.push((field, rule));
+        let mut errors = FieldErrors::none();
+        let mut err = |field: String, rule: String| errors.push(field, rule);
         if self.version != PLAN_VERSION {
             err(
                 "version".into(),
@@ -406,7 +407,7 @@ mod tests {
             count: 0,
         });
         let e = p.check().unwrap_err();
-        let fields: Vec<_> = e.0.iter().map(|(f, _)| f.as_str()).collect();
+        let fields: Vec<_> = e.0.iter().map(|e| e.field.as_str()).collect();
         assert_eq!(
             fields,
             [

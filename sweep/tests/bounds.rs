@@ -43,7 +43,11 @@ fn spec(budget: u64) -> TuneSpec {
 }
 
 fn rules(spec: &TuneSpec) -> Vec<(String, String)> {
-    check(spec).map(|_| Vec::new()).unwrap_or_else(|e| e.0)
+    check(spec).map(|_| Vec::new()).unwrap_or_else(|e| {
+        e.0.iter()
+            .map(|e| (e.field.clone(), e.rule.clone()))
+            .collect()
+    })
 }
 
 #[test]
@@ -59,9 +63,9 @@ fn a_sweep_past_the_caps_of_a_run_is_refused_before_it_runs() {
     .unwrap();
     let e = plan.cap_errors();
     assert_eq!(e.len(), 1);
-    assert_eq!(e[0].0, "axes[0] (their product's worst point)");
+    assert_eq!(e[0].field, "axes[0] (their product's worst point)");
     assert_eq!(
-        e[0].1,
+        e[0].rule,
         "plant.substeps: must be ≤ 10000 (the cap of a run), got 1000000000"
     );
     // The point itself, should it be run, is invalid and never runs.
@@ -98,11 +102,11 @@ fn a_sweep_past_the_caps_of_a_run_is_refused_before_it_runs() {
     .check()
     .unwrap();
     let e = ticks.cap_errors();
-    assert_eq!(e[0].0, "axes[0] (their product's worst point)");
+    assert_eq!(e[0].field, "axes[0] (their product's worst point)");
     assert!(
-        e[0].1.contains("more than 36000000 (the cap of a run)"),
+        e[0].rule.contains("more than 36000000 (the cap of a run)"),
         "{}",
-        e[0].1
+        e[0].rule
     );
     // A zip names the point; the daemon's own caps apply when given.
     let mut zip = SweepPlan::product(
@@ -124,12 +128,12 @@ fn a_sweep_past_the_caps_of_a_run_is_refused_before_it_runs() {
         ..PointCaps::default()
     });
     let e = zip.cap_errors();
-    assert_eq!(e[0].0, "axes[0], axes[1] (point 2)");
+    assert_eq!(e[0].field, "axes[0], axes[1] (point 2)");
     assert!(
-        e[0].1
+        e[0].rule
             .starts_with("duration_s: must be finite, > 0 and ≤ 1 s"),
         "{}",
-        e[0].1
+        e[0].rule
     );
     // Within the caps, nothing is said.
     let fine = SweepPlan::product(
@@ -325,10 +329,7 @@ fn a_non_finite_listed_point_and_a_long_target_are_refused_briefly() {
     let e = plan.check().unwrap_err();
     assert_eq!(
         e.0,
-        [(
-            "points[1][0]".to_owned(),
-            "must be finite, got NaN".to_owned()
-        )]
+        ckcm_control::FieldErrors::new("points[1][0]", "must be finite, got NaN")
     );
     let long = "x".repeat(4 << 20);
     let plan = SweepPlan::product(

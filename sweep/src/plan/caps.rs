@@ -4,6 +4,8 @@
 //! zip's or a listed plan's points one by one), so a sweep past StartRun's caps is
 //! refused at its start rather than its points run invalid.
 
+use ckcm_control::FieldErrors;
+
 use super::{CheckedPlan, Combine};
 use crate::axis::Value;
 
@@ -11,13 +13,13 @@ impl CheckedPlan {
     /// Every point the plan would refuse for its caps, found before any runs, as
     /// (field, rule): the base, then each axis that sets substeps, a period or a length
     /// (a product's worst combination; a zip's or a list's points one by one).
-    pub fn cap_errors(&self) -> Vec<(String, String)> {
+    pub fn cap_errors(&self) -> FieldErrors {
         if let Some((field, rule)) = self.caps.check(&self.plan.base) {
-            return vec![(format!("base.{field}"), rule)];
+            return FieldErrors::new(format!("base.{field}"), rule);
         }
         let kinds: Vec<Option<Capped>> = self.paths.iter().map(|p| Capped::of(p)).collect();
         if kinds.iter().all(Option::is_none) {
-            return Vec::new();
+            return FieldErrors::none();
         }
         let base = &self.plan.base;
         let worst = |values: &mut dyn Iterator<Item = (u64, Vec<&Value>)>| {
@@ -76,7 +78,7 @@ impl CheckedPlan {
             }
         };
         match found {
-            None => Vec::new(),
+            None => FieldErrors::none(),
             Some((index, (field, rule))) => {
                 let axes: Vec<String> = kinds
                     .iter()
@@ -89,7 +91,7 @@ impl CheckedPlan {
                 } else {
                     format!("{} (point {index})", axes.join(", "))
                 };
-                vec![(which, format!("{field}: {rule}"))]
+                FieldErrors::new(which, format!("{field}: {rule}"))
             }
         }
     }

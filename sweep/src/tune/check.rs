@@ -32,101 +32,98 @@ pub fn check_capped(spec: &TuneSpec, caps: PointCaps) -> Result<(), TuneError> {
 }
 
 pub(super) fn prepare(spec: &TuneSpec, caps: PointCaps) -> Result<Prepared, TuneError> {
-    let mut errors = Vec::new();
+    let mut errors = ckcm_control::FieldErrors::none();
     if spec.params.is_empty() {
-        errors.push((
-            "params".to_owned(),
-            "must name at least one value to tune".to_owned(),
-        ));
+        errors.push("params", "must name at least one value to tune".to_owned());
     }
     for (i, p) in spec.params.iter().enumerate() {
         if let Some((field, rule)) = p.check() {
-            errors.push((format!("params[{i}].{field}"), rule));
+            errors.push(format!("params[{i}].{field}"), rule);
         }
     }
     if spec.params.len() > MAX_PARAMS {
-        errors.push((
-            "params".to_owned(),
+        errors.push(
+            "params",
             format!(
                 "must name at most {MAX_PARAMS} values, got {}",
                 spec.params.len()
             ),
-        ));
+        );
     }
     if !(1..=MAX_BUDGET).contains(&spec.budget) {
-        errors.push((
-            "budget".into(),
+        errors.push(
+            "budget",
             format!("must be 1 to {MAX_BUDGET} runs, got {}", spec.budget),
-        ));
+        );
     }
     if spec.population > MAX_POPULATION {
-        errors.push((
-            "population".into(),
+        errors.push(
+            "population",
             format!(
                 "must be 0 (the default) to {MAX_POPULATION}, got {}",
                 spec.population
             ),
-        ));
+        );
     }
     if spec.scenarios.len() > MAX_SCENARIOS {
-        errors.push((
-            "scenarios".into(),
+        errors.push(
+            "scenarios",
             format!(
                 "must list at most {MAX_SCENARIOS} scenarios, got {}",
                 spec.scenarios.len()
             ),
-        ));
+        );
     }
     if spec.scenario_targets.len() > MAX_SCENARIO_TARGETS {
-        errors.push((
-            "scenario_targets".into(),
+        errors.push(
+            "scenario_targets",
             format!(
                 "must name at most {MAX_SCENARIO_TARGETS} targets, got {}",
                 spec.scenario_targets.len()
             ),
-        ));
+        );
     }
     // Each candidate costs one run per scenario, the base's own evaluation first: a
     // budget smaller than that would be overspent before the search begins.
     let per = spec.scenarios.len().max(1) as u64;
     if spec.budget < per && spec.scenarios.len() <= MAX_SCENARIOS {
-        errors.push((
-            "budget".into(),
+        errors.push(
+            "budget",
             format!(
                 "must be at least the scenarios' count ({per}): each candidate, the base first, costs one run per scenario; got {}",
                 spec.budget
-            ),
-        ));
+            )
+);
     }
     let lambda = spec.population.max(1) as u64;
     if spec.population <= MAX_POPULATION
         && spec.scenarios.len() <= MAX_SCENARIOS
         && lambda * per > MAX_GENERATION_RUNS
     {
-        errors.push((
-            "population".into(),
+        errors.push(
+            "population",
             format!(
                 "{lambda} candidates × {per} scenarios is {} runs a generation, more than {MAX_GENERATION_RUNS}",
                 lambda * per
-            ),
-        ));
+            )
+);
     }
     if !(0.0..=0.9).contains(&spec.polish_share) {
-        errors.push((
-            "polish_share".into(),
+        errors.push(
+            "polish_share",
             format!("must be 0 to 0.9, got {}", spec.polish_share),
-        ));
+        );
     }
     for (i, s) in spec.scenarios.iter().enumerate() {
         if s.len() != spec.scenario_targets.len() {
-            errors.push((
+            errors.push(
                 format!("scenarios[{i}]"),
                 format!(
                     "must have one value per scenario target ({}), got {}",
                     spec.scenario_targets.len(),
                     s.len()
                 ),
-            ));
+            );
         }
     }
     let scenarios = if spec.scenarios.is_empty() {
@@ -142,12 +139,12 @@ pub(super) fn prepare(spec: &TuneSpec, caps: PointCaps) -> Result<Prepared, Tune
         .collect();
     // The base's own values are the start; reading them checks every target too.
     let base_json = serde_json::to_value(&spec.base)
-        .map_err(|e| TuneError(vec![("base".into(), e.to_string())]))?;
+        .map_err(|e| TuneError(ckcm_control::FieldErrors::new("base", e.to_string())))?;
     let mut start = Vec::new();
     for (i, p) in spec.params.iter().enumerate() {
         match crate::target::read(&base_json, &p.target) {
             Ok(v) => start.push(v),
-            Err(e) => errors.push((format!("params[{i}].target"), e)),
+            Err(e) => errors.push(format!("params[{i}].target"), e),
         }
     }
     let probe = SweepPlan {
@@ -177,8 +174,8 @@ pub(super) fn prepare(spec: &TuneSpec, caps: PointCaps) -> Result<Prepared, Tune
     };
     if errors.is_empty() {
         match probe.check() {
-            Err(e) => errors.extend(e.0),
-            Ok(plan) => errors.extend(plan.with_caps(caps).cap_errors()),
+            Err(e) => errors.append(e.0),
+            Ok(plan) => errors.append(plan.with_caps(caps).cap_errors()),
         }
     }
     if errors.is_empty() {
@@ -194,7 +191,7 @@ pub(super) fn prepare(spec: &TuneSpec, caps: PointCaps) -> Result<Prepared, Tune
                 if let Ok(setup) = serde_json::from_value::<PointSetup>(json)
                     && let Some((field, rule)) = caps.check(&setup)
                 {
-                    errors.push((format!("params[{i}].{end}"), format!("{field}: {rule}")));
+                    errors.push(format!("params[{i}].{end}"), format!("{field}: {rule}"));
                 }
             }
         }

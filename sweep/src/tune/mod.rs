@@ -135,8 +135,8 @@ pub struct TuneResult {
 
 /// A tuning could not start.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{}", .0.iter().map(|(f, r)| format!("{f}: {r}")).collect::<Vec<_>>().join("; "))]
-pub struct TuneError(pub Vec<(String, String)>);
+#[error("{0}")]
+pub struct TuneError(pub ckcm_control::FieldErrors);
 
 /// Evaluates candidates: each against every scenario, on the pool.
 struct Evaluator<'a> {
@@ -327,16 +327,16 @@ pub fn tune_capped(
         .collect();
     let mut history = Vec::new();
     let Some(first) = ev.evaluate(&[values_of(&u0)]) else {
-        return Err(TuneError(vec![(
-            "tuning".into(),
-            "cancelled before its first run".into(),
-        )]));
+        return Err(TuneError(ckcm_control::FieldErrors::new(
+            "tuning",
+            "cancelled before its first run",
+        )));
     };
     let Some(start_score) = first[0] else {
-        return Err(TuneError(vec![(
-            "base".into(),
-            "the base's own values break the law's rules".into(),
-        )]));
+        return Err(TuneError(ckcm_control::FieldErrors::new(
+            "base",
+            "the base's own values break the law's rules",
+        )));
     };
     let mut best = (u0.clone(), start_score);
     let mut record =
@@ -456,13 +456,13 @@ pub fn tune_capped(
     let values = values_of(&best.0);
     let mut json = base_json;
     for (p, v) in spec.params.iter().zip(&values) {
-        let path =
-            crate::target::resolve(&p.target).map_err(|e| TuneError(vec![("params".into(), e)]))?;
+        let path = crate::target::resolve(&p.target)
+            .map_err(|e| TuneError(ckcm_control::FieldErrors::new("params", e)))?;
         crate::target::apply(&mut json, &path, &Value::Number(*v))
-            .map_err(|e| TuneError(vec![("params".into(), e)]))?;
+            .map_err(|e| TuneError(ckcm_control::FieldErrors::new("params", e)))?;
     }
     let setup: PointSetup = serde_json::from_value(json)
-        .map_err(|e| TuneError(vec![("params".into(), e.to_string())]))?;
+        .map_err(|e| TuneError(ckcm_control::FieldErrors::new("params", e.to_string())))?;
     Ok(TuneResult {
         values,
         best: best.1,

@@ -122,16 +122,6 @@ pub(super) fn scan(dir: PathBuf) -> Sweeps {
 }
 
 /// INVALID_ARGUMENT from a plan's (field, rule) pairs, each field under `spec.`.
-fn spec_error(errors: &[(String, String)]) -> DaemonError {
-    DaemonError::InvalidArgument(
-        errors
-            .iter()
-            .map(|(f, r)| format!("spec.{f}: {r}"))
-            .collect::<Vec<_>>()
-            .join("; "),
-    )
-}
-
 impl Daemon {
     /// The base of a sweep or tuning: the controller `controller_id` on the simulation
     /// twin of its rig (the rig's plant with `simulation` over it, its force limit,
@@ -189,13 +179,11 @@ impl Daemon {
             shards: shards.max(1),
         }
         .check()
-        .map_err(|e| spec_error(&e.0))?
+        .map_err(|e| DaemonError::from(e.0.at("spec")))?
         .with_caps(point_caps(&self.config));
         // Every point is held to the caps of a run, before any runs.
         let capped = plan.cap_errors();
-        if !capped.is_empty() {
-            return Err(spec_error(&capped));
-        }
+        capped.at("spec").into_result()?;
         let max = self.config.sweep.max_points;
         if plan.len() > max {
             return Err(DaemonError::ResourceExhausted(format!(

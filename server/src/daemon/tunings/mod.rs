@@ -239,12 +239,7 @@ impl Daemon {
         // Checked by the tuner's own rules, without running; every run within the
         // caps of a run.
         if let Err(e) = ckcm_sweep::tune::check_capped(&spec, point_caps(&self.config)) {
-            return Err(DaemonError::InvalidArgument(
-                e.0.iter()
-                    .map(|(f, r)| format!("{f}: {r}"))
-                    .collect::<Vec<_>>()
-                    .join("; "),
-            ));
+            return Err(e.0.into());
         }
         let t = &self.tunings;
         let _one_start = crate::sync::lock(&self.job_starts);
