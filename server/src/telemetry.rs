@@ -8,7 +8,7 @@
 //! queue to the recording and here lives with the run threads (`crate::run`).
 
 use std::collections::VecDeque;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
 use crossbeam_queue::ArrayQueue;
@@ -63,6 +63,9 @@ pub fn ring_ticks(history_s: f64, period_s: f64, total_ticks: u64) -> usize {
 pub struct Hub {
     inner: Mutex<HubInner>,
     dropped: AtomicU64,
+    /// The run's recording stopped taking samples (a write failed): ticks the ring has
+    /// moved past will never reach the file.
+    recording_failed: AtomicBool,
 }
 
 /// A new live subscription: the channel, and where it starts.
@@ -111,7 +114,19 @@ impl Hub {
                 closed: false,
             }),
             dropped: AtomicU64::new(0),
+            recording_failed: AtomicBool::new(false),
         }
+    }
+
+    /// Says that the recording takes no more samples; set before the samples it missed
+    /// are published, so a reader waiting on the file for them knows to stop waiting.
+    pub fn mark_recording_failed(&self) {
+        self.recording_failed.store(true, Ordering::Release);
+    }
+
+    /// Whether the recording stopped taking samples ([`Hub::mark_recording_failed`]).
+    pub fn recording_failed(&self) -> bool {
+        self.recording_failed.load(Ordering::Acquire)
     }
 
     fn lock(&self) -> std::sync::MutexGuard<'_, HubInner> {

@@ -5,8 +5,9 @@
 //! A `from_start` subscriber catches up from tick 0: ticks still in the hub's ring are
 //! copied from it a batch at a time, older ones are read from the recording (followed
 //! as it is written); once it reaches the newest tick it is registered for live batches
-//! under the hub's lock, so history plus live is every tick exactly once. Ticks the file
-//! does not reach in time (its writer failed) while the ring has moved past them are
+//! under the hub's lock, so history plus live is every tick exactly once. A file slower
+//! than the ring (a loaded machine) is waited for; only ticks the file will never hold
+//! (its writer failed, `Hub::recording_failed`) while the ring has moved past them are
 //! counted as lost, never repeated.
 
 use std::sync::Arc;
@@ -22,8 +23,8 @@ use crate::telemetry::{CatchUp, Hub, LiveBatch, Subscription};
 /// Batches a subscriber's live channel holds before it starts losing samples.
 const SUBSCRIBER_BATCHES: usize = 64;
 
-/// How long past the flush interval a catching-up subscriber waits for the recording to
-/// reach a tick the ring no longer holds before counting it lost.
+/// How long past the flush interval a catching-up subscriber waits on the recording for a
+/// tick the ring no longer holds before it looks again whether the recording failed.
 const FILE_GRACE: Duration = Duration::from_secs(1);
 
 /// What a subscriber asks for.
@@ -214,7 +215,11 @@ impl Replay {
                         self.stage = Stage::Ending;
                         Ok(None)
                     }
-                    // The file did not reach the ring in time: skip to the ring.
+                    // Nothing came in time, but the recording still takes every sample:
+                    // the file is slow (a loaded machine), not short. Wait on.
+                    Ok(None) if !self.hub.recording_failed() => Ok(None),
+                    // The recording failed, so the file will never reach the ring: skip
+                    // to the ring and count the gap as lost.
                     Ok(None) => {
                         self.file = None;
                         let lost = owed_samples(self.cursor, ring_first, d);

@@ -228,6 +228,9 @@ fn drain<W: SampleSink>(
             }
             drained.write(sample.tick, status, |w| w.sample(sample));
         }
+        if drained.writer.is_none() {
+            hub.mark_recording_failed();
+        }
         hub.publish(&chunk);
         chunk.clear();
     }
