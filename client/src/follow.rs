@@ -308,6 +308,8 @@ mod tests {
             R::PlantLinkLost,
             R::RigEstop,
             R::RigFault,
+            R::SetpointsStarved,
+            R::ControllerFault,
         ] {
             assert!(is_fault(reason), "{reason:?}");
         }

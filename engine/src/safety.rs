@@ -113,11 +113,15 @@ pub enum HaltRule {
     Shutdown,
     /// A sample could not be written to the run's recording (disk full, I/O error).
     RecordingFailed,
+    /// A streamed run's setpoint buffer stayed dry for longer than its `max_gap_s`.
+    SetpointsStarved,
+    /// A custom law trapped, overran its per-tick budget or wrote a non-finite force.
+    ControllerFault,
 }
 
 impl HaltRule {
     /// Every rule, in a fixed order (its index is its code).
-    pub const ALL: [HaltRule; 14] = [
+    pub const ALL: [HaltRule; 16] = [
         HaltRule::NonFinite,
         HaltRule::LegLength,
         HaltRule::Velocity,
@@ -132,6 +136,8 @@ impl HaltRule {
         HaltRule::Stopped,
         HaltRule::Shutdown,
         HaltRule::RecordingFailed,
+        HaltRule::SetpointsStarved,
+        HaltRule::ControllerFault,
     ];
 
     /// A nonzero code for an atomic cell (0 = none).
@@ -175,6 +181,10 @@ impl HaltRule {
             HaltRule::Stopped => "stopped by a client",
             HaltRule::Shutdown => "daemon shutdown",
             HaltRule::RecordingFailed => "recording could not be written",
+            HaltRule::SetpointsStarved => "setpoint buffer dry for longer than max_gap_s",
+            HaltRule::ControllerFault => {
+                "custom law trapped, overran its budget or wrote a non-finite force"
+            }
         }
     }
 }

@@ -102,6 +102,10 @@ pub enum EndReason {
     RigEstop,
     /// A remote rig reported a fault of its own.
     RigFault,
+    /// A streamed run's setpoint buffer stayed dry for longer than its `max_gap_s`.
+    SetpointsStarved,
+    /// A custom law trapped, overran its per-tick budget or wrote a non-finite force.
+    ControllerFault,
     /// The daemon was killed mid-run: the recording has no end record (an earlier
     /// life's run, found at start); its ticks and metrics are those of the samples
     /// recovered. Never written to a file.
@@ -110,7 +114,7 @@ pub enum EndReason {
 
 impl EndReason {
     /// Every end reason, in declaration order.
-    pub const ALL: [EndReason; 15] = [
+    pub const ALL: [EndReason; 17] = [
         EndReason::Completed,
         EndReason::Stopped,
         EndReason::Fault,
@@ -125,6 +129,8 @@ impl EndReason {
         EndReason::PlantLinkLost,
         EndReason::RigEstop,
         EndReason::RigFault,
+        EndReason::SetpointsStarved,
+        EndReason::ControllerFault,
         EndReason::Interrupted,
     ];
 
@@ -151,6 +157,8 @@ impl EndReason {
             EndReason::PlantLinkLost => "plant_link_lost",
             EndReason::RigEstop => "rig_estop",
             EndReason::RigFault => "rig_fault",
+            EndReason::SetpointsStarved => "setpoints_starved",
+            EndReason::ControllerFault => "controller_fault",
             EndReason::Interrupted => "interrupted",
         }
     }
@@ -384,6 +392,8 @@ pub fn end_reason(rule: HaltRule) -> EndReason {
         HaltRule::Stopped => EndReason::Stopped,
         HaltRule::Shutdown => EndReason::Shutdown,
         HaltRule::RecordingFailed => EndReason::RecordingFailed,
+        HaltRule::SetpointsStarved => EndReason::SetpointsStarved,
+        HaltRule::ControllerFault => EndReason::ControllerFault,
         HaltRule::NonFinite
         | HaltRule::LegLength
         | HaltRule::Velocity

@@ -136,6 +136,8 @@ class EndReason(_ProtoEnum):
     PLANT_LINK_LOST = 12
     RIG_ESTOP = 13
     RIG_FAULT = 14
+    SETPOINTS_STARVED = 15
+    CONTROLLER_FAULT = 16
 
 
 class HaltRule(_ProtoEnum):
@@ -156,6 +158,8 @@ class HaltRule(_ProtoEnum):
     STOPPED = 12
     SHUTDOWN = 13
     RECORDING_FAILED = 14
+    SETPOINTS_STARVED = 15
+    CONTROLLER_FAULT = 16
 
 
 class SyncMatrix(_ProtoEnum):

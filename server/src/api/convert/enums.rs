@@ -131,6 +131,8 @@ impl ToProto for HaltRule {
             HaltRule::Stopped => pb::HaltRule::Stopped,
             HaltRule::Shutdown => pb::HaltRule::Shutdown,
             HaltRule::RecordingFailed => pb::HaltRule::RecordingFailed,
+            HaltRule::SetpointsStarved => pb::HaltRule::SetpointsStarved,
+            HaltRule::ControllerFault => pb::HaltRule::ControllerFault,
         }
     }
 }
@@ -154,6 +156,8 @@ impl ToProto for EndReason {
             EndReason::PlantLinkLost => pb::EndReason::PlantLinkLost,
             EndReason::RigEstop => pb::EndReason::RigEstop,
             EndReason::RigFault => pb::EndReason::RigFault,
+            EndReason::SetpointsStarved => pb::EndReason::SetpointsStarved,
+            EndReason::ControllerFault => pb::EndReason::ControllerFault,
             // The proto has no such reason: an interrupted run is a run state
             // (RUN_STATE_INTERRUPTED) whose end reason stays UNSPECIFIED, as before.
             EndReason::Interrupted => pb::EndReason::Unspecified,

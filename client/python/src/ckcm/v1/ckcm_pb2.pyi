@@ -145,6 +145,8 @@ HALT_RULE_LEASE_REVOKED: _common_pb2.HaltRule
 HALT_RULE_STOPPED: _common_pb2.HaltRule
 HALT_RULE_SHUTDOWN: _common_pb2.HaltRule
 HALT_RULE_RECORDING_FAILED: _common_pb2.HaltRule
+HALT_RULE_SETPOINTS_STARVED: _common_pb2.HaltRule
+HALT_RULE_CONTROLLER_FAULT: _common_pb2.HaltRule
 END_REASON_UNSPECIFIED: _common_pb2.EndReason
 END_REASON_COMPLETED: _common_pb2.EndReason
 END_REASON_STOPPED: _common_pb2.EndReason
@@ -160,6 +162,8 @@ END_REASON_RECORDING_FAILED: _common_pb2.EndReason
 END_REASON_PLANT_LINK_LOST: _common_pb2.EndReason
 END_REASON_RIG_ESTOP: _common_pb2.EndReason
 END_REASON_RIG_FAULT: _common_pb2.EndReason
+END_REASON_SETPOINTS_STARVED: _common_pb2.EndReason
+END_REASON_CONTROLLER_FAULT: _common_pb2.EndReason
 RIG_KIND_UNSPECIFIED: _rigs_pb2.RigKind
 RIG_KIND_SIMULATED: _rigs_pb2.RigKind
 RIG_KIND_REMOTE: _rigs_pb2.RigKind

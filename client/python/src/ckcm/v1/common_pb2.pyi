@@ -22,6 +22,8 @@ class HaltRule(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     HALT_RULE_STOPPED: _ClassVar[HaltRule]
     HALT_RULE_SHUTDOWN: _ClassVar[HaltRule]
     HALT_RULE_RECORDING_FAILED: _ClassVar[HaltRule]
+    HALT_RULE_SETPOINTS_STARVED: _ClassVar[HaltRule]
+    HALT_RULE_CONTROLLER_FAULT: _ClassVar[HaltRule]
 
 class EndReason(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     __slots__ = ()
@@ -40,6 +42,8 @@ class EndReason(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     END_REASON_PLANT_LINK_LOST: _ClassVar[EndReason]
     END_REASON_RIG_ESTOP: _ClassVar[EndReason]
     END_REASON_RIG_FAULT: _ClassVar[EndReason]
+    END_REASON_SETPOINTS_STARVED: _ClassVar[EndReason]
+    END_REASON_CONTROLLER_FAULT: _ClassVar[EndReason]
 HALT_RULE_UNSPECIFIED: HaltRule
 HALT_RULE_NON_FINITE: HaltRule
 HALT_RULE_LEG_LENGTH: HaltRule
@@ -55,6 +59,8 @@ HALT_RULE_LEASE_REVOKED: HaltRule
 HALT_RULE_STOPPED: HaltRule
 HALT_RULE_SHUTDOWN: HaltRule
 HALT_RULE_RECORDING_FAILED: HaltRule
+HALT_RULE_SETPOINTS_STARVED: HaltRule
+HALT_RULE_CONTROLLER_FAULT: HaltRule
 END_REASON_UNSPECIFIED: EndReason
 END_REASON_COMPLETED: EndReason
 END_REASON_STOPPED: EndReason
@@ -70,6 +76,8 @@ END_REASON_RECORDING_FAILED: EndReason
 END_REASON_PLANT_LINK_LOST: EndReason
 END_REASON_RIG_ESTOP: EndReason
 END_REASON_RIG_FAULT: EndReason
+END_REASON_SETPOINTS_STARVED: EndReason
+END_REASON_CONTROLLER_FAULT: EndReason
 
 class Halt(_message.Message):
     __slots__ = ("rule", "tick", "trigger_tick", "joint", "value", "bound", "description", "requested_unix_s")
