@@ -124,6 +124,42 @@ pub mod opt_bound {
     }
 }
 
+/// Two floats through [`bound`] (a streamed setpoint's position).
+pub mod bound_pair {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    #[derive(Serialize, Deserialize)]
+    struct Bound(#[serde(with = "super::bound")] f64);
+
+    /// Writes each of `v` as [`super::bound`] does.
+    pub fn serialize<S: Serializer>(v: &[f64; 2], s: S) -> Result<S::Ok, S::Error> {
+        v.map(Bound).serialize(s)
+    }
+
+    /// Reads what [`serialize`] wrote.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
+        Ok(<[Bound; 2]>::deserialize(d)?.map(|b| b.0))
+    }
+}
+
+/// An optional pair through [`bound`] (`null` or absent is `None`).
+pub mod opt_bound_pair {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    #[derive(Serialize, Deserialize)]
+    struct Bound(#[serde(with = "super::bound")] f64);
+
+    /// Writes `v` as [`super::bound`] does, `None` as `null`.
+    pub fn serialize<S: Serializer>(v: &Option<[f64; 2]>, s: S) -> Result<S::Ok, S::Error> {
+        v.map(|p| p.map(Bound)).serialize(s)
+    }
+
+    /// Reads what [`serialize`] wrote.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 2]>, D::Error> {
+        Ok(Option::<[Bound; 2]>::deserialize(d)?.map(|p| p.map(|b| b.0)))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     #[derive(serde::Serialize, serde::Deserialize, Debug)]

@@ -14,14 +14,23 @@ mod reference;
 pub mod reproduction;
 mod safety;
 mod sample;
+pub mod setpoints;
 mod simulated;
 
 pub use metrics::{MetricsAccumulator, MetricsSummary};
 pub use recipe::RunRecipe;
-pub use reference::{Desired, PlanarReference, Reference};
+pub use reference::{Desired, PlanarReference, Reference, ReferenceStatus};
 pub use safety::{ExternalHalt, Halt, HaltRule, SafetyLimits, TickValues};
 pub use sample::Sample;
-pub use simulated::{RecipeEngine, SetupError, SimulatedEngine, simulated_engine};
+pub use setpoints::{
+    AcceptedSetpoint, Setpoint, SetpointEvent, SetpointFeed, SetpointGate, SetpointLog,
+    SetpointRefusal, SetpointSender, SetpointTick, StreamedReference, StreamedSpec,
+    setpoint_stream,
+};
+pub use simulated::{
+    RecipeEngine, SetupError, SimulatedEngine, SimulatedStreamedEngine, StreamedEngine,
+    simulated_engine,
+};
 
 use ckcm_control::{ControlOutput, Controller, FieldErrors, JointMeasurement, Vector};
 use ckcm_plant_interface::{Plant, PlantError};
@@ -247,8 +256,12 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
             return Err(EngineError::ForceLimit { index, value });
         }
         let ticks = ticks_f as u64;
-        reference.check_path(period_s, ticks)?;
-        check_path_limits(&reference, &limits.safety, period_s, ticks)?;
+        // A streamed path is not known yet: the setpoint gate checks each of its points
+        // against the same workspace and limits as it arrives, before it may be used.
+        if reference.is_known_ahead() {
+            reference.check_path(period_s, ticks)?;
+            check_path_limits(&reference, &limits.safety, period_s, ticks)?;
+        }
         plant.start_at_rest(&reference.desired(0.0).joint.q)?;
         controller.reset();
         Ok(Engine {
@@ -289,6 +302,8 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
             return None;
         }
         let t_s = self.tick as f64 * self.period_s;
+        // Streamed setpoints: what arrived for this tick enters the buffer first.
+        let reference_status = self.reference.advance(self.tick, t_s);
         let measured = self.plant.measure();
         let measurement = JointMeasurement {
             q: measured.q,
@@ -324,8 +339,8 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
         let q_dot = measured
             .q_dot
             .unwrap_or_else(|| desired.joint.q_dot - out.e_dot);
-        let halt = match external {
-            Some(cause) => Some(Halt {
+        let halt = match (external, reference_status) {
+            (Some(cause), _) => Some(Halt {
                 rule: cause.rule,
                 tick: self.tick,
                 trigger_tick: cause.trigger_tick,
@@ -334,7 +349,17 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
                 bound: cause.bound,
                 requested_unix_s: cause.requested_unix_s,
             }),
-            None => {
+            // Streamed setpoints: a buffer dry for too long halts here, as a limit would.
+            (None, ReferenceStatus::Starved { gap_s, bound_s }) => Some(Halt {
+                rule: HaltRule::SetpointsStarved,
+                tick: self.tick,
+                trigger_tick: self.tick,
+                joint: None,
+                value: gap_s,
+                bound: bound_s,
+                requested_unix_s: f64::NAN,
+            }),
+            (None, _) => {
                 let condition_number = if self.safety.checks_condition_number() {
                     self.reference.condition_number(&measurement.q)
                 } else {
@@ -399,6 +424,7 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
             x,
             x_d: desired.task,
             link: self.plant.link_tick(),
+            setpoints: self.reference.setpoint_tick(),
         };
         // A non-finite tick would turn every average into NaN; its sample is recorded,
         // its values stay out of the metrics.
@@ -418,7 +444,7 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
             }
         } else if let Err(fault) = self.plant.advance(self.period_s) {
             self.state = EngineState::Faulted(fault);
-        } else if self.tick == self.ticks {
+        } else if self.tick == self.ticks || reference_status == ReferenceStatus::Last {
             self.state = EngineState::Finished;
         }
         self.take_rig_answer(&mut sample.link, advanced);
@@ -485,6 +511,7 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
             x: self.reference.task_position(&measured.q),
             x_d: self.reference.task_position(&q_hold),
             link: self.plant.link_tick(),
+            setpoints: None,
         };
         self.tick += 1;
         self.hold.1 = remaining.saturating_sub(1);
@@ -582,6 +609,12 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
             state: self.state,
             last_output: self.last_output,
         }
+    }
+
+    /// The reference (a streamed one's [`StreamedReference::ready`] paces an
+    /// ACCELERATED run).
+    pub fn reference(&self) -> &R {
+        &self.reference
     }
 
     /// The controller.

@@ -12,8 +12,12 @@ use ckcm_plant_sim::{SimConfig, SimulatedCkcm, TrajectorySpec};
 use serde::{Deserialize, Serialize};
 
 use crate::reproduction::{PaperOptions, paper_controller};
-use crate::simulated::engine_over;
-use crate::{RecipeEngine, RunLimits, SafeState, SafetyLimits, SetupError, SimulatedEngine};
+use crate::setpoints::SetpointFeed;
+use crate::simulated::{engine_over, streamed_engine_over};
+use crate::{
+    RecipeEngine, RunLimits, SafeState, SafetyLimits, SetupError, SimulatedEngine,
+    SimulatedStreamedEngine, StreamedEngine,
+};
 
 /// Everything a run is built from, as its manifest records it (the field names are the
 /// manifest's and a sweep plan's, so files written before this type stay readable).
@@ -98,6 +102,39 @@ impl RunRecipe {
             self.trajectory.clone(),
             self.limits(),
         )
+    }
+
+    /// Whether the recipe's trajectory is streamed (built by
+    /// [`RunRecipe::streamed_engine_on`]; [`RunRecipe::engine_on`] refuses it).
+    pub fn is_streamed(&self) -> bool {
+        matches!(self.trajectory, TrajectorySpec::Streamed(_))
+    }
+
+    /// A ready-to-run engine of a streamed recipe on `plant`, its reference fed by
+    /// `feed` (from [`crate::setpoint_stream`]): the controller and the streamed
+    /// settings validated, the plant put at rest on the start point. A recipe of a
+    /// closed-form trajectory is refused (build it with [`RunRecipe::engine_on`]).
+    pub fn streamed_engine_on<P: Plant<2>>(
+        &self,
+        plant: P,
+        feed: SetpointFeed,
+    ) -> Result<StreamedEngine<P>, SetupError> {
+        streamed_engine_over(
+            plant,
+            &self.plant,
+            &self.controller,
+            &self.trajectory,
+            self.limits(),
+            feed,
+        )
+    }
+
+    /// [`RunRecipe::streamed_engine_on`] the recipe's simulated plant (a replay).
+    pub fn streamed_engine(
+        &self,
+        feed: SetpointFeed,
+    ) -> Result<SimulatedStreamedEngine, SetupError> {
+        self.streamed_engine_on(self.simulated_plant()?, feed)
     }
 
     /// The recipe's simulated plant, or every rule its configuration breaks.

@@ -31,6 +31,15 @@ pub struct SafetyLimits {
     /// Largest allowed |s_i| of a sliding-mode law.
     #[serde(with = "crate::json_float::bound")]
     pub surface_max: f64,
+    /// Largest allowed |q̈_i| of a streamed setpoint, m/s² (checked by the setpoint
+    /// gate before a point enters the buffer, not per tick; absent: ∞, none).
+    #[serde(default = "no_bound", with = "crate::json_float::bound")]
+    pub acceleration_max_m_s2: f64,
+}
+
+/// An absent bound: none.
+fn no_bound() -> f64 {
+    f64::INFINITY
 }
 
 impl SafetyLimits {
@@ -49,6 +58,7 @@ impl SafetyLimits {
             condition_number_max: f64::INFINITY,
             tracking_error_max_m: f64::INFINITY,
             surface_max: f64::INFINITY,
+            acceleration_max_m_s2: f64::INFINITY,
         }
     }
 
@@ -414,6 +424,7 @@ mod tests {
             condition_number_max: 50.0,
             tracking_error_max_m: 0.05,
             surface_max: 10.0,
+            acceleration_max_m_s2: f64::INFINITY,
         }
     }
 

@@ -35,4 +35,7 @@ pub struct Sample<const N: usize> {
     /// What a remote plant's link did for this tick (round trip, missing state, rig
     /// time); `None` for a plant in the process.
     pub link: Option<LinkTick>,
+    /// A streamed run's buffer at this tick (depth, age of the newest point); `None`
+    /// for a path known ahead.
+    pub setpoints: Option<crate::setpoints::SetpointTick>,
 }

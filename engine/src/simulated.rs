@@ -7,12 +7,19 @@ use ckcm_plant_interface::Plant;
 use ckcm_plant_sim::{Kinematics, SimConfig, SimulatedCkcm, Trajectory, TrajectorySpec};
 
 use super::{Engine, EngineError, PlanarReference, RunLimits};
+use crate::setpoints::{SetpointFeed, StreamedReference};
 
 /// The engine of a 2-DOF CKCM run on plant `P`, tracking a planar reference.
 pub type RecipeEngine<P> = Engine<2, P, PlanarReference>;
 
 /// The engine of a simulated 2-DOF CKCM run.
 pub type SimulatedEngine = RecipeEngine<SimulatedCkcm>;
+
+/// The engine of a streamed-setpoint run on plant `P`.
+pub type StreamedEngine<P> = Engine<2, P, StreamedReference>;
+
+/// The engine of a streamed-setpoint run on the simulated CKCM.
+pub type SimulatedStreamedEngine = StreamedEngine<SimulatedCkcm>;
 
 /// What was wrong with a run's configuration; each variant lists every offending field.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -47,6 +54,36 @@ pub(crate) fn engine_over<P: Plant<2>>(
         trajectory,
         kinematics: Kinematics::new(sim.model.d_m, sim.legs),
     };
+    Ok(Engine::new(plant, controller, reference, limits)?)
+}
+
+/// A ready-to-run streamed engine on `plant`, fed by `feed`: the controller and the
+/// streamed settings validated (a closed-form trajectory is refused), the plant put at
+/// rest on the start point. The whole-path checks are skipped: the gate checks each
+/// point as it arrives.
+pub(crate) fn streamed_engine_over<P: Plant<2>>(
+    plant: P,
+    sim: &SimConfig,
+    controller: &ControllerConfig,
+    trajectory: &TrajectorySpec,
+    limits: RunLimits<2>,
+    feed: SetpointFeed,
+) -> Result<StreamedEngine<P>, SetupError> {
+    let controller = Controller::<2>::new(controller)?;
+    let TrajectorySpec::Streamed(spec) = trajectory else {
+        return Err(SetupError::Trajectory(FieldErrors::new(
+            "trajectory.kind",
+            "a streamed engine needs a `streamed` trajectory",
+        )));
+    };
+    spec.validate(controller.period_s())
+        .map_err(SetupError::Trajectory)?;
+    let reference = StreamedReference::new(
+        *spec,
+        Kinematics::new(sim.model.d_m, sim.legs),
+        controller.period_s(),
+        feed,
+    );
     Ok(Engine::new(plant, controller, reference, limits)?)
 }
 

@@ -12,6 +12,7 @@ pub mod rig;
 pub mod rng;
 pub mod sensor;
 pub mod sim;
+pub mod streamed;
 pub mod trajectory;
 
 pub use disturbance::DisturbanceSpec;
@@ -19,7 +20,8 @@ pub use dynamics::{Dynamics, ModelParams};
 pub use kinematics::{CartesianState, JointState, Kinematics, LegLimits, WorkspaceRule};
 pub use sensor::SensorSpec;
 pub use sim::{ABORT_CHECK_SUBSTEPS, SimConfig, SimulatedCkcm};
-pub use trajectory::{Trajectory, TrajectorySpec, WorkspaceViolation};
+pub use streamed::{Interpolation, StreamedSpec};
+pub use trajectory::{STREAMED_HAS_NO_CLOSED_FORM, Trajectory, TrajectorySpec, WorkspaceViolation};
 
 /// A planar point or vector (x, y), m (or m/s, m/s²).
 pub type Vec2 = nalgebra::Vector2<f64>;

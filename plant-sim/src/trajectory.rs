@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::Vec2;
 use crate::kinematics::{CartesianState, JointState, Kinematics, WorkspaceRule};
+use crate::streamed::StreamedSpec;
 
 /// One point of a waypoint sequence.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -62,6 +63,10 @@ pub enum TrajectorySpec {
         /// At least two waypoints.
         points: Vec<Waypoint>,
     },
+    /// Setpoints streamed by a client while the run goes (`ckcm_engine::setpoints`): no
+    /// closed form, so [`Trajectory::new`] refuses it (a sweep, a tuning or a path check
+    /// ahead of the run cannot evaluate it).
+    Streamed(StreamedSpec),
 }
 
 impl TrajectorySpec {
@@ -76,6 +81,10 @@ impl TrajectorySpec {
         }
     }
 }
+
+/// Why [`Trajectory::new`] refuses a streamed spec: every caller that needs the path
+/// ahead of the run (sweeps, tunings, the closed-form reference) reports this.
+pub const STREAMED_HAS_NO_CLOSED_FORM: &str = "a `streamed` trajectory has no closed form: its points arrive during the run (StreamSetpoints), so it cannot be swept, tuned or evaluated ahead";
 
 /// Where and how a trajectory leaves the workspace.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
@@ -123,6 +132,10 @@ impl Trajectory {
         };
         match &spec {
             TrajectorySpec::Paper => {}
+            TrajectorySpec::Streamed(_) => errors.push(FieldError {
+                field: "trajectory".into(),
+                rule: STREAMED_HAS_NO_CLOSED_FORM.into(),
+            }),
             TrajectorySpec::Circle {
                 center_m,
                 radius_m,
@@ -267,6 +280,8 @@ impl Trajectory {
                     w1.time_s - w0.time_s,
                 )
             }
+            // Never built (`new` refuses it); its start is the one point known ahead.
+            TrajectorySpec::Streamed(spec) => rest(Vec2::from(spec.start_m)),
         }
     }
 
@@ -509,5 +524,33 @@ mod tests {
         }
         let paper: TrajectorySpec = serde_json::from_str(r#"{"kind":"paper"}"#).unwrap();
         assert_eq!(paper, TrajectorySpec::Paper);
+        let streamed = TrajectorySpec::Streamed(StreamedSpec {
+            lookahead_s: 0.05,
+            ..StreamedSpec::default()
+        });
+        let text = serde_json::to_string(&streamed).unwrap();
+        assert!(
+            text.starts_with(r#"{"kind":"streamed","lookahead_s":0.05"#),
+            "{text}"
+        );
+        assert_eq!(
+            serde_json::from_str::<TrajectorySpec>(&text).unwrap(),
+            streamed
+        );
+        let bare: TrajectorySpec = serde_json::from_str(r#"{"kind":"streamed"}"#).unwrap();
+        assert_eq!(bare, TrajectorySpec::Streamed(StreamedSpec::default()));
+    }
+
+    #[test]
+    fn a_streamed_spec_has_no_closed_form() {
+        let errors =
+            Trajectory::new(TrajectorySpec::Streamed(StreamedSpec::default())).unwrap_err();
+        assert_eq!(errors.len(), 1);
+        assert_eq!(errors[0].field, "trajectory");
+        assert!(
+            errors[0].rule.contains("cannot be swept"),
+            "{}",
+            errors[0].rule
+        );
     }
 }

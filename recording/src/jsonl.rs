@@ -9,7 +9,7 @@ use serde::{Serialize, Serializer};
 
 use super::{RecordedEvent, RecordingItem};
 use ckcm_control::Vector;
-use ckcm_engine::Sample;
+use ckcm_engine::{Sample, SetpointEvent};
 
 /// A double as JSON: a number if finite, else `"NaN"`, `"inf"` or `"-inf"`.
 #[derive(Clone, Copy)]
@@ -62,6 +62,54 @@ struct SampleLine {
     /// Remote rig: two values (`"NaN"` where the rig said nothing); empty on a simulated
     /// rig.
     rig_force_n: Vec<Float>,
+    /// Streamed run: the buffer's depth at this tick; absent for a path known ahead.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    setpoint_depth: Option<u32>,
+    /// Streamed run: the newest point's age, s; absent for a path known ahead.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    setpoint_newest_age_s: Option<Float>,
+}
+
+/// One `/setpoints` line: `{"kind":"setpoint","tick":…,"t_s":…,"position_m":[…]}` (with
+/// `velocity_m_s`, `acceleration_m_s2` where the point gave them), or
+/// `{"kind":"setpoints_closed","tick":…}`.
+#[derive(Serialize)]
+struct SetpointLine {
+    kind: &'static str,
+    tick: u64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    t_s: Option<Float>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    position_m: Option<[Float; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    velocity_m_s: Option<[Float; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    acceleration_m_s2: Option<[Float; 2]>,
+}
+
+/// Appends one setpoint line (with its `\n`) to `out`.
+pub fn push_jsonl_setpoint(out: &mut String, event: &SetpointEvent) {
+    let floats = |v: [f64; 2]| v.map(Float);
+    let line = match event {
+        SetpointEvent::Accepted(a) => SetpointLine {
+            kind: "setpoint",
+            tick: a.tick,
+            t_s: Some(Float(a.point.t_s)),
+            position_m: Some(floats(a.point.position_m)),
+            velocity_m_s: a.point.velocity_m_s.map(floats),
+            acceleration_m_s2: a.point.acceleration_m_s2.map(floats),
+        },
+        SetpointEvent::Closed { tick } => SetpointLine {
+            kind: "setpoints_closed",
+            tick: *tick,
+            t_s: None,
+            position_m: None,
+            velocity_m_s: None,
+            acceleration_m_s2: None,
+        },
+    };
+    out.push_str(&serde_json::to_string(&line).expect("a setpoint serializes"));
+    out.push('\n');
 }
 
 /// Appends one sample's line (with its `\n`) to `out`.
@@ -87,6 +135,8 @@ pub fn push_jsonl_sample(out: &mut String, s: &Sample<2>) {
         rig_force_n: s
             .link
             .map_or_else(Vec::new, |l| l.rig_force_n.map(Float).to_vec()),
+        setpoint_depth: s.setpoints.map(|b| b.depth),
+        setpoint_newest_age_s: s.setpoints.map(|b| Float(b.newest_age_s)),
     };
     // Serializing plain numbers, strings and lists cannot fail.
     out.push_str(&serde_json::to_string(&line).expect("a sample serializes"));
@@ -105,6 +155,7 @@ pub fn push_jsonl_item(out: &mut String, item: &RecordingItem) {
     match item {
         RecordingItem::Sample(s) => push_jsonl_sample(out, s),
         RecordingItem::Event(e) => push_jsonl_event(out, e),
+        RecordingItem::Setpoint(p) => push_jsonl_setpoint(out, p),
     }
 }
 
@@ -159,6 +210,7 @@ mod tests {
                 x: v,
                 x_d: v,
                 link: None,
+                setpoints: None,
             };
             let mut line = String::new();
             push_jsonl_sample(&mut line, &sample);
@@ -214,6 +266,7 @@ mod tests {
                 rig_time_s: 12.5,
                 rig_force_n: [15.0, f64::NAN],
             }),
+            setpoints: None,
         };
         let mut line = String::new();
         push_jsonl_sample(&mut line, &sample);

@@ -25,11 +25,12 @@ use crate::outcome::EndRecord;
 use ckcm_engine::{Halt, RunLimits, RunRecipe, Sample, SetupError, SimulatedEngine};
 
 pub use self::csv::{CSV_HEADER, CSV_REMOTE_HEADER, csv_header, csv_line};
-pub use self::jsonl::{push_jsonl_event, push_jsonl_item, push_jsonl_sample};
+pub use self::jsonl::{push_jsonl_event, push_jsonl_item, push_jsonl_sample, push_jsonl_setpoint};
 pub use self::proto::{SampleDecodeError, fill_proto, sample_from_proto, sample_to_proto};
 pub use self::reader::{RecordedEvent, RecordingItem, RecordingReader, read};
 pub use self::summary::{END_METADATA, RecordingSummary, summarize};
 pub use self::writer::{DEFAULT_FLUSH_INTERVAL, RecordingWriter, write};
+pub use ckcm_engine::SetpointEvent;
 
 /// The file name extension of a recording.
 pub const FILE_EXTENSION: &str = "mcap";
@@ -37,6 +38,13 @@ pub const FILE_EXTENSION: &str = "mcap";
 pub const SAMPLES_TOPIC: &str = "/samples";
 /// The channel of the events.
 pub const EVENTS_TOPIC: &str = "/events";
+/// The channel of a streamed run's accepted setpoints and its stream's close (JSON,
+/// one message per [`ckcm_engine::SetpointEvent`]); absent from other runs' files.
+pub const SETPOINTS_TOPIC: &str = "/setpoints";
+/// The schema name of the setpoints.
+pub const SETPOINT_SCHEMA: &str = "ckcm.v1.RecordedSetpoint";
+/// The JSON Schema of a `/setpoints` message.
+pub const SETPOINT_JSON_SCHEMA: &str = r#"{"$schema":"https://json-schema.org/draft/2020-12/schema","title":"ckcm.v1.RecordedSetpoint","type":"object","properties":{"kind":{"type":"string","description":"accepted | closed"},"tick":{"type":"integer","description":"accepted: the tick whose desired motion first used the point; closed: the tick at which the loop saw the stream end"},"t_s":{"description":"accepted: the point's time on the run's clock, s (a number, or \"inf\", \"-inf\", \"nan\")"},"position_m":{"type":"array","description":"accepted: (x, y), m"},"velocity_m_s":{"type":"array","description":"accepted, optional: (ẋ, ẏ), m/s"},"acceleration_m_s2":{"type":"array","description":"accepted, optional: (ẍ, ÿ), m/s²"}},"required":["kind","tick"]}"#;
 /// The schema (and protobuf message) name of the samples.
 pub const SAMPLE_SCHEMA: &str = "ckcm.v1.Sample";
 /// The schema name of the events.
@@ -315,6 +323,9 @@ pub struct Recording {
     pub events: Vec<Event>,
     /// The end event; `None` if the writer never finished (the daemon was killed).
     pub end: Option<EndRecord>,
+    /// A streamed run's `/setpoints`: every accepted point and the close, in file
+    /// (tick) order; empty for a path known ahead.
+    pub setpoints: Vec<SetpointEvent>,
 }
 
 impl Recording {

@@ -35,6 +35,7 @@ pub fn fill_proto(s: &Sample<2>, p: &mut pb::Sample) {
         x,
         x_d,
         link,
+        setpoints,
     } = s;
     let pb::Sample {
         tick: p_tick,
@@ -54,8 +55,12 @@ pub fn fill_proto(s: &Sample<2>, p: &mut pb::Sample) {
         state_missing,
         rig_time_s,
         rig_force_n,
+        setpoint_depth,
+        setpoint_newest_age_s,
     } = p;
     *p_tick = *tick;
+    *setpoint_depth = setpoints.map(|b| b.depth);
+    *setpoint_newest_age_s = setpoints.map(|b| b.newest_age_s);
     // A tick of a simulated rig has no link: both times absent, no missing state, no
     // rig force.
     *rtt_s = link.map(|l| l.rtt_s).filter(|r| !r.is_nan());
@@ -117,7 +122,24 @@ pub fn sample_from_proto(p: &pb::Sample) -> Result<Sample<2>, SampleDecodeError>
         state_missing,
         rig_time_s,
         rig_force_n,
+        setpoint_depth,
+        setpoint_newest_age_s,
     } = p;
+    // A streamed run's buffer: both present on its every tick, both absent otherwise.
+    let setpoints = match (setpoint_depth, setpoint_newest_age_s) {
+        (Some(depth), Some(newest_age_s)) => Some(ckcm_engine::SetpointTick {
+            depth: *depth,
+            newest_age_s: *newest_age_s,
+        }),
+        (None, None) => None,
+        (Some(_), None) | (None, Some(_)) => {
+            return Err(SampleDecodeError {
+                field: "setpoint_newest_age_s",
+                len: usize::from(setpoint_newest_age_s.is_some()),
+                expected: "as many as setpoint_depth (0 or 1)",
+            });
+        }
+    };
     // The rig time is present exactly on the ticks of a remote rig; its force too, but
     // in a file written before it was recorded (NaN then).
     let rig_force_n = match rig_force_n.as_slice() {
@@ -169,6 +191,7 @@ pub fn sample_from_proto(p: &pb::Sample) -> Result<Sample<2>, SampleDecodeError>
         x: v("x_m", x_m)?,
         x_d: v("x_d_m", x_d_m)?,
         link,
+        setpoints,
     })
 }
 

@@ -16,8 +16,10 @@ use prost::Message as _;
 use serde::Deserialize;
 
 use super::sample_from_proto;
-use super::{EVENTS_TOPIC, Event, Manifest, Recording, RecordingError, SAMPLES_TOPIC};
-use ckcm_engine::Sample;
+use super::{
+    EVENTS_TOPIC, Event, Manifest, Recording, RecordingError, SAMPLES_TOPIC, SETPOINTS_TOPIC,
+};
+use ckcm_engine::{Sample, SetpointEvent};
 use ckcm_proto::v1 as pb;
 
 /// The largest record (or decompressed chunk) the reader accepts: far above what the
@@ -33,6 +35,7 @@ const RECORD_HEADER: usize = 9;
 enum Topic {
     Samples,
     Events,
+    Setpoints,
 }
 
 /// One event of the `/events` channel as the file has it: its kind and tick, and the
@@ -61,6 +64,8 @@ pub enum RecordingItem {
     Sample(Sample<2>),
     /// An event after the manifest (updates, halts, the end, later kinds).
     Event(RecordedEvent),
+    /// A streamed run's accepted setpoint or its stream's close (`/setpoints`).
+    Setpoint(SetpointEvent),
 }
 
 /// Where the reader stands in the file.
@@ -315,6 +320,7 @@ impl Walker {
                 let topic = match channel.topic.as_str() {
                     SAMPLES_TOPIC => Topic::Samples,
                     EVENTS_TOPIC => Topic::Events,
+                    SETPOINTS_TOPIC => Topic::Setpoints,
                     _ => return Ok(None),
                 };
                 self.topics.insert(channel.id, topic);
@@ -339,6 +345,11 @@ impl Walker {
                         json,
                     })))
                 }
+                Some(Topic::Setpoints) => {
+                    let setpoint = serde_json::from_slice(data.as_ref())
+                        .map_err(|e| self.format(format!("setpoint {}: {e}", header.sequence)))?;
+                    Ok(Some(Message::Setpoint(setpoint)))
+                }
                 None => Ok(None),
             },
             _ => Ok(None),
@@ -354,6 +365,7 @@ impl Walker {
 enum Message {
     Sample(Sample<2>),
     Event(RecordedEvent),
+    Setpoint(SetpointEvent),
 }
 
 impl Iterator for RecordingReader {
@@ -371,6 +383,7 @@ impl Iterator for RecordingReader {
                 Err(w.format("a second manifest".into()))
             }
             Ok(Some(Message::Event(e))) => Ok(RecordingItem::Event(e)),
+            Ok(Some(Message::Setpoint(p))) => Ok(RecordingItem::Setpoint(p)),
             Err(e) => Err(e),
         };
         if item.is_err() {
@@ -403,10 +416,12 @@ pub fn read(path: &Path) -> Result<Recording, RecordingError> {
     let mut reader = RecordingReader::open(path)?;
     let mut samples = Vec::new();
     let mut events = Vec::new();
+    let mut setpoints = Vec::new();
     let mut end = None;
     for item in reader.by_ref() {
         match item? {
             RecordingItem::Sample(s) => samples.push(s),
+            RecordingItem::Setpoint(p) => setpoints.push(p),
             RecordingItem::Event(e) => match serde_json::from_str(&e.json)
                 .map_err(|err| format_error(path, format!("{} event: {err}", e.kind)))?
             {
@@ -424,6 +439,7 @@ pub fn read(path: &Path) -> Result<Recording, RecordingError> {
         samples,
         events,
         end,
+        setpoints,
     })
 }
 

@@ -9,7 +9,7 @@ fn samples_of(reader: RecordingReader) -> Vec<Sample<2>> {
     reader
         .filter_map(|item| match item.unwrap() {
             RecordingItem::Sample(s) => Some(s),
-            RecordingItem::Event(_) => None,
+            RecordingItem::Event(_) | RecordingItem::Setpoint(_) => None,
         })
         .collect()
 }
@@ -120,6 +120,7 @@ fn a_file_being_written_is_followed_with_resume_without_a_hole_or_duplicate() {
         match item.unwrap() {
             RecordingItem::Sample(s) => got.push(s),
             RecordingItem::Event(e) => events.push(e),
+            RecordingItem::Setpoint(p) => panic!("a path known ahead has no setpoints: {p:?}"),
         }
     }
     assert_eq!(got, written);

@@ -8,9 +8,19 @@
 //! loop (a stop, an e-stop, a lapsed heartbeat or lease, a recording failure, a shutdown)
 //! is input, so it is injected at its recorded tick as the loop injects it
 //! (`step_with(Some(ExternalHalt))`), while a limit trip must recur by itself.
+//!
+//! A streamed run is rebuilt over a fresh setpoint stream: each recorded point is
+//! pushed into the feed just before its recorded tick, and the stream closed before the
+//! tick at which the loop saw it closed, so every point enters the buffer at the tick
+//! it entered in the run; a starvation (SETPOINTS_STARVED) must recur by itself.
 
 use ckcm_control::Controller;
-use ckcm_engine::{ExternalHalt, Halt, Sample, SetupError};
+use ckcm_engine::setpoints::MAX_SETPOINT_CAPACITY;
+use ckcm_engine::{
+    Engine, ExternalHalt, Halt, HaltRule, Reference, Sample, SetpointEvent, SetupError,
+    setpoint_stream,
+};
+use ckcm_plant_sim::SimulatedCkcm;
 
 use super::{Recording, RigKind, UpdateEvent};
 
@@ -55,6 +65,8 @@ pub struct ReplayReport {
     pub updates: u64,
     /// Halts from outside the loop injected.
     pub halts_injected: u64,
+    /// Streamed setpoints fed back at their ticks.
+    pub setpoints: u64,
     /// Whether the recording has its end event (`false`: an interrupted run, replayed up
     /// to its last sample).
     pub complete: bool,
@@ -97,6 +109,14 @@ pub enum ReplayError {
         /// Why.
         source: SetupError,
     },
+    /// The recorded setpoints cannot be fed back (a damaged file).
+    #[error("run `{run_id}`: {message}")]
+    Setpoints {
+        /// The run.
+        run_id: String,
+        /// Why.
+        message: String,
+    },
     /// A recorded update does not build, or its period is not the run's.
     #[error("run `{run_id}`: update {sequence} (tick {tick}) cannot be applied: {message}")]
     Update {
@@ -123,10 +143,47 @@ pub fn replay(recording: &Recording) -> Result<ReplayReport, ReplayError> {
             integrity: integrity::check(recording),
         });
     }
-    let mut engine = manifest.engine().map_err(|source| ReplayError::Setup {
+    let setup = |source| ReplayError::Setup {
         run_id: run_id.clone(),
         source,
-    })?;
+    };
+    if manifest.recipe.is_streamed() {
+        let (sender, feed) = setpoint_stream(MAX_SETPOINT_CAPACITY);
+        let log = feed.log();
+        let engine = manifest.recipe.streamed_engine(feed).map_err(setup)?;
+        let mut recorded = recording.setpoints.iter().peekable();
+        let mut fed = 0;
+        return replay_on(recording, engine, run_id.clone(), |tick| {
+            while let Some(event) = recorded.next_if(|e| e.tick() <= tick) {
+                match event {
+                    SetpointEvent::Accepted(a) => {
+                        // The replay's bound is the largest a run may have: only a
+                        // damaged file holds more points in flight.
+                        sender
+                            .push(a.point)
+                            .map_err(|full| format!("setpoint at tick {}: {full}", a.tick))?;
+                        fed += 1;
+                    }
+                    SetpointEvent::Closed { .. } => sender.close(),
+                }
+            }
+            // The recorder's part: the replay's log is drained as the run's was.
+            while log.pop().is_some() {}
+            Ok(fed)
+        });
+    }
+    let engine = manifest.engine().map_err(setup)?;
+    replay_on(recording, engine, run_id, |_| Ok(0))
+}
+
+/// The replay of `recording` on `engine`; `before_tick(k)` runs before tick k is
+/// computed and returns the setpoints fed so far.
+fn replay_on<R: Reference<2>>(
+    recording: &Recording,
+    mut engine: Engine<2, SimulatedCkcm, R>,
+    run_id: String,
+    mut before_tick: impl FnMut(u64) -> Result<u64, String>,
+) -> Result<ReplayReport, ReplayError> {
     let mut updates: Vec<&UpdateEvent> = recording.updates().collect();
     // Stable: updates at one tick keep the order the loop took them in.
     updates.sort_by_key(|u| u.tick);
@@ -138,6 +195,7 @@ pub fn replay(recording: &Recording) -> Result<ReplayReport, ReplayError> {
         compared: 0,
         updates: 0,
         halts_injected: 0,
+        setpoints: 0,
         complete: recording.end.is_some(),
         mismatch: None,
     };
@@ -157,8 +215,13 @@ pub fn replay(recording: &Recording) -> Result<ReplayReport, ReplayError> {
                 .ok_or_else(|| refused("its period is not the run's".into()))?;
             report.updates += 1;
         }
+        report.setpoints = before_tick(tick).map_err(|message| ReplayError::Setpoints {
+            run_id: report.run_id.clone(),
+            message,
+        })?;
+        // A starvation is the run's own, like a trip: it must recur.
         let external = halt
-            .filter(|h| h.tick == tick && !h.rule.is_trip())
+            .filter(|h| h.tick == tick && !h.rule.is_trip() && h.rule != HaltRule::SetpointsStarved)
             .map(|h| ExternalHalt {
                 rule: h.rule,
                 trigger_tick: h.trigger_tick,
@@ -189,9 +252,9 @@ pub fn replay(recording: &Recording) -> Result<ReplayReport, ReplayError> {
 /// Whether the run ended alike, once every recorded sample matched: a recording with
 /// its end event must not stop while the replay goes on (unless samples were lost to a
 /// queue overflow, which the replay cannot see), and a recorded halt must recur.
-fn ending_difference(
+fn ending_difference<R: Reference<2>>(
     recording: &Recording,
-    engine: &ckcm_engine::SimulatedEngine,
+    engine: &Engine<2, SimulatedCkcm, R>,
     halt: Option<Halt>,
 ) -> Option<Mismatch> {
     let end = recording.end.as_ref()?;
@@ -261,6 +324,14 @@ fn first_difference(recorded: &Sample<2>, replayed: &Sample<2>) -> Option<Mismat
         ("x_m", Some(recorded.x), Some(replayed.x)),
         ("x_d_m", Some(recorded.x_d), Some(replayed.x_d)),
     ];
+    let buffer = |s: &Sample<2>| s.setpoints.map(|b| (b.depth, b.newest_age_s.to_bits()));
+    if buffer(recorded) != buffer(replayed) {
+        return mismatch(
+            "setpoints".into(),
+            format!("{:?}", recorded.setpoints),
+            format!("{:?}", replayed.setpoints),
+        );
+    }
     for (name, a, b) in vectors {
         match (a, b) {
             (Some(a), Some(b)) => {

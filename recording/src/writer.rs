@@ -15,7 +15,8 @@ use prost::Message as _;
 
 use super::{
     EVENT_JSON_SCHEMA, EVENT_SCHEMA, EVENTS_TOPIC, Event, MANIFEST_METADATA, Manifest, Recording,
-    RecordingError, SAMPLE_SCHEMA, SAMPLES_TOPIC, UpdateEvent, fill_proto,
+    RecordingError, SAMPLE_SCHEMA, SAMPLES_TOPIC, SETPOINT_JSON_SCHEMA, SETPOINT_SCHEMA,
+    SETPOINTS_TOPIC, SetpointEvent, UpdateEvent, fill_proto,
 };
 use crate::outcome::EndRecord;
 use crate::summary::{END_KEY, END_METADATA};
@@ -35,6 +36,8 @@ pub struct RecordingWriter {
     out: mcap::Writer<BufWriter<File>>,
     samples_channel: u16,
     events_channel: u16,
+    /// A streamed run's `/setpoints` channel (`None` for a path known ahead).
+    setpoints_channel: Option<u16>,
     /// The first tick's log time, ns since the Unix epoch.
     start_ns: u64,
     /// The control period, s: an event's time is its tick's.
@@ -103,6 +106,22 @@ impl RecordingWriter {
         let events_channel = out
             .add_channel(event_schema, EVENTS_TOPIC, "json", &BTreeMap::new())
             .map_err(mcap_error)?;
+        // Streamed setpoints: their channel, in a streamed run's file only.
+        let setpoints_channel = if manifest.recipe.is_streamed() {
+            let schema = out
+                .add_schema(
+                    SETPOINT_SCHEMA,
+                    "jsonschema",
+                    SETPOINT_JSON_SCHEMA.as_bytes(),
+                )
+                .map_err(mcap_error)?;
+            Some(
+                out.add_channel(schema, SETPOINTS_TOPIC, "json", &BTreeMap::new())
+                    .map_err(mcap_error)?,
+            )
+        } else {
+            None
+        };
         let manifest_json = serde_json::to_string(manifest).map_err(|e| io(e.into()))?;
         out.write_metadata(&Metadata {
             name: MANIFEST_METADATA.into(),
@@ -126,6 +145,7 @@ impl RecordingWriter {
             out,
             samples_channel,
             events_channel,
+            setpoints_channel,
             start_ns: seconds_to_ns(manifest.identity.started_unix_s),
             period_s: manifest.period_s,
             flush_interval,
@@ -199,6 +219,35 @@ impl RecordingWriter {
                 halt: *halt,
             },
         )
+    }
+
+    /// Records a streamed run's accepted setpoint or its stream's close (the drain
+    /// writes what it pops from the run's `SetpointLog`, before its tick's sample). An
+    /// error names a file without the channel (the run is not streamed).
+    pub fn setpoint(&mut self, event: &SetpointEvent) -> Result<(), RecordingError> {
+        let Some(channel_id) = self.setpoints_channel else {
+            return Err(RecordingError::Format {
+                path: self.path.clone(),
+                message: "a setpoint for a run whose trajectory is not streamed".into(),
+            });
+        };
+        self.buffer.clear();
+        serde_json::to_writer(&mut self.buffer, event).map_err(|e| RecordingError::Io {
+            path: self.path.clone(),
+            source: e.into(),
+        })?;
+        let time = self.log_time(self.tick_time(event.tick()));
+        self.out
+            .write_to_known_channel(
+                &MessageHeader {
+                    channel_id,
+                    sequence: event.tick() as u32,
+                    log_time: time,
+                    publish_time: time,
+                },
+                &self.buffer,
+            )
+            .map_err(|e| RecordingError::mcap(&self.path, e))
     }
 
     /// Ends the current chunk and hands it to the file.
@@ -283,20 +332,27 @@ impl RecordingWriter {
 }
 
 /// Writes a whole recording (one read back, or built in memory) to the new file `path`
-/// as the daemon would have: the manifest, each update just before the first sample at
-/// or after its tick, the halt, and the end event if it has one (without one the file is
+/// as the daemon would have: the manifest, each update and setpoint just before the
+/// first sample at or after its tick, the halt, and the end event if it has one (without one the file is
 /// left as a killed daemon leaves it: every chunk written, no summary).
 pub fn write(path: &Path, recording: &Recording) -> Result<(), RecordingError> {
     let mut writer = RecordingWriter::create(path, &recording.manifest)?;
     let mut updates = recording.updates().peekable();
+    let mut setpoints = recording.setpoints.iter().peekable();
     for sample in &recording.samples {
         while let Some(update) = updates.next_if(|u| u.tick <= sample.tick) {
             writer.event_update(update)?;
+        }
+        while let Some(setpoint) = setpoints.next_if(|p| p.tick() <= sample.tick) {
+            writer.setpoint(setpoint)?;
         }
         writer.sample(sample)?;
     }
     for update in updates {
         writer.event_update(update)?;
+    }
+    for setpoint in setpoints {
+        writer.setpoint(setpoint)?;
     }
     if let Some(halt) = recording.halt() {
         writer.event_halt(&halt)?;

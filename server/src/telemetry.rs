@@ -300,6 +300,7 @@ mod tests {
             x: Vector::<2>::zeros(),
             x_d: Vector::<2>::zeros(),
             link: None,
+            setpoints: None,
         }
     }
 

@@ -197,6 +197,8 @@ impl RigConfig {
             condition_number_max: l.condition_number_max,
             tracking_error_max_m: l.tracking_error_max_m,
             surface_max: l.surface_max,
+            // Issue 22 (S1): the setpoint gate's bound; the rig's config key is S2's to add.
+            acceleration_max_m_s2: inf,
         }
     }
 

@@ -316,6 +316,7 @@ mod tests {
             x: Vector::<2>::new(f64::NAN, f64::NAN),
             x_d: Vector::<2>::new(x_d.x, x_d.y),
             link: None,
+            setpoints: None,
         }
     }
 

@@ -48,7 +48,7 @@ class SubscribeRequest(_message.Message):
     def __init__(self, run_id: _Optional[str] = ..., decimation: _Optional[int] = ..., fields: _Optional[_Iterable[_Union[SampleField, str]]] = ..., from_start: _Optional[bool] = ...) -> None: ...
 
 class Sample(_message.Message):
-    __slots__ = ("tick", "t_s", "q_d_m", "q_m", "e_m", "e_s_m", "e_c_m", "s", "force_n", "h_hat_n", "estimation_error_n", "x_m", "x_d_m", "rtt_s", "state_missing", "rig_time_s", "rig_force_n")
+    __slots__ = ("tick", "t_s", "q_d_m", "q_m", "e_m", "e_s_m", "e_c_m", "s", "force_n", "h_hat_n", "estimation_error_n", "x_m", "x_d_m", "rtt_s", "state_missing", "rig_time_s", "rig_force_n", "setpoint_depth", "setpoint_newest_age_s")
     TICK_FIELD_NUMBER: _ClassVar[int]
     T_S_FIELD_NUMBER: _ClassVar[int]
     Q_D_M_FIELD_NUMBER: _ClassVar[int]
@@ -66,6 +66,8 @@ class Sample(_message.Message):
     STATE_MISSING_FIELD_NUMBER: _ClassVar[int]
     RIG_TIME_S_FIELD_NUMBER: _ClassVar[int]
     RIG_FORCE_N_FIELD_NUMBER: _ClassVar[int]
+    SETPOINT_DEPTH_FIELD_NUMBER: _ClassVar[int]
+    SETPOINT_NEWEST_AGE_S_FIELD_NUMBER: _ClassVar[int]
     tick: int
     t_s: float
     q_d_m: _containers.RepeatedScalarFieldContainer[float]
@@ -83,7 +85,9 @@ class Sample(_message.Message):
     state_missing: bool
     rig_time_s: float
     rig_force_n: _containers.RepeatedScalarFieldContainer[float]
-    def __init__(self, tick: _Optional[int] = ..., t_s: _Optional[float] = ..., q_d_m: _Optional[_Iterable[float]] = ..., q_m: _Optional[_Iterable[float]] = ..., e_m: _Optional[_Iterable[float]] = ..., e_s_m: _Optional[_Iterable[float]] = ..., e_c_m: _Optional[_Iterable[float]] = ..., s: _Optional[_Iterable[float]] = ..., force_n: _Optional[_Iterable[float]] = ..., h_hat_n: _Optional[_Iterable[float]] = ..., estimation_error_n: _Optional[_Iterable[float]] = ..., x_m: _Optional[_Iterable[float]] = ..., x_d_m: _Optional[_Iterable[float]] = ..., rtt_s: _Optional[float] = ..., state_missing: _Optional[bool] = ..., rig_time_s: _Optional[float] = ..., rig_force_n: _Optional[_Iterable[float]] = ...) -> None: ...
+    setpoint_depth: int
+    setpoint_newest_age_s: float
+    def __init__(self, tick: _Optional[int] = ..., t_s: _Optional[float] = ..., q_d_m: _Optional[_Iterable[float]] = ..., q_m: _Optional[_Iterable[float]] = ..., e_m: _Optional[_Iterable[float]] = ..., e_s_m: _Optional[_Iterable[float]] = ..., e_c_m: _Optional[_Iterable[float]] = ..., s: _Optional[_Iterable[float]] = ..., force_n: _Optional[_Iterable[float]] = ..., h_hat_n: _Optional[_Iterable[float]] = ..., estimation_error_n: _Optional[_Iterable[float]] = ..., x_m: _Optional[_Iterable[float]] = ..., x_d_m: _Optional[_Iterable[float]] = ..., rtt_s: _Optional[float] = ..., state_missing: _Optional[bool] = ..., rig_time_s: _Optional[float] = ..., rig_force_n: _Optional[_Iterable[float]] = ..., setpoint_depth: _Optional[int] = ..., setpoint_newest_age_s: _Optional[float] = ...) -> None: ...
 
 class SampleBatch(_message.Message):
     __slots__ = ("first_sequence", "samples", "lost_before", "lost_total")
