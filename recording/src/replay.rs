@@ -351,3 +351,6 @@ fn first_difference(recorded: &Sample<2>, replayed: &Sample<2>) -> Option<Mismat
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod streamed_tests;
