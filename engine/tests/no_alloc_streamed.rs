@@ -104,7 +104,7 @@ fn streamed_ticks_allocate_nothing_taking_points_in_running_dry_and_halting() {
     let ops = heap_operations(|| {
         // 10 s of a 100 Hz stream, each point pushed 0.1 s ahead of its time…
         for k in 0..10_000u64 {
-            if k % 10 == 0 {
+            if k.is_multiple_of(10) {
                 sender.push(point(k / 10 + 10)).expect("room");
             }
             engine.step().expect("running");

@@ -22,7 +22,8 @@ pub enum SetpointRule {
     NonFinite,
     /// Its time is not after the last accepted point's (the start point is at 0 s).
     TimeNotIncreasing,
-    /// Its time is already behind the playback time: it would never be played.
+    /// Its time is not after the next tick's playback time (the last tick's plus one
+    /// period): it would be behind the playback before it could be used.
     Late,
     /// Outside the rig's workspace box (`limits.workspace_m`).
     Workspace,
@@ -46,7 +47,9 @@ impl SetpointRule {
             SetpointRule::TimeNotIncreasing => {
                 "setpoint times must strictly increase (the start point is at 0 s)"
             }
-            SetpointRule::Late => "late: its time is already behind the playback time",
+            SetpointRule::Late => {
+                "late: its time is not after the next tick's playback time (t − lookahead_s)"
+            }
             SetpointRule::Workspace => "outside the rig's workspace box (limits.workspace_m)",
             SetpointRule::Unreachable(rule) => rule.describe(),
             SetpointRule::LegLength => "leg length outside [legs.min_m, legs.max_m]",
@@ -108,6 +111,7 @@ pub struct GatePass {
 /// Checks a run's streamed points in order (one gate per run, on the API side).
 #[derive(Clone, Debug)]
 pub struct SetpointGate {
+    period_s: f64,
     limits: SafetyLimits,
     kinematics: Kinematics,
     clock: Option<PlaybackClock>,
@@ -118,17 +122,17 @@ pub struct SetpointGate {
 impl SetpointGate {
     /// A gate for a run of `spec` on a rig with these `limits` and `kinematics`; the
     /// first point is compared with the start point (`spec.start_m` at rest at 0 s).
-    /// `period_s` is the run's control period (a point closer than it to the previous
-    /// one is accepted: the interpolation handles it).
+    /// `period_s` is the run's control period: a point enters the buffer at the next
+    /// tick at the earliest, whose playback time is one period after the last one.
     pub fn new(
         spec: &StreamedSpec,
         limits: SafetyLimits,
         kinematics: Kinematics,
         period_s: f64,
     ) -> Self {
-        let _ = period_s;
         let start = Vec2::from(spec.start_m);
         SetpointGate {
+            period_s,
             limits,
             kinematics,
             clock: None,
@@ -170,8 +174,8 @@ impl SetpointGate {
         self.accepted += 1;
     }
 
-    /// Checks `point` against every rule, the playback time being `playback_s`;
-    /// changes nothing.
+    /// Checks `point` against every rule, the loop's last playback time being
+    /// `playback_s` (−∞: no tick yet); changes nothing.
     pub fn check_at(&self, point: &Setpoint, playback_s: f64) -> Result<GatePass, SetpointRefusal> {
         let refuse = |field: String, rule: SetpointRule, value: f64, bound: f64| SetpointRefusal {
             field,
@@ -210,12 +214,13 @@ impl SetpointGate {
                 last.t_s,
             ));
         }
-        if !(point.t_s > playback_s) {
+        let next_playback_s = playback_s + self.period_s;
+        if !(point.t_s > next_playback_s) {
             return Err(refuse(
                 "t_s".into(),
                 SetpointRule::Late,
                 point.t_s,
-                playback_s,
+                next_playback_s,
             ));
         }
         let p = Vec2::from(point.position_m);

@@ -6,6 +6,20 @@
 //! behind the run's time through the interpolation; a buffer dry for longer than
 //! `max_gap_s` halts the run (SETPOINTS_STARVED), a closed stream ends it at its last
 //! point. docs/setpoints.md describes the whole path.
+//!
+//! How a daemon wires one run (nothing below allocates, blocks or logs in the loop):
+//! - StartRun: `let (sender, feed) = setpoint_stream(DEFAULT_SETPOINT_CAPACITY);`
+//!   `let log = feed.log();` `let engine = recipe.streamed_engine_on(plant, feed)?;`
+//!   and a `SetpointGate::new(&spec, recipe.safety, kinematics, period).with_clock(
+//!   sender.playback_clock())` kept with the sender (one per run, for the one stream).
+//! - The stream's handler: `sender.submit(&mut gate, &point)` for each point (a
+//!   [`SubmitError`] names the field via [`SetpointRefusal::at`]`("points[i]")`, or
+//!   says the buffer is full); `sender.close()` when the client's stream ends cleanly.
+//! - The run loop: nothing new per tick (`engine.step_with` advances the reference);
+//!   an ACCELERATED loop waits while `!engine.reference().ready(engine.tick())` (with a
+//!   wall-clock bound of its own: a silent client must still starve the run).
+//! - The drain: `while let Some(e) = log.pop() { writer.setpoint(&e)? }` before it
+//!   writes the samples it popped, so each point precedes its tick's sample.
 
 mod buffer;
 mod gate;

@@ -74,11 +74,20 @@ fn each_gate_rule_is_refused_with_its_field_and_numbers_and_changes_nothing() {
     );
     let r = refused(&mut g, Setpoint::at(0.005, [0.3702, -0.45]));
     assert_eq!(r.rule, SetpointRule::TimeNotIncreasing);
-    // Late: behind the playback time.
+    // Late: not after the next tick's playback time (the last one's + 1 ms).
     let r = g
         .check_at(&Setpoint::at(0.02, [0.3702, -0.45]), 0.03)
         .unwrap_err();
-    assert_eq!((r.rule, r.value, r.bound), (SetpointRule::Late, 0.02, 0.03));
+    assert_eq!((r.rule, r.value), (SetpointRule::Late, 0.02));
+    assert!((r.bound - 0.031).abs() < 1e-15, "{r}");
+    let r = g
+        .check_at(&Setpoint::at(0.02, [0.3702, -0.45]), 0.0195)
+        .unwrap_err();
+    assert_eq!(r.rule, SetpointRule::Late);
+    assert!(
+        g.check_at(&Setpoint::at(0.02, [0.3702, -0.45]), 0.0185)
+            .is_ok()
+    );
     // The rig's box: x above 0.6.
     let r = refused(&mut g, Setpoint::at(1.0, [0.65, -0.45]));
     assert_eq!(
@@ -199,7 +208,7 @@ fn the_stream_holds_its_bound_and_a_submit_refused_changes_nothing() {
             .unwrap();
     }
     assert_eq!(sender.depth(), 3);
-    let fourth = Setpoint::at(0.04, [0.37, -0.45]);
+    let fourth = Setpoint::at(0.06, [0.37, -0.45]);
     assert_eq!(
         sender.submit(&mut g, &fourth),
         Err(SubmitError::Full(BufferFull { capacity: 3 }))
@@ -229,7 +238,7 @@ fn the_stream_holds_its_bound_and_a_submit_refused_changes_nothing() {
     sender.submit(&mut g, &fourth).unwrap();
     sender.close();
     assert_eq!(
-        sender.submit(&mut g, &Setpoint::at(0.05, [0.37, -0.45])),
+        sender.submit(&mut g, &Setpoint::at(0.07, [0.37, -0.45])),
         Err(SubmitError::Closed)
     );
     assert!(setpoint_memory_bytes(DEFAULT_SETPOINT_CAPACITY) < 2 << 20);

@@ -101,7 +101,7 @@ fn record(manifest: &Manifest, stop_s: f64, close: bool, test: &str) -> (PathBuf
         let now = tick as f64 * recipe.period_s();
         // The client sends what it has produced by now, in bursts of up to 4 ms of
         // jitter; each point 30 ms ahead of its production time.
-        if now < stop_s && rng.next() % 4 == 0 {
+        if now < stop_s && rng.next().is_multiple_of(4) {
             while f64::from(next_point) * 0.01 <= now + 0.03 {
                 let p = point(f64::from(next_point) * 0.01);
                 sender.submit(&mut gate, &p).unwrap();
