@@ -1,5 +1,6 @@
 //! Benchmarks of the control core: one closed-loop tick per law, the law alone, the plant
-//! alone, and the whole 20 s paper run (20,002 ticks, 10 RK4 substeps each).
+//! alone, the reference alone (the paper's closed form against a streamed buffer), and
+//! the whole 20 s paper run (20,002 ticks, 10 RK4 substeps each).
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -102,5 +103,82 @@ fn paper_run(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, tick, law_only, plant_only, paper_run);
+/// One tick's reference work: the paper's closed form (the baseline) against a streamed
+/// buffer of 100 Hz points (take in what arrived, drop what is played, interpolate, map
+/// to the legs), cubic and linear.
+fn reference_per_tick(c: &mut Criterion) {
+    use ckcm_engine::setpoints::{Interpolation, StreamedReference};
+    use ckcm_engine::{PlanarReference, Reference, Setpoint, StreamedSpec, setpoint_stream};
+    use ckcm_plant_sim::{Kinematics, LegLimits, Trajectory, TrajectorySpec};
+
+    const PERIOD: f64 = 1e-3;
+    let kinematics = Kinematics::new(0.74, LegLimits::default());
+    let mut group = c.benchmark_group("reference_per_tick");
+    let planar = PlanarReference {
+        trajectory: Trajectory::new(TrajectorySpec::Paper).expect("the paper's path"),
+        kinematics,
+    };
+    group.bench_function("planar_paper", |b| {
+        let mut k = 0u64;
+        b.iter(|| {
+            k += 1;
+            black_box(planar.desired(black_box(k as f64 * PERIOD)))
+        })
+    });
+    for interpolation in [Interpolation::Cubic, Interpolation::Linear] {
+        // 40 s of points fed ahead: 40,000 ticks per reference, then a fresh one.
+        let fresh = || {
+            let (sender, feed) = setpoint_stream(4096);
+            for k in 1..=4000u32 {
+                let t_s = f64::from(k) * 0.01;
+                let p = [
+                    0.37 + 0.04 * (1.2 * t_s).sin(),
+                    -0.45 + 0.02 * (2.4 * t_s).sin(),
+                ];
+                sender.push(Setpoint::at(t_s, p)).expect("within the bound");
+            }
+            let spec = StreamedSpec {
+                interpolation,
+                start_m: [0.37, -0.45],
+                ..StreamedSpec::default()
+            };
+            (
+                StreamedReference::new(spec, kinematics, PERIOD, feed),
+                sender,
+            )
+        };
+        group.bench_function(
+            format!("streamed_{interpolation:?}_100hz").to_lowercase(),
+            |b| {
+                b.iter_custom(|iters| {
+                    let mut elapsed = Duration::ZERO;
+                    let mut left = iters;
+                    while left > 0 {
+                        let (mut reference, _sender) = fresh();
+                        let n = left.min(40_000);
+                        let start = Instant::now();
+                        for k in 0..n {
+                            let t_s = k as f64 * PERIOD;
+                            black_box(reference.advance(k, t_s));
+                            black_box(reference.desired(t_s));
+                        }
+                        elapsed += start.elapsed();
+                        left -= n;
+                    }
+                    elapsed
+                })
+            },
+        );
+    }
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    tick,
+    law_only,
+    plant_only,
+    paper_run,
+    reference_per_tick
+);
 criterion_main!(benches);
