@@ -7,7 +7,7 @@ use ckcm_plant_interface::Plant;
 use ckcm_plant_sim::{Kinematics, SimConfig, SimulatedCkcm, Trajectory, TrajectorySpec};
 
 use super::{Engine, EngineError, PlanarReference, RunLimits};
-use crate::setpoints::{SetpointFeed, StreamedReference};
+use crate::setpoints::{SetpointFeed, SetpointGate, StreamedReference};
 
 /// The engine of a 2-DOF CKCM run on plant `P`, tracking a planar reference.
 pub type RecipeEngine<P> = Engine<2, P, PlanarReference>;
@@ -78,12 +78,22 @@ pub(crate) fn streamed_engine_over<P: Plant<2>>(
     };
     spec.validate(controller.period_s())
         .map_err(SetupError::Trajectory)?;
-    let reference = StreamedReference::new(
-        *spec,
-        Kinematics::new(sim.model.d_m, sim.legs),
-        controller.period_s(),
-        feed,
-    );
+    let kinematics = Kinematics::new(sim.model.d_m, sim.legs);
+    // The start is the path's first knot: the gate's position rules hold for it too.
+    SetpointGate::new(spec, limits.safety, kinematics, controller.period_s())
+        .check_position(&spec.start_m.into())
+        .map_err(|refusal| {
+            SetupError::Trajectory(FieldErrors::new(
+                "trajectory.streamed.start_m",
+                format!(
+                    "{} (value {}, bound {})",
+                    refusal.rule.describe(),
+                    refusal.value,
+                    refusal.bound
+                ),
+            ))
+        })?;
+    let reference = StreamedReference::new(*spec, kinematics, controller.period_s(), feed);
     Ok(Engine::new(plant, controller, reference, limits)?)
 }
 

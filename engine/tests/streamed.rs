@@ -237,4 +237,18 @@ fn a_streamed_recipe_is_refused_by_the_closed_form_builder_and_vice_versa() {
     let (_, feed) = setpoint_stream(8);
     let error = bad.streamed_engine(feed).err().unwrap().to_string();
     assert!(error.contains("trajectory.streamed.lookahead_s"), "{error}");
+    // The start point is held to the rig's box like every point.
+    let outside = recipe(
+        TrajectorySpec::Streamed(StreamedSpec {
+            start_m: [0.6, -0.45],
+            ..spec()
+        }),
+        1.0,
+    );
+    let (_, feed) = setpoint_stream(8);
+    let error = outside.streamed_engine(feed).err().unwrap().to_string();
+    assert_eq!(
+        error,
+        "trajectory.streamed.start_m: outside the rig's workspace box (limits.workspace_m) (value 0.6, bound 0.55)"
+    );
 }

@@ -174,56 +174,25 @@ impl SetpointGate {
         self.accepted += 1;
     }
 
-    /// Checks `point` against every rule, the loop's last playback time being
-    /// `playback_s` (−∞: no tick yet); changes nothing.
-    pub fn check_at(&self, point: &Setpoint, playback_s: f64) -> Result<GatePass, SetpointRefusal> {
+    /// Checks a position alone (the workspace box, reachability, the rig's leg travel,
+    /// the condition number) and returns its leg lengths; the run's start point is
+    /// checked with this too.
+    pub fn check_position(&self, p: &Vec2) -> Result<Vec2, SetpointRefusal> {
+        let p = *p;
         let refuse = |field: String, rule: SetpointRule, value: f64, bound: f64| SetpointRefusal {
             field,
             rule,
             value,
             bound,
         };
-        let finite = |name: &str, v: Option<[f64; 2]>| -> Result<(), SetpointRefusal> {
-            match v.and_then(|v| v.iter().position(|x| !x.is_finite()).map(|i| (i, v[i]))) {
-                Some((i, x)) => Err(refuse(
-                    format!("{name}[{i}]"),
-                    SetpointRule::NonFinite,
-                    x,
-                    f64::NAN,
-                )),
-                None => Ok(()),
-            }
-        };
-        if !point.t_s.is_finite() {
+        if let Some(i) = (0..2).find(|&i| !p[i].is_finite()) {
             return Err(refuse(
-                "t_s".into(),
+                format!("position_m[{i}]"),
                 SetpointRule::NonFinite,
-                point.t_s,
+                p[i],
                 f64::NAN,
             ));
         }
-        finite("position_m", Some(point.position_m))?;
-        finite("velocity_m_s", point.velocity_m_s)?;
-        finite("acceleration_m_s2", point.acceleration_m_s2)?;
-        let last = self.last;
-        if !(point.t_s > last.t_s) {
-            return Err(refuse(
-                "t_s".into(),
-                SetpointRule::TimeNotIncreasing,
-                point.t_s,
-                last.t_s,
-            ));
-        }
-        let next_playback_s = playback_s + self.period_s;
-        if !(point.t_s > next_playback_s) {
-            return Err(refuse(
-                "t_s".into(),
-                SetpointRule::Late,
-                point.t_s,
-                next_playback_s,
-            ));
-        }
-        let p = Vec2::from(point.position_m);
         if let Some((j, x, bound)) = self.limits.outside_workspace(&p) {
             return Err(refuse(
                 format!("position_m[{j}]"),
@@ -276,6 +245,60 @@ impl SetpointGate {
                 ));
             }
         }
+        Ok(q)
+    }
+
+    /// Checks `point` against every rule, the loop's last playback time being
+    /// `playback_s` (−∞: no tick yet); changes nothing.
+    pub fn check_at(&self, point: &Setpoint, playback_s: f64) -> Result<GatePass, SetpointRefusal> {
+        let refuse = |field: String, rule: SetpointRule, value: f64, bound: f64| SetpointRefusal {
+            field,
+            rule,
+            value,
+            bound,
+        };
+        let finite = |name: &str, v: Option<[f64; 2]>| -> Result<(), SetpointRefusal> {
+            match v.and_then(|v| v.iter().position(|x| !x.is_finite()).map(|i| (i, v[i]))) {
+                Some((i, x)) => Err(refuse(
+                    format!("{name}[{i}]"),
+                    SetpointRule::NonFinite,
+                    x,
+                    f64::NAN,
+                )),
+                None => Ok(()),
+            }
+        };
+        if !point.t_s.is_finite() {
+            return Err(refuse(
+                "t_s".into(),
+                SetpointRule::NonFinite,
+                point.t_s,
+                f64::NAN,
+            ));
+        }
+        finite("position_m", Some(point.position_m))?;
+        finite("velocity_m_s", point.velocity_m_s)?;
+        finite("acceleration_m_s2", point.acceleration_m_s2)?;
+        let last = self.last;
+        if !(point.t_s > last.t_s) {
+            return Err(refuse(
+                "t_s".into(),
+                SetpointRule::TimeNotIncreasing,
+                point.t_s,
+                last.t_s,
+            ));
+        }
+        let next_playback_s = playback_s + self.period_s;
+        if !(point.t_s > next_playback_s) {
+            return Err(refuse(
+                "t_s".into(),
+                SetpointRule::Late,
+                point.t_s,
+                next_playback_s,
+            ));
+        }
+        let p = Vec2::from(point.position_m);
+        let q = self.check_position(&p)?;
         let dt = point.t_s - last.t_s;
         let given = |v: Option<[f64; 2]>| v.map_or(Vec2::zeros(), Vec2::from);
         let joint = self.kinematics.joint_state(&CartesianState {
