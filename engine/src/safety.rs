@@ -33,13 +33,23 @@ pub struct SafetyLimits {
     pub surface_max: f64,
     /// Largest allowed |q̈_i| of a streamed setpoint, m/s² (checked by the setpoint
     /// gate before a point enters the buffer, not per tick; absent: ∞, none).
-    #[serde(default = "no_bound", with = "crate::json_float::bound")]
+    /// Left out of the JSON when ∞, so a manifest without it reads back the same.
+    #[serde(
+        default = "no_bound",
+        skip_serializing_if = "is_no_bound",
+        with = "crate::json_float::bound"
+    )]
     pub acceleration_max_m_s2: f64,
 }
 
 /// An absent bound: none.
 fn no_bound() -> f64 {
     f64::INFINITY
+}
+
+/// Whether a bound is none (∞).
+fn is_no_bound(v: &f64) -> bool {
+    *v == f64::INFINITY
 }
 
 impl SafetyLimits {

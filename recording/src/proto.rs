@@ -219,6 +219,25 @@ mod tests {
             assert_eq!(p.h_hat_n.len(), if kind == LawKind::Linear { 0 } else { 2 });
             assert_eq!(sample_from_proto(&p).unwrap(), sample);
         }
+        // A streamed run's buffer fields go both ways; one without the other is refused.
+        let mut engine = paper_engine(LawKind::Linear, &PaperOptions::default()).unwrap();
+        let mut sample = engine.step().unwrap();
+        assert_eq!(sample_to_proto(&sample).setpoint_depth, None);
+        sample.setpoints = Some(ckcm_engine::SetpointTick {
+            depth: 3,
+            newest_age_s: -0.025,
+        });
+        let mut p = sample_to_proto(&sample);
+        assert_eq!(
+            (p.setpoint_depth, p.setpoint_newest_age_s),
+            (Some(3), Some(-0.025))
+        );
+        assert_eq!(sample_from_proto(&p).unwrap(), sample);
+        p.setpoint_newest_age_s = None;
+        assert_eq!(
+            sample_from_proto(&p).unwrap_err().field,
+            "setpoint_newest_age_s"
+        );
         let mut p = pb::Sample::default();
         assert_eq!(
             sample_from_proto(&p).unwrap_err().to_string(),

@@ -257,3 +257,40 @@ fn a_setpoint_for_a_run_that_is_not_streamed_is_refused_by_the_writer() {
         .unwrap_err();
     assert!(error.to_string().contains("not streamed"), "{error}");
 }
+
+#[test]
+fn recorded_setpoints_keep_non_finite_values_through_the_file() {
+    let manifest = manifest(Interpolation::Cubic);
+    let dir = std::env::temp_dir().join(format!("ckcm-streamed-nonfinite-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    let path = dir.join("run.mcap");
+    let mut writer = RecordingWriter::create(&path, &manifest).unwrap();
+    let odd = SetpointEvent::Accepted(ckcm_engine::AcceptedSetpoint {
+        tick: 4,
+        point: Setpoint {
+            t_s: f64::INFINITY,
+            position_m: [f64::NAN, -0.45],
+            velocity_m_s: Some([f64::NEG_INFINITY, 0.1 + 0.2]),
+            acceleration_m_s2: None,
+        },
+    });
+    writer.setpoint(&odd).unwrap();
+    writer.setpoint(&SetpointEvent::Closed { tick: 5 }).unwrap();
+    drop(writer);
+    let items: Vec<_> = RecordingReader::open(&path)
+        .unwrap()
+        .map(Result::unwrap)
+        .collect();
+    let [
+        RecordingItem::Setpoint(SetpointEvent::Accepted(a)),
+        RecordingItem::Setpoint(closed),
+    ] = items.as_slice()
+    else {
+        panic!("{items:?}")
+    };
+    assert_eq!((a.tick, a.point.t_s), (4, f64::INFINITY));
+    assert!(a.point.position_m[0].is_nan());
+    assert_eq!(a.point.velocity_m_s, Some([f64::NEG_INFINITY, 0.1 + 0.2]));
+    assert_eq!(a.point.acceleration_m_s2, None);
+    assert_eq!(*closed, SetpointEvent::Closed { tick: 5 });
+}
