@@ -5,15 +5,17 @@
 
 use std::f64::consts::PI;
 
-use ckcm_control::LawKind;
+use ckcm_control::{Controller, JointReference, LawKind, Vector};
 use ckcm_engine::reproduction::{PaperOptions, paper_controller};
 use ckcm_engine::setpoints::{Interpolation, SetpointGate};
 use ckcm_engine::{
-    EngineState, HaltRule, RunRecipe, SafeState, SafetyLimits, Setpoint, SetpointSender,
-    SimulatedStreamedEngine, StreamedSpec, setpoint_stream,
+    Desired, Engine, EngineState, HaltRule, Reference, RunRecipe, SafeState, SafetyLimits,
+    Setpoint, SetpointSender, SimulatedStreamedEngine, StreamedSpec, setpoint_stream,
 };
 use ckcm_plant_sim::trajectory::Waypoint;
-use ckcm_plant_sim::{Kinematics, SimConfig, TrajectorySpec};
+use ckcm_plant_sim::{
+    CartesianState, Kinematics, SimConfig, TrajectorySpec, Vec2, WorkspaceViolation,
+};
 
 const CENTER: [f64; 2] = [0.37, -0.45];
 
@@ -127,7 +129,49 @@ fn a_figure_eight_streamed_at_100_hz_tracks_like_the_same_points_as_waypoints() 
     let mut built_in = recipe_waypoints(waypoints, duration_s);
     assert_eq!(built_in.run_to_end(|_| {}), EngineState::Finished);
     let built_in_aate = mean(&built_in.metrics().summary().aate_mm);
-    println!("AATE streamed {streamed_aate:.6} mm, built-in waypoints {built_in_aate:.6} mm");
+    // The same law on the exact curve, as long as the streamed run lasted.
+    let exact_recipe = RunRecipe {
+        duration_s: streamed_samples.len() as f64 * recipe.period_s(),
+        trajectory: TrajectorySpec::Paper,
+        ..recipe.clone()
+    };
+    let mut exact = Engine::new(
+        exact_recipe.simulated_plant().unwrap(),
+        Controller::<2>::new(&exact_recipe.controller).unwrap(),
+        ExactFigureEight {
+            kinematics: Kinematics::new(recipe.plant.model.d_m, recipe.plant.legs),
+            lookahead_s: 0.02,
+        },
+        exact_recipe.limits(),
+    )
+    .unwrap();
+    let mut exact_samples = Vec::new();
+    assert_eq!(
+        exact.run_to_end(|s| exact_samples.push(*s)),
+        EngineState::Finished
+    );
+    assert_eq!(exact.tick(), streamed_samples.len() as u64);
+    let exact_aate = mean(&exact.metrics().summary().aate_mm);
+    // Past the start (the exact curve starts with a velocity step, the stream from
+    // rest), the interpolation's own cost: no worse than 10 % above the exact curve's
+    // (measured: about 12 % below it; the law follows the cubic's piecewise-linear
+    // acceleration at least as well as the exact one).
+    let steady = |samples: &[ckcm_engine::Sample<2>]| {
+        let after: Vec<_> = samples.iter().filter(|s| s.t_s >= 2.0).collect();
+        1e3 * after
+            .iter()
+            .map(|s| (s.e[0].abs() + s.e[1].abs()) / 2.0)
+            .sum::<f64>()
+            / after.len() as f64
+    };
+    let (streamed_steady, exact_steady) = (steady(&streamed_samples), steady(&exact_samples));
+    println!(
+        "AATE (mean of both legs), whole run: streamed cubic {streamed_aate:.6} mm, the exact curve {exact_aate:.6} mm, the same points as built-in waypoints {built_in_aate:.6} mm; from 2 s on: streamed {streamed_steady:.6} mm, exact {exact_steady:.6} mm"
+    );
+    assert!(
+        streamed_steady <= 1.1 * exact_steady,
+        "from 2 s on: streamed {streamed_steady} mm against the exact curve {exact_steady} mm"
+    );
     assert!(streamed_aate.is_finite() && streamed_aate > 0.0);
     assert!(
         streamed_aate <= 1.5 * built_in_aate,
@@ -144,6 +188,59 @@ fn a_figure_eight_streamed_at_100_hz_tracks_like_the_same_points_as_waypoints() 
         assert!(err < 2e-6, "x_d at t = {} is {err} m off the curve", s.t_s);
         let buffer = s.setpoints.unwrap();
         assert!(buffer.newest_age_s < 0.0, "points were streamed ahead");
+    }
+}
+
+/// The figure-eight in closed form, played `lookahead_s` late like the stream, with
+/// its analytic derivatives: what the interpolation approximates. Before τ = 0 it holds
+/// the start, as the streamed reference does.
+struct ExactFigureEight {
+    kinematics: Kinematics,
+    lookahead_s: f64,
+}
+
+impl Reference<2> for ExactFigureEight {
+    fn desired(&self, t_s: f64) -> Desired<2> {
+        let tau = (t_s - self.lookahead_s).max(0.0);
+        let w = 2.0 * PI / 5.0;
+        let moving = if t_s - self.lookahead_s > 0.0 {
+            1.0
+        } else {
+            0.0
+        };
+        let c = CartesianState {
+            p: Vec2::from(figure_eight(tau)),
+            v: Vec2::new(0.04 * w * (w * tau).cos(), 0.04 * w * (2.0 * w * tau).cos()) * moving,
+            a: Vec2::new(
+                -0.04 * w * w * (w * tau).sin(),
+                -0.08 * w * w * (2.0 * w * tau).sin(),
+            ) * moving,
+        };
+        let j = self.kinematics.joint_state(&c);
+        Desired {
+            joint: JointReference {
+                q: j.q,
+                q_dot: j.q_dot,
+                q_ddot: j.q_ddot,
+            },
+            task: c.p,
+        }
+    }
+
+    fn task_position(&self, q: &Vector<2>) -> Vector<2> {
+        self.kinematics
+            .forward(q)
+            .unwrap_or_else(|| Vector::<2>::repeat(f64::NAN))
+    }
+
+    fn condition_number(&self, q: &Vector<2>) -> f64 {
+        self.kinematics
+            .forward(q)
+            .map_or(f64::INFINITY, |p| self.kinematics.condition_number(&p))
+    }
+
+    fn check_path(&self, _period_s: f64, _ticks: u64) -> Result<(), WorkspaceViolation> {
+        Ok(())
     }
 }
 
