@@ -200,6 +200,10 @@ fn a_closed_streamed_run_replays_and_exports_its_setpoints() {
     let report = replay(&recording).unwrap();
     assert_eq!(report.mismatch, None, "{report:?}");
     assert_eq!(report.compared, samples.len() as u64);
+    // Written again whole (as an import would), it reads back the same.
+    let copy = path.with_file_name("copy.mcap");
+    crate::write(&copy, &recording).unwrap();
+    assert_eq!(read(&copy).unwrap(), recording);
     // Without the close, the replay starves where the run finished.
     let mut open = recording.clone();
     open.setpoints.pop();
