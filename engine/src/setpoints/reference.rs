@@ -97,7 +97,7 @@ impl StreamedReference {
         self.feed.log()
     }
 
-    /// The knot after `knot_index`'s neighbours: the tangent there.
+    /// The tangent at the ring's `i`-th knot, from its neighbours there.
     #[inline]
     fn tangent_at(&self, i: usize) -> Vec2 {
         let before = i.checked_sub(1).and_then(|b| self.ring.get(b));
@@ -133,6 +133,12 @@ impl StreamedReference {
 }
 
 impl Reference<2> for StreamedReference {
+    /// The desired motion at `t_s`, on the buffer as the last [`Reference::advance`]
+    /// left it: valid from that tick's time on (the knots before its segment are gone).
+    /// A knot's Catmull-Rom tangent uses the next point, so a point that arrives while
+    /// its predecessor's segment is played moves that segment slightly; with points
+    /// at most lookahead / 2 apart, each arriving by its own time stamp (100 Hz at the
+    /// default 20 ms), that never happens.
     #[inline]
     fn desired(&self, t_s: f64) -> Desired<2> {
         let c = self.cartesian(t_s - self.spec.lookahead_s);

@@ -246,7 +246,7 @@ fn the_stream_holds_its_bound_and_a_submit_refused_changes_nothing() {
 
 /// A reference at 1 kHz, lookahead 20 ms, max gap 50 ms, fed the points given.
 fn fed(points: &[Setpoint], interpolation: Interpolation) -> (StreamedReference, SetpointSender) {
-    let (sender, feed) = setpoint_stream(64);
+    let (sender, feed) = setpoint_stream(256);
     for p in points {
         sender.push(*p).unwrap();
     }
@@ -470,4 +470,64 @@ fn setpoints_and_their_log_round_trip_through_json_with_non_finite_values() {
     assert_eq!(closed, SetpointEvent::Closed { tick: 9 });
     let bare: Setpoint = serde_json::from_str(r#"{"t_s":1,"position_m":[0.3,-0.4]}"#).unwrap();
     assert_eq!(bare, Setpoint::at(1.0, [0.3, -0.4]));
+}
+
+#[test]
+fn points_arriving_by_their_own_time_play_the_same_path_as_points_sent_ahead() {
+    // 100 Hz points with the default 20 ms lookahead: one stream has them all ahead,
+    // the other gets each at the first tick at or after its time stamp.
+    let points: Vec<_> = (1..=100u32)
+        .map(|k| {
+            let t = f64::from(k) * 0.01;
+            Setpoint::at(
+                t,
+                [
+                    0.37 + 0.02 * (3.0 * t).sin(),
+                    -0.45 + 0.01 * (6.0 * t).cos(),
+                ],
+            )
+        })
+        .collect();
+    let (mut ahead, _a) = fed(&points, Interpolation::Cubic);
+    let (sender, feed) = setpoint_stream(64);
+    let mut on_time = StreamedReference::new(
+        StreamedSpec {
+            max_gap_s: 0.05,
+            ..spec()
+        },
+        kinematics(),
+        PERIOD,
+        feed,
+    );
+    let on_time_log = on_time.log();
+    let mut next = points.iter().peekable();
+    for k in 0..1000u64 {
+        let t = k as f64 * PERIOD;
+        while let Some(p) = next.next_if(|p| p.t_s <= t + 1e-12) {
+            sender.push(*p).unwrap();
+        }
+        assert_eq!(ahead.advance(k, t), on_time.advance(k, t));
+        // The recorder's part: without it the log fills and points wait in the feed.
+        while on_time_log.pop().is_some() {}
+        let (a, b) = (ahead.desired(t), on_time.desired(t));
+        assert_eq!(a, b, "tick {k}");
+    }
+    // One point a tick later than its time moves the path: the rule is tight.
+    let (sender, feed) = setpoint_stream(256);
+    let mut late = StreamedReference::new(spec(), kinematics(), PERIOD, feed);
+    let (mut ahead, _a) = fed(&points, Interpolation::Cubic);
+    let mut next = points.iter().peekable();
+    let mut differs = false;
+    for k in 0..1000u64 {
+        let t = k as f64 * PERIOD;
+        // The point at 0.5 s comes one tick after its time.
+        let delay = |p: &Setpoint| if p.t_s == 0.5 { PERIOD } else { 0.0 };
+        while let Some(p) = next.next_if(|p| p.t_s + delay(p) <= t + 1e-12) {
+            sender.push(*p).unwrap();
+        }
+        ahead.advance(k, t);
+        late.advance(k, t);
+        differs |= ahead.desired(t) != late.desired(t);
+    }
+    assert!(differs, "a point after its time changes a played segment");
 }
