@@ -64,6 +64,8 @@ pub enum Law<const N: usize> {
         /// sw(·).
         switching: Switching,
     },
+    /// A custom law: the controller steps its module instead (this law commands nothing).
+    External,
 }
 
 impl<const N: usize> Law<N> {
@@ -89,6 +91,7 @@ impl<const N: usize> Law<N> {
                 ksw: to_vector(&p.ksw),
                 switching: p.switching,
             },
+            LawParams::Custom(_) => Law::External,
             LawParams::SynTdeNftsmc(p) => {
                 let k2 = to_vector::<N>(&p.k2);
                 let inverse = (Matrix::<N>::from_diagonal(&k2) * coupling)
@@ -176,6 +179,7 @@ impl<const N: usize> Law<N> {
                     x.qdd_d + velocity_gain * shaped + k.component_mul(&s) + ksw.component_mul(&sw);
                 (u, Some(s))
             }
+            Law::External => (Vector::<N>::zeros(), None),
         }
     }
 }

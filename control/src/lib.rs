@@ -10,6 +10,7 @@
 //! with Time-Delay Estimation").
 
 pub mod controller;
+pub mod external;
 pub mod field;
 pub mod laws;
 pub mod paper;
@@ -19,6 +20,10 @@ pub mod sync;
 pub mod tde;
 
 pub use controller::{ControlOutput, Controller, JointMeasurement, JointReference};
+pub use external::{
+    CustomLawParams, ExternalInput, ExternalLaw, ExternalLawSource, ExternalOutput, ExternalSlot,
+    LawFault, LawFaultKind, MAX_JOINTS,
+};
 pub use field::{AtField, FieldError, FieldErrors};
 pub use params::{
     ControllerConfig, LawKind, LawParams, LinearParams, NftsmcParams, SmcParams, SynLinearParams,

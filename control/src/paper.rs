@@ -13,6 +13,8 @@ pub fn printed_aate_mm(kind: LawKind) -> [f64; 2] {
         LawKind::SynTdeLinear => [0.0197, 0.0192],
         LawKind::SynTdeSmc => [7.17e-3, 6.95e-3],
         LawKind::SynTdeNftsmc => [4.07e-3, 5.06e-3],
+        // Not the paper's: nothing printed.
+        LawKind::Custom => [f64::NAN; 2],
     }
 }
 
@@ -22,7 +24,7 @@ pub fn printed_aase_mm(kind: LawKind) -> Option<[f64; 2]> {
         LawKind::SynTdeLinear => Some([0.0206, 0.0206]),
         LawKind::SynTdeSmc => Some([3.82e-3, 3.82e-3]),
         LawKind::SynTdeNftsmc => Some([2.16e-3, 2.16e-3]),
-        LawKind::Linear | LawKind::TdeLinear => None,
+        LawKind::Linear | LawKind::TdeLinear | LawKind::Custom => None,
     }
 }
 
@@ -32,7 +34,7 @@ pub fn printed_aace_mm(kind: LawKind) -> Option<[f64; 2]> {
         LawKind::SynTdeLinear => Some([0.028, 0.016]),
         LawKind::SynTdeSmc => Some([1.03e-2, 5.33e-3]),
         LawKind::SynTdeNftsmc => Some([9.07e-3, 4.99e-3]),
-        LawKind::Linear | LawKind::TdeLinear => None,
+        LawKind::Linear | LawKind::TdeLinear | LawKind::Custom => None,
     }
 }
 

@@ -7,6 +7,7 @@ use std::fmt;
 
 use serde::{Deserialize, Serialize};
 
+use crate::external::CustomLawParams;
 use crate::field::FieldErrors;
 use crate::power::Switching;
 use crate::sync::{
@@ -31,6 +32,9 @@ pub enum LawKind {
     SynTdeSmc,
     /// The proposed law: TDE plus nonsingular fast terminal SMC, (15), (20), (21).
     SynTdeNftsmc,
+    /// A user's law, a sandboxed module ([`crate::external`]); not one of the paper's
+    /// (not in [`LawKind::ALL`]), with no preset and no printed figures.
+    Custom,
 }
 
 impl LawKind {
@@ -51,6 +55,7 @@ impl LawKind {
             LawKind::SynTdeLinear => "syn-tde-linear",
             LawKind::SynTdeSmc => "syn-tde-smc",
             LawKind::SynTdeNftsmc => "syn-tde-nftsmc",
+            LawKind::Custom => "custom",
         }
     }
 
@@ -62,12 +67,14 @@ impl LawKind {
             LawKind::SynTdeLinear => "Syn-TDE-LINEAR",
             LawKind::SynTdeSmc => "Syn-TDE-SMC",
             LawKind::SynTdeNftsmc => "Syn-TDE-NFTSMC",
+            LawKind::Custom => "custom",
         }
     }
 
-    /// Whether the law uses the time-delay estimate Ĥ.
+    /// Whether the controller computes the time-delay estimate Ĥ for the law (a custom
+    /// law runs its own, if any).
     pub fn uses_tde(self) -> bool {
-        self != LawKind::Linear
+        !matches!(self, LawKind::Linear | LawKind::Custom)
     }
 }
 
@@ -183,6 +190,8 @@ pub enum LawParams {
     SynTdeSmc(SmcParams),
     /// Syn-TDE-NFTSMC (15), (20), (21).
     SynTdeNftsmc(NftsmcParams),
+    /// A custom law: a module (by digest) and its parameter values.
+    Custom(CustomLawParams),
 }
 
 impl LawParams {
@@ -194,10 +203,13 @@ impl LawParams {
             LawParams::SynTdeLinear(_) => LawKind::SynTdeLinear,
             LawParams::SynTdeSmc(_) => LawKind::SynTdeSmc,
             LawParams::SynTdeNftsmc(_) => LawKind::SynTdeNftsmc,
+            LawParams::Custom(_) => LawKind::Custom,
         }
     }
 
     /// Table 2's gains for `kind`, each diagonal repeated over `n` joints.
+    /// [`LawKind::Custom`] has no preset: it gives a custom law naming no module, which
+    /// validation refuses.
     pub fn paper_preset(kind: LawKind, n: usize) -> LawParams {
         let d = |v: f64| vec![v; n];
         let linear = || LinearParams {
@@ -235,23 +247,25 @@ impl LawParams {
                 alpha: d(0.5),
                 switching: Switching::Sign,
             }),
+            LawKind::Custom => LawParams::Custom(CustomLawParams::default()),
         }
     }
 
-    /// The diagonal of M̄.
+    /// The diagonal of M̄ (empty for a custom law: its M̄, if any, is its own parameter).
     pub fn mbar(&self) -> &[f64] {
         match self {
             LawParams::Linear(p) | LawParams::TdeLinear(p) => &p.mbar,
             LawParams::SynTdeLinear(p) => &p.mbar,
             LawParams::SynTdeSmc(p) => &p.mbar,
             LawParams::SynTdeNftsmc(p) => &p.mbar,
+            LawParams::Custom(_) => &[],
         }
     }
 
     /// The diagonal of α, for the synchronized laws.
     pub fn alpha(&self) -> Option<&[f64]> {
         match self {
-            LawParams::Linear(_) | LawParams::TdeLinear(_) => None,
+            LawParams::Linear(_) | LawParams::TdeLinear(_) | LawParams::Custom(_) => None,
             LawParams::SynTdeLinear(p) => Some(&p.alpha),
             LawParams::SynTdeSmc(p) => Some(&p.alpha),
             LawParams::SynTdeNftsmc(p) => Some(&p.alpha),
@@ -385,6 +399,20 @@ impl ControllerConfig {
                 errs.positive("ksw", &p.ksw);
                 errs.alpha(&p.alpha, self.sync);
                 errs.switching(p.switching);
+            }
+            LawParams::Custom(p) => {
+                if let Err(errors) = p.validate() {
+                    errs.errors.append(errors.at("law.custom"));
+                }
+                if n > crate::external::MAX_JOINTS {
+                    errs.push(
+                        "n",
+                        format!(
+                            "a custom law runs on at most {} joints, got {n}",
+                            crate::external::MAX_JOINTS
+                        ),
+                    );
+                }
             }
         }
         errs.errors.into_result()

@@ -66,6 +66,12 @@ impl<const N: usize> TimeDelayEstimator<N> {
         &self.q_prev
     }
 
+    /// τ(t−L), the force applied at the previous tick.
+    #[inline]
+    pub fn previous_force(&self) -> &Vector<N> {
+        &self.tau_prev
+    }
+
     /// q̈(t−L) of (17) given the current measurement q(t).
     #[inline]
     pub fn delayed_acceleration(&self, q: &Vector<N>) -> Vector<N> {

@@ -300,6 +300,7 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
         // and a TDE would take that for an acceleration. The next new state's interval
         // (two periods or more on the rig's clock) keeps the difference right.
         let state_missing = self.plant.link_tick().is_some_and(|l| l.state_missing);
+        self.controller.set_tick(self.tick);
         let out = match self.last_output {
             Some(last) if state_missing => last,
             _ => match self.plant.sample_interval_s() {
@@ -333,6 +334,20 @@ impl<const N: usize, P: Plant<N>, R: Reference<N>> Engine<N, P, R> {
                 value: cause.value,
                 bound: cause.bound,
                 requested_unix_s: cause.requested_unix_s,
+            }),
+            // A custom law's fault (trap, overrun, memory, non-finite output) halts here,
+            // this tick in the safe state; the detail stays in `Controller::last_fault`.
+            None if self.controller.last_fault().is_some() => Some(Halt {
+                rule: HaltRule::ControllerFault,
+                tick: self.tick,
+                trigger_tick: self.tick,
+                joint: None,
+                value: self
+                    .controller
+                    .last_fault()
+                    .map_or(f64::NAN, |f| f64::from(f.kind.code())),
+                bound: f64::NAN,
+                requested_unix_s: f64::NAN,
             }),
             None => {
                 let condition_number = if self.safety.checks_condition_number() {

@@ -6,7 +6,7 @@
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use ckcm_control::{ControllerConfig, LawKind};
+use ckcm_control::{ControllerConfig, ExternalLawSource, LawKind};
 use ckcm_plant_interface::Plant;
 use ckcm_plant_sim::{SimConfig, SimulatedCkcm, TrajectorySpec};
 use serde::{Deserialize, Serialize};
@@ -91,12 +91,31 @@ impl RunRecipe {
     /// whole path checked against the workspace, the plant put at rest on q_d(0). The
     /// reference uses the kinematics of the recipe's plant model.
     pub fn engine_on<P: Plant<2>>(&self, plant: P) -> Result<RecipeEngine<P>, SetupError> {
+        self.engine_over(plant, None)
+    }
+
+    /// [`RunRecipe::engine_on`], a custom law's module instantiated by `laws`.
+    pub fn engine_on_with<P: Plant<2>>(
+        &self,
+        plant: P,
+        laws: &dyn ExternalLawSource,
+    ) -> Result<RecipeEngine<P>, SetupError> {
+        self.engine_over(plant, Some(laws))
+    }
+
+    /// [`RunRecipe::engine_on`] with an optional source of custom laws.
+    pub fn engine_over<P: Plant<2>>(
+        &self,
+        plant: P,
+        laws: Option<&dyn ExternalLawSource>,
+    ) -> Result<RecipeEngine<P>, SetupError> {
         engine_over(
             plant,
             &self.plant,
             &self.controller,
             self.trajectory.clone(),
             self.limits(),
+            laws,
         )
     }
 

@@ -2,7 +2,7 @@
 //! and a trajectory spec become a runnable loop, every value checked by the engine's own
 //! rules. [`crate::RunRecipe`] builds through it; so do the tests that hand it limits.
 
-use ckcm_control::{Controller, ControllerConfig, FieldErrors};
+use ckcm_control::{Controller, ControllerConfig, ExternalLawSource, FieldErrors};
 use ckcm_plant_interface::Plant;
 use ckcm_plant_sim::{Kinematics, SimConfig, SimulatedCkcm, Trajectory, TrajectorySpec};
 
@@ -33,15 +33,20 @@ pub enum SetupError {
 
 /// A ready-to-run engine on `plant`, the reference on the kinematics of the model in
 /// `sim`: validates the controller and the trajectory, checks the path, starts the plant
-/// at rest on q_d(0).
+/// at rest on q_d(0). A custom law's module comes from `laws` (without one, a custom
+/// law is refused: `law.custom: needs its module`).
 pub(crate) fn engine_over<P: Plant<2>>(
     plant: P,
     sim: &SimConfig,
     controller: &ControllerConfig,
     trajectory: TrajectorySpec,
     limits: RunLimits<2>,
+    laws: Option<&dyn ExternalLawSource>,
 ) -> Result<RecipeEngine<P>, SetupError> {
-    let controller = Controller::<2>::new(controller)?;
+    let controller = match laws {
+        Some(laws) => Controller::<2>::with_laws(controller, laws)?,
+        None => Controller::<2>::new(controller)?,
+    };
     let trajectory = Trajectory::new(trajectory).map_err(SetupError::Trajectory)?;
     let reference = PlanarReference {
         trajectory,
@@ -59,5 +64,5 @@ pub fn simulated_engine(
     limits: RunLimits<2>,
 ) -> Result<SimulatedEngine, SetupError> {
     let plant = SimulatedCkcm::new(sim).map_err(SetupError::Plant)?;
-    engine_over(plant, &sim, controller, trajectory, limits)
+    engine_over(plant, &sim, controller, trajectory, limits, None)
 }

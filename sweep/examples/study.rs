@@ -58,6 +58,8 @@ fn params(kind: LawKind, boundary_layer: bool) -> Vec<Param> {
     use Scale::{Linear, Log};
     let mut v = vec![p("gains.mbar", 0.01, 1.0, Log, Real)];
     match kind {
+        // A custom law's parameters are its module's; the study tunes the paper's five.
+        LawKind::Custom => {}
         LawKind::Linear | LawKind::TdeLinear => {
             v.push(p("gains.kp", 1e2, 1e7, Log, Real));
             v.push(p("gains.kd", 1.0, 1e4, Log, Real));

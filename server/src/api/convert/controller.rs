@@ -70,6 +70,7 @@ fn gains_field(kind: LawKind) -> &'static str {
         LawKind::SynTdeLinear => "syn_tde_linear",
         LawKind::SynTdeSmc => "syn_tde_smc",
         LawKind::SynTdeNftsmc => "syn_tde_nftsmc",
+        LawKind::Custom => "custom",
     }
 }
 
@@ -230,6 +231,16 @@ impl ToProto for ControllerConfig {
                 alpha: p.alpha.clone(),
                 switching: Some(p.switching.to_proto()),
             }),
+            // Issue 22 (W2) gives the proto its custom law; until then it carries no gains.
+            LawParams::Custom(_) => {
+                return pb::ControllerSpec {
+                    gains: None,
+                    period_s: *period_s,
+                    sync: sync.to_proto().into(),
+                    velocity: velocity.to_proto().into(),
+                    preload_n: preload_n.clone().unwrap_or_default(),
+                };
+            }
             LawParams::SynTdeNftsmc(p) => Gains::SynTdeNftsmc(pb::NftsmcGains {
                 mbar_kg: p.mbar.clone(),
                 p1: p.p1,

@@ -36,6 +36,8 @@ impl ToProto for LawKind {
             LawKind::SynTdeLinear => pb::Law::SynTdeLinear,
             LawKind::SynTdeSmc => pb::Law::SynTdeSmc,
             LawKind::SynTdeNftsmc => pb::Law::SynTdeNftsmc,
+            // Issue 22 (W2) gives the proto its custom law; until then it has no value.
+            LawKind::Custom => pb::Law::Unspecified,
         }
     }
 }
