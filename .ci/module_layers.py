@@ -58,6 +58,8 @@ PROTO_OK = {"main", "lib", "serve", "router", "api", "recorder", "foxglove"}
 # What each workspace crate may depend on (its [dependencies]; dev-dependencies are free).
 CRATE_LAYERS = {
     "control": set(),
+    # Custom laws as WebAssembly modules: the laws' external-law traits, nothing above.
+    "custom-law": {"ckcm-control"},
     "plant-interface": set(),
     "rig-protocol": set(),
     "proto": set(),

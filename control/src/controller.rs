@@ -461,7 +461,11 @@ impl<const N: usize> Built<N> {
         })?;
         Ok(Built {
             law,
-            mbar: to_vector(config.law.mbar()),
+            // A custom law has no M̄ of the controller's (see `external_mbar`).
+            mbar: match config.law.mbar() {
+                [] => Vector::<N>::zeros(),
+                mbar => to_vector(mbar),
+            },
             sync,
             coupling,
         })
