@@ -1,0 +1,201 @@
+//! Custom laws in the closed loop: a fault halts the run `ControllerFault` at its tick
+//! in the safe state; the example Syn-TDE-NFTSMC module tracks the paper's path as the
+//! built-in law does; a module swapped in at a tick commands from that tick.
+
+mod common;
+
+use ckcm_control::{Controller, LawFaultKind, LawKind, LawParams};
+use ckcm_custom_law::{LawModule, ModuleStore};
+use ckcm_engine::{EngineState, HaltRule, RunRecipe, SafeState};
+use common::{Fault, custom, example, faulting};
+
+/// The paper's recipe with a custom law of `module` and `params`.
+fn custom_recipe(module: &LawModule, params: &[(&str, f64)], duration_s: f64) -> RunRecipe {
+    let mut recipe = RunRecipe::paper(LawKind::SynTdeNftsmc, duration_s);
+    recipe.controller.law = LawParams::Custom(custom(module.sha256(), params));
+    recipe
+}
+
+#[test]
+fn a_recipe_with_a_custom_law_needs_a_source_of_modules() {
+    let module = LawModule::compile(&faulting(Fault::None, 0.0)).unwrap();
+    let recipe = custom_recipe(&module, &[], 0.1);
+    let error = recipe.engine().err().expect("refused").to_string();
+    assert_eq!(
+        error,
+        "controller: law.custom: needs its module: build with Controller::with_laws"
+    );
+    let empty = ModuleStore::new();
+    let error = recipe
+        .engine_on_with(recipe.simulated_plant().unwrap(), &empty)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        error.starts_with("controller: law.custom.module_sha256: no module"),
+        "{error}"
+    );
+}
+
+#[test]
+fn each_fault_halts_the_run_at_its_tick_in_the_safe_state() {
+    // t_k = k L ≥ 0.05 s first at k = 51 (L = 9.999e-4 s).
+    let fault_tick = 51;
+    let cases = [
+        (Fault::Trap, LawFaultKind::Trap),
+        (Fault::Overrun, LawFaultKind::BudgetExceeded),
+        (Fault::NanForce, LawFaultKind::NonFinite),
+        (Fault::MemoryGrab, LawFaultKind::MemoryLimit),
+        (Fault::ReturnCode, LawFaultKind::Trap),
+    ];
+    for (fault, kind) in cases {
+        let mut store = ModuleStore::new();
+        let module = store.insert_bytes(&faulting(fault, 0.05)).unwrap();
+        let recipe = custom_recipe(&module, &[], 0.2);
+        let mut engine = recipe
+            .engine_on_with(recipe.simulated_plant().unwrap(), &store)
+            .unwrap();
+        let mut samples = Vec::new();
+        engine.run_to_end(|s| samples.push(*s));
+        let EngineState::Halted(halt) = engine.state() else {
+            panic!("{fault:?}: expected a halt, got {:?}", engine.state());
+        };
+        assert_eq!(halt.rule, HaltRule::ControllerFault, "{fault:?}");
+        assert_eq!((halt.tick, halt.trigger_tick), (fault_tick, fault_tick));
+        assert_eq!(halt.value, f64::from(kind.code()));
+        assert_eq!(samples.len() as u64, fault_tick + 1, "{fault:?}");
+        let last = samples.last().unwrap();
+        assert_eq!(last.force.as_slice(), &[0.0, 0.0], "{fault:?}: zero force");
+        assert!(samples[..50].iter().all(|s| s.force[0] != 0.0));
+        let detail = engine.controller().last_fault().expect("the fault is kept");
+        assert_eq!(detail.kind, kind, "{fault:?}: {detail}");
+    }
+}
+
+#[test]
+fn a_fault_under_a_hold_policy_holds_the_position() {
+    let mut store = ModuleStore::new();
+    let module = store.insert_bytes(&faulting(Fault::Trap, 0.05)).unwrap();
+    let mut recipe = custom_recipe(&module, &[], 0.2);
+    recipe.safe_state = SafeState::Hold {
+        kp_n_per_m: 500.0,
+        kd_n_s_per_m: 20.0,
+        ticks: 10,
+    };
+    let mut engine = recipe
+        .engine_on_with(recipe.simulated_plant().unwrap(), &store)
+        .unwrap();
+    let mut samples = Vec::new();
+    engine.run_to_end(|s| samples.push(*s));
+    assert_eq!(
+        samples.len(),
+        51 + 1 + 10,
+        "the halt tick, then 10 hold ticks"
+    );
+    match engine.state() {
+        EngineState::Halted(h) => assert_eq!((h.rule, h.tick), (HaltRule::ControllerFault, 51)),
+        other => panic!("expected the halt after the hold, got {other:?}"),
+    }
+    assert!(samples[52..].iter().all(|s| s.q_d == samples[52].q_d));
+}
+
+/// AATE of a run, per joint, mm, and its forces.
+fn run(recipe: &RunRecipe, laws: Option<&ModuleStore>) -> (Vec<f64>, Vec<[f64; 2]>) {
+    let plant = recipe.simulated_plant().unwrap();
+    let mut engine = match laws {
+        Some(laws) => recipe.engine_on_with(plant, laws).unwrap(),
+        None => recipe.engine_on(plant).unwrap(),
+    };
+    let expected = if laws.is_some() {
+        LawKind::Custom
+    } else {
+        LawKind::SynTdeNftsmc
+    };
+    assert_eq!(engine.controller().kind(), expected);
+    let mut forces = Vec::new();
+    let state = engine.run_to_end(|s| forces.push([s.force[0], s.force[1]]));
+    assert_eq!(state, EngineState::Finished);
+    (engine.metrics().summary().aate_mm, forces)
+}
+
+#[test]
+fn the_example_syn_tde_nftsmc_module_tracks_as_the_built_in_law() {
+    let mut store = ModuleStore::new();
+    let module = store.insert_bytes(&example("syn_tde_nftsmc")).unwrap();
+    let duration_s = 2.0;
+    let builtin = RunRecipe::paper(LawKind::SynTdeNftsmc, duration_s);
+    let (aate_builtin, force_builtin) = run(&builtin, None);
+    let (aate_custom, force_custom) = run(&custom_recipe(&module, &[], duration_s), Some(&store));
+    let mut max_dtau: f64 = 0.0;
+    let mut identical = 0;
+    for (a, b) in force_builtin.iter().zip(&force_custom) {
+        for i in 0..2 {
+            max_dtau = max_dtau.max((a[i] - b[i]).abs());
+            identical += usize::from(a[i].to_bits() == b[i].to_bits());
+        }
+    }
+    eprintln!(
+        "AATE built-in {aate_builtin:?} mm, module {aate_custom:?} mm; max |Δτ| {max_dtau:e} N; \
+         {identical} of {} force values bit for bit",
+        2 * force_builtin.len()
+    );
+    for i in 0..2 {
+        let ratio = aate_custom[i] / aate_builtin[i];
+        assert!(
+            (ratio - 1.0).abs() < 0.01,
+            "joint {i}: module AATE {} mm against built-in {} mm",
+            aate_custom[i],
+            aate_builtin[i]
+        );
+    }
+    assert_eq!(force_custom.len(), force_builtin.len());
+}
+
+#[test]
+fn the_example_pd_module_runs_the_paper_path() {
+    let mut store = ModuleStore::new();
+    let module = store.insert_bytes(&example("pd")).unwrap();
+    let (aate, forces) = run(&custom_recipe(&module, &[], 1.0), Some(&store));
+    assert_eq!(forces.len(), 1000);
+    // A PD without feedforward tracks, if loosely: millimetres, not metres.
+    assert!(aate.iter().all(|a| a.is_finite() && *a < 20.0), "{aate:?}");
+}
+
+#[test]
+fn a_module_swapped_in_at_a_tick_commands_from_that_tick() {
+    let mut store = ModuleStore::new();
+    let module = store.insert_bytes(&faulting(Fault::None, 0.0)).unwrap();
+    let builtin = RunRecipe::paper(LawKind::SynTdeNftsmc, 0.5);
+    let mut reference = builtin.engine().unwrap();
+    let mut engine = builtin.engine().unwrap();
+    let swap_tick = 200;
+    let mut config = builtin.controller.clone();
+    config.law = LawParams::Custom(custom(module.sha256(), &[("kp", 300.0), ("kd", 0.0)]));
+    let mut incoming = Controller::<2>::with_laws(&config, &store).unwrap();
+    for k in 0..400u64 {
+        if k == swap_tick {
+            assert_eq!(engine.swap_controller_parameters(&mut incoming), Some(k));
+            assert_eq!(engine.controller().kind(), LawKind::Custom);
+        }
+        let sample = engine.step().unwrap();
+        let before = reference.step().unwrap();
+        if k < swap_tick {
+            assert_eq!(format!("{sample:?}"), format!("{before:?}"), "tick {k}");
+        } else {
+            for i in 0..2 {
+                // kd = 0: τ = kp e, in the same floating-point operations.
+                let expected = 300.0 * sample.e[i];
+                assert_eq!(sample.force[i].to_bits(), expected.to_bits(), "tick {k}");
+            }
+        }
+    }
+    // The old law left with `incoming`, to be dropped off the loop.
+    assert_eq!(incoming.kind(), LawKind::SynTdeNftsmc);
+    // A custom configuration without its instance is refused, changing nothing.
+    let refused = engine.update_controller(&config).unwrap_err().to_string();
+    assert!(
+        refused.contains("law.custom: needs its module"),
+        "{refused}"
+    );
+    assert_eq!(engine.controller().kind(), LawKind::Custom);
+}
