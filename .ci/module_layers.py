@@ -65,7 +65,7 @@ CRATE_LAYERS = {
     "proto": set(),
     "plant-sim": {"ckcm-control", "ckcm-plant-interface", "ckcm-rig-protocol"},
     "engine": {"ckcm-control", "ckcm-plant-interface", "ckcm-plant-sim"},
-    "recording": {"ckcm-control", "ckcm-engine", "ckcm-plant-interface", "ckcm-plant-sim", "ckcm-proto"},
+    "recording": {"ckcm-control", "ckcm-custom-law", "ckcm-engine", "ckcm-plant-interface", "ckcm-plant-sim", "ckcm-proto"},
     "sweep": {"ckcm-control", "ckcm-engine", "ckcm-plant-interface", "ckcm-plant-sim"},
     "server": {
         "ckcm-control", "ckcm-engine", "ckcm-plant-interface", "ckcm-plant-sim", "ckcm-proto",

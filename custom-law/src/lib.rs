@@ -26,5 +26,5 @@ pub use limits::{
     DEFAULT_FUEL_PER_TICK, INIT_FUEL, MAX_MEMORY_BYTES, MAX_MODULE_BYTES, MAX_STORED_MODULES,
     MAX_TABLE_ELEMENTS,
 };
-pub use module::{LawModule, ModuleError, ParamDecl};
+pub use module::{LawModule, ModuleError, ParamDecl, sha256_hex};
 pub use store::ModuleStore;

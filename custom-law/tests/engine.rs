@@ -199,3 +199,46 @@ fn a_module_swapped_in_at_a_tick_commands_from_that_tick() {
     );
     assert_eq!(engine.controller().kind(), LawKind::Custom);
 }
+
+#[test]
+fn the_default_budget_is_ten_times_what_the_example_law_needs() {
+    use ckcm_control::{ExternalInput, ExternalLaw};
+    let module = LawModule::compile(&example("syn_tde_nftsmc")).unwrap();
+    let mut law = module
+        .instantiate(&custom(module.sha256(), &[]), 2, 9.999e-4)
+        .unwrap();
+    let mut most = 0;
+    for k in 0..100 {
+        let t = k as f64 * 9.999e-4;
+        let q = [0.5571 + 1e-4 * t, 0.5602 - 1e-4 * t];
+        let state = [
+            [-0.11, 0.09],
+            [0.5572, 0.56],
+            [-0.1101, 0.0899],
+            [0.3, -0.2],
+            [1.0, -1.0],
+        ];
+        let out = law
+            .step(&ExternalInput {
+                t_s: t,
+                interval_s: 9.999e-4,
+                q: &q,
+                q_dot: &state[0],
+                q_d: &state[1],
+                q_dot_d: &state[2],
+                q_ddot_d: &state[3],
+                tau_prev: &state[4],
+            })
+            .unwrap();
+        assert!(out.s.is_some() && out.h_hat.is_some());
+        most = most.max(law.fuel_used_last_step().unwrap());
+    }
+    eprintln!(
+        "syn_tde_nftsmc uses at most {most} fuel a tick; the default budget is {}",
+        ckcm_custom_law::DEFAULT_FUEL_PER_TICK
+    );
+    assert!(
+        most > 0 && 10 * most <= ckcm_custom_law::DEFAULT_FUEL_PER_TICK,
+        "{most}"
+    );
+}

@@ -29,7 +29,7 @@ pub use self::jsonl::{push_jsonl_event, push_jsonl_item, push_jsonl_sample};
 pub use self::proto::{SampleDecodeError, fill_proto, sample_from_proto, sample_to_proto};
 pub use self::reader::{RecordedEvent, RecordingItem, RecordingReader, read};
 pub use self::summary::{END_METADATA, RecordingSummary, summarize};
-pub use self::writer::{DEFAULT_FLUSH_INTERVAL, RecordingWriter, write};
+pub use self::writer::{DEFAULT_FLUSH_INTERVAL, LAW_MODULE_ATTACHMENT, RecordingWriter, write};
 
 /// The file name extension of a recording.
 pub const FILE_EXTENSION: &str = "mcap";
@@ -209,6 +209,15 @@ impl Manifest {
     pub fn engine(&self) -> Result<SimulatedEngine, SetupError> {
         self.recipe.engine()
     }
+
+    /// [`Manifest::engine`], a custom law's module instantiated by `laws`.
+    pub fn engine_with(
+        &self,
+        laws: &dyn ckcm_control::ExternalLawSource,
+    ) -> Result<SimulatedEngine, SetupError> {
+        self.recipe
+            .engine_on_with(self.recipe.simulated_plant()?, laws)
+    }
 }
 
 /// An accepted mid-run controller update, as the `/events` channel records it.
@@ -315,6 +324,9 @@ pub struct Recording {
     pub events: Vec<Event>,
     /// The end event; `None` if the writer never finished (the daemon was killed).
     pub end: Option<EndRecord>,
+    /// The custom-law modules the run used (at its start or swapped in), by SHA-256:
+    /// what a replay runs (at most [`ckcm_custom_law::MAX_STORED_MODULES`]).
+    pub law_modules: std::collections::BTreeMap<String, Vec<u8>>,
 }
 
 impl Recording {

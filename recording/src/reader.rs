@@ -6,7 +6,7 @@
 //! before any of its messages is handed out. A file that is still being written can be
 //! followed with [`RecordingReader::resume`]. [`read`] loads a whole recording.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
@@ -85,6 +85,9 @@ pub struct RecordingReader {
     manifest_event: RecordedEvent,
 }
 
+/// The custom-law modules read so far, by SHA-256 (each checked against its digest).
+type LawModules = BTreeMap<String, Vec<u8>>;
+
 /// The file walked record by record, chunk by chunk.
 struct Walker {
     path: PathBuf,
@@ -99,6 +102,8 @@ struct Walker {
     decompressor: zstd::bulk::Decompressor<'static>,
     topics: HashMap<u16, Topic>,
     position: Position,
+    /// The custom-law modules of the attachments read so far.
+    law_modules: LawModules,
 }
 
 impl RecordingReader {
@@ -125,6 +130,7 @@ impl RecordingReader {
             decompressor: zstd::bulk::Decompressor::new().map_err(io)?,
             topics: HashMap::new(),
             position: Position::Reading,
+            law_modules: LawModules::new(),
         };
         match walker.next_message()? {
             Some(Message::Event(event)) if event.kind == "manifest" => {
@@ -155,6 +161,12 @@ impl RecordingReader {
     /// The manifest event as the file holds it (the first line of a JSON Lines export).
     pub fn manifest_event(&self) -> &RecordedEvent {
         &self.manifest_event
+    }
+
+    /// The custom-law modules read so far (attachments come before the samples that use
+    /// them: after the manifest, or before a swap's update event), by SHA-256.
+    pub fn law_modules(&self) -> &BTreeMap<String, Vec<u8>> {
+        &self.walker.law_modules
     }
 
     /// Whether the writer finished the file (its data section ended); `false` while
@@ -305,8 +317,43 @@ impl Walker {
         Ok(())
     }
 
+    /// A custom law's module attachment is kept, checked against its digest and the
+    /// store's cap; other attachments are skipped.
+    fn law_module(&mut self, body: &[u8]) -> Result<(), RecordingError> {
+        let Record::Attachment { header, data, .. } = mcap::parse_record(op::ATTACHMENT, body)
+            .map_err(|e| self.format(format!("attachment: {e}")))?
+        else {
+            return Ok(());
+        };
+        let Some(sha256) = header.name.strip_prefix(crate::LAW_MODULE_ATTACHMENT) else {
+            return Ok(());
+        };
+        let actual = ckcm_custom_law::sha256_hex(&data);
+        if actual != sha256 {
+            return Err(self.format(format!(
+                "law module attachment `{}`: its bytes' SHA-256 is {actual}",
+                header.name
+            )));
+        }
+        if !self.law_modules.contains_key(sha256)
+            && self.law_modules.len() >= ckcm_custom_law::MAX_STORED_MODULES
+        {
+            return Err(self.format(format!(
+                "more than {} law modules",
+                ckcm_custom_law::MAX_STORED_MODULES
+            )));
+        }
+        self.law_modules
+            .insert(sha256.to_owned(), data.into_owned());
+        Ok(())
+    }
+
     /// A channel is noted; a message of a known channel becomes a [`Message`].
     fn inner_record(&mut self, opcode: u8, body: &[u8]) -> Result<Option<Message>, RecordingError> {
+        if opcode == op::ATTACHMENT {
+            self.law_module(body)?;
+            return Ok(None);
+        }
         if opcode != op::CHANNEL && opcode != op::MESSAGE {
             return Ok(None);
         }
@@ -424,6 +471,7 @@ pub fn read(path: &Path) -> Result<Recording, RecordingError> {
         samples,
         events,
         end,
+        law_modules: reader.walker.law_modules,
     })
 }
 

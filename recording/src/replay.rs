@@ -10,6 +10,7 @@
 //! (`step_with(Some(ExternalHalt))`), while a limit trip must recur by itself.
 
 use ckcm_control::Controller;
+use ckcm_custom_law::{ModuleError, ModuleStore};
 use ckcm_engine::{ExternalHalt, Halt, Sample, SetupError};
 
 use super::{Recording, RigKind, UpdateEvent};
@@ -97,6 +98,14 @@ pub enum ReplayError {
         /// Why.
         source: SetupError,
     },
+    /// A custom-law module the recording holds is refused by this build's runtime.
+    #[error("run `{run_id}`: a law module of its recording does not load: {source}")]
+    Module {
+        /// The run.
+        run_id: String,
+        /// Why.
+        source: ModuleError,
+    },
     /// A recorded update does not build, or its period is not the run's.
     #[error("run `{run_id}`: update {sequence} (tick {tick}) cannot be applied: {message}")]
     Update {
@@ -123,10 +132,21 @@ pub fn replay(recording: &Recording) -> Result<ReplayReport, ReplayError> {
             integrity: integrity::check(recording),
         });
     }
-    let mut engine = manifest.engine().map_err(|source| ReplayError::Setup {
-        run_id: run_id.clone(),
-        source,
-    })?;
+    // The custom-law modules the run used, from its recording.
+    let mut laws = ModuleStore::new();
+    for bytes in recording.law_modules.values() {
+        laws.insert_bytes(bytes)
+            .map_err(|source| ReplayError::Module {
+                run_id: run_id.clone(),
+                source,
+            })?;
+    }
+    let mut engine = manifest
+        .engine_with(&laws)
+        .map_err(|source| ReplayError::Setup {
+            run_id: run_id.clone(),
+            source,
+        })?;
     let mut updates: Vec<&UpdateEvent> = recording.updates().collect();
     // Stable: updates at one tick keep the order the loop took them in.
     updates.sort_by_key(|u| u.tick);
@@ -150,8 +170,8 @@ pub fn replay(recording: &Recording) -> Result<ReplayReport, ReplayError> {
                 tick: update.tick,
                 message,
             };
-            let mut incoming =
-                Controller::<2>::new(&update.controller).map_err(|e| refused(e.to_string()))?;
+            let mut incoming = Controller::<2>::with_laws(&update.controller, &laws)
+                .map_err(|e| refused(e.to_string()))?;
             engine
                 .swap_controller_parameters(&mut incoming)
                 .ok_or_else(|| refused("its period is not the run's".into()))?;

@@ -10,6 +10,7 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+use mcap::Attachment;
 use mcap::records::{MessageHeader, Metadata};
 use prost::Message as _;
 
@@ -20,6 +21,9 @@ use super::{
 use crate::outcome::EndRecord;
 use crate::summary::{END_KEY, END_METADATA};
 use ckcm_engine::{Halt, Sample};
+
+/// The name of a custom law's module attachment: this prefix, then its SHA-256.
+pub const LAW_MODULE_ATTACHMENT: &str = "ckcm.law_module/";
 
 /// How long samples may wait in memory before their chunk is written, unless the
 /// daemon's `recording.flush_interval_ms` says otherwise.
@@ -189,6 +193,28 @@ impl RecordingWriter {
         )
     }
 
+    /// Records a custom law's module (its bytes, named by their SHA-256) as an MCAP
+    /// attachment, so that a replay runs the same module: the daemon writes each module
+    /// of the run's controller right after [`RecordingWriter::create`], and a module a
+    /// swap brings in before the update event of `tick`. Ends the current chunk.
+    pub fn law_module(
+        &mut self,
+        tick: u64,
+        sha256: &str,
+        bytes: &[u8],
+    ) -> Result<(), RecordingError> {
+        let time = self.log_time(self.tick_time(tick));
+        self.out
+            .attach(&Attachment {
+                log_time: time,
+                create_time: time,
+                name: format!("{LAW_MODULE_ATTACHMENT}{sha256}"),
+                media_type: "application/wasm".into(),
+                data: std::borrow::Cow::Borrowed(bytes),
+            })
+            .map_err(|e| RecordingError::mcap(&self.path, e))
+    }
+
     /// Records a halt (the safe state applied at `halt.tick`); written before the end.
     pub fn event_halt(&mut self, halt: &Halt) -> Result<(), RecordingError> {
         self.event(
@@ -288,6 +314,9 @@ impl RecordingWriter {
 /// left as a killed daemon leaves it: every chunk written, no summary).
 pub fn write(path: &Path, recording: &Recording) -> Result<(), RecordingError> {
     let mut writer = RecordingWriter::create(path, &recording.manifest)?;
+    for (sha256, bytes) in &recording.law_modules {
+        writer.law_module(0, sha256, bytes)?;
+    }
     let mut updates = recording.updates().peekable();
     for sample in &recording.samples {
         while let Some(update) = updates.next_if(|u| u.tick <= sample.tick) {

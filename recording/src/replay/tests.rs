@@ -114,6 +114,7 @@ fn simulate(manifest: Manifest, updates: &[UpdateEvent], stop_at: Option<u64>) -
         samples,
         events,
         end: Some(end),
+        law_modules: Default::default(),
     }
 }
 
