@@ -365,7 +365,7 @@ fn describe(export: &ExternType) -> String {
 fn read_io_address(live: &mut Live) -> Result<usize, ModuleError> {
     let io = live.call_i32("ckcm_io").map_err(ModuleError::Instantiate)? as u32 as usize;
     let size = live.memory_size();
-    if io % 8 != 0 || io + IO_BLOCK_BYTES > size {
+    if !io.is_multiple_of(8) || io + IO_BLOCK_BYTES > size {
         return Err(ModuleError::Layout(format!(
             "ckcm_io() = {io}: the I/O block ({IO_BLOCK_BYTES} bytes) must lie in memory \
              ({size} bytes) at an 8-byte aligned address"
@@ -388,7 +388,7 @@ fn read_params(live: &mut Live) -> Result<Vec<ParamDecl>, ModuleError> {
         .call_i32("ckcm_param_table")
         .map_err(ModuleError::Instantiate)? as u32 as usize;
     let size = live.memory_size();
-    if count > 0 && (table % 8 != 0 || table + count * PARAM_ENTRY_BYTES > size) {
+    if count > 0 && (!table.is_multiple_of(8) || table + count * PARAM_ENTRY_BYTES > size) {
         return Err(ModuleError::Layout(format!(
             "ckcm_param_table() = {table}: the table ({count} × {PARAM_ENTRY_BYTES} bytes) \
              must lie in memory ({size} bytes) at an 8-byte aligned address"
@@ -431,7 +431,9 @@ fn read_params(live: &mut Live) -> Result<Vec<ParamDecl>, ModuleError> {
         if min.is_nan() || max.is_nan() || min > max {
             return Err(bad(format!("needs min ≤ max, got [{min}, {max}]")));
         }
-        if !default.is_nan() && !(default >= min && default <= max && default.is_finite()) {
+        let default_ok =
+            default.is_nan() || (default.is_finite() && min <= default && default <= max);
+        if !default_ok {
             return Err(bad(format!(
                 "default {default} must be finite and in [{min}, {max}] (NaN: none)"
             )));
