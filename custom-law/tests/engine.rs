@@ -151,6 +151,75 @@ fn the_example_syn_tde_nftsmc_module_tracks_as_the_built_in_law() {
     assert_eq!(force_custom.len(), force_builtin.len());
 }
 
+/// Forces of the two runs compared: the largest |Δτ| and how many values are equal bit
+/// for bit.
+fn compare(a: &[[f64; 2]], b: &[[f64; 2]]) -> (f64, usize) {
+    let mut max_dtau: f64 = 0.0;
+    let mut identical = 0;
+    for (a, b) in a.iter().zip(b) {
+        for i in 0..2 {
+            max_dtau = max_dtau.max((a[i] - b[i]).abs());
+            identical += usize::from(a[i].to_bits() == b[i].to_bits());
+        }
+    }
+    (max_dtau, identical)
+}
+
+#[test]
+fn over_the_whole_paper_run_the_module_tracks_as_the_built_in_law() {
+    // 20 s of (52), with sign(s) as printed and with a boundary layer sat(s/φ).
+    let mut store = ModuleStore::new();
+    let module = store.insert_bytes(&example("syn_tde_nftsmc")).unwrap();
+    for (switching, phi, tolerance) in [(0.0, None, 0.01_f64), (1.0, Some(0.01), 1e-9)] {
+        let mut builtin = RunRecipe::paper(LawKind::SynTdeNftsmc, 20.0);
+        if let Some(phi) = phi {
+            builtin
+                .controller
+                .law
+                .set_switching(ckcm_control::Switching::Sat { phi });
+        }
+        let (aate_builtin, force_builtin) = run(&builtin, None);
+        let params = [("switching", switching), ("phi", phi.unwrap_or(0.01))];
+        let (aate_custom, force_custom) = run(&custom_recipe(&module, &params, 20.0), Some(&store));
+        let (max_dtau, identical) = compare(&force_builtin, &force_custom);
+        // The baseline: the built-in law against itself with K_sw one ulp larger, what
+        // a last-bit difference does to this closed loop.
+        let mut nudged = builtin.clone();
+        if let LawParams::SynTdeNftsmc(p) = &mut nudged.controller.law {
+            p.ksw = p
+                .ksw
+                .iter()
+                .map(|k| f64::from_bits(k.to_bits() + 1))
+                .collect();
+        }
+        let (aate_nudged, _) = run(&nudged, None);
+        eprintln!(
+            "20 s, switching {switching}: built-in with K_sw + 1 ulp: AATE {aate_nudged:?} mm \
+             (ratio {:?})",
+            [
+                aate_nudged[0] / aate_builtin[0],
+                aate_nudged[1] / aate_builtin[1]
+            ]
+        );
+        eprintln!(
+            "20 s, switching {switching}: AATE built-in {aate_builtin:?} mm, module \
+             {aate_custom:?} mm; max |Δτ| {max_dtau:e} N; {identical} of {} force values \
+             bit for bit",
+            2 * force_builtin.len()
+        );
+        // The module within the tolerance, or within twice what one ulp does to the
+        // built-in law itself (sign(s) chattering makes the 20 s AATE that sensitive).
+        for i in 0..2 {
+            let ratio = aate_custom[i] / aate_builtin[i];
+            let own = (aate_nudged[i] / aate_builtin[i] - 1.0).abs();
+            assert!(
+                (ratio - 1.0).abs() <= tolerance.max(2.0 * own),
+                "switching {switching}, joint {i}: ratio {ratio}, one ulp's {own}"
+            );
+        }
+    }
+}
+
 #[test]
 fn the_example_pd_module_runs_the_paper_path() {
     let mut store = ModuleStore::new();
