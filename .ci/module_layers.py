@@ -58,12 +58,14 @@ PROTO_OK = {"main", "lib", "serve", "router", "api", "recorder", "foxglove"}
 # What each workspace crate may depend on (its [dependencies]; dev-dependencies are free).
 CRATE_LAYERS = {
     "control": set(),
+    # Custom laws as WebAssembly modules: the laws' external-law traits, nothing above.
+    "custom-law": {"ckcm-control"},
     "plant-interface": set(),
     "rig-protocol": set(),
     "proto": set(),
     "plant-sim": {"ckcm-control", "ckcm-plant-interface", "ckcm-rig-protocol"},
     "engine": {"ckcm-control", "ckcm-plant-interface", "ckcm-plant-sim"},
-    "recording": {"ckcm-control", "ckcm-engine", "ckcm-plant-interface", "ckcm-plant-sim", "ckcm-proto"},
+    "recording": {"ckcm-control", "ckcm-custom-law", "ckcm-engine", "ckcm-plant-interface", "ckcm-plant-sim", "ckcm-proto"},
     "sweep": {"ckcm-control", "ckcm-engine", "ckcm-plant-interface", "ckcm-plant-sim"},
     "server": {
         "ckcm-control", "ckcm-engine", "ckcm-plant-interface", "ckcm-plant-sim", "ckcm-proto",

@@ -29,7 +29,7 @@ pub use self::jsonl::{push_jsonl_event, push_jsonl_item, push_jsonl_sample, push
 pub use self::proto::{SampleDecodeError, fill_proto, sample_from_proto, sample_to_proto};
 pub use self::reader::{RecordedEvent, RecordingItem, RecordingReader, read};
 pub use self::summary::{END_METADATA, RecordingSummary, summarize};
-pub use self::writer::{DEFAULT_FLUSH_INTERVAL, RecordingWriter, write};
+pub use self::writer::{DEFAULT_FLUSH_INTERVAL, LAW_MODULE_ATTACHMENT, RecordingWriter, write};
 pub use ckcm_engine::SetpointEvent;
 
 /// The file name extension of a recording.
@@ -217,6 +217,15 @@ impl Manifest {
     pub fn engine(&self) -> Result<SimulatedEngine, SetupError> {
         self.recipe.engine()
     }
+
+    /// [`Manifest::engine`], a custom law's module instantiated by `laws`.
+    pub fn engine_with(
+        &self,
+        laws: &dyn ckcm_control::ExternalLawSource,
+    ) -> Result<SimulatedEngine, SetupError> {
+        self.recipe
+            .engine_on_with(self.recipe.simulated_plant()?, laws)
+    }
 }
 
 /// An accepted mid-run controller update, as the `/events` channel records it.
@@ -326,6 +335,9 @@ pub struct Recording {
     /// A streamed run's `/setpoints`: every accepted point and the close, in file
     /// (tick) order; empty for a path known ahead.
     pub setpoints: Vec<SetpointEvent>,
+    /// The custom-law modules the run used (at its start or swapped in), by SHA-256:
+    /// what a replay runs (at most [`ckcm_custom_law::MAX_STORED_MODULES`]).
+    pub law_modules: std::collections::BTreeMap<String, Vec<u8>>,
 }
 
 impl Recording {

@@ -15,6 +15,7 @@
 //! it entered in the run; a starvation (SETPOINTS_STARVED) must recur by itself.
 
 use ckcm_control::Controller;
+use ckcm_custom_law::{ModuleError, ModuleStore};
 use ckcm_engine::setpoints::MAX_SETPOINT_CAPACITY;
 use ckcm_engine::{
     Engine, ExternalHalt, Halt, HaltRule, Reference, Sample, SetpointEvent, SetupError,
@@ -117,6 +118,14 @@ pub enum ReplayError {
         /// Why.
         message: String,
     },
+    /// A custom-law module the recording holds is refused by this build's runtime.
+    #[error("run `{run_id}`: a law module of its recording does not load: {source}")]
+    Module {
+        /// The run.
+        run_id: String,
+        /// Why.
+        source: ModuleError,
+    },
     /// A recorded update does not build, or its period is not the run's.
     #[error("run `{run_id}`: update {sequence} (tick {tick}) cannot be applied: {message}")]
     Update {
@@ -143,6 +152,15 @@ pub fn replay(recording: &Recording) -> Result<ReplayReport, ReplayError> {
             integrity: integrity::check(recording),
         });
     }
+    // The custom-law modules the run used, from its recording.
+    let mut laws = ModuleStore::new();
+    for bytes in recording.law_modules.values() {
+        laws.insert_bytes(bytes)
+            .map_err(|source| ReplayError::Module {
+                run_id: run_id.clone(),
+                source,
+            })?;
+    }
     let setup = |source| ReplayError::Setup {
         run_id: run_id.clone(),
         source,
@@ -150,10 +168,13 @@ pub fn replay(recording: &Recording) -> Result<ReplayReport, ReplayError> {
     if manifest.recipe.is_streamed() {
         let (sender, feed) = setpoint_stream(MAX_SETPOINT_CAPACITY);
         let log = feed.log();
-        let engine = manifest.recipe.streamed_engine(feed).map_err(setup)?;
+        let engine = manifest
+            .recipe
+            .streamed_engine_with(feed, &laws)
+            .map_err(setup)?;
         let mut recorded = recording.setpoints.iter().peekable();
         let mut fed = 0;
-        return replay_on(recording, engine, run_id.clone(), |tick| {
+        return replay_on(recording, engine, &laws, run_id.clone(), |tick| {
             while let Some(event) = recorded.next_if(|e| e.tick() <= tick) {
                 match event {
                     SetpointEvent::Accepted(a) => {
@@ -172,15 +193,16 @@ pub fn replay(recording: &Recording) -> Result<ReplayReport, ReplayError> {
             Ok(fed)
         });
     }
-    let engine = manifest.engine().map_err(setup)?;
-    replay_on(recording, engine, run_id, |_| Ok(0))
+    let engine = manifest.engine_with(&laws).map_err(setup)?;
+    replay_on(recording, engine, &laws, run_id, |_| Ok(0))
 }
 
-/// The replay of `recording` on `engine`; `before_tick(k)` runs before tick k is
-/// computed and returns the setpoints fed so far.
+/// The replay of `recording` on `engine` (its custom-law modules in `laws`);
+/// `before_tick(k)` runs before tick k is computed and returns the setpoints fed so far.
 fn replay_on<R: Reference<2>>(
     recording: &Recording,
     mut engine: Engine<2, SimulatedCkcm, R>,
+    laws: &ModuleStore,
     run_id: String,
     mut before_tick: impl FnMut(u64) -> Result<u64, String>,
 ) -> Result<ReplayReport, ReplayError> {
@@ -208,8 +230,8 @@ fn replay_on<R: Reference<2>>(
                 tick: update.tick,
                 message,
             };
-            let mut incoming =
-                Controller::<2>::new(&update.controller).map_err(|e| refused(e.to_string()))?;
+            let mut incoming = Controller::<2>::with_laws(&update.controller, laws)
+                .map_err(|e| refused(e.to_string()))?;
             engine
                 .swap_controller_parameters(&mut incoming)
                 .ok_or_else(|| refused("its period is not the run's".into()))?;

@@ -115,6 +115,7 @@ fn simulate(manifest: Manifest, updates: &[UpdateEvent], stop_at: Option<u64>) -
         events,
         end: Some(end),
         setpoints: Vec::new(),
+        law_modules: Default::default(),
     }
 }
 
