@@ -9,6 +9,8 @@
 //! - [`Connector`]: how a client reaches it (plaintext or TLS, client certificates);
 //! - [`relay`]: a seeded UDP impairment relay for rig links (delay, jitter, loss,
 //!   duplication, reordering; both directions);
+//! - [`delay_proxy`]: a seeded TCP proxy that delays each chunk of client → daemon bytes
+//!   (order kept), for streams whose messages arrive late;
 //! - [`grpc`]: the requests and reads the tests repeat; [`certs`]: a throw-away PKI;
 //! - [`http`] and [`exposition`]: a plain HTTP client and the Prometheus text format, for
 //!   `/metrics` (scraped until a condition holds, never slept on).
@@ -18,6 +20,7 @@
 pub mod certs;
 pub mod child_lines;
 mod connect;
+pub mod delay_proxy;
 pub mod exposition;
 pub mod figures;
 pub mod grpc;

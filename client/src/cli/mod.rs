@@ -263,6 +263,19 @@ pub enum RunsCommand {
         /// Run id (`latest`: the newest run).
         run: String,
     },
+    /// Feeds a `streamed` run its setpoints from `t,x,y` lines (header optional; t on
+    /// the run's clock, s; x, y m), in batches; prints each refused point with its line;
+    /// waits for the run's end. Exit 0 if every point was accepted and the run
+    /// COMPLETED; 1 if a point was refused; 3 if the run ended otherwise. The end of the
+    /// input closes the stream (the run completes at its last point); a bad line cuts
+    /// it (the run ends SETPOINTS_STARVED) and exits 2. docs/setpoints.md.
+    Stream {
+        /// Run id (`latest`: the newest run).
+        run: String,
+        /// The points: a file, or `-` for stdin (streamed as lines arrive).
+        #[arg(long, value_name = "FILE|-")]
+        csv: PathBuf,
+    },
     /// Waits until a run has ended.
     Wait {
         /// Run id (`latest`: the newest run).

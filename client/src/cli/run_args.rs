@@ -5,7 +5,7 @@
 
 use ckcm_proto::v1 as pb;
 
-use super::values::TrajectoryKind;
+use super::values::{Interpolation, TrajectoryKind};
 use crate::failure::Failure;
 
 /// The desired path of a run.
@@ -43,6 +43,21 @@ pub struct TrajectoryArgs {
     /// waypoints: T:X,Y (s: m,m), repeated, the first at T = 0.
     #[arg(long = "waypoint", value_name = "T:X,Y", allow_hyphen_values = true)]
     pub waypoints: Vec<String>,
+    /// streamed: playback delay behind the run's clock, s (default 0.02).
+    #[arg(long = "lookahead-s", value_name = "S")]
+    pub lookahead_s: Option<f64>,
+    /// streamed: longest the buffer may run dry before SETPOINTS_STARVED, s (default 0.1).
+    #[arg(long = "max-gap-s", value_name = "S")]
+    pub max_gap_s: Option<f64>,
+    /// streamed: how the points are joined.
+    #[arg(long, value_enum, default_value_t = Interpolation::Cubic)]
+    pub interpolation: Interpolation,
+    /// streamed: where the end-effector starts at rest, X,Y m (default 0.3683,-0.4683).
+    #[arg(long, value_name = "X,Y", allow_hyphen_values = true)]
+    pub start: Option<String>,
+    /// streamed: how long the run waits at --start for its first point, s (default 5).
+    #[arg(long = "first-point-timeout-s", value_name = "S")]
+    pub first_point_timeout_s: Option<f64>,
 }
 
 /// Options of a simulated rig for the run (all off by default).
@@ -116,7 +131,24 @@ fn endpoints(a: &TrajectoryArgs) -> Result<(pb::Point, pb::Point), Failure> {
 impl TrajectoryArgs {
     /// The API's trajectory.
     pub fn to_proto(&self) -> Result<pb::Trajectory, Failure> {
-        use pb::trajectory::{Circle, Kind, Line, MinimumJerk, Paper, Waypoints};
+        use pb::trajectory::{Circle, Kind, Line, MinimumJerk, Paper, Streamed, Waypoints};
+        let streamed_only = [
+            ("--lookahead-s", self.lookahead_s.is_some()),
+            ("--max-gap-s", self.max_gap_s.is_some()),
+            ("--start", self.start.is_some()),
+            (
+                "--first-point-timeout-s",
+                self.first_point_timeout_s.is_some(),
+            ),
+        ];
+        if self.trajectory != TrajectoryKind::Streamed
+            && let Some((flag, _)) = streamed_only.iter().find(|(_, set)| *set)
+        {
+            return Err(Failure::Usage(format!(
+                "{flag}: only with --trajectory streamed (got --trajectory {})",
+                self.trajectory
+            )));
+        }
         let kind = match self.trajectory {
             TrajectoryKind::Paper => Kind::Paper(Paper {}),
             TrajectoryKind::Circle => Kind::Circle(Circle {
@@ -166,6 +198,18 @@ impl TrajectoryArgs {
                     .collect::<Result<Vec<_>, Failure>>()?;
                 Kind::Waypoints(Waypoints { points })
             }
+            TrajectoryKind::Streamed => Kind::Streamed(Streamed {
+                // 0 asks the daemon's default.
+                lookahead_s: self.lookahead_s.unwrap_or(0.0),
+                max_gap_s: self.max_gap_s.unwrap_or(0.0),
+                interpolation: self.interpolation.to_proto().into(),
+                start: self
+                    .start
+                    .as_deref()
+                    .map(|t| parse_point(t, "--start"))
+                    .transpose()?,
+                first_point_timeout_s: self.first_point_timeout_s,
+            }),
         };
         Ok(pb::Trajectory { kind: Some(kind) })
     }

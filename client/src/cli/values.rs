@@ -99,6 +99,29 @@ pub enum TrajectoryKind {
     MinimumJerk,
     /// Minimum-jerk segments through the --waypoint T:X,Y points.
     Waypoints,
+    /// The client's own points, sent later with `runs stream`: --lookahead,
+    /// --max-gap, --interpolation, --start, --first-point-timeout.
+    Streamed,
+}
+
+/// How a streamed run joins its points.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Interpolation {
+    /// Cubic Hermite (velocities from the neighbouring points).
+    Cubic,
+    /// Straight segments.
+    Linear,
+}
+
+impl Interpolation {
+    /// The API's value.
+    pub fn to_proto(self) -> ckcm_proto::v1::trajectory::Interpolation {
+        use ckcm_proto::v1::trajectory::Interpolation as P;
+        match self {
+            Interpolation::Cubic => P::Cubic,
+            Interpolation::Linear => P::Linear,
+        }
+    }
 }
 
 impl std::fmt::Display for TrajectoryKind {
@@ -196,7 +219,14 @@ mod tests {
             .collect();
         assert_eq!(
             names,
-            ["paper", "circle", "line", "minimum-jerk", "waypoints"]
+            [
+                "paper",
+                "circle",
+                "line",
+                "minimum-jerk",
+                "waypoints",
+                "streamed"
+            ]
         );
     }
 

@@ -12,6 +12,7 @@ pub mod rigs;
 pub mod runs;
 pub mod safety;
 pub mod session;
+pub mod stream;
 pub mod sweep;
 pub mod sweep_plot;
 pub mod tune;

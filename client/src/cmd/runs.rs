@@ -1,4 +1,4 @@
-//! `ckcmctl runs start|stop|get|list|delete|wait|follow`; every run argument may be
+//! `ckcmctl runs start|stop|get|list|delete|wait|follow` (`stream`: [`super::stream`]); every run argument may be
 //! `latest`.
 
 use crate::stdout::{out, outln};
@@ -98,6 +98,8 @@ pub async fn runs(s: &Session, command: &RunsCommand) -> Result<(), Failure> {
                 outln!("deleted {run_id} ({freed} bytes freed)");
             }
         }
+        // Not bounded by --timeout either: a stream lasts as long as its points.
+        RunsCommand::Stream { run, csv } => super::stream::stream(s, run, csv).await?,
         // Not bounded by --timeout: a run takes as long as it takes.
         RunsCommand::Wait { run } => {
             let request = pb::WaitRunRequest {

@@ -73,6 +73,19 @@ impl pb::run_service_server::RunService for Api {
         reply(pb::DeleteRunResponse { bytes_freed })
     }
 
+    type StreamSetpointsStream = std::pin::Pin<
+        Box<dyn tokio_stream::Stream<Item = Result<pb::SetpointAck, Status>> + Send + 'static>,
+    >;
+
+    async fn stream_setpoints(
+        &self,
+        _request: Request<tonic::Streaming<pb::SetpointMessage>>,
+    ) -> Reply<Self::StreamSetpointsStream> {
+        Err(Status::unimplemented(
+            "StreamSetpoints is being wired (issue 22)",
+        ))
+    }
+
     async fn wait_run(&self, request: Request<pb::WaitRunRequest>) -> Reply<pb::Run> {
         let pb::WaitRunRequest { run_id } = request.into_inner();
         let run_id = id::<RunId>("run_id", run_id).into_status()?;

@@ -97,6 +97,13 @@ impl FromProto<pb::Trajectory> for TrajectorySpec {
                     points: waypoints(points)?,
                 },
             ),
+            // Wired with the engine's streamed reference (issue 22, in progress).
+            Kind::Streamed(_) => {
+                return Err(FieldErrors::new(
+                    "streamed",
+                    "streamed trajectories are not wired in this build yet",
+                ));
+            }
         };
         if let Err(errors) = Trajectory::new(spec.clone()) {
             FieldErrors::all(

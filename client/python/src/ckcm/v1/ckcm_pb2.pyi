@@ -52,6 +52,10 @@ from ckcm.v1.controllers_pb2 import DeleteControllerResponse as DeleteController
 from ckcm.v1.controllers_pb2 import Law as Law
 from ckcm.v1.controllers_pb2 import SyncMatrix as SyncMatrix
 from ckcm.v1.controllers_pb2 import VelocitySource as VelocitySource
+from ckcm.v1.runs_pb2 import Setpoint as Setpoint
+from ckcm.v1.runs_pb2 import SetpointMessage as SetpointMessage
+from ckcm.v1.runs_pb2 import SetpointRefusal as SetpointRefusal
+from ckcm.v1.runs_pb2 import SetpointAck as SetpointAck
 from ckcm.v1.runs_pb2 import HeartbeatRequest as HeartbeatRequest
 from ckcm.v1.runs_pb2 import HeartbeatResponse as HeartbeatResponse
 from ckcm.v1.runs_pb2 import Point as Point

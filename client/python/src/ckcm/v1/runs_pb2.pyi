@@ -39,6 +39,60 @@ RUN_ORDER_UNSPECIFIED: RunOrder
 RUN_ORDER_OLDEST_FIRST: RunOrder
 RUN_ORDER_NEWEST_FIRST: RunOrder
 
+class Setpoint(_message.Message):
+    __slots__ = ("t_s", "position_m", "velocity_m_s", "acceleration_m_s2")
+    T_S_FIELD_NUMBER: _ClassVar[int]
+    POSITION_M_FIELD_NUMBER: _ClassVar[int]
+    VELOCITY_M_S_FIELD_NUMBER: _ClassVar[int]
+    ACCELERATION_M_S2_FIELD_NUMBER: _ClassVar[int]
+    t_s: float
+    position_m: _containers.RepeatedScalarFieldContainer[float]
+    velocity_m_s: _containers.RepeatedScalarFieldContainer[float]
+    acceleration_m_s2: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, t_s: _Optional[float] = ..., position_m: _Optional[_Iterable[float]] = ..., velocity_m_s: _Optional[_Iterable[float]] = ..., acceleration_m_s2: _Optional[_Iterable[float]] = ...) -> None: ...
+
+class SetpointMessage(_message.Message):
+    __slots__ = ("run_id", "lease_id", "points")
+    RUN_ID_FIELD_NUMBER: _ClassVar[int]
+    LEASE_ID_FIELD_NUMBER: _ClassVar[int]
+    POINTS_FIELD_NUMBER: _ClassVar[int]
+    run_id: str
+    lease_id: str
+    points: _containers.RepeatedCompositeFieldContainer[Setpoint]
+    def __init__(self, run_id: _Optional[str] = ..., lease_id: _Optional[str] = ..., points: _Optional[_Iterable[_Union[Setpoint, _Mapping]]] = ...) -> None: ...
+
+class SetpointRefusal(_message.Message):
+    __slots__ = ("index", "field", "rule")
+    INDEX_FIELD_NUMBER: _ClassVar[int]
+    FIELD_FIELD_NUMBER: _ClassVar[int]
+    RULE_FIELD_NUMBER: _ClassVar[int]
+    index: int
+    field: str
+    rule: str
+    def __init__(self, index: _Optional[int] = ..., field: _Optional[str] = ..., rule: _Optional[str] = ...) -> None: ...
+
+class SetpointAck(_message.Message):
+    __slots__ = ("sequence", "accepted", "refused", "buffer_depth", "buffer_capacity", "newest_t_s", "playback_t_s", "accepted_total", "refused_total")
+    SEQUENCE_FIELD_NUMBER: _ClassVar[int]
+    ACCEPTED_FIELD_NUMBER: _ClassVar[int]
+    REFUSED_FIELD_NUMBER: _ClassVar[int]
+    BUFFER_DEPTH_FIELD_NUMBER: _ClassVar[int]
+    BUFFER_CAPACITY_FIELD_NUMBER: _ClassVar[int]
+    NEWEST_T_S_FIELD_NUMBER: _ClassVar[int]
+    PLAYBACK_T_S_FIELD_NUMBER: _ClassVar[int]
+    ACCEPTED_TOTAL_FIELD_NUMBER: _ClassVar[int]
+    REFUSED_TOTAL_FIELD_NUMBER: _ClassVar[int]
+    sequence: int
+    accepted: int
+    refused: _containers.RepeatedCompositeFieldContainer[SetpointRefusal]
+    buffer_depth: int
+    buffer_capacity: int
+    newest_t_s: float
+    playback_t_s: float
+    accepted_total: int
+    refused_total: int
+    def __init__(self, sequence: _Optional[int] = ..., accepted: _Optional[int] = ..., refused: _Optional[_Iterable[_Union[SetpointRefusal, _Mapping]]] = ..., buffer_depth: _Optional[int] = ..., buffer_capacity: _Optional[int] = ..., newest_t_s: _Optional[float] = ..., playback_t_s: _Optional[float] = ..., accepted_total: _Optional[int] = ..., refused_total: _Optional[int] = ...) -> None: ...
+
 class HeartbeatRequest(_message.Message):
     __slots__ = ("run_id",)
     RUN_ID_FIELD_NUMBER: _ClassVar[int]
@@ -70,7 +124,15 @@ class Waypoint(_message.Message):
     def __init__(self, time_s: _Optional[float] = ..., position: _Optional[_Union[Point, _Mapping]] = ...) -> None: ...
 
 class Trajectory(_message.Message):
-    __slots__ = ("paper", "circle", "line", "minimum_jerk", "waypoints")
+    __slots__ = ("paper", "circle", "line", "minimum_jerk", "waypoints", "streamed")
+    class Interpolation(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
+        __slots__ = ()
+        INTERPOLATION_UNSPECIFIED: _ClassVar[Trajectory.Interpolation]
+        INTERPOLATION_CUBIC: _ClassVar[Trajectory.Interpolation]
+        INTERPOLATION_LINEAR: _ClassVar[Trajectory.Interpolation]
+    INTERPOLATION_UNSPECIFIED: Trajectory.Interpolation
+    INTERPOLATION_CUBIC: Trajectory.Interpolation
+    INTERPOLATION_LINEAR: Trajectory.Interpolation
     class Paper(_message.Message):
         __slots__ = ()
         def __init__(self) -> None: ...
@@ -108,17 +170,32 @@ class Trajectory(_message.Message):
         POINTS_FIELD_NUMBER: _ClassVar[int]
         points: _containers.RepeatedCompositeFieldContainer[Waypoint]
         def __init__(self, points: _Optional[_Iterable[_Union[Waypoint, _Mapping]]] = ...) -> None: ...
+    class Streamed(_message.Message):
+        __slots__ = ("lookahead_s", "max_gap_s", "interpolation", "start", "first_point_timeout_s")
+        LOOKAHEAD_S_FIELD_NUMBER: _ClassVar[int]
+        MAX_GAP_S_FIELD_NUMBER: _ClassVar[int]
+        INTERPOLATION_FIELD_NUMBER: _ClassVar[int]
+        START_FIELD_NUMBER: _ClassVar[int]
+        FIRST_POINT_TIMEOUT_S_FIELD_NUMBER: _ClassVar[int]
+        lookahead_s: float
+        max_gap_s: float
+        interpolation: Trajectory.Interpolation
+        start: Point
+        first_point_timeout_s: float
+        def __init__(self, lookahead_s: _Optional[float] = ..., max_gap_s: _Optional[float] = ..., interpolation: _Optional[_Union[Trajectory.Interpolation, str]] = ..., start: _Optional[_Union[Point, _Mapping]] = ..., first_point_timeout_s: _Optional[float] = ...) -> None: ...
     PAPER_FIELD_NUMBER: _ClassVar[int]
     CIRCLE_FIELD_NUMBER: _ClassVar[int]
     LINE_FIELD_NUMBER: _ClassVar[int]
     MINIMUM_JERK_FIELD_NUMBER: _ClassVar[int]
     WAYPOINTS_FIELD_NUMBER: _ClassVar[int]
+    STREAMED_FIELD_NUMBER: _ClassVar[int]
     paper: Trajectory.Paper
     circle: Trajectory.Circle
     line: Trajectory.Line
     minimum_jerk: Trajectory.MinimumJerk
     waypoints: Trajectory.Waypoints
-    def __init__(self, paper: _Optional[_Union[Trajectory.Paper, _Mapping]] = ..., circle: _Optional[_Union[Trajectory.Circle, _Mapping]] = ..., line: _Optional[_Union[Trajectory.Line, _Mapping]] = ..., minimum_jerk: _Optional[_Union[Trajectory.MinimumJerk, _Mapping]] = ..., waypoints: _Optional[_Union[Trajectory.Waypoints, _Mapping]] = ...) -> None: ...
+    streamed: Trajectory.Streamed
+    def __init__(self, paper: _Optional[_Union[Trajectory.Paper, _Mapping]] = ..., circle: _Optional[_Union[Trajectory.Circle, _Mapping]] = ..., line: _Optional[_Union[Trajectory.Line, _Mapping]] = ..., minimum_jerk: _Optional[_Union[Trajectory.MinimumJerk, _Mapping]] = ..., waypoints: _Optional[_Union[Trajectory.Waypoints, _Mapping]] = ..., streamed: _Optional[_Union[Trajectory.Streamed, _Mapping]] = ...) -> None: ...
 
 class SimulationOptions(_message.Message):
     __slots__ = ("mass_scale", "step_force_n", "step_start_s", "sine_amplitude_n", "sine_frequency_hz", "sine_phase_rad", "noise_std_n", "position_resolution_m", "position_noise_std_m", "velocity_noise_std_m_s", "seed", "substeps", "sensor_failure_at_s")

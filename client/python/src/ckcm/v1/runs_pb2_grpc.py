@@ -70,6 +70,11 @@ class RunServiceStub:
                 request_serializer=ckcm_dot_v1_dot_runs__pb2.HeartbeatRequest.SerializeToString,
                 response_deserializer=ckcm_dot_v1_dot_runs__pb2.HeartbeatResponse.FromString,
                 _registered_method=True)
+        self.StreamSetpoints = channel.stream_stream(
+                '/ckcm.v1.RunService/StreamSetpoints',
+                request_serializer=ckcm_dot_v1_dot_runs__pb2.SetpointMessage.SerializeToString,
+                response_deserializer=ckcm_dot_v1_dot_runs__pb2.SetpointAck.FromString,
+                _registered_method=True)
 
 
 class RunServiceServicer:
@@ -130,6 +135,37 @@ class RunServiceServicer:
         context.set_details('Method not implemented!')
         raise NotImplementedError('Method not implemented!')
 
+    def StreamSetpoints(self, request_iterator, context):
+        """Feeds a run started with a `streamed` trajectory (docs/setpoints.md). The first
+        message names the run (`run_id`, and `lease_id` when the rig is leased); it may carry
+        points too. Every message is answered by one SetpointAck, in order: how many of its
+        points were accepted, each refused point with its field and rule, the buffer's depth
+        and the newest accepted time.
+
+        Why bidirectional with an ack per message: the client needs flow control (the
+        buffer's depth tells a planner how far ahead of the run it is, and a full buffer
+        refuses points rather than growing) and needs to hear about a refused point while it
+        streams, without the stream (and so the run) ending; a client-streaming call would
+        only answer once, at the end. Refusals never end the stream: a refused point is never
+        applied and the run goes on.
+
+        Ending: the client closing its side cleanly (half-close) means "no more points": the
+        run completes when its playback reaches the last point, and the daemon then ends the
+        response stream. A stream that breaks (the client gone, a transport error, a deadline)
+        does not close the feed: the run goes on until its buffer runs dry for max_gap_s and
+        it ends SETPOINTS_STARVED in the rig's safe state.
+
+        Errors (the stream ends with this status, nothing accepted from that message on):
+        NOT_FOUND for an unknown run; FAILED_PRECONDITION for a run that has ended, a run
+        that was not started `streamed`, a rig leased by someone else (the lease is checked
+        as StopRun checks it), or a run already being fed by another stream (one stream per
+        run); INVALID_ARGUMENT for a first message without run_id, a later message that sets
+        run_id or lease_id, or a batch above 1024 points. Needs the operator role.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
 
 def add_RunServiceServicer_to_server(servicer, server):
     rpc_method_handlers = {
@@ -167,6 +203,11 @@ def add_RunServiceServicer_to_server(servicer, server):
                     servicer.Heartbeat,
                     request_deserializer=ckcm_dot_v1_dot_runs__pb2.HeartbeatRequest.FromString,
                     response_serializer=ckcm_dot_v1_dot_runs__pb2.HeartbeatResponse.SerializeToString,
+            ),
+            'StreamSetpoints': grpc.stream_stream_rpc_method_handler(
+                    servicer.StreamSetpoints,
+                    request_deserializer=ckcm_dot_v1_dot_runs__pb2.SetpointMessage.FromString,
+                    response_serializer=ckcm_dot_v1_dot_runs__pb2.SetpointAck.SerializeToString,
             ),
     }
     generic_handler = grpc.method_handlers_generic_handler(
@@ -359,6 +400,33 @@ class RunService:
             '/ckcm.v1.RunService/Heartbeat',
             ckcm_dot_v1_dot_runs__pb2.HeartbeatRequest.SerializeToString,
             ckcm_dot_v1_dot_runs__pb2.HeartbeatResponse.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def StreamSetpoints(request_iterator,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.stream_stream(
+            request_iterator,
+            target,
+            '/ckcm.v1.RunService/StreamSetpoints',
+            ckcm_dot_v1_dot_runs__pb2.SetpointMessage.SerializeToString,
+            ckcm_dot_v1_dot_runs__pb2.SetpointAck.FromString,
             options,
             channel_credentials,
             insecure,
