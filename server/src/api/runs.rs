@@ -5,11 +5,54 @@ use crate::daemon::{LeaseId, RunId};
 use std::sync::Arc;
 
 use ckcm_proto::v1 as pb;
-use tonic::{Request, Status};
+use tokio_stream::wrappers::ReceiverStream;
+use tonic::{Request, Response, Status, Streaming};
 
-use super::convert::{IntoStatus, id, optional_id};
+use super::convert::{IntoStatus, id, optional_id, setpoint};
 use super::{Api, Reply, reply};
-use crate::daemon::{RunQuery, StartRun};
+use crate::daemon::{MAX_BATCH_POINTS, RunQuery, SetpointStream, StartRun};
+
+/// Acks a stream may have queued for a client that reads them slowly; past it, the
+/// handler stops reading the client's messages (HTTP/2 flow control then slows the
+/// client) rather than buffering.
+const ACKS_IN_FLIGHT: usize = 16;
+
+/// A message above [`MAX_BATCH_POINTS`] is refused whole.
+fn check_batch(points: &[pb::Setpoint]) -> Result<(), Status> {
+    if points.len() > MAX_BATCH_POINTS {
+        return Err(Status::invalid_argument(format!(
+            "points: at most {MAX_BATCH_POINTS} points a message, got {}",
+            points.len()
+        )));
+    }
+    Ok(())
+}
+
+/// One message's points through the stream, as its ack.
+fn submit(stream: &mut SetpointStream, points: &[pb::Setpoint]) -> Result<pb::SetpointAck, Status> {
+    let converted = points.iter().enumerate().map(|(i, p)| setpoint(i, p));
+    Ok(stream.submit(converted)?.into())
+}
+
+/// A message after the first: points only.
+fn later_message(
+    stream: &mut SetpointStream,
+    message: pb::SetpointMessage,
+) -> Result<pb::SetpointAck, Status> {
+    let pb::SetpointMessage {
+        run_id,
+        lease_id,
+        points,
+    } = message;
+    if !run_id.is_empty() || !lease_id.is_empty() {
+        return Err(Status::invalid_argument(format!(
+            "run_id, lease_id: only the first message of a stream names the run (this stream feeds `{}`); later messages carry points only",
+            stream.run_id()
+        )));
+    }
+    check_batch(&points)?;
+    submit(stream, &points)
+}
 
 #[tonic::async_trait]
 impl pb::run_service_server::RunService for Api {
@@ -73,17 +116,57 @@ impl pb::run_service_server::RunService for Api {
         reply(pb::DeleteRunResponse { bytes_freed })
     }
 
-    type StreamSetpointsStream = std::pin::Pin<
-        Box<dyn tokio_stream::Stream<Item = Result<pb::SetpointAck, Status>> + Send + 'static>,
-    >;
+    type StreamSetpointsStream = ReceiverStream<Result<pb::SetpointAck, Status>>;
 
+    /// The first message names the run (and may carry points); each message gets one
+    /// ack, in order. The points go through the gate here, in the API task, never in
+    /// the loop. A clean half-close closes the feed; a broken stream leaves it open
+    /// (the run starves unless a new stream takes it up).
     async fn stream_setpoints(
         &self,
-        _request: Request<tonic::Streaming<pb::SetpointMessage>>,
+        request: Request<Streaming<pb::SetpointMessage>>,
     ) -> Reply<Self::StreamSetpointsStream> {
-        Err(Status::unimplemented(
-            "StreamSetpoints is being wired (issue 22)",
-        ))
+        let mut inbound = request.into_inner();
+        let Some(first) = inbound.message().await? else {
+            return Err(Status::invalid_argument(
+                "run_id: the first message must name the run; the stream ended before one came",
+            ));
+        };
+        let pb::SetpointMessage {
+            run_id,
+            lease_id,
+            points,
+        } = first;
+        let run_id = id::<RunId>("run_id", run_id).into_status()?;
+        let lease_id = optional_id::<LeaseId>("lease_id", lease_id).into_status()?;
+        check_batch(&points)?;
+        let mut stream = self
+            .daemon
+            .open_setpoint_stream(&run_id, lease_id.as_deref())?;
+        let first_ack = submit(&mut stream, &points)?;
+        let (tx, rx) = tokio::sync::mpsc::channel(ACKS_IN_FLIGHT);
+        tx.send(Ok(first_ack))
+            .await
+            .map_err(|_| Status::cancelled("the client went away"))?;
+        tokio::spawn(async move {
+            loop {
+                let answer = match inbound.message().await {
+                    Ok(Some(message)) => later_message(&mut stream, message),
+                    Ok(None) => {
+                        // The client is done: the run ends at its last point.
+                        stream.close();
+                        return;
+                    }
+                    // Broken (client gone, transport error): the feed stays open.
+                    Err(_) => return,
+                };
+                let failed = answer.is_err();
+                if tx.send(answer).await.is_err() || failed {
+                    return;
+                }
+            }
+        });
+        Ok(Response::new(ReceiverStream::new(rx)))
     }
 
     async fn wait_run(&self, request: Request<pb::WaitRunRequest>) -> Reply<pb::Run> {

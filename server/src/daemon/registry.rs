@@ -95,6 +95,9 @@ pub(super) struct RunEntry {
     pub(super) spec: ControllerConfig,
     /// Accepted mid-run updates.
     pub(super) updates: u64,
+    /// A streamed run's feed, taken by one StreamSetpoints call at a time (`None`: the
+    /// run's path is known ahead).
+    pub(super) setpoints: Option<Arc<super::setpoints::SetpointSlot>>,
 }
 
 impl RunEntry {

@@ -18,13 +18,16 @@ use super::free_space::check_free_space;
 use super::registry::{RigEntry, RunEntry};
 use super::rig_safety::{CurrentRun, Reservation, RunSlot};
 use super::run_setup::{check_duration, merged_plant, setup_error};
+use super::setpoints::{Feeding, SetpointSlot};
 use super::{Daemon, DaemonError, RunNotice, RunView, SimulationOverrides, StartRun};
 use crate::config::{HEARTBEAT_WINDOW_RANGE_S, RigConfig, RigKindConfig};
-use crate::link::{LinkState, RigEngine, RigLink, rig_engine};
+use crate::link::{LinkState, RigLink, rig_engine, rig_streamed_engine};
 use crate::recorder::{Manifest, RecordingWriter, RunIdentity};
-use crate::run::{self, ClockMode, Deadman, RunStatus, Watchdogs};
+use crate::run::{self, ClockMode, Deadman, RunEngine, RunStatus, Watchdogs};
 use crate::wall_clock::unix_now;
-use ckcm_engine::{HaltRule, RunRecipe};
+use ckcm_engine::setpoints::DEFAULT_SETPOINT_CAPACITY;
+use ckcm_engine::{HaltRule, RunRecipe, SetpointGate, setpoint_stream};
+use ckcm_plant_sim::{Kinematics, TrajectorySpec};
 
 /// What the reserve hands the prepare: the request, checked, and copies of everything it
 /// needs, so the prepare reads nothing under a lock.
@@ -209,7 +212,29 @@ impl Daemon {
             safety: t.rig.safety_limits(),
             safe_state: t.rig.safe_state.engine(period_s),
         };
-        let engine = rig_engine(remote, &recipe).map_err(|e| setup_error(rig_id, "", e))?;
+        let (engine, feeding) = match &recipe.trajectory {
+            // The client's points, checked one by one by the gate as they arrive.
+            TrajectorySpec::Streamed(spec) => {
+                let (sender, feed) = setpoint_stream(DEFAULT_SETPOINT_CAPACITY);
+                let engine = rig_streamed_engine(remote, &recipe, feed)
+                    .map_err(|e| setup_error(rig_id, "", e))?;
+                let kinematics = Kinematics::new(recipe.plant.model.d_m, recipe.plant.legs);
+                let gate = SetpointGate::new(spec, recipe.safety, kinematics, period_s)
+                    .with_clock(sender.playback_clock());
+                let feeding = Feeding {
+                    sender,
+                    gate,
+                    newest_t_s: None,
+                };
+                (RunEngine::Streamed(engine), Some(feeding))
+            }
+            _ => (
+                RunEngine::Planar(
+                    rig_engine(remote, &recipe).map_err(|e| setup_error(rig_id, "", e))?,
+                ),
+                None,
+            ),
+        };
         self.checkpoint(t)?;
         let runs_dir = self.config.server.data_dir.join("runs");
         check_free_space(&runs_dir, &self.config.recording)?;
@@ -251,7 +276,7 @@ impl Daemon {
             }
             return Err(e);
         }
-        let entry = self.spawn_run(t, &run_id, recording_path, engine, writer)?;
+        let entry = self.spawn_run(t, &run_id, recording_path, (engine, feeding), writer)?;
         Ok(Prepared {
             run_id,
             manifest,
@@ -265,7 +290,7 @@ impl Daemon {
         t: &Ticket,
         run_id: &str,
         recording_path: std::path::PathBuf,
-        engine: RigEngine,
+        (engine, feeding): (RunEngine, Option<Feeding>),
         writer: RecordingWriter,
     ) -> Result<RunEntry, DaemonError> {
         let period_s = engine.period_s();
@@ -292,6 +317,11 @@ impl Daemon {
             crate::telemetry::ring_ticks(self.config.server.live_history_s, period_s, total_ticks),
         )
         .map_err(|e| DaemonError::Internal(format!("cannot start the run thread: {e}")))?;
+        let setpoints = feeding.map(|feeding| {
+            let slot = SetpointSlot::new(feeding);
+            slot.set_loop_thread(handle.loop_thread.clone());
+            Arc::new(slot)
+        });
         Ok(RunEntry {
             rig_id: t.rig_id.clone(),
             controller_id: t.controller_id.clone(),
@@ -304,6 +334,7 @@ impl Daemon {
             lease_id: t.request.lease_id.clone().map(String::from),
             spec: t.controller.clone(),
             updates: 0,
+            setpoints,
         })
     }
 

@@ -467,6 +467,9 @@ pub enum RigPlant {
 /// A run's engine on any rig.
 pub type RigEngine = Engine<2, RigPlant, PlanarReference>;
 
+/// The engine of a streamed-setpoint run on a rig (simulated or remote).
+pub type RigStreamedEngine = ckcm_engine::StreamedEngine<RigPlant>;
+
 impl RigPlant {
     /// The remote plant, if this is one.
     pub fn remote(&self) -> Option<&RemotePlant> {
@@ -573,4 +576,18 @@ pub fn rig_engine(
         None => RigPlant::Simulated(recipe.simulated_plant()?),
     };
     recipe.engine_on(plant)
+}
+
+/// As [`rig_engine`], for a recipe whose trajectory is `streamed`: its reference is fed
+/// by `feed` (the run's [`ckcm_engine::setpoint_stream`]).
+pub fn rig_streamed_engine(
+    remote: Option<RemotePlant>,
+    recipe: &RunRecipe,
+    feed: ckcm_engine::SetpointFeed,
+) -> Result<RigStreamedEngine, SetupError> {
+    let plant = match remote {
+        Some(p) => RigPlant::Remote(p),
+        None => RigPlant::Simulated(recipe.simulated_plant()?),
+    };
+    recipe.streamed_engine_on(plant, feed)
 }

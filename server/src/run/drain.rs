@@ -1,6 +1,7 @@
 //! The drain thread of a run: moves samples from the loop's lock-free queue to the
 //! recording (every sample) and the telemetry hub, and the updates the loop took from
-//! its event queue to the recording, each just before the sample of its effective tick;
+//! its event queue to the recording, each just before the sample of its effective tick
+//! (a streamed run's accepted setpoints, from its `SetpointLog`, likewise: `/setpoints`);
 //! then, once the loop has finished, writes the halt (if any) and the end event, closes
 //! the hub and publishes the run's end record.
 //!
@@ -24,7 +25,7 @@ use crate::outcome::{EndReason, EndRecord};
 use crate::recorder::{RecordingWriter, UpdateEvent};
 use crate::telemetry::Hub;
 use ckcm_control::ControllerConfig;
-use ckcm_engine::{Halt, HaltRule, Sample};
+use ckcm_engine::{Halt, HaltRule, Sample, SetpointEvent, SetpointLog};
 
 /// Samples the drain thread moves per cycle at most.
 const DRAIN_CHUNK: usize = 4096;
@@ -36,6 +37,9 @@ pub trait SampleSink: Send + 'static {
     fn sample(&mut self, sample: &Sample<2>) -> Result<(), String>;
     /// Appends a controller update the loop took (before its tick's sample).
     fn update(&mut self, update: &UpdateEvent) -> Result<(), String>;
+    /// Appends a streamed run's accepted setpoint, or its stream's close (before its
+    /// tick's sample).
+    fn setpoint(&mut self, event: &SetpointEvent) -> Result<(), String>;
     /// Appends the run's halt (after its last sample, before the end).
     fn halt(&mut self, halt: &Halt) -> Result<(), String>;
     /// Writes the end record and closes the sink (flushed and synced).
@@ -49,6 +53,10 @@ impl SampleSink for RecordingWriter {
 
     fn update(&mut self, update: &UpdateEvent) -> Result<(), String> {
         self.event_update(update).map_err(|e| e.to_string())
+    }
+
+    fn setpoint(&mut self, event: &SetpointEvent) -> Result<(), String> {
+        RecordingWriter::setpoint(self, event).map_err(|e| e.to_string())
     }
 
     fn halt(&mut self, halt: &Halt) -> Result<(), String> {
@@ -66,7 +74,7 @@ impl SampleSink for RecordingWriter {
 /// the loop's end (a loop thread that died without one ends it as a fault), made
 /// RECORDING_FAILED by a recording error where the run would otherwise have completed.
 pub(super) fn drain_and_finish<W: SampleSink>(
-    queues: (&ArrayQueue<Sample<2>>, &EventQueue),
+    queues: (&ArrayQueue<Sample<2>>, &EventQueue, Option<&SetpointLog>),
     status: &RunStatus,
     hub: &Hub,
     writer: W,
@@ -182,7 +190,7 @@ impl<W: SampleSink> Drained<W> {
 /// from the event queue to the recording (each before the first sample at or after its
 /// tick), until the loop has finished and both queues are empty.
 fn drain<W: SampleSink>(
-    (queue, events): (&ArrayQueue<Sample<2>>, &EventQueue),
+    (queue, events, setpoints): (&ArrayQueue<Sample<2>>, &EventQueue, Option<&SetpointLog>),
     status: &RunStatus,
     hub: &Hub,
     writer: Option<W>,
@@ -190,6 +198,8 @@ fn drain<W: SampleSink>(
     let mut chunk = Vec::with_capacity(DRAIN_CHUNK);
     // Updates popped whose tick's sample has not been popped yet.
     let mut pending: VecDeque<Box<UpdateEvent>> = VecDeque::new();
+    // Setpoint events likewise (the loop logs a point before its tick's sample).
+    let mut pending_setpoints: VecDeque<SetpointEvent> = VecDeque::new();
     let mut drained = Drained {
         writer,
         recording_error: None,
@@ -211,6 +221,11 @@ fn drain<W: SampleSink>(
         while let Some(update) = events.pop() {
             pending.push_back(update);
         }
+        if let Some(log) = setpoints {
+            while let Some(event) = log.pop() {
+                pending_setpoints.push_back(event);
+            }
+        }
         if chunk.is_empty() {
             if finished {
                 break;
@@ -226,6 +241,13 @@ fn drain<W: SampleSink>(
                 }
                 drained.update(update, status);
             }
+            while pending_setpoints
+                .front()
+                .is_some_and(|e| e.tick() <= sample.tick)
+            {
+                let event = pending_setpoints.pop_front().expect("looked at");
+                drained.write(event.tick(), status, |w| w.setpoint(&event));
+            }
             drained.write(sample.tick, status, |w| w.sample(sample));
         }
         if drained.writer.is_none() {
@@ -237,6 +259,9 @@ fn drain<W: SampleSink>(
     // Taken at a tick whose sample never came (the run ended right there).
     for update in pending {
         drained.update(update, status);
+    }
+    for event in pending_setpoints {
+        drained.write(event.tick(), status, |w| w.setpoint(&event));
     }
     drained
 }

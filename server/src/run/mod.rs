@@ -28,10 +28,12 @@ use ckcm_control::Controller;
 use crossbeam_queue::ArrayQueue;
 use tokio::sync::oneshot;
 
-use crate::link::RigEngine;
+use crate::link::{RigEngine, RigPlant, RigStreamedEngine};
 use crate::recorder::UpdateEvent;
 use crate::telemetry::{Hub, SampleQueue};
-use ckcm_engine::{Engine, ExternalHalt, HaltRule, PlanarReference};
+use ckcm_engine::{
+    Engine, ExternalHalt, HaltRule, PlanarReference, Reference, SetpointLog, StreamedReference,
+};
 use ckcm_plant_interface::Plant;
 
 pub use crate::outcome::{EndReason, EndRecord, TimingStats, end_reason};
@@ -60,6 +62,86 @@ impl ClockMode {
             ClockMode::Realtime => "realtime",
             ClockMode::Accelerated => "accelerated",
         }
+    }
+}
+
+/// A run's engine: over a path known ahead, or over a client's streamed setpoints.
+pub enum RunEngine {
+    /// A closed-form path (paper, circle, line, minimum-jerk, waypoints).
+    Planar(RigEngine),
+    /// The points a StreamSetpoints client sends (docs/setpoints.md).
+    Streamed(RigStreamedEngine),
+}
+
+impl RunEngine {
+    /// The control period, s.
+    pub fn period_s(&self) -> f64 {
+        match self {
+            RunEngine::Planar(e) => e.period_s(),
+            RunEngine::Streamed(e) => e.period_s(),
+        }
+    }
+
+    /// The run's length, ticks.
+    pub fn total_ticks(&self) -> u64 {
+        match self {
+            RunEngine::Planar(e) => e.total_ticks(),
+            RunEngine::Streamed(e) => e.total_ticks(),
+        }
+    }
+
+    /// The plant it drives.
+    pub fn plant(&self) -> &RigPlant {
+        match self {
+            RunEngine::Planar(e) => e.plant(),
+            RunEngine::Streamed(e) => e.plant(),
+        }
+    }
+
+    /// The law's kind, for the run's log span.
+    fn law(&self) -> ckcm_control::LawKind {
+        match self {
+            RunEngine::Planar(e) => e.controller().kind(),
+            RunEngine::Streamed(e) => e.controller().kind(),
+        }
+    }
+}
+
+impl From<RigEngine> for RunEngine {
+    fn from(engine: RigEngine) -> Self {
+        RunEngine::Planar(engine)
+    }
+}
+
+/// What the loop asks of its reference beyond the engine's [`Reference`]: whether the
+/// next tick may be computed now. An ACCELERATED streamed run waits (parked, woken by
+/// each batch, at most [`LoopReference::max_wait`]) while its next tick's playback time
+/// is beyond the newest point and the stream is open: the client's stream paces it.
+pub trait LoopReference: Reference<2> {
+    /// Whether tick `next_tick` can run without going dry.
+    #[inline]
+    fn ready(&self, _next_tick: u64) -> bool {
+        true
+    }
+
+    /// The longest an ACCELERATED run waits for points before it runs on (and then
+    /// starves after `max_gap_s` of run time), wall time.
+    fn max_wait(&self) -> std::time::Duration {
+        std::time::Duration::ZERO
+    }
+}
+
+impl LoopReference for PlanarReference {}
+
+impl LoopReference for StreamedReference {
+    #[inline]
+    fn ready(&self, next_tick: u64) -> bool {
+        StreamedReference::ready(self, next_tick)
+    }
+
+    fn max_wait(&self) -> std::time::Duration {
+        let spec = self.spec();
+        std::time::Duration::from_secs_f64(spec.max_gap_s.max(spec.first_point_timeout_s))
     }
 }
 
@@ -114,8 +196,8 @@ pub struct UpdateReply {
 /// update), queued for the recording, then swapped in; refused if the event queue is
 /// full. Allocation-free (pointer moves and field writes), for the run thread.
 #[inline]
-pub fn apply_command<P: Plant<2>>(
-    engine: &mut Engine<2, P, PlanarReference>,
+pub fn apply_command<P: Plant<2>, R: Reference<2>>(
+    engine: &mut Engine<2, P, R>,
     events: &EventQueue,
     taken: &mut u64,
     command: RunCommand,
@@ -166,6 +248,9 @@ pub struct RunHandle {
     pub status: Arc<RunStatus>,
     /// Samples and subscribers.
     pub hub: Arc<Hub>,
+    /// The loop's thread (a streamed ACCELERATED run parks on it waiting for points;
+    /// each batch unparks it).
+    pub loop_thread: std::thread::Thread,
 }
 
 /// The timers a run is halted by when they lapse.
@@ -208,7 +293,7 @@ impl Watchdogs {
 /// `ring_capacity` samples.
 pub fn spawn(
     (run_id, status): (&str, Arc<RunStatus>),
-    engine: RigEngine,
+    engine: RunEngine,
     clock: ClockMode,
     realtime: RealtimePolicy,
     writer: impl SampleSink,
@@ -223,7 +308,8 @@ pub fn spawn(
     let events: Arc<EventQueue> = Arc::new(ArrayQueue::new(EVENT_QUEUE_CAPACITY));
     let (outcome_tx, outcome_rx) = std::sync::mpsc::channel::<EndRecord>();
 
-    let span = tracing::info_span!("run", run_id = %run_id, law = %engine.controller().kind(), clock = clock.name());
+    let span =
+        tracing::info_span!("run", run_id = %run_id, law = %engine.law(), clock = clock.name());
     let loop_status = Arc::clone(&status);
     let loop_queue = Arc::clone(&queue);
     let loop_events = Arc::clone(&events);
@@ -231,7 +317,12 @@ pub fn spawn(
     // The loop thread says once it has tried SCHED_FIFO and pinning, so that the run
     // StartRun returns already tells what it got (as GetRun does later).
     let (tried_tx, tried_rx) = std::sync::mpsc::sync_channel::<()>(1);
-    std::thread::Builder::new()
+    // A streamed run's log of the points its loop took, for the recording.
+    let setpoints: Option<SetpointLog> = match &engine {
+        RunEngine::Planar(_) => None,
+        RunEngine::Streamed(e) => Some(e.reference().log()),
+    };
+    let loop_thread = std::thread::Builder::new()
         .name(format!("ckcm-run-{run_id}"))
         .spawn(move || {
             let _enter = loop_span.enter();
@@ -248,20 +339,23 @@ pub fn spawn(
                 period_s = engine.period_s(),
                 "run started"
             );
-            let end = pacing::run_loop(
-                engine,
-                clock,
-                &rx,
-                (&loop_queue, &loop_events),
-                &loop_status,
-                &watchdogs,
-            );
+            let queues = (&*loop_queue, &*loop_events);
+            let end = match engine {
+                RunEngine::Planar(e) => {
+                    pacing::run_loop(e, clock, &rx, queues, &loop_status, &watchdogs)
+                }
+                RunEngine::Streamed(e) => {
+                    pacing::run_loop(e, clock, &rx, queues, &loop_status, &watchdogs)
+                }
+            };
             if let Some(halt) = &end.halt {
                 tracing::warn!(rule = ?halt.rule, tick = halt.tick, trigger_tick = halt.trigger_tick, value = halt.value, bound = halt.bound, "run halted: safe state applied");
             }
             loop_status.loop_finished.store(true, Ordering::Release);
             let _ = outcome_tx.send(end);
-        })?;
+        })?
+        .thread()
+        .clone();
 
     // Bounded: a thread that cannot be scheduled for a second reports false, not a hang.
     let _ = tried_rx.recv_timeout(std::time::Duration::from_secs(1));
@@ -272,7 +366,7 @@ pub fn spawn(
         .spawn(move || {
             let _enter = span.enter();
             drain::drain_and_finish(
-                (&queue, &events),
+                (&queue, &events, setpoints.as_ref()),
                 &drain_status,
                 &drain_hub,
                 writer,
@@ -283,6 +377,7 @@ pub fn spawn(
         commands,
         status,
         hub,
+        loop_thread,
     })
 }
 

@@ -9,17 +9,17 @@
 
 use std::sync::atomic::Ordering;
 use std::sync::mpsc::Receiver;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use crossbeam_queue::ArrayQueue;
 
 use super::pacer::{MonotonicClock, Pacer, Pacing};
 use super::status::RunStatus;
-use super::{ClockMode, EventQueue, Watchdogs, apply_command};
-use crate::link::RigEngine;
+use super::{ClockMode, EventQueue, LoopReference, Watchdogs, apply_command};
+use crate::link::RigPlant;
 use crate::outcome::{EndReason, EndRecord, TimingStats, end_reason};
 use crate::wall_clock::unix_now;
-use ckcm_engine::{EngineState, ExternalHalt, HaltRule, Sample};
+use ckcm_engine::{Engine, EngineState, ExternalHalt, HaltRule, Sample};
 use ckcm_plant_interface::PlantError;
 
 /// Ticks between two publications of live metrics and timing.
@@ -30,8 +30,8 @@ const TIMING_EVERY: u64 = 4096;
 /// Runs `engine` to its end, pushing every sample into `queue` and every update it takes
 /// into `events` (before its tick's sample); applies the safe state last and publishes
 /// the final snapshot.
-pub(super) fn run_loop(
-    mut engine: RigEngine,
+pub(super) fn run_loop<R: LoopReference>(
+    mut engine: Engine<2, RigPlant, R>,
     clock: ClockMode,
     commands: &Receiver<super::RunCommand>,
     (queue, events): (&ArrayQueue<Sample<2>>, &EventQueue),
@@ -59,7 +59,7 @@ pub(super) fn run_loop(
     }
     let mut timing_snapshot = TimingStats::default();
     let mut link_snapshot = engine.plant().remote().map(|p| p.summary());
-    let mut publish = |engine: &RigEngine, pacer: &Pacer<MonotonicClock>| {
+    let mut publish = |engine: &Engine<2, RigPlant, R>, pacer: &Pacer<MonotonicClock>| {
         if engine.tick().is_multiple_of(TIMING_EVERY) {
             timing_snapshot = pacer.stats();
             link_snapshot = engine.plant().remote().map(|p| p.summary());
@@ -78,9 +78,20 @@ pub(super) fn run_loop(
     };
     let watched = watchdogs.any();
     let mut updates_taken = 0;
+    // An ACCELERATED streamed run that waited its longest for points runs on (to its
+    // starvation, counted in run time) until points come again.
+    let mut gave_up_waiting = false;
     let mut end = 'ticks: loop {
         let tick = engine.tick();
         pacer.wait(tick, &status.side);
+        if clock == ClockMode::Accelerated {
+            let ready = engine.reference().ready(tick);
+            if ready {
+                gave_up_waiting = false;
+            } else if !gave_up_waiting {
+                gave_up_waiting = !wait_for_points(engine.reference(), tick, status, watchdogs);
+            }
+        }
         // Updates swap in here, before the tick is computed: the replay of a recording
         // swaps them in at the same point.
         while let Ok(command) = commands.try_recv() {
@@ -153,6 +164,32 @@ pub(super) fn run_loop(
     end.saturated_ticks = engine.saturated_ticks();
     end.link = final_link;
     end
+}
+
+/// Waits, parked, until tick `tick` may run (`true`), a halt is asked or a timer lapsed
+/// (`true`: the tick takes it), or the reference's longest wait passed (`false`). Parks
+/// for at most 1 ms at a time (a batch unparks it at once), so it neither spins a core
+/// nor misses a stop for longer than that; it takes no lock.
+fn wait_for_points<R: LoopReference>(
+    reference: &R,
+    tick: u64,
+    status: &RunStatus,
+    watchdogs: &Watchdogs,
+) -> bool {
+    let give_up = Instant::now() + reference.max_wait();
+    loop {
+        if reference.ready(tick) || status.requested_halt().is_some() {
+            return true;
+        }
+        let now = Instant::now();
+        if watchdogs.lapsed(now, tick).is_some() {
+            return true;
+        }
+        if now >= give_up {
+            return false;
+        }
+        std::thread::park_timeout((give_up - now).min(Duration::from_millis(1)));
+    }
 }
 
 /// The cause of an engine's end (its figures are filled in after the safe state).

@@ -35,6 +35,10 @@ impl SampleSink for FailingSink {
         Ok(())
     }
 
+    fn setpoint(&mut self, _event: &ckcm_engine::SetpointEvent) -> Result<(), String> {
+        Ok(())
+    }
+
     fn halt(&mut self, _halt: &ckcm_engine::Halt) -> Result<(), String> {
         Ok(())
     }
@@ -58,7 +62,7 @@ fn run_with(clock: ClockMode, duration_s: f64, sink: FailingSink) -> EndRecord {
     let engine = engine.map_plant(crate::link::RigPlant::from);
     let handle = spawn(
         ("t", Arc::new(RunStatus::new())),
-        engine,
+        engine.into(),
         clock,
         RealtimePolicy::default(),
         sink,

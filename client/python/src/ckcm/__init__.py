@@ -53,6 +53,7 @@ from .lease import Lease
 from .recording import Recording
 from .run import ArrayFollow, Follow, Run
 from .samples import SampleArrays
+from .setpoints import Refusal, Setpoint, Streamed, StreamSummary
 from .v1 import ckcm_pb2 as pb
 
 __version__ = "0.1.0"
@@ -81,6 +82,7 @@ __all__ = [
     "OutOfRange",
     "PermissionDenied",
     "Recording",
+    "Refusal",
     "ResourceExhausted",
     "RigKind",
     "RigState",
@@ -89,6 +91,9 @@ __all__ = [
     "RunState",
     "SampleArrays",
     "SampleField",
+    "Setpoint",
+    "StreamSummary",
+    "Streamed",
     "Stubs",
     "SwitchingKind",
     "SyncMatrix",

@@ -8,6 +8,7 @@ from typing import Protocol
 
 from . import trajectory as trajectories
 from .enums import Clock, Law, RunOrder, RunState, SampleField, SwitchingKind
+from .setpoints import Streamed
 from .v1 import ckcm_pb2 as pb
 
 
@@ -69,9 +70,19 @@ def create_controller(
     return request
 
 
+def _trajectory(trajectory: pb.Trajectory | Streamed | None) -> pb.Trajectory:
+    """The request's trajectory: a message as it is, a `Streamed` as its message, none
+    as the paper's (52)."""
+    if trajectory is None:
+        return trajectories.paper()
+    if isinstance(trajectory, Streamed):
+        return trajectory.to_proto()
+    return trajectory
+
+
 def start_run(
     controller: ControllerRef,
-    trajectory: pb.Trajectory | None,
+    trajectory: pb.Trajectory | Streamed | None,
     duration_s: float,
     clock: Clock | str | int,
     simulation: pb.SimulationOptions | None,
@@ -81,7 +92,7 @@ def start_run(
     """StartRun; the trajectory defaults to the paper's (52)."""
     return pb.StartRunRequest(
         controller_id=controller_id(controller),
-        trajectory=trajectory if trajectory is not None else trajectories.paper(),
+        trajectory=_trajectory(trajectory),
         duration_s=duration_s,
         clock=Clock.parse(clock).proto_value,
         simulation=simulation,

@@ -1,7 +1,8 @@
 """The same client on grpc.aio, for asyncio programs: `await ckcm.aio.connect(url)`.
 
 Methods have the sync client's names and arguments and are coroutines; a run's
-`follow()` and `follow_arrays()` are async iterators; the heartbeat of a REALTIME run and
+`follow()` and `follow_arrays()` are async iterators, `stream()` takes an async or plain
+iterable of setpoints; the heartbeat of a REALTIME run and
 the retention of a lease are asyncio tasks (on the running loop) instead of threads,
 stopped when the run ends, on `stop()`/`release()`, and on `close()`. Requests are built
 by the same code as the sync client's (`ckcm._requests`), errors are the same classes.
@@ -11,7 +12,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-from collections.abc import AsyncIterator, Awaitable, Callable, Iterable
+from collections.abc import AsyncIterable, AsyncIterator, Awaitable, Callable, Iterable
 from typing import Any, TypeVar
 
 import grpc
@@ -25,6 +26,7 @@ from .enums import Clock, EndReason, Law, RunState, SampleField, SwitchingKind
 from .errors import CkcmError, Unavailable, from_rpc_error
 from .keepalive import _FINAL
 from .samples import SampleArrays
+from .setpoints import PointLike, Streamed, StreamSummary, _Batches, async_requests
 from .v1 import ckcm_pb2 as pb
 from .v1 import ckcm_pb2_grpc as rpc
 
@@ -199,7 +201,7 @@ class AsyncClient:
     async def start_run(
         self,
         controller: _requests.ControllerRef,
-        trajectory: pb.Trajectory | None = None,
+        trajectory: pb.Trajectory | Streamed | None = None,
         duration_s: float = 20.0,
         clock: Clock | str = Clock.ACCELERATED,
         *,
@@ -363,6 +365,25 @@ class AsyncRun:
         async for batch in self.iter_batches(decimation, fields, from_start):
             for sample in batch.samples:
                 yield sample
+
+    async def stream(
+        self,
+        points: Iterable[PointLike] | AsyncIterable[PointLike],
+        batch_size: int = 256,
+        lease: _requests.LeaseRef = None,
+    ) -> StreamSummary:
+        """As `ckcm.Run.stream`: feeds a `streamed` run; `points` may be an async
+        iterable (each point sent as it is yielded) or a plain one (in batches)."""
+        lease_id = _requests.lease_id(lease) or self.info.lease_id
+        batches = _Batches(self.id, lease_id)
+        summary = StreamSummary()
+        call = self._client.runs.StreamSetpoints(async_requests(batches, points, batch_size))
+        try:
+            async for ack in call:
+                batches.fold(summary, ack)
+        except grpc.RpcError as e:
+            raise from_rpc_error(e) from None
+        return summary
 
     async def follow_arrays(
         self, decimation: int = 1, fields: Iterable[SampleField | str] | None = None, from_start: bool = False

@@ -22,6 +22,7 @@ from .keepalive import KeepAlive
 from .lease import Lease
 from .recording import Recording
 from .run import Run
+from .setpoints import Streamed
 from .v1 import ckcm_pb2 as pb
 from .v1 import ckcm_pb2_grpc as rpc
 
@@ -235,7 +236,7 @@ class Client(Jobs):
     def start_run(
         self,
         controller: _requests.ControllerRef,
-        trajectory: pb.Trajectory | None = None,
+        trajectory: pb.Trajectory | Streamed | None = None,
         duration_s: float = 20.0,
         clock: Clock | str = Clock.ACCELERATED,
         *,

@@ -14,6 +14,7 @@ from .enums import Clock, EndReason, RunState, SampleField
 from .errors import CkcmError, from_rpc_error
 from .keepalive import KeepAlive
 from .samples import SampleArrays
+from .setpoints import PointLike, StreamSummary, _Batches, requests
 from .v1 import ckcm_pb2 as pb
 
 if TYPE_CHECKING:
@@ -224,6 +225,29 @@ class Run:
     ) -> ArrayFollow:
         """As `follow()`, one `SampleArrays` (numpy) per batch."""
         return ArrayFollow(self.follow(decimation, fields, from_start))
+
+    def stream(
+        self, points: Iterable[PointLike], batch_size: int = 256, lease: _requests.LeaseRef = None
+    ) -> StreamSummary:
+        """Feeds a `streamed` run its setpoints (StreamSetpoints): `points` is any
+        iterable of `ckcm.Setpoint` or `(t, x, y)` (a list, or a generator producing them
+        live), times on the run's clock, strictly increasing. Each batch is what the
+        source has produced since the last one (at most `batch_size`). Returns when the
+        source is exhausted and every batch is acknowledged: the stream is then closed
+        and the run completes at its last point (`wait()` for it). Refused points are
+        listed in the summary (they were never applied; the run went on). An exception
+        in the source cuts the stream without closing it (re-raised here): the run then
+        ends SETPOINTS_STARVED. The lease defaults to the run's."""
+        lease_id = _requests.lease_id(lease) or self.info.lease_id
+        batches = _Batches(self.id, lease_id)
+        summary = StreamSummary()
+        call = self._client.stubs.runs.StreamSetpoints(requests(batches, points, batch_size))
+        try:
+            for ack in call:
+                batches.fold(summary, ack)
+        except grpc.RpcError as e:
+            raise from_rpc_error(e) from None
+        return summary
 
     def recording(self) -> Recording:
         """The run's recording (readable once the run has ended)."""

@@ -14,6 +14,7 @@ mod ids;
 mod link;
 mod run;
 mod sample;
+mod setpoint;
 mod simulation;
 mod sweep;
 mod trajectory;
@@ -23,6 +24,7 @@ mod views;
 pub use controller::{ControllerSource, CreateController, UpdateController};
 pub use ids::{id, optional_id};
 pub use sample::{FieldMask, SubscribeArgs};
+pub use setpoint::setpoint;
 
 pub use ckcm_control::{AtField, FieldErrors};
 

@@ -3,7 +3,7 @@
 //! workspace is the daemon's check), with errors renamed to the request's fields.
 
 use ckcm_plant_sim::trajectory::Waypoint;
-use ckcm_plant_sim::{Trajectory, TrajectorySpec};
+use ckcm_plant_sim::{Interpolation, StreamedSpec, Trajectory, TrajectorySpec};
 use ckcm_proto::v1 as pb;
 use pb::trajectory::Kind;
 
@@ -40,6 +40,41 @@ fn waypoints(points: Vec<pb::Waypoint>) -> Result<Vec<Waypoint>, FieldErrors> {
         .collect()
 }
 
+/// A streamed trajectory's settings; 0 (or absent) asks each one's default.
+fn streamed_spec(s: pb::trajectory::Streamed) -> Result<TrajectorySpec, FieldErrors> {
+    use pb::trajectory::Interpolation as P;
+    let pb::trajectory::Streamed {
+        lookahead_s,
+        max_gap_s,
+        interpolation,
+        start,
+        first_point_timeout_s,
+    } = s;
+    let defaults = StreamedSpec::default();
+    let or_default = |v: f64, d: f64| if v == 0.0 { d } else { v };
+    let interpolation = match P::try_from(interpolation) {
+        Ok(P::Unspecified | P::Cubic) => Interpolation::Cubic,
+        Ok(P::Linear) => Interpolation::Linear,
+        Err(_) => {
+            return Err(FieldErrors::new(
+                "streamed.interpolation",
+                format!("unknown value {interpolation}; expected CUBIC (1) or LINEAR (2)"),
+            ));
+        }
+    };
+    let start_m = match start {
+        Some(p) => <[f64; 2]>::from_proto(Some(p)).at("streamed.start")?,
+        None => defaults.start_m,
+    };
+    Ok(TrajectorySpec::Streamed(StreamedSpec {
+        lookahead_s: or_default(lookahead_s, defaults.lookahead_s),
+        max_gap_s: or_default(max_gap_s, defaults.max_gap_s),
+        first_point_timeout_s: first_point_timeout_s.unwrap_or(defaults.first_point_timeout_s),
+        interpolation,
+        start_m,
+    }))
+}
+
 /// A path, validated.
 impl FromProto<pb::Trajectory> for TrajectorySpec {
     fn from_proto(t: pb::Trajectory) -> Result<Self, FieldErrors> {
@@ -47,7 +82,7 @@ impl FromProto<pb::Trajectory> for TrajectorySpec {
         let kind = kind.ok_or_else(|| {
             FieldErrors::new(
                 "",
-                "one of paper, circle, line, minimum_jerk or waypoints is required",
+                "one of paper, circle, line, minimum_jerk, waypoints or streamed is required",
             )
         })?;
         let point = <[f64; 2]>::from_proto;
@@ -97,13 +132,9 @@ impl FromProto<pb::Trajectory> for TrajectorySpec {
                     points: waypoints(points)?,
                 },
             ),
-            // Wired with the engine's streamed reference (issue 22, in progress).
-            Kind::Streamed(_) => {
-                return Err(FieldErrors::new(
-                    "streamed",
-                    "streamed trajectories are not wired in this build yet",
-                ));
-            }
+            // No closed form to check here: its ranges depend on the control period
+            // (checked when the engine is built), its points on the gate.
+            Kind::Streamed(streamed) => return streamed_spec(streamed),
         };
         if let Err(errors) = Trajectory::new(spec.clone()) {
             FieldErrors::all(
@@ -189,7 +220,7 @@ mod tests {
         let none = TrajectorySpec::from_proto(pb::Trajectory::default()).at("trajectory");
         assert_eq!(
             none.unwrap_err().to_string(),
-            "trajectory: one of paper, circle, line, minimum_jerk or waypoints is required"
+            "trajectory: one of paper, circle, line, minimum_jerk, waypoints or streamed is required"
         );
     }
 }
