@@ -20,6 +20,7 @@ mod realtime;
 mod replay;
 mod requests;
 mod runs;
+mod setpoints;
 
 async fn create_preset(channel: &Channel, kind: LawKind) -> pb::Controller {
     grpc::create_preset(channel, "sim0", grpc::law(kind)).await

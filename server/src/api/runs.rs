@@ -137,6 +137,11 @@ impl pb::run_service_server::RunService for Api {
             lease_id,
             points,
         } = first;
+        if run_id.is_empty() {
+            return Err(Status::invalid_argument(
+                "run_id: the first message of a stream must name the run (is required)",
+            ));
+        }
         let run_id = id::<RunId>("run_id", run_id).into_status()?;
         let lease_id = optional_id::<LeaseId>("lease_id", lease_id).into_status()?;
         check_batch(&points)?;

@@ -104,6 +104,9 @@ pub struct LimitsConfig {
     pub tracking_error_max_m: f64,
     /// Largest |s_i| of a sliding-mode law (divergence).
     pub surface_max: f64,
+    /// Largest |q̈_i| of a leg a streamed setpoint may ask for, m/s² (inf, the
+    /// default: no bound; docs/setpoints.md). Checked by the setpoint gate only.
+    pub acceleration_max_m_s2: f64,
 }
 
 impl Default for LimitsConfig {
@@ -114,6 +117,7 @@ impl Default for LimitsConfig {
             condition_number_max: 20.0,
             tracking_error_max_m: 0.05,
             surface_max: 10.0,
+            acceleration_max_m_s2: f64::INFINITY,
         }
     }
 }
@@ -197,8 +201,7 @@ impl RigConfig {
             condition_number_max: l.condition_number_max,
             tracking_error_max_m: l.tracking_error_max_m,
             surface_max: l.surface_max,
-            // Issue 22 (S1): the setpoint gate's bound; the rig's config key is S2's to add.
-            acceleration_max_m_s2: inf,
+            acceleration_max_m_s2: l.acceleration_max_m_s2,
         }
     }
 
@@ -258,6 +261,7 @@ impl LimitsConfig {
             ("condition_number_max", self.condition_number_max),
             ("tracking_error_max_m", self.tracking_error_max_m),
             ("surface_max", self.surface_max),
+            ("acceleration_max_m_s2", self.acceleration_max_m_s2),
         ] {
             // ∞ turns a check off; NaN or a bound ≤ 0 would trip every tick.
             if !(v > 0.0) {
