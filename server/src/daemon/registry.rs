@@ -237,6 +237,9 @@ impl Registry {
             let entry = self.runs.remove(id).expect("listed above");
             // Final: the loop and the drain thread are done with them.
             let side = entry.handle.status.side();
+            if let Some(rig) = self.rigs.get_mut(entry.rig_id.as_str()) {
+                rig.totals.add_setpoints(&entry);
+            }
             let ended = entry.into_ended(end.clone(), *bytes);
             if let Some(rig) = self.rigs.get_mut(ended.rig_id.as_str()) {
                 rig.totals

@@ -19,6 +19,7 @@ use std::sync::{Arc, Mutex};
 use std::thread::Thread;
 
 use ckcm_control::FieldError;
+use ckcm_engine::setpoints::PlaybackClock;
 use ckcm_engine::setpoints::SubmitError;
 use ckcm_engine::{Setpoint, SetpointGate, SetpointSender};
 
@@ -55,8 +56,10 @@ pub struct SetpointSlot {
     /// The run's loop thread, woken after each batch (an ACCELERATED run waits for
     /// points parked).
     loop_thread: Mutex<Option<Thread>>,
-    /// Totals over the run's streams, for GetRun's neighbours and the metrics.
+    /// Totals over the run's streams, for the metrics.
     pub counters: SetpointCounters,
+    /// The loop's published buffer depth, for the metrics (read without the slot).
+    clock: PlaybackClock,
 }
 
 /// Points accepted and refused on a run's streams.
@@ -72,10 +75,24 @@ impl SetpointSlot {
     /// A slot holding `feeding`.
     pub fn new(feeding: Feeding) -> Self {
         SetpointSlot {
+            clock: feeding.sender.playback_clock(),
             state: Mutex::new(SlotState::Free(Box::new(feeding))),
             loop_thread: Mutex::new(None),
             counters: SetpointCounters::default(),
         }
+    }
+
+    /// Points accepted and refused so far, over the run's streams.
+    pub fn counts(&self) -> (u64, u64) {
+        (
+            self.counters.accepted.load(Ordering::Relaxed),
+            self.counters.refused.load(Ordering::Relaxed),
+        )
+    }
+
+    /// The buffer's depth at the loop's last tick.
+    pub fn depth(&self) -> u32 {
+        self.clock.depth()
     }
 
     /// Names the loop thread to wake after each batch.

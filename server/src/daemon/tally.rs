@@ -40,12 +40,25 @@ pub struct RigTotals {
     pub recording_failures: u64,
     /// Link counts (remote rigs).
     pub link: LinkCounters,
+    /// Streamed setpoints that entered a run's buffer.
+    pub setpoints_accepted: u64,
+    /// Streamed setpoints refused (a rule of the gate, a full buffer, a malformed point).
+    pub setpoints_refused: u64,
 }
 
 impl RigTotals {
     /// Ended runs of `reason`.
     pub fn ended(&self, reason: EndReason) -> u64 {
         self.runs_ended[reason.index()]
+    }
+
+    /// Adds a streamed run's accepted and refused points (none for another run).
+    pub(super) fn add_setpoints(&mut self, run: &RunEntry) {
+        if let Some(slot) = &run.setpoints {
+            let (accepted, refused) = slot.counts();
+            self.setpoints_accepted += accepted;
+            self.setpoints_refused += refused;
+        }
     }
 
     /// Adds a run's loop, telemetry and recording counts.
@@ -90,6 +103,8 @@ pub struct GoingRun {
     pub total_ticks: u64,
     /// Live telemetry subscribers now.
     pub subscribers: usize,
+    /// A streamed run's buffer depth at its last tick (points ahead of playback).
+    pub setpoint_depth: Option<u32>,
 }
 
 /// One rig, observed.
@@ -154,6 +169,7 @@ impl Daemon {
                 for run in reg.runs.values().filter(|r| r.rig_id == *id) {
                     let (side, dropped, bytes) = run.counts();
                     totals.add_run(&side, dropped, bytes);
+                    totals.add_setpoints(run);
                     last_link = side.link.or(last_link);
                     if run.running() {
                         going = Some(GoingRun {
@@ -161,6 +177,7 @@ impl Daemon {
                             ticks_done: run.handle.status.ticks_done(),
                             total_ticks: run.total_ticks,
                             subscribers: run.handle.hub.subscribers(),
+                            setpoint_depth: run.setpoints.as_ref().map(|s| s.depth()),
                         });
                     }
                 }

@@ -216,6 +216,31 @@ fn encode_runs(e: &mut DescriptorEncoder, rigs: &[RigObservation]) -> fmt::Resul
     per_rig(
         e,
         rigs,
+        "ckcm_setpoints_accepted",
+        "Streamed setpoints that entered a run's buffer (docs/setpoints.md)",
+        |r| r.totals.setpoints_accepted,
+    )?;
+    per_rig(
+        e,
+        rigs,
+        "ckcm_setpoints_refused",
+        "Streamed setpoints refused: a rule of the gate, a full buffer or a malformed point",
+        |r| r.totals.setpoints_refused,
+    )?;
+    per_rig_gauge(
+        e,
+        &all,
+        "ckcm_setpoint_buffer_depth",
+        "Points buffered ahead of playback in the going streamed run, at its last tick (0: none)",
+        |r| {
+            r.going
+                .and_then(|g| g.setpoint_depth)
+                .map_or(0.0, f64::from)
+        },
+    )?;
+    per_rig(
+        e,
+        rigs,
         "ckcm_heartbeat_losses",
         "Runs halted because their client's heartbeat lapsed",
         |r| r.totals.ended(EndReason::HeartbeatLost),

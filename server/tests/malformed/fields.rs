@@ -289,6 +289,11 @@ pub(crate) fn start_numbers(r: &pb::StartRunRequest) -> Vec<f64> {
                 point_numbers(&p.position, &mut out);
             }
         }
+        Some(Kind::Streamed(s)) => {
+            point_numbers(&s.start, &mut out);
+            out.extend([s.lookahead_s, s.max_gap_s]);
+            out.extend(s.first_point_timeout_s);
+        }
         Some(Kind::Paper(_)) | None => {}
     }
     if let Some(o) = &r.simulation {

@@ -18,7 +18,7 @@ import threading
 from collections import deque
 from collections.abc import AsyncIterable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Union
+from typing import Any
 
 from .v1 import ckcm_pb2 as pb
 
@@ -92,7 +92,7 @@ class Setpoint:
         )
 
 
-PointLike = Union[Setpoint, Sequence[float]]
+PointLike = Setpoint | Sequence[float]
 
 
 def to_setpoint(point: PointLike) -> pb.Setpoint:
