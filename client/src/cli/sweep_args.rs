@@ -14,7 +14,7 @@ pub struct SweepSpecArgs {
     /// The spec file: TOML (JSON if it ends in .json), docs/tuning.md.
     pub spec: PathBuf,
     #[command(flatten)]
-    pub trajectory: TrajectoryArgs,
+    pub trajectory: Box<TrajectoryArgs>,
 }
 
 /// `ckcmctl sweep …`.
