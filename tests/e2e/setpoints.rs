@@ -686,3 +686,35 @@ async fn a_streamed_run_records_every_accepted_point_and_replays_bit_for_bit() {
     assert_eq!(report.compared, report.recorded);
     assert_eq!(report.recorded, ended.ticks_done);
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_cancelled_stream_does_not_close_the_feed_and_the_run_starves() {
+    let daemon = Daemon::in_process("setpoints-cancel").await;
+    let ch = daemon.channel().await;
+    let controller = create_preset(&ch, LawKind::SynTdeNftsmc).await;
+    let run = start_run(
+        &ch,
+        &controller.id,
+        streamed(0.02, 0.05),
+        5.0,
+        pb::Clock::Realtime,
+        "",
+    )
+    .await
+    .unwrap();
+    let (mut feed, _) = Feed::open(&ch, &run.id, "").await.unwrap();
+    let ack = feed.send(eight_points(20..=40, 100.0)).await;
+    assert_eq!(ack.accepted, 21);
+    // The client goes away: the call is cancelled (its acks dropped with it), which the
+    // daemon must not take for "that was all".
+    drop(feed);
+    let ended = wait(&ch, &run.id).await;
+    assert_eq!(
+        end_reason(&ended),
+        pb::EndReason::SetpointsStarved,
+        "{:?}",
+        ended.halt
+    );
+    let halt_s = ended.halt.unwrap().tick as f64 * PERIOD_S;
+    assert!((0.46..=0.48).contains(&halt_s), "halt at {halt_s} s");
+}

@@ -19,7 +19,7 @@ parser.add_argument("--duration", type=float, default=20.0, help="length of the 
 parser.add_argument("--rate", type=float, default=100.0, help="points per second")
 parser.add_argument("--amplitude", type=float, default=0.03, help="half-width of the eight, m")
 parser.add_argument("--period", type=float, default=5.0, help="time of one eight, s")
-parser.add_argument("--lead", type=float, default=0.01, help="send each point this long before its time, s")
+parser.add_argument("--lead", type=float, default=0.05, help="send each point this long before its time, s")
 parser.add_argument("--clock", default="realtime", help="realtime, or accelerated (the stream paces the run)")
 args = parser.parse_args()
 

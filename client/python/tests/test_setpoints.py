@@ -108,7 +108,11 @@ def test_async_stream_from_an_async_generator(daemon) -> None:
 
 
 def test_the_figure_eight_example(daemon, tmp_path: pathlib.Path) -> None:
-    out = run_script([str(EXAMPLES / "stream_figure_eight.py"), "--duration", "2"], tmp_path, daemon.url)
+    # A lead well above this shared machine's stalls of the whole process (~100 ms, see
+    # tests/e2e/setpoints.rs), so no point is late.
+    out = run_script(
+        [str(EXAMPLES / "stream_figure_eight.py"), "--duration", "2", "--lead", "0.2"], tmp_path, daemon.url
+    )
     match = re.search(
         r"^(run-\S+) ended COMPLETED: (\d+) points accepted, (\d+) refused; AATE (\S+), (\S+) mm$",
         out.stdout,

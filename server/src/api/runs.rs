@@ -17,6 +17,10 @@ use crate::daemon::{MAX_BATCH_POINTS, RunQuery, SetpointStream, StartRun};
 /// client) rather than buffering.
 const ACKS_IN_FLIGHT: usize = 16;
 
+/// How long after the request side ends a cancelled call shows (its acks dropped):
+/// within it, the end is a break (the feed stays open), not the clean close.
+const CANCEL_GRACE: std::time::Duration = std::time::Duration::from_millis(50);
+
 /// A message above [`MAX_BATCH_POINTS`] is refused whole.
 fn check_batch(points: &[pb::Setpoint]) -> Result<(), Status> {
     if points.len() > MAX_BATCH_POINTS {
@@ -158,8 +162,17 @@ impl pb::run_service_server::RunService for Api {
                 let answer = match inbound.message().await {
                     Ok(Some(message)) => later_message(&mut stream, message),
                     Ok(None) => {
-                        // The client is done: the run ends at its last point.
-                        stream.close();
+                        // The request side ended. A client that cancels the call (or
+                        // whose connection is reset) ends it too, without an error
+                        // here, but it also drops the acks at once; a client that is
+                        // done half-closes and keeps reading them. Only the latter
+                        // closes the feed (the run ends at its last point).
+                        let gone = tokio::time::timeout(CANCEL_GRACE, tx.closed())
+                            .await
+                            .is_ok();
+                        if !gone {
+                            stream.close();
+                        }
                         return;
                     }
                     // Broken (client gone, transport error): the feed stays open.

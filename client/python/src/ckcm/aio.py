@@ -26,7 +26,7 @@ from .enums import Clock, EndReason, Law, RunState, SampleField, SwitchingKind
 from .errors import CkcmError, Unavailable, from_rpc_error
 from .keepalive import _FINAL
 from .samples import SampleArrays
-from .setpoints import PointLike, Streamed, StreamSummary, _Batches, async_requests
+from .setpoints import PointLike, Streamed, StreamSummary, _Batches, _Cut, async_requests
 from .v1 import ckcm_pb2 as pb
 from .v1 import ckcm_pb2_grpc as rpc
 
@@ -377,12 +377,20 @@ class AsyncRun:
         lease_id = _requests.lease_id(lease) or self.info.lease_id
         batches = _Batches(self.id, lease_id)
         summary = StreamSummary()
-        call = self._client.runs.StreamSetpoints(async_requests(batches, points, batch_size))
+        cut = _Cut()
+        call = self._client.runs.StreamSetpoints(async_requests(batches, points, batch_size, cut))
+        cut.attach(call)
         try:
             async for ack in call:
                 batches.fold(summary, ack)
-        except grpc.RpcError as e:
-            raise from_rpc_error(e) from None
+        except (grpc.RpcError, asyncio.CancelledError) as e:
+            if cut.error is not None:
+                raise cut.error from None
+            if isinstance(e, grpc.RpcError):
+                raise from_rpc_error(e) from None
+            raise
+        if cut.error is not None:
+            raise cut.error
         return summary
 
     async def follow_arrays(

@@ -14,7 +14,7 @@ from .enums import Clock, EndReason, RunState, SampleField
 from .errors import CkcmError, from_rpc_error
 from .keepalive import KeepAlive
 from .samples import SampleArrays
-from .setpoints import PointLike, StreamSummary, _Batches, requests
+from .setpoints import PointLike, StreamSummary, _Batches, _Cut, requests
 from .v1 import ckcm_pb2 as pb
 
 if TYPE_CHECKING:
@@ -241,12 +241,18 @@ class Run:
         lease_id = _requests.lease_id(lease) or self.info.lease_id
         batches = _Batches(self.id, lease_id)
         summary = StreamSummary()
-        call = self._client.stubs.runs.StreamSetpoints(requests(batches, points, batch_size))
+        cut = _Cut()
+        call = self._client.stubs.runs.StreamSetpoints(requests(batches, points, batch_size, cut))
+        cut.attach(call)
         try:
             for ack in call:
                 batches.fold(summary, ack)
         except grpc.RpcError as e:
+            if cut.error is not None:
+                raise cut.error from None
             raise from_rpc_error(e) from None
+        if cut.error is not None:
+            raise cut.error
         return summary
 
     def recording(self) -> Recording:

@@ -165,16 +165,39 @@ class _Batches:
 _END = object()
 
 
+class _Cut:
+    """How a failing source cuts its stream: gRPC would end (half-close) the request
+    stream after an exception in the request iterator, which the daemon takes for the
+    clean close; so the iterator cancels the call itself first (the daemon then sees a
+    broken stream, and the run starves) and the caller re-raises the source's error."""
+
+    def __init__(self) -> None:
+        self.call: Any = None
+        self.ready = threading.Event()
+        self.error: BaseException | None = None
+
+    def attach(self, call: Any) -> None:
+        self.call = call
+        self.ready.set()
+
+    def cut(self, error: BaseException) -> None:
+        self.error = error
+        self.ready.wait()
+        self.call.cancel()
+
+
 def _check_batch_size(batch_size: int) -> None:
     if not 1 <= batch_size <= MAX_BATCH_POINTS:
         raise ValueError(f"batch_size: must be between 1 and {MAX_BATCH_POINTS}, got {batch_size}")
 
 
-def requests(batches: _Batches, source: Iterable[PointLike], batch_size: int) -> Iterator[pb.SetpointMessage]:
+def requests(
+    batches: _Batches, source: Iterable[PointLike], batch_size: int, cut: _Cut
+) -> Iterator[pb.SetpointMessage]:
     """The request iterator: the opening message, then batches of what a reader thread
     has pulled from `source` (it blocks for the first point of a batch, then takes every
-    point already produced). An exception in the source is re-raised here (gRPC then
-    cancels the call: the stream is cut, not closed)."""
+    point already produced). An exception in the source cancels the call (`cut`): the
+    stream is cut, not closed."""
     _check_batch_size(batch_size)
     produced: queue.Queue[Any] = queue.Queue(maxsize=4 * batch_size)
     stop = threading.Event()
@@ -202,7 +225,8 @@ def requests(batches: _Batches, source: Iterable[PointLike], batch_size: int) ->
                         yield batches.message(batch)
                     return
                 if isinstance(item, BaseException):
-                    raise item
+                    cut.cut(item)
+                    return
                 batch.append(item)
                 if len(batch) >= batch_size:
                     break
@@ -216,22 +240,26 @@ def requests(batches: _Batches, source: Iterable[PointLike], batch_size: int) ->
 
 
 async def async_requests(
-    batches: _Batches, source: Iterable[PointLike] | AsyncIterable[PointLike], batch_size: int
+    batches: _Batches, source: Iterable[PointLike] | AsyncIterable[PointLike], batch_size: int, cut: _Cut
 ) -> Any:
     """As `requests`, for grpc.aio: a point of an async source is sent as soon as it
     is yielded (one message each: an async source paces itself), a plain iterable in
     batches of `batch_size`."""
     _check_batch_size(batch_size)
     yield batches.opening()
-    if isinstance(source, AsyncIterable):
-        async for point in source:
-            yield batches.message([to_setpoint(point)])
-        return
-    batch: list[pb.Setpoint] = []
-    for point in source:
-        batch.append(to_setpoint(point))
-        if len(batch) >= batch_size:
+    try:
+        if isinstance(source, AsyncIterable):
+            async for point in source:
+                yield batches.message([to_setpoint(point)])
+            return
+        batch: list[pb.Setpoint] = []
+        for point in source:
+            batch.append(to_setpoint(point))
+            if len(batch) >= batch_size:
+                yield batches.message(batch)
+                batch = []
+        if batch:
             yield batches.message(batch)
-            batch = []
-    if batch:
-        yield batches.message(batch)
+    except Exception as e:  # the source's: cut the stream instead of closing it
+        cut.error = e
+        cut.call.cancel()
