@@ -68,8 +68,8 @@ CRATE_LAYERS = {
     "recording": {"ckcm-control", "ckcm-engine", "ckcm-plant-interface", "ckcm-plant-sim", "ckcm-proto"},
     "sweep": {"ckcm-control", "ckcm-engine", "ckcm-plant-interface", "ckcm-plant-sim"},
     "server": {
-        "ckcm-control", "ckcm-engine", "ckcm-plant-interface", "ckcm-plant-sim", "ckcm-proto",
-        "ckcm-recording", "ckcm-rig-protocol", "ckcm-sweep",
+        "ckcm-control", "ckcm-custom-law", "ckcm-engine", "ckcm-plant-interface", "ckcm-plant-sim",
+        "ckcm-proto", "ckcm-recording", "ckcm-rig-protocol", "ckcm-sweep",
     },
     # ckcmctl speaks only the proto to the daemon; the recording and sweep crates serve its
     # offline commands (replay, a local sweep shard).

@@ -59,8 +59,12 @@ pub const LAWS: [(pb::Law, LawKind); 5] = [
     (pb::Law::SynTdeNftsmc, LawKind::SynTdeNftsmc),
 ];
 
-/// The paper's name of a law (`Syn-TDE-NFTSMC`), or its proto name when unknown.
+/// The paper's name of a law (`Syn-TDE-NFTSMC`), `custom` for a module of the
+/// client's, or its proto name when unknown.
 pub fn law_label(law: i32) -> String {
+    if law == pb::Law::Custom as i32 {
+        return "custom".into();
+    }
     LAWS.iter()
         .find(|(l, _)| *l as i32 == law)
         .map_or_else(|| law_name(law), |(_, kind)| kind.paper_label().to_owned())
@@ -330,6 +334,13 @@ fn gain_entries(spec: &pb::ControllerSpec) -> Vec<(&'static str, Value)> {
             ("alpha", json!(g.alpha)),
             ("switching", switching(&g.switching)),
         ],
+        Some(Gains::Custom(g)) => {
+            let params: std::collections::BTreeMap<_, _> = g.params.iter().collect();
+            vec![
+                ("params", json!(params)),
+                ("fuel_per_tick", json!(g.fuel_per_tick)),
+            ]
+        }
         None => vec![],
     }
 }
@@ -393,10 +404,69 @@ pub fn spec_lines(spec: &pb::ControllerSpec) -> String {
     fields(&rows)
 }
 
+/// JSON of what the daemon holds of a custom law (its module's digest and size, the
+/// parameters it declares and those in effect, the dry run it passed).
+pub fn custom_json(c: &pb::CustomLawInfo) -> Value {
+    let d = c.dry_run.clone().unwrap_or_default();
+    let params: std::collections::BTreeMap<_, _> = c.params.iter().collect();
+    json!({
+        "module_sha256": c.module_sha256,
+        "module_size_bytes": c.module_size_bytes,
+        "declared_params": c.declared_params.iter().map(|p| json!({
+            "name": p.name, "default": p.default, "min": p.min, "max": p.max,
+        })).collect::<Vec<_>>(),
+        "params": params,
+        "fuel_per_tick": c.fuel_per_tick,
+        "dry_run": {
+            "trajectory": d.trajectory, "duration_s": d.duration_s, "ticks": d.ticks,
+            "aate_mm": d.aate_mm, "max_abs_force_n": d.max_abs_force_n,
+        },
+    })
+}
+
+/// A custom law as indented `name  value` lines: the module, each declared parameter
+/// with its value and range, the fuel, the dry run.
+pub fn custom_lines(c: &pb::CustomLawInfo) -> String {
+    let mut rows: Vec<(&str, String)> = vec![
+        (
+            "module",
+            format!("sha256 {}, {} bytes", c.module_sha256, c.module_size_bytes),
+        ),
+        ("fuel/tick", c.fuel_per_tick.to_string()),
+    ];
+    for p in &c.declared_params {
+        let value = c
+            .params
+            .get(&p.name)
+            .map_or_else(|| "(unset)".to_owned(), |v| v.to_string());
+        let default = p
+            .default
+            .map_or_else(String::new, |d| format!(", default {d}"));
+        rows.push((
+            "param",
+            format!("{} = {value}  [{}, {}]{default}", p.name, p.min, p.max),
+        ));
+    }
+    let d = c.dry_run.clone().unwrap_or_default();
+    rows.push((
+        "dry run",
+        format!(
+            "passed: {} over {} ({} ticks), AATE {}, max |τ| {}",
+            d.trajectory,
+            units::quantity(d.duration_s, "s"),
+            d.ticks,
+            units::each(&d.aate_mm, |v| units::quantity(v, "mm")),
+            units::quantity(d.max_abs_force_n, "N"),
+        ),
+    ));
+    fields(&rows)
+}
+
 /// JSON of a controller.
 pub fn controller_json(c: &pb::Controller) -> Value {
     let spec = c.spec.clone().unwrap_or_default();
     json!({
+        "custom": c.custom.as_ref().map_or(Value::Null, custom_json),
         "id": c.id,
         "rig_id": c.rig_id,
         "law": law_name(c.law),

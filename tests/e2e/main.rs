@@ -12,6 +12,7 @@ use tonic::transport::Channel;
 
 mod catalog;
 mod crash;
+mod custom_laws;
 mod errors;
 mod generated;
 mod memory;

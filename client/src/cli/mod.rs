@@ -150,12 +150,13 @@ pub enum RigsCommand {
 
 #[derive(Subcommand, Debug)]
 pub enum ControllersCommand {
-    /// Creates a controller from a law's Table 2 preset, or from a tuning's preset.
+    /// Creates a controller from a law's Table 2 preset, from a tuning's preset, or
+    /// (`--law custom --module FILE.wasm`) from a WebAssembly module of your own.
     Create {
         /// Rig id.
         #[arg(long, default_value = "sim0")]
         rig: String,
-        /// The law, with its Table 2 gains.
+        /// The law, with its Table 2 gains; `custom`: the module given by --module.
         #[arg(
             long,
             value_enum,
@@ -169,8 +170,11 @@ pub enum ControllersCommand {
         /// sign, sat:PHI or tanh:PHI (sliding-mode laws).
         #[arg(long, default_value = "sign", value_parser = values::switching)]
         switching: pb::Switching,
+        #[command(flatten)]
+        custom: CustomLawArgs,
     },
-    /// One controller.
+    /// One controller (a custom law's module digest, parameters and dry run too).
+    #[command(visible_alias = "describe")]
     Get {
         /// Controller id.
         controller: String,
@@ -186,15 +190,38 @@ pub enum ControllersCommand {
         /// Controller id.
         controller: String,
         /// NAME=VALUE[,VALUE…]: a gain (mbar_kg, kp, kd, alpha, k1, k2, k, ke, ksw), an
-        /// exponent (p1, q1, p2, q2), period_s, or switching=sign|sat:PHI|tanh:PHI.
-        #[arg(long = "set", required = true)]
+        /// exponent (p1, q1, p2, q2), period_s, or switching=sign|sat:PHI|tanh:PHI; for
+        /// a custom law, one of its module's parameters, or fuel_per_tick.
+        #[arg(long = "set", required_unless_present = "module")]
         assignments: Vec<String>,
+        /// A custom law's new module (a .wasm file), swapped in with its parameters:
+        /// dry-run first, then, while running, at a tick boundary.
+        #[arg(long)]
+        module: Option<std::path::PathBuf>,
     },
     /// Deletes a controller that is not running.
     Delete {
         /// Controller id.
         controller: String,
     },
+}
+
+/// The options of `controllers create --law custom`.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct CustomLawArgs {
+    /// The custom law's WebAssembly module (ckcm-law ABI 1; at most 1 MiB).
+    #[arg(long)]
+    pub module: Option<std::path::PathBuf>,
+    /// NAME=VALUE: a parameter the module declares (repeat; undeclared names and
+    /// values out of the declared range are refused; an absent one takes its default).
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub params: Vec<String>,
+    /// The module's budget per tick, in fuel units (0: the daemon's default).
+    #[arg(long, default_value_t = 0)]
+    pub fuel_per_tick: u64,
+    /// The control period of a custom law, s (Table 2's L by default).
+    #[arg(long, default_value_t = ckcm_control::params::PAPER_PERIOD_S)]
+    pub period: f64,
 }
 
 /// `--duration`, the run length of `runs start` and of each of `paper`'s runs.

@@ -5,7 +5,7 @@
 
 use ckcm_proto::v1 as pb;
 
-/// `--law`: the five laws, in the paper's order.
+/// `--law`: the five laws, in the paper's order, and `custom` (a WebAssembly module).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Law {
     /// LINEAR: PD control (A1), no time-delay estimation.
@@ -18,6 +18,8 @@ pub enum Law {
     SynTdeSmc,
     /// Syn-TDE-NFTSMC: the proposed law, TDE plus nonsingular fast terminal SMC.
     SynTdeNftsmc,
+    /// A law of your own: a WebAssembly module (`--module FILE.wasm`).
+    Custom,
 }
 
 impl From<Law> for pb::Law {
@@ -28,6 +30,7 @@ impl From<Law> for pb::Law {
             Law::SynTdeLinear => pb::Law::SynTdeLinear,
             Law::SynTdeSmc => pb::Law::SynTdeSmc,
             Law::SynTdeNftsmc => pb::Law::SynTdeNftsmc,
+            Law::Custom => pb::Law::Custom,
         }
     }
 }
@@ -174,13 +177,15 @@ mod tests {
         }
     }
 
-    /// `--law` takes exactly the control crate's machine names, in the paper's order.
+    /// `--law` takes exactly the control crate's machine names, in the paper's order,
+    /// then `custom`.
     #[test]
     fn law_names_are_the_control_crates() {
-        let names: Vec<String> = Law::value_variants()
+        let mut names: Vec<String> = Law::value_variants()
             .iter()
             .map(|l| l.to_possible_value().unwrap().get_name().to_owned())
             .collect();
+        assert_eq!(names.pop().as_deref(), Some("custom"));
         let control: Vec<&str> = ckcm_control::LawKind::ALL
             .iter()
             .map(|k| k.name())

@@ -28,6 +28,9 @@ fn show(c: &pb::Controller, json: bool) {
         output::clause(", running ", &c.active_run_id),
     );
     out!("{}", output::spec_lines(&spec));
+    if let Some(custom) = &c.custom {
+        out!("{}", output::custom_lines(custom));
+    }
 }
 
 /// The table of controllers.
@@ -58,10 +61,18 @@ pub async fn controllers(s: &Session, command: &ControllersCommand) -> Result<()
             law,
             preset,
             switching,
+            custom,
         } => {
             use pb::create_controller_request::Source;
+            let custom_given = custom.module.is_some() || !custom.params.is_empty();
+            if custom_given && *law != Some(values::Law::Custom) {
+                return Err(Failure::Usage(
+                    "--module and --param: only with --law custom".into(),
+                ));
+            }
             let (source, preset_switching) = match (law, preset) {
                 (_, Some(name)) => (Source::TunedPreset(name.clone()), None),
+                (Some(values::Law::Custom), None) => (Source::Spec(custom_spec(custom)?), None),
                 (Some(law), None) => (Source::Preset(pb::Law::from(*law).into()), Some(*switching)),
                 (None, None) => return Err(Failure::Usage("--law or --preset: give one".into())),
             };
@@ -94,9 +105,20 @@ pub async fn controllers(s: &Session, command: &ControllersCommand) -> Result<()
         ControllersCommand::Set {
             controller,
             assignments,
+            module,
         } => {
             let current = s.call(client.get_controller(get(controller))).await?;
             let mut spec = current.spec.unwrap_or_default();
+            if let Some(path) = module {
+                let Some(pb::law_gains::Gains::Custom(law)) =
+                    spec.gains.as_mut().and_then(|g| g.gains.as_mut())
+                else {
+                    return Err(Failure::Usage(format!(
+                        "--module: controller `{controller}` is not a custom law"
+                    )));
+                };
+                law.module = read_module(path)?;
+            }
             for a in assignments {
                 apply_assignment(&mut spec, a)?;
             }
@@ -136,6 +158,56 @@ pub async fn controllers(s: &Session, command: &ControllersCommand) -> Result<()
     Ok(())
 }
 
+/// The bytes of the module file at `path`, or a usage error naming it.
+fn read_module(path: &std::path::Path) -> Result<Vec<u8>, Failure> {
+    std::fs::read(path)
+        .map_err(|e| Failure::Usage(format!("--module {}: cannot read it: {e}", path.display())))
+}
+
+/// `NAME=VALUE` of `--param`: the name and its number.
+fn param_assignment(assignment: &str) -> Result<(String, f64), Failure> {
+    let usage = |m: &str| Failure::Usage(format!("--param {assignment}: {m}"));
+    let (name, value) = assignment
+        .split_once('=')
+        .ok_or_else(|| usage("expected NAME=VALUE"))?;
+    let name = name.trim();
+    if name.is_empty() {
+        return Err(usage("the name is empty"));
+    }
+    let value = value
+        .trim()
+        .parse::<f64>()
+        .map_err(|_| usage("the value must be a number"))?;
+    Ok((name.to_owned(), value))
+}
+
+/// The specification of `controllers create --law custom`: the module's bytes, its
+/// parameters, the fuel and the period; sync and velocity at their defaults.
+fn custom_spec(args: &crate::cli::CustomLawArgs) -> Result<pb::ControllerSpec, Failure> {
+    let path = args
+        .module
+        .as_ref()
+        .ok_or_else(|| Failure::Usage("--law custom: give --module FILE.wasm".into()))?;
+    let mut params = std::collections::HashMap::new();
+    for a in &args.params {
+        let (name, value) = param_assignment(a)?;
+        if params.insert(name.clone(), value).is_some() {
+            return Err(Failure::Usage(format!("--param {name}: given twice")));
+        }
+    }
+    Ok(pb::ControllerSpec {
+        gains: Some(pb::LawGains {
+            gains: Some(pb::law_gains::Gains::Custom(pb::CustomLaw {
+                module: read_module(path)?,
+                params,
+                fuel_per_tick: args.fuel_per_tick,
+            })),
+        }),
+        period_s: args.period,
+        ..Default::default()
+    })
+}
+
 /// Applies `NAME=VALUE[,VALUE…]` to a controller specification. Ranges are the
 /// daemon's to check; this rejects only what names nothing or is not a number.
 pub fn apply_assignment(spec: &mut pb::ControllerSpec, assignment: &str) -> Result<(), Failure> {
@@ -155,6 +227,19 @@ pub fn apply_assignment(spec: &mut pb::ControllerSpec, assignment: &str) -> Resu
         .as_mut()
         .and_then(|g| g.gains.as_mut())
         .ok_or_else(|| usage("the controller has no gains".into()))?;
+    if let Gains::Custom(law) = gains {
+        // The module is sent only when it changes (`--module`): empty keeps it.
+        if name == "fuel_per_tick" {
+            law.fuel_per_tick = value
+                .parse()
+                .map_err(|_| usage("fuel_per_tick takes one whole number".into()))?;
+        } else {
+            let (name, value) = param_assignment(assignment)
+                .map_err(|_| usage("a module parameter takes one number".into()))?;
+            law.params.insert(name, value);
+        }
+        return Ok(());
+    }
     if name == "switching" {
         let switching = values::switching(value)
             .map_err(|e| Failure::Usage(format!("--set switching: {e}")))?;
@@ -249,6 +334,54 @@ mod tests {
         assert_eq!((g.k1, g.p2), (vec![3.0, 4.0], 7));
         let sw = g.switching.unwrap();
         assert_eq!((sw.kind, sw.phi), (pb::switching::Kind::Tanh as i32, 0.5));
+    }
+
+    #[test]
+    fn custom_law_assignments_set_parameters_and_fuel_and_keep_the_module_out() {
+        let mut s = spec(Gains::Custom(pb::CustomLaw::default()));
+        for a in ["kp=250", "kd = 30.5", "fuel_per_tick=20000"] {
+            apply_assignment(&mut s, a).unwrap();
+        }
+        let Some(Gains::Custom(law)) = s.gains.and_then(|g| g.gains) else {
+            panic!("the law changed")
+        };
+        assert_eq!(law.params.len(), 2);
+        assert_eq!((law.params["kp"], law.params["kd"]), (250.0, 30.5));
+        assert_eq!(law.fuel_per_tick, 20_000);
+        assert!(law.module.is_empty());
+        let mut s = spec(Gains::Custom(pb::CustomLaw::default()));
+        let m = usage(apply_assignment(&mut s, "kp=fast"));
+        assert!(
+            m.starts_with("--set kp=fast: ") && m.contains("one number"),
+            "{m}"
+        );
+        let m = usage(apply_assignment(&mut s, "fuel_per_tick=-1"));
+        assert!(m.contains("whole number"), "{m}");
+    }
+
+    #[test]
+    fn param_flags_name_the_flag_and_the_rule() {
+        assert_eq!(param_assignment(" kp = 2.5").unwrap(), ("kp".into(), 2.5));
+        let m = usage(param_assignment("kp").map(|_| ()));
+        assert!(m == "--param kp: expected NAME=VALUE", "{m}");
+        let m = usage(param_assignment("=1").map(|_| ()));
+        assert!(m.contains("the name is empty"), "{m}");
+        let m = usage(param_assignment("kp=x").map(|_| ()));
+        assert!(m.contains("must be a number"), "{m}");
+        let args = crate::cli::CustomLawArgs {
+            module: None,
+            ..Default::default()
+        };
+        assert!(usage(custom_spec(&args).map(|_| ())).contains("give --module"));
+        let args = crate::cli::CustomLawArgs {
+            module: Some("/nonexistent/law.wasm".into()),
+            ..Default::default()
+        };
+        let m = usage(custom_spec(&args).map(|_| ()));
+        assert!(
+            m.starts_with("--module /nonexistent/law.wasm: cannot read"),
+            "{m}"
+        );
     }
 
     #[test]

@@ -16,11 +16,18 @@ impl pb::controller_service_server::ControllerService for Api {
         request: Request<pb::CreateControllerRequest>,
     ) -> Reply<pb::Controller> {
         let CreateController { rig_id, source } = request.into_inner().try_into().into_status()?;
-        let config = match source {
-            ControllerSource::Config(config) => *config,
-            ControllerSource::Tuned(name) => self.daemon.get_preset(&name)?.controller,
+        let view = match source {
+            ControllerSource::Config(config) => self.daemon.create_controller(&rig_id, *config)?,
+            ControllerSource::Tuned(name) => {
+                let config = self.daemon.get_preset(&name)?.controller;
+                self.daemon.create_controller(&rig_id, config)?
+            }
+            ControllerSource::Custom(config, module) => {
+                self.daemon
+                    .create_custom_controller(&rig_id, *config, module)
+                    .await?
+            }
         };
-        let view = self.daemon.create_controller(&rig_id, config)?;
         reply(&view)
     }
 
@@ -57,13 +64,14 @@ impl pb::controller_service_server::ControllerService for Api {
         let UpdateController {
             controller_id,
             config,
+            module,
             lease_id,
         } = request.try_into().into_status()?;
         // The recording's update event names the token; without auth, `anonymous`.
         let caller = caller_name(&extensions, "");
         let (view, effective) = self
             .daemon
-            .update_controller(&controller_id, config, lease_id.as_deref(), &caller)
+            .update_controller(&controller_id, config, module, lease_id.as_deref(), &caller)
             .await?;
         reply(pb::UpdateControllerResponse {
             controller: Some((&view).into()),

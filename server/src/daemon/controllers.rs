@@ -6,13 +6,20 @@
 //! reused (a recording's controller id names one controller for good). A file that
 //! does not read, or names a rig the configuration no longer has, is logged with its
 //! path and reason and left in place.
+//!
+//! A custom law's module is compiled, its parameters checked against what it declares
+//! and the law dry-run on the rig's simulation twin (`custom_laws`) on a blocking thread,
+//! outside every lock, before anything is created or changed; its module is kept in the
+//! daemon's module store (and `DATA_DIR/modules/SHA.wasm`) while a controller names it.
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use ckcm_control::{Controller, ControllerConfig};
+use ckcm_control::{Controller, ControllerConfig, LawParams};
+use ckcm_custom_law::LawModule;
 use serde::{Deserialize, Serialize};
 
+use super::custom_laws::{self, CustomLawView, DryRun, ModuleShelf};
 use super::registry::{ControllerEntry, Registry, creation_order};
 use super::{ControllerId, ControllerView, Daemon, DaemonError, Id, RunNotice, stored};
 use crate::config::DaemonConfig;
@@ -25,6 +32,57 @@ struct Stored {
     id: String,
     rig_id: String,
     config: ControllerConfig,
+    /// A custom law's dry run (its module is `modules/SHA.wasm`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    dry_run: Option<DryRun>,
+}
+
+/// A custom law ready to be named by a controller: its configuration naming the module,
+/// the controller built for the loop, the module, its dry run.
+struct CheckedCustom {
+    config: ControllerConfig,
+    built: Controller<2>,
+    module: LawModule,
+    dry_run: DryRun,
+}
+
+/// Compiles `bytes` (or takes `module`), checks `config`'s parameters against what the
+/// module declares and dry-runs the law on `rig`'s simulation twin. Slow: on a blocking
+/// thread, outside every lock.
+fn check_custom(
+    rig_id: &str,
+    rig: &crate::config::RigConfig,
+    config: ControllerConfig,
+    module: Result<LawModule, Vec<u8>>,
+) -> Result<CheckedCustom, DaemonError> {
+    let module = match module {
+        Ok(m) => m,
+        Err(bytes) => custom_laws::compile(&bytes)?,
+    };
+    let config = custom_laws::naming(config, &module);
+    let built = Controller::<2>::with_laws(&config, &module).map_err(custom_laws::spec_errors)?;
+    let dry_run = custom_laws::dry_run(rig_id, rig, &config, &module)?;
+    Ok(CheckedCustom {
+        config,
+        built,
+        module,
+        dry_run,
+    })
+}
+
+/// A stored controller's law built and, for a custom law, its module loaded from the
+/// store's files, or why not.
+fn load_law(c: &Stored, modules: &ModuleShelf) -> Result<Option<CustomLawView>, String> {
+    match &c.config.law {
+        LawParams::Custom(p) => {
+            let module = modules.load(&p.module_sha256)?;
+            Controller::<2>::with_laws(&c.config, &module).map_err(|e| e.to_string())?;
+            Ok(Some(CustomLawView::new(&module, p, c.dry_run.clone())))
+        }
+        _ => Controller::<2>::new(&c.config)
+            .map(|_| None)
+            .map_err(|e| e.to_string()),
+    }
 }
 
 /// The highest id handed out.
@@ -51,6 +109,7 @@ fn number_of(id: &str) -> Option<u64> {
 pub(super) fn load(
     config: &DaemonConfig,
     reg: &Registry,
+    modules: &ModuleShelf,
 ) -> (Vec<(ControllerId, ControllerEntry)>, u64) {
     let dir = dir_of(config);
     let mut last = reg
@@ -92,20 +151,24 @@ pub(super) fn load(
             continue;
         };
         last = last.max(n);
-        if let Err(e) = Controller::<2>::new(&c.config) {
-            tracing::warn!(path = %path.display(), reason = %e, "a stored controller no longer validates; skipped, left in place");
-            continue;
-        }
         if reg.rig(&c.rig_id).is_err() {
             tracing::warn!(path = %path.display(), rig = %c.rig_id, "a stored controller's rig is not configured; skipped, left in place");
             continue;
         }
+        let custom = match load_law(&c, modules) {
+            Ok(custom) => custom,
+            Err(e) => {
+                tracing::warn!(path = %path.display(), reason = %e, "a stored controller no longer validates; skipped, left in place");
+                continue;
+            }
+        };
         // Checked above: `ctl-N`, the name of its file.
         found.push((
             ControllerId::from_checked(c.id),
             ControllerEntry {
                 rig_id: c.rig_id,
                 config: c.config,
+                custom,
             },
         ));
     }
@@ -125,6 +188,7 @@ impl Daemon {
         id: &str,
         rig_id: &str,
         config: &ControllerConfig,
+        dry_run: Option<&DryRun>,
     ) -> Result<(), DaemonError> {
         static STORING: std::sync::Mutex<()> = std::sync::Mutex::new(());
         let _one_at_a_time = crate::sync::lock(&STORING);
@@ -149,8 +213,90 @@ impl Daemon {
             id: id.to_owned(),
             rig_id: rig_id.to_owned(),
             config: config.clone(),
+            dry_run: dry_run.cloned(),
         };
         stored::write_json(&file_of(&dir, id), &c, floor, &format!("controller `{id}`"))
+    }
+
+    /// The free-space floor of the daemon's small files (none: see `store_controller`).
+    fn small_file_floor(&self) -> crate::config::RecordingConfig {
+        crate::config::RecordingConfig {
+            min_free_bytes: 0,
+            ..self.config.recording.clone()
+        }
+    }
+
+    /// Drops the modules no controller names from the store (with their files, deleted
+    /// outside the registry's lock).
+    pub(super) fn release_unused_modules(&self) {
+        let gone = {
+            let reg = self.registry();
+            self.modules.release_unused(&reg.modules_named())
+        };
+        self.modules.delete_files(&gone);
+    }
+
+    /// [`check_custom`] on a blocking thread, at most two at a time (compiling takes a
+    /// core).
+    async fn check_custom_off_loop(
+        &self,
+        rig_id: &str,
+        config: ControllerConfig,
+        module: Result<LawModule, Vec<u8>>,
+    ) -> Result<CheckedCustom, DaemonError> {
+        let rig = self.registry().rig(rig_id)?.config.clone();
+        let _slot = self
+            .modules
+            .compiling
+            .acquire()
+            .await
+            .map_err(|_| DaemonError::Unavailable("the daemon is shutting down".into()))?;
+        let rig_id = rig_id.to_owned();
+        tokio::task::spawn_blocking(move || check_custom(&rig_id, &rig, config, module))
+            .await
+            .map_err(|e| DaemonError::Internal(format!("the custom law's check failed: {e}")))?
+    }
+
+    /// Creates a controller of a custom law on `rig_id`: `module` compiled, `config`'s
+    /// parameters checked against what it declares, the law dry-run on the rig's
+    /// simulation twin ([`custom_laws::DRY_RUN_S`]), all outside every lock; then the
+    /// module held and stored, and the controller stored and registered. Any refusal
+    /// creates nothing.
+    pub async fn create_custom_controller(
+        &self,
+        rig_id: &str,
+        config: ControllerConfig,
+        module: Vec<u8>,
+    ) -> Result<ControllerView, DaemonError> {
+        let checked = self
+            .check_custom_off_loop(rig_id, config, Err(module))
+            .await?;
+        let pin = self
+            .modules
+            .admit(&checked.module, &self.small_file_floor())?;
+        let id: ControllerId = self.new_id("ctl");
+        self.store_controller(&id, rig_id, &checked.config, Some(&checked.dry_run))?;
+        let LawParams::Custom(params) = &checked.config.law else {
+            unreachable!("a custom law was checked")
+        };
+        let custom = CustomLawView::new(&checked.module, params, Some(checked.dry_run.clone()));
+        let mut reg = self.registry();
+        reg.controllers.insert(
+            id.clone(),
+            ControllerEntry {
+                rig_id: rig_id.to_owned(),
+                config: checked.config.clone(),
+                custom: Some(custom.clone()),
+            },
+        );
+        drop(pin);
+        Ok(ControllerView {
+            id,
+            rig_id: rig_id.to_owned(),
+            config: checked.config,
+            active_run: None,
+            custom: Some(custom),
+        })
     }
 
     /// Creates a controller on `rig_id` after validating `config` for the rig's joints,
@@ -164,13 +310,14 @@ impl Daemon {
         self.registry().rig(rig_id)?;
         // Stored outside the registry's lock (a synced write); the rigs never change.
         let id: ControllerId = self.new_id("ctl");
-        self.store_controller(&id, rig_id, &config)?;
+        self.store_controller(&id, rig_id, &config, None)?;
         let mut reg = self.registry();
         reg.controllers.insert(
             id.clone(),
             ControllerEntry {
                 rig_id: rig_id.to_owned(),
                 config: config.clone(),
+                custom: None,
             },
         );
         Ok(ControllerView {
@@ -178,6 +325,7 @@ impl Daemon {
             rig_id: rig_id.to_owned(),
             config,
             active_run: None,
+            custom: None,
         })
     }
 
@@ -201,15 +349,64 @@ impl Daemon {
 
     /// Replaces a controller's parameters. While it runs, the new ones reach the loop at
     /// a tick boundary, and the run's recording gets an `update` event naming `caller`;
-    /// the result names that tick. A rejected update changes nothing.
+    /// the result names that tick. A rejected update changes nothing. A custom law's
+    /// new module (`module`; absent: the controller's own) or parameters are checked and
+    /// dry-run first, outside every lock; the new instance is built there too and moved
+    /// into the loop whole.
     pub async fn update_controller(
         &self,
         id: &str,
         config: ControllerConfig,
+        module: Option<Vec<u8>>,
         lease_id: Option<&str>,
         caller: &str,
     ) -> Result<(ControllerView, Option<u64>), DaemonError> {
-        let built = Controller::<2>::new(&config).map_err(|e| e.at("spec"))?;
+        let (config, built, custom, _pin) = match &config.law {
+            LawParams::Custom(_) => {
+                let (rig_id, current) = {
+                    let reg = self.registry();
+                    let entry = reg.controller(id)?;
+                    let current = match &entry.config.law {
+                        LawParams::Custom(p) => self.modules.get(&p.module_sha256),
+                        _ => None,
+                    };
+                    (entry.rig_id.clone(), current)
+                };
+                let module = match (module, current) {
+                    (Some(bytes), _) => Err(bytes),
+                    (None, Some(m)) => Ok(m),
+                    (None, None) => {
+                        return Err(DaemonError::InvalidArgument(format!(
+                            "spec.gains.custom.module: required: controller `{id}` has no module to keep (it runs a built-in law)"
+                        )));
+                    }
+                };
+                let checked = self.check_custom_off_loop(&rig_id, config, module).await?;
+                let pin = self
+                    .modules
+                    .admit(&checked.module, &self.small_file_floor())?;
+                let LawParams::Custom(params) = &checked.config.law else {
+                    unreachable!("a custom law was checked")
+                };
+                let view =
+                    CustomLawView::new(&checked.module, params, Some(checked.dry_run.clone()));
+                (
+                    checked.config,
+                    checked.built,
+                    Some((view, checked.module)),
+                    Some(pin),
+                )
+            }
+            _ => {
+                if module.is_some() {
+                    return Err(DaemonError::InvalidArgument(
+                        "spec.gains.custom.module: given for a built-in law".into(),
+                    ));
+                }
+                let built = Controller::<2>::new(&config).map_err(|e| e.at("spec"))?;
+                (config, built, None, None)
+            }
+        };
         let pending = {
             let reg = self.registry();
             let entry = reg.controller(id)?;
@@ -295,7 +492,8 @@ impl Daemon {
             },
         };
         let rig_id = self.registry().controller(id)?.rig_id.clone();
-        if let Err(e) = self.store_controller(id, &rig_id, &config) {
+        let dry_run = custom.as_ref().and_then(|(v, _)| v.dry_run.clone());
+        if let Err(e) = self.store_controller(id, &rig_id, &config, dry_run.as_ref()) {
             // The loop has the new parameters already (when it runs); the stored ones
             // are the old until the next update.
             tracing::error!(controller = id, error = %e, "cannot store the controller's update; a restart would bring back its previous parameters");
@@ -314,8 +512,13 @@ impl Daemon {
                 }),
             });
         }
-        reg.controller_mut(id)?.config = config;
+        let entry = reg.controller_mut(id)?;
+        entry.config = config;
+        entry.custom = custom.map(|(view, _)| view);
         let view = reg.controller_view(id).expect("present");
+        drop(reg);
+        // The module it ran before may be named by no controller now.
+        self.release_unused_modules();
         Ok((view, effective))
     }
 
@@ -339,8 +542,14 @@ impl Daemon {
         };
         let path = file_of(&dir_of(&self.config), id);
         match std::fs::remove_file(&path) {
-            Ok(()) => Ok(()),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+            Ok(()) => {
+                self.release_unused_modules();
+                Ok(())
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                self.release_unused_modules();
+                Ok(())
+            }
             Err(e) => {
                 self.registry().controllers.insert(key, entry);
                 Err(DaemonError::Internal(format!(

@@ -21,6 +21,7 @@
 
 mod catalog;
 mod controllers;
+pub mod custom_laws;
 mod error;
 mod free_space;
 pub mod ids;
@@ -49,6 +50,7 @@ use catalog::Catalog;
 use ckcm_engine::HaltRule;
 use registry::Registry;
 
+pub use custom_laws::{CustomLawView, DeclaredParam, DryRun, ModuleShelf};
 pub use error::DaemonError;
 pub use ids::{ControllerId, Id, LeaseId, PresetId, RigId, RunId, SweepId, TuningId};
 pub use jobs::{JobBase, JobPhase};
@@ -83,6 +85,8 @@ pub struct Daemon {
     /// (over both tables) and its insert: one start at a time, and the two tables'
     /// locks are never taken in both orders.
     job_starts: Mutex<()>,
+    /// Custom laws' compiled modules, by SHA-256 (a leaf lock, after the registry's).
+    modules: Arc<ModuleShelf>,
 }
 
 impl Daemon {
@@ -92,7 +96,8 @@ impl Daemon {
         let catalog = Catalog::scan(config.server.data_dir.join("runs"));
         let safety = rig_safety::SafetyPlane::new(config.rigs.keys());
         let mut registry = Registry::with_catalog(&config, catalog, &safety);
-        let (stored_controllers, first_id) = controllers::load(&config, &registry);
+        let modules = ModuleShelf::new(&config.server.data_dir);
+        let (stored_controllers, first_id) = controllers::load(&config, &registry, &modules);
         registry.controllers.extend(stored_controllers);
         let sweeps = sweeps::scan(config.server.data_dir.join("sweeps"));
         let tunings = tunings::Tunings::scan(&config.server.data_dir);
@@ -109,7 +114,12 @@ impl Daemon {
             sweeps,
             tunings,
             job_starts: Mutex::new(()),
+            modules,
         });
+        // Module files no stored controller names (a crash between a delete and its
+        // file's removal) go before the daemon serves.
+        daemon.release_unused_modules();
+        daemon.modules.delete_strays();
         // The earlier lives' runs beyond the limits go before the daemon serves.
         daemon.tidy();
         janitor::spawn(Arc::downgrade(&daemon), janitor_bell);

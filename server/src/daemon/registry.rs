@@ -77,6 +77,8 @@ pub(super) struct RigEntry {
 pub(super) struct ControllerEntry {
     pub(super) rig_id: String,
     pub(super) config: ControllerConfig,
+    /// A custom law's module, parameters in effect and dry run (`None`: a built-in law).
+    pub(super) custom: Option<super::custom_laws::CustomLawView>,
 }
 
 /// A going run (or one that just ended and is not yet moved to the catalog) and the
@@ -388,7 +390,19 @@ impl Registry {
             rig_id: c.rig_id.clone(),
             config: c.config.clone(),
             active_run: self.active_run_of_controller(id).map(str::to_owned),
+            custom: c.custom.clone(),
         })
+    }
+
+    /// The digests of the modules the controllers name (what the module store keeps).
+    pub(super) fn modules_named(&self) -> std::collections::BTreeSet<String> {
+        self.controllers
+            .values()
+            .filter_map(|c| match &c.config.law {
+                ckcm_control::LawParams::Custom(p) => Some(p.module_sha256.clone()),
+                _ => None,
+            })
+            .collect()
     }
 
     /// Records an update run `run_id` took: its parameters are in effect from now on.

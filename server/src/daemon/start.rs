@@ -34,6 +34,8 @@ struct Ticket {
     status: Arc<RunStatus>,
     controller_id: String,
     controller: ControllerConfig,
+    /// A custom law's module (shared with the store: a clone is a reference).
+    module: Option<ckcm_custom_law::LawModule>,
     rig: RigConfig,
     link: Option<Arc<RigLink>>,
     request: StartRun,
@@ -80,6 +82,17 @@ impl Daemon {
         let controller = reg.controller(&request.controller_id)?;
         let rig_id = controller.rig_id.clone();
         let controller_config = controller.config.clone();
+        let module = match &controller_config.law {
+            ckcm_control::LawParams::Custom(p) => {
+                Some(self.modules.get(&p.module_sha256).ok_or_else(|| {
+                    DaemonError::Internal(format!(
+                        "controller `{}`: its module {} is not in the store",
+                        request.controller_id, p.module_sha256
+                    ))
+                })?)
+            }
+            _ => None,
+        };
         check_duration(
             config,
             request.duration_s,
@@ -172,6 +185,7 @@ impl Daemon {
             status,
             controller_id: request.controller_id.to_string(),
             controller: controller_config,
+            module,
             rig: rig_entry.config.clone(),
             link: rig_entry.link.clone(),
             heartbeat_window_s: needs_heartbeat.then_some(heartbeat_window_s),
@@ -209,7 +223,11 @@ impl Daemon {
             safety: t.rig.safety_limits(),
             safe_state: t.rig.safe_state.engine(period_s),
         };
-        let engine = rig_engine(remote, &recipe).map_err(|e| setup_error(rig_id, "", e))?;
+        let laws = t
+            .module
+            .as_ref()
+            .map(|m| m as &dyn ckcm_control::ExternalLawSource);
+        let engine = rig_engine(remote, &recipe, laws).map_err(|e| setup_error(rig_id, "", e))?;
         self.checkpoint(t)?;
         let runs_dir = self.config.server.data_dir.join("runs");
         check_free_space(&runs_dir, &self.config.recording)?;

@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use ckcm_control::{ControllerConfig, FieldErrors, LawKind};
 use ckcm_plant_sim::{DisturbanceSpec, SensorSpec, TrajectorySpec};
 
+use super::custom_laws::CustomLawView;
 use super::ids::{ControllerId, LeaseId, RigId};
 use crate::config::RigConfig;
 use crate::link::{LinkState, LinkView};
@@ -151,6 +152,8 @@ pub struct ControllerView {
     pub config: ControllerConfig,
     /// The run it is in.
     pub active_run: Option<String>,
+    /// A custom law's module, parameters in effect and dry run.
+    pub custom: Option<CustomLawView>,
 }
 
 /// A run as the daemon sees it.

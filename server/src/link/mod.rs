@@ -563,14 +563,16 @@ impl Plant<2> for RigPlant {
 
 /// A ready-to-run engine of `recipe` on the rig's plant: the `remote` rig's (whose START
 /// happens when the engine puts it at rest), or else the recipe's simulation in the run
-/// thread. Built by the recipe's one builder, as a replay or a sweep point builds its.
+/// thread. Built by the recipe's one builder, as a replay or a sweep point builds its;
+/// a custom law's module instantiated by `laws`.
 pub fn rig_engine(
     remote: Option<RemotePlant>,
     recipe: &RunRecipe,
+    laws: Option<&dyn ckcm_control::ExternalLawSource>,
 ) -> Result<RigEngine, SetupError> {
     let plant = match remote {
         Some(p) => RigPlant::Remote(p),
         None => RigPlant::Simulated(recipe.simulated_plant()?),
     };
-    recipe.engine_on(plant)
+    recipe.engine_over(plant, laws)
 }

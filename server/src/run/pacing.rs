@@ -100,7 +100,7 @@ pub(super) fn run_loop(
             None => None,
         };
         let Some(mut sample) = engine.step_with(external) else {
-            break ending(engine.state());
+            break ending(engine.state(), engine.controller().last_fault());
         };
         loop {
             match queue.push(sample) {
@@ -129,7 +129,7 @@ pub(super) fn run_loop(
             publish(&engine, &pacer);
         }
         if !engine.state().is_stepping() {
-            break ending(engine.state());
+            break ending(engine.state(), engine.controller().last_fault());
         }
     };
     engine.make_safe();
@@ -155,8 +155,9 @@ pub(super) fn run_loop(
     end
 }
 
-/// The cause of an engine's end (its figures are filled in after the safe state).
-fn ending(state: EngineState) -> EndRecord {
+/// The cause of an engine's end (its figures are filled in after the safe state); a
+/// custom law's fault (`law_fault`) is told in the end's fault text.
+fn ending(state: EngineState, law_fault: Option<&ckcm_control::LawFault>) -> EndRecord {
     match state {
         EngineState::Faulted(fault) => {
             let reason = match fault {
@@ -169,12 +170,14 @@ fn ending(state: EngineState) -> EndRecord {
             };
             EndRecord::new(reason, Some(fault.to_string()), None)
         }
-        EngineState::Halted(halt) | EngineState::Holding(halt) => EndRecord::new(
-            end_reason(halt.rule),
-            (halt.rule != HaltRule::Stopped && halt.rule != HaltRule::Shutdown)
-                .then(|| halt.to_string()),
-            Some(halt),
-        ),
+        EngineState::Halted(halt) | EngineState::Holding(halt) => {
+            let fault = match (halt.rule, law_fault) {
+                (HaltRule::Stopped | HaltRule::Shutdown, _) => None,
+                (HaltRule::ControllerFault, Some(f)) => Some(format!("{halt}: {f}")),
+                _ => Some(halt.to_string()),
+            };
+            EndRecord::new(end_reason(halt.rule), fault, Some(halt))
+        }
         EngineState::Running | EngineState::Finished => {
             EndRecord::new(EndReason::Completed, None, None)
         }

@@ -14,9 +14,10 @@ The generated stubs are `ckcm.v1.ckcm_pb2` (messages, also as `ckcm.pb`) and
 docs/python.md describes every helper.
 """
 
-from . import gains, sweeps, trajectory
+from . import custom, gains, sweeps, trajectory
 from ._channel import DEFAULT_URL, Tls
 from .client import Client, Stubs, connect
+from .custom import Custom
 from .enums import (
     Clock,
     EndReason,
@@ -64,6 +65,7 @@ __all__ = [
     "CkcmError",
     "Client",
     "Clock",
+    "Custom",
     "DeadlineExceeded",
     "EndReason",
     "FailedPrecondition",
@@ -97,6 +99,7 @@ __all__ = [
     "Unavailable",
     "VelocitySource",
     "connect",
+    "custom",
     "gains",
     "pb",
     "sweeps",

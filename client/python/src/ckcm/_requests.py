@@ -7,6 +7,7 @@ from collections.abc import Iterable
 from typing import Protocol
 
 from . import trajectory as trajectories
+from .custom import Custom
 from .enums import Clock, Law, RunOrder, RunState, SampleField, SwitchingKind
 from .v1 import ckcm_pb2 as pb
 
@@ -39,13 +40,17 @@ def controller_id(controller: ControllerRef) -> str:
 
 def create_controller(
     rig_id: str,
-    preset: Law | str | int | None,
+    preset: Law | str | int | Custom | None,
     spec: pb.ControllerSpec | None,
     switching: pb.Switching | SwitchingKind | str | None,
     tuned_preset: str | None = None,
 ) -> pb.CreateControllerRequest:
-    """CreateController from a law's preset (with its switching function), a whole spec,
-    or a preset a tuning stored."""
+    """CreateController from a law's preset (with its switching function), a custom law
+    (`ckcm.Custom`), a whole spec, or a preset a tuning stored."""
+    if isinstance(preset, Custom):
+        if spec is not None or tuned_preset is not None or switching is not None:
+            raise ValueError("create_controller: a ckcm.Custom law takes no spec, tuned_preset or switching")
+        return pb.CreateControllerRequest(rig_id=rig_id, spec=preset.spec())
     given = [preset is not None, spec is not None, tuned_preset is not None]
     if sum(given) != 1:
         raise ValueError(

@@ -20,6 +20,7 @@ from grpc_health.v1 import health_pb2, health_pb2_grpc
 
 from . import _channel, _requests
 from ._channel import Tls
+from .custom import Custom
 from .client import default_holder
 from .enums import Clock, EndReason, Law, RunState, SampleField, SwitchingKind
 from .errors import CkcmError, Unavailable, from_rpc_error
@@ -176,13 +177,14 @@ class AsyncClient:
     async def create_controller(
         self,
         rig_id: str,
-        preset: Law | str | None = None,
+        preset: Law | str | Custom | None = None,
         *,
         spec: pb.ControllerSpec | None = None,
         switching: pb.Switching | SwitchingKind | str | None = None,
         tuned_preset: str | None = None,
     ) -> pb.Controller:
-        """A controller from a law's preset, a spec or a tuning's preset (`tuned_preset`)."""
+        """A controller from a law's preset, a custom law (`ckcm.Custom`), a spec or a
+        tuning's preset (`tuned_preset`)."""
         request = _requests.create_controller(rig_id, preset, spec, switching, tuned_preset)
         return await self.call(self.controllers.CreateController, request)
 

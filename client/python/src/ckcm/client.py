@@ -15,6 +15,7 @@ from grpc_health.v1 import health_pb2, health_pb2_grpc
 
 from . import _channel, _requests
 from ._channel import Tls
+from .custom import Custom
 from .enums import Clock, Law, RunState, SwitchingKind
 from .errors import CkcmError, Unavailable, error_for, from_rpc_error
 from .jobs import Jobs
@@ -194,7 +195,7 @@ class Client(Jobs):
     def create_controller(
         self,
         rig_id: str,
-        preset: Law | str | None = None,
+        preset: Law | str | Custom | None = None,
         *,
         spec: pb.ControllerSpec | None = None,
         switching: pb.Switching | SwitchingKind | str | None = None,
@@ -202,8 +203,10 @@ class Client(Jobs):
     ) -> pb.Controller:
         """A controller on `rig_id`: from a law's Table 2 preset (`Law.SYN_TDE_NFTSMC` or
         `"syn-tde-nftsmc"`, with the sliding-mode `switching` if given), from a whole
-        `spec` (`ckcm.gains.spec(ckcm.gains.linear(...))`), or from a preset a tuning
-        stored (`tuned_preset="NAME"`, `list_presets()`): exactly one of the three."""
+        `spec` (`ckcm.gains.spec(ckcm.gains.linear(...))`), from a preset a tuning
+        stored (`tuned_preset="NAME"`, `list_presets()`), or from a WebAssembly module
+        of your own (`ckcm.Custom("law.wasm", params={...})`, compiled and dry-run by
+        the daemon first): exactly one of them."""
         request = _requests.create_controller(rig_id, preset, spec, switching, tuned_preset)
         return self.call(self.stubs.controllers.CreateController, request)
 

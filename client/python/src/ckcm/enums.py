@@ -60,13 +60,14 @@ class _ProtoEnum(enum.IntEnum):
 
 
 class Law(_ProtoEnum):
-    """The five laws of the paper."""
+    """The five laws of the paper, and CUSTOM (a WebAssembly module, `ckcm.Custom`)."""
 
     LINEAR = 1
     TDE_LINEAR = 2
     SYN_TDE_LINEAR = 3
     SYN_TDE_SMC = 4
     SYN_TDE_NFTSMC = 5
+    CUSTOM = 6
 
     @property
     def label(self) -> str:
@@ -80,6 +81,7 @@ _LAW_LABELS = {
     Law.SYN_TDE_LINEAR: "Syn-TDE-LINEAR",
     Law.SYN_TDE_SMC: "Syn-TDE-SMC",
     Law.SYN_TDE_NFTSMC: "Syn-TDE-NFTSMC",
+    Law.CUSTOM: "custom",
 }
 
 

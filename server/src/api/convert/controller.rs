@@ -9,15 +9,15 @@
 use crate::daemon::{ControllerId, LeaseId, RigId};
 use ckcm_control::params::short;
 use ckcm_control::{
-    Controller, ControllerConfig, LawKind, LawParams, LinearParams, NftsmcParams, SmcParams,
-    Switching, SynLinearParams, SyncKind, VelocitySource,
+    Controller, ControllerConfig, CustomLawParams, LawKind, LawParams, LinearParams, NftsmcParams,
+    SmcParams, Switching, SynLinearParams, SyncKind, VelocitySource,
 };
 use ckcm_proto::v1 as pb;
 use pb::law_gains::Gains;
 
 use super::enums::known;
 use super::{AtField, FieldErrors, FromProto, ToProto, id, optional_id, required};
-use crate::daemon::ControllerView;
+use crate::daemon::{ControllerView, CustomLawView, DeclaredParam, DryRun};
 
 /// Absent: sign. `phi` must be finite, and > 0 for SAT and TANH.
 impl FromProto<Option<pb::Switching>> for Switching {
@@ -87,8 +87,29 @@ fn spec_field(kind: LawKind, field: &str) -> String {
     format!("gains.{}.{field}", gains_field(kind))
 }
 
+/// The ControllerSpec field a custom law's validation field stands for:
+/// `law.custom.params.kp` → `gains.custom.params.kp`; `period_s` stays.
+pub fn custom_spec_field(field: &str) -> String {
+    match field.strip_prefix("law.custom") {
+        Some(rest) => format!("gains.custom{rest}"),
+        None => field.to_owned(),
+    }
+}
+
 /// Every rule `config` breaks for a 2-DOF rig, named by ControllerSpec field.
 fn check(config: &ControllerConfig) -> Result<(), FieldErrors> {
+    if config.law.kind() == LawKind::Custom {
+        // The module's digest is the daemon's to fill in; the rest is checked here.
+        return match config.validate(2) {
+            Ok(()) => Ok(()),
+            Err(errors) => FieldErrors::all(
+                errors
+                    .into_iter()
+                    .filter(|e| e.field != "law.custom.module_sha256")
+                    .map(|e| (custom_spec_field(&e.field), e.rule)),
+            ),
+        };
+    }
     match Controller::<2>::new(config) {
         Ok(_) => Ok(()),
         Err(errors) => {
@@ -102,8 +123,25 @@ fn check(config: &ControllerConfig) -> Result<(), FieldErrors> {
     }
 }
 
+/// A custom law's parameters (its module named by no digest yet) and its module's bytes
+/// (empty: none given).
+fn custom_from_proto(law: pb::CustomLaw) -> (CustomLawParams, Vec<u8>) {
+    let pb::CustomLaw {
+        module,
+        params,
+        fuel_per_tick,
+    } = law;
+    let params = CustomLawParams {
+        module_sha256: String::new(),
+        params: params.into_iter().collect(),
+        fuel_per_tick: (fuel_per_tick != 0).then_some(fuel_per_tick),
+    };
+    (params, module)
+}
+
 fn law_from_proto(gains: Gains) -> Result<LawParams, FieldErrors> {
     Ok(match gains {
+        Gains::Custom(law) => LawParams::Custom(custom_from_proto(law).0),
         Gains::Linear(pb::LinearGains { mbar_kg, kp, kd }) => LawParams::Linear(LinearParams {
             mbar: mbar_kg,
             kp,
@@ -170,7 +208,34 @@ fn law_from_proto(gains: Gains) -> Result<LawParams, FieldErrors> {
     })
 }
 
-/// A specification, validated for a 2-DOF rig.
+/// A specification as a request gives it: the configuration, validated for a 2-DOF rig
+/// as far as it goes without a module, and a custom law's module bytes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpecRequest {
+    /// The configuration; a custom law's `module_sha256` is empty until the daemon
+    /// compiles the module.
+    pub config: ControllerConfig,
+    /// A custom law's module (the .wasm bytes), if the request gave one.
+    pub module: Option<Vec<u8>>,
+}
+
+/// A specification, validated for a 2-DOF rig, with a custom law's module bytes.
+impl FromProto<pb::ControllerSpec> for SpecRequest {
+    fn from_proto(mut spec: pb::ControllerSpec) -> Result<Self, FieldErrors> {
+        let module = match spec.gains.as_mut().and_then(|g| g.gains.as_mut()) {
+            Some(Gains::Custom(law)) => Some(std::mem::take(&mut law.module)),
+            _ => None,
+        };
+        let config = ControllerConfig::from_proto(spec)?;
+        Ok(SpecRequest {
+            config,
+            module: module.filter(|m| !m.is_empty()),
+        })
+    }
+}
+
+/// A specification, validated for a 2-DOF rig (a custom law's module bytes, if any, are
+/// not kept: [`SpecRequest`] keeps them).
 impl FromProto<pb::ControllerSpec> for ControllerConfig {
     fn from_proto(spec: pb::ControllerSpec) -> Result<Self, FieldErrors> {
         let pb::ControllerSpec {
@@ -183,7 +248,7 @@ impl FromProto<pb::ControllerSpec> for ControllerConfig {
         let gains = gains.and_then(|pb::LawGains { gains }| gains).ok_or_else(|| {
             FieldErrors::new(
                 "gains",
-                "one law's gains are required (linear, tde_linear, syn_tde_linear, syn_tde_smc or syn_tde_nftsmc)",
+                "one law's gains are required (linear, tde_linear, syn_tde_linear, syn_tde_smc, syn_tde_nftsmc or custom)",
             )
         })?;
         let config = ControllerConfig {
@@ -231,16 +296,12 @@ impl ToProto for ControllerConfig {
                 alpha: p.alpha.clone(),
                 switching: Some(p.switching.to_proto()),
             }),
-            // Issue 22 (W2) gives the proto its custom law; until then it carries no gains.
-            LawParams::Custom(_) => {
-                return pb::ControllerSpec {
-                    gains: None,
-                    period_s: *period_s,
-                    sync: sync.to_proto().into(),
-                    velocity: velocity.to_proto().into(),
-                    preload_n: preload_n.clone().unwrap_or_default(),
-                };
-            }
+            // The module's bytes are never echoed (the view's `custom` names the module).
+            LawParams::Custom(p) => Gains::Custom(pb::CustomLaw {
+                module: Vec::new(),
+                params: p.params.iter().map(|(k, v)| (k.clone(), *v)).collect(),
+                fuel_per_tick: p.fuel_per_tick.unwrap_or(0),
+            }),
             LawParams::SynTdeNftsmc(p) => Gains::SynTdeNftsmc(pb::NftsmcGains {
                 mbar_kg: p.mbar.clone(),
                 p1: p.p1,
@@ -270,6 +331,8 @@ impl ToProto for ControllerConfig {
 pub enum ControllerSource {
     /// A law's Table 2 preset with its switching function, or explicit gains.
     Config(Box<ControllerConfig>),
+    /// A custom law: its configuration (no digest yet) and its module's bytes.
+    Custom(Box<ControllerConfig>, Vec<u8>),
     /// A preset a tuning stored, by name.
     Tuned(String),
 }
@@ -304,7 +367,22 @@ impl TryFrom<pb::CreateControllerRequest> for CreateController {
                 check(&config).at("preset")?;
                 config
             }
-            Some(Source::Spec(spec)) => ControllerConfig::from_proto(spec).at("spec")?,
+            Some(Source::Spec(spec)) => {
+                let SpecRequest { config, module } = SpecRequest::from_proto(spec).at("spec")?;
+                if config.law.kind() == LawKind::Custom {
+                    let module = module.ok_or_else(|| {
+                        FieldErrors::new(
+                            "spec.gains.custom.module",
+                            "required: the module's bytes (a .wasm file of at most 1 MiB)",
+                        )
+                    })?;
+                    return Ok(CreateController {
+                        rig_id,
+                        source: ControllerSource::Custom(Box::new(config), module),
+                    });
+                }
+                config
+            }
             Some(Source::TunedPreset(name)) => {
                 if name.is_empty() {
                     return Err(FieldErrors::new("tuned_preset", "must name a preset"));
@@ -333,8 +411,11 @@ impl TryFrom<pb::CreateControllerRequest> for CreateController {
 pub struct UpdateController {
     /// The controller.
     pub controller_id: ControllerId,
-    /// Its new configuration, validated.
+    /// Its new configuration, validated (a custom law's digest empty: the daemon fills
+    /// it in from `module`, or keeps the controller's).
     pub config: ControllerConfig,
+    /// A custom law's new module; absent: the controller's stays.
+    pub module: Option<Vec<u8>>,
     /// The lease the caller holds on the controller's rig.
     pub lease_id: Option<LeaseId>,
 }
@@ -350,12 +431,13 @@ impl TryFrom<pb::UpdateControllerRequest> for UpdateController {
         } = req;
         let controller_id = id::<ControllerId>("controller_id", controller_id)?;
         let lease_id = optional_id::<LeaseId>("lease_id", lease_id)?;
-        let config = required(spec)
-            .and_then(ControllerConfig::from_proto)
+        let SpecRequest { config, module } = required(spec)
+            .and_then(SpecRequest::from_proto)
             .at("spec")?;
         Ok(UpdateController {
             controller_id,
             config,
+            module,
             lease_id,
         })
     }
@@ -368,6 +450,7 @@ impl From<&ControllerView> for pb::Controller {
             rig_id,
             config,
             active_run,
+            custom,
         } = c;
         pb::Controller {
             id: id.to_string(),
@@ -375,6 +458,59 @@ impl From<&ControllerView> for pb::Controller {
             law: config.law.kind().to_proto().into(),
             spec: Some(config.to_proto()),
             active_run_id: active_run.clone().unwrap_or_default(),
+            custom: custom.as_ref().map(pb::CustomLawInfo::from),
+        }
+    }
+}
+
+impl From<&CustomLawView> for pb::CustomLawInfo {
+    fn from(c: &CustomLawView) -> Self {
+        let CustomLawView {
+            module_sha256,
+            module_size_bytes,
+            declared_params,
+            params,
+            fuel_per_tick,
+            dry_run,
+        } = c;
+        pb::CustomLawInfo {
+            module_sha256: module_sha256.clone(),
+            module_size_bytes: *module_size_bytes,
+            declared_params: declared_params
+                .iter()
+                .map(|d| {
+                    let DeclaredParam {
+                        name,
+                        default,
+                        min,
+                        max,
+                    } = d;
+                    pb::CustomParamDecl {
+                        name: name.clone(),
+                        default: *default,
+                        min: *min,
+                        max: *max,
+                    }
+                })
+                .collect(),
+            params: params.iter().map(|(k, v)| (k.clone(), *v)).collect(),
+            fuel_per_tick: *fuel_per_tick,
+            dry_run: dry_run.as_ref().map(|d| {
+                let DryRun {
+                    duration_s,
+                    ticks,
+                    trajectory,
+                    aate_mm,
+                    max_abs_force_n,
+                } = d;
+                pb::CustomDryRun {
+                    duration_s: *duration_s,
+                    ticks: *ticks,
+                    trajectory: trajectory.clone(),
+                    aate_mm: aate_mm.clone(),
+                    max_abs_force_n: *max_abs_force_n,
+                }
+            }),
         }
     }
 }
@@ -387,6 +523,7 @@ mod tests {
         CreateController::try_from(req.clone()).map(|c| match c.source {
             ControllerSource::Config(config) => *config,
             ControllerSource::Tuned(name) => panic!("a tuned preset `{name}`"),
+            ControllerSource::Custom(..) => panic!("a custom law"),
         })
     }
 

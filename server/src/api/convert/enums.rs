@@ -16,6 +16,10 @@ impl FromProto<i32> for LawKind {
             Ok(pb::Law::SynTdeLinear) => Ok(LawKind::SynTdeLinear),
             Ok(pb::Law::SynTdeSmc) => Ok(LawKind::SynTdeSmc),
             Ok(pb::Law::SynTdeNftsmc) => Ok(LawKind::SynTdeNftsmc),
+            Ok(pb::Law::Custom) => Err(FieldErrors::new(
+                "",
+                "LAW_CUSTOM has no preset: give spec.gains.custom (the module and its parameters)",
+            )),
             Ok(pb::Law::Unspecified) | Err(_) => Err(FieldErrors::new(
                 "",
                 format!(
@@ -36,8 +40,7 @@ impl ToProto for LawKind {
             LawKind::SynTdeLinear => pb::Law::SynTdeLinear,
             LawKind::SynTdeSmc => pb::Law::SynTdeSmc,
             LawKind::SynTdeNftsmc => pb::Law::SynTdeNftsmc,
-            // Issue 22 (W2) gives the proto its custom law; until then it has no value.
-            LawKind::Custom => pb::Law::Unspecified,
+            LawKind::Custom => pb::Law::Custom,
         }
     }
 }

@@ -38,8 +38,12 @@ from ckcm.v1.controllers_pb2 import LinearGains as LinearGains
 from ckcm.v1.controllers_pb2 import SynLinearGains as SynLinearGains
 from ckcm.v1.controllers_pb2 import SmcGains as SmcGains
 from ckcm.v1.controllers_pb2 import NftsmcGains as NftsmcGains
+from ckcm.v1.controllers_pb2 import CustomLaw as CustomLaw
 from ckcm.v1.controllers_pb2 import LawGains as LawGains
 from ckcm.v1.controllers_pb2 import ControllerSpec as ControllerSpec
+from ckcm.v1.controllers_pb2 import CustomParamDecl as CustomParamDecl
+from ckcm.v1.controllers_pb2 import CustomDryRun as CustomDryRun
+from ckcm.v1.controllers_pb2 import CustomLawInfo as CustomLawInfo
 from ckcm.v1.controllers_pb2 import Controller as Controller
 from ckcm.v1.controllers_pb2 import CreateControllerRequest as CreateControllerRequest
 from ckcm.v1.controllers_pb2 import GetControllerRequest as GetControllerRequest
@@ -187,6 +191,7 @@ LAW_TDE_LINEAR: _controllers_pb2.Law
 LAW_SYN_TDE_LINEAR: _controllers_pb2.Law
 LAW_SYN_TDE_SMC: _controllers_pb2.Law
 LAW_SYN_TDE_NFTSMC: _controllers_pb2.Law
+LAW_CUSTOM: _controllers_pb2.Law
 SYNC_MATRIX_UNSPECIFIED: _controllers_pb2.SyncMatrix
 SYNC_MATRIX_CYCLIC: _controllers_pb2.SyncMatrix
 SYNC_MATRIX_TRIDIAGONAL: _controllers_pb2.SyncMatrix

@@ -24,19 +24,23 @@ _sym_db = _symbol_database.Default()
 
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x19\x63kcm/v1/controllers.proto\x12\x07\x63kcm.v1\"\x89\x01\n\tSwitching\x12%\n\x04kind\x18\x01 \x01(\x0e\x32\x17.ckcm.v1.Switching.Kind\x12\x0b\n\x03phi\x18\x02 \x01(\x01\"H\n\x04Kind\x12\x14\n\x10KIND_UNSPECIFIED\x10\x00\x12\r\n\tKIND_SIGN\x10\x01\x12\x0c\n\x08KIND_SAT\x10\x02\x12\r\n\tKIND_TANH\x10\x03\"6\n\x0bLinearGains\x12\x0f\n\x07mbar_kg\x18\x01 \x03(\x01\x12\n\n\x02kp\x18\x02 \x03(\x01\x12\n\n\x02kd\x18\x03 \x03(\x01\"H\n\x0eSynLinearGains\x12\x0f\n\x07mbar_kg\x18\x01 \x03(\x01\x12\n\n\x02kp\x18\x02 \x03(\x01\x12\n\n\x02kd\x18\x03 \x03(\x01\x12\r\n\x05\x61lpha\x18\x04 \x03(\x01\"v\n\x08SmcGains\x12\x0f\n\x07mbar_kg\x18\x01 \x03(\x01\x12\n\n\x02k1\x18\x02 \x03(\x01\x12\n\n\x02ke\x18\x03 \x03(\x01\x12\x0b\n\x03ksw\x18\x04 \x03(\x01\x12\r\n\x05\x61lpha\x18\x05 \x03(\x01\x12%\n\tswitching\x18\x06 \x01(\x0b\x32\x12.ckcm.v1.Switching\"\xb4\x01\n\x0bNftsmcGains\x12\x0f\n\x07mbar_kg\x18\x01 \x03(\x01\x12\n\n\x02p1\x18\x02 \x01(\x03\x12\n\n\x02q1\x18\x03 \x01(\x03\x12\n\n\x02p2\x18\x04 \x01(\x03\x12\n\n\x02q2\x18\x05 \x01(\x03\x12\n\n\x02k1\x18\x06 \x03(\x01\x12\n\n\x02k2\x18\x07 \x03(\x01\x12\t\n\x01k\x18\x08 \x03(\x01\x12\x0b\n\x03ksw\x18\t \x03(\x01\x12\r\n\x05\x61lpha\x18\n \x03(\x01\x12%\n\tswitching\x18\x0b \x01(\x0b\x32\x12.ckcm.v1.Switching\"\xf4\x01\n\x08LawGains\x12&\n\x06linear\x18\x01 \x01(\x0b\x32\x14.ckcm.v1.LinearGainsH\x00\x12*\n\ntde_linear\x18\x02 \x01(\x0b\x32\x14.ckcm.v1.LinearGainsH\x00\x12\x31\n\x0esyn_tde_linear\x18\x03 \x01(\x0b\x32\x17.ckcm.v1.SynLinearGainsH\x00\x12(\n\x0bsyn_tde_smc\x18\x04 \x01(\x0b\x32\x11.ckcm.v1.SmcGainsH\x00\x12.\n\x0esyn_tde_nftsmc\x18\x05 \x01(\x0b\x32\x14.ckcm.v1.NftsmcGainsH\x00\x42\x07\n\x05gains\"\xa5\x01\n\x0e\x43ontrollerSpec\x12 \n\x05gains\x18\x01 \x01(\x0b\x32\x11.ckcm.v1.LawGains\x12\x10\n\x08period_s\x18\x02 \x01(\x01\x12!\n\x04sync\x18\x03 \x01(\x0e\x32\x13.ckcm.v1.SyncMatrix\x12)\n\x08velocity\x18\x04 \x01(\x0e\x32\x17.ckcm.v1.VelocitySource\x12\x11\n\tpreload_n\x18\x05 \x03(\x01\"\x81\x01\n\nController\x12\n\n\x02id\x18\x01 \x01(\t\x12\x0e\n\x06rig_id\x18\x02 \x01(\t\x12\x19\n\x03law\x18\x03 \x01(\x0e\x32\x0c.ckcm.v1.Law\x12%\n\x04spec\x18\x04 \x01(\x0b\x32\x17.ckcm.v1.ControllerSpec\x12\x15\n\ractive_run_id\x18\x05 \x01(\t\"\xc2\x01\n\x17\x43reateControllerRequest\x12\x0e\n\x06rig_id\x18\x01 \x01(\t\x12\x1e\n\x06preset\x18\x02 \x01(\x0e\x32\x0c.ckcm.v1.LawH\x00\x12\'\n\x04spec\x18\x03 \x01(\x0b\x32\x17.ckcm.v1.ControllerSpecH\x00\x12\x16\n\x0ctuned_preset\x18\x05 \x01(\tH\x00\x12,\n\x10preset_switching\x18\x04 \x01(\x0b\x32\x12.ckcm.v1.SwitchingB\x08\n\x06source\"-\n\x14GetControllerRequest\x12\x15\n\rcontroller_id\x18\x01 \x01(\t\"(\n\x16ListControllersRequest\x12\x0e\n\x06rig_id\x18\x01 \x01(\t\"C\n\x17ListControllersResponse\x12(\n\x0b\x63ontrollers\x18\x01 \x03(\x0b\x32\x13.ckcm.v1.Controller\"i\n\x17UpdateControllerRequest\x12\x15\n\rcontroller_id\x18\x01 \x01(\t\x12%\n\x04spec\x18\x02 \x01(\x0b\x32\x17.ckcm.v1.ControllerSpec\x12\x10\n\x08lease_id\x18\x03 \x01(\t\"s\n\x18UpdateControllerResponse\x12\'\n\ncontroller\x18\x01 \x01(\x0b\x32\x13.ckcm.v1.Controller\x12\x16\n\x0e\x61pplied_to_run\x18\x02 \x01(\x08\x12\x16\n\x0e\x65\x66\x66\x65\x63tive_tick\x18\x03 \x01(\x04\"0\n\x17\x44\x65leteControllerRequest\x12\x15\n\rcontroller_id\x18\x01 \x01(\t\"\x1a\n\x18\x44\x65leteControllerResponse*\x83\x01\n\x03Law\x12\x13\n\x0fLAW_UNSPECIFIED\x10\x00\x12\x0e\n\nLAW_LINEAR\x10\x01\x12\x12\n\x0eLAW_TDE_LINEAR\x10\x02\x12\x16\n\x12LAW_SYN_TDE_LINEAR\x10\x03\x12\x13\n\x0fLAW_SYN_TDE_SMC\x10\x04\x12\x16\n\x12LAW_SYN_TDE_NFTSMC\x10\x05*^\n\nSyncMatrix\x12\x1b\n\x17SYNC_MATRIX_UNSPECIFIED\x10\x00\x12\x16\n\x12SYNC_MATRIX_CYCLIC\x10\x01\x12\x1b\n\x17SYNC_MATRIX_TRIDIAGONAL\x10\x02*o\n\x0eVelocitySource\x12\x1f\n\x1bVELOCITY_SOURCE_UNSPECIFIED\x10\x00\x12\x1c\n\x18VELOCITY_SOURCE_MEASURED\x10\x01\x12\x1e\n\x1aVELOCITY_SOURCE_DIFFERENCE\x10\x02\x32\xab\x03\n\x11\x43ontrollerService\x12I\n\x10\x43reateController\x12 .ckcm.v1.CreateControllerRequest\x1a\x13.ckcm.v1.Controller\x12\x43\n\rGetController\x12\x1d.ckcm.v1.GetControllerRequest\x1a\x13.ckcm.v1.Controller\x12T\n\x0fListControllers\x12\x1f.ckcm.v1.ListControllersRequest\x1a .ckcm.v1.ListControllersResponse\x12W\n\x10UpdateController\x12 .ckcm.v1.UpdateControllerRequest\x1a!.ckcm.v1.UpdateControllerResponse\x12W\n\x10\x44\x65leteController\x12 .ckcm.v1.DeleteControllerRequest\x1a!.ckcm.v1.DeleteControllerResponseb\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x19\x63kcm/v1/controllers.proto\x12\x07\x63kcm.v1\"\x89\x01\n\tSwitching\x12%\n\x04kind\x18\x01 \x01(\x0e\x32\x17.ckcm.v1.Switching.Kind\x12\x0b\n\x03phi\x18\x02 \x01(\x01\"H\n\x04Kind\x12\x14\n\x10KIND_UNSPECIFIED\x10\x00\x12\r\n\tKIND_SIGN\x10\x01\x12\x0c\n\x08KIND_SAT\x10\x02\x12\r\n\tKIND_TANH\x10\x03\"6\n\x0bLinearGains\x12\x0f\n\x07mbar_kg\x18\x01 \x03(\x01\x12\n\n\x02kp\x18\x02 \x03(\x01\x12\n\n\x02kd\x18\x03 \x03(\x01\"H\n\x0eSynLinearGains\x12\x0f\n\x07mbar_kg\x18\x01 \x03(\x01\x12\n\n\x02kp\x18\x02 \x03(\x01\x12\n\n\x02kd\x18\x03 \x03(\x01\x12\r\n\x05\x61lpha\x18\x04 \x03(\x01\"v\n\x08SmcGains\x12\x0f\n\x07mbar_kg\x18\x01 \x03(\x01\x12\n\n\x02k1\x18\x02 \x03(\x01\x12\n\n\x02ke\x18\x03 \x03(\x01\x12\x0b\n\x03ksw\x18\x04 \x03(\x01\x12\r\n\x05\x61lpha\x18\x05 \x03(\x01\x12%\n\tswitching\x18\x06 \x01(\x0b\x32\x12.ckcm.v1.Switching\"\xb4\x01\n\x0bNftsmcGains\x12\x0f\n\x07mbar_kg\x18\x01 \x03(\x01\x12\n\n\x02p1\x18\x02 \x01(\x03\x12\n\n\x02q1\x18\x03 \x01(\x03\x12\n\n\x02p2\x18\x04 \x01(\x03\x12\n\n\x02q2\x18\x05 \x01(\x03\x12\n\n\x02k1\x18\x06 \x03(\x01\x12\n\n\x02k2\x18\x07 \x03(\x01\x12\t\n\x01k\x18\x08 \x03(\x01\x12\x0b\n\x03ksw\x18\t \x03(\x01\x12\r\n\x05\x61lpha\x18\n \x03(\x01\x12%\n\tswitching\x18\x0b \x01(\x0b\x32\x12.ckcm.v1.Switching\"\x91\x01\n\tCustomLaw\x12\x0e\n\x06module\x18\x01 \x01(\x0c\x12.\n\x06params\x18\x02 \x03(\x0b\x32\x1e.ckcm.v1.CustomLaw.ParamsEntry\x12\x15\n\rfuel_per_tick\x18\x03 \x01(\x04\x1a-\n\x0bParamsEntry\x12\x0b\n\x03key\x18\x01 \x01(\t\x12\r\n\x05value\x18\x02 \x01(\x01:\x02\x38\x01\"\x9a\x02\n\x08LawGains\x12&\n\x06linear\x18\x01 \x01(\x0b\x32\x14.ckcm.v1.LinearGainsH\x00\x12*\n\ntde_linear\x18\x02 \x01(\x0b\x32\x14.ckcm.v1.LinearGainsH\x00\x12\x31\n\x0esyn_tde_linear\x18\x03 \x01(\x0b\x32\x17.ckcm.v1.SynLinearGainsH\x00\x12(\n\x0bsyn_tde_smc\x18\x04 \x01(\x0b\x32\x11.ckcm.v1.SmcGainsH\x00\x12.\n\x0esyn_tde_nftsmc\x18\x05 \x01(\x0b\x32\x14.ckcm.v1.NftsmcGainsH\x00\x12$\n\x06\x63ustom\x18\x06 \x01(\x0b\x32\x12.ckcm.v1.CustomLawH\x00\x42\x07\n\x05gains\"\xa5\x01\n\x0e\x43ontrollerSpec\x12 \n\x05gains\x18\x01 \x01(\x0b\x32\x11.ckcm.v1.LawGains\x12\x10\n\x08period_s\x18\x02 \x01(\x01\x12!\n\x04sync\x18\x03 \x01(\x0e\x32\x13.ckcm.v1.SyncMatrix\x12)\n\x08velocity\x18\x04 \x01(\x0e\x32\x17.ckcm.v1.VelocitySource\x12\x11\n\tpreload_n\x18\x05 \x03(\x01\"[\n\x0f\x43ustomParamDecl\x12\x0c\n\x04name\x18\x01 \x01(\t\x12\x14\n\x07\x64\x65\x66\x61ult\x18\x02 \x01(\x01H\x00\x88\x01\x01\x12\x0b\n\x03min\x18\x03 \x01(\x01\x12\x0b\n\x03max\x18\x04 \x01(\x01\x42\n\n\x08_default\"o\n\x0c\x43ustomDryRun\x12\x12\n\nduration_s\x18\x01 \x01(\x01\x12\r\n\x05ticks\x18\x02 \x01(\x04\x12\x12\n\ntrajectory\x18\x03 \x01(\t\x12\x0f\n\x07\x61\x61te_mm\x18\x04 \x03(\x01\x12\x17\n\x0fmax_abs_force_n\x18\x05 \x01(\x01\"\x96\x02\n\rCustomLawInfo\x12\x15\n\rmodule_sha256\x18\x01 \x01(\t\x12\x19\n\x11module_size_bytes\x18\x02 \x01(\x04\x12\x31\n\x0f\x64\x65\x63lared_params\x18\x03 \x03(\x0b\x32\x18.ckcm.v1.CustomParamDecl\x12\x32\n\x06params\x18\x04 \x03(\x0b\x32\".ckcm.v1.CustomLawInfo.ParamsEntry\x12\x15\n\rfuel_per_tick\x18\x05 \x01(\x04\x12&\n\x07\x64ry_run\x18\x06 \x01(\x0b\x32\x15.ckcm.v1.CustomDryRun\x1a-\n\x0bParamsEntry\x12\x0b\n\x03key\x18\x01 \x01(\t\x12\r\n\x05value\x18\x02 \x01(\x01:\x02\x38\x01\"\xa9\x01\n\nController\x12\n\n\x02id\x18\x01 \x01(\t\x12\x0e\n\x06rig_id\x18\x02 \x01(\t\x12\x19\n\x03law\x18\x03 \x01(\x0e\x32\x0c.ckcm.v1.Law\x12%\n\x04spec\x18\x04 \x01(\x0b\x32\x17.ckcm.v1.ControllerSpec\x12\x15\n\ractive_run_id\x18\x05 \x01(\t\x12&\n\x06\x63ustom\x18\x06 \x01(\x0b\x32\x16.ckcm.v1.CustomLawInfo\"\xc2\x01\n\x17\x43reateControllerRequest\x12\x0e\n\x06rig_id\x18\x01 \x01(\t\x12\x1e\n\x06preset\x18\x02 \x01(\x0e\x32\x0c.ckcm.v1.LawH\x00\x12\'\n\x04spec\x18\x03 \x01(\x0b\x32\x17.ckcm.v1.ControllerSpecH\x00\x12\x16\n\x0ctuned_preset\x18\x05 \x01(\tH\x00\x12,\n\x10preset_switching\x18\x04 \x01(\x0b\x32\x12.ckcm.v1.SwitchingB\x08\n\x06source\"-\n\x14GetControllerRequest\x12\x15\n\rcontroller_id\x18\x01 \x01(\t\"(\n\x16ListControllersRequest\x12\x0e\n\x06rig_id\x18\x01 \x01(\t\"C\n\x17ListControllersResponse\x12(\n\x0b\x63ontrollers\x18\x01 \x03(\x0b\x32\x13.ckcm.v1.Controller\"i\n\x17UpdateControllerRequest\x12\x15\n\rcontroller_id\x18\x01 \x01(\t\x12%\n\x04spec\x18\x02 \x01(\x0b\x32\x17.ckcm.v1.ControllerSpec\x12\x10\n\x08lease_id\x18\x03 \x01(\t\"s\n\x18UpdateControllerResponse\x12\'\n\ncontroller\x18\x01 \x01(\x0b\x32\x13.ckcm.v1.Controller\x12\x16\n\x0e\x61pplied_to_run\x18\x02 \x01(\x08\x12\x16\n\x0e\x65\x66\x66\x65\x63tive_tick\x18\x03 \x01(\x04\"0\n\x17\x44\x65leteControllerRequest\x12\x15\n\rcontroller_id\x18\x01 \x01(\t\"\x1a\n\x18\x44\x65leteControllerResponse*\x93\x01\n\x03Law\x12\x13\n\x0fLAW_UNSPECIFIED\x10\x00\x12\x0e\n\nLAW_LINEAR\x10\x01\x12\x12\n\x0eLAW_TDE_LINEAR\x10\x02\x12\x16\n\x12LAW_SYN_TDE_LINEAR\x10\x03\x12\x13\n\x0fLAW_SYN_TDE_SMC\x10\x04\x12\x16\n\x12LAW_SYN_TDE_NFTSMC\x10\x05\x12\x0e\n\nLAW_CUSTOM\x10\x06*^\n\nSyncMatrix\x12\x1b\n\x17SYNC_MATRIX_UNSPECIFIED\x10\x00\x12\x16\n\x12SYNC_MATRIX_CYCLIC\x10\x01\x12\x1b\n\x17SYNC_MATRIX_TRIDIAGONAL\x10\x02*o\n\x0eVelocitySource\x12\x1f\n\x1bVELOCITY_SOURCE_UNSPECIFIED\x10\x00\x12\x1c\n\x18VELOCITY_SOURCE_MEASURED\x10\x01\x12\x1e\n\x1aVELOCITY_SOURCE_DIFFERENCE\x10\x02\x32\xab\x03\n\x11\x43ontrollerService\x12I\n\x10\x43reateController\x12 .ckcm.v1.CreateControllerRequest\x1a\x13.ckcm.v1.Controller\x12\x43\n\rGetController\x12\x1d.ckcm.v1.GetControllerRequest\x1a\x13.ckcm.v1.Controller\x12T\n\x0fListControllers\x12\x1f.ckcm.v1.ListControllersRequest\x1a .ckcm.v1.ListControllersResponse\x12W\n\x10UpdateController\x12 .ckcm.v1.UpdateControllerRequest\x1a!.ckcm.v1.UpdateControllerResponse\x12W\n\x10\x44\x65leteController\x12 .ckcm.v1.DeleteControllerRequest\x1a!.ckcm.v1.DeleteControllerResponseb\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
 _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'ckcm.v1.controllers_pb2', _globals)
 if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
-  _globals['_LAW']._serialized_start=1816
-  _globals['_LAW']._serialized_end=1947
-  _globals['_SYNCMATRIX']._serialized_start=1949
-  _globals['_SYNCMATRIX']._serialized_end=2043
-  _globals['_VELOCITYSOURCE']._serialized_start=2045
-  _globals['_VELOCITYSOURCE']._serialized_end=2156
+  _globals['_CUSTOMLAW_PARAMSENTRY']._loaded_options = None
+  _globals['_CUSTOMLAW_PARAMSENTRY']._serialized_options = b'8\001'
+  _globals['_CUSTOMLAWINFO_PARAMSENTRY']._loaded_options = None
+  _globals['_CUSTOMLAWINFO_PARAMSENTRY']._serialized_options = b'8\001'
+  _globals['_LAW']._serialized_start=2529
+  _globals['_LAW']._serialized_end=2676
+  _globals['_SYNCMATRIX']._serialized_start=2678
+  _globals['_SYNCMATRIX']._serialized_end=2772
+  _globals['_VELOCITYSOURCE']._serialized_start=2774
+  _globals['_VELOCITYSOURCE']._serialized_end=2885
   _globals['_SWITCHING']._serialized_start=39
   _globals['_SWITCHING']._serialized_end=176
   _globals['_SWITCHING_KIND']._serialized_start=104
@@ -49,28 +53,40 @@ if not _descriptor._USE_C_DESCRIPTORS:
   _globals['_SMCGAINS']._serialized_end=426
   _globals['_NFTSMCGAINS']._serialized_start=429
   _globals['_NFTSMCGAINS']._serialized_end=609
-  _globals['_LAWGAINS']._serialized_start=612
-  _globals['_LAWGAINS']._serialized_end=856
-  _globals['_CONTROLLERSPEC']._serialized_start=859
-  _globals['_CONTROLLERSPEC']._serialized_end=1024
-  _globals['_CONTROLLER']._serialized_start=1027
-  _globals['_CONTROLLER']._serialized_end=1156
-  _globals['_CREATECONTROLLERREQUEST']._serialized_start=1159
-  _globals['_CREATECONTROLLERREQUEST']._serialized_end=1353
-  _globals['_GETCONTROLLERREQUEST']._serialized_start=1355
-  _globals['_GETCONTROLLERREQUEST']._serialized_end=1400
-  _globals['_LISTCONTROLLERSREQUEST']._serialized_start=1402
-  _globals['_LISTCONTROLLERSREQUEST']._serialized_end=1442
-  _globals['_LISTCONTROLLERSRESPONSE']._serialized_start=1444
-  _globals['_LISTCONTROLLERSRESPONSE']._serialized_end=1511
-  _globals['_UPDATECONTROLLERREQUEST']._serialized_start=1513
-  _globals['_UPDATECONTROLLERREQUEST']._serialized_end=1618
-  _globals['_UPDATECONTROLLERRESPONSE']._serialized_start=1620
-  _globals['_UPDATECONTROLLERRESPONSE']._serialized_end=1735
-  _globals['_DELETECONTROLLERREQUEST']._serialized_start=1737
-  _globals['_DELETECONTROLLERREQUEST']._serialized_end=1785
-  _globals['_DELETECONTROLLERRESPONSE']._serialized_start=1787
-  _globals['_DELETECONTROLLERRESPONSE']._serialized_end=1813
-  _globals['_CONTROLLERSERVICE']._serialized_start=2159
-  _globals['_CONTROLLERSERVICE']._serialized_end=2586
+  _globals['_CUSTOMLAW']._serialized_start=612
+  _globals['_CUSTOMLAW']._serialized_end=757
+  _globals['_CUSTOMLAW_PARAMSENTRY']._serialized_start=712
+  _globals['_CUSTOMLAW_PARAMSENTRY']._serialized_end=757
+  _globals['_LAWGAINS']._serialized_start=760
+  _globals['_LAWGAINS']._serialized_end=1042
+  _globals['_CONTROLLERSPEC']._serialized_start=1045
+  _globals['_CONTROLLERSPEC']._serialized_end=1210
+  _globals['_CUSTOMPARAMDECL']._serialized_start=1212
+  _globals['_CUSTOMPARAMDECL']._serialized_end=1303
+  _globals['_CUSTOMDRYRUN']._serialized_start=1305
+  _globals['_CUSTOMDRYRUN']._serialized_end=1416
+  _globals['_CUSTOMLAWINFO']._serialized_start=1419
+  _globals['_CUSTOMLAWINFO']._serialized_end=1697
+  _globals['_CUSTOMLAWINFO_PARAMSENTRY']._serialized_start=712
+  _globals['_CUSTOMLAWINFO_PARAMSENTRY']._serialized_end=757
+  _globals['_CONTROLLER']._serialized_start=1700
+  _globals['_CONTROLLER']._serialized_end=1869
+  _globals['_CREATECONTROLLERREQUEST']._serialized_start=1872
+  _globals['_CREATECONTROLLERREQUEST']._serialized_end=2066
+  _globals['_GETCONTROLLERREQUEST']._serialized_start=2068
+  _globals['_GETCONTROLLERREQUEST']._serialized_end=2113
+  _globals['_LISTCONTROLLERSREQUEST']._serialized_start=2115
+  _globals['_LISTCONTROLLERSREQUEST']._serialized_end=2155
+  _globals['_LISTCONTROLLERSRESPONSE']._serialized_start=2157
+  _globals['_LISTCONTROLLERSRESPONSE']._serialized_end=2224
+  _globals['_UPDATECONTROLLERREQUEST']._serialized_start=2226
+  _globals['_UPDATECONTROLLERREQUEST']._serialized_end=2331
+  _globals['_UPDATECONTROLLERRESPONSE']._serialized_start=2333
+  _globals['_UPDATECONTROLLERRESPONSE']._serialized_end=2448
+  _globals['_DELETECONTROLLERREQUEST']._serialized_start=2450
+  _globals['_DELETECONTROLLERREQUEST']._serialized_end=2498
+  _globals['_DELETECONTROLLERRESPONSE']._serialized_start=2500
+  _globals['_DELETECONTROLLERRESPONSE']._serialized_end=2526
+  _globals['_CONTROLLERSERVICE']._serialized_start=2888
+  _globals['_CONTROLLERSERVICE']._serialized_end=3315
 # @@protoc_insertion_point(module_scope)

@@ -15,6 +15,7 @@ class Law(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     LAW_SYN_TDE_LINEAR: _ClassVar[Law]
     LAW_SYN_TDE_SMC: _ClassVar[Law]
     LAW_SYN_TDE_NFTSMC: _ClassVar[Law]
+    LAW_CUSTOM: _ClassVar[Law]
 
 class SyncMatrix(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     __slots__ = ()
@@ -33,6 +34,7 @@ LAW_TDE_LINEAR: Law
 LAW_SYN_TDE_LINEAR: Law
 LAW_SYN_TDE_SMC: Law
 LAW_SYN_TDE_NFTSMC: Law
+LAW_CUSTOM: Law
 SYNC_MATRIX_UNSPECIFIED: SyncMatrix
 SYNC_MATRIX_CYCLIC: SyncMatrix
 SYNC_MATRIX_TRIDIAGONAL: SyncMatrix
@@ -122,19 +124,38 @@ class NftsmcGains(_message.Message):
     switching: Switching
     def __init__(self, mbar_kg: _Optional[_Iterable[float]] = ..., p1: _Optional[int] = ..., q1: _Optional[int] = ..., p2: _Optional[int] = ..., q2: _Optional[int] = ..., k1: _Optional[_Iterable[float]] = ..., k2: _Optional[_Iterable[float]] = ..., k: _Optional[_Iterable[float]] = ..., ksw: _Optional[_Iterable[float]] = ..., alpha: _Optional[_Iterable[float]] = ..., switching: _Optional[_Union[Switching, _Mapping]] = ...) -> None: ...
 
+class CustomLaw(_message.Message):
+    __slots__ = ("module", "params", "fuel_per_tick")
+    class ParamsEntry(_message.Message):
+        __slots__ = ("key", "value")
+        KEY_FIELD_NUMBER: _ClassVar[int]
+        VALUE_FIELD_NUMBER: _ClassVar[int]
+        key: str
+        value: float
+        def __init__(self, key: _Optional[str] = ..., value: _Optional[float] = ...) -> None: ...
+    MODULE_FIELD_NUMBER: _ClassVar[int]
+    PARAMS_FIELD_NUMBER: _ClassVar[int]
+    FUEL_PER_TICK_FIELD_NUMBER: _ClassVar[int]
+    module: bytes
+    params: _containers.ScalarMap[str, float]
+    fuel_per_tick: int
+    def __init__(self, module: _Optional[bytes] = ..., params: _Optional[_Mapping[str, float]] = ..., fuel_per_tick: _Optional[int] = ...) -> None: ...
+
 class LawGains(_message.Message):
-    __slots__ = ("linear", "tde_linear", "syn_tde_linear", "syn_tde_smc", "syn_tde_nftsmc")
+    __slots__ = ("linear", "tde_linear", "syn_tde_linear", "syn_tde_smc", "syn_tde_nftsmc", "custom")
     LINEAR_FIELD_NUMBER: _ClassVar[int]
     TDE_LINEAR_FIELD_NUMBER: _ClassVar[int]
     SYN_TDE_LINEAR_FIELD_NUMBER: _ClassVar[int]
     SYN_TDE_SMC_FIELD_NUMBER: _ClassVar[int]
     SYN_TDE_NFTSMC_FIELD_NUMBER: _ClassVar[int]
+    CUSTOM_FIELD_NUMBER: _ClassVar[int]
     linear: LinearGains
     tde_linear: LinearGains
     syn_tde_linear: SynLinearGains
     syn_tde_smc: SmcGains
     syn_tde_nftsmc: NftsmcGains
-    def __init__(self, linear: _Optional[_Union[LinearGains, _Mapping]] = ..., tde_linear: _Optional[_Union[LinearGains, _Mapping]] = ..., syn_tde_linear: _Optional[_Union[SynLinearGains, _Mapping]] = ..., syn_tde_smc: _Optional[_Union[SmcGains, _Mapping]] = ..., syn_tde_nftsmc: _Optional[_Union[NftsmcGains, _Mapping]] = ...) -> None: ...
+    custom: CustomLaw
+    def __init__(self, linear: _Optional[_Union[LinearGains, _Mapping]] = ..., tde_linear: _Optional[_Union[LinearGains, _Mapping]] = ..., syn_tde_linear: _Optional[_Union[SynLinearGains, _Mapping]] = ..., syn_tde_smc: _Optional[_Union[SmcGains, _Mapping]] = ..., syn_tde_nftsmc: _Optional[_Union[NftsmcGains, _Mapping]] = ..., custom: _Optional[_Union[CustomLaw, _Mapping]] = ...) -> None: ...
 
 class ControllerSpec(_message.Message):
     __slots__ = ("gains", "period_s", "sync", "velocity", "preload_n")
@@ -150,19 +171,70 @@ class ControllerSpec(_message.Message):
     preload_n: _containers.RepeatedScalarFieldContainer[float]
     def __init__(self, gains: _Optional[_Union[LawGains, _Mapping]] = ..., period_s: _Optional[float] = ..., sync: _Optional[_Union[SyncMatrix, str]] = ..., velocity: _Optional[_Union[VelocitySource, str]] = ..., preload_n: _Optional[_Iterable[float]] = ...) -> None: ...
 
+class CustomParamDecl(_message.Message):
+    __slots__ = ("name", "default", "min", "max")
+    NAME_FIELD_NUMBER: _ClassVar[int]
+    DEFAULT_FIELD_NUMBER: _ClassVar[int]
+    MIN_FIELD_NUMBER: _ClassVar[int]
+    MAX_FIELD_NUMBER: _ClassVar[int]
+    name: str
+    default: float
+    min: float
+    max: float
+    def __init__(self, name: _Optional[str] = ..., default: _Optional[float] = ..., min: _Optional[float] = ..., max: _Optional[float] = ...) -> None: ...
+
+class CustomDryRun(_message.Message):
+    __slots__ = ("duration_s", "ticks", "trajectory", "aate_mm", "max_abs_force_n")
+    DURATION_S_FIELD_NUMBER: _ClassVar[int]
+    TICKS_FIELD_NUMBER: _ClassVar[int]
+    TRAJECTORY_FIELD_NUMBER: _ClassVar[int]
+    AATE_MM_FIELD_NUMBER: _ClassVar[int]
+    MAX_ABS_FORCE_N_FIELD_NUMBER: _ClassVar[int]
+    duration_s: float
+    ticks: int
+    trajectory: str
+    aate_mm: _containers.RepeatedScalarFieldContainer[float]
+    max_abs_force_n: float
+    def __init__(self, duration_s: _Optional[float] = ..., ticks: _Optional[int] = ..., trajectory: _Optional[str] = ..., aate_mm: _Optional[_Iterable[float]] = ..., max_abs_force_n: _Optional[float] = ...) -> None: ...
+
+class CustomLawInfo(_message.Message):
+    __slots__ = ("module_sha256", "module_size_bytes", "declared_params", "params", "fuel_per_tick", "dry_run")
+    class ParamsEntry(_message.Message):
+        __slots__ = ("key", "value")
+        KEY_FIELD_NUMBER: _ClassVar[int]
+        VALUE_FIELD_NUMBER: _ClassVar[int]
+        key: str
+        value: float
+        def __init__(self, key: _Optional[str] = ..., value: _Optional[float] = ...) -> None: ...
+    MODULE_SHA256_FIELD_NUMBER: _ClassVar[int]
+    MODULE_SIZE_BYTES_FIELD_NUMBER: _ClassVar[int]
+    DECLARED_PARAMS_FIELD_NUMBER: _ClassVar[int]
+    PARAMS_FIELD_NUMBER: _ClassVar[int]
+    FUEL_PER_TICK_FIELD_NUMBER: _ClassVar[int]
+    DRY_RUN_FIELD_NUMBER: _ClassVar[int]
+    module_sha256: str
+    module_size_bytes: int
+    declared_params: _containers.RepeatedCompositeFieldContainer[CustomParamDecl]
+    params: _containers.ScalarMap[str, float]
+    fuel_per_tick: int
+    dry_run: CustomDryRun
+    def __init__(self, module_sha256: _Optional[str] = ..., module_size_bytes: _Optional[int] = ..., declared_params: _Optional[_Iterable[_Union[CustomParamDecl, _Mapping]]] = ..., params: _Optional[_Mapping[str, float]] = ..., fuel_per_tick: _Optional[int] = ..., dry_run: _Optional[_Union[CustomDryRun, _Mapping]] = ...) -> None: ...
+
 class Controller(_message.Message):
-    __slots__ = ("id", "rig_id", "law", "spec", "active_run_id")
+    __slots__ = ("id", "rig_id", "law", "spec", "active_run_id", "custom")
     ID_FIELD_NUMBER: _ClassVar[int]
     RIG_ID_FIELD_NUMBER: _ClassVar[int]
     LAW_FIELD_NUMBER: _ClassVar[int]
     SPEC_FIELD_NUMBER: _ClassVar[int]
     ACTIVE_RUN_ID_FIELD_NUMBER: _ClassVar[int]
+    CUSTOM_FIELD_NUMBER: _ClassVar[int]
     id: str
     rig_id: str
     law: Law
     spec: ControllerSpec
     active_run_id: str
-    def __init__(self, id: _Optional[str] = ..., rig_id: _Optional[str] = ..., law: _Optional[_Union[Law, str]] = ..., spec: _Optional[_Union[ControllerSpec, _Mapping]] = ..., active_run_id: _Optional[str] = ...) -> None: ...
+    custom: CustomLawInfo
+    def __init__(self, id: _Optional[str] = ..., rig_id: _Optional[str] = ..., law: _Optional[_Union[Law, str]] = ..., spec: _Optional[_Union[ControllerSpec, _Mapping]] = ..., active_run_id: _Optional[str] = ..., custom: _Optional[_Union[CustomLawInfo, _Mapping]] = ...) -> None: ...
 
 class CreateControllerRequest(_message.Message):
     __slots__ = ("rig_id", "preset", "spec", "tuned_preset", "preset_switching")

@@ -67,7 +67,11 @@ class ControllerServiceServicer:
     """
 
     def CreateController(self, request, context):
-        """Creates a controller from a law's Table 2 preset or from explicit gains.
+        """Creates a controller from a law's Table 2 preset or from explicit gains. A custom
+        law (`spec.gains.custom`) is compiled, its parameters checked against what it
+        declares, and dry-run on the rig's simulation twin first: a module that does not
+        compile or faults there is refused (INVALID_ARGUMENT naming the rule, or
+        FAILED_PRECONDITION naming the tick and the fault) and nothing is created.
         """
         context.set_code(grpc.StatusCode.UNIMPLEMENTED)
         context.set_details('Method not implemented!')
@@ -88,7 +92,8 @@ class ControllerServiceServicer:
     def UpdateController(self, request, context):
         """Validates, then replaces all gains at once. While the controller runs, the change
         takes effect at a tick boundary, and the reply names that tick. A rejected update
-        changes nothing.
+        changes nothing. A custom law's new module (or parameters) is compiled and dry-run
+        as at CreateController, off the loop, then swapped in at a tick.
         """
         context.set_code(grpc.StatusCode.UNIMPLEMENTED)
         context.set_details('Method not implemented!')
