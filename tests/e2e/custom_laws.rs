@@ -541,7 +541,7 @@ async fn sixteen_custom_controllers_created_and_deleted_leave_memory_bounded() {
     // 48 modules held at once would be several MiB of compiled code and instances; the
     // margin is well under that, and over the allocator's noise.
     assert!(
-        after - before < 8.0,
+        after - before < 4.0,
         "RSS grew {:.1} MiB over 48 created and deleted custom controllers",
         after - before
     );
