@@ -364,6 +364,38 @@ async fn a_custom_controller_shows_its_module_parameters_and_dry_run_never_its_b
     assert_eq!(law.params.len(), 1, "the parameters given, as given");
     assert_eq!(law.fuel_per_tick, 50_000);
     assert_eq!(module_files(&daemon), [format!("{sha}.wasm")]);
+    // An update to a module that fails its dry run changes nothing.
+    let trap = law_module(Variant {
+        before_step: "unreachable",
+        ..Variant::default()
+    });
+    let refused = grpc::update_controller(&channel, None, &created.id, custom_spec(trap, &[], 0))
+        .await
+        .unwrap_err();
+    assert_eq!(
+        refused.code(),
+        Code::FailedPrecondition,
+        "{}",
+        refused.message()
+    );
+    assert!(
+        refused.message().contains("custom law trap"),
+        "{}",
+        refused.message()
+    );
+    let unchanged = ControllerServiceClient::new(channel.clone())
+        .get_controller(pb::GetControllerRequest {
+            controller_id: created.id.clone(),
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(unchanged, created);
+    assert_eq!(
+        module_files(&daemon),
+        [format!("{sha}.wasm")],
+        "the refused module is not kept"
+    );
     // A second controller of the same module shares it; the module goes with the last.
     let second = create(&channel, custom_spec(module, &[], 0)).await.unwrap();
     assert_eq!(module_files(&daemon).len(), 1);
@@ -544,5 +576,74 @@ async fn sixteen_custom_controllers_created_and_deleted_leave_memory_bounded() {
         after - before < 4.0,
         "RSS grew {:.1} MiB over 48 created and deleted custom controllers",
         after - before
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_hot_swap_to_the_pd_module_at_a_tick_is_recorded_with_the_module_and_replays_bit_for_bit()
+{
+    let daemon = Setup::new("custom-swap").start().await;
+    let channel = daemon.channel().await;
+    let first = law_module(Variant::default());
+    let pd = example_module("pd");
+    let controller = create(&channel, custom_spec(first, &[], 0)).await.unwrap();
+    let first_sha = controller.custom.clone().unwrap().module_sha256;
+    // 2,000 RK4 substeps a tick: the accelerated run lasts long enough for the swap
+    // (its compile and dry run included) to reach it mid-run.
+    let mut start = grpc::paper_run(&controller.id, 4.0, pb::Clock::Accelerated, 60.0);
+    start.simulation = Some(pb::SimulationOptions {
+        substeps: 2000,
+        ..Default::default()
+    });
+    let run = grpc::start_run(&channel, start).await.unwrap();
+    let reply = grpc::update_controller(
+        &channel,
+        None,
+        &controller.id,
+        custom_spec(pd.clone(), &[("kd", 30.0)], 0),
+    )
+    .await
+    .unwrap();
+    assert!(reply.applied_to_run, "the run ended before the swap");
+    let swapped = reply.controller.unwrap().custom.unwrap();
+    assert_ne!(swapped.module_sha256, first_sha);
+    assert_eq!(swapped.params["kd"], 30.0);
+    let ended = grpc::wait_run(&channel, &run.id).await;
+    assert_eq!(
+        ended.end_reason(),
+        pb::EndReason::Completed,
+        "{}",
+        ended.fault
+    );
+    assert_eq!(ended.updates, 1);
+    assert!(reply.effective_tick > 0 && reply.effective_tick < ended.ticks_done);
+
+    let path = daemon
+        .data_dir()
+        .join("runs")
+        .join(format!("{}.mcap", run.id));
+    let recording = ckcm_recording::read(&path).unwrap();
+    let shas: Vec<&String> = recording.law_modules.keys().collect();
+    let mut want = vec![&first_sha, &swapped.module_sha256];
+    want.sort();
+    assert_eq!(shas, want, "both modules are in the recording");
+    assert_eq!(recording.law_modules[&swapped.module_sha256], pd);
+    let update = recording.updates().next().expect("the swap's event");
+    assert_eq!(update.tick, reply.effective_tick);
+    let report = ckcm_recording::replay::replay(&recording).unwrap();
+    assert_eq!(report.mismatch, None);
+    assert_eq!((report.compared, report.updates), (ended.ticks_done, 1));
+    // Not vacuous: without the swap the run is not reproduced from its tick on.
+    let mut without = recording.clone();
+    without.events.clear();
+    let mismatch = ckcm_recording::replay::replay(&without)
+        .unwrap()
+        .mismatch
+        .expect("a mismatch");
+    assert_eq!(mismatch.tick, reply.effective_tick, "{mismatch}");
+    // The first module is named by no controller now: it left the store and the disk.
+    assert_eq!(
+        module_files(&daemon),
+        [format!("{}.wasm", swapped.module_sha256)]
     );
 }

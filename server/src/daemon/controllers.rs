@@ -424,6 +424,22 @@ impl Daemon {
                             entry.config.period_s, config.period_s
                         )));
                     }
+                    // A new module goes to the recording before its update reaches the
+                    // loop (the drain attaches it before any update it pops later).
+                    let handle = &reg.runs[run_id].handle;
+                    let current_sha = match &entry.config.law {
+                        LawParams::Custom(p) => Some(p.module_sha256.as_str()),
+                        _ => None,
+                    };
+                    if let Some((_, module)) = &custom
+                        && current_sha != Some(module.sha256())
+                        && handle.modules.push(module.clone()).is_err()
+                    {
+                        return Err(DaemonError::FailedPrecondition(format!(
+                            "run `{run_id}` has {} modules waiting to be recorded; nothing changed, try again",
+                            crate::run::MODULE_QUEUE_CAPACITY
+                        )));
+                    }
                     let (reply, answer) = tokio::sync::oneshot::channel();
                     // Built here, off the loop; the loop fills in the tick and sequence.
                     let event = Box::new(UpdateEvent {

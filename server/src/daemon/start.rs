@@ -262,7 +262,15 @@ impl Daemon {
             }
             _ => DaemonError::Internal(e.to_string()),
         })?;
-        if let Err(e) = self.checkpoint(t) {
+        // The custom law's module goes into the recording with it, so a replay runs it.
+        let mut writer = writer;
+        let attached = match &t.module {
+            Some(m) => writer
+                .law_module(0, m.sha256(), m.bytes())
+                .map_err(|e| DaemonError::Internal(e.to_string())),
+            None => Ok(()),
+        };
+        if let Err(e) = attached.and_then(|()| self.checkpoint(t)) {
             drop(writer);
             if let Err(io) = std::fs::remove_file(&recording_path) {
                 tracing::warn!(path = %recording_path.display(), error = %io, "cannot remove the recording of a start rolled back");

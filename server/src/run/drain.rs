@@ -18,8 +18,8 @@ use std::time::Duration;
 
 use crossbeam_queue::ArrayQueue;
 
-use super::EventQueue;
 use super::status::RunStatus;
+use super::{EventQueue, ModuleQueue};
 use crate::outcome::{EndReason, EndRecord};
 use crate::recorder::{RecordingWriter, UpdateEvent};
 use crate::telemetry::Hub;
@@ -36,6 +36,8 @@ pub trait SampleSink: Send + 'static {
     fn sample(&mut self, sample: &Sample<2>) -> Result<(), String>;
     /// Appends a controller update the loop took (before its tick's sample).
     fn update(&mut self, update: &UpdateEvent) -> Result<(), String>;
+    /// Attaches a custom law's module an update brings in (before that update).
+    fn law_module(&mut self, tick: u64, sha256: &str, bytes: &[u8]) -> Result<(), String>;
     /// Appends the run's halt (after its last sample, before the end).
     fn halt(&mut self, halt: &Halt) -> Result<(), String>;
     /// Writes the end record and closes the sink (flushed and synced).
@@ -49,6 +51,10 @@ impl SampleSink for RecordingWriter {
 
     fn update(&mut self, update: &UpdateEvent) -> Result<(), String> {
         self.event_update(update).map_err(|e| e.to_string())
+    }
+
+    fn law_module(&mut self, tick: u64, sha256: &str, bytes: &[u8]) -> Result<(), String> {
+        RecordingWriter::law_module(self, tick, sha256, bytes).map_err(|e| e.to_string())
     }
 
     fn halt(&mut self, halt: &Halt) -> Result<(), String> {
@@ -66,7 +72,7 @@ impl SampleSink for RecordingWriter {
 /// the loop's end (a loop thread that died without one ends it as a fault), made
 /// RECORDING_FAILED by a recording error where the run would otherwise have completed.
 pub(super) fn drain_and_finish<W: SampleSink>(
-    queues: (&ArrayQueue<Sample<2>>, &EventQueue),
+    queues: (&ArrayQueue<Sample<2>>, &EventQueue, &ModuleQueue),
     status: &RunStatus,
     hub: &Hub,
     writer: W,
@@ -182,7 +188,7 @@ impl<W: SampleSink> Drained<W> {
 /// from the event queue to the recording (each before the first sample at or after its
 /// tick), until the loop has finished and both queues are empty.
 fn drain<W: SampleSink>(
-    (queue, events): (&ArrayQueue<Sample<2>>, &EventQueue),
+    (queue, events, modules): (&ArrayQueue<Sample<2>>, &EventQueue, &ModuleQueue),
     status: &RunStatus,
     hub: &Hub,
     writer: Option<W>,
@@ -190,6 +196,8 @@ fn drain<W: SampleSink>(
     let mut chunk = Vec::with_capacity(DRAIN_CHUNK);
     // Updates popped whose tick's sample has not been popped yet.
     let mut pending: VecDeque<Box<UpdateEvent>> = VecDeque::new();
+    // The tick of the last sample popped (a module's attachment is dated near it).
+    let mut last_tick = 0;
     let mut drained = Drained {
         writer,
         recording_error: None,
@@ -210,6 +218,17 @@ fn drain<W: SampleSink>(
         // update due up to the last sample popped is in the event queue by now.
         while let Some(update) = events.pop() {
             pending.push_back(update);
+        }
+        // After the updates: a module is queued before its update reaches the loop, so
+        // every module an update popped above brings in is here, and is attached first.
+        let tick = chunk.first().map_or(last_tick, |s| s.tick);
+        while let Some(module) = modules.pop() {
+            drained.write(tick, status, |w| {
+                w.law_module(tick, module.sha256(), module.bytes())
+            });
+        }
+        if let Some(s) = chunk.last() {
+            last_tick = s.tick;
         }
         if chunk.is_empty() {
             if finished {

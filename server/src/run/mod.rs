@@ -74,6 +74,15 @@ pub const EVENT_QUEUE_CAPACITY: usize = 64;
 /// The loop → drain queue of the updates the loop took, each with its effective tick.
 pub type EventQueue = ArrayQueue<Box<UpdateEvent>>;
 
+/// Capacity of the handler → drain queue of custom-law modules an update brings in.
+pub const MODULE_QUEUE_CAPACITY: usize = 8;
+
+/// The handler → drain queue of custom-law modules an update is about to swap in: each
+/// is put here before its update is sent to the loop, and the drain attaches it to the
+/// recording before it writes any update it pops after it (so a replay has the module
+/// when it reaches the update).
+pub type ModuleQueue = ArrayQueue<ckcm_custom_law::LawModule>;
+
 /// A message to a running loop, handled at the next tick boundary. (Stopping goes through
 /// [`RunStatus::request_halt`], which cannot be full.)
 pub enum RunCommand {
@@ -166,6 +175,8 @@ pub struct RunHandle {
     pub status: Arc<RunStatus>,
     /// Samples and subscribers.
     pub hub: Arc<Hub>,
+    /// Modules for the recording, put before the update that brings them in.
+    pub modules: Arc<ModuleQueue>,
 }
 
 /// The timers a run is halted by when they lapse.
@@ -221,6 +232,8 @@ pub fn spawn(
     let hub = Arc::new(Hub::new(ring_capacity));
     let queue: SampleQueue = Arc::new(ArrayQueue::new(QUEUE_CAPACITY));
     let events: Arc<EventQueue> = Arc::new(ArrayQueue::new(EVENT_QUEUE_CAPACITY));
+    let modules: Arc<ModuleQueue> = Arc::new(ArrayQueue::new(MODULE_QUEUE_CAPACITY));
+    let drain_modules = Arc::clone(&modules);
     let (outcome_tx, outcome_rx) = std::sync::mpsc::channel::<EndRecord>();
 
     let span = tracing::info_span!("run", run_id = %run_id, law = %engine.controller().kind(), clock = clock.name());
@@ -272,7 +285,7 @@ pub fn spawn(
         .spawn(move || {
             let _enter = span.enter();
             drain::drain_and_finish(
-                (&queue, &events),
+                (&queue, &events, &drain_modules),
                 &drain_status,
                 &drain_hub,
                 writer,
@@ -283,6 +296,7 @@ pub fn spawn(
         commands,
         status,
         hub,
+        modules,
     })
 }
 

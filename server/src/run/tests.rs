@@ -35,6 +35,10 @@ impl SampleSink for FailingSink {
         Ok(())
     }
 
+    fn law_module(&mut self, _tick: u64, _sha256: &str, _bytes: &[u8]) -> Result<(), String> {
+        Ok(())
+    }
+
     fn halt(&mut self, _halt: &ckcm_engine::Halt) -> Result<(), String> {
         Ok(())
     }

@@ -685,4 +685,81 @@ mod tests {
         let ok = update(Some(ControllerConfig::paper(LawKind::Linear, 2).to_proto())).unwrap();
         assert_eq!(ok.lease_id, None);
     }
+
+    fn custom_request(law: pb::CustomLaw, period_s: f64) -> pb::CreateControllerRequest {
+        pb::CreateControllerRequest {
+            rig_id: "sim0".into(),
+            source: Some(pb::create_controller_request::Source::Spec(
+                pb::ControllerSpec {
+                    gains: Some(pb::LawGains {
+                        gains: Some(Gains::Custom(law)),
+                    }),
+                    period_s,
+                    ..Default::default()
+                },
+            )),
+            preset_switching: None,
+        }
+    }
+
+    #[test]
+    fn a_custom_law_keeps_its_module_beside_its_config_and_names_its_fields() {
+        let law = pb::CustomLaw {
+            module: b"\0asm".to_vec(),
+            params: [("kp".to_owned(), 2.5)].into(),
+            fuel_per_tick: 0,
+        };
+        let created = CreateController::try_from(custom_request(law.clone(), 1e-3)).unwrap();
+        let ControllerSource::Custom(config, module) = created.source else {
+            panic!("a custom source")
+        };
+        assert_eq!(module, b"\0asm");
+        let LawParams::Custom(p) = &config.law else {
+            panic!("a custom law")
+        };
+        assert_eq!((p.module_sha256.as_str(), p.fuel_per_tick), ("", None));
+        assert_eq!(p.params["kp"], 2.5);
+        // The view names the module by its digest only: the bytes are not echoed.
+        let Some(Gains::Custom(echo)) = config.to_proto().gains.and_then(|g| g.gains) else {
+            panic!("a custom spec")
+        };
+        assert!(echo.module.is_empty());
+        assert_eq!(echo.params, law.params);
+
+        let no_module = pb::CustomLaw {
+            module: Vec::new(),
+            ..law.clone()
+        };
+        assert_eq!(
+            CreateController::try_from(custom_request(no_module, 1e-3))
+                .unwrap_err()
+                .to_string(),
+            "spec.gains.custom.module: required: the module's bytes (a .wasm file of at most 1 MiB)"
+        );
+        let bad = pb::CustomLaw {
+            params: [("kp".to_owned(), f64::NAN)].into(),
+            fuel_per_tick: 2_000_000_000,
+            ..law
+        };
+        let m = CreateController::try_from(custom_request(bad, 0.0))
+            .unwrap_err()
+            .to_string();
+        for field in [
+            "spec.period_s: ",
+            "spec.gains.custom.params.kp: must be finite",
+            "spec.gains.custom.fuel_per_tick: must be in [1, 1000000000]",
+        ] {
+            assert!(m.contains(field), "`{field}` not in `{m}`");
+        }
+        assert!(!m.contains("module_sha256"), "{m}");
+        let preset = pb::CreateControllerRequest {
+            rig_id: "sim0".into(),
+            source: Some(pb::create_controller_request::Source::Preset(
+                pb::Law::Custom.into(),
+            )),
+            preset_switching: None,
+        };
+        let m = CreateController::try_from(preset).unwrap_err().to_string();
+        assert!(m.starts_with("preset: LAW_CUSTOM has no preset"), "{m}");
+    }
 }

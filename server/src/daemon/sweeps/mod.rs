@@ -138,6 +138,13 @@ impl Daemon {
         let (controller, rig_id, rig): (ControllerConfig, String, crate::config::RigConfig) = {
             let reg = self.registry();
             let c = reg.controller(controller_id)?;
+            if c.custom.is_some() {
+                // A sweep's points vary the built-in laws' gains and run on a worker pool
+                // that holds no module store.
+                return Err(DaemonError::FailedPrecondition(format!(
+                    "spec.controller_id: controller `{controller_id}` runs a custom law; sweeps and tunings run the built-in laws only"
+                )));
+            }
             let rig = reg.rig(&c.rig_id)?.config.clone();
             (c.config.clone(), c.rig_id.clone(), rig)
         };
