@@ -347,7 +347,7 @@ fn ticks_of_a_remote_plant_allocate_nothing() {
             safety: ckcm_engine::SafetyLimits::unlimited(),
             safe_state: SafeState::ZeroForce,
         };
-        let mut engine = rig_engine(Some(plant), &recipe).expect("the rig starts");
+        let mut engine = rig_engine(Some(plant), &recipe, None).expect("the rig starts");
         let mut checksum = 0.0;
         let ops = heap_operations(|| {
             while let Some(sample) = engine.step() {

@@ -173,6 +173,10 @@ fn module_files(daemon: &ckcm_testkit::Daemon) -> Vec<String> {
     }
 }
 
+/// A module refused at CreateController: its case, bytes, parameters, the status code
+/// and words its message holds.
+type Refusal<'a> = (&'a str, Vec<u8>, &'a [(&'a str, f64)], Code, &'a [&'a str]);
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn broken_modules_are_refused_at_create_with_their_reason_and_nothing_is_created() {
     let daemon = Setup::new("custom-refused").start().await;
@@ -193,7 +197,7 @@ async fn broken_modules_are_refused_at_create_with_their_reason_and_nothing_is_c
     oversized.extend([1, b'x']);
     oversized.resize(oversized.len() + payload, 0);
     let grab = "(drop (memory.grow (i32.const 64)))";
-    let cases: Vec<(&str, Vec<u8>, &[(&str, f64)], Code, &[&str])> = vec![
+    let cases: Vec<Refusal> = vec![
         (
             "trap",
             law_module(Variant {

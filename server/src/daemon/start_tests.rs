@@ -65,7 +65,13 @@ async fn a_reservation_marks_the_rig_starting_and_refuses_a_second_start_at_once
     }
     // Its controller may not change or go while its parameters are being used.
     let update = d
-        .update_controller(&ctl, ControllerConfig::paper(LawKind::Linear, 2), None, "t")
+        .update_controller(
+            &ctl,
+            ControllerConfig::paper(LawKind::Linear, 2),
+            None,
+            None,
+            "t",
+        )
         .await;
     assert!(
         matches!(update, Err(DaemonError::FailedPrecondition(ref m)) if m.contains("is starting")),

@@ -251,6 +251,7 @@ pub(crate) fn spec_numbers(spec: &pb::ControllerSpec, out: &mut Vec<f64>) {
             }
             switching_numbers(&g.switching, out);
         }
+        Some(Gains::Custom(g)) => out.extend(g.params.values()),
         None => {}
     }
 }
