@@ -37,6 +37,8 @@ struct Ticket {
     status: Arc<RunStatus>,
     controller_id: String,
     controller: ControllerConfig,
+    /// A custom law's module (shared with the store: a clone is a reference).
+    module: Option<ckcm_custom_law::LawModule>,
     rig: RigConfig,
     link: Option<Arc<RigLink>>,
     request: StartRun,
@@ -83,6 +85,17 @@ impl Daemon {
         let controller = reg.controller(&request.controller_id)?;
         let rig_id = controller.rig_id.clone();
         let controller_config = controller.config.clone();
+        let module = match &controller_config.law {
+            ckcm_control::LawParams::Custom(p) => {
+                Some(self.modules.get(&p.module_sha256).ok_or_else(|| {
+                    DaemonError::Internal(format!(
+                        "controller `{}`: its module {} is not in the store",
+                        request.controller_id, p.module_sha256
+                    ))
+                })?)
+            }
+            _ => None,
+        };
         check_duration(
             config,
             request.duration_s,
@@ -175,6 +188,7 @@ impl Daemon {
             status,
             controller_id: request.controller_id.to_string(),
             controller: controller_config,
+            module,
             rig: rig_entry.config.clone(),
             link: rig_entry.link.clone(),
             heartbeat_window_s: needs_heartbeat.then_some(heartbeat_window_s),
@@ -212,11 +226,15 @@ impl Daemon {
             safety: t.rig.safety_limits(),
             safe_state: t.rig.safe_state.engine(period_s),
         };
+        let laws = t
+            .module
+            .as_ref()
+            .map(|m| m as &dyn ckcm_control::ExternalLawSource);
         let (engine, feeding) = match &recipe.trajectory {
             // The client's points, checked one by one by the gate as they arrive.
             TrajectorySpec::Streamed(spec) => {
                 let (sender, feed) = setpoint_stream(DEFAULT_SETPOINT_CAPACITY);
-                let engine = rig_streamed_engine(remote, &recipe, feed)
+                let engine = rig_streamed_engine(remote, &recipe, feed, laws)
                     .map_err(|e| setup_error(rig_id, "", e))?;
                 let kinematics = Kinematics::new(recipe.plant.model.d_m, recipe.plant.legs);
                 let gate = SetpointGate::new(spec, recipe.safety, kinematics, period_s)
@@ -230,7 +248,7 @@ impl Daemon {
             }
             _ => (
                 RunEngine::Planar(
-                    rig_engine(remote, &recipe).map_err(|e| setup_error(rig_id, "", e))?,
+                    rig_engine(remote, &recipe, laws).map_err(|e| setup_error(rig_id, "", e))?,
                 ),
                 None,
             ),
@@ -269,7 +287,15 @@ impl Daemon {
             }
             _ => DaemonError::Internal(e.to_string()),
         })?;
-        if let Err(e) = self.checkpoint(t) {
+        // The custom law's module goes into the recording with it, so a replay runs it.
+        let mut writer = writer;
+        let attached = match &t.module {
+            Some(m) => writer
+                .law_module(0, m.sha256(), m.bytes())
+                .map_err(|e| DaemonError::Internal(e.to_string())),
+            None => Ok(()),
+        };
+        if let Err(e) = attached.and_then(|()| self.checkpoint(t)) {
             drop(writer);
             if let Err(io) = std::fs::remove_file(&recording_path) {
                 tracing::warn!(path = %recording_path.display(), error = %io, "cannot remove the recording of a start rolled back");

@@ -19,8 +19,8 @@ use std::time::Duration;
 
 use crossbeam_queue::ArrayQueue;
 
-use super::EventQueue;
 use super::status::RunStatus;
+use super::{EventQueue, ModuleQueue};
 use crate::outcome::{EndReason, EndRecord};
 use crate::recorder::{RecordingWriter, UpdateEvent};
 use crate::telemetry::Hub;
@@ -40,6 +40,8 @@ pub trait SampleSink: Send + 'static {
     /// Appends a streamed run's accepted setpoint, or its stream's close (before its
     /// tick's sample).
     fn setpoint(&mut self, event: &SetpointEvent) -> Result<(), String>;
+    /// Attaches a custom law's module an update brings in (before that update).
+    fn law_module(&mut self, tick: u64, sha256: &str, bytes: &[u8]) -> Result<(), String>;
     /// Appends the run's halt (after its last sample, before the end).
     fn halt(&mut self, halt: &Halt) -> Result<(), String>;
     /// Writes the end record and closes the sink (flushed and synced).
@@ -59,6 +61,10 @@ impl SampleSink for RecordingWriter {
         RecordingWriter::setpoint(self, event).map_err(|e| e.to_string())
     }
 
+    fn law_module(&mut self, tick: u64, sha256: &str, bytes: &[u8]) -> Result<(), String> {
+        RecordingWriter::law_module(self, tick, sha256, bytes).map_err(|e| e.to_string())
+    }
+
     fn halt(&mut self, halt: &Halt) -> Result<(), String> {
         self.event_halt(halt).map_err(|e| e.to_string())
     }
@@ -74,7 +80,12 @@ impl SampleSink for RecordingWriter {
 /// the loop's end (a loop thread that died without one ends it as a fault), made
 /// RECORDING_FAILED by a recording error where the run would otherwise have completed.
 pub(super) fn drain_and_finish<W: SampleSink>(
-    queues: (&ArrayQueue<Sample<2>>, &EventQueue, Option<&SetpointLog>),
+    queues: (
+        &ArrayQueue<Sample<2>>,
+        &EventQueue,
+        Option<&SetpointLog>,
+        &ModuleQueue,
+    ),
     status: &RunStatus,
     hub: &Hub,
     writer: W,
@@ -190,7 +201,12 @@ impl<W: SampleSink> Drained<W> {
 /// from the event queue to the recording (each before the first sample at or after its
 /// tick), until the loop has finished and both queues are empty.
 fn drain<W: SampleSink>(
-    (queue, events, setpoints): (&ArrayQueue<Sample<2>>, &EventQueue, Option<&SetpointLog>),
+    (queue, events, setpoints, modules): (
+        &ArrayQueue<Sample<2>>,
+        &EventQueue,
+        Option<&SetpointLog>,
+        &ModuleQueue,
+    ),
     status: &RunStatus,
     hub: &Hub,
     writer: Option<W>,
@@ -200,6 +216,8 @@ fn drain<W: SampleSink>(
     let mut pending: VecDeque<Box<UpdateEvent>> = VecDeque::new();
     // Setpoint events likewise (the loop logs a point before its tick's sample).
     let mut pending_setpoints: VecDeque<SetpointEvent> = VecDeque::new();
+    // The tick of the last sample popped (a module's attachment is dated near it).
+    let mut last_tick = 0;
     let mut drained = Drained {
         writer,
         recording_error: None,
@@ -220,6 +238,17 @@ fn drain<W: SampleSink>(
         // update due up to the last sample popped is in the event queue by now.
         while let Some(update) = events.pop() {
             pending.push_back(update);
+        }
+        // After the updates: a module is queued before its update reaches the loop, so
+        // every module an update popped above brings in is here, and is attached first.
+        let tick = chunk.first().map_or(last_tick, |s| s.tick);
+        while let Some(module) = modules.pop() {
+            drained.write(tick, status, |w| {
+                w.law_module(tick, module.sha256(), module.bytes())
+            });
+        }
+        if let Some(s) = chunk.last() {
+            last_tick = s.tick;
         }
         if let Some(log) = setpoints {
             while let Some(event) = log.pop() {
