@@ -234,6 +234,11 @@ mod tests {
                 .unwrap();
         let header_len = std::fs::metadata(&path).unwrap().len() as usize;
         engine.run_to_end(|s| writer.sample(s).unwrap());
+        // Where the samples end (each its own chunk, handed to the file): the summary
+        // section that `finish` adds can be longer than the samples (the schema is the
+        // whole descriptor set), so "amid the samples" is measured here, not as a share
+        // of the finished file.
+        let samples_end = std::fs::metadata(&path).unwrap().len() as usize;
         let end = EndRecord {
             reason: EndReason::Stopped,
             fault: Some("by test".into()),
@@ -258,7 +263,7 @@ mod tests {
         // Cut amid the samples: no footer, so the chunks are read and counted.
         let whole = std::fs::read(&path).unwrap();
         let cut = dir.join("cut.mcap");
-        std::fs::write(&cut, &whole[..(header_len + whole.len()) / 2]).unwrap();
+        std::fs::write(&cut, &whole[..(header_len + samples_end) / 2]).unwrap();
         assert_eq!(from_metadata(&cut).unwrap(), None);
         let back = read(&cut).unwrap();
         let summary = summarize(&cut).unwrap();

@@ -163,7 +163,7 @@ async fn delete(channel: &Channel, id: &str) {
 }
 
 /// The module files the daemon keeps.
-fn module_files(daemon: &ckcm_testkit::Daemon) -> Vec<String> {
+fn module_files(daemon: &impl DataDir) -> Vec<String> {
     match std::fs::read_dir(daemon.data_dir().join("modules")) {
         Ok(entries) => entries
             .filter_map(Result::ok)
@@ -532,14 +532,32 @@ async fn the_example_syn_tde_nftsmc_module_tracks_the_paper_path_within_1_percen
     }
 }
 
-/// This process's resident memory, MiB (the daemon runs in it).
-fn rss_mib() -> f64 {
-    ckcm_testkit::figures::rss_mib(std::process::id())
+/// Where a daemon (in-process or the real binary) keeps its files.
+trait DataDir {
+    fn data_dir(&self) -> std::path::PathBuf;
 }
 
+impl DataDir for ckcm_testkit::Daemon {
+    fn data_dir(&self) -> std::path::PathBuf {
+        ckcm_testkit::Daemon::data_dir(self)
+    }
+}
+
+impl DataDir for ckcm_testkit::Ckcmd {
+    fn data_dir(&self) -> std::path::PathBuf {
+        ckcm_testkit::Ckcmd::data_dir(self)
+    }
+}
+
+// The real binary, so that its resident memory is the daemon's alone (an in-process
+// daemon shares the test process with every other e2e test running beside it).
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sixteen_custom_controllers_created_and_deleted_leave_memory_bounded() {
-    let daemon = Setup::new("custom-memory").start().await;
+    let daemon = Setup::new("custom-memory")
+        .start_binary(env!("CARGO_BIN_EXE_ckcmd"))
+        .await;
+    let pid = daemon.pid();
+    let rss_mib = || ckcm_testkit::figures::rss_mib(pid);
     let channel = daemon.channel().await;
     let mut salt = 0;
     let mut round = async |channel: &Channel| {

@@ -54,7 +54,8 @@ async fn an_accelerated_run_and_failing_calls_are_counted_exactly() {
         ),
         1.0
     );
-    assert_eq!(e.all("ckcm_runs_ended_total").count(), 14, "every reason");
+    // Every end reason but INTERRUPTED (a run state found at start, never counted).
+    assert_eq!(e.all("ckcm_runs_ended_total").count(), 16, "every reason");
     assert_eq!(of_rig(&e, "ckcm_runs_active", "sim0"), 0.0);
     assert_eq!(
         e.get("ckcm_rig_state", &[("rig", "sim0"), ("state", "idle")]),

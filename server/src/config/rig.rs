@@ -90,22 +90,29 @@ pub struct WorkspaceBox {
 
 /// `[rigs.ID.limits]`: what every tick of a run on the rig is checked against. A breach
 /// applies zero force at that tick, ends the run LIMIT_TRIP and latches the rig. A key
-/// left out takes its value from [`LimitsConfig::default`].
+/// left out takes its value from [`LimitsConfig::default`]. Each bound may be `inf` (the
+/// check off), so the resolved config (`--check-config`) writes it as `"inf"`: JSON has
+/// no infinity and would print `null`, which does not read back.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct LimitsConfig {
     /// Largest |q̇_i| of a leg, m/s.
+    #[serde(with = "ckcm_engine::json_float::bound")]
     pub velocity_max_m_s: f64,
     /// The end effector must stay in this box (absent: only the legs' travel bounds it).
     pub workspace_m: Option<WorkspaceBox>,
     /// Largest condition number of the Jacobian (singularity proximity).
+    #[serde(with = "ckcm_engine::json_float::bound")]
     pub condition_number_max: f64,
     /// Largest |e_i|, m (divergence).
+    #[serde(with = "ckcm_engine::json_float::bound")]
     pub tracking_error_max_m: f64,
     /// Largest |s_i| of a sliding-mode law (divergence).
+    #[serde(with = "ckcm_engine::json_float::bound")]
     pub surface_max: f64,
     /// Largest |q̈_i| of a leg a streamed setpoint may ask for, m/s² (inf, the
     /// default: no bound; docs/setpoints.md). Checked by the setpoint gate only.
+    #[serde(with = "ckcm_engine::json_float::bound")]
     pub acceleration_max_m_s2: f64,
 }
 
