@@ -75,6 +75,7 @@ fn message(points: Vec<pb::Setpoint>, run_id: &str) -> pb::SetpointMessage {
         run_id: run_id.into(),
         lease_id: String::new(),
         points,
+        end: false,
     }
 }
 
@@ -144,6 +145,10 @@ async fn main() {
         .unwrap();
         get_run_s.push(asked.elapsed().as_secs_f64());
     }
+    // The clean close: a last message marked `end`.
+    let mut end = message(vec![], "");
+    end.end = true;
+    let _ = tx.send(end).await;
     drop(tx);
     let refused = reader.await.unwrap();
     let ended = grpc::wait_run(&ch, &run.id).await;
@@ -228,6 +233,10 @@ async fn main() {
         with_paper - idle,
         (with_full - base) - (with_paper - idle)
     );
+    // The clean close: a last message marked `end`.
+    let mut end = message(vec![], "");
+    end.end = true;
+    let _ = tx.send(end).await;
     drop(tx);
     grpc::stop_run(&ch, &run.id, "").await.unwrap();
 }

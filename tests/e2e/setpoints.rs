@@ -117,6 +117,7 @@ impl Feed {
             run_id: run_id.into(),
             lease_id: lease_id.into(),
             points: vec![],
+            end: false,
         })
         .await
         .unwrap();
@@ -135,14 +136,27 @@ impl Feed {
                 run_id: String::new(),
                 lease_id: String::new(),
                 points,
+                end: false,
             })
             .await
             .unwrap();
         self.acks.message().await.unwrap().expect("an ack")
     }
 
-    /// Half-closes cleanly; the daemon then ends the acks.
+    /// Closes cleanly: a last message marked `end`, its ack, then the daemon ends the
+    /// acks.
     async fn close(mut self) {
+        self.tx
+            .send(pb::SetpointMessage {
+                end: true,
+                ..pb::SetpointMessage::default()
+            })
+            .await
+            .unwrap();
+        assert!(
+            self.acks.message().await.unwrap().is_some(),
+            "the end's ack"
+        );
         drop(self.tx);
         assert!(self.acks.message().await.unwrap().is_none());
     }
@@ -254,12 +268,20 @@ async fn figure_eight_through_the_proxy() {
             run_id: String::new(),
             lease_id: String::new(),
             points: vec![p],
+            end: false,
         };
         if tx.send(message).await.is_err() {
             break;
         }
     }
-    // The clean close: the daemon answers every message, then ends the acks.
+    // The clean close: a last message marked `end`; the daemon answers every message,
+    // then ends the acks.
+    let _ = tx
+        .send(pb::SetpointMessage {
+            end: true,
+            ..pb::SetpointMessage::default()
+        })
+        .await;
     drop(tx);
     let (accepted, refused, min_margin_s) = reader.await.unwrap();
     let ended = wait(&direct, &run.id).await;
@@ -397,6 +419,7 @@ async fn a_client_that_stops_sending_starves_the_run_within_max_gap_and_one_tick
             run_id: String::new(),
             lease_id: String::new(),
             points: eight_points(51..=51, 100.0),
+            end: false,
         })
         .await
         .unwrap();
@@ -588,6 +611,7 @@ async fn one_stream_per_run_for_its_owner_and_clear_codes_for_the_rest() {
             run_id: run.id.clone(),
             lease_id: String::new(),
             points: vec![],
+            end: false,
         })
         .await
         .unwrap();

@@ -18,7 +18,7 @@ args = parser.parse_args()
 
 fig, axes = plt.subplots(2, 1, sharex=True, figsize=(9, 6), constrained_layout=True)
 with ckcm.connect(args.server) as client:
-    for law in ckcm.Law:
+    for law in ckcm.Law.paper():
         controller = client.create_controller("sim0", law)
         run = client.start_run(controller, ckcm.trajectory.paper(), args.duration)
         aate = run.wait().metrics.aate_mm

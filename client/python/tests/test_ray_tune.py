@@ -76,7 +76,7 @@ def test_every_law_starts_from_its_preset_and_samples_only_valid_gains(
     example: types.ModuleType, client: ckcm.Client
 ) -> None:
     rng = random.Random(7)
-    for law in ckcm.Law:
+    for law in ckcm.Law.paper():
         for switching in ("sign", "sat") if law in example.SLIDING else ("sign",):
             preset = client.create_controller("sim0", law)
             client.delete_controller(preset)

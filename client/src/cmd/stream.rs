@@ -98,9 +98,23 @@ async fn send_batch((tx, lines_tx): &Outbound, batch: Vec<CsvPoint>) -> bool {
                 run_id: String::new(),
                 lease_id: String::new(),
                 points,
+                end: false,
             })
             .await
             .is_ok()
+}
+
+/// Marks the stream done (the daemon closes the feed: the run ends at its last point);
+/// a stream that only stops is a break, and the run starves.
+async fn send_end((tx, lines_tx): &Outbound) {
+    if lines_tx.send(Vec::new()).await.is_ok() {
+        let _ = tx
+            .send(pb::SetpointMessage {
+                end: true,
+                ..pb::SetpointMessage::default()
+            })
+            .await;
+    }
 }
 
 /// Streams stdin's lines as they come: a batch is what has arrived, sent as soon as a
@@ -160,6 +174,7 @@ pub async fn stream(s: &Session, run: &str, csv: &Path) -> Result<(), Failure> {
         run_id: run_id.clone(),
         lease_id: s.lease_id(),
         points: Vec::new(),
+        end: false,
     })
     .await
     .map_err(|_| Failure::Other("the stream closed before it started".into()))?;
@@ -182,17 +197,20 @@ pub async fn stream(s: &Session, run: &str, csv: &Path) -> Result<(), Failure> {
         match file_points {
             Some(points) => {
                 let mut points = points.into_iter().peekable();
-                while points.peek().is_some() {
-                    if !send_batch(&out, points.by_ref().take(BATCH_POINTS).collect()).await {
-                        break;
-                    }
+                let mut sent = true;
+                while sent && points.peek().is_some() {
+                    sent = send_batch(&out, points.by_ref().take(BATCH_POINTS).collect()).await;
+                }
+                if sent {
+                    send_end(&out).await;
                 }
             }
-            None => {
-                if let Err(e) = stream_stdin(&out).await {
+            None => match stream_stdin(&out).await {
+                Ok(()) => send_end(&out).await,
+                Err(e) => {
                     let _ = cut_tx.send((e, out));
                 }
-            }
+            },
         }
     });
     let outbound = tokio_stream::wrappers::ReceiverStream::new(rx);

@@ -17,10 +17,6 @@ use crate::daemon::{MAX_BATCH_POINTS, RunQuery, SetpointStream, StartRun};
 /// client) rather than buffering.
 const ACKS_IN_FLIGHT: usize = 16;
 
-/// How long after the request side ends a cancelled call shows (its acks dropped):
-/// within it, the end is a break (the feed stays open), not the clean close.
-const CANCEL_GRACE: std::time::Duration = std::time::Duration::from_millis(50);
-
 /// A message above [`MAX_BATCH_POINTS`] is refused whole.
 fn check_batch(points: &[pb::Setpoint]) -> Result<(), Status> {
     if points.len() > MAX_BATCH_POINTS {
@@ -38,7 +34,7 @@ fn submit(stream: &mut SetpointStream, points: &[pb::Setpoint]) -> Result<pb::Se
     Ok(stream.submit(converted)?.into())
 }
 
-/// A message after the first: points only.
+/// A message after the first: points only (and maybe the end).
 fn later_message(
     stream: &mut SetpointStream,
     message: pb::SetpointMessage,
@@ -47,6 +43,7 @@ fn later_message(
         run_id,
         lease_id,
         points,
+        end: _,
     } = message;
     if !run_id.is_empty() || !lease_id.is_empty() {
         return Err(Status::invalid_argument(format!(
@@ -140,6 +137,7 @@ impl pb::run_service_server::RunService for Api {
             run_id,
             lease_id,
             points,
+            end,
         } = first;
         if run_id.is_empty() {
             return Err(Status::invalid_argument(
@@ -157,28 +155,33 @@ impl pb::run_service_server::RunService for Api {
         tx.send(Ok(first_ack))
             .await
             .map_err(|_| Status::cancelled("the client went away"))?;
+        if end {
+            stream.close();
+            return Ok(Response::new(ReceiverStream::new(rx)));
+        }
         tokio::spawn(async move {
             loop {
-                let answer = match inbound.message().await {
-                    Ok(Some(message)) => later_message(&mut stream, message),
-                    Ok(None) => {
-                        // The request side ended. A client that cancels the call (or
-                        // whose connection is reset) ends it too, without an error
-                        // here, but it also drops the acks at once; a client that is
-                        // done half-closes and keeps reading them. Only the latter
-                        // closes the feed (the run ends at its last point).
-                        let gone = tokio::time::timeout(CANCEL_GRACE, tx.closed())
-                            .await
-                            .is_ok();
-                        if !gone {
-                            stream.close();
-                        }
-                        return;
+                let (answer, end) = match inbound.message().await {
+                    Ok(Some(message)) => {
+                        let end = message.end;
+                        (later_message(&mut stream, message), end)
                     }
+                    // The request side ended without a message marked `end`: a client
+                    // that cancelled or crashed looks the same here as one that is
+                    // done, so only `end` closes the feed; this is a break (the run
+                    // starves unless a new stream takes it up).
+                    Ok(None) => return,
                     // Broken (client gone, transport error): the feed stays open.
                     Err(_) => return,
                 };
                 let failed = answer.is_err();
+                if !failed && end {
+                    // The points of the last message are in: the feed closes (the run
+                    // ends at its last point), then the last ack goes out.
+                    stream.close();
+                    let _ = tx.send(answer).await;
+                    return;
+                }
                 if tx.send(answer).await.is_err() || failed {
                     return;
                 }

@@ -69,6 +69,11 @@ class Law(_ProtoEnum):
     SYN_TDE_NFTSMC = 5
     CUSTOM = 6
 
+    @classmethod
+    def paper(cls) -> tuple["Law", ...]:
+        """The paper's five laws in its tables' order: every law that has a preset."""
+        return tuple(law for law in cls if law is not cls.CUSTOM)
+
     @property
     def label(self) -> str:
         """The law's name in the paper (`Syn-TDE-NFTSMC`)."""

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import queue
 import threading
+import time
 from collections import deque
 from collections.abc import AsyncIterable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -140,11 +141,13 @@ class _Batches:
         self.lock = threading.Lock()
         self.next_index = 0
 
-    def message(self, points: list[pb.Setpoint]) -> pb.SetpointMessage:
+    def message(self, points: list[pb.Setpoint], end: bool = False) -> pb.SetpointMessage:
+        """The next message; `end` marks the last (the daemon then closes the feed: a
+        stream that just stops is a break, and the run starves)."""
         with self.lock:
             self.sent.append((self.next_index, [p.t_s for p in points]))
             self.next_index += len(points)
-        return pb.SetpointMessage(points=points)
+        return pb.SetpointMessage(points=points, end=end)
 
     def opening(self) -> pb.SetpointMessage:
         with self.lock:
@@ -163,6 +166,9 @@ class _Batches:
 
 
 _END = object()
+
+# How long a cut stream's request iterator waits for its cancelled call to be over.
+_CUT_WAIT_S = 5.0
 
 
 class _Cut:
@@ -184,6 +190,12 @@ class _Cut:
         self.error = error
         self.ready.wait()
         self.call.cancel()
+        # Returning from the request iterator now could still half-close the request
+        # stream before the cancel reaches the daemon, which would take it for the clean
+        # close; so the iterator waits for the call to be over first (bounded).
+        deadline = time.monotonic() + _CUT_WAIT_S
+        while not self.call.done() and time.monotonic() < deadline:
+            time.sleep(0.005)
 
 
 def _check_batch_size(batch_size: int) -> None:
@@ -221,8 +233,7 @@ def requests(
             batch: list[pb.Setpoint] = []
             while True:
                 if item is _END:
-                    if batch:
-                        yield batches.message(batch)
+                    yield batches.message(batch, end=True)
                     return
                 if isinstance(item, BaseException):
                     cut.cut(item)
@@ -251,6 +262,7 @@ async def async_requests(
         if isinstance(source, AsyncIterable):
             async for point in source:
                 yield batches.message([to_setpoint(point)])
+            yield batches.message([], end=True)
             return
         batch: list[pb.Setpoint] = []
         for point in source:
@@ -258,8 +270,7 @@ async def async_requests(
             if len(batch) >= batch_size:
                 yield batches.message(batch)
                 batch = []
-        if batch:
-            yield batches.message(batch)
+        yield batches.message(batch, end=True)
     except Exception as e:  # the source's: cut the stream instead of closing it
         cut.error = e
         cut.call.cancel()

@@ -52,14 +52,16 @@ class Setpoint(_message.Message):
     def __init__(self, t_s: _Optional[float] = ..., position_m: _Optional[_Iterable[float]] = ..., velocity_m_s: _Optional[_Iterable[float]] = ..., acceleration_m_s2: _Optional[_Iterable[float]] = ...) -> None: ...
 
 class SetpointMessage(_message.Message):
-    __slots__ = ("run_id", "lease_id", "points")
+    __slots__ = ("run_id", "lease_id", "points", "end")
     RUN_ID_FIELD_NUMBER: _ClassVar[int]
     LEASE_ID_FIELD_NUMBER: _ClassVar[int]
     POINTS_FIELD_NUMBER: _ClassVar[int]
+    END_FIELD_NUMBER: _ClassVar[int]
     run_id: str
     lease_id: str
     points: _containers.RepeatedCompositeFieldContainer[Setpoint]
-    def __init__(self, run_id: _Optional[str] = ..., lease_id: _Optional[str] = ..., points: _Optional[_Iterable[_Union[Setpoint, _Mapping]]] = ...) -> None: ...
+    end: bool
+    def __init__(self, run_id: _Optional[str] = ..., lease_id: _Optional[str] = ..., points: _Optional[_Iterable[_Union[Setpoint, _Mapping]]] = ..., end: _Optional[bool] = ...) -> None: ...
 
 class SetpointRefusal(_message.Message):
     __slots__ = ("index", "field", "rule")
